@@ -1,0 +1,4 @@
+fn main() {
+    eprintln!("flexsa: not yet implemented");
+    std::process::exit(1);
+}
