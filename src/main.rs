@@ -1,4 +1,72 @@
+//! flexsa command line: a thin layer over the library.
+
+use clap::{Parser, Subcommand};
+use flexsa::model::{simulate_with_stats, ArmParams, ParamError};
+
+#[derive(Parser)]
+#[command(
+    name = "flexsa",
+    version,
+    about = "Sobol sensitivity analysis of a two-link flexible arm"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate one design and print its outputs as one JSON object.
+    Simulate {
+        /// NAME=VALUE, repeatable; SI values, lengths may carry m/cm/mm, theta_end in degrees "90,90".
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+fn parse_design(assignments: &[String]) -> Result<ArmParams, ParamError> {
+    let mut params = ArmParams::default();
+    for assignment in assignments {
+        let (name, value) = assignment
+            .split_once('=')
+            .ok_or_else(|| ParamError::OutOfRange {
+                field: assignment.clone(),
+                value: String::new(),
+                allowed: "NAME=VALUE".to_string(),
+            })?;
+        params.set(name.trim(), value)?;
+    }
+    params.validate()?;
+    Ok(params)
+}
+
 fn main() {
-    eprintln!("flexsa: not yet implemented");
-    std::process::exit(1);
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Simulate { set } => {
+            let params = parse_design(&set).unwrap_or_else(|e| {
+                eprintln!("flexsa simulate: {e}");
+                std::process::exit(2);
+            });
+            match simulate_with_stats(&params) {
+                Ok((outputs, stats)) => {
+                    let report = serde_json::json!({
+                        "ve": outputs.ve,
+                        "md": outputs.md,
+                        "residual": outputs.residual,
+                        "peak_torque": outputs.peak_torque,
+                        "mass": outputs.mass,
+                        "small_deflection_exceeded": outputs.small_deflection_exceeded,
+                        "stats": stats,
+                        "params": params,
+                    });
+                    println!("{report}");
+                }
+                Err(e) => {
+                    eprintln!("flexsa simulate: {e}");
+                    std::process::exit(1);
+                }
+            }
+        }
+    }
 }

@@ -1,0 +1,276 @@
+//! The two right-hand sides: the prescribed drive (joint angles follow the profile, only the
+//! elastic rows are integrated, torques follow from the joint rows) and the full forward dynamics
+//! under a PD-plus-feed-forward or an open-loop bang-bang torque.
+
+use nalgebra::{SMatrix, SVector};
+
+use super::integrals::Design;
+use super::integrate::OdeSystem;
+use super::params::{ArmParams, DriveKind};
+use super::profile::{JointMotion, Piece, Profile, Segment};
+
+/// What the simulation loop needs from a drive's system besides its right-hand side.
+pub trait ArmSystem<const S: usize>: OdeSystem<S> {
+    /// Index of the accumulated vibration energy ve in the state.
+    const VE: usize;
+    /// Selects the formulas valid on a segment (the one-sided side at breakpoints).
+    fn set_segment(&mut self, segment: &Segment);
+    /// End-effector deviation d = p_ee - p_rigid(theta) at (t, y), m.
+    fn deflection(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2];
+    /// Joint torques at (t, y) given the state derivative dy there, N m.
+    fn torque(&self, t: f64, y: &SVector<f64, S>, dy: &SVector<f64, S>) -> [f64; 2];
+    /// Joint angles and elastic coordinates Q at (t, y).
+    fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64>;
+}
+
+/// Solves the symmetric positive-definite system a x = b on the stack; NaN if a is not SPD.
+#[inline]
+fn solve_spd<const D: usize>(a: SMatrix<f64, D, D>, b: &SVector<f64, D>) -> SVector<f64, D> {
+    match a.cholesky() {
+        Some(chol) => chol.solve(b),
+        None => SVector::from_element(f64::NAN),
+    }
+}
+
+/// Prescribed drive, state y = [q_f (NF), q_f' (NF), ve].
+pub struct PrescribedArm<'a, const N: usize, const NQ: usize, const NF: usize, const S: usize> {
+    design: &'a Design<N>,
+    profile: Profile,
+    piece: Piece,
+}
+
+impl<'a, const N: usize, const NQ: usize, const NF: usize, const S: usize>
+    PrescribedArm<'a, N, NQ, NF, S>
+{
+    pub fn new(design: &'a Design<N>, profile: Profile) -> Self {
+        const { assert!(NQ == 2 + 2 * N && NF == 2 * N && S == 2 * NF + 1) };
+        PrescribedArm {
+            design,
+            profile,
+            piece: Piece::Accelerate,
+        }
+    }
+
+    #[inline]
+    fn generalised(
+        &self,
+        motion: &JointMotion,
+        y: &SVector<f64, S>,
+    ) -> (SVector<f64, NQ>, SVector<f64, NQ>) {
+        let mut q = SVector::<f64, NQ>::zeros();
+        let mut qd = SVector::<f64, NQ>::zeros();
+        for r in 0..2 {
+            q[r] = motion.angle[r];
+            qd[r] = motion.rate[r];
+        }
+        for j in 0..NF {
+            q[2 + j] = y[j];
+            qd[2 + j] = y[NF + j];
+        }
+        (q, qd)
+    }
+}
+
+impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> OdeSystem<S>
+    for PrescribedArm<'_, N, NQ, NF, S>
+{
+    #[inline]
+    fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        let motion = self.profile.eval(t, self.piece);
+        let (q, qd) = self.generalised(&motion, y);
+        let m = self.design.mass_matrix(&q);
+        let h = self.design.velocity_forces(&q, &qd);
+        let elastic = self.design.elastic_forces(&q, &qd);
+        // M_ff q_f'' = -(M_fr theta'' + h_f + K q_f + D q_f').
+        let mut rhs = SVector::<f64, NF>::zeros();
+        for j in 0..NF {
+            rhs[j] = -(m[(2 + j, 0)] * motion.accel[0]
+                + m[(2 + j, 1)] * motion.accel[1]
+                + h[2 + j]
+                + elastic[2 + j]);
+        }
+        let m_ff: SMatrix<f64, NF, NF> = m.fixed_view::<NF, NF>(2, 2).into_owned();
+        let accel = solve_spd(m_ff, &rhs);
+        for j in 0..NF {
+            dy[j] = y[NF + j];
+            dy[NF + j] = accel[j];
+        }
+        let d = self.design.deflection(&q);
+        dy[2 * NF] = d[0] * d[0] + d[1] * d[1];
+    }
+}
+
+impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> ArmSystem<S>
+    for PrescribedArm<'_, N, NQ, NF, S>
+{
+    const VE: usize = 2 * NF;
+
+    fn set_segment(&mut self, segment: &Segment) {
+        self.piece = segment.piece;
+    }
+
+    #[inline]
+    fn deflection(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2] {
+        let motion = self.profile.eval(t, self.piece);
+        let (q, _) = self.generalised(&motion, y);
+        self.design.deflection(&q)
+    }
+
+    fn torque(&self, t: f64, y: &SVector<f64, S>, dy: &SVector<f64, S>) -> [f64; 2] {
+        let motion = self.profile.eval(t, self.piece);
+        let (q, qd) = self.generalised(&motion, y);
+        let m = self.design.mass_matrix(&q);
+        let h = self.design.velocity_forces(&q, &qd);
+        let mut tau = [h[0], h[1]];
+        for (r, tau_r) in tau.iter_mut().enumerate() {
+            *tau_r += m[(r, 0)] * motion.accel[0] + m[(r, 1)] * motion.accel[1];
+            for j in 0..NF {
+                *tau_r += m[(r, 2 + j)] * dy[NF + j];
+            }
+        }
+        tau
+    }
+
+    fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64> {
+        let motion = self.profile.eval(t, self.piece);
+        self.generalised(&motion, y).0.as_slice().to_vec()
+    }
+}
+
+/// The joint torque law of the full-dynamics drives.
+#[derive(Clone, Copy, Debug)]
+pub enum TorqueLaw {
+    /// tau = rigid inverse dynamics along the reference + kp (theta_ref - theta) + kd (rate_ref - rate).
+    Pd { kp: [f64; 2], kd: [f64; 2] },
+    /// Bang-bang: +amplitude on [0, ts), -amplitude on [ts, 2 ts), zero afterwards.
+    BangBang { amplitude: [f64; 2], switch: f64 },
+}
+
+impl TorqueLaw {
+    pub fn new(params: &ArmParams) -> TorqueLaw {
+        match params.drive {
+            DriveKind::Torque => TorqueLaw::BangBang {
+                amplitude: params.torque,
+                switch: params.torque_switch,
+            },
+            _ => TorqueLaw::Pd {
+                kp: params.kp,
+                kd: params.kd,
+            },
+        }
+    }
+}
+
+/// Full forward dynamics, state y = [Q (NQ), Q' (NQ), ve, dissipated energy].
+pub struct ForcedArm<'a, const N: usize, const NQ: usize, const S: usize> {
+    design: &'a Design<N>,
+    profile: Profile,
+    law: TorqueLaw,
+    piece: Piece,
+    /// Bang-bang sign on the current segment (+1, -1 or 0).
+    bang_sign: f64,
+}
+
+impl<'a, const N: usize, const NQ: usize, const S: usize> ForcedArm<'a, N, NQ, S> {
+    pub fn new(design: &'a Design<N>, profile: Profile, law: TorqueLaw) -> Self {
+        const { assert!(NQ == 2 + 2 * N && S == 2 * NQ + 2) };
+        ForcedArm {
+            design,
+            profile,
+            law,
+            piece: Piece::Accelerate,
+            bang_sign: 1.0,
+        }
+    }
+
+    #[inline]
+    fn split(y: &SVector<f64, S>) -> (SVector<f64, NQ>, SVector<f64, NQ>) {
+        (
+            y.fixed_rows::<NQ>(0).into_owned(),
+            y.fixed_rows::<NQ>(NQ).into_owned(),
+        )
+    }
+
+    /// Joint torques of the law at time t and joint state (angles, rates).
+    #[inline]
+    fn applied_torque(&self, t: f64, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> [f64; 2] {
+        match self.law {
+            TorqueLaw::BangBang { amplitude, .. } => {
+                [self.bang_sign * amplitude[0], self.bang_sign * amplitude[1]]
+            }
+            TorqueLaw::Pd { kp, kd } => {
+                let reference = self.profile.eval(t, self.piece);
+                let mut q_ref = SVector::<f64, NQ>::zeros();
+                let mut qd_ref = SVector::<f64, NQ>::zeros();
+                for r in 0..2 {
+                    q_ref[r] = reference.angle[r];
+                    qd_ref[r] = reference.rate[r];
+                }
+                let m = self.design.mass_matrix(&q_ref);
+                let h = self.design.velocity_forces(&q_ref, &qd_ref);
+                let mut tau = [0.0; 2];
+                for r in 0..2 {
+                    tau[r] = m[(r, 0)] * reference.accel[0]
+                        + m[(r, 1)] * reference.accel[1]
+                        + h[r]
+                        + kp[r] * (reference.angle[r] - q[r])
+                        + kd[r] * (reference.rate[r] - qd[r]);
+                }
+                tau
+            }
+        }
+    }
+}
+
+impl<const N: usize, const NQ: usize, const S: usize> OdeSystem<S> for ForcedArm<'_, N, NQ, S> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        let (q, qd) = Self::split(y);
+        let m = self.design.mass_matrix(&q);
+        let mut force =
+            -(self.design.velocity_forces(&q, &qd) + self.design.elastic_forces(&q, &qd));
+        let tau = self.applied_torque(t, &q, &qd);
+        force[0] += tau[0];
+        force[1] += tau[1];
+        let accel = solve_spd(m, &force);
+        for j in 0..NQ {
+            dy[j] = qd[j];
+            dy[NQ + j] = accel[j];
+        }
+        let d = self.design.deflection(&q);
+        dy[2 * NQ] = d[0] * d[0] + d[1] * d[1];
+        dy[2 * NQ + 1] = self.design.damping_power(&qd);
+    }
+}
+
+impl<const N: usize, const NQ: usize, const S: usize> ArmSystem<S> for ForcedArm<'_, N, NQ, S> {
+    const VE: usize = 2 * NQ;
+
+    fn set_segment(&mut self, segment: &Segment) {
+        self.piece = segment.piece;
+        if let TorqueLaw::BangBang { switch, .. } = self.law {
+            let mid = 0.5 * (segment.start + segment.end);
+            self.bang_sign = if mid < switch {
+                1.0
+            } else if mid < 2.0 * switch {
+                -1.0
+            } else {
+                0.0
+            };
+        }
+    }
+
+    #[inline]
+    fn deflection(&self, _t: f64, y: &SVector<f64, S>) -> [f64; 2] {
+        self.design.deflection(&Self::split(y).0)
+    }
+
+    fn torque(&self, t: f64, y: &SVector<f64, S>, _dy: &SVector<f64, S>) -> [f64; 2] {
+        let (q, qd) = Self::split(y);
+        self.applied_torque(t, &q, &qd)
+    }
+
+    fn coordinates(&self, _t: f64, y: &SVector<f64, S>) -> Vec<f64> {
+        Self::split(y).0.as_slice().to_vec()
+    }
+}

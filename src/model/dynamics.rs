@@ -1,0 +1,470 @@
+//! Equations of motion M(Q) Q'' + h(Q, Q') + K Q + D Q' = [tau1, tau2, 0, ...].
+//!
+//! Derived from Lagrange in the form d/dt dT/dQ'_k - dT/dQ_k = int m (dp/dQ_k) . p'' dx: the point
+//! Jacobians dp/dQ_k and accelerations p'' are written in each link's own frame, so M and h reduce
+//! to the per-design modal integrals (see `integrals`) and a handful of state-dependent products.
+
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+
+use super::integrals::Design;
+use super::params::{ArmParams, ParamError};
+
+/// Rotates a planar vector by the angle with cosine `c` and sine `s`.
+#[inline]
+fn rotate(c: f64, s: f64, v: [f64; 2]) -> [f64; 2] {
+    [c * v[0] - s * v[1], s * v[0] + c * v[1]]
+}
+
+#[inline]
+fn dot2(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+/// Configuration quantities shared by M and h.
+struct Configuration<const N: usize> {
+    q1: SVector<f64, N>,
+    q2: SVector<f64, N>,
+    /// Link-1 tip deflection v1(L1), m.
+    tip_deflection1: f64,
+    /// Link-2 base angle relative to link 1: theta2 + v1'(L1), rad (cosine, sine).
+    cos_beta: f64,
+    sin_beta: f64,
+}
+
+impl<const N: usize> Design<N> {
+    /// Number of generalised coordinates, 2 + 2N.
+    pub const COORDS: usize = 2 + 2 * N;
+
+    fn configuration<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> Configuration<N> {
+        const { assert!(NQ == 2 + 2 * N) };
+        let q1: SVector<f64, N> = q.fixed_rows::<N>(2).into_owned();
+        let q2: SVector<f64, N> = q.fixed_rows::<N>(2 + N).into_owned();
+        let beta = q[1] + self.tip_slope[0].dot(&q1);
+        Configuration {
+            tip_deflection1: self.tip_value[0].dot(&q1),
+            q1,
+            q2,
+            cos_beta: beta.cos(),
+            sin_beta: beta.sin(),
+        }
+    }
+
+    /// Coefficient of Q'_k in the link-2 base angular velocity a2' (1, 1, phi_1j'(L1), 0).
+    #[inline]
+    fn base_rate_coefficient(&self, k: usize) -> f64 {
+        match k {
+            0 | 1 => 1.0,
+            _ if k < 2 + N => self.tip_slope[0][k - 2],
+            _ => 0.0,
+        }
+    }
+
+    /// Mass matrix M(Q), kg-based (rows/columns: theta1, theta2, q_1j, q_2j).
+    pub fn mass_matrix<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> SMatrix<f64, NQ, NQ> {
+        let cfg = self.configuration(q);
+        let [link1, link2] = &self.link;
+        let mut m = SMatrix::<f64, NQ, NQ>::zeros();
+
+        // Link 1 (with motor-2 mass): rotation about the hub plus its own deflection.
+        m[(0, 0)] =
+            link1.second_moment + cfg.q1.dot(&(link1.phi_phi_mass * cfg.q1)) + self.hub1_inertia;
+        for j in 0..N {
+            m[(0, 2 + j)] = link1.x_phi_mass[j];
+            for k in 0..N {
+                m[(2 + j, 2 + k)] = link1.phi_phi_mass[(j, k)];
+            }
+        }
+
+        // Link 2 (with payload mass). Joint-2 velocity (frame 1) is sum_k e_k Q'_k over the
+        // coordinates that move joint 2: e_theta1 = [-v1(L1), L1], e_q1j = [0, phi_1j(L1)].
+        let joint_jacobian = |k: usize| -> [f64; 2] {
+            match k {
+                0 => [-cfg.tip_deflection1, self.length[0]],
+                _ if (2..2 + N).contains(&k) => [0.0, self.tip_value[0][k - 2]],
+                _ => [0.0, 0.0],
+            }
+        };
+        // int m [-v2, x] dx in frame 2, rotated to frame 1.
+        let rotation_first_moment = [-link2.phi_mass.dot(&cfg.q2), link2.first_moment];
+        let g1 = rotate(cfg.cos_beta, cfg.sin_beta, rotation_first_moment);
+        let rotation_inertia = link2.second_moment + cfg.q2.dot(&(link2.phi_phi_mass * cfg.q2));
+        let moving = 2 + N;
+        for k in 0..moving {
+            let ek = joint_jacobian(k);
+            let ck = self.base_rate_coefficient(k);
+            for l in k..moving {
+                let el = joint_jacobian(l);
+                let cl = self.base_rate_coefficient(l);
+                m[(k, l)] += link2.mass * dot2(ek, el)
+                    + cl * dot2(ek, g1)
+                    + ck * dot2(el, g1)
+                    + ck * cl * rotation_inertia;
+            }
+            // Coupling with link-2 modes: int m phi_2j (dp/dQ_k)_y, frame-2 y of e_k is
+            // -sin(beta) e_x + cos(beta) e_y.
+            let ek_y2 = -cfg.sin_beta * ek[0] + cfg.cos_beta * ek[1];
+            for j in 0..N {
+                m[(k, moving + j)] = link2.phi_mass[j] * ek_y2 + ck * link2.x_phi_mass[j];
+            }
+        }
+        for j in 0..N {
+            for k in 0..N {
+                m[(moving + j, moving + k)] = link2.phi_phi_mass[(j, k)];
+            }
+        }
+
+        // Rotary inertias: J_h2 turns with a2, J_p with a2 + v2'(L2); constant Jacobians.
+        for k in 0..NQ {
+            let ck = self.base_rate_coefficient(k);
+            let pk = ck
+                + if k >= moving {
+                    self.tip_slope[1][k - moving]
+                } else {
+                    0.0
+                };
+            for l in k..NQ {
+                let cl = self.base_rate_coefficient(l);
+                let pl = cl
+                    + if l >= moving {
+                        self.tip_slope[1][l - moving]
+                    } else {
+                        0.0
+                    };
+                m[(k, l)] += self.joint2_inertia * ck * cl + self.payload_inertia * pk * pl;
+            }
+        }
+        for k in 0..NQ {
+            for l in 0..k {
+                m[(k, l)] = m[(l, k)];
+            }
+        }
+        m
+    }
+
+    /// Velocity (Coriolis and centrifugal) forces h(Q, Q'), N m and N.
+    pub fn velocity_forces<const NQ: usize>(
+        &self,
+        q: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
+    ) -> SVector<f64, NQ> {
+        let cfg = self.configuration(q);
+        let [link1, link2] = &self.link;
+        let qd1: SVector<f64, N> = qd.fixed_rows::<N>(2).into_owned();
+        let qd2: SVector<f64, N> = qd.fixed_rows::<N>(2 + N).into_owned();
+        let theta1_rate = qd[0];
+        let base_rate = qd[0] + qd[1] + self.tip_slope[0].dot(&qd1);
+        let tip_rate1 = self.tip_value[0].dot(&qd1);
+        let phi_q1 = link1.phi_phi_mass * cfg.q1;
+        let phi_q2 = link2.phi_phi_mass * cfg.q2;
+        let nu_q2 = link2.phi_mass.dot(&cfg.q2);
+        let nu_qd2 = link2.phi_mass.dot(&qd2);
+
+        // Velocity part of the joint-2 acceleration, frame 1 and frame 2.
+        let joint_accel1 = [
+            -2.0 * theta1_rate * tip_rate1 - theta1_rate * theta1_rate * self.length[0],
+            -theta1_rate * theta1_rate * cfg.tip_deflection1,
+        ];
+        let joint_accel2 = rotate(cfg.cos_beta, -cfg.sin_beta, joint_accel1);
+        // int m (relative acceleration) dx over link 2, velocity part, frame 2.
+        let relative_force2 = [
+            -2.0 * base_rate * nu_qd2 - base_rate * base_rate * link2.first_moment,
+            -base_rate * base_rate * nu_q2,
+        ];
+        let relative_force1 = rotate(cfg.cos_beta, cfg.sin_beta, relative_force2);
+        let force1 = [
+            link2.mass * joint_accel1[0] + relative_force1[0],
+            link2.mass * joint_accel1[1] + relative_force1[1],
+        ];
+        // Moment about joint 2 of link 2's inertia forces, velocity part.
+        let moment = -nu_q2 * joint_accel2[0]
+            + link2.first_moment * joint_accel2[1]
+            + 2.0 * base_rate * cfg.q2.dot(&(link2.phi_phi_mass * qd2));
+
+        let mut h = SVector::<f64, NQ>::zeros();
+        h[0] = 2.0 * theta1_rate * cfg.q1.dot(&(link1.phi_phi_mass * qd1))
+            + dot2([-cfg.tip_deflection1, self.length[0]], force1)
+            + moment;
+        h[1] = moment;
+        for j in 0..N {
+            h[2 + j] = -theta1_rate * theta1_rate * phi_q1[j]
+                + self.tip_value[0][j] * force1[1]
+                + self.tip_slope[0][j] * moment;
+            h[2 + N + j] = link2.phi_mass[j] * joint_accel2[1] - base_rate * base_rate * phi_q2[j];
+        }
+        h
+    }
+
+    /// Strain energy 1/2 sum_i q_i^T K_i q_i, J.
+    pub fn strain_energy<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> f64 {
+        let cfg = self.configuration(q);
+        0.5 * (cfg.q1.dot(&(self.stiffness[0] * cfg.q1))
+            + cfg.q2.dot(&(self.stiffness[1] * cfg.q2)))
+    }
+
+    /// Elastic restoring and damping forces K Q + D Q' (zero in the joint rows).
+    pub fn elastic_forces<const NQ: usize>(
+        &self,
+        q: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
+    ) -> SVector<f64, NQ> {
+        let mut f = SVector::<f64, NQ>::zeros();
+        for i in 0..2 {
+            let offset = 2 + i * N;
+            let qi: SVector<f64, N> = q.fixed_rows::<N>(offset).into_owned();
+            let stiff = self.stiffness[i] * qi;
+            for j in 0..N {
+                f[offset + j] = stiff[j] + self.damping[i][j] * qd[offset + j];
+            }
+        }
+        f
+    }
+
+    /// Damping power Q'^T D Q', W.
+    pub fn damping_power<const NQ: usize>(&self, qd: &SVector<f64, NQ>) -> f64 {
+        (0..2)
+            .flat_map(|i| (0..N).map(move |j| (i, j)))
+            .map(|(i, j)| self.damping[i][j] * qd[2 + i * N + j].powi(2))
+            .sum()
+    }
+
+    /// End-effector position p2(L2), m.
+    pub fn end_effector<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
+        let cfg = self.configuration(q);
+        let (c1, s1) = (q[0].cos(), q[0].sin());
+        let joint2 = rotate(c1, s1, [self.length[0], cfg.tip_deflection1]);
+        let angle2 = q[0] + q[1] + self.tip_slope[0].dot(&cfg.q1);
+        let link2 = rotate(
+            angle2.cos(),
+            angle2.sin(),
+            [self.length[1], self.tip_value[1].dot(&cfg.q2)],
+        );
+        [joint2[0] + link2[0], joint2[1] + link2[1]]
+    }
+
+    /// End-effector deviation d = p_ee - p_rigid(theta), m.
+    pub fn deflection<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
+        let ee = self.end_effector(q);
+        let (c1, s1) = (q[0].cos(), q[0].sin());
+        let (c12, s12) = ((q[0] + q[1]).cos(), (q[0] + q[1]).sin());
+        [
+            ee[0] - self.length[0] * c1 - self.length[1] * c12,
+            ee[1] - self.length[0] * s1 - self.length[1] * s12,
+        ]
+    }
+}
+
+/// Runs `$body` with const generics bound for `$modes` modes per link: `$n` = modes, `$nq` = 2 + 2n
+/// coordinates, `$nf` = 2n elastic coordinates, `$sp` = 4n + 1 prescribed-drive states,
+/// `$sf` = 4n + 6 full-dynamics states.
+macro_rules! with_modes {
+    ($modes:expr, |$n:ident, $nq:ident, $nf:ident, $sp:ident, $sf:ident| $body:expr) => {
+        match $modes {
+            1 => {
+                const $n: usize = 1;
+                const $nq: usize = 4;
+                const $nf: usize = 2;
+                const $sp: usize = 5;
+                const $sf: usize = 10;
+                $body
+            }
+            2 => {
+                const $n: usize = 2;
+                const $nq: usize = 6;
+                const $nf: usize = 4;
+                const $sp: usize = 9;
+                const $sf: usize = 14;
+                $body
+            }
+            3 => {
+                const $n: usize = 3;
+                const $nq: usize = 8;
+                const $nf: usize = 6;
+                const $sp: usize = 13;
+                const $sf: usize = 18;
+                $body
+            }
+            4 => {
+                const $n: usize = 4;
+                const $nq: usize = 10;
+                const $nf: usize = 8;
+                const $sp: usize = 17;
+                const $sf: usize = 22;
+                $body
+            }
+            5 => {
+                const $n: usize = 5;
+                const $nq: usize = 12;
+                const $nf: usize = 10;
+                const $sp: usize = 21;
+                const $sf: usize = 26;
+                $body
+            }
+            _ => {
+                const $n: usize = 6;
+                const $nq: usize = 14;
+                const $nf: usize = 12;
+                const $sp: usize = 25;
+                const $sf: usize = 30;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_modes;
+
+#[derive(Clone, Debug)]
+enum AnyDesign {
+    M1(Design<1>),
+    M2(Design<2>),
+    M3(Design<3>),
+    M4(Design<4>),
+    M5(Design<5>),
+    M6(Design<6>),
+}
+
+/// Runtime-sized view of the equations of motion, for tests against independent references.
+/// Allocates (DMatrix/DVector); the simulation's hot path uses the fixed-size `Design<N>`.
+#[derive(Clone, Debug)]
+pub struct ArmDynamics {
+    design: AnyDesign,
+    modes: usize,
+}
+
+macro_rules! dispatch {
+    ($self:expr, |$d:ident, $nq:ident| $body:expr) => {
+        match &$self.design {
+            AnyDesign::M1($d) => {
+                const $nq: usize = 4;
+                $body
+            }
+            AnyDesign::M2($d) => {
+                const $nq: usize = 6;
+                $body
+            }
+            AnyDesign::M3($d) => {
+                const $nq: usize = 8;
+                $body
+            }
+            AnyDesign::M4($d) => {
+                const $nq: usize = 10;
+                $body
+            }
+            AnyDesign::M5($d) => {
+                const $nq: usize = 12;
+                $body
+            }
+            AnyDesign::M6($d) => {
+                const $nq: usize = 14;
+                $body
+            }
+        }
+    };
+}
+
+fn fixed<const NQ: usize>(v: &[f64]) -> SVector<f64, NQ> {
+    assert_eq!(v.len(), NQ, "state length must be n_coords() = {NQ}");
+    SVector::<f64, NQ>::from_column_slice(v)
+}
+
+impl ArmDynamics {
+    pub fn new(params: &ArmParams) -> Result<ArmDynamics, ParamError> {
+        params.validate()?;
+        let design = match params.modes {
+            1 => AnyDesign::M1(Design::new(params)),
+            2 => AnyDesign::M2(Design::new(params)),
+            3 => AnyDesign::M3(Design::new(params)),
+            4 => AnyDesign::M4(Design::new(params)),
+            5 => AnyDesign::M5(Design::new(params)),
+            _ => AnyDesign::M6(Design::new(params)),
+        };
+        Ok(ArmDynamics {
+            design,
+            modes: params.modes,
+        })
+    }
+
+    /// Number of generalised coordinates, 2 + 2 * modes.
+    pub fn n_coords(&self) -> usize {
+        2 + 2 * self.modes
+    }
+
+    /// Mass matrix M(Q).
+    pub fn mass_matrix(&self, q: &[f64]) -> DMatrix<f64> {
+        dispatch!(self, |d, NQ| {
+            let m = d.mass_matrix(&fixed::<NQ>(q));
+            DMatrix::from_column_slice(NQ, NQ, m.as_slice())
+        })
+    }
+
+    /// Coriolis and centrifugal forces h(Q, Q').
+    pub fn velocity_forces(&self, q: &[f64], qd: &[f64]) -> DVector<f64> {
+        dispatch!(self, |d, NQ| {
+            let h = d.velocity_forces(&fixed::<NQ>(q), &fixed::<NQ>(qd));
+            DVector::from_column_slice(h.as_slice())
+        })
+    }
+
+    /// Stiffness matrix K (block-diagonal over the links, zero joint rows), N/m.
+    pub fn stiffness_matrix(&self) -> DMatrix<f64> {
+        let n = self.modes;
+        dispatch!(self, |d, NQ| {
+            let mut k = DMatrix::zeros(NQ, NQ);
+            for i in 0..2 {
+                for a in 0..n {
+                    for b in 0..n {
+                        k[(2 + i * n + a, 2 + i * n + b)] = d.stiffness[i][(a, b)];
+                    }
+                }
+            }
+            k
+        })
+    }
+
+    /// Modal damping matrix D = diag(2 zeta w_ij m_ij) on the elastic coordinates, N s/m.
+    pub fn damping_matrix(&self) -> DMatrix<f64> {
+        let n = self.modes;
+        dispatch!(self, |d, NQ| {
+            let mut c = DMatrix::zeros(NQ, NQ);
+            for i in 0..2 {
+                for a in 0..n {
+                    c[(2 + i * n + a, 2 + i * n + a)] = d.damping[i][a];
+                }
+            }
+            c
+        })
+    }
+
+    /// Kinetic energy 1/2 Q'^T M(Q) Q', J.
+    pub fn kinetic_energy(&self, q: &[f64], qd: &[f64]) -> f64 {
+        dispatch!(self, |d, NQ| {
+            let v = fixed::<NQ>(qd);
+            0.5 * v.dot(&(d.mass_matrix(&fixed::<NQ>(q)) * v))
+        })
+    }
+
+    /// Strain energy 1/2 Q^T K Q, J.
+    pub fn strain_energy(&self, q: &[f64]) -> f64 {
+        dispatch!(self, |d, NQ| d.strain_energy(&fixed::<NQ>(q)))
+    }
+
+    /// End-effector position p2(L2), m.
+    pub fn end_effector(&self, q: &[f64]) -> [f64; 2] {
+        dispatch!(self, |d, NQ| d.end_effector(&fixed::<NQ>(q)))
+    }
+
+    /// Roots b_j of 1 + cos b cosh b = 0 used for each link's modes.
+    pub fn betas(&self) -> Vec<f64> {
+        dispatch!(self, |d, NQ| {
+            let _ = NQ;
+            d.beta.as_slice().to_vec()
+        })
+    }
+
+    /// Cantilever natural frequencies w_ij = (b_j/L_i)^2 sqrt(EI_i/m_i) of link `link` (0 or 1), rad/s.
+    pub fn cantilever_frequencies(&self, link: usize) -> Vec<f64> {
+        dispatch!(self, |d, NQ| {
+            let _ = NQ;
+            d.frequency[link].as_slice().to_vec()
+        })
+    }
+}

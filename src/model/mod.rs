@@ -1,0 +1,67 @@
+//! The planar two-link arm with flexible links: physics core.
+//!
+//! # Model
+//! Each link i = 1, 2 is an aluminium Euler-Bernoulli beam of length L_i, thickness T_i (the
+//! bending direction) and width W_i: A = W T, I = W T^3/12, mass per length m = rho A (kg/m),
+//! flexural rigidity EI (N m^2). Lumped: hub-1 inertia J_h1, motor-2 mass m_h2 and inertia J_h2 at
+//! joint 2, payload m_p and J_p at the tip. Motion in a horizontal plane: no gravity.
+//!
+//! Deflection v_i(x, t) = sum_j phi_j(x) q_ij(t) with n = 1..=6 clamped-free (cantilever) modes
+//! phi_j(x) = cosh(b_j x/L) - cos(b_j x/L) - s_j (sinh(b_j x/L) - sin(b_j x/L)),
+//! s_j = (cosh b_j + cos b_j)/(sinh b_j + sin b_j), b_j the roots of 1 + cos b cosh b = 0 (computed
+//! by a root finder in [`modes`]), unnormalised so that phi_j(L) = 2 (-1)^(j+1).
+//!
+//! Why clamped-free: the source paper used simply supported shapes sin(j pi x/L). Those vanish at
+//! x = L, so each link's tip stays on its chord and, with link 2's base frame turning with link 1's
+//! chord, the end effector stays exactly at its rigid position: its deflection is identically zero,
+//! so those shapes cannot produce the deflections the paper reports. Clamped-free shapes (a link
+//! clamped in its hub, free at its tip) are used instead.
+//!
+//! # Coordinates and kinematics
+//! Q = [theta1, theta2, q_11..q_1n, q_21..q_2n] (rad, rad, m...). De Luca-Siciliano planar model
+//! without foreshortening: p1(x) = R(theta1) [x, v1(x)]; joint 2 at p1(L1); link 2's base frame is
+//! turned by a2 = theta1 + v1'(L1) + theta2; p2(x) = p1(L1) + R(a2) [x, v2(x)]; the end effector is
+//! p2(L2). The deviation from the rigid arm is d = p2(L2) - p_rigid(theta) with
+//! p_rigid = [L1 cos th1 + L2 cos(th1 + th2), L1 sin th1 + L2 sin(th1 + th2)].
+//!
+//! # Energies and equations of motion
+//! Kinetic energy 1/2 sum_i int m_i |p_i'|^2 dx + 1/2 J_h1 th1'^2 + 1/2 m_h2 |p1(L1)'|^2
+//! + 1/2 J_h2 a2'^2 + 1/2 m_p |p2(L2)'|^2 + 1/2 J_p (a2' + v2'(L2)')^2 = 1/2 Q'^T M(Q) Q'.
+//! Strain energy 1/2 sum_i int EI_i (v_i'')^2 dx = 1/2 Q^T K Q. Modal damping D = diag(2 zeta w_ij
+//! m_ij) with m_ij = int m_i phi_j^2 dx and w_ij = (b_j/L_i)^2 sqrt(EI_i/m_i). Lagrange gives
+//! M(Q) Q'' + h(Q, Q') + K Q + D Q' = [tau1, tau2, 0, ..., 0], h the full Coriolis and centrifugal
+//! terms ([`dynamics`]); the modal integrals are computed once per design ([`integrals`]).
+//!
+//! # Manoeuvre, drives and integration
+//! Rest-to-rest from theta_start to theta_end over T (trapezoidal velocity with acceleration
+//! fraction a, cycloidal or quintic), then a settle time Ts ([`profile`]). Drives ([`drive`]):
+//! prescribed (ideal servo; only the elastic rows are integrated, torques from the joint rows),
+//! pd (full dynamics, rigid inverse-dynamics feed-forward + PD), torque (open-loop bang-bang).
+//! Integration: Dormand-Prince 5(4) with dense output ([`integrate`]), restarted at every
+//! breakpoint where the acceleration may jump. Error control per component: elastic coordinates
+//! atol (m) + rtol |q|, their rates atol w_ij (m/s), joint angles atol/(L1+L2) (rad), ve
+//! atol (L1+L2)(T+Ts).
+//!
+//! # Outputs (SI)
+//! ve = int_0^(T+Ts) |d|^2 dt (m^2 s, an extra state); md = max |d| over [0, T+Ts] and residual =
+//! max |d| over [T, T+Ts] (m), continuous-time maxima searched in each step's dense output;
+//! peak_torque = [max |tau1|, max |tau2|] (N m) over step ends and both sides of each breakpoint;
+//! mass (kg). `small_deflection_exceeded` flags md > 5% of L1 + L2 (information, not an error).
+
+pub mod drive;
+pub mod dynamics;
+pub mod integrals;
+pub mod integrate;
+pub mod modes;
+pub mod outputs;
+pub mod params;
+pub mod profile;
+pub mod simulation;
+
+pub use dynamics::ArmDynamics;
+pub use outputs::ArmOutputs;
+pub use params::{ArmParams, DriveKind, ParamError, ProfileKind};
+pub use simulation::{
+    integrate_forced, simulate, simulate_trajectory, simulate_with_stats, ForcedMotion, SimError,
+    SimStats, TrajectorySample,
+};

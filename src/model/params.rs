@@ -1,0 +1,497 @@
+//! Design and manoeuvre parameters of one arm, with parsing and validation.
+
+use serde::Serialize;
+
+/// Joint-motion profile of the rest-to-rest manoeuvre.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ProfileKind {
+    /// Trapezoidal velocity: constant acceleration on [0, aT], cruise, constant deceleration on [(1-a)T, T].
+    Trapezoidal,
+    /// Cycloidal: s(tau) = tau - sin(2 pi tau)/(2 pi); acceleration continuous, zero at both ends.
+    Cycloidal,
+    /// Quintic polynomial 10 tau^3 - 15 tau^4 + 6 tau^5; acceleration continuous, zero at both ends.
+    Quintic,
+}
+
+/// How the joints are driven.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DriveKind {
+    /// Ideal servo: the joint angles follow the profile exactly; the torques follow from the joint rows.
+    Prescribed,
+    /// Full forward dynamics; tau = rigid-arm inverse-dynamics feed-forward + PD on the joint angles.
+    Pd,
+    /// Full forward dynamics under an open-loop bang-bang torque: +torque_i on [0, ts), -torque_i on
+    /// [ts, 2 ts), zero afterwards (ts = torque_switch).
+    Torque,
+}
+
+/// One design of the two-link flexible arm plus its manoeuvre and integration settings. SI units
+/// throughout (m, kg, s, rad, N m). Serialised with the command-line names.
+#[derive(Clone, Debug, Serialize)]
+pub struct ArmParams {
+    /// Link 1 length, m.
+    #[serde(rename = "L1")]
+    pub length1: f64,
+    /// Link 1 thickness (bending direction), m.
+    #[serde(rename = "T1")]
+    pub thickness1: f64,
+    /// Link 1 width, m.
+    #[serde(rename = "W1")]
+    pub width1: f64,
+    /// Link 2 length, m.
+    #[serde(rename = "L2")]
+    pub length2: f64,
+    /// Link 2 thickness (bending direction), m.
+    #[serde(rename = "T2")]
+    pub thickness2: f64,
+    /// Link 2 width, m.
+    #[serde(rename = "W2")]
+    pub width2: f64,
+    /// Material density, kg/m^3.
+    pub density: f64,
+    /// Young's modulus, Pa.
+    pub youngs_modulus: f64,
+    /// Assumed (clamped-free) modes per link, 1..=6.
+    pub modes: usize,
+    /// Modal damping ratio, the same for every mode.
+    pub zeta: f64,
+    /// Hub-1 rotor inertia, kg m^2.
+    pub hub1_inertia: f64,
+    /// Motor-2 mass at joint 2, kg.
+    pub joint2_mass: f64,
+    /// Motor-2 inertia at joint 2, kg m^2.
+    pub joint2_inertia: f64,
+    /// Payload mass at the tip, kg.
+    pub payload_mass: f64,
+    /// Payload inertia at the tip, kg m^2.
+    pub payload_inertia: f64,
+    /// Motion time T, s.
+    pub duration: f64,
+    /// Trapezoidal acceleration fraction a, 0 < a <= 0.5.
+    pub accel_fraction: f64,
+    /// Settle time Ts after the motion, s.
+    pub settle: f64,
+    pub profile: ProfileKind,
+    pub drive: DriveKind,
+    /// Joint angles at t = 0, rad.
+    pub theta_start: [f64; 2],
+    /// Joint angles at t = T, rad.
+    pub theta_end: [f64; 2],
+    /// Relative tolerance of the adaptive integrator.
+    pub rtol: f64,
+    /// Absolute tolerance for the elastic coordinates, m (scaled per state component, see the model docs).
+    pub atol: f64,
+    /// PD proportional gains, N m/rad.
+    pub kp: [f64; 2],
+    /// PD derivative gains, N m s/rad.
+    pub kd: [f64; 2],
+    /// Bang-bang torque amplitudes, N m.
+    pub torque: [f64; 2],
+    /// Bang-bang switching time, s.
+    pub torque_switch: f64,
+}
+
+impl Default for ArmParams {
+    /// The defaults; the geometry is the centre of the paper's study ranges
+    /// (L = 80 cm, T = 2.5 mm, W = 5.5 cm for both links).
+    fn default() -> Self {
+        ArmParams {
+            length1: 0.8,
+            thickness1: 0.0025,
+            width1: 0.055,
+            length2: 0.8,
+            thickness2: 0.0025,
+            width2: 0.055,
+            density: 2700.0,
+            youngs_modulus: 70e9,
+            modes: 2,
+            zeta: 0.01,
+            hub1_inertia: 0.0,
+            joint2_mass: 0.0,
+            joint2_inertia: 0.0,
+            payload_mass: 0.0,
+            payload_inertia: 0.0,
+            duration: 2.0,
+            accel_fraction: 0.2,
+            settle: 1.0,
+            profile: ProfileKind::Trapezoidal,
+            drive: DriveKind::Prescribed,
+            theta_start: [0.0, 0.0],
+            theta_end: [std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2],
+            rtol: DEFAULT_RTOL,
+            atol: DEFAULT_ATOL,
+            kp: [100.0, 100.0],
+            kd: [10.0, 10.0],
+            torque: [1.0, 0.3],
+            torque_switch: 1.0,
+        }
+    }
+}
+
+/// Default relative tolerance (chosen so that tightening it 100x moves ve and md by < 1e-6 relative).
+pub const DEFAULT_RTOL: f64 = 1e-8;
+/// Default absolute tolerance on the elastic coordinates, m.
+pub const DEFAULT_ATOL: f64 = 1e-12;
+
+/// Why a parameter was rejected. Display names the field, the value and what is allowed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    #[error("unknown parameter `{name}`; allowed names: {}", ArmParams::FIELD_NAMES.join(" "))]
+    UnknownField { name: String },
+    #[error("parameter `{field}`: `{value}` is not a number; allowed: {allowed}")]
+    NotANumber {
+        field: String,
+        value: String,
+        allowed: String,
+    },
+    #[error("parameter `{field}`: value {value} is out of range; allowed: {allowed}")]
+    OutOfRange {
+        field: String,
+        value: String,
+        allowed: String,
+    },
+}
+
+const LENGTH_NAMES: [&str; 6] = ["L1", "T1", "W1", "L2", "T2", "W2"];
+
+impl ArmParams {
+    /// Every name `set` accepts. torque1/torque2 are the bang-bang amplitudes (N m), torque_switch the
+    /// switching time (s): +torque on [0, ts), -torque on [ts, 2 ts), 0 afterwards. Defaults: torque
+    /// 1.0 and 0.3 N m, ts = 1 s; PD gains kp = 100 N m/rad, kd = 10 N m s/rad on both joints.
+    pub const FIELD_NAMES: &'static [&'static str] = &[
+        "L1",
+        "T1",
+        "W1",
+        "L2",
+        "T2",
+        "W2",
+        "density",
+        "youngs_modulus",
+        "modes",
+        "zeta",
+        "hub1_inertia",
+        "joint2_mass",
+        "joint2_inertia",
+        "payload_mass",
+        "payload_inertia",
+        "duration",
+        "accel_fraction",
+        "settle",
+        "profile",
+        "drive",
+        "theta_end",
+        "rtol",
+        "atol",
+        "kp1",
+        "kp2",
+        "kd1",
+        "kd2",
+        "torque1",
+        "torque2",
+        "torque_switch",
+        "theta_start",
+    ];
+
+    /// Names that `set_value` accepts (all numeric fields, SI; "modes" as a number; joint angles in rad).
+    pub const NUMERIC_FIELDS: &'static [&'static str] = &[
+        "L1",
+        "T1",
+        "W1",
+        "L2",
+        "T2",
+        "W2",
+        "density",
+        "youngs_modulus",
+        "modes",
+        "zeta",
+        "hub1_inertia",
+        "joint2_mass",
+        "joint2_inertia",
+        "payload_mass",
+        "payload_inertia",
+        "duration",
+        "accel_fraction",
+        "settle",
+        "rtol",
+        "atol",
+        "kp1",
+        "kp2",
+        "kd1",
+        "kd2",
+        "torque1",
+        "torque2",
+        "torque_switch",
+        "theta_end1",
+        "theta_end2",
+        "theta_start1",
+        "theta_start2",
+    ];
+
+    /// Sets a field from command-line text: numbers in SI; the six lengths may carry an `m`, `cm` or
+    /// `mm` suffix; `theta_end`/`theta_start` are two angles in degrees, "90,90"; `profile` and
+    /// `drive` are names.
+    pub fn set(&mut self, name: &str, value: &str) -> Result<(), ParamError> {
+        let text = value.trim();
+        match name {
+            "profile" => {
+                self.profile = match text {
+                    "trapezoidal" => ProfileKind::Trapezoidal,
+                    "cycloidal" => ProfileKind::Cycloidal,
+                    "quintic" => ProfileKind::Quintic,
+                    _ => {
+                        return Err(out_of_range(
+                            name,
+                            text,
+                            "trapezoidal, cycloidal or quintic",
+                        ))
+                    }
+                };
+                Ok(())
+            }
+            "drive" => {
+                self.drive = match text {
+                    "prescribed" => DriveKind::Prescribed,
+                    "pd" => DriveKind::Pd,
+                    "torque" => DriveKind::Torque,
+                    _ => return Err(out_of_range(name, text, "prescribed, pd or torque")),
+                };
+                Ok(())
+            }
+            "theta_end" | "theta_start" => {
+                let allowed = "two finite angles in degrees separated by a comma, e.g. 90,90";
+                let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+                if parts.len() != 2 {
+                    return Err(out_of_range(name, text, allowed));
+                }
+                let mut angles = [0.0; 2];
+                for (angle, part) in angles.iter_mut().zip(&parts) {
+                    *angle = parse_number(name, part, allowed)?.to_radians();
+                }
+                let (first, second) = if name == "theta_end" {
+                    ("theta_end1", "theta_end2")
+                } else {
+                    ("theta_start1", "theta_start2")
+                };
+                self.set_value(first, angles[0])?;
+                self.set_value(second, angles[1])
+            }
+            _ if LENGTH_NAMES.contains(&name) => {
+                let allowed =
+                    "a positive length in m, optionally with suffix m, cm or mm (e.g. 80cm)";
+                let (number, scale) = if let Some(n) = text.strip_suffix("mm") {
+                    (n, 1e-3)
+                } else if let Some(n) = text.strip_suffix("cm") {
+                    (n, 1e-2)
+                } else if let Some(n) = text.strip_suffix('m') {
+                    (n, 1.0)
+                } else {
+                    (text, 1.0)
+                };
+                let metres = parse_number(name, number.trim(), allowed)? * scale;
+                self.set_value(name, metres)
+                    .map_err(|_| out_of_range(name, text, allowed))
+            }
+            _ if Self::NUMERIC_FIELDS.contains(&name) && !name.starts_with("theta_") => {
+                let allowed = allowed_for(name);
+                let number = parse_number(name, text, allowed)?;
+                self.set_value(name, number)
+            }
+            _ => Err(ParamError::UnknownField {
+                name: name.to_string(),
+            }),
+        }
+    }
+
+    /// Sets a numeric field from an SI value, checking its own range (cross-field checks: `validate`).
+    pub fn set_value(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        check_field(name, value)?;
+        let slot: &mut f64 = match name {
+            "L1" => &mut self.length1,
+            "T1" => &mut self.thickness1,
+            "W1" => &mut self.width1,
+            "L2" => &mut self.length2,
+            "T2" => &mut self.thickness2,
+            "W2" => &mut self.width2,
+            "density" => &mut self.density,
+            "youngs_modulus" => &mut self.youngs_modulus,
+            "modes" => {
+                self.modes = value as usize;
+                return Ok(());
+            }
+            "zeta" => &mut self.zeta,
+            "hub1_inertia" => &mut self.hub1_inertia,
+            "joint2_mass" => &mut self.joint2_mass,
+            "joint2_inertia" => &mut self.joint2_inertia,
+            "payload_mass" => &mut self.payload_mass,
+            "payload_inertia" => &mut self.payload_inertia,
+            "duration" => &mut self.duration,
+            "accel_fraction" => &mut self.accel_fraction,
+            "settle" => &mut self.settle,
+            "rtol" => &mut self.rtol,
+            "atol" => &mut self.atol,
+            "kp1" => &mut self.kp[0],
+            "kp2" => &mut self.kp[1],
+            "kd1" => &mut self.kd[0],
+            "kd2" => &mut self.kd[1],
+            "torque1" => &mut self.torque[0],
+            "torque2" => &mut self.torque[1],
+            "torque_switch" => &mut self.torque_switch,
+            "theta_end1" => &mut self.theta_end[0],
+            "theta_end2" => &mut self.theta_end[1],
+            "theta_start1" => &mut self.theta_start[0],
+            "theta_start2" => &mut self.theta_start[1],
+            _ => {
+                return Err(ParamError::UnknownField {
+                    name: name.to_string(),
+                })
+            }
+        };
+        *slot = value;
+        Ok(())
+    }
+
+    /// The SI value of a numeric field (`NUMERIC_FIELDS`), None for an unknown name.
+    pub fn get_value(&self, name: &str) -> Option<f64> {
+        Some(match name {
+            "L1" => self.length1,
+            "T1" => self.thickness1,
+            "W1" => self.width1,
+            "L2" => self.length2,
+            "T2" => self.thickness2,
+            "W2" => self.width2,
+            "density" => self.density,
+            "youngs_modulus" => self.youngs_modulus,
+            "modes" => self.modes as f64,
+            "zeta" => self.zeta,
+            "hub1_inertia" => self.hub1_inertia,
+            "joint2_mass" => self.joint2_mass,
+            "joint2_inertia" => self.joint2_inertia,
+            "payload_mass" => self.payload_mass,
+            "payload_inertia" => self.payload_inertia,
+            "duration" => self.duration,
+            "accel_fraction" => self.accel_fraction,
+            "settle" => self.settle,
+            "rtol" => self.rtol,
+            "atol" => self.atol,
+            "kp1" => self.kp[0],
+            "kp2" => self.kp[1],
+            "kd1" => self.kd[0],
+            "kd2" => self.kd[1],
+            "torque1" => self.torque[0],
+            "torque2" => self.torque[1],
+            "torque_switch" => self.torque_switch,
+            "theta_end1" => self.theta_end[0],
+            "theta_end2" => self.theta_end[1],
+            "theta_start1" => self.theta_start[0],
+            "theta_start2" => self.theta_start[1],
+            _ => return None,
+        })
+    }
+
+    /// Checks every field's range (fields are public, so they are re-checked here) and the
+    /// cross-field conditions.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for name in Self::NUMERIC_FIELDS {
+            let value = self
+                .get_value(name)
+                .expect("every numeric field has a getter");
+            check_field(name, value)?;
+        }
+        // The manoeuvre must fit in the simulated span (all breakpoints positive and ordered).
+        if !(self.duration + self.settle).is_finite() {
+            return Err(out_of_range(
+                "settle",
+                &self.settle.to_string(),
+                "duration + settle finite",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Mass of the arm, kg: both links plus the lumped masses (motor 2 and payload).
+    pub fn arm_mass(&self) -> f64 {
+        let link1 = self.density * self.width1 * self.thickness1 * self.length1;
+        let link2 = self.density * self.width2 * self.thickness2 * self.length2;
+        link1 + link2 + self.joint2_mass + self.payload_mass
+    }
+
+    /// One-line summary of the design's values, for error messages.
+    pub fn summary(&self) -> String {
+        let mut parts: Vec<String> = Self::NUMERIC_FIELDS
+            .iter()
+            .map(|name| format!("{name}={}", self.get_value(name).unwrap_or(f64::NAN)))
+            .collect();
+        parts.push(format!("profile={:?} drive={:?}", self.profile, self.drive).to_lowercase());
+        parts.join(" ")
+    }
+}
+
+fn out_of_range(field: &str, value: &str, allowed: &str) -> ParamError {
+    ParamError::OutOfRange {
+        field: field.to_string(),
+        value: value.to_string(),
+        allowed: allowed.to_string(),
+    }
+}
+
+fn parse_number(field: &str, text: &str, allowed: &str) -> Result<f64, ParamError> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(ParamError::NotANumber {
+            field: field.to_string(),
+            value: text.to_string(),
+            allowed: allowed.to_string(),
+        }),
+    }
+}
+
+/// What each numeric field allows, in words (used in messages).
+fn allowed_for(name: &str) -> &'static str {
+    match name {
+        "L1" | "T1" | "W1" | "L2" | "T2" | "W2" => "a positive length in m",
+        "density" => "a positive density in kg/m^3",
+        "youngs_modulus" => "a positive modulus in Pa",
+        "modes" => "an integer from 1 to 6",
+        "zeta" => "a damping ratio from 0 to 10",
+        "hub1_inertia" | "joint2_inertia" | "payload_inertia" => "an inertia >= 0 in kg m^2",
+        "joint2_mass" | "payload_mass" => "a mass >= 0 in kg",
+        "duration" | "torque_switch" => "a positive time in s",
+        "settle" => "a time >= 0 in s",
+        "accel_fraction" => "a fraction 0 < a <= 0.5",
+        "rtol" => "a relative tolerance from 1e-13 to 0.1",
+        "atol" => "a positive absolute tolerance in m, at most 1e-3",
+        "kp1" | "kp2" => "a gain >= 0 in N m/rad",
+        "kd1" | "kd2" => "a gain >= 0 in N m s/rad",
+        "torque1" | "torque2" => "a finite torque in N m",
+        _ => "a finite angle in rad",
+    }
+}
+
+fn check_field(name: &str, value: f64) -> Result<(), ParamError> {
+    let ok = value.is_finite()
+        && match name {
+            "L1" | "T1" | "W1" | "L2" | "T2" | "W2" | "density" | "youngs_modulus" | "duration"
+            | "torque_switch" => value > 0.0,
+            "modes" => value.fract() == 0.0 && (1.0..=6.0).contains(&value),
+            "zeta" => (0.0..=10.0).contains(&value),
+            "accel_fraction" => value > 0.0 && value <= 0.5,
+            "rtol" => (1e-13..=0.1).contains(&value),
+            "atol" => value > 0.0 && value <= 1e-3,
+            "hub1_inertia" | "joint2_mass" | "joint2_inertia" | "payload_mass"
+            | "payload_inertia" | "settle" | "kp1" | "kp2" | "kd1" | "kd2" => value >= 0.0,
+            "torque1" | "torque2" | "theta_end1" | "theta_end2" | "theta_start1"
+            | "theta_start2" => true,
+            _ => {
+                return Err(ParamError::UnknownField {
+                    name: name.to_string(),
+                })
+            }
+        };
+    if ok {
+        Ok(())
+    } else {
+        Err(out_of_range(name, &value.to_string(), allowed_for(name)))
+    }
+}

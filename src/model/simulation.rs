@@ -1,0 +1,392 @@
+//! One simulation of a design: segment by segment (restarted at the breakpoints), collecting the
+//! outputs from every accepted step's dense output.
+
+use nalgebra::SVector;
+use serde::Serialize;
+
+use super::drive::{ArmSystem, ForcedArm, PrescribedArm, TorqueLaw};
+use super::dynamics::with_modes;
+use super::integrals::Design;
+use super::integrate::{integrate, Failure, Stats, Step, Tolerances};
+use super::outputs::{ArmOutputs, PeakSearch};
+use super::params::{ArmParams, DriveKind, ParamError};
+use super::profile::{Piece, Profile, Segment};
+
+/// Accepted + rejected steps allowed per segment before `SimError::StepLimit`.
+pub const MAX_STEPS_PER_SEGMENT: usize = 2_000_000;
+
+/// Why a simulation failed. Display includes the design's values.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum SimError {
+    #[error("invalid design: {0}")]
+    InvalidParams(#[from] ParamError),
+    #[error("integration failed at t = {t} s: step size underflow (h = {h} s); design: {design}")]
+    StepSizeUnderflow { t: f64, h: f64, design: String },
+    #[error(
+        "integration failed at t = {t} s: step limit of {steps} steps reached; design: {design}"
+    )]
+    StepLimit {
+        t: f64,
+        steps: usize,
+        design: String,
+    },
+    #[error("integration failed at t = {t} s: non-finite state (mass matrix singular or overflow); design: {design}")]
+    NonFinite { t: f64, design: String },
+}
+
+impl SimError {
+    fn from_failure(failure: Failure, params: &ArmParams) -> SimError {
+        let design = params.summary();
+        match failure {
+            Failure::StepSizeUnderflow { t, h } => SimError::StepSizeUnderflow { t, h, design },
+            Failure::StepLimit { t, steps } => SimError::StepLimit { t, steps, design },
+            Failure::NonFinite { t } => SimError::NonFinite { t, design },
+        }
+    }
+}
+
+/// Integration counters summed over the segments.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct SimStats {
+    pub accepted_steps: usize,
+    pub rejected_steps: usize,
+    pub rhs_evaluations: usize,
+}
+
+impl SimStats {
+    fn add(&mut self, stats: &Stats) {
+        self.accepted_steps += stats.accepted;
+        self.rejected_steps += stats.rejected;
+        self.rhs_evaluations += stats.evaluations;
+    }
+}
+
+/// The state at one requested time of `simulate_trajectory`.
+#[derive(Clone, Debug, Serialize)]
+pub struct TrajectorySample {
+    /// s.
+    pub t: f64,
+    /// Q = [theta1, theta2, q_11..q_1n, q_21..q_2n] (rad, m).
+    pub coordinates: Vec<f64>,
+    /// d = p_ee - p_rigid, m.
+    pub deflection: [f64; 2],
+    /// Joint torques, N m.
+    pub torque: [f64; 2],
+}
+
+/// Final state of `integrate_forced`.
+#[derive(Clone, Debug)]
+pub struct ForcedMotion {
+    pub q: Vec<f64>,
+    pub qd: Vec<f64>,
+    /// Integral of |d|^2 dt, m^2 s.
+    pub ve: f64,
+    /// Integral of the damping power Q'^T D Q' dt, J.
+    pub dissipated: f64,
+}
+
+/// Simulates one design under its manoeuvre and drive. Thread-safe (no shared state).
+pub fn simulate(params: &ArmParams) -> Result<ArmOutputs, SimError> {
+    simulate_with_stats(params).map(|(outputs, _)| outputs)
+}
+
+/// `simulate` plus the integration counters.
+pub fn simulate_with_stats(params: &ArmParams) -> Result<(ArmOutputs, SimStats), SimError> {
+    params.validate()?;
+    let run = dispatch_run(params, &[], None)?;
+    let md = run.md.max();
+    let outputs = ArmOutputs {
+        ve: run.ve,
+        md,
+        residual: run.residual.max(),
+        peak_torque: run.peak_torque,
+        mass: params.arm_mass(),
+        small_deflection_exceeded: md > 0.05 * (params.length1 + params.length2),
+    };
+    Ok((outputs, run.stats))
+}
+
+/// The state, deflection and torques at the given times (sorted ascending, within [0, T + Ts]),
+/// interpolated from the same integration as `simulate` (dense output, not a re-run per time).
+pub fn simulate_trajectory(
+    params: &ArmParams,
+    times: &[f64],
+) -> Result<Vec<TrajectorySample>, SimError> {
+    params.validate()?;
+    Ok(dispatch_run(params, times, None)?.samples)
+}
+
+/// Integrates the full forward dynamics (the params' `pd` or `torque` law; zero amplitudes give
+/// free motion) from an arbitrary initial state over [0, t_end]. For conservation tests.
+pub fn integrate_forced(
+    params: &ArmParams,
+    q0: &[f64],
+    qd0: &[f64],
+    t_end: f64,
+) -> Result<ForcedMotion, SimError> {
+    params.validate()?;
+    let n = 2 + 2 * params.modes;
+    if params.drive == DriveKind::Prescribed || q0.len() != n || qd0.len() != n || t_end <= 0.0 {
+        return Err(SimError::InvalidParams(ParamError::OutOfRange {
+            field: "drive".into(),
+            value: format!(
+                "{:?} with {} coordinates over {t_end} s",
+                params.drive,
+                q0.len()
+            ),
+            allowed: format!("pd or torque, {n} coordinates, t_end > 0"),
+        }));
+    }
+    let mut initial = vec![0.0; 2 * n + 2];
+    initial[..n].copy_from_slice(q0);
+    initial[n..2 * n].copy_from_slice(qd0);
+    let run = dispatch_run(params, &[], Some((&initial, t_end)))?;
+    let y = run.final_state;
+    Ok(ForcedMotion {
+        q: y[..n].to_vec(),
+        qd: y[n..2 * n].to_vec(),
+        ve: y[2 * n],
+        dissipated: y[2 * n + 1],
+    })
+}
+
+/// What one run collects.
+struct Run {
+    ve: f64,
+    md: PeakSearch,
+    residual: PeakSearch,
+    peak_torque: [f64; 2],
+    stats: SimStats,
+    samples: Vec<TrajectorySample>,
+    final_state: Vec<f64>,
+}
+
+fn dispatch_run(
+    params: &ArmParams,
+    times: &[f64],
+    forced_start: Option<(&[f64], f64)>,
+) -> Result<Run, SimError> {
+    let profile = Profile::new(params);
+    with_modes!(params.modes, |N, NQ, NF, SP, SF| {
+        let design = Design::<N>::new(params);
+        let scale = ToleranceScale::new(params);
+        match (params.drive, forced_start) {
+            (DriveKind::Prescribed, _) => {
+                let (segments, count) = profile.segments();
+                let mut system = PrescribedArm::<N, NQ, NF, SP>::new(&design, profile);
+                let mut atol = SVector::<f64, SP>::zeros();
+                for i in 0..2 {
+                    for j in 0..N {
+                        atol[i * N + j] = scale.elastic;
+                        atol[NF + i * N + j] = scale.elastic * design.frequency[i][j];
+                    }
+                }
+                atol[2 * NF] = scale.ve;
+                let tol = Tolerances {
+                    rtol: params.rtol,
+                    atol,
+                    max_steps: MAX_STEPS_PER_SEGMENT,
+                };
+                run_segments(
+                    &mut system,
+                    &segments[..count],
+                    SVector::zeros(),
+                    &tol,
+                    params,
+                    times,
+                )
+            }
+            (_, start) => {
+                let (segments, count) = forced_segments(params, &profile, start.map(|s| s.1));
+                let law = TorqueLaw::new(params);
+                let mut system = ForcedArm::<N, NQ, SF>::new(&design, profile, law);
+                let mut atol = SVector::<f64, SF>::zeros();
+                let angle_tol = scale.elastic / (params.length1 + params.length2);
+                for r in 0..2 {
+                    atol[r] = angle_tol;
+                    atol[NQ + r] = angle_tol * design.frequency[0][0];
+                }
+                for i in 0..2 {
+                    for j in 0..N {
+                        atol[2 + i * N + j] = scale.elastic;
+                        atol[NQ + 2 + i * N + j] = scale.elastic * design.frequency[i][j];
+                    }
+                }
+                atol[2 * NQ] = scale.ve;
+                // The dissipated-energy diagnostic does not steer the step size.
+                atol[2 * NQ + 1] = f64::INFINITY;
+                let tol = Tolerances {
+                    rtol: params.rtol,
+                    atol,
+                    max_steps: MAX_STEPS_PER_SEGMENT,
+                };
+                let y0 = match start {
+                    Some((initial, _)) => SVector::<f64, SF>::from_column_slice(initial),
+                    None => {
+                        let mut y0 = SVector::<f64, SF>::zeros();
+                        y0[0] = params.theta_start[0];
+                        y0[1] = params.theta_start[1];
+                        y0
+                    }
+                };
+                run_segments(&mut system, &segments[..count], y0, &tol, params, times)
+            }
+        }
+    })
+}
+
+/// Absolute-tolerance scales: elastic coordinates in m (atol); their rates atol * w_ij; ve
+/// atol * (L1 + L2) * (T + Ts) (a deflection error atol on a deflection of order the arm length).
+struct ToleranceScale {
+    elastic: f64,
+    ve: f64,
+}
+
+impl ToleranceScale {
+    fn new(params: &ArmParams) -> ToleranceScale {
+        ToleranceScale {
+            elastic: params.atol,
+            ve: params.atol * (params.length1 + params.length2) * (params.duration + params.settle),
+        }
+    }
+}
+
+/// Segments for the full-dynamics drives: the profile's pieces (the PD reference jumps there),
+/// split further at the bang-bang switching times; or one segment [0, t_end] for a free run.
+fn forced_segments(
+    params: &ArmParams,
+    profile: &Profile,
+    t_end: Option<f64>,
+) -> ([Segment; 8], usize) {
+    let mut out = [Segment {
+        start: 0.0,
+        end: 0.0,
+        piece: Piece::Hold,
+    }; 8];
+    if let Some(t_end) = t_end {
+        out[0] = Segment {
+            start: 0.0,
+            end: t_end,
+            piece: Piece::Hold,
+        };
+        return (out, 1);
+    }
+    let (pieces, count) = profile.segments();
+    let mut breaks: Vec<f64> = pieces[..count].iter().map(|s| s.start).collect();
+    let end = pieces[count - 1].end;
+    breaks.push(end);
+    if params.drive == DriveKind::Torque {
+        for t in [params.torque_switch, 2.0 * params.torque_switch] {
+            if t > 0.0 && t < end {
+                breaks.push(t);
+            }
+        }
+    }
+    breaks.sort_by(f64::total_cmp);
+    breaks.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * end);
+    let mut n = 0;
+    for w in breaks.windows(2) {
+        let mid = 0.5 * (w[0] + w[1]);
+        let piece = pieces[..count]
+            .iter()
+            .find(|s| mid >= s.start && mid <= s.end)
+            .map_or(Piece::Hold, |s| s.piece);
+        out[n] = Segment {
+            start: w[0],
+            end: w[1],
+            piece,
+        };
+        n += 1;
+    }
+    (out, n)
+}
+
+fn run_segments<const S: usize, A: ArmSystem<S>>(
+    system: &mut A,
+    segments: &[Segment],
+    mut y: SVector<f64, S>,
+    tol: &Tolerances<S>,
+    params: &ArmParams,
+    times: &[f64],
+) -> Result<Run, SimError> {
+    let squared = |d: [f64; 2]| d[0] * d[0] + d[1] * d[1];
+    let mut md = PeakSearch::default();
+    let mut residual = PeakSearch::default();
+    let mut peak_torque = [0.0f64; 2];
+    let mut stats = SimStats::default();
+    let mut samples = Vec::with_capacity(times.len());
+    let mut next_sample = 0;
+    let residual_start = params.duration;
+    for segment in segments {
+        system.set_segment(segment);
+        let in_residual = segment.start >= residual_start * (1.0 - 1e-12);
+        // Right-sided values at the segment start.
+        let mut dy0 = SVector::<f64, S>::zeros();
+        system.rhs(segment.start, &y, &mut dy0);
+        let tau0 = system.torque(segment.start, &y, &dy0);
+        for r in 0..2 {
+            peak_torque[r] = peak_torque[r].max(tau0[r].abs());
+        }
+        let mut g_old = squared(system.deflection(segment.start, &y));
+        md.max_squared = md.max_squared.max(g_old);
+        if in_residual {
+            residual.max_squared = residual.max_squared.max(g_old);
+        }
+        while next_sample < times.len() && times[next_sample] <= segment.start {
+            samples.push(sample_at(system, segment.start, &y, &dy0));
+            next_sample += 1;
+        }
+        let observer = |step: &Step<S>| {
+            let g_new = squared(system.deflection(step.time(1.0), &step.y));
+            let g =
+                |theta: f64| squared(system.deflection(step.time(theta), &step.interpolate(theta)));
+            md.observe(g_old, g_new, g);
+            if in_residual {
+                residual.observe(g_old, g_new, g);
+            }
+            g_old = g_new;
+            let tau = system.torque(step.time(1.0), &step.y, &step.dy);
+            for r in 0..2 {
+                peak_torque[r] = peak_torque[r].max(tau[r].abs());
+            }
+            let t_new = step.time(1.0);
+            while next_sample < times.len() && times[next_sample] <= t_new {
+                let theta = ((times[next_sample] - step.t_old) / step.h).clamp(0.0, 1.0);
+                let t = step.time(theta);
+                let y_t = step.interpolate(theta);
+                let mut dy_t = SVector::<f64, S>::zeros();
+                system.rhs(t, &y_t, &mut dy_t);
+                samples.push(sample_at(system, t, &y_t, &dy_t));
+                next_sample += 1;
+            }
+        };
+        let (y_end, segment_stats) =
+            integrate(&*system, segment.start, segment.end, y, tol, observer)
+                .map_err(|f| SimError::from_failure(f, params))?;
+        stats.add(&segment_stats);
+        y = y_end;
+    }
+    Ok(Run {
+        ve: y[A::VE],
+        md,
+        residual,
+        peak_torque,
+        stats,
+        samples,
+        final_state: y.as_slice().to_vec(),
+    })
+}
+
+fn sample_at<const S: usize, A: ArmSystem<S>>(
+    system: &A,
+    t: f64,
+    y: &SVector<f64, S>,
+    dy: &SVector<f64, S>,
+) -> TrajectorySample {
+    TrajectorySample {
+        t,
+        coordinates: system.coordinates(t, y),
+        deflection: system.deflection(t, y),
+        torque: system.torque(t, y, dy),
+    }
+}
