@@ -2,3 +2,6 @@
 //!
 //! Data flow, one module per stage: [`study`] definition -> [`sampling`] -> [`model`] evaluation
 //! ([`batch`]) -> [`analysis`] -> [`report`].
+
+pub mod analysis;
+pub mod sampling;

@@ -1,0 +1,305 @@
+//! First-, second- and total-order Sobol indices from a Saltelli design, with bootstrap
+//! confidence intervals, as SALib 1.6 computes them (`SALib.analyze.sobol.analyze`).
+//!
+//! Outputs are in the canonical order of [`crate::sampling`]: for each base row, A, AB_1..AB_D,
+//! [BA_1..BA_D], B. Estimators, on the outputs standardised over all used rows:
+//! - first order, Saltelli et al. 2010: `V_i = mean(f_B (f_ABi - f_A))`;
+//! - total order, Jansen 1999: `VT_i = mean((f_A - f_ABi)^2) / 2`;
+//! - second order (closed), Saltelli 2002: `V_ij = mean(f_BAi f_ABj - f_A f_B)`,
+//!   `S_ij = V_ij / V - S_i - S_j`;
+//!
+//! each divided by `V`, the population variance of the concatenated A and B outputs.
+
+mod bootstrap;
+mod diagnostics;
+
+use crate::sampling::Layout;
+use nalgebra::DMatrix;
+use statrs::distribution::{ContinuousCDF, Normal};
+
+/// Options of [`analyze`].
+#[derive(Clone, Debug)]
+pub struct SobolOptions {
+    /// Bootstrap resamples of the base rows (default 1000, at least 2).
+    pub bootstrap: usize,
+    /// Confidence level of the intervals, in (0, 1) (default 0.95).
+    pub confidence: f64,
+    /// Seed of the bootstrap; resample `r` draws from a generator keyed by `(seed, r)`.
+    pub seed: u64,
+}
+
+impl Default for SobolOptions {
+    fn default() -> Self {
+        SobolOptions {
+            bootstrap: 1000,
+            confidence: 0.95,
+            seed: 0,
+        }
+    }
+}
+
+/// A point estimate with its bootstrap interval.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Estimate {
+    /// Estimate on all used base rows.
+    pub value: f64,
+    /// Percentile interval of the bootstrap replicates (linear interpolation, NumPy's default).
+    pub ci_low: f64,
+    pub ci_high: f64,
+    /// SALib's `*_conf`: `z * sd(replicates, ddof = 1)`, `z` the normal quantile of the level.
+    pub half_width: f64,
+}
+
+/// Sobol indices of one output.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SobolIndices {
+    /// Mean and population standard deviation of the raw outputs over all rows of used base rows.
+    pub mean: f64,
+    pub std: f64,
+    /// Base rows dropped because one of their evaluations failed (NaN or infinite).
+    pub failed: usize,
+    pub used_base_rows: usize,
+    pub first_order: Vec<Estimate>,
+    pub total_order: Vec<Estimate>,
+    /// `(i, j, S_ij)` for `i < j` in factor order; present when the layout has second order.
+    pub second_order: Option<Vec<(usize, usize, Estimate)>>,
+    pub checks: Checks,
+}
+
+/// Consistency diagnostics; warnings name factors by 1-based number.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Checks {
+    pub sum_first_order: f64,
+    pub sum_second_order: Option<f64>,
+    pub warnings: Vec<String>,
+}
+
+/// Why outputs could not be analysed.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    #[error("invalid layout: {0}")]
+    InvalidLayout(String),
+    #[error("option `{option}` = {value}: {allowed}")]
+    InvalidOption {
+        option: &'static str,
+        value: String,
+        allowed: String,
+    },
+    #[error("output {output}: {len} values, but the layout has {expected} evaluations (N = {n}, D = {d}, second_order = {second_order})")]
+    OutputLength {
+        output: usize,
+        len: usize,
+        expected: usize,
+        n: usize,
+        d: usize,
+        second_order: bool,
+    },
+    #[error("output {output}: {failed} of {base_samples} base rows have a failed (NaN or infinite) evaluation; at most 10% may fail")]
+    TooManyFailed {
+        output: usize,
+        failed: usize,
+        base_samples: usize,
+    },
+    #[error("output {output}: every used evaluation equals {value}; Sobol indices of a constant output are undefined")]
+    ConstantOutput { output: usize, value: f64 },
+}
+
+/// One output, ready for estimation.
+struct Prepared {
+    /// Base rows kept (all evaluations finite).
+    used: Vec<usize>,
+    mean: f64,
+    std: f64,
+    /// Per-row terms of the standardised outputs, terms x used rows, column-major.
+    terms: Vec<f64>,
+}
+
+fn prepare(layout: &Layout, y: &[f64], output: usize) -> Result<Prepared, AnalysisError> {
+    let (d, rpb, n) = (layout.dim, layout.rows_per_base(), layout.base_samples);
+    if y.len() != layout.evaluations() {
+        return Err(AnalysisError::OutputLength {
+            output,
+            len: y.len(),
+            expected: layout.evaluations(),
+            n,
+            d,
+            second_order: layout.second_order,
+        });
+    }
+    let used: Vec<usize> = (0..n)
+        .filter(|&r| y[r * rpb..(r + 1) * rpb].iter().all(|v| v.is_finite()))
+        .collect();
+    let failed = n - used.len();
+    if failed * 10 > n || used.len() < 2 {
+        return Err(AnalysisError::TooManyFailed {
+            output,
+            failed,
+            base_samples: n,
+        });
+    }
+    let rows = || used.iter().flat_map(|&r| &y[r * rpb..(r + 1) * rpb]);
+    let count = (used.len() * rpb) as f64;
+    let mean = rows().sum::<f64>() / count;
+    let std = (rows().map(|v| (v - mean) * (v - mean)).sum::<f64>() / count).sqrt();
+    if std == 0.0 || !std.is_finite() {
+        return Err(AnalysisError::ConstantOutput {
+            output,
+            value: y[used[0] * rpb],
+        });
+    }
+    let k = bootstrap::term_count(d, layout.second_order);
+    let mut terms = vec![0.0; k * used.len()];
+    let mut z = vec![0.0; rpb];
+    for (col, &r) in terms.chunks_exact_mut(k).zip(&used) {
+        // Standardised as SALib does, (y - mean) / std over all used rows.
+        for (zi, yi) in z.iter_mut().zip(&y[r * rpb..(r + 1) * rpb]) {
+            *zi = (yi - mean) / std;
+        }
+        bootstrap::terms(&z, d, layout.second_order, col);
+    }
+    Ok(Prepared {
+        used,
+        mean,
+        std,
+        terms,
+    })
+}
+
+fn check_options(layout: &Layout, opts: &SobolOptions) -> Result<(), AnalysisError> {
+    layout.check().map_err(AnalysisError::InvalidLayout)?;
+    if opts.bootstrap < 2 {
+        return Err(AnalysisError::InvalidOption {
+            option: "bootstrap",
+            value: opts.bootstrap.to_string(),
+            allowed: "must be at least 2 resamples (1000 is usual)".into(),
+        });
+    }
+    if !(opts.confidence > 0.0 && opts.confidence < 1.0) {
+        return Err(AnalysisError::InvalidOption {
+            option: "confidence",
+            value: opts.confidence.to_string(),
+            allowed: "must lie strictly between 0 and 1, e.g. 0.95".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Sobol indices of one output. `outputs` are in canonical order (see [`crate::sampling`]);
+/// a NaN or infinite value marks a failed evaluation and drops its base row.
+pub fn analyze(
+    layout: &Layout,
+    outputs: &[f64],
+    opts: &SobolOptions,
+) -> Result<SobolIndices, AnalysisError> {
+    Ok(analyze_many(layout, &[outputs], opts)?.remove(0))
+}
+
+/// Sobol indices of several outputs of the same design. Outputs with the same failed rows share
+/// one bootstrap (same resampled rows), computed in one matrix product per block of resamples.
+pub fn analyze_many(
+    layout: &Layout,
+    outputs: &[&[f64]],
+    opts: &SobolOptions,
+) -> Result<Vec<SobolIndices>, AnalysisError> {
+    check_options(layout, opts)?;
+    let seed = opts.seed;
+    let counts = move |r: usize, w: &mut [f64]| bootstrap::seeded_counts(seed, r, w);
+    estimate(layout, outputs, opts.bootstrap, opts.confidence, &counts)
+}
+
+/// As [`analyze`], but with the bootstrap resamples given: `resamples[r]` lists the used base
+/// rows (positions `0..used_base_rows`) drawn by resample `r`. For checking against a peer tool
+/// that reports its resampled rows; not the usual entry point.
+#[doc(hidden)]
+pub fn analyze_with_resamples(
+    layout: &Layout,
+    outputs: &[f64],
+    confidence: f64,
+    resamples: &[Vec<usize>],
+) -> Result<SobolIndices, AnalysisError> {
+    check_options(
+        layout,
+        &SobolOptions {
+            bootstrap: resamples.len(),
+            confidence,
+            seed: 0,
+        },
+    )?;
+    let counts = |r: usize, w: &mut [f64]| {
+        for &i in &resamples[r] {
+            w[i] += 1.0;
+        }
+    };
+    Ok(estimate(layout, &[outputs], resamples.len(), confidence, &counts)?.remove(0))
+}
+
+fn estimate(
+    layout: &Layout,
+    outputs: &[&[f64]],
+    resamples: usize,
+    confidence: f64,
+    counts: &(dyn Fn(usize, &mut [f64]) + Sync),
+) -> Result<Vec<SobolIndices>, AnalysisError> {
+    let prepared: Vec<Prepared> = outputs
+        .iter()
+        .enumerate()
+        .map(|(o, y)| prepare(layout, y, o))
+        .collect::<Result<_, _>>()?;
+    let (d, so) = (layout.dim, layout.second_order);
+    let k = bootstrap::term_count(d, so);
+    let m = 2 * d + if so { d * (d - 1) / 2 } else { 0 };
+    let z = Normal::new(0.0, 1.0)
+        .expect("unit normal")
+        .inverse_cdf(0.5 + confidence / 2.0);
+
+    // Replicates of every index, per output: replicates[o][r * m + q].
+    let mut replicates: Vec<Vec<f64>> = vec![Vec::new(); prepared.len()];
+    let mut grouped = vec![false; prepared.len()];
+    for o in 0..prepared.len() {
+        if grouped[o] {
+            continue;
+        }
+        let group: Vec<usize> = (o..prepared.len())
+            .filter(|&p| prepared[p].used == prepared[o].used)
+            .collect();
+        let rows = prepared[o].used.len();
+        let mut data = Vec::with_capacity(k * group.len() * rows);
+        for r in 0..rows {
+            for &p in &group {
+                data.extend_from_slice(&prepared[p].terms[r * k..(r + 1) * k]);
+            }
+        }
+        for &p in &group {
+            grouped[p] = true;
+        }
+        let q = DMatrix::from_vec(k * group.len(), rows, data);
+        let sums = bootstrap::resample_sums(&q, resamples, counts);
+        let mut out = vec![0.0; m];
+        for (g, &p) in group.iter().enumerate() {
+            let mut reps = Vec::with_capacity(resamples * m);
+            for s in &sums {
+                bootstrap::indices_from_sums(&s[g * k..(g + 1) * k], rows as f64, d, so, &mut out);
+                reps.extend_from_slice(&out);
+            }
+            replicates[p] = reps;
+        }
+    }
+
+    let results = prepared
+        .iter()
+        .zip(&replicates)
+        .map(|(p, reps)| {
+            let rows = p.used.len();
+            let mut sums = vec![0.0; k];
+            for col in p.terms.chunks_exact(k) {
+                for (s, t) in sums.iter_mut().zip(col) {
+                    *s += t;
+                }
+            }
+            let mut point = vec![0.0; m];
+            bootstrap::indices_from_sums(&sums, rows as f64, d, so, &mut point);
+            diagnostics::assemble(layout, p.mean, p.std, rows, &point, reps, confidence, z)
+        })
+        .collect();
+    Ok(results)
+}
