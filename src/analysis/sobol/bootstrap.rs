@@ -35,9 +35,9 @@ pub(crate) fn terms(z: &[f64], d: usize, second_order: bool, out: &mut [f64]) {
     if second_order {
         let ba = &z[1 + d..1 + 2 * d];
         let mut p = 5 + 2 * d;
-        for j in 0..d {
-            for k in j + 1..d {
-                out[p] = ba[j] * ab[k];
+        for (j, ba_j) in ba.iter().enumerate() {
+            for ab_k in &ab[j + 1..] {
+                out[p] = ba_j * ab_k;
                 p += 1;
             }
         }
