@@ -2,3 +2,5 @@
 //!
 //! Data flow, one module per stage: [`study`] definition -> [`sampling`] -> [`model`] evaluation
 //! ([`batch`]) -> [`analysis`] -> [`report`].
+
+pub mod analysis;

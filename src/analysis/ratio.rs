@@ -1,0 +1,839 @@
+//! The source paper's single design parameter R = L1·L2 / (T1·T2·W1·W2) and what the evaluated
+//! designs say about it: the output binned against log10 R, the R that minimises it, Spearman's
+//! rank correlation and the share of the output's variance that R alone explains, each with a
+//! seeded bootstrap interval.
+//!
+//! # Units
+//! R has units of 1/length². The library takes R in 1/m² (SI, [`design_ratio`]) and reports it
+//! in both 1/m² and 1/cm² (the paper's unit). Since 1 cm = 0.01 m, 1 1/cm² = 1e4 1/m², so a value
+//! in 1/cm² is 1e-4 times the same R in 1/m² ([`PER_M2_TO_PER_CM2`]). All log10 R values are of
+//! R in 1/cm².
+//!
+//! # How to read the optimum
+//! The optimum is the equal-count bin of log10 R whose median (or mean) output is lowest. It is a
+//! statement about bins, so it cannot locate a minimum more finely than one bin, and its interval
+//! is widened to the edges of the bins it spans. Two biases to keep in mind:
+//! - The bin statistic mixes the effect of R with the spread that the other factors cause at that
+//!   R. For a non-negative, skewed output (vibration energy) a bin where the other factors spread
+//!   the output less gets a lower median and mean even if R itself acts no better there, so the
+//!   argmin drifts toward where the within-bin spread is lowest. Read `p10`/`p90` of the bins next
+//!   to the optimum; the bootstrap does not remove this bias.
+//! - The argmin of noisy estimates favours the bins whose estimate is noisiest, and where the
+//!   binned curve is flat the argmin is decided by noise. The bootstrap interval shows this: a wide
+//!   interval means the bins it spans are indistinguishable.
+//!
+//! An interior optimum is supported only when `at_edge` is false *and* `interval_reaches_edge` is
+//! false. A minimum in the first or last bin means a monotone trend over the sampled range, not
+//! an optimum. When `explained_share` is small, R is not a sound design rule whatever its optimum.
+//!
+//! # Bootstrap
+//! Designs (or clusters of designs, [`ratio_analysis_clustered`]) are resampled with replacement
+//! from one seeded RNG stream, serially: the result depends only on the inputs and the seed, never
+//! on the thread count. Bin membership is fixed from the full sample (each design keeps its bin in
+//! every resample) so that the interval is a statement about the reported bins and the location is
+//! comparable across resamples; recomputing edges per resample would move the bins under the
+//! reader and mix partition noise into the location. Each resample is evaluated from per-design
+//! multiplicities in O(n) time (no sort per resample), which is why the quantiles here are
+//! hand-written: statrs has no quantile with multiplicities.
+//!
+//! Resampling single designs assumes they are independent. The designs of a Saltelli scheme are
+//! not (row j of A, B and every AB_i share coordinates); pass the base-row index as the cluster of
+//! each design to [`ratio_analysis_clustered`], or the intervals come out too narrow.
+
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use serde::Serialize;
+
+/// Multiply R in 1/m² by this to get R in 1/cm² (1 1/cm² = 1e4 1/m²).
+pub const PER_M2_TO_PER_CM2: f64 = 1e-4;
+
+/// Fewest designs per bin that [`ratio_analysis`] accepts: below it a bin's median, 10th and 90th
+/// percentiles are little more than single values, and bootstrap resamples leave bins empty.
+pub const MIN_DESIGNS_PER_BIN: usize = 5;
+
+/// Fewest bootstrap resamples accepted: with fewer, a 95 % percentile interval rests on one or two
+/// resamples in each tail.
+pub const MIN_BOOTSTRAP: usize = 100;
+
+/// R = L1·L2 / (T1·T2·W1·W2) in 1/m², from link lengths L, thicknesses T and widths W in m.
+///
+/// Multiply by [`PER_M2_TO_PER_CM2`] (1e-4) for the paper's 1/cm².
+/// Example: L = 20 cm, T = 0.4 cm, W = 7 cm on both links gives 5.102e5 1/m² = 51.02 1/cm².
+pub fn design_ratio(l1: f64, t1: f64, w1: f64, l2: f64, t2: f64, w2: f64) -> f64 {
+    (l1 * l2) / (t1 * t2 * w1 * w2)
+}
+
+/// Smallest and largest R (1/m²) reachable in a box of positive bounds (lo, hi) on each dimension
+/// (m). R grows with L and falls with T and W, so its extremes lie at corners of the box.
+pub fn design_ratio_range(
+    l1: (f64, f64),
+    t1: (f64, f64),
+    w1: (f64, f64),
+    l2: (f64, f64),
+    t2: (f64, f64),
+    w2: (f64, f64),
+) -> (f64, f64) {
+    (
+        design_ratio(l1.0, t1.1, w1.1, l2.0, t2.1, w2.1),
+        design_ratio(l1.1, t1.0, w1.0, l2.1, t2.0, w2.0),
+    )
+}
+
+/// Settings of [`ratio_analysis`].
+#[derive(Clone, Debug)]
+pub struct RatioOptions {
+    /// Number of equal-count bins over log10 R (default 20, at least 2).
+    pub bins: usize,
+    /// Bootstrap resamples (default 1000, at least [`MIN_BOOTSTRAP`]).
+    pub bootstrap: usize,
+    /// Confidence level of the percentile intervals, strictly between 0 and 1 (default 0.95).
+    pub confidence: f64,
+    /// Seed of the bootstrap RNG.
+    pub seed: u64,
+}
+
+impl Default for RatioOptions {
+    fn default() -> Self {
+        RatioOptions {
+            bins: 20,
+            bootstrap: 1000,
+            confidence: 0.95,
+            seed: 0,
+        }
+    }
+}
+
+/// A point estimate with its bootstrap percentile interval.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Interval {
+    pub value: f64,
+    pub ci_low: f64,
+    pub ci_high: f64,
+}
+
+impl Interval {
+    /// Whether `x` lies in [ci_low, ci_high].
+    pub fn contains(&self, x: f64) -> bool {
+        self.ci_low <= x && x <= self.ci_high
+    }
+}
+
+/// One equal-count bin of log10 R and the output's distribution in it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RatioBin {
+    /// Lower and upper edge of the bin in 1/cm². The bins tile the sampled range: the outer edges
+    /// are the smallest and largest sampled R, an inner edge is the geometric mean of the two
+    /// neighbouring designs' R (the midpoint in log10 R).
+    pub r_min_cm2: f64,
+    pub r_max_cm2: f64,
+    /// The same edges in 1/m².
+    pub r_min_m2: f64,
+    pub r_max_m2: f64,
+    /// Median log10 R (R in 1/cm²) of the bin's designs: where the bin is reported to sit.
+    pub log10_r_cm2: f64,
+    /// Designs in the bin.
+    pub count: usize,
+    /// Mean, median, 10th and 90th percentile of the output in the bin (percentiles by linear
+    /// interpolation between order statistics, R's type 7).
+    pub mean: f64,
+    pub median: f64,
+    pub p10: f64,
+    pub p90: f64,
+}
+
+/// The bin whose median (or mean) output is lowest, and how sure its location is.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RatioOptimum {
+    /// "median" or "mean": the bin statistic minimised.
+    pub statistic: String,
+    /// Index into [`RatioAnalysis::bins`] of the minimising bin (lowest index on a tie).
+    pub bin: usize,
+    /// The minimised statistic's value in that bin (output units).
+    pub output_value: f64,
+    /// log10 of R (1/cm²): value = the bin's median log10 R; the interval runs from the lower edge
+    /// of the lowest to the upper edge of the highest bin in the bootstrap percentile interval of
+    /// the minimising bin, so it carries the one-bin resolution of the estimate.
+    pub log10_r_cm2: Interval,
+    /// The same location as R in 1/cm².
+    pub r_cm2: Interval,
+    /// The same location as R in 1/m².
+    pub r_m2: Interval,
+    /// The minimum is in the first or last bin: a monotone trend over the sampled range, not an
+    /// interior optimum.
+    pub at_edge: bool,
+    /// The interval includes the first or last bin: an interior optimum is not established.
+    pub interval_reaches_edge: bool,
+    /// Lowest and highest bin index inside the interval.
+    pub ci_bins: [usize; 2],
+    /// Share of bootstrap resamples whose minimising bin is `bin`.
+    pub bootstrap_share: f64,
+}
+
+/// What the evaluated designs say about R for one output.
+#[derive(Clone, Debug, Serialize)]
+pub struct RatioAnalysis {
+    pub output: String,
+    /// Designs with a finite output, all used.
+    pub used: usize,
+    /// Designs skipped because their output was NaN or infinite.
+    pub skipped_nonfinite: usize,
+    /// Smallest and largest R of the used designs, 1/cm².
+    pub sampled_r_cm2: [f64; 2],
+    /// Equal-count bins over log10 R, in increasing R.
+    pub bins: Vec<RatioBin>,
+    pub optimum_median: RatioOptimum,
+    pub optimum_mean: RatioOptimum,
+    /// Spearman's rank correlation of R and the output (average ranks for ties).
+    pub spearman: Interval,
+    /// Share of the output's variance explained by R alone, estimated by the correlation ratio
+    /// eta² = Var(E[y | bin]) / Var(y) over the same bins (the first-order index of R, estimated
+    /// by binning). Biased upward with few designs per bin: when y does not depend on R at all its
+    /// expectation is (bins - 1)/(used - 1), not 0. Biased downward when E[y | R] varies within a
+    /// bin. Prefer `explained_share_adjusted` for the value.
+    pub explained_share: Interval,
+    /// Bias-corrected correlation ratio epsilon² = 1 - (1 - eta²)(n - 1)/(n - bins), which is about
+    /// 0 when y does not depend on R; it can be slightly negative.
+    pub explained_share_adjusted: Interval,
+    /// Bootstrap resamples and confidence level behind the intervals.
+    pub bootstrap: usize,
+    pub confidence: f64,
+    /// One sentence on what the evidence supports.
+    pub summary: String,
+}
+
+/// Why a ratio analysis could not be done.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RatioError {
+    #[error("ratio analysis of '{output}': r_per_m2 has {r_len} values but y has {y_len}; both need one value per design")]
+    LengthMismatch {
+        output: String,
+        r_len: usize,
+        y_len: usize,
+    },
+    #[error("ratio analysis of '{output}': clusters has {clusters_len} values but r_per_m2 has {r_len}; both need one value per design")]
+    ClusterLengthMismatch {
+        output: String,
+        r_len: usize,
+        clusters_len: usize,
+    },
+    #[error("ratio analysis of '{output}': r_per_m2[{index}] = {value}; the design ratio must be finite and > 0 (1/m^2)")]
+    InvalidRatio {
+        output: String,
+        index: usize,
+        value: f64,
+    },
+    #[error("ratio analysis: bins = {bins}; at least 2 bins are required")]
+    TooFewBins { bins: usize },
+    #[error("ratio analysis of '{output}': {used} designs with a finite output ({skipped} non-finite skipped) are too few for {bins} bins; at least {needed} ({MIN_DESIGNS_PER_BIN} per bin) are required: lower `bins` or evaluate more designs")]
+    TooFewPoints {
+        output: String,
+        used: usize,
+        skipped: usize,
+        bins: usize,
+        needed: usize,
+    },
+    #[error(
+        "ratio analysis: bootstrap = {bootstrap}; at least {MIN_BOOTSTRAP} resamples are required"
+    )]
+    TooFewResamples { bootstrap: usize },
+    #[error("ratio analysis: confidence = {confidence}; it must lie strictly between 0 and 1")]
+    InvalidConfidence { confidence: f64 },
+    #[error("ratio analysis of '{output}': the output is {value} for every used design; rank correlation and explained share are undefined")]
+    ConstantOutput { output: String, value: f64 },
+}
+
+/// Ratio analysis of one output `y` against the design ratio `r_per_m2` (1/m², one value per
+/// design), resampling designs independently. Designs with a non-finite output are skipped and
+/// counted; an R that is not finite and positive is an error.
+pub fn ratio_analysis(
+    output: &str,
+    r_per_m2: &[f64],
+    y: &[f64],
+    opts: &RatioOptions,
+) -> Result<RatioAnalysis, RatioError> {
+    analyse(output, r_per_m2, y, None, opts)
+}
+
+/// As [`ratio_analysis`], but the bootstrap resamples whole clusters: designs with the same
+/// `clusters` value are drawn together (ids are arbitrary labels). Use the base-row index of a
+/// Saltelli design so that its correlated designs are not treated as independent.
+pub fn ratio_analysis_clustered(
+    output: &str,
+    r_per_m2: &[f64],
+    y: &[f64],
+    clusters: &[usize],
+    opts: &RatioOptions,
+) -> Result<RatioAnalysis, RatioError> {
+    if clusters.len() != r_per_m2.len() {
+        return Err(RatioError::ClusterLengthMismatch {
+            output: output.to_string(),
+            r_len: r_per_m2.len(),
+            clusters_len: clusters.len(),
+        });
+    }
+    analyse(output, r_per_m2, y, Some(clusters), opts)
+}
+
+/// Bin statistic minimised by an optimum.
+#[derive(Clone, Copy, PartialEq)]
+enum Statistic {
+    Median,
+    Mean,
+}
+
+impl Statistic {
+    fn name(self) -> &'static str {
+        match self {
+            Statistic::Median => "median",
+            Statistic::Mean => "mean",
+        }
+    }
+}
+
+/// The used designs arranged once so that every resample is evaluated in O(n) from multiplicities.
+struct Prepared {
+    /// log10 R (1/cm²) and output of each used design.
+    x: Vec<f64>,
+    y: Vec<f64>,
+    /// Bin of each used design.
+    bin_of: Vec<usize>,
+    /// Used designs sorted by x (ties by input order), and by y.
+    by_x: Vec<usize>,
+    by_y: Vec<usize>,
+    /// Members of each bin sorted by y: `bin_members[bin_start[b]..bin_start[b + 1]]`.
+    bin_members: Vec<usize>,
+    bin_start: Vec<usize>,
+    /// Members of each cluster: `cluster_members[cluster_start[c]..cluster_start[c + 1]]`.
+    cluster_members: Vec<usize>,
+    cluster_start: Vec<usize>,
+    /// log10 R edges of the bins (bins + 1 values).
+    edges: Vec<f64>,
+}
+
+impl Prepared {
+    fn bins(&self) -> usize {
+        self.bin_start.len() - 1
+    }
+
+    fn clusters(&self) -> usize {
+        self.cluster_start.len() - 1
+    }
+
+    fn members(&self, bin: usize) -> &[usize] {
+        &self.bin_members[self.bin_start[bin]..self.bin_start[bin + 1]]
+    }
+}
+
+fn analyse(
+    output: &str,
+    r_per_m2: &[f64],
+    y: &[f64],
+    clusters: Option<&[usize]>,
+    opts: &RatioOptions,
+) -> Result<RatioAnalysis, RatioError> {
+    validate(output, r_per_m2, y, opts)?;
+    let used: Vec<usize> = (0..y.len()).filter(|&i| y[i].is_finite()).collect();
+    let skipped = y.len() - used.len();
+    let needed = opts.bins * MIN_DESIGNS_PER_BIN;
+    if used.len() < needed {
+        return Err(RatioError::TooFewPoints {
+            output: output.to_string(),
+            used: used.len(),
+            skipped,
+            bins: opts.bins,
+            needed,
+        });
+    }
+    let first = y[used[0]];
+    if used.iter().all(|&i| y[i] == first) {
+        return Err(RatioError::ConstantOutput {
+            output: output.to_string(),
+            value: first,
+        });
+    }
+    let prep = prepare(r_per_m2, y, &used, clusters, opts.bins);
+    let n = prep.x.len();
+    let ones = vec![1u32; n];
+
+    let bins: Vec<RatioBin> = (0..prep.bins()).map(|b| bin_summary(&prep, b)).collect();
+    let full_median = bin_argmin(&prep, &ones, Statistic::Median);
+    let full_mean = bin_argmin(&prep, &ones, Statistic::Mean);
+    let full_rho = weighted_spearman(&prep, &ones);
+    let (full_eta2, full_eps2) = weighted_correlation_ratio(&prep, &ones);
+
+    // Serial on purpose: each resample costs O(n), the whole bootstrap is milliseconds to tens of
+    // milliseconds for study sizes, and one RNG stream makes the result independent of threads.
+    let mut rng = StdRng::seed_from_u64(opts.seed);
+    let mut counts = vec![0u32; n];
+    let mut win_median = Vec::with_capacity(opts.bootstrap);
+    let mut win_mean = Vec::with_capacity(opts.bootstrap);
+    let mut rho = Vec::with_capacity(opts.bootstrap);
+    let mut eta2 = Vec::with_capacity(opts.bootstrap);
+    let mut eps2 = Vec::with_capacity(opts.bootstrap);
+    let n_clusters = prep.clusters();
+    for _ in 0..opts.bootstrap {
+        counts.fill(0);
+        for _ in 0..n_clusters {
+            let c = rng.random_range(0..n_clusters);
+            for &i in &prep.cluster_members[prep.cluster_start[c]..prep.cluster_start[c + 1]] {
+                counts[i] += 1;
+            }
+        }
+        if let Some((b, _)) = bin_argmin(&prep, &counts, Statistic::Median) {
+            win_median.push(b as f64);
+        }
+        if let Some((b, _)) = bin_argmin(&prep, &counts, Statistic::Mean) {
+            win_mean.push(b as f64);
+        }
+        let r = weighted_spearman(&prep, &counts);
+        if r.is_finite() {
+            rho.push(r);
+        }
+        let (e, a) = weighted_correlation_ratio(&prep, &counts);
+        if e.is_finite() {
+            eta2.push(e);
+            eps2.push(a);
+        }
+    }
+
+    let alpha = 1.0 - opts.confidence;
+    // Every bin holds designs in the full sample, so the full-sample argmin exists.
+    let (bm, vm) = full_median.unwrap_or((0, f64::NAN));
+    let (bn, vn) = full_mean.unwrap_or((0, f64::NAN));
+    let optimum_median = optimum(&prep, &bins, Statistic::Median, bm, vm, win_median, alpha);
+    let optimum_mean = optimum(&prep, &bins, Statistic::Mean, bn, vn, win_mean, alpha);
+    let spearman = interval(full_rho, rho, alpha);
+    let explained_share = interval(full_eta2, eta2, alpha);
+    let explained_share_adjusted = interval(full_eps2, eps2, alpha);
+    let sampled_r_cm2 = [
+        10f64.powf(prep.edges[0]),
+        10f64.powf(prep.edges[prep.bins()]),
+    ];
+    let summary = summarise(
+        output,
+        &optimum_median,
+        &spearman,
+        &explained_share_adjusted,
+        opts.confidence,
+    );
+    Ok(RatioAnalysis {
+        output: output.to_string(),
+        used: n,
+        skipped_nonfinite: skipped,
+        sampled_r_cm2,
+        bins,
+        optimum_median,
+        optimum_mean,
+        spearman,
+        explained_share,
+        explained_share_adjusted,
+        bootstrap: opts.bootstrap,
+        confidence: opts.confidence,
+        summary,
+    })
+}
+
+fn validate(
+    output: &str,
+    r_per_m2: &[f64],
+    y: &[f64],
+    opts: &RatioOptions,
+) -> Result<(), RatioError> {
+    if r_per_m2.len() != y.len() {
+        return Err(RatioError::LengthMismatch {
+            output: output.to_string(),
+            r_len: r_per_m2.len(),
+            y_len: y.len(),
+        });
+    }
+    if let Some((index, &value)) = r_per_m2
+        .iter()
+        .enumerate()
+        .find(|(_, r)| !(r.is_finite() && **r > 0.0))
+    {
+        return Err(RatioError::InvalidRatio {
+            output: output.to_string(),
+            index,
+            value,
+        });
+    }
+    if opts.bins < 2 {
+        return Err(RatioError::TooFewBins { bins: opts.bins });
+    }
+    if opts.bootstrap < MIN_BOOTSTRAP {
+        return Err(RatioError::TooFewResamples {
+            bootstrap: opts.bootstrap,
+        });
+    }
+    if !(opts.confidence > 0.0 && opts.confidence < 1.0) {
+        return Err(RatioError::InvalidConfidence {
+            confidence: opts.confidence,
+        });
+    }
+    Ok(())
+}
+
+fn prepare(
+    r_per_m2: &[f64],
+    y_all: &[f64],
+    used: &[usize],
+    clusters: Option<&[usize]>,
+    bins: usize,
+) -> Prepared {
+    let n = used.len();
+    let x: Vec<f64> = used
+        .iter()
+        .map(|&i| (r_per_m2[i] * PER_M2_TO_PER_CM2).log10())
+        .collect();
+    let y: Vec<f64> = used.iter().map(|&i| y_all[i]).collect();
+    // Values are finite here, so total_cmp orders them as numbers (ties keep input order).
+    let mut by_x: Vec<usize> = (0..n).collect();
+    by_x.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
+    let mut by_y: Vec<usize> = (0..n).collect();
+    by_y.sort_by(|&a, &b| y[a].total_cmp(&y[b]));
+
+    // Equal-count bins: bin b holds sorted positions [b·n/bins, (b+1)·n/bins); sizes differ by at
+    // most one. Tied R values at a boundary are split by input order.
+    let bound = |b: usize| b * n / bins;
+    let mut bin_of = vec![0usize; n];
+    for b in 0..bins {
+        for &i in &by_x[bound(b)..bound(b + 1)] {
+            bin_of[i] = b;
+        }
+    }
+    let mut edges = Vec::with_capacity(bins + 1);
+    edges.push(x[by_x[0]]);
+    for b in 1..bins {
+        edges.push(0.5 * (x[by_x[bound(b) - 1]] + x[by_x[bound(b)]]));
+    }
+    edges.push(x[by_x[n - 1]]);
+
+    let mut bin_start = vec![0usize; bins + 1];
+    for b in 0..bins {
+        bin_start[b + 1] = bound(b + 1);
+    }
+    let mut fill = bin_start.clone();
+    let mut bin_members = vec![0usize; n];
+    for &i in &by_y {
+        let b = bin_of[i];
+        bin_members[fill[b]] = i;
+        fill[b] += 1;
+    }
+
+    let (cluster_members, cluster_start) = match clusters {
+        None => ((0..n).collect(), (0..=n).collect()),
+        Some(ids) => group_clusters(used.iter().map(|&i| ids[i])),
+    };
+    Prepared {
+        x,
+        y,
+        bin_of,
+        by_x,
+        by_y,
+        bin_members,
+        bin_start,
+        cluster_members,
+        cluster_start,
+        edges,
+    }
+}
+
+/// Groups used designs (by position) by cluster label, clusters in order of first appearance.
+fn group_clusters(labels: impl Iterator<Item = usize>) -> (Vec<usize>, Vec<usize>) {
+    let mut dense = std::collections::HashMap::new();
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (pos, label) in labels.enumerate() {
+        let next = groups.len();
+        let c = *dense.entry(label).or_insert(next);
+        if c == next {
+            groups.push(Vec::new());
+        }
+        groups[c].push(pos);
+    }
+    let mut members = Vec::new();
+    let mut start = vec![0];
+    for g in groups {
+        members.extend(g);
+        start.push(members.len());
+    }
+    (members, start)
+}
+
+fn bin_summary(prep: &Prepared, b: usize) -> RatioBin {
+    let members = prep.members(b);
+    let ones = vec![1u32; prep.x.len()];
+    let q = |p| weighted_quantile(members, &prep.y, &ones, p).unwrap_or(f64::NAN);
+    let mut xs: Vec<usize> = members.to_vec();
+    xs.sort_by(|&a, &c| prep.x[a].total_cmp(&prep.x[c]));
+    let centre = weighted_quantile(&xs, &prep.x, &ones, 0.5).unwrap_or(f64::NAN);
+    let mean = members.iter().map(|&i| prep.y[i]).sum::<f64>() / members.len() as f64;
+    let (lo, hi) = (prep.edges[b], prep.edges[b + 1]);
+    RatioBin {
+        r_min_cm2: 10f64.powf(lo),
+        r_max_cm2: 10f64.powf(hi),
+        r_min_m2: 10f64.powf(lo) / PER_M2_TO_PER_CM2,
+        r_max_m2: 10f64.powf(hi) / PER_M2_TO_PER_CM2,
+        log10_r_cm2: centre,
+        count: members.len(),
+        mean,
+        median: q(0.5),
+        p10: q(0.1),
+        p90: q(0.9),
+    }
+}
+
+/// Type-7 quantile (linear interpolation between order statistics) of `values[sorted[..]]`, each
+/// design counted `counts[i]` times; `sorted` must be in increasing value. None if all counts are 0.
+fn weighted_quantile(sorted: &[usize], values: &[f64], counts: &[u32], p: f64) -> Option<f64> {
+    let total: u64 = sorted.iter().map(|&i| u64::from(counts[i])).sum();
+    if total == 0 {
+        return None;
+    }
+    let h = (total - 1) as f64 * p;
+    let lo = h.floor() as u64;
+    let frac = h - lo as f64;
+    let (mut at_lo, mut at_hi) = (None, None);
+    let mut seen = 0u64;
+    for &i in sorted {
+        let c = u64::from(counts[i]);
+        if c == 0 {
+            continue;
+        }
+        seen += c;
+        if at_lo.is_none() && lo < seen {
+            at_lo = Some(values[i]);
+        }
+        if lo + 1 < seen || seen == total {
+            at_hi = Some(values[i]);
+            break;
+        }
+    }
+    let (a, b) = (at_lo?, at_hi?);
+    Some(if frac == 0.0 { a } else { a + frac * (b - a) })
+}
+
+/// Type-7 quantile of an increasing slice.
+fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
+    let idx: Vec<usize> = (0..sorted.len()).collect();
+    let ones = vec![1u32; sorted.len()];
+    weighted_quantile(&idx, sorted, &ones, p).unwrap_or(f64::NAN)
+}
+
+/// The bin with the lowest median (mean) output under multiplicities `counts`, and that value;
+/// bins without designs are left out, ties go to the lowest bin.
+fn bin_argmin(prep: &Prepared, counts: &[u32], stat: Statistic) -> Option<(usize, f64)> {
+    let mut best: Option<(usize, f64)> = None;
+    for b in 0..prep.bins() {
+        let members = prep.members(b);
+        let value = match stat {
+            Statistic::Median => weighted_quantile(members, &prep.y, counts, 0.5),
+            Statistic::Mean => {
+                let (mut w, mut s) = (0u64, 0.0);
+                for &i in members {
+                    w += u64::from(counts[i]);
+                    s += f64::from(counts[i]) * prep.y[i];
+                }
+                (w > 0).then(|| s / w as f64)
+            }
+        };
+        if let Some(v) = value {
+            if best.is_none_or(|(_, bv)| v < bv) {
+                best = Some((b, v));
+            }
+        }
+    }
+    best
+}
+
+/// Average ranks (1-based) of the designs present under `counts`, in the order `sorted`, with ties
+/// (equal values) sharing their mean rank; absent designs get 0.
+fn weighted_ranks(sorted: &[usize], values: &[f64], counts: &[u32], ranks: &mut [f64]) {
+    let mut before = 0u64;
+    let mut k = 0;
+    while k < sorted.len() {
+        let v = values[sorted[k]];
+        let mut end = k;
+        let mut group = 0u64;
+        while end < sorted.len() && values[sorted[end]] == v {
+            group += u64::from(counts[sorted[end]]);
+            end += 1;
+        }
+        let rank = before as f64 + (group as f64 + 1.0) / 2.0;
+        for &i in &sorted[k..end] {
+            ranks[i] = if counts[i] > 0 { rank } else { 0.0 };
+        }
+        before += group;
+        k = end;
+    }
+}
+
+/// Spearman's rho (Pearson correlation of average ranks) of x and y under multiplicities; NaN when
+/// either has no spread.
+fn weighted_spearman(prep: &Prepared, counts: &[u32]) -> f64 {
+    let n = prep.x.len();
+    let mut rx = vec![0.0; n];
+    let mut ry = vec![0.0; n];
+    weighted_ranks(&prep.by_x, &prep.x, counts, &mut rx);
+    weighted_ranks(&prep.by_y, &prep.y, counts, &mut ry);
+    let total: f64 = counts.iter().map(|&c| f64::from(c)).sum();
+    let mean = (total + 1.0) / 2.0;
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for i in 0..n {
+        if counts[i] == 0 {
+            continue;
+        }
+        let w = f64::from(counts[i]);
+        let (dx, dy) = (rx[i] - mean, ry[i] - mean);
+        sxy += w * dx * dy;
+        sxx += w * dx * dx;
+        syy += w * dy * dy;
+    }
+    sxy / (sxx * syy).sqrt()
+}
+
+/// Correlation ratio eta² = SS_between / SS_total over the bins, and its bias-corrected form
+/// epsilon² = 1 - (SS_within / (n - k)) / (SS_total / (n - 1)), k the number of occupied bins,
+/// under multiplicities. NaN when the output has no spread.
+fn weighted_correlation_ratio(prep: &Prepared, counts: &[u32]) -> (f64, f64) {
+    let bins = prep.bins();
+    let mut w = vec![0.0; bins];
+    let mut s = vec![0.0; bins];
+    for (i, &c) in counts.iter().enumerate() {
+        let b = prep.bin_of[i];
+        w[b] += f64::from(c);
+        s[b] += f64::from(c) * prep.y[i];
+    }
+    let total: f64 = w.iter().sum();
+    let grand = s.iter().sum::<f64>() / total;
+    let ss_total: f64 = counts
+        .iter()
+        .zip(&prep.y)
+        .map(|(&c, &y)| f64::from(c) * (y - grand).powi(2))
+        .sum();
+    let mut ss_between = 0.0;
+    let mut occupied = 0.0;
+    for b in 0..bins {
+        if w[b] > 0.0 {
+            ss_between += w[b] * (s[b] / w[b] - grand).powi(2);
+            occupied += 1.0;
+        }
+    }
+    if ss_total <= 0.0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let eta2 = ss_between / ss_total;
+    let eps2 = 1.0 - (1.0 - eta2) * (total - 1.0) / (total - occupied);
+    (eta2, eps2)
+}
+
+/// Percentile interval of the bootstrap replicates around the full-sample value.
+fn interval(value: f64, mut replicates: Vec<f64>, alpha: f64) -> Interval {
+    replicates.sort_by(f64::total_cmp);
+    Interval {
+        value,
+        ci_low: quantile_sorted(&replicates, alpha / 2.0),
+        ci_high: quantile_sorted(&replicates, 1.0 - alpha / 2.0),
+    }
+}
+
+fn optimum(
+    prep: &Prepared,
+    bins: &[RatioBin],
+    stat: Statistic,
+    bin: usize,
+    output_value: f64,
+    mut winners: Vec<f64>,
+    alpha: f64,
+) -> RatioOptimum {
+    let last = bins.len() - 1;
+    let share =
+        winners.iter().filter(|&&b| b as usize == bin).count() as f64 / winners.len().max(1) as f64;
+    winners.sort_by(f64::total_cmp);
+    // Conservative rounding of the interpolated percentiles to whole bins.
+    let lo = (quantile_sorted(&winners, alpha / 2.0).floor() as usize).min(bin);
+    let hi = (quantile_sorted(&winners, 1.0 - alpha / 2.0).ceil() as usize).max(bin);
+    let log10 = Interval {
+        value: bins[bin].log10_r_cm2,
+        ci_low: prep.edges[lo],
+        ci_high: prep.edges[hi + 1],
+    };
+    let pow = |v: f64, scale: f64| 10f64.powf(v) * scale;
+    let in_units = |scale: f64| Interval {
+        value: pow(log10.value, scale),
+        ci_low: pow(log10.ci_low, scale),
+        ci_high: pow(log10.ci_high, scale),
+    };
+    RatioOptimum {
+        statistic: stat.name().to_string(),
+        bin,
+        output_value,
+        log10_r_cm2: log10,
+        r_cm2: in_units(1.0),
+        r_m2: in_units(1.0 / PER_M2_TO_PER_CM2),
+        at_edge: bin == 0 || bin == last,
+        interval_reaches_edge: lo == 0 || hi == last,
+        ci_bins: [lo, hi],
+        bootstrap_share: share,
+    }
+}
+
+/// Three significant figures, in scientific notation outside [0.01, 1e5).
+fn sig3(x: f64) -> String {
+    let a = x.abs();
+    if a != 0.0 && !(0.01..1e5).contains(&a) {
+        format!("{x:.2e}")
+    } else {
+        let decimals = if a == 0.0 {
+            2
+        } else {
+            (2 - a.log10().floor() as i32).max(0) as usize
+        };
+        format!("{x:.decimals$}")
+    }
+}
+
+fn summarise(
+    output: &str,
+    opt: &RatioOptimum,
+    rho: &Interval,
+    explained: &Interval,
+    confidence: f64,
+) -> String {
+    let rho_text = format!(
+        "Spearman {:.2} [{:.2}, {:.2}]",
+        rho.value, rho.ci_low, rho.ci_high
+    );
+    let trend = if rho.ci_low > 0.0 {
+        format!("{output} rises with R across the sampled range ({rho_text})")
+    } else if rho.ci_high < 0.0 {
+        format!("{output} falls as R rises across the sampled range ({rho_text})")
+    } else {
+        format!("{output} shows no monotone trend in R ({rho_text})")
+    };
+    let r = sig3(opt.r_cm2.value);
+    let range = format!(
+        "{}% interval {}-{} 1/cm^2",
+        sig3(confidence * 100.0),
+        sig3(opt.r_cm2.ci_low),
+        sig3(opt.r_cm2.ci_high)
+    );
+    let where_min = if opt.at_edge {
+        let side = if opt.bin == 0 { "lower" } else { "upper" };
+        format!(
+            "the minimum {} is at the {side} edge (R ~ {r} 1/cm^2), not an interior optimum",
+            opt.statistic
+        )
+    } else if opt.interval_reaches_edge {
+        format!(
+            "the lowest {} is at R ~ {r} 1/cm^2 but its {range} reaches the edge of the sampled range, so an interior optimum is not established",
+            opt.statistic
+        )
+    } else {
+        format!(
+            "the minimum {} is interior, at R ~ {r} 1/cm^2 ({range})",
+            opt.statistic
+        )
+    };
+    let share = (explained.value.max(0.0) * 100.0).round();
+    format!("{trend}; {where_min}; R alone explains {share:.0}% of the variance.")
+}
