@@ -192,7 +192,9 @@ pub struct RatioAnalysis {
     /// bin. Prefer `explained_share_adjusted` for the value.
     pub explained_share: Interval,
     /// Bias-corrected correlation ratio epsilon² = 1 - (1 - eta²)(n - 1)/(n - bins), which is about
-    /// 0 when y does not depend on R; it can be slightly negative.
+    /// 0 when y does not depend on R; it can be slightly negative. Its interval is the bootstrap
+    /// percentile interval shifted by the bootstrap's estimate of bias (see the module docs). The
+    /// summary quotes this value.
     pub explained_share_adjusted: Interval,
     /// Bootstrap resamples and confidence level behind the intervals.
     pub bootstrap: usize,
@@ -358,8 +360,9 @@ fn analyse(
     let bins: Vec<RatioBin> = (0..prep.bins()).map(|b| bin_summary(&prep, b)).collect();
     let full_median = bin_argmin(&prep, &ones, Statistic::Median);
     let full_mean = bin_argmin(&prep, &ones, Statistic::Mean);
-    let full_rho = weighted_spearman(&prep, &ones);
-    let (full_eta2, full_eps2) = weighted_correlation_ratio(&prep, &ones);
+    let mut scratch = Scratch::new(&prep);
+    let full_rho = weighted_spearman(&prep, &ones, &mut scratch);
+    let (full_eta2, full_eps2) = weighted_correlation_ratio(&prep, &ones, &mut scratch);
 
     // Serial on purpose: each resample costs O(n), the whole bootstrap is milliseconds to tens of
     // milliseconds for study sizes, and one RNG stream makes the result independent of threads.
@@ -385,11 +388,11 @@ fn analyse(
         if let Some((b, _)) = bin_argmin(&prep, &counts, Statistic::Mean) {
             win_mean.push(b as f64);
         }
-        let r = weighted_spearman(&prep, &counts);
+        let r = weighted_spearman(&prep, &counts, &mut scratch);
         if r.is_finite() {
             rho.push(r);
         }
-        let (e, a) = weighted_correlation_ratio(&prep, &counts);
+        let (e, a) = weighted_correlation_ratio(&prep, &counts, &mut scratch);
         if e.is_finite() {
             eta2.push(e);
             eps2.push(a);
@@ -404,7 +407,7 @@ fn analyse(
     let optimum_mean = optimum(&prep, &bins, Statistic::Mean, bn, vn, win_mean, alpha);
     let spearman = interval(full_rho, rho, alpha);
     let explained_share = interval(full_eta2, eta2, alpha);
-    let explained_share_adjusted = interval(full_eps2, eps2, alpha);
+    let explained_share_adjusted = bias_shifted_interval(full_eps2, eps2, alpha);
     let sampled_r_cm2 = [
         10f64.powf(prep.edges[0]),
         10f64.powf(prep.edges[prep.bins()]),
@@ -645,6 +648,26 @@ fn bin_argmin(prep: &Prepared, counts: &[u32], stat: Statistic) -> Option<(usize
     best
 }
 
+/// Buffers reused across resamples, so the bootstrap loop does not allocate.
+struct Scratch {
+    rank_x: Vec<f64>,
+    rank_y: Vec<f64>,
+    bin_weight: Vec<f64>,
+    bin_sum: Vec<f64>,
+}
+
+impl Scratch {
+    fn new(prep: &Prepared) -> Self {
+        let (n, bins) = (prep.x.len(), prep.bins());
+        Scratch {
+            rank_x: vec![0.0; n],
+            rank_y: vec![0.0; n],
+            bin_weight: vec![0.0; bins],
+            bin_sum: vec![0.0; bins],
+        }
+    }
+}
+
 /// Average ranks (1-based) of the designs present under `counts`, in the order `sorted`, with ties
 /// (equal values) sharing their mean rank; absent designs get 0.
 fn weighted_ranks(sorted: &[usize], values: &[f64], counts: &[u32], ranks: &mut [f64]) {
@@ -669,12 +692,11 @@ fn weighted_ranks(sorted: &[usize], values: &[f64], counts: &[u32], ranks: &mut 
 
 /// Spearman's rho (Pearson correlation of average ranks) of x and y under multiplicities; NaN when
 /// either has no spread.
-fn weighted_spearman(prep: &Prepared, counts: &[u32]) -> f64 {
+fn weighted_spearman(prep: &Prepared, counts: &[u32], scratch: &mut Scratch) -> f64 {
     let n = prep.x.len();
-    let mut rx = vec![0.0; n];
-    let mut ry = vec![0.0; n];
-    weighted_ranks(&prep.by_x, &prep.x, counts, &mut rx);
-    weighted_ranks(&prep.by_y, &prep.y, counts, &mut ry);
+    let (rx, ry) = (&mut scratch.rank_x, &mut scratch.rank_y);
+    weighted_ranks(&prep.by_x, &prep.x, counts, rx);
+    weighted_ranks(&prep.by_y, &prep.y, counts, ry);
     let total: f64 = counts.iter().map(|&c| f64::from(c)).sum();
     let mean = (total + 1.0) / 2.0;
     let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
@@ -694,10 +716,15 @@ fn weighted_spearman(prep: &Prepared, counts: &[u32]) -> f64 {
 /// Correlation ratio eta² = SS_between / SS_total over the bins, and its bias-corrected form
 /// epsilon² = 1 - (SS_within / (n - k)) / (SS_total / (n - 1)), k the number of occupied bins,
 /// under multiplicities. NaN when the output has no spread.
-fn weighted_correlation_ratio(prep: &Prepared, counts: &[u32]) -> (f64, f64) {
+fn weighted_correlation_ratio(
+    prep: &Prepared,
+    counts: &[u32],
+    scratch: &mut Scratch,
+) -> (f64, f64) {
     let bins = prep.bins();
-    let mut w = vec![0.0; bins];
-    let mut s = vec![0.0; bins];
+    let (w, s) = (&mut scratch.bin_weight, &mut scratch.bin_sum);
+    w.fill(0.0);
+    s.fill(0.0);
     for (i, &c) in counts.iter().enumerate() {
         let b = prep.bin_of[i];
         w[b] += f64::from(c);
@@ -733,6 +760,20 @@ fn interval(value: f64, mut replicates: Vec<f64>, alpha: f64) -> Interval {
         value,
         ci_low: quantile_sorted(&replicates, alpha / 2.0),
         ci_high: quantile_sorted(&replicates, 1.0 - alpha / 2.0),
+    }
+}
+
+/// Percentile interval moved by the bootstrap's bias (mean replicate minus full-sample value).
+/// For epsilon²: a resample's own correlation ratio carries the small-sample bias that epsilon²
+/// removes, so its replicates centre on eta² of the sample rather than on epsilon², and a plain
+/// percentile interval would sit too high by about (bins - 1)/n.
+fn bias_shifted_interval(value: f64, replicates: Vec<f64>, alpha: f64) -> Interval {
+    let bias = replicates.iter().sum::<f64>() / replicates.len() as f64 - value;
+    let plain = interval(value, replicates, alpha);
+    Interval {
+        value,
+        ci_low: plain.ci_low - bias,
+        ci_high: plain.ci_high - bias,
     }
 }
 
@@ -777,19 +818,20 @@ fn optimum(
     }
 }
 
-/// Three significant figures, in scientific notation outside [0.01, 1e5).
+/// Three significant figures (2188 -> "2190"), in scientific notation outside [0.01, 1e5).
 fn sig3(x: f64) -> String {
     let a = x.abs();
-    if a != 0.0 && !(0.01..1e5).contains(&a) {
-        format!("{x:.2e}")
-    } else {
-        let decimals = if a == 0.0 {
-            2
-        } else {
-            (2 - a.log10().floor() as i32).max(0) as usize
-        };
-        format!("{x:.decimals$}")
+    if a == 0.0 || !a.is_finite() {
+        return format!("{x}");
     }
+    if !(0.01..1e5).contains(&a) {
+        return format!("{x:.2e}");
+    }
+    let magnitude = a.log10().floor() as i32;
+    let step = 10f64.powi(magnitude - 2);
+    let rounded = (x / step).round() * step;
+    let decimals = (2 - magnitude).max(0) as usize;
+    format!("{rounded:.decimals$}")
 }
 
 fn summarise(
@@ -813,7 +855,7 @@ fn summarise(
     let r = sig3(opt.r_cm2.value);
     let range = format!(
         "{}% interval {}-{} 1/cm^2",
-        sig3(confidence * 100.0),
+        (confidence * 1000.0).round() / 10.0,
         sig3(opt.r_cm2.ci_low),
         sig3(opt.r_cm2.ci_high)
     );
@@ -836,4 +878,136 @@ fn summarise(
     };
     let share = (explained.value.max(0.0) * 100.0).round();
     format!("{trend}; {where_min}; R alone explains {share:.0}% of the variance.")
+}
+
+#[cfg(test)]
+mod tests {
+    //! The O(n) multiplicity forms used by the bootstrap against the textbook definitions applied
+    //! to the explicitly expanded resample (each design repeated `count` times).
+    use super::*;
+    use rand::Rng;
+
+    /// Type-7 quantile by its definition on an explicit sorted list (Hyndman & Fan 1996, def. 7).
+    fn textbook_quantile(mut v: Vec<f64>, p: f64) -> f64 {
+        v.sort_by(f64::total_cmp);
+        let h = (v.len() - 1) as f64 * p;
+        let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
+        v[lo] + (h - lo as f64) * (v[hi] - v[lo])
+    }
+
+    /// Average rank by counting: rank = #smaller + (#equal + 1) / 2.
+    fn textbook_spearman(x: &[f64], y: &[f64]) -> f64 {
+        let rank = |v: &[f64], a: f64| {
+            let less = v.iter().filter(|&&b| b < a).count() as f64;
+            let equal = v.iter().filter(|&&b| b == a).count() as f64;
+            less + (equal + 1.0) / 2.0
+        };
+        let rx: Vec<f64> = x.iter().map(|&a| rank(x, a)).collect();
+        let ry: Vec<f64> = y.iter().map(|&a| rank(y, a)).collect();
+        let n = x.len() as f64;
+        let (mx, my) = (rx.iter().sum::<f64>() / n, ry.iter().sum::<f64>() / n);
+        let sxy: f64 = rx.iter().zip(&ry).map(|(a, b)| (a - mx) * (b - my)).sum();
+        let sxx: f64 = rx.iter().map(|a| (a - mx).powi(2)).sum();
+        let syy: f64 = ry.iter().map(|b| (b - my).powi(2)).sum();
+        sxy / (sxx * syy).sqrt()
+    }
+
+    fn sample(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
+        let mut rng = StdRng::seed_from_u64(seed);
+        // Values on a coarse grid so that ties occur in both R and y.
+        let r: Vec<f64> = (0..n)
+            .map(|_| 10f64.powi(rng.random_range(5..9)) * rng.random_range(1..4) as f64)
+            .collect();
+        let y: Vec<f64> = r
+            .iter()
+            .map(|&r| (r.log10() * 0.5).round() + rng.random_range(0..3) as f64)
+            .collect();
+        (r, y)
+    }
+
+    #[test]
+    fn type7_quantile_matches_r_values() {
+        // R: quantile(c(1, 2, 3, 4), c(0.1, 0.5, 0.9), type = 7) gives 1.3, 2.5, 3.7.
+        let v = [1.0, 2.0, 3.0, 4.0];
+        for (p, want) in [(0.1, 1.3), (0.5, 2.5), (0.9, 3.7), (0.0, 1.0), (1.0, 4.0)] {
+            assert!((quantile_sorted(&v, p) - want).abs() < 1e-12, "p = {p}");
+        }
+    }
+
+    #[test]
+    fn multiplicity_forms_equal_expanded_resample() {
+        let (r, y) = sample(60, 7);
+        let used: Vec<usize> = (0..r.len()).collect();
+        let prep = prepare(&r, &y, &used, None, 4);
+        let mut rng = StdRng::seed_from_u64(11);
+        for _ in 0..50 {
+            let counts: Vec<u32> = (0..r.len()).map(|_| rng.random_range(0..4)).collect();
+            let expand = |v: &[f64]| -> Vec<f64> {
+                v.iter()
+                    .zip(&counts)
+                    .flat_map(|(&a, &c)| std::iter::repeat_n(a, c as usize))
+                    .collect()
+            };
+            let (ex, ey) = (expand(&prep.x), expand(&prep.y));
+            let mut scratch = Scratch::new(&prep);
+            let rho = weighted_spearman(&prep, &counts, &mut scratch);
+            assert!((rho - textbook_spearman(&ex, &ey)).abs() < 1e-12);
+
+            // Correlation ratio: between-bin sum of squares over total, bins from bin_of.
+            let bins_e: Vec<usize> = prep
+                .bin_of
+                .iter()
+                .zip(&counts)
+                .flat_map(|(&b, &c)| std::iter::repeat_n(b, c as usize))
+                .collect();
+            let n = ey.len() as f64;
+            let grand = ey.iter().sum::<f64>() / n;
+            let sst: f64 = ey.iter().map(|v| (v - grand).powi(2)).sum();
+            let mut ssw = 0.0;
+            let mut occupied = 0.0;
+            for b in 0..prep.bins() {
+                let vals: Vec<f64> = ey
+                    .iter()
+                    .zip(&bins_e)
+                    .filter(|(_, &bb)| bb == b)
+                    .map(|(&v, _)| v)
+                    .collect();
+                if vals.is_empty() {
+                    continue;
+                }
+                occupied += 1.0;
+                let m = vals.iter().sum::<f64>() / vals.len() as f64;
+                ssw += vals.iter().map(|v| (v - m).powi(2)).sum::<f64>();
+                let q = weighted_quantile(prep.members(b), &prep.y, &counts, 0.3).unwrap();
+                assert!((q - textbook_quantile(vals.clone(), 0.3)).abs() < 1e-12);
+            }
+            let (eta2, eps2) = weighted_correlation_ratio(&prep, &counts, &mut scratch);
+            assert!((eta2 - (1.0 - ssw / sst)).abs() < 1e-12);
+            let want_eps2 = 1.0 - (ssw / (n - occupied)) / (sst / (n - 1.0));
+            assert!((eps2 - want_eps2).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn bins_are_equal_count_and_tile_the_range() {
+        let (r, y) = sample(103, 3);
+        let used: Vec<usize> = (0..r.len()).collect();
+        let prep = prepare(&r, &y, &used, None, 10);
+        for b in 0..10 {
+            let size = prep.members(b).len();
+            assert!(size == 10 || size == 11, "bin {b} has {size}");
+            assert!(prep.edges[b] <= prep.edges[b + 1]);
+            // Every member lies within its bin's edges.
+            for &i in prep.members(b) {
+                assert!(prep.edges[b] <= prep.x[i] && prep.x[i] <= prep.edges[b + 1]);
+            }
+        }
+    }
+
+    #[test]
+    fn clusters_group_by_label() {
+        let (members, start) = group_clusters([5, 2, 5, 9, 2].into_iter());
+        assert_eq!(start, vec![0, 2, 4, 5]);
+        assert_eq!(members, vec![0, 2, 1, 4, 3]);
+    }
 }
