@@ -64,6 +64,7 @@ fn interior_optimum_is_recovered() {
             let ctx = format!("c = {c}, {} optimum {opt:?}", opt.statistic);
             assert!(!opt.at_edge, "{ctx}");
             assert!(!opt.interval_reaches_edge, "{ctx}");
+            assert!(opt.interior, "{ctx}");
             assert!(opt.log10_r_cm2.contains(c), "{ctx}");
             assert!(opt.log10_r_cm2.contains(opt.log10_r_cm2.value), "{ctx}");
             // The same location in the three units.
@@ -96,11 +97,12 @@ fn interior_optimum_within_a_bin_at_low_noise() {
 /// Truth: c = 3.5 is the minimum of every replicate; over 40 independent replicates (2000 designs
 /// each) the 95 % interval of the median optimum should contain it about 95 % of the time or more
 /// (the interval is widened to whole bins). Fewer than 34 of 40 would have probability ~1 % if the
-/// coverage were 95 %.
+/// coverage were 95 %. The two-sided trend test should detect the interior optimum (power) in
+/// nearly all replicates: the parabola falls and rises over ~1000 designs on each side.
 #[test]
 fn interior_optimum_interval_covers() {
     let c = 3.5;
-    let mut covered = 0;
+    let (mut covered, mut detected) = (0, 0);
     for rep in 0..40u64 {
         let mut rng = StdRng::seed_from_u64(1000 + rep);
         let (r, x) = designs(2000, &mut rng);
@@ -108,8 +110,13 @@ fn interior_optimum_interval_covers() {
         let y: Vec<f64> = x.iter().zip(&e).map(|(x, e)| (x - c).powi(2) + e).collect();
         let a = ratio_analysis("synthetic", &r, &y, &opts(rep)).unwrap();
         covered += usize::from(a.optimum_median.log10_r_cm2.contains(c));
+        detected += usize::from(a.optimum_median.interior);
     }
     assert!(covered >= 34, "covered {covered} of 40");
+    assert!(
+        detected >= 36,
+        "interior optimum detected in {detected} of 40"
+    );
 }
 
 /// Truth: y = log10 R + N(0, 0.05²) rises strictly with R, so the minimum is in the first bin
@@ -125,7 +132,7 @@ fn monotone_trend_raises_the_edge_flag() {
     let a = ratio_analysis("rising", &r, &y, &opts(1)).unwrap();
     for opt in [&a.optimum_median, &a.optimum_mean] {
         assert!(opt.at_edge && opt.bin == 0, "{opt:?}");
-        assert!(opt.interval_reaches_edge);
+        assert!(opt.interval_reaches_edge && !opt.interior);
     }
     assert!(a.spearman.value > 0.98, "{:?}", a.spearman);
     assert!(a.spearman.ci_low > 0.9, "{:?}", a.spearman);
@@ -165,14 +172,20 @@ fn independent_output_shows_no_effect() {
         a.explained_share_adjusted
     );
     assert!(a.summary.contains("no monotone trend"), "{}", a.summary);
+    // With no effect the argmin bin is noise, so no interior optimum may be claimed.
+    assert!(!a.optimum_median.interior && !a.optimum_mean.interior);
+    assert!(!a.summary.contains("is interior"), "{}", a.summary);
 }
 
-/// Truth: y independent of R, so Spearman's rho and the explained share are 0. Over 40
-/// replicates (500 designs each) their 95 % intervals should contain 0 about 38 times; fewer than
-/// 34 has probability ~1 % at 95 % coverage.
+/// Truth: y independent of R, so Spearman's rho and the explained share are 0 and there is no
+/// optimum. Over 40 replicates (500 designs each) the 95 % intervals should contain 0 about 38
+/// times; fewer than 34 has probability ~1 % at 95 % coverage. An interior optimum needs two
+/// one-sided 2.5 % tests to pass, so it should be claimed in at most a few percent of replicates;
+/// more than 2 of 40 is unlikely (P ~ 0.3 even at a 5 % rate, ~1e-5 at the ~1/3 rate seen when
+/// "location interval clear of the edge bins" was the criterion: 13 of these 40).
 #[test]
 fn null_intervals_cover_zero() {
-    let (mut rho_cov, mut share_cov) = (0, 0);
+    let (mut rho_cov, mut share_cov, mut false_interior) = (0, 0, 0);
     for rep in 0..40u64 {
         let mut rng = StdRng::seed_from_u64(2000 + rep);
         let (r, _) = designs(500, &mut rng);
@@ -180,7 +193,12 @@ fn null_intervals_cover_zero() {
         let a = ratio_analysis("null", &r, &y, &opts(rep)).unwrap();
         rho_cov += usize::from(a.spearman.contains(0.0));
         share_cov += usize::from(a.explained_share_adjusted.contains(0.0));
+        false_interior += usize::from(a.optimum_median.interior);
     }
+    assert!(
+        false_interior <= 2,
+        "interior optimum claimed in {false_interior} of 40"
+    );
     assert!(rho_cov >= 34, "Spearman covered 0 in {rho_cov} of 40");
     assert!(
         share_cov >= 34,

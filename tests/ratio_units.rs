@@ -142,6 +142,9 @@ fn bad_input_is_a_clear_error() {
 
     let e = ratio_analysis("ve", &r, &vec![3.0; 200], &opts).unwrap_err();
     assert!(matches!(e, RatioError::ConstantOutput { .. }));
+
+    let e = ratio_analysis("ve", &vec![2e6; 200], &y, &opts).unwrap_err();
+    assert!(matches!(e, RatioError::ConstantRatio { .. }));
 }
 
 /// Non-finite outputs are skipped and counted; the rest are all used.
@@ -159,4 +162,67 @@ fn nonfinite_outputs_are_skipped_and_counted() {
     // 1/m², not an extreme, so the range is unchanged).
     assert!((a.sampled_r_cm2[0] - 100.0).abs() < 1e-9);
     assert!((a.sampled_r_cm2[1] - 23_000.0).abs() < 1e-7);
+}
+
+/// The report documents these keys; renaming one breaks readers of the JSON.
+#[test]
+fn report_keys_are_stable() {
+    let (r, y) = designs(230);
+    let a = ratio_analysis("ve", &r, &y, &RatioOptions::default()).unwrap();
+    let v = serde_json::to_value(&a).unwrap();
+    for key in [
+        "output",
+        "used",
+        "skipped_nonfinite",
+        "sampled_r_cm2",
+        "bins",
+        "optimum_median",
+        "optimum_mean",
+        "spearman",
+        "explained_share",
+        "explained_share_adjusted",
+        "bootstrap",
+        "confidence",
+        "summary",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    for key in ["value", "ci_low", "ci_high"] {
+        assert!(v["spearman"][key].is_number(), "spearman.{key}");
+    }
+    for key in [
+        "r_min_cm2",
+        "r_max_cm2",
+        "r_min_m2",
+        "r_max_m2",
+        "log10_r_cm2",
+        "count",
+        "mean",
+        "median",
+        "p10",
+        "p90",
+    ] {
+        assert!(v["bins"][0][key].is_number(), "bins[0].{key}");
+    }
+    for key in [
+        "statistic",
+        "bin",
+        "output_value",
+        "log10_r_cm2",
+        "r_cm2",
+        "r_m2",
+        "at_edge",
+        "interval_reaches_edge",
+        "interior",
+        "spearman_below",
+        "spearman_above",
+        "ci_bins",
+        "bootstrap_share",
+    ] {
+        assert!(
+            v["optimum_median"].get(key).is_some(),
+            "optimum_median.{key}"
+        );
+    }
+    assert_eq!(v["bins"].as_array().unwrap().len(), 20);
 }

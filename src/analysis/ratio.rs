@@ -22,9 +22,13 @@
 //!   binned curve is flat the argmin is decided by noise. The bootstrap interval shows this: a wide
 //!   interval means the bins it spans are indistinguishable.
 //!
-//! An interior optimum is supported only when `at_edge` is false *and* `interval_reaches_edge` is
-//! false. A minimum in the first or last bin means a monotone trend over the sampled range, not
-//! an optimum. When `explained_share` is small, R is not a sound design rule whatever its optimum.
+//! An interior optimum is supported (`interior`) only when the output significantly falls with R
+//! in the bins below the optimum and rises in the bins above it (Spearman on each side, the
+//! optimum's bin left out; a "two-lines" test of a U shape). The location interval alone cannot
+//! say this: the bootstrap of an argmin is overconfident, because every resample favours the bin
+//! the sample already favours; with an output independent of R about a third of location
+//! intervals miss both edge bins. A minimum in the first or last bin means a monotone trend over
+//! the sampled range, not an optimum. When `explained_share` is small, R is not a sound design rule whatever its optimum.
 //!
 //! # Bootstrap
 //! Designs (or clusters of designs, [`ratio_analysis_clustered`]) are resampled with replacement
@@ -150,9 +154,10 @@ pub struct RatioOptimum {
     pub bin: usize,
     /// The minimised statistic's value in that bin (output units).
     pub output_value: f64,
-    /// log10 of R (1/cm²): value = the bin's median log10 R; the interval runs from the lower edge
+    /// log10 of R (1/cm²): value = the bin's median log10 R. The interval runs from the lower edge
     /// of the lowest to the upper edge of the highest bin in the bootstrap percentile interval of
-    /// the minimising bin, so it carries the one-bin resolution of the estimate.
+    /// the minimising bin's index (rounded outward to whole bins, and widened to include `bin`
+    /// itself), so it carries the one-bin resolution of the estimate.
     pub log10_r_cm2: Interval,
     /// The same location as R in 1/cm².
     pub r_cm2: Interval,
@@ -161,8 +166,20 @@ pub struct RatioOptimum {
     /// The minimum is in the first or last bin: a monotone trend over the sampled range, not an
     /// interior optimum.
     pub at_edge: bool,
-    /// The interval includes the first or last bin: an interior optimum is not established.
+    /// The location interval includes the first or last bin. Descriptive only: the bootstrap of an
+    /// argmin is overconfident (resamples favour the bin the sample already favours), so an
+    /// interval clear of the edges is not evidence of an interior optimum; see `interior`.
     pub interval_reaches_edge: bool,
+    /// An interior optimum is supported: the output falls with R below the optimum's bin
+    /// (`spearman_below`'s interval below 0) and rises with R above it (`spearman_above`'s
+    /// interval above 0). False at an edge.
+    pub interior: bool,
+    /// Spearman's rho of R and the output over the designs in the bins below the optimum's bin
+    /// (the bin itself left out so that its selection as the lowest does not tilt the trend), with
+    /// its bootstrap interval; None when the optimum is in the first bin.
+    pub spearman_below: Option<Interval>,
+    /// The same over the bins above; None when the optimum is in the last bin.
+    pub spearman_above: Option<Interval>,
     /// Lowest and highest bin index inside the interval.
     pub ci_bins: [usize; 2],
     /// Share of bootstrap resamples whose minimising bin is `bin`.
@@ -240,6 +257,8 @@ pub enum RatioError {
     TooFewResamples { bootstrap: usize },
     #[error("ratio analysis: confidence = {confidence}; it must lie strictly between 0 and 1")]
     InvalidConfidence { confidence: f64 },
+    #[error("ratio analysis of '{output}': r_per_m2 is {value} for every used design; there is no range of R to analyse")]
+    ConstantRatio { output: String, value: f64 },
     #[error("ratio analysis of '{output}': the output is {value} for every used design; rank correlation and explained share are undefined")]
     ConstantOutput { output: String, value: f64 },
 }
@@ -346,6 +365,13 @@ fn analyse(
             needed,
         });
     }
+    let first_r = r_per_m2[used[0]];
+    if used.iter().all(|&i| r_per_m2[i] == first_r) {
+        return Err(RatioError::ConstantRatio {
+            output: output.to_string(),
+            value: first_r,
+        });
+    }
     let first = y[used[0]];
     if used.iter().all(|&i| y[i] == first) {
         return Err(RatioError::ConstantOutput {
@@ -358,10 +384,13 @@ fn analyse(
     let ones = vec![1u32; n];
 
     let bins: Vec<RatioBin> = (0..prep.bins()).map(|b| bin_summary(&prep, b)).collect();
-    let full_median = bin_argmin(&prep, &ones, Statistic::Median);
-    let full_mean = bin_argmin(&prep, &ones, Statistic::Mean);
+    // Every bin holds designs in the full sample, so the full-sample argmin exists.
+    let (bm, vm) = bin_argmin(&prep, &ones, Statistic::Median).unwrap_or((0, f64::NAN));
+    let (bn, vn) = bin_argmin(&prep, &ones, Statistic::Mean).unwrap_or((0, f64::NAN));
     let mut scratch = Scratch::new(&prep);
     let full_rho = weighted_spearman(&prep, &ones, &mut scratch);
+    let full_sides_median = side_trends(&prep, &ones, bm, &mut scratch);
+    let full_sides_mean = side_trends(&prep, &ones, bn, &mut scratch);
     let (full_eta2, full_eps2) = weighted_correlation_ratio(&prep, &ones, &mut scratch);
 
     // Serial on purpose: each resample costs O(n), the whole bootstrap is milliseconds to tens of
@@ -373,6 +402,8 @@ fn analyse(
     let mut rho = Vec::with_capacity(opts.bootstrap);
     let mut eta2 = Vec::with_capacity(opts.bootstrap);
     let mut eps2 = Vec::with_capacity(opts.bootstrap);
+    let mut sides_median = Vec::with_capacity(opts.bootstrap);
+    let mut sides_mean = Vec::with_capacity(opts.bootstrap);
     let n_clusters = prep.clusters();
     for _ in 0..opts.bootstrap {
         counts.fill(0);
@@ -388,6 +419,13 @@ fn analyse(
         if let Some((b, _)) = bin_argmin(&prep, &counts, Statistic::Mean) {
             win_mean.push(b as f64);
         }
+        let sm = side_trends(&prep, &counts, bm, &mut scratch);
+        sides_mean.push(if bn == bm {
+            sm
+        } else {
+            side_trends(&prep, &counts, bn, &mut scratch)
+        });
+        sides_median.push(sm);
         let r = weighted_spearman(&prep, &counts, &mut scratch);
         if r.is_finite() {
             rho.push(r);
@@ -400,11 +438,22 @@ fn analyse(
     }
 
     let alpha = 1.0 - opts.confidence;
-    // Every bin holds designs in the full sample, so the full-sample argmin exists.
-    let (bm, vm) = full_median.unwrap_or((0, f64::NAN));
-    let (bn, vn) = full_mean.unwrap_or((0, f64::NAN));
-    let optimum_median = optimum(&prep, &bins, Statistic::Median, bm, vm, win_median, alpha);
-    let optimum_mean = optimum(&prep, &bins, Statistic::Mean, bn, vn, win_mean, alpha);
+    let optimum_median = optimum(
+        &prep,
+        &bins,
+        (Statistic::Median, bm, vm),
+        win_median,
+        side_intervals(full_sides_median, &sides_median, alpha),
+        alpha,
+    );
+    let optimum_mean = optimum(
+        &prep,
+        &bins,
+        (Statistic::Mean, bn, vn),
+        win_mean,
+        side_intervals(full_sides_mean, &sides_mean, alpha),
+        alpha,
+    );
     let spearman = interval(full_rho, rho, alpha);
     let explained_share = interval(full_eta2, eta2, alpha);
     let explained_share_adjusted = bias_shifted_interval(full_eps2, eps2, alpha);
@@ -654,6 +703,7 @@ struct Scratch {
     rank_y: Vec<f64>,
     bin_weight: Vec<f64>,
     bin_sum: Vec<f64>,
+    masked: Vec<u32>,
 }
 
 impl Scratch {
@@ -664,6 +714,7 @@ impl Scratch {
             rank_y: vec![0.0; n],
             bin_weight: vec![0.0; bins],
             bin_sum: vec![0.0; bins],
+            masked: vec![0; n],
         }
     }
 }
@@ -777,13 +828,48 @@ fn bias_shifted_interval(value: f64, replicates: Vec<f64>, alpha: f64) -> Interv
     }
 }
 
+/// Spearman's rho of R and the output over the designs in the bins below and above `bin` (the
+/// optimum's own bin left out, so that its selection as the lowest does not tilt either side);
+/// NaN for a side without bins.
+fn side_trends(prep: &Prepared, counts: &[u32], bin: usize, scratch: &mut Scratch) -> [f64; 2] {
+    let mut side = |keep: &dyn Fn(usize) -> bool| {
+        let mut masked = std::mem::take(&mut scratch.masked);
+        for (i, m) in masked.iter_mut().enumerate() {
+            *m = if keep(prep.bin_of[i]) { counts[i] } else { 0 };
+        }
+        let rho = weighted_spearman(prep, &masked, scratch);
+        scratch.masked = masked;
+        rho
+    };
+    let below = if bin > 0 {
+        side(&|b| b < bin)
+    } else {
+        f64::NAN
+    };
+    let above = if bin + 1 < prep.bins() {
+        side(&|b| b > bin)
+    } else {
+        f64::NAN
+    };
+    [below, above]
+}
+
+/// Percentile intervals of the two side trends; None for a side without bins.
+fn side_intervals(full: [f64; 2], replicates: &[[f64; 2]], alpha: f64) -> [Option<Interval>; 2] {
+    [0, 1].map(|k| {
+        full[k].is_finite().then(|| {
+            let reps = replicates.iter().map(|r| r[k]).filter(|v| v.is_finite());
+            interval(full[k], reps.collect(), alpha)
+        })
+    })
+}
+
 fn optimum(
     prep: &Prepared,
     bins: &[RatioBin],
-    stat: Statistic,
-    bin: usize,
-    output_value: f64,
+    (stat, bin, output_value): (Statistic, usize, f64),
     mut winners: Vec<f64>,
+    [below, above]: [Option<Interval>; 2],
     alpha: f64,
 ) -> RatioOptimum {
     let last = bins.len() - 1;
@@ -813,6 +899,9 @@ fn optimum(
         r_m2: in_units(1.0 / PER_M2_TO_PER_CM2),
         at_edge: bin == 0 || bin == last,
         interval_reaches_edge: lo == 0 || hi == last,
+        interior: matches!((below, above), (Some(b), Some(a)) if b.ci_high < 0.0 && a.ci_low > 0.0),
+        spearman_below: below,
+        spearman_above: above,
         ci_bins: [lo, hi],
         bootstrap_share: share,
     }
@@ -865,14 +954,14 @@ fn summarise(
             "the minimum {} is at the {side} edge (R ~ {r} 1/cm^2), not an interior optimum",
             opt.statistic
         )
-    } else if opt.interval_reaches_edge {
+    } else if opt.interior {
         format!(
-            "the lowest {} is at R ~ {r} 1/cm^2 but its {range} reaches the edge of the sampled range, so an interior optimum is not established",
+            "the minimum {} is interior, at R ~ {r} 1/cm^2 ({range}), falling below and rising above it",
             opt.statistic
         )
     } else {
         format!(
-            "the minimum {} is interior, at R ~ {r} 1/cm^2 ({range})",
+            "the lowest {} is at R ~ {r} 1/cm^2 ({range}) but the output does not clearly fall below it and rise above it, so an interior optimum is not established",
             opt.statistic
         )
     };
