@@ -1,6 +1,9 @@
-//! Analysis of model outputs.
+//! Analysis of evaluated designs: Sobol indices ([`sobol`]), and what the outputs say about the
+//! design ([`ratio`], [`tradeoffs`]).
 
+pub mod ratio;
 pub mod sobol;
+pub mod tradeoffs;
 
 pub use self::sobol::{
     analyze, analyze_many, AnalysisError, Checks, Estimate, SobolIndices, SobolOptions,
