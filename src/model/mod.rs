@@ -48,6 +48,7 @@
 //! peak_torque = [max |tau1|, max |tau2|] (N m) over step ends and both sides of each breakpoint;
 //! mass (kg). `small_deflection_exceeded` flags md > 5% of L1 + L2 (information, not an error).
 
+pub mod analytic;
 pub mod drive;
 pub mod dynamics;
 pub mod integrals;

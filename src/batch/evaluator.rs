@@ -1,0 +1,112 @@
+//! Turning one sampled design into model outputs.
+
+use crate::model::{analytic, simulate, ArmParams};
+use crate::study::{ModelSpec, Study, ARM_OUTPUTS};
+
+/// The result of evaluating one design.
+#[derive(Clone, Debug, PartialEq)]
+pub enum DesignStatus {
+    /// Not run (the batch was stopped first).
+    Skipped,
+    /// Evaluated; `flagged` when outside the model's validity (kept, counted in the report).
+    Ok { flagged: bool },
+    /// The model failed; the message carries the reason.
+    Failed(String),
+}
+
+/// A model as the batch sees it: factor values in, output columns out.
+pub trait Evaluator: Sync {
+    fn output_names(&self) -> &[&'static str];
+    /// Evaluates the design `x` (SI, factor order) into `out` (one slot per output name).
+    fn evaluate(&self, x: &[f64], out: &mut [f64]) -> DesignStatus;
+}
+
+/// The evaluator of a study's model, with its fixed settings and factor-to-field map.
+pub struct StudyEvaluator {
+    model: ModelSpec,
+    fields: Vec<String>,
+    /// For analytic models: the position of each factor's x_i.
+    positions: Vec<usize>,
+}
+
+impl StudyEvaluator {
+    pub fn new(study: &Study) -> StudyEvaluator {
+        let fields: Vec<String> = study.factors.iter().map(|f| f.field.clone()).collect();
+        let positions = fields
+            .iter()
+            .map(|f| {
+                f.strip_prefix('x')
+                    .and_then(|i| i.parse::<usize>().ok())
+                    .map_or(0, |i| i - 1)
+            })
+            .collect();
+        StudyEvaluator {
+            model: study.model.clone(),
+            fields,
+            positions,
+        }
+    }
+
+    /// The arm parameters of one design: the fixed settings with the factors applied.
+    pub fn arm_params(&self, x: &[f64]) -> Option<Result<ArmParams, String>> {
+        let ModelSpec::FlexibleArm { fixed } = &self.model else {
+            return None;
+        };
+        let mut params = (**fixed).clone();
+        for (field, value) in self.fields.iter().zip(x) {
+            if let Err(e) = params.set_value(field, *value) {
+                return Some(Err(e.to_string()));
+            }
+        }
+        Some(params.validate().map(|_| params).map_err(|e| e.to_string()))
+    }
+
+    fn analytic(&self, x: &[f64]) -> f64 {
+        let mut ordered = vec![0.0; x.len()];
+        for (p, v) in self.positions.iter().zip(x) {
+            ordered[*p] = *v;
+        }
+        match &self.model {
+            ModelSpec::Ishigami { a, b } => analytic::ishigami(&ordered, *a, *b),
+            ModelSpec::GFunction { a } => analytic::g_function(&ordered, a),
+            ModelSpec::Linear { coefficients } => analytic::linear(&ordered, coefficients),
+            ModelSpec::FlexibleArm { .. } => {
+                unreachable!("analytic() is only called for analytic models")
+            }
+        }
+    }
+}
+
+impl Evaluator for StudyEvaluator {
+    fn output_names(&self) -> &[&'static str] {
+        self.model.output_names()
+    }
+
+    fn evaluate(&self, x: &[f64], out: &mut [f64]) -> DesignStatus {
+        let params = match self.arm_params(x) {
+            None => {
+                out[0] = self.analytic(x);
+                return DesignStatus::Ok { flagged: false };
+            }
+            Some(Err(e)) => return DesignStatus::Failed(format!("invalid design: {e}")),
+            Some(Ok(p)) => p,
+        };
+        match simulate(&params) {
+            Ok(o) => {
+                debug_assert_eq!(out.len(), ARM_OUTPUTS.len());
+                out.copy_from_slice(&[
+                    o.ve,
+                    o.md,
+                    o.residual,
+                    o.peak_torque[0],
+                    o.peak_torque[1],
+                    o.mass,
+                ]);
+                DesignStatus::Ok {
+                    flagged: o.small_deflection_exceeded,
+                }
+            }
+            Err(e) => DesignStatus::Failed(e.to_string()),
+        }
+    }
+}

@@ -1,0 +1,189 @@
+//! The JSON report: stable keys, SI units, deterministic for a given study and seed (apart
+//! from the `run` timings). The README documents every key.
+
+pub mod compare;
+
+use serde::Serialize;
+use serde_json::{Map, Value};
+
+use crate::analysis::ratio::RatioAnalysis;
+use crate::analysis::{Estimate, SobolIndices};
+use crate::study::{Scale, Study};
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    pub study: StudySection,
+    pub factors: Vec<String>,
+    pub sampling: SamplingSection,
+    pub outputs: Map<String, Value>,
+    pub flags: FlagsSection,
+    pub failures: FailuresSection,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ratio: Option<RatioSection>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tradeoffs: Option<Map<String, Value>>,
+    pub run: RunSection,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct StudySection {
+    pub name: String,
+    /// The resolved study, SI throughout.
+    pub definition: Value,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SamplingSection {
+    pub base_samples: usize,
+    pub second_order: bool,
+    pub evaluations: usize,
+    /// Designs whose evaluation failed (listed under `failures`).
+    pub failed: usize,
+    pub seed: u64,
+    pub sampler: String,
+    pub scramble: bool,
+    pub warnings: Vec<String>,
+}
+
+/// One output's indices and statistics.
+#[derive(Clone, Debug, Serialize)]
+pub struct OutputSection {
+    /// SI unit of the raw output.
+    pub unit: String,
+    /// Scale the indices, mean and std refer to: "linear" or "log10".
+    pub scale: Scale,
+    pub mean: f64,
+    pub std: f64,
+    /// Base rows dropped because one of their evaluations failed (or was non-positive on a log scale).
+    pub failed_base_rows: usize,
+    pub used_base_rows: usize,
+    pub first_order: Map<String, Value>,
+    pub total_order: Map<String, Value>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub second_order: Option<Map<String, Value>>,
+    /// Spearman rank correlation of each factor with the output over the A and B rows: the
+    /// sign says in which direction the factor moves the output.
+    pub rank_correlation: Map<String, Value>,
+    pub checks: Value,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct FlagsSection {
+    /// Designs whose md exceeds 5% of L1 + L2, outside small-deflection theory.
+    pub outside_small_deflection: usize,
+    /// Same, as a fraction of the evaluated designs.
+    pub fraction: f64,
+    /// Per output: flagged designs among those the output's analysis used.
+    pub by_output: Map<String, Value>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct FailuresSection {
+    pub count: usize,
+    /// The first failures in design order, each with its design and error.
+    pub listed: Vec<Value>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct RatioSection {
+    pub definition: &'static str,
+    /// Sampled range of R in 1/cm^2 and 1/m^2.
+    pub range_per_cm2: [f64; 2],
+    pub range_per_m2: [f64; 2],
+    pub outputs: Map<String, Value>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct RunSection {
+    pub engine_version: &'static str,
+    pub threads: usize,
+    pub wall_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub evaluations_per_s: Option<f64>,
+}
+
+/// The {value, ci_low, ci_high, half_width} record of one index.
+pub fn estimate_value(e: &Estimate) -> Value {
+    serde_json::json!({
+        "value": e.value,
+        "ci_low": e.ci_low,
+        "ci_high": e.ci_high,
+        "half_width": e.half_width,
+    })
+}
+
+impl OutputSection {
+    pub fn new(
+        study: &Study,
+        output: usize,
+        indices: &SobolIndices,
+        rank_correlation: &[f64],
+    ) -> OutputSection {
+        let spec = &study.outputs[output];
+        let names = study.factor_names();
+        let by_factor = |est: &[Estimate]| -> Map<String, Value> {
+            names
+                .iter()
+                .zip(est)
+                .map(|(n, e)| (n.to_string(), estimate_value(e)))
+                .collect()
+        };
+        let second_order = indices.second_order.as_ref().map(|pairs| {
+            pairs
+                .iter()
+                .map(|(i, j, e)| (format!("{}:{}", names[*i], names[*j]), estimate_value(e)))
+                .collect()
+        });
+        OutputSection {
+            unit: spec.unit.to_string(),
+            scale: spec.scale,
+            mean: indices.mean,
+            std: indices.std,
+            failed_base_rows: indices.failed,
+            used_base_rows: indices.used_base_rows,
+            first_order: by_factor(&indices.first_order),
+            total_order: by_factor(&indices.total_order),
+            second_order,
+            rank_correlation: names
+                .iter()
+                .zip(rank_correlation)
+                .map(|(n, r)| (n.to_string(), Value::from(*r)))
+                .collect(),
+            checks: serde_json::to_value(&indices.checks).expect("checks serialise"),
+        }
+    }
+}
+
+impl RatioSection {
+    pub fn new(r_per_m2: &[f64], analyses: Vec<RatioAnalysis>) -> RatioSection {
+        let (lo, hi) = r_per_m2
+            .iter()
+            .filter(|r| r.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+                (lo.min(*r), hi.max(*r))
+            });
+        RatioSection {
+            definition: "R = L1 L2 / (T1 T2 W1 W2); 1/cm^2 = 1e-4 1/m^2",
+            range_per_cm2: [lo * 1e-4, hi * 1e-4],
+            range_per_m2: [lo, hi],
+            outputs: analyses
+                .into_iter()
+                .map(|a| {
+                    (
+                        a.output.clone(),
+                        serde_json::to_value(&a).expect("ratio analysis serialises"),
+                    )
+                })
+                .collect(),
+        }
+    }
+}
+
+impl Report {
+    /// Serialises the report as pretty JSON with a trailing newline.
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("a report always serialises");
+        s.push('\n');
+        s
+    }
+}

@@ -1,0 +1,739 @@
+//! Study definitions: the JSON file a user writes, checked completely before anything runs.
+//!
+//! ```json
+//! {
+//!   "name": "quick",
+//!   "model": { "type": "flexible_arm", "fixed": { "youngs_modulus": "70 GPa", "theta_end": "90,90" } },
+//!   "factors": [ { "name": "L1", "distribution": "uniform", "min": 20, "max": 140, "unit": "cm" } ],
+//!   "outputs": [ { "name": "ve", "scale": "log10" }, "md" ],
+//!   "sampling": { "base_samples": 64, "second_order": true, "sampler": "sobol", "seed": 1 },
+//!   "analysis": { "bootstrap": 1000, "confidence": 0.95 },
+//!   "report": { "ratio_bins": 20 }
+//! }
+//! ```
+//!
+//! Every number is converted to SI on reading ([`units`]); the resolved study (SI) is what
+//! the report records.
+
+mod json;
+pub mod units;
+
+use std::path::Path;
+
+use serde::Serialize;
+use serde_json::Value;
+
+use crate::analysis::SobolOptions;
+use crate::model::ArmParams;
+use crate::sampling::{Distribution, Factor, FactorSpace, SaltelliOptions, SamplerKind};
+use json::{display_path, Obj};
+use units::{parse_quantity, Quantity};
+
+/// An invalid study: the message names the field, the value and what is allowed.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{message}")]
+pub struct StudyError {
+    message: String,
+}
+
+impl StudyError {
+    pub fn new(message: impl Into<String>) -> StudyError {
+        StudyError {
+            message: message.into(),
+        }
+    }
+
+    fn at(path: &str, value: &Value, allowed: &str) -> StudyError {
+        StudyError::new(format!(
+            "{}: {value} is not valid: {allowed}",
+            display_path(path)
+        ))
+    }
+}
+
+/// The study shipped as the default (`flexsa run` with no file).
+pub const DEFAULT_STUDY: &str = include_str!("../../studies/korayem2013.json");
+
+/// A validated study, all values in SI.
+#[derive(Clone, Debug, Serialize)]
+pub struct Study {
+    pub name: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
+    pub model: ModelSpec,
+    pub factors: Vec<FactorSpec>,
+    pub outputs: Vec<OutputSpec>,
+    pub sampling: SamplingSpec,
+    pub analysis: AnalysisSpec,
+    pub report: ReportSpec,
+}
+
+/// The model a study evaluates, with its fixed settings.
+#[derive(Clone, Debug, Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum ModelSpec {
+    /// The flexible two-link arm; `fixed` holds every setting, factors overwrite theirs per design.
+    FlexibleArm { fixed: Box<ArmParams> },
+    /// sin x1 + a sin^2 x2 + b x3^4 sin x1, factors x1..x3.
+    Ishigami { a: f64, b: f64 },
+    /// Sobol's G function, prod (|4 x_i - 2| + a_i) / (1 + a_i), factors x1..xD.
+    GFunction { a: Vec<f64> },
+    /// sum c_i x_i, factors x1..xD.
+    Linear { coefficients: Vec<f64> },
+}
+
+impl ModelSpec {
+    /// Output names the model produces, in the order evaluators write them.
+    pub fn output_names(&self) -> &'static [&'static str] {
+        match self {
+            ModelSpec::FlexibleArm { .. } => &ARM_OUTPUTS,
+            _ => &["y"],
+        }
+    }
+
+    /// Field names factors may vary.
+    pub fn field_names(&self) -> Vec<String> {
+        match self {
+            ModelSpec::FlexibleArm { .. } => ArmParams::NUMERIC_FIELDS
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            ModelSpec::Ishigami { .. } => analytic_fields(3),
+            ModelSpec::GFunction { a } => analytic_fields(a.len()),
+            ModelSpec::Linear { coefficients } => analytic_fields(coefficients.len()),
+        }
+    }
+
+    fn output_unit(&self, output: &str) -> &'static str {
+        match output {
+            "ve" => "m^2 s",
+            "md" | "residual" => "m",
+            "peak_torque1" | "peak_torque2" => "N m",
+            "mass" => "kg",
+            _ => "1",
+        }
+    }
+}
+
+/// The flexible arm's outputs, as columns.
+pub const ARM_OUTPUTS: [&str; 6] = [
+    "ve",
+    "md",
+    "residual",
+    "peak_torque1",
+    "peak_torque2",
+    "mass",
+];
+
+fn analytic_fields(dim: usize) -> Vec<String> {
+    (1..=dim).map(|i| format!("x{i}")).collect()
+}
+
+/// One uncertain factor: which model field it drives and its distribution in SI.
+#[derive(Clone, Debug, Serialize)]
+pub struct FactorSpec {
+    pub name: String,
+    pub field: String,
+    pub distribution: Distribution,
+    /// SI unit of the distribution's parameters and of sampled values.
+    pub unit: &'static str,
+}
+
+/// The scale an output is analysed on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scale {
+    Linear,
+    /// log10 of the value: a non-positive value counts as a failed evaluation of that output.
+    Log10,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct OutputSpec {
+    pub name: String,
+    pub scale: Scale,
+    /// SI unit of the raw output.
+    pub unit: &'static str,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SamplingSpec {
+    pub base_samples: usize,
+    pub second_order: bool,
+    pub sampler: SamplerKind,
+    pub scramble: bool,
+    pub skip_first: bool,
+    pub seed: u64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct AnalysisSpec {
+    pub bootstrap: usize,
+    pub confidence: f64,
+    pub seed: u64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ReportSpec {
+    /// Ratio analysis of R = L1 L2 / (T1 T2 W1 W2); on by default when the six factors are present.
+    pub ratio: bool,
+    pub ratio_bins: usize,
+    /// Pareto fronts of output versus arm mass.
+    pub tradeoffs: bool,
+    /// How many failed designs the report lists in full (all are counted).
+    pub failures_listed: usize,
+}
+
+/// The six dimensions that make up the paper's design ratio, in the order of R's formula.
+pub const RATIO_FIELDS: [&str; 6] = ["L1", "T1", "W1", "L2", "T2", "W2"];
+
+const TOP_KEYS: &[&str] = &[
+    "name",
+    "description",
+    "model",
+    "factors",
+    "outputs",
+    "sampling",
+    "analysis",
+    "report",
+];
+
+impl Study {
+    /// Reads and validates a study file.
+    pub fn load(path: &Path) -> Result<Study, StudyError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            StudyError::new(format!("cannot read study file {}: {e}", path.display()))
+        })?;
+        Study::parse(&text).map_err(|e| StudyError::new(format!("{}: {e}", path.display())))
+    }
+
+    /// Parses and validates a study from JSON text.
+    pub fn parse(text: &str) -> Result<Study, StudyError> {
+        let value: Value = serde_json::from_str(text)
+            .map_err(|e| StudyError::new(format!("not valid JSON: {e}")))?;
+        let top = Obj::new(&value, "", TOP_KEYS)?;
+        let name = top.req_str("name")?.to_string();
+        if name.trim().is_empty() {
+            return Err(StudyError::new("name: must not be empty"));
+        }
+        let description = top.str("description")?.map(str::to_string);
+        let model = parse_model(top.require("model")?)?;
+        let factors = parse_factors(top.require("factors")?, &model)?;
+        let outputs = parse_outputs(top.require("outputs")?, &model)?;
+        let sampling = parse_sampling(top.require("sampling")?)?;
+        let analysis = parse_analysis(top.get("analysis"), sampling.seed)?;
+        let report = parse_report(top.get("report"), &model, &factors)?;
+        let study = Study {
+            name,
+            description,
+            model,
+            factors,
+            outputs,
+            sampling,
+            analysis,
+            report,
+        };
+        // The sampler's own checks (duplicate names, bad ranges) run now, not mid-study.
+        study.factor_space()?;
+        Ok(study)
+    }
+
+    /// The factor space the sampler draws from.
+    pub fn factor_space(&self) -> Result<FactorSpace, StudyError> {
+        FactorSpace::new(
+            self.factors
+                .iter()
+                .map(|f| Factor {
+                    name: f.name.clone(),
+                    distribution: f.distribution.clone(),
+                })
+                .collect(),
+        )
+        .map_err(|e| StudyError::new(format!("factors: {e}")))
+    }
+
+    pub fn saltelli_options(&self) -> SaltelliOptions {
+        SaltelliOptions {
+            base_samples: self.sampling.base_samples,
+            second_order: self.sampling.second_order,
+            sampler: self.sampling.sampler,
+            scramble: self.sampling.scramble,
+            skip_first: self.sampling.skip_first,
+            seed: self.sampling.seed,
+        }
+    }
+
+    pub fn sobol_options(&self) -> SobolOptions {
+        SobolOptions {
+            bootstrap: self.analysis.bootstrap,
+            confidence: self.analysis.confidence,
+            seed: self.analysis.seed,
+        }
+    }
+
+    /// Number of model evaluations the study needs.
+    pub fn evaluations(&self) -> usize {
+        let d = self.factors.len();
+        let per_base = if self.sampling.second_order {
+            2 * d + 2
+        } else {
+            d + 2
+        };
+        self.sampling.base_samples * per_base
+    }
+
+    pub fn factor_names(&self) -> Vec<&str> {
+        self.factors.iter().map(|f| f.name.as_str()).collect()
+    }
+
+    /// The resolved definition, SI throughout, as recorded in reports.
+    pub fn definition(&self) -> Value {
+        serde_json::to_value(self).expect("a study always serialises")
+    }
+}
+
+fn parse_model(value: &Value) -> Result<ModelSpec, StudyError> {
+    let obj = Obj::new(value, "model", &["type", "fixed"])?;
+    let kind = obj.req_str("type")?;
+    let fixed_path = obj.child_path("fixed");
+    let fixed = obj.get("fixed");
+    match kind {
+        "flexible_arm" => {
+            let mut params = ArmParams::default();
+            if let Some(fixed) = fixed {
+                let allowed: Vec<&str> = ArmParams::FIELD_NAMES
+                    .iter()
+                    .chain(ArmParams::NUMERIC_FIELDS.iter())
+                    .copied()
+                    .collect();
+                let fixed = Obj::new(fixed, &fixed_path, &allowed)?;
+                for (field, v) in fixed.entries() {
+                    apply_fixed(&mut params, field, v, &fixed.child_path(field))?;
+                }
+            }
+            params
+                .validate()
+                .map_err(|e| StudyError::new(format!("{fixed_path}: {e}")))?;
+            Ok(ModelSpec::FlexibleArm {
+                fixed: Box::new(params),
+            })
+        }
+        "ishigami" => {
+            let (a, b) = match fixed {
+                None => (7.0, 0.1),
+                Some(v) => {
+                    let f = Obj::new(v, &fixed_path, &["a", "b"])?;
+                    (f.f64("a")?.unwrap_or(7.0), f.f64("b")?.unwrap_or(0.1))
+                }
+            };
+            Ok(ModelSpec::Ishigami { a, b })
+        }
+        "g_function" => {
+            let f = Obj::new(
+                fixed.ok_or_else(|| StudyError::new(format!("{fixed_path}: missing; give \"a\": [a_1, ..., a_D]")))?,
+                &fixed_path,
+                &["a"],
+            )?;
+            let a = f.f64_array("a")?.ok_or_else(|| {
+                StudyError::new(format!("{fixed_path}.a: missing; give one a_i >= 0 per factor"))
+            })?;
+            if a.is_empty() {
+                return Err(StudyError::new(format!("{fixed_path}.a: must hold at least one value")));
+            }
+            if let Some((i, x)) = a.iter().enumerate().find(|(_, x)| **x < 0.0) {
+                return Err(StudyError::new(format!(
+                    "{fixed_path}.a[{i}]: {x} is not allowed: a_i must be >= 0"
+                )));
+            }
+            Ok(ModelSpec::GFunction { a })
+        }
+        "linear" => {
+            let f = Obj::new(
+                fixed.ok_or_else(|| StudyError::new(format!("{fixed_path}: missing; give \"coefficients\": [c_1, ..., c_D]")))?,
+                &fixed_path,
+                &["coefficients"],
+            )?;
+            let coefficients = f.f64_array("coefficients")?.ok_or_else(|| {
+                StudyError::new(format!("{fixed_path}.coefficients: missing; give one number per factor"))
+            })?;
+            if coefficients.is_empty() {
+                return Err(StudyError::new(format!(
+                    "{fixed_path}.coefficients: must hold at least one value"
+                )));
+            }
+            Ok(ModelSpec::Linear { coefficients })
+        }
+        other => Err(StudyError::new(format!(
+            "model.type: \"{other}\" is not a model; allowed: flexible_arm, ishigami, g_function, linear"
+        ))),
+    }
+}
+
+/// The physical kind of a flexible-arm field, which fixes its units.
+pub fn arm_field_quantity(field: &str) -> Quantity {
+    match field {
+        "L1" | "T1" | "W1" | "L2" | "T2" | "W2" => Quantity::Length,
+        "theta_end1" | "theta_end2" => Quantity::Angle,
+        "density" => Quantity::Density,
+        "youngs_modulus" => Quantity::Pressure,
+        "joint2_mass" | "payload_mass" => Quantity::Mass,
+        "hub1_inertia" | "joint2_inertia" | "payload_inertia" => Quantity::Inertia,
+        "duration" | "settle" | "torque_switch" => Quantity::Time,
+        "torque1" | "torque2" => Quantity::Torque,
+        "kp1" | "kp2" => Quantity::Stiffness,
+        "kd1" | "kd2" => Quantity::AngularDamping,
+        _ => Quantity::Dimensionless,
+    }
+}
+
+fn apply_fixed(
+    params: &mut ArmParams,
+    field: &str,
+    value: &Value,
+    path: &str,
+) -> Result<(), StudyError> {
+    let numeric = ArmParams::NUMERIC_FIELDS.contains(&field);
+    let result = match value {
+        Value::Number(n) if numeric => params.set_value(field, n.as_f64().unwrap_or(f64::NAN)),
+        Value::String(s) if numeric => {
+            let si = parse_quantity(s, arm_field_quantity(field))
+                .map_err(|e| StudyError::new(format!("{path}: {e}")))?;
+            params.set_value(field, si)
+        }
+        Value::String(s) => params.set(field, s),
+        Value::Number(n) => params.set(field, &n.to_string()),
+        other => {
+            return Err(StudyError::at(
+                path,
+                other,
+                "expected a number (SI) or a string such as \"80 cm\"",
+            ))
+        }
+    };
+    result.map_err(|e| StudyError::new(format!("{path}: {e}")))
+}
+
+const FACTOR_KEYS: &[&str] = &[
+    "name",
+    "field",
+    "distribution",
+    "min",
+    "max",
+    "mean",
+    "sd",
+    "mu",
+    "sigma",
+    "mode",
+    "unit",
+];
+
+fn parse_factors(value: &Value, model: &ModelSpec) -> Result<Vec<FactorSpec>, StudyError> {
+    let items = value
+        .as_array()
+        .ok_or_else(|| StudyError::at("factors", value, "expected an array of factors"))?;
+    if items.is_empty() {
+        return Err(StudyError::new("factors: at least one factor is needed"));
+    }
+    let fields = model.field_names();
+    let mut out: Vec<FactorSpec> = Vec::with_capacity(items.len());
+    for (i, item) in items.iter().enumerate() {
+        let path = format!("factors[{i}]");
+        let obj = Obj::new(item, &path, FACTOR_KEYS)?;
+        let name = obj.req_str("name")?.to_string();
+        let path = format!("factors[{i}] ({name})");
+        let field = obj.str("field")?.unwrap_or(&name).to_string();
+        if !fields.contains(&field) {
+            return Err(StudyError::new(format!(
+                "{path}.field: \"{field}\" is not a field of this model; allowed: {}",
+                fields.join(", ")
+            )));
+        }
+        if let Some(prev) = out.iter().find(|f| f.field == field) {
+            return Err(StudyError::new(format!(
+                "{path}.field: \"{field}\" is already varied by factor \"{}\"",
+                prev.name
+            )));
+        }
+        let quantity = match model {
+            ModelSpec::FlexibleArm { .. } => arm_field_quantity(&field),
+            _ => Quantity::Dimensionless,
+        };
+        let scale = match obj.str("unit")? {
+            None => 1.0,
+            Some(u) => quantity
+                .factor(u)
+                .map_err(|e| StudyError::new(format!("{path}.unit: {e}")))?,
+        };
+        let distribution = parse_distribution(&obj, &path, scale)?;
+        if let ModelSpec::FlexibleArm { fixed } = model {
+            check_factor_support(fixed, &field, &distribution, &path)?;
+        }
+        out.push(FactorSpec {
+            name,
+            field,
+            distribution,
+            unit: quantity.si_unit(),
+        });
+    }
+    if let ModelSpec::Ishigami { .. } | ModelSpec::GFunction { .. } | ModelSpec::Linear { .. } =
+        model
+    {
+        if out.len() != fields.len() {
+            return Err(StudyError::new(format!(
+                "factors: this model needs exactly one factor for each of {}; got {}",
+                fields.join(", "),
+                out.len()
+            )));
+        }
+    }
+    Ok(out)
+}
+
+fn parse_distribution(obj: &Obj, path: &str, scale: f64) -> Result<Distribution, StudyError> {
+    let kind = obj.str("distribution")?.unwrap_or("uniform");
+    let (needed, dist): (&[&str], _) = match kind {
+        "uniform" => (&["min", "max"], 0),
+        "normal" => (&["mean", "sd"], 1),
+        "lognormal" => (&["mu", "sigma"], 2),
+        "triangular" => (&["min", "mode", "max"], 3),
+        "truncated_normal" => (&["mean", "sd", "min", "max"], 4),
+        other => {
+            return Err(StudyError::new(format!(
+                "{path}.distribution: \"{other}\" is not a distribution; allowed: uniform, normal, lognormal, triangular, truncated_normal"
+            )))
+        }
+    };
+    for key in ["min", "max", "mean", "sd", "mu", "sigma", "mode"] {
+        let present = obj.get(key).is_some();
+        if present && !needed.contains(&key) {
+            return Err(StudyError::new(format!(
+                "{path}.{key}: not a parameter of a {kind} distribution, which takes {}",
+                needed.join(", ")
+            )));
+        }
+        if !present && needed.contains(&key) {
+            return Err(StudyError::new(format!(
+                "{path}.{key}: missing; a {kind} distribution takes {}",
+                needed.join(", ")
+            )));
+        }
+    }
+    let g = |k: &str| obj.req_f64(k);
+    Ok(match dist {
+        0 => Distribution::Uniform {
+            min: g("min")? * scale,
+            max: g("max")? * scale,
+        },
+        1 => Distribution::Normal {
+            mean: g("mean")? * scale,
+            sd: g("sd")? * scale,
+        },
+        // ln(k x) = ln x + ln k: the unit shifts mu and leaves sigma.
+        2 => Distribution::LogNormal {
+            mu: g("mu")? + scale.ln(),
+            sigma: g("sigma")?,
+        },
+        3 => Distribution::Triangular {
+            min: g("min")? * scale,
+            mode: g("mode")? * scale,
+            max: g("max")? * scale,
+        },
+        _ => Distribution::TruncatedNormal {
+            mean: g("mean")? * scale,
+            sd: g("sd")? * scale,
+            min: g("min")? * scale,
+            max: g("max")? * scale,
+        },
+    })
+}
+
+/// Checks the model accepts the ends of a factor's range (or its centre, for unbounded
+/// distributions), so that e.g. a zero minimum thickness is caught before any simulation.
+fn check_factor_support(
+    fixed: &ArmParams,
+    field: &str,
+    distribution: &Distribution,
+    path: &str,
+) -> Result<(), StudyError> {
+    let probes: Vec<f64> = match *distribution {
+        Distribution::Uniform { min, max } => vec![min, max],
+        Distribution::Triangular { min, max, .. } => vec![min, max],
+        Distribution::TruncatedNormal { min, max, .. } => vec![min, max],
+        Distribution::Normal { mean, .. } => vec![mean],
+        Distribution::LogNormal { mu, .. } => vec![mu.exp()],
+    };
+    for x in probes {
+        let mut p = fixed.clone();
+        p.set_value(field, x)
+            .and_then(|_| p.validate())
+            .map_err(|e| {
+                StudyError::new(format!("{path}: the model rejects {field} = {x}: {e}"))
+            })?;
+    }
+    Ok(())
+}
+
+fn parse_outputs(value: &Value, model: &ModelSpec) -> Result<Vec<OutputSpec>, StudyError> {
+    let items = value
+        .as_array()
+        .ok_or_else(|| StudyError::at("outputs", value, "expected an array of output names"))?;
+    if items.is_empty() {
+        return Err(StudyError::new("outputs: at least one output is needed"));
+    }
+    let names = model.output_names();
+    let mut out: Vec<OutputSpec> = Vec::new();
+    for (i, item) in items.iter().enumerate() {
+        let path = format!("outputs[{i}]");
+        let (name, scale) = match item {
+            Value::String(s) => (s.as_str(), "linear"),
+            other => {
+                let obj = Obj::new(other, &path, &["name", "scale"])?;
+                (obj.req_str("name")?, obj.str("scale")?.unwrap_or("linear"))
+            }
+        };
+        if !names.contains(&name) {
+            return Err(StudyError::new(format!(
+                "{path}: \"{name}\" is not an output of this model; allowed: {}",
+                names.join(", ")
+            )));
+        }
+        if out.iter().any(|o| o.name == name) {
+            return Err(StudyError::new(format!(
+                "{path}: \"{name}\" is listed twice"
+            )));
+        }
+        let scale = match scale {
+            "linear" => Scale::Linear,
+            "log10" => Scale::Log10,
+            other => {
+                return Err(StudyError::new(format!(
+                    "{path}.scale: \"{other}\" is not a scale; allowed: linear, log10"
+                )))
+            }
+        };
+        out.push(OutputSpec {
+            name: name.to_string(),
+            scale,
+            unit: model.output_unit(name),
+        });
+    }
+    Ok(out)
+}
+
+fn parse_sampling(value: &Value) -> Result<SamplingSpec, StudyError> {
+    let obj = Obj::new(
+        value,
+        "sampling",
+        &[
+            "base_samples",
+            "second_order",
+            "sampler",
+            "scramble",
+            "skip_first",
+            "seed",
+        ],
+    )?;
+    obj.require("base_samples")?;
+    let base_samples = obj
+        .usize_in("base_samples", 2, 1 << 24)?
+        .expect("checked present");
+    let sampler = match obj.str("sampler")?.unwrap_or("sobol") {
+        "sobol" => SamplerKind::Sobol,
+        "monte_carlo" => SamplerKind::MonteCarlo,
+        other => {
+            return Err(StudyError::new(format!(
+                "sampling.sampler: \"{other}\" is not a sampler; allowed: sobol, monte_carlo"
+            )))
+        }
+    };
+    let scramble = obj.bool("scramble")?.unwrap_or(false);
+    if scramble && sampler != SamplerKind::Sobol {
+        return Err(StudyError::new(
+            "sampling.scramble: only the sobol sampler can be scrambled; remove it or use \"sampler\": \"sobol\"",
+        ));
+    }
+    Ok(SamplingSpec {
+        base_samples,
+        second_order: obj.bool("second_order")?.unwrap_or(true),
+        sampler,
+        scramble,
+        skip_first: obj.bool("skip_first")?.unwrap_or(true),
+        seed: obj.u64("seed")?.unwrap_or(0),
+    })
+}
+
+fn parse_analysis(value: Option<&Value>, sampling_seed: u64) -> Result<AnalysisSpec, StudyError> {
+    let default = AnalysisSpec {
+        bootstrap: 1000,
+        confidence: 0.95,
+        seed: sampling_seed,
+    };
+    let Some(value) = value else {
+        return Ok(default);
+    };
+    let obj = Obj::new(value, "analysis", &["bootstrap", "confidence", "seed"])?;
+    let confidence = obj.f64("confidence")?.unwrap_or(default.confidence);
+    if !(confidence > 0.0 && confidence < 1.0) {
+        return Err(StudyError::new(format!(
+            "analysis.confidence: {confidence} is not allowed: use a level strictly between 0 and 1, e.g. 0.95"
+        )));
+    }
+    Ok(AnalysisSpec {
+        bootstrap: obj
+            .usize_in("bootstrap", 10, 1_000_000)?
+            .unwrap_or(default.bootstrap),
+        confidence,
+        seed: obj.u64("seed")?.unwrap_or(default.seed),
+    })
+}
+
+fn parse_report(
+    value: Option<&Value>,
+    model: &ModelSpec,
+    factors: &[FactorSpec],
+) -> Result<ReportSpec, StudyError> {
+    let is_arm = matches!(model, ModelSpec::FlexibleArm { .. });
+    let has_ratio_factors = RATIO_FIELDS
+        .iter()
+        .all(|f| factors.iter().any(|s| s.field == *f));
+    let obj = match value {
+        Some(v) => Some(Obj::new(
+            v,
+            "report",
+            &["ratio", "ratio_bins", "tradeoffs", "failures_listed"],
+        )?),
+        None => None,
+    };
+    let get_bool = |k: &str| -> Result<Option<bool>, StudyError> {
+        match &obj {
+            Some(o) => o.bool(k),
+            None => Ok(None),
+        }
+    };
+    let ratio = get_bool("ratio")?.unwrap_or(is_arm && has_ratio_factors);
+    if ratio && !(is_arm && has_ratio_factors) {
+        return Err(StudyError::new(format!(
+            "report.ratio: the ratio analysis needs the flexible_arm model with all of {} as factors",
+            RATIO_FIELDS.join(", ")
+        )));
+    }
+    let tradeoffs = get_bool("tradeoffs")?.unwrap_or(is_arm);
+    if tradeoffs && !is_arm {
+        return Err(StudyError::new(
+            "report.tradeoffs: mass trade-offs need the flexible_arm model",
+        ));
+    }
+    let (ratio_bins, failures_listed) = match &obj {
+        Some(o) => (
+            o.usize_in("ratio_bins", 2, 1000)?.unwrap_or(20),
+            o.usize_in("failures_listed", 0, 1_000_000)?.unwrap_or(20),
+        ),
+        None => (20, 20),
+    };
+    Ok(ReportSpec {
+        ratio,
+        ratio_bins,
+        tradeoffs,
+        failures_listed,
+    })
+}

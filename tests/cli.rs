@@ -1,0 +1,180 @@
+//! The command line as a user meets it: exit codes (0 ok, 1 runtime, 2 invalid input), messages
+//! on stderr, and the sample -> external model -> analyze path agreeing with `run` (issue 4).
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn flexsa(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_flexsa"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("flexsa-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn study_path(name: &str) -> String {
+    format!("{}/studies/{name}.json", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn validate_prints_the_plan_of_a_valid_study() {
+    let o = flexsa(&["validate", &study_path("quick")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("896 evaluations"), "{text}");
+    assert!(text.contains("estimated time"), "{text}");
+}
+
+#[test]
+fn an_invalid_study_exits_2_and_writes_no_report() {
+    let dir = scratch("invalid");
+    let study = dir.join("bad.json");
+    std::fs::write(
+        &study,
+        r#"{ "name": "bad", "model": { "type": "ishigami" },
+             "factors": [ { "name": "x1", "min": 1, "max": -1 }, { "name": "x2", "min": 0, "max": 1 },
+                          { "name": "x3", "min": 0, "max": 1 } ],
+             "outputs": ["y"], "sampling": { "base_samples": 8 } }"#,
+    )
+    .unwrap();
+    let report = dir.join("bad.report.json");
+    let o = flexsa(&[
+        "run",
+        study.to_str().unwrap(),
+        "-o",
+        report.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("x1"), "{}", stderr(&o));
+    assert!(!report.exists());
+    let o = flexsa(&["validate", dir.join("missing.json").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("cannot read study file"));
+}
+
+/// Truth: splitting the pipeline (sample, evaluate elsewhere, analyze) must give exactly the
+/// indices `run` gives on the same design, in either row order.
+#[test]
+fn sample_then_analyze_matches_run() {
+    let dir = scratch("split");
+    let study = dir.join("ishi.json");
+    std::fs::write(
+        &study,
+        std::fs::read_to_string(study_path("ishigami"))
+            .unwrap()
+            .replace("\"base_samples\": 8192", "\"base_samples\": 256"),
+    )
+    .unwrap();
+    let run_report = dir.join("run.json");
+    let o = flexsa(&[
+        "run",
+        study.to_str().unwrap(),
+        "-o",
+        run_report.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for order in ["salib", "blocks"] {
+        let design = dir.join(format!("design-{order}.csv"));
+        let o = flexsa(&[
+            "sample",
+            study.to_str().unwrap(),
+            "-o",
+            design.to_str().unwrap(),
+            "--order",
+            order,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        // The "external model": Ishigami evaluated here from the CSV.
+        let text = std::fs::read_to_string(&design).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next().unwrap(), "x1,x2,x3");
+        let mut y = String::from("y\n");
+        for line in lines {
+            let x: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
+            let v = x[0].sin() + 7.0 * x[1].sin().powi(2) + 0.1 * x[2].powi(4) * x[0].sin();
+            y.push_str(&format!("{v:e}\n"));
+        }
+        let outputs = dir.join(format!("y-{order}.csv"));
+        std::fs::write(&outputs, y).unwrap();
+        let analyzed = dir.join(format!("analyzed-{order}.json"));
+        let o = flexsa(&[
+            "analyze",
+            study.to_str().unwrap(),
+            "--outputs",
+            outputs.to_str().unwrap(),
+            "-o",
+            analyzed.to_str().unwrap(),
+            "--order",
+            order,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let a: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&analyzed).unwrap()).unwrap();
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&run_report).unwrap()).unwrap();
+        for kind in ["first_order", "total_order", "second_order"] {
+            let (a, r) = (&a["outputs"]["y"][kind], &r["outputs"]["y"][kind]);
+            for (k, v) in r.as_object().unwrap() {
+                let (x, y) = (
+                    v["value"].as_f64().unwrap(),
+                    a[k]["value"].as_f64().unwrap(),
+                );
+                // The CSV round trip prints shortest-round-trip floats: equal to rounding.
+                assert!((x - y).abs() < 1e-9, "{order} {kind} {k}: {x} vs {y}");
+            }
+        }
+    }
+}
+
+#[test]
+fn analyze_rejects_an_outputs_file_of_the_wrong_length() {
+    let dir = scratch("short");
+    let outputs = dir.join("y.csv");
+    std::fs::write(&outputs, "y\n1.0\n2.0\n").unwrap();
+    let o = flexsa(&[
+        "analyze",
+        &study_path("ishigami"),
+        "--outputs",
+        outputs.to_str().unwrap(),
+        "-o",
+        dir.join("r.json").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
+#[test]
+fn simulate_rejects_bad_input_with_exit_2() {
+    for (args, needle) in [
+        (vec!["simulate", "--set", "L9=1"], "L9"),
+        (vec!["simulate", "--set", "T1=-2mm"], "T1"),
+        (vec!["simulate", "--set", "modes=7"], "modes"),
+        (vec!["simulate", "--set", "W2=wide"], "W2"),
+        (vec!["simulate", "--set", "L1"], "NAME=VALUE"),
+    ] {
+        let o = flexsa(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn simulate_prints_the_outputs_as_json() {
+    let o = flexsa(&["simulate", "--set", "L1=80cm", "--set", "settle=0.5"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in ["ve", "md", "residual", "mass"] {
+        assert!(v[key].as_f64().unwrap() > 0.0, "{key}: {v}");
+    }
+    assert_eq!(v["peak_torque"].as_array().unwrap().len(), 2);
+}

@@ -1,0 +1,168 @@
+//! The pipeline end to end: study -> sample -> batch -> analysis -> report (issue 4).
+
+use std::sync::atomic::AtomicBool;
+
+use flexsa::batch::{evaluate_all, DesignStatus, Evaluator, Silent};
+use flexsa::pipeline;
+use flexsa::study::Study;
+use serde_json::Value;
+
+fn report_json(study: &Study, threads: usize) -> Value {
+    let stop = AtomicBool::new(false);
+    let report = pipeline::run(study, Some(threads), &Silent, &stop).expect("study runs");
+    let mut v: Value = serde_json::from_str(&report.to_json()).unwrap();
+    v.as_object_mut().unwrap().remove("run");
+    v
+}
+
+/// Truth: Ishigami and Homma's analytic indices for a = 7, b = 0.1 (Saltelli et al. 2008,
+/// Global Sensitivity Analysis: The Primer, section 4.9), reached through the same command a
+/// user runs, so the study, batch and report layers are checked with the estimator.
+#[test]
+fn ishigami_study_recovers_the_analytic_indices() {
+    let path = format!("{}/studies/ishigami.json", env!("CARGO_MANIFEST_DIR"));
+    let study = Study::load(std::path::Path::new(&path)).unwrap();
+    let r = report_json(&study, 2);
+    let out = &r["outputs"]["y"];
+    let truth_s1 = [("x1", 0.3139), ("x2", 0.4424), ("x3", 0.0)];
+    let truth_st = [("x1", 0.5576), ("x2", 0.4424), ("x3", 0.2437)];
+    for (kind, truth) in [("first_order", truth_s1), ("total_order", truth_st)] {
+        for (f, t) in truth {
+            let e = &out[kind][f];
+            let v = e["value"].as_f64().unwrap();
+            assert!((v - t).abs() < 0.01, "{kind} {f}: {v} vs {t}");
+            assert!(e["ci_low"].as_f64().unwrap() <= e["ci_high"].as_f64().unwrap());
+        }
+    }
+    let s13 = out["second_order"]["x1:x3"]["value"].as_f64().unwrap();
+    assert!((s13 - 0.2437).abs() < 0.02, "S13 = {s13}");
+    assert_eq!(r["sampling"]["evaluations"], 8192 * 8);
+    assert_eq!(r["factors"], serde_json::json!(["x1", "x2", "x3"]));
+    assert!(r.get("ratio").is_none() && r.get("tradeoffs").is_none());
+}
+
+/// An evaluator that fails on a known subset of designs: y = x1 + 2 x2, failing where x1 > 0.97.
+struct Flaky;
+impl Evaluator for Flaky {
+    fn output_names(&self) -> &[&'static str] {
+        &["y"]
+    }
+    fn evaluate(&self, x: &[f64], out: &mut [f64]) -> DesignStatus {
+        if x[0] > 0.97 {
+            return DesignStatus::Failed(format!("x1 = {} is too large", x[0]));
+        }
+        out[0] = x[0] + 2.0 * x[1];
+        DesignStatus::Ok {
+            flagged: x[1] > 0.5,
+        }
+    }
+}
+
+#[test]
+fn failed_designs_are_recorded_in_order_and_never_poison_the_columns() {
+    let points: Vec<f64> = (0..200).flat_map(|k| [k as f64 / 200.0, 0.25]).collect();
+    let stop = AtomicBool::new(false);
+    let out = evaluate_all(&Flaky, &points, 2, &Silent, &stop);
+    let failed: Vec<usize> = out.failures.iter().map(|f| f.index).collect();
+    let expected: Vec<usize> = (0..200).filter(|k| *k as f64 / 200.0 > 0.97).collect();
+    assert_eq!(failed, expected);
+    assert!(out.failures[0].error.contains("too large"));
+    assert_eq!(
+        out.failures[0].design,
+        vec![expected[0] as f64 / 200.0, 0.25]
+    );
+    let y = out.column("y").unwrap();
+    for (k, v) in y.iter().enumerate() {
+        assert_eq!(v.is_nan(), expected.contains(&k), "row {k}");
+    }
+    assert_eq!(out.completed, 200);
+    assert!(!out.interrupted);
+}
+
+#[test]
+fn a_stopped_batch_says_how_far_it_got() {
+    let points = vec![0.1; 20];
+    let stop = AtomicBool::new(true);
+    let out = evaluate_all(&Flaky, &points, 2, &Silent, &stop);
+    assert!(out.interrupted);
+    assert_eq!(out.completed, 0);
+}
+
+fn small_arm_study(extra_factor: &str, base_samples: usize) -> Study {
+    let text = format!(
+        r#"{{ "name": "small", "model": {{ "type": "flexible_arm", "fixed": {{ "settle": "0.5 s" }} }},
+        "factors": [
+          {{ "name": "L1", "min": 20, "max": 140, "unit": "cm" }},
+          {{ "name": "T1", "min": 0.1, "max": 0.4, "unit": "cm" }},
+          {{ "name": "W1", "min": 4, "max": 7, "unit": "cm" }},
+          {{ "name": "L2", "min": 20, "max": 140, "unit": "cm" }},
+          {extra_factor},
+          {{ "name": "W2", "min": 4, "max": 7, "unit": "cm" }} ],
+        "outputs": [ {{ "name": "ve", "scale": "log10" }}, "md" ],
+        "sampling": {{ "base_samples": {base_samples}, "seed": 7 }},
+        "analysis": {{ "bootstrap": 200 }},
+        "report": {{ "ratio_bins": 5 }} }}"#
+    );
+    Study::parse(&text).unwrap()
+}
+
+const T2_UNIFORM: &str = r#"{ "name": "T2", "min": 0.1, "max": 0.4, "unit": "cm" }"#;
+
+/// Reproducibility (brief): the same study and seed give the same report on 1 and 2 threads.
+#[test]
+fn arm_report_is_identical_on_one_and_two_threads() {
+    let study = small_arm_study(T2_UNIFORM, 16);
+    let one = report_json(&study, 1);
+    let two = report_json(&study, 2);
+    assert_eq!(one, two);
+    assert_eq!(one["sampling"]["evaluations"], 16 * 14);
+    // The sections the arm model adds are present and refer to every factor.
+    assert!(one["ratio"]["outputs"]["ve"].is_object());
+    assert!(!one["tradeoffs"]["md"]["pareto_front"]
+        .as_array()
+        .unwrap()
+        .is_empty());
+    assert_eq!(one["outputs"]["ve"]["scale"], "log10");
+    assert_eq!(
+        one["outputs"]["md"]["first_order"]
+            .as_object()
+            .unwrap()
+            .len(),
+        6
+    );
+    assert_eq!(
+        one["outputs"]["md"]["second_order"]
+            .as_object()
+            .unwrap()
+            .len(),
+        15
+    );
+}
+
+/// A normal thickness can be sampled negative: such designs fail (invalid design), are listed
+/// with their values and counted, and the indices stay finite.
+#[test]
+fn invalid_sampled_designs_are_counted_not_fatal() {
+    let t2 = r#"{ "name": "T2", "distribution": "normal", "mean": 0.2, "sd": 0.1, "unit": "cm" }"#;
+    let study = small_arm_study(t2, 64);
+    let design = pipeline::design(&study).unwrap();
+    let negative = (0..design.layout().evaluations())
+        .filter(|k| design.point(*k)[4] <= 0.0)
+        .count();
+    assert!(
+        negative > 0,
+        "the seed must produce some negative thicknesses"
+    );
+    let r = report_json(&study, 2);
+    assert_eq!(r["sampling"]["failed"], negative);
+    assert_eq!(r["failures"]["count"], negative);
+    let first = &r["failures"]["listed"][0];
+    assert!(first["design"]["T2"].as_f64().unwrap() <= 0.0);
+    assert!(first["error"].as_str().unwrap().contains("T2"), "{first}");
+    for (name, out) in r["outputs"].as_object().unwrap() {
+        assert!(out["failed_base_rows"].as_u64().unwrap() > 0, "{name}");
+        for (f, e) in out["first_order"].as_object().unwrap() {
+            assert!(e["value"].as_f64().unwrap().is_finite(), "{name} {f}");
+        }
+    }
+}

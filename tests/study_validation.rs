@@ -1,0 +1,183 @@
+//! Study validation: every invalid study is rejected before anything runs, with a message that
+//! names the field, the value and what is allowed (issue 4, "Validation before any simulation").
+
+use flexsa::study::{ModelSpec, Study};
+
+fn arm_study(factors: &str, extra: &str) -> String {
+    format!(
+        r#"{{ "name": "t", "model": {{ "type": "flexible_arm" }}, "factors": [{factors}],
+             "outputs": ["ve"], "sampling": {{ "base_samples": 8, "seed": 1 }} {extra} }}"#
+    )
+}
+
+const L1: &str = r#"{ "name": "L1", "min": 20, "max": 140, "unit": "cm" }"#;
+
+fn err(text: &str) -> String {
+    Study::parse(text)
+        .expect_err("the study must be rejected")
+        .to_string()
+}
+
+#[test]
+fn shipped_studies_are_valid() {
+    for name in [
+        "korayem2013",
+        "quick",
+        "ishigami",
+        "korayem2013-torque",
+        "korayem2013-pd",
+    ] {
+        let path = format!("{}/studies/{name}.json", env!("CARGO_MANIFEST_DIR"));
+        let study =
+            Study::load(std::path::Path::new(&path)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(study.name, name);
+    }
+}
+
+#[test]
+fn korayem2013_is_the_papers_study() {
+    let path = format!("{}/studies/korayem2013.json", env!("CARGO_MANIFEST_DIR"));
+    let study = Study::load(std::path::Path::new(&path)).unwrap();
+    // Table 1 of the paper: lengths 20-140 cm, thicknesses 0.1-0.4 cm, widths 4-7 cm, in SI here.
+    assert_eq!(study.factor_names(), ["L1", "T1", "W1", "L2", "T2", "W2"]);
+    let ranges: Vec<(f64, f64)> = study
+        .factors
+        .iter()
+        .map(|f| match f.distribution {
+            flexsa::sampling::Distribution::Uniform { min, max } => (min, max),
+            ref d => panic!("{}: expected uniform, got {d:?}", f.name),
+        })
+        .collect();
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+    for (i, (lo, hi)) in ranges.iter().enumerate() {
+        let (elo, ehi) = [(0.2, 1.4), (0.001, 0.004), (0.04, 0.07)][i % 3];
+        assert!(close(*lo, elo) && close(*hi, ehi), "factor {i}: {lo}..{hi}");
+    }
+    assert_eq!(study.sampling.base_samples, 1024);
+    assert!(study.sampling.second_order);
+    assert_eq!(study.evaluations(), 14_336);
+    let ModelSpec::FlexibleArm { fixed } = &study.model else {
+        panic!("flexible arm expected")
+    };
+    assert_eq!(fixed.get_value("density"), Some(2700.0));
+    assert_eq!(fixed.get_value("youngs_modulus"), Some(70e9));
+}
+
+#[test]
+fn unknown_keys_list_the_allowed_ones() {
+    let e = err(&arm_study(L1, r#", "sampler": "sobol""#));
+    assert!(e.contains("unknown key \"sampler\""), "{e}");
+    assert!(e.contains("allowed keys: name, description, model"), "{e}");
+    let e = err(&arm_study(
+        r#"{ "name": "L1", "min": 20, "max": 140, "units": "cm" }"#,
+        "",
+    ));
+    assert!(
+        e.contains("factors[0]") && e.contains("\"units\"") && e.contains("unit"),
+        "{e}"
+    );
+}
+
+#[test]
+fn bad_ranges_name_the_factor() {
+    let e = err(&arm_study(
+        r#"{ "name": "L1", "min": 140, "max": 20, "unit": "cm" }"#,
+        "",
+    ));
+    assert!(e.contains("L1"), "{e}");
+    // A zero thickness is outside what the model accepts: caught before any simulation.
+    let e = err(&arm_study(
+        r#"{ "name": "T1", "min": 0, "max": 0.4, "unit": "cm" }"#,
+        "",
+    ));
+    assert!(e.contains("T1") && e.contains("rejects"), "{e}");
+}
+
+#[test]
+fn bad_units_say_which_are_allowed() {
+    let e = err(&arm_study(
+        r#"{ "name": "L1", "min": 20, "max": 140, "unit": "inch" }"#,
+        "",
+    ));
+    assert!(
+        e.contains("factors[0] (L1).unit") && e.contains("m, cm, mm"),
+        "{e}"
+    );
+    let e = err(&arm_study(
+        r#"{ "name": "theta", "field": "theta_end1", "min": 10, "max": 90, "unit": "cm" }"#,
+        "",
+    ));
+    assert!(e.contains("rad, deg"), "{e}");
+}
+
+#[test]
+fn bad_distributions_are_named() {
+    let e = err(&arm_study(
+        r#"{ "name": "L1", "distribution": "weibull", "min": 0.2, "max": 1 }"#,
+        "",
+    ));
+    assert!(
+        e.contains("weibull") && e.contains("truncated_normal"),
+        "{e}"
+    );
+    let e = err(&arm_study(
+        r#"{ "name": "L1", "distribution": "normal", "mean": 0.8 }"#,
+        "",
+    ));
+    assert!(e.contains("factors[0] (L1).sd: missing"), "{e}");
+    let e = err(&arm_study(
+        r#"{ "name": "L1", "distribution": "uniform", "min": 0.2, "max": 1, "sd": 3 }"#,
+        "",
+    ));
+    assert!(
+        e.contains("sd") && e.contains("not a parameter of a uniform"),
+        "{e}"
+    );
+}
+
+#[test]
+fn bad_output_and_field_names_list_the_allowed_ones() {
+    let text = arm_study(L1, "").replace(r#"["ve"]"#, r#"["vibration"]"#);
+    let e = err(&text);
+    assert!(
+        e.contains("\"vibration\"") && e.contains("ve, md, residual"),
+        "{e}"
+    );
+    let text = arm_study(L1, "").replace(r#"["ve"]"#, r#"[{"name": "ve", "scale": "ln"}]"#);
+    assert!(err(&text).contains("linear, log10"));
+    let e = err(&arm_study(
+        r#"{ "name": "X", "field": "length", "min": 1, "max": 2 }"#,
+        "",
+    ));
+    assert!(e.contains("\"length\"") && e.contains("L1"), "{e}");
+}
+
+#[test]
+fn bad_sampling_and_model_settings_are_rejected() {
+    let text = arm_study(L1, "").replace(r#""base_samples": 8"#, r#""base_samples": 1"#);
+    assert!(err(&text).contains("sampling.base_samples"));
+    let text = arm_study(L1, "").replace(r#""type": "flexible_arm""#, r#""type": "scara""#);
+    assert!(err(&text).contains("flexible_arm, ishigami, g_function, linear"));
+    let text = arm_study(L1, "").replace(
+        r#""type": "flexible_arm""#,
+        r#""type": "flexible_arm", "fixed": { "modes": 9 }"#,
+    );
+    assert!(err(&text).contains("modes"));
+    let text = arm_study(L1, r#", "analysis": { "confidence": 1.5 }"#);
+    assert!(err(&text).contains("analysis.confidence"));
+}
+
+#[test]
+fn units_are_converted_to_si() {
+    let text = arm_study(L1, "").replace(
+        r#""type": "flexible_arm""#,
+        r#""type": "flexible_arm", "fixed": { "T2": "2.5 mm", "youngs_modulus": "69 GPa", "theta_end1": "45 deg" }"#,
+    );
+    let study = Study::parse(&text).unwrap();
+    let ModelSpec::FlexibleArm { fixed } = &study.model else {
+        panic!()
+    };
+    assert_eq!(fixed.get_value("T2"), Some(0.0025));
+    assert_eq!(fixed.get_value("youngs_modulus"), Some(69e9));
+    assert!((fixed.get_value("theta_end1").unwrap() - std::f64::consts::FRAC_PI_4).abs() < 1e-15);
+}
