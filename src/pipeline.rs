@@ -226,22 +226,27 @@ fn analyse(
     };
     let ratio = if study.report.ratio {
         let dims = per_design.as_ref().expect("ratio needs the arm model");
-        let r: Vec<f64> = dims.iter().map(|d| d.ratio_per_m2).collect();
+        // Invalid designs (e.g. a sampled negative thickness) have no R and no outputs.
+        let valid: Vec<usize> = (0..n)
+            .filter(|k| dims[*k].ratio_per_m2 > 0.0 && dims[*k].ratio_per_m2.is_finite())
+            .collect();
+        let r: Vec<f64> = valid.iter().map(|k| dims[*k].ratio_per_m2).collect();
+        // Designs of one base row share columns: resample them together.
+        let per = layout.rows_per_base();
+        let clusters: Vec<usize> = valid.iter().map(|k| k / per).collect();
         let opts = RatioOptions {
             bins: study.report.ratio_bins,
             bootstrap: study.analysis.bootstrap,
             confidence: study.analysis.confidence,
             seed: study.analysis.seed,
         };
-        // Designs of one base row share columns: resample them together.
-        let per = layout.rows_per_base();
-        let clusters: Vec<usize> = (0..n).map(|k| k / per).collect();
         let analyses = study
             .outputs
             .iter()
             .zip(&scaled_columns)
             .map(|(spec, y)| {
-                ratio_analysis_clustered(&spec.name, &r, y, &clusters, &opts).map_err(|e| {
+                let y: Vec<f64> = valid.iter().map(|k| y[*k]).collect();
+                ratio_analysis_clustered(&spec.name, &r, &y, &clusters, &opts).map_err(|e| {
                     RunError::Ratio {
                         output: spec.name.clone(),
                         error: e.to_string(),
