@@ -171,7 +171,11 @@ fn independent_output_shows_no_effect() {
         "{:?}",
         a.explained_share_adjusted
     );
-    assert!(a.summary.contains("no monotone trend"), "{}", a.summary);
+    assert!(
+        a.summary.contains("no overall monotone trend"),
+        "{}",
+        a.summary
+    );
     // With no effect the argmin bin is noise, so no interior optimum may be claimed.
     assert!(!a.optimum_median.interior && !a.optimum_mean.interior);
     assert!(!a.summary.contains("is interior"), "{}", a.summary);

@@ -19,8 +19,8 @@
 //!   argmin drifts toward where the within-bin spread is lowest. Read `p10`/`p90` of the bins next
 //!   to the optimum; the bootstrap does not remove this bias.
 //! - The argmin of noisy estimates favours the bins whose estimate is noisiest, and where the
-//!   binned curve is flat the argmin is decided by noise. The bootstrap interval shows this: a wide
-//!   interval means the bins it spans are indistinguishable.
+//!   binned curve is flat the argmin is decided by noise. A wide location interval says so (the
+//!   bins it spans are indistinguishable), but a narrow one does not prove the contrary (below).
 //!
 //! An interior optimum is supported (`interior`) only when the output significantly falls with R
 //! in the bins below the optimum and rises in the bins above it (Spearman on each side, the
@@ -28,7 +28,8 @@
 //! say this: the bootstrap of an argmin is overconfident, because every resample favours the bin
 //! the sample already favours; with an output independent of R about a third of location
 //! intervals miss both edge bins. A minimum in the first or last bin means a monotone trend over
-//! the sampled range, not an optimum. When `explained_share` is small, R is not a sound design rule whatever its optimum.
+//! the sampled range, not an optimum. When `explained_share_adjusted` is small, R is not a sound
+//! design rule whatever its optimum.
 //!
 //! # Bootstrap
 //! Designs (or clusters of designs, [`ratio_analysis_clustered`]) are resampled with replacement
@@ -393,8 +394,9 @@ fn analyse(
     let full_sides_mean = side_trends(&prep, &ones, bn, &mut scratch);
     let (full_eta2, full_eps2) = weighted_correlation_ratio(&prep, &ones, &mut scratch);
 
-    // Serial on purpose: each resample costs O(n), the whole bootstrap is milliseconds to tens of
-    // milliseconds for study sizes, and one RNG stream makes the result independent of threads.
+    // Serial on purpose: each resample costs O(n); 1000 resamples of 14 336 designs took ~2 s on
+    // the loaded 2-core dev machine, small beside the simulations, and one RNG stream makes the
+    // result independent of threads without per-resample seeding.
     let mut rng = StdRng::seed_from_u64(opts.seed);
     let mut counts = vec![0u32; n];
     let mut win_median = Vec::with_capacity(opts.bootstrap);
@@ -939,7 +941,7 @@ fn summarise(
     } else if rho.ci_high < 0.0 {
         format!("{output} falls as R rises across the sampled range ({rho_text})")
     } else {
-        format!("{output} shows no monotone trend in R ({rho_text})")
+        format!("{output} shows no overall monotone trend in R ({rho_text})")
     };
     let r = sig3(opt.r_cm2.value);
     let range = format!(
@@ -956,7 +958,7 @@ fn summarise(
         )
     } else if opt.interior {
         format!(
-            "the minimum {} is interior, at R ~ {r} 1/cm^2 ({range}), falling below and rising above it",
+            "the minimum {} is interior, at R ~ {r} 1/cm^2 ({range}): the output falls with R up to it and rises beyond it",
             opt.statistic
         )
     } else {
