@@ -321,3 +321,53 @@ fn clusters_are_resampled_together() {
     );
     assert!(ratio_analysis_clustered("ve", &r, &y, &ids, &opts(4)).is_err());
 }
+
+/// Truth: in a Saltelli design over seven factors (the six dimensions and a seventh, z), row j
+/// yields A_j, B_j and the seven AB_i,j (A_j with column i from B_j); an output y = z + small noise
+/// is independent of R, so Spearman's rho is 0, but the nine designs of a row share z in eight of
+/// them, so they are far from independent. Resampling whole rows (clusters) should keep the
+/// 95 % interval's coverage of 0 near nominal (>= 34 of 40), where resampling designs as if
+/// independent gives intervals too narrow (coverage clearly below nominal: <= 33 of 40, which at a
+/// true 95 % would have probability ~1 %).
+#[test]
+fn clustered_bootstrap_keeps_coverage_on_saltelli_rows() {
+    let bounds = [L, L, T, T, W, W, (0.0, 1.0)];
+    let (mut clustered_cov, mut naive_cov, mut width_ratio) = (0, 0, 0.0);
+    for rep in 0..40u64 {
+        let mut rng = StdRng::seed_from_u64(3000 + rep);
+        let (mut r, mut y, mut ids) = (Vec::new(), Vec::new(), Vec::new());
+        let row = |rng: &mut StdRng| bounds.map(|(a, b)| rng.random_range(a..b));
+        for j in 0..64 {
+            let (a, b) = (row(&mut rng), row(&mut rng));
+            let mut designs = vec![a, b];
+            for i in 0..7 {
+                let mut ab = a;
+                ab[i] = b[i];
+                designs.push(ab);
+            }
+            for d in designs {
+                r.push(design_ratio(d[0], d[2], d[4], d[1], d[3], d[5]));
+                y.push(d[6] + 0.01 * rng.random_range(-1.0..1.0));
+                ids.push(j);
+            }
+        }
+        let o = RatioOptions {
+            bins: 10,
+            ..opts(rep)
+        };
+        let c = ratio_analysis_clustered("z", &r, &y, &ids, &o).unwrap();
+        let n = ratio_analysis("z", &r, &y, &o).unwrap();
+        clustered_cov += usize::from(c.spearman.contains(0.0));
+        naive_cov += usize::from(n.spearman.contains(0.0));
+        width_ratio += (c.spearman.ci_high - c.spearman.ci_low)
+            / (n.spearman.ci_high - n.spearman.ci_low)
+            / 40.0;
+    }
+    assert!(
+        clustered_cov >= 34,
+        "clustered covered 0 in {clustered_cov} of 40"
+    );
+    // Observed when written: naive 28 of 40, clustered intervals ~2.0 times wider.
+    assert!(naive_cov <= 33, "naive covered 0 in {naive_cov} of 40");
+    assert!(width_ratio > 1.5, "clustered / naive width {width_ratio}");
+}
