@@ -389,9 +389,10 @@ fn analyse(
     let (bm, vm) = bin_argmin(&prep, &ones, Statistic::Median).unwrap_or((0, f64::NAN));
     let (bn, vn) = bin_argmin(&prep, &ones, Statistic::Mean).unwrap_or((0, f64::NAN));
     let mut scratch = Scratch::new(&prep);
-    let full_rho = weighted_spearman(&prep, &ones, &mut scratch);
-    let full_sides_median = side_trends(&prep, &ones, bm, &mut scratch);
-    let full_sides_mean = side_trends(&prep, &ones, bn, &mut scratch);
+    let full_rho = weighted_spearman(&prep, &prep.by_x, &prep.by_y, &ones, &mut scratch);
+    let (sides_of_median, sides_of_mean) = (Sides::new(&prep, bm), Sides::new(&prep, bn));
+    let full_sides_median = sides_of_median.trends(&prep, &ones, &mut scratch);
+    let full_sides_mean = sides_of_mean.trends(&prep, &ones, &mut scratch);
     let (full_eta2, full_eps2) = weighted_correlation_ratio(&prep, &ones, &mut scratch);
 
     // Serial on purpose: each resample costs O(n); 1000 resamples of 14 336 designs took ~2 s on
@@ -421,14 +422,14 @@ fn analyse(
         if let Some((b, _)) = bin_argmin(&prep, &counts, Statistic::Mean) {
             win_mean.push(b as f64);
         }
-        let sm = side_trends(&prep, &counts, bm, &mut scratch);
+        let sm = sides_of_median.trends(&prep, &counts, &mut scratch);
         sides_mean.push(if bn == bm {
             sm
         } else {
-            side_trends(&prep, &counts, bn, &mut scratch)
+            sides_of_mean.trends(&prep, &counts, &mut scratch)
         });
         sides_median.push(sm);
-        let r = weighted_spearman(&prep, &counts, &mut scratch);
+        let r = weighted_spearman(&prep, &prep.by_x, &prep.by_y, &counts, &mut scratch);
         if r.is_finite() {
             rho.push(r);
         }
@@ -705,7 +706,6 @@ struct Scratch {
     rank_y: Vec<f64>,
     bin_weight: Vec<f64>,
     bin_sum: Vec<f64>,
-    masked: Vec<u32>,
 }
 
 impl Scratch {
@@ -716,7 +716,6 @@ impl Scratch {
             rank_y: vec![0.0; n],
             bin_weight: vec![0.0; bins],
             bin_sum: vec![0.0; bins],
-            masked: vec![0; n],
         }
     }
 }
@@ -743,17 +742,23 @@ fn weighted_ranks(sorted: &[usize], values: &[f64], counts: &[u32], ranks: &mut 
     }
 }
 
-/// Spearman's rho (Pearson correlation of average ranks) of x and y under multiplicities; NaN when
+/// Spearman's rho (Pearson correlation of average ranks) of x and y under multiplicities, over
+/// the designs listed in `by_x` (sorted by x) and `by_y` (the same designs sorted by y); NaN when
 /// either has no spread.
-fn weighted_spearman(prep: &Prepared, counts: &[u32], scratch: &mut Scratch) -> f64 {
-    let n = prep.x.len();
+fn weighted_spearman(
+    prep: &Prepared,
+    by_x: &[usize],
+    by_y: &[usize],
+    counts: &[u32],
+    scratch: &mut Scratch,
+) -> f64 {
     let (rx, ry) = (&mut scratch.rank_x, &mut scratch.rank_y);
-    weighted_ranks(&prep.by_x, &prep.x, counts, rx);
-    weighted_ranks(&prep.by_y, &prep.y, counts, ry);
-    let total: f64 = counts.iter().map(|&c| f64::from(c)).sum();
+    weighted_ranks(by_x, &prep.x, counts, rx);
+    weighted_ranks(by_y, &prep.y, counts, ry);
+    let total: f64 = by_x.iter().map(|&i| f64::from(counts[i])).sum();
     let mean = (total + 1.0) / 2.0;
     let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for i in 0..n {
+    for &i in by_x {
         if counts[i] == 0 {
             continue;
         }
@@ -830,30 +835,31 @@ fn bias_shifted_interval(value: f64, replicates: Vec<f64>, alpha: f64) -> Interv
     }
 }
 
-/// Spearman's rho of R and the output over the designs in the bins below and above `bin` (the
-/// optimum's own bin left out, so that its selection as the lowest does not tilt either side);
-/// NaN for a side without bins.
-fn side_trends(prep: &Prepared, counts: &[u32], bin: usize, scratch: &mut Scratch) -> [f64; 2] {
-    let mut side = |keep: &dyn Fn(usize) -> bool| {
-        let mut masked = std::mem::take(&mut scratch.masked);
-        for (i, m) in masked.iter_mut().enumerate() {
-            *m = if keep(prep.bin_of[i]) { counts[i] } else { 0 };
-        }
-        let rho = weighted_spearman(prep, &masked, scratch);
-        scratch.masked = masked;
-        rho
-    };
-    let below = if bin > 0 {
-        side(&|b| b < bin)
-    } else {
-        f64::NAN
-    };
-    let above = if bin + 1 < prep.bins() {
-        side(&|b| b > bin)
-    } else {
-        f64::NAN
-    };
-    [below, above]
+/// The designs in the bins below and above an optimum's bin (the bin itself left out, so that its
+/// selection as the lowest does not tilt either side), each sorted by x and by y; None for a side
+/// without bins.
+struct Sides([Option<(Vec<usize>, Vec<usize>)>; 2]);
+
+impl Sides {
+    fn new(prep: &Prepared, bin: usize) -> Self {
+        let side = |range: std::ops::Range<usize>| {
+            (!range.is_empty()).then(|| {
+                let (lo, hi) = (prep.bin_start[range.start], prep.bin_start[range.end]);
+                let by_y = prep.by_y.iter().copied();
+                let by_y = by_y.filter(|&i| range.contains(&prep.bin_of[i])).collect();
+                (prep.by_x[lo..hi].to_vec(), by_y)
+            })
+        };
+        Sides([side(0..bin), side(bin + 1..prep.bins())])
+    }
+
+    /// Spearman's rho of R and the output on each side; NaN for a side without bins.
+    fn trends(&self, prep: &Prepared, counts: &[u32], scratch: &mut Scratch) -> [f64; 2] {
+        self.0.each_ref().map(|side| match side {
+            Some((by_x, by_y)) => weighted_spearman(prep, by_x, by_y, counts, scratch),
+            None => f64::NAN,
+        })
+    }
 }
 
 /// Percentile intervals of the two side trends; None for a side without bins.
@@ -1041,8 +1047,21 @@ mod tests {
             };
             let (ex, ey) = (expand(&prep.x), expand(&prep.y));
             let mut scratch = Scratch::new(&prep);
-            let rho = weighted_spearman(&prep, &counts, &mut scratch);
+            let rho = weighted_spearman(&prep, &prep.by_x, &prep.by_y, &counts, &mut scratch);
             assert!((rho - textbook_spearman(&ex, &ey)).abs() < 1e-12);
+
+            // Side trends of bin 2: the designs of bins 0-1 and of bin 3.
+            let sides = Sides::new(&prep, 2).trends(&prep, &counts, &mut scratch);
+            for (k, keep) in [|b: usize| b < 2, |b: usize| b > 2].iter().enumerate() {
+                let pick = |v: &[f64]| -> Vec<f64> {
+                    (0..v.len())
+                        .filter(|&i| keep(prep.bin_of[i]))
+                        .flat_map(|i| std::iter::repeat_n(v[i], counts[i] as usize))
+                        .collect()
+                };
+                let want = textbook_spearman(&pick(&prep.x), &pick(&prep.y));
+                assert!((sides[k] - want).abs() < 1e-12, "side {k}");
+            }
 
             // Correlation ratio: between-bin sum of squares over total, bins from bin_of.
             let bins_e: Vec<usize> = prep
