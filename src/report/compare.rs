@@ -124,13 +124,15 @@ pub fn claim_interior_optimum(report: &Value) -> String {
             let opt = &a["optimum_median"];
             let r = opt["r_cm2"]["value"].as_f64().unwrap_or(f64::NAN);
             let edge = opt["at_edge"].as_bool().unwrap_or(true);
-            let reaches = opt["interval_reaches_edge"].as_bool().unwrap_or(true);
+            let interior = opt["interior"].as_bool().unwrap_or(false);
+            // `interior` needs the trend to fall significantly below the optimum and rise
+            // significantly above it; an argmin's own bootstrap interval is overconfident.
             let verdict = if edge {
                 "no: minimum at the edge of the sampled range"
-            } else if reaches {
-                "not resolved: the interval reaches an edge"
+            } else if interior {
+                "yes: significant fall below and rise above the optimum"
             } else {
-                "yes"
+                "not resolved: no significant rise on both sides of the minimum"
             };
             format!("{name}: {verdict} (median optimum R = {r:.3e} 1/cm^2)")
         })
