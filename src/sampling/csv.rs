@@ -1,4 +1,4 @@
-//! CSV exchange: numeric tables with one header row, comma separated, no quoting inside values.
+//! CSV exchange: numeric tables with one header row (names may be quoted), comma separated.
 
 use super::{Layout, RowOrder, SamplingError};
 
@@ -11,12 +11,23 @@ pub(crate) fn quote(name: &str) -> String {
     }
 }
 
-fn unquote(field: &str) -> String {
-    let f = field.trim();
-    match f.strip_prefix('"').and_then(|s| s.strip_suffix('"')) {
-        Some(inner) => inner.replace("\"\"", "\""),
-        None => f.to_string(),
+/// Splits a header row on commas outside double quotes; `""` inside quotes is a literal quote.
+fn header_fields(line: &str) -> Vec<String> {
+    let (mut fields, mut field, mut quoted) = (Vec::new(), String::new(), false);
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                field.push('"');
+                chars.next();
+            }
+            '"' => quoted = !quoted,
+            ',' if !quoted => fields.push(std::mem::take(&mut field).trim().to_string()),
+            _ => field.push(c),
+        }
     }
+    fields.push(field.trim().to_string());
+    fields
 }
 
 /// Reads model outputs for a design: a header row of output names, then one row per evaluation
@@ -45,8 +56,7 @@ pub fn read_outputs_csv<R: std::io::Read>(
             ))
         }
     };
-    // A header without quoted commas: names are split on every comma.
-    let names: Vec<String> = header.split(',').map(unquote).collect();
+    let names = header_fields(&header);
     if let Some(pos) = names.iter().position(|n| n.is_empty()) {
         return Err(csv_err(
             1,
