@@ -59,6 +59,11 @@ fn bit_identical_on_one_and_two_threads() {
     let one = fingerprint(&run(1));
     assert_eq!(one, fingerprint(&run(2)));
     assert_eq!(one, fingerprint(&run(3)));
+    // An output analysed alone or together with others (one shared bootstrap) gives the same bits.
+    assert_eq!(
+        fingerprint(&[analyze(&l, &y2, &opts()).unwrap()]),
+        fingerprint(&run(2)[1..])
+    );
     // The seed matters: another seed gives other intervals, same point estimates.
     let other = analyze(&l, &y, &SobolOptions { seed: 18, ..opts() }).unwrap();
     let first = &run(1)[0];
