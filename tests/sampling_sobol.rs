@@ -86,7 +86,7 @@ fn design_has_saltelli_structure() {
             second_order,
             sampler,
             scramble,
-            skip_first: true,
+            skip_first: !scramble,
             seed: 3,
         };
         let design = saltelli(&space(d), &opts).unwrap();
@@ -166,6 +166,22 @@ fn design_options_are_checked_and_warned() {
     assert!(
         e.to_string().contains("base_samples") && e.to_string().contains("at least 2"),
         "{e}"
+    );
+
+    let w = saltelli(
+        &space(2),
+        &SaltelliOptions {
+            scramble: true,
+            ..base.clone()
+        },
+    )
+    .unwrap();
+    assert!(
+        w.warnings()
+            .iter()
+            .any(|w| w.contains("set skip_first = false")),
+        "{:?}",
+        w.warnings()
     );
 
     let mc = SaltelliOptions {

@@ -100,6 +100,7 @@ fn ishigami_matches_analytic_unscrambled_and_scrambled() {
             base_samples: N,
             second_order: true,
             scramble,
+            skip_first: !scramble,
             seed: 9,
             ..Default::default()
         };
@@ -138,6 +139,7 @@ fn g_function_matches_analytic() {
         base_samples: N,
         second_order: true,
         scramble: true,
+        skip_first: false,
         seed: 21,
         ..Default::default()
     };

@@ -24,7 +24,8 @@ pub struct SaltelliOptions {
     /// Sobol only: random linear matrix scramble plus digital shift, seeded by `seed`.
     pub scramble: bool,
     /// Sobol only: start the sequence at its second point, skipping the first (all zeros when
-    /// unscrambled), as SALib's `skip_values = 1`. Default true.
+    /// unscrambled), as SALib's `skip_values = 1`. Default true; with `scramble` use false (the
+    /// scrambled first point is not at the origin, and skipping it costs balance; a warning says so).
     pub skip_first: bool,
     /// Seed of the scramble (Sobol) or of the uniforms (Monte Carlo).
     pub seed: u64,
@@ -280,6 +281,14 @@ pub fn saltelli(
                     n.next_power_of_two() / 2,
                     n.next_power_of_two()
                 ));
+            }
+            if opts.skip_first && opts.scramble {
+                warnings.push(
+                    "skip_first = true with scramble = true drops a scrambled first point that is not at the origin, \
+                     and the remaining points lose the balance of the sequence (Owen 2020); set skip_first = false \
+                     for scrambled designs."
+                        .into(),
+                );
             }
             if !opts.skip_first && !opts.scramble {
                 if let Some(f) = space.factors().iter().find(|f| {
