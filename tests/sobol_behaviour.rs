@@ -230,6 +230,35 @@ fn diagnostics_report_inconsistencies() {
     );
     assert_eq!(s.checks.sum_first_order, s.first_order[0].value);
 
+    // D = 2 with second order, AB_1 = AB_2 = A (so S1 = ST = 0) and BA_1 = 2 A: V_12 -> 2, so
+    // S12 -> 2, more than the total-order index can hold.
+    let l2 = Layout {
+        base_samples: n,
+        dim: 2,
+        second_order: true,
+    };
+    let y: Vec<f64> = base
+        .iter()
+        .flat_map(|&(a, b)| [a, a, a, 2.0 * a, b, b])
+        .collect();
+    let s = analyze(&l2, &y, &opts()).unwrap();
+    let w = &s.checks.warnings;
+    assert!(
+        (s.second_order.as_ref().unwrap()[0].2.value - 2.0).abs() < 0.2,
+        "{:?}",
+        s.second_order
+    );
+    assert!(
+        w.iter()
+            .any(|w| w.contains("Factor 1: S1 plus its second-order indices exceeds")),
+        "{w:?}"
+    );
+    assert!(
+        w.iter()
+            .any(|w| w.contains("First- plus second-order indices sum to")),
+        "{w:?}"
+    );
+
     // A consistent, well-resolved case (Ishigami, N = 2^14) raises no warning at all. (At N = 2^12
     // the S13 interval is +/-0.053 and the width hint rightly fires, asking for N = 8192.)
     let (l, y) = ishigami_outputs(1 << 14);

@@ -126,6 +126,32 @@ pub(super) fn assemble(
             ));
         }
     }
+    if layout.second_order {
+        // S_i plus the closed second-order indices involving i is part of ST_i.
+        let pair_of = |i: usize| -> Vec<usize> {
+            pairs
+                .iter()
+                .enumerate()
+                .filter(|(_, &(a, b))| a == i || b == i)
+                .map(|(p, _)| 2 * d + p)
+                .collect()
+        };
+        for i in 0..d {
+            let involving = pair_of(i);
+            let slack = |r: &[f64]| r[d + i] - r[i] - involving.iter().map(|&q| r[q]).sum::<f64>();
+            let gap = interval(slack(point), column(&|r| slack(r)), confidence, z);
+            if gap.ci_high < 0.0 {
+                warnings.push(format!(
+                    "Factor {}: S1 plus its second-order indices exceeds its total-order index {:.3} beyond sampling \
+                     error (ST - S1 - sum S2 {level} interval {:.3} to {:.3}); increase base_samples or check the outputs.",
+                    i + 1,
+                    point[d + i],
+                    gap.ci_low,
+                    gap.ci_high
+                ));
+            }
+        }
+    }
     let mut named: Vec<(String, &Estimate)> = Vec::new();
     named.extend(
         first_order
