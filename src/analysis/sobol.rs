@@ -207,8 +207,8 @@ pub fn analyze_many(
     estimate(layout, outputs, opts.bootstrap, opts.confidence, &counts)
 }
 
-/// As [`analyze`], but with the bootstrap resamples given: `resamples[r]` lists the used base
-/// rows (positions `0..used_base_rows`) drawn by resample `r`. For checking against a peer tool
+/// As [`analyze`], but with the bootstrap resamples given: `resamples[r]` lists the
+/// `used_base_rows` positions (each in `0..used_base_rows`) drawn by resample `r`. For checking against a peer tool
 /// that reports its resampled rows; not the usual entry point.
 #[doc(hidden)]
 pub fn analyze_with_resamples(
@@ -225,6 +225,25 @@ pub fn analyze_with_resamples(
             seed: 0,
         },
     )?;
+    let rpb = layout.rows_per_base();
+    let used = (0..layout.base_samples.min(outputs.len() / rpb))
+        .filter(|&r| {
+            outputs[r * rpb..(r + 1) * rpb]
+                .iter()
+                .all(|v| v.is_finite())
+        })
+        .count();
+    // Each resample draws as many rows as are used, from positions 0..used.
+    if let Some(bad) = resamples
+        .iter()
+        .position(|r| r.len() != used || r.iter().any(|&i| i >= used))
+    {
+        return Err(AnalysisError::InvalidOption {
+            option: "resamples",
+            value: format!("resample {bad}"),
+            allowed: format!("each resample must list exactly {used} positions, each below {used}"),
+        });
+    }
     let counts = |r: usize, w: &mut [f64]| {
         for &i in &resamples[r] {
             w[i] += 1.0;
