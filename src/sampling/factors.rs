@@ -248,7 +248,8 @@ impl FactorSpace {
     }
 
     /// Physical value of factor `i` at probability `u` in `[0, 1)` (inverse CDF). Unbounded
-    /// distributions see `u` clamped to `[2^-33, 1 - 2^-33]` so values stay finite.
+    /// distributions see `u` clamped to `[2^-33, 1 - 2^-33]` so values stay finite. Panics if
+    /// `i >= dim()`, like slice indexing.
     pub fn value(&self, i: usize, u: f64) -> f64 {
         self.quantiles[i].value(u)
     }

@@ -159,7 +159,8 @@ impl SaltelliDesign {
         self.layout
     }
 
-    /// Physical factor values of evaluation `k` (canonical order).
+    /// Physical factor values of evaluation `k` (canonical order); panics if `k >= evaluations()`,
+    /// like slice indexing.
     pub fn point(&self, k: usize) -> &[f64] {
         let d = self.layout.dim;
         &self.points[k * d..(k + 1) * d]
