@@ -46,7 +46,7 @@ fn bench(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("sobol");
     g.sample_size(10);
-    g.bench_function("analyze_many D6 N2^16 2 outputs 1000 resamples", |b| {
+    g.bench_function("analyze_many_d6_n65536_two_outputs_1000_resamples", |b| {
         b.iter(|| analyze_many(&layout, &[&y1, &y2], &opts).unwrap())
     });
     g.finish();
