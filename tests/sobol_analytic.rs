@@ -263,3 +263,66 @@ fn monte_carlo_sampler_is_consistent_on_ishigami() {
         assert!(e.half_width > 0.0 && e.half_width < 0.05);
     }
 }
+
+/// Scrambling makes independent replicates: each scrambled design is a uniformly random
+/// digital net, so replicate estimates scatter around the truth. Truth: the Ishigami closed
+/// form; the mean of 16 replicates must lie within 4 standard errors (from the replicates'
+/// own spread) of it, and the spread must be smaller than the i.i.d. bootstrap standard error
+/// of one replicate (randomised QMC beats Monte Carlo on this smooth function).
+#[test]
+fn scrambled_replicates_scatter_around_the_truth() {
+    let (s1, st, _) = ishigami_truth();
+    let truth: Vec<f64> = s1.iter().chain(&st).copied().collect();
+    let reps: Vec<SobolIndices> = (0..16)
+        .map(|seed| {
+            let factors = (1..=3)
+                .map(|i| Factor::uniform(&format!("x{i}"), -PI, PI))
+                .collect();
+            let opts = SaltelliOptions {
+                base_samples: 1 << 10,
+                second_order: false,
+                scramble: true,
+                skip_first: false,
+                seed,
+                ..Default::default()
+            };
+            run(factors, opts, ishigami)
+        })
+        .collect();
+    for (q, t) in truth.iter().enumerate() {
+        let v: Vec<f64> = reps
+            .iter()
+            .map(|s| {
+                s.first_order
+                    .iter()
+                    .chain(&s.total_order)
+                    .nth(q)
+                    .unwrap()
+                    .value
+            })
+            .collect();
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let boot_sd = reps[0]
+            .first_order
+            .iter()
+            .chain(&reps[0].total_order)
+            .nth(q)
+            .unwrap()
+            .half_width
+            / 1.959963984540054;
+        eprintln!(
+            "index {q}: mean {mean:.5} truth {t:.5} replicate sd {sd:.5} bootstrap sd {boot_sd:.5}"
+        );
+        assert!(sd > 0.0);
+        assert!(
+            (mean - t).abs() <= 4.0 * sd / n.sqrt(),
+            "index {q}: mean {mean} vs {t}, sd {sd}"
+        );
+        assert!(
+            sd < boot_sd,
+            "index {q}: replicate sd {sd} vs bootstrap sd {boot_sd}"
+        );
+    }
+}
