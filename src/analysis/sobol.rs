@@ -196,6 +196,8 @@ pub fn analyze(
 
 /// Sobol indices of several outputs of the same design. Outputs with the same failed rows share
 /// one bootstrap (same resampled rows), computed in one matrix product per block of resamples.
+/// The first output that cannot be analysed (wrong length, too many failures, constant) makes
+/// the whole call fail with an error naming it by position.
 pub fn analyze_many(
     layout: &Layout,
     outputs: &[&[f64]],
