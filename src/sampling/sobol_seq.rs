@@ -50,7 +50,8 @@ impl Scramble {
     }
 }
 
-/// Sobol points of a fixed dimension, in sequence order, as integers.
+/// Sobol points of a fixed dimension, in sequence order, as 32-bit integers: coordinate `x`
+/// stands for `x / 2^32` in `[0, 1)`.
 pub struct SobolPoints {
     sequence: Sobol<u32>,
     scramble: Option<Vec<Scramble>>,
