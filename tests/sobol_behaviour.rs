@@ -59,6 +59,11 @@ fn bit_identical_on_one_and_two_threads() {
     let one = fingerprint(&run(1));
     assert_eq!(one, fingerprint(&run(2)));
     assert_eq!(one, fingerprint(&run(3)));
+    // An output analysed alone or together with others (one shared bootstrap) gives the same bits.
+    assert_eq!(
+        fingerprint(&[analyze(&l, &y2, &opts()).unwrap()]),
+        fingerprint(&run(2)[1..])
+    );
     // The seed matters: another seed gives other intervals, same point estimates.
     let other = analyze(&l, &y, &SobolOptions { seed: 18, ..opts() }).unwrap();
     let first = &run(1)[0];
@@ -224,6 +229,35 @@ fn diagnostics_report_inconsistencies() {
         "{w:?}"
     );
     assert_eq!(s.checks.sum_first_order, s.first_order[0].value);
+
+    // D = 2 with second order, AB_1 = AB_2 = A (so S1 = ST = 0) and BA_1 = 2 A: V_12 -> 2, so
+    // S12 -> 2, more than the total-order index can hold.
+    let l2 = Layout {
+        base_samples: n,
+        dim: 2,
+        second_order: true,
+    };
+    let y: Vec<f64> = base
+        .iter()
+        .flat_map(|&(a, b)| [a, a, a, 2.0 * a, b, b])
+        .collect();
+    let s = analyze(&l2, &y, &opts()).unwrap();
+    let w = &s.checks.warnings;
+    assert!(
+        (s.second_order.as_ref().unwrap()[0].2.value - 2.0).abs() < 0.2,
+        "{:?}",
+        s.second_order
+    );
+    assert!(
+        w.iter()
+            .any(|w| w.contains("Factor 1: S1 plus its second-order indices exceeds")),
+        "{w:?}"
+    );
+    assert!(
+        w.iter()
+            .any(|w| w.contains("First- plus second-order indices sum to")),
+        "{w:?}"
+    );
 
     // A consistent, well-resolved case (Ishigami, N = 2^14) raises no warning at all. (At N = 2^12
     // the S13 interval is +/-0.053 and the width hint rightly fires, asking for N = 8192.)
