@@ -1,0 +1,165 @@
+//! End-to-end simulations against analytic limits, plus the integrator's convergence.
+
+use flexsa::model::modes::ModeShape;
+use flexsa::model::{simulate, simulate_trajectory, ArmParams};
+
+/// Truth: a cantilever under the distributed load m alpha x has the static tip deflection
+/// 11 m alpha L^5 / (120 EI) (beam tables). Here link 1 is accelerated by the prescribed drive at
+/// constant alpha for 2 s with heavy (critical) modal damping, so the transient has died
+/// (e^(-w1 t) (1 + w1 t) ~ 1e-15) and centrifugal stiffening (theta'/w1)^2 ~ 2e-5 is negligible;
+/// link 2 is negligible (1 mm long, 1 nm wide). 3 modes, within 0.5%.
+#[test]
+fn quasi_static_tip_deflection_through_the_integrator() {
+    let mut p = ArmParams::default();
+    for (name, value) in [
+        ("modes", 3.0),
+        ("zeta", 1.0),
+        ("L2", 1e-3),
+        ("W2", 1e-9),
+        ("T2", 1e-8),
+        ("duration", 10.0),
+        ("accel_fraction", 0.2),
+        ("settle", 0.0),
+        ("theta_end1", 0.8),
+        ("theta_end2", 0.0),
+    ] {
+        p.set_value(name, value).unwrap();
+    }
+    let alpha = 0.8 / (10.0f64.powi(2) * 0.2 * 0.8);
+    let samples = simulate_trajectory(&p, &[1.9]).unwrap();
+    let q = &samples[0].coordinates;
+    let tip: f64 = (0..3)
+        .map(|j| ModeShape::new(j + 1, p.length1).value(p.length1) * q[2 + j])
+        .sum();
+    let mass_per_length = p.density * p.width1 * p.thickness1;
+    let ei = p.youngs_modulus * p.width1 * p.thickness1.powi(3) / 12.0;
+    let exact = 11.0 * mass_per_length * alpha * p.length1.powi(5) / (120.0 * ei);
+    let rel = (-tip - exact).abs() / exact;
+    println!("tip deflection {tip} m, beam table {exact} m, rel {rel:e}");
+    assert!(rel < 0.005);
+}
+
+/// Closed-form rigid two-link inverse dynamics (uniform rods, point masses, rotors), written
+/// independently of the flexible model: link bodies 1 (rod + motor-2 mass at L1 + hub rotor) and
+/// 2 (rod + payload at L2 + both rotors that turn with it).
+fn rigid_torque(p: &ArmParams, th: [f64; 2], rate: [f64; 2], acc: [f64; 2]) -> [f64; 2] {
+    let m1 = p.density * p.width1 * p.thickness1 * p.length1;
+    let m2 = p.density * p.width2 * p.thickness2 * p.length2;
+    let (l1, l2) = (p.length1, p.length2);
+    let i1 = m1 * l1 * l1 / 3.0 + p.joint2_mass * l1 * l1 + p.hub1_inertia;
+    let mass2 = m2 + p.payload_mass;
+    let s2 = m2 * l2 / 2.0 + p.payload_mass * l2;
+    let i2 = m2 * l2 * l2 / 3.0 + p.payload_mass * l2 * l2 + p.joint2_inertia + p.payload_inertia;
+    let (c2, sn2) = (th[1].cos(), th[1].sin());
+    let m11 = i1 + i2 + mass2 * l1 * l1 + 2.0 * s2 * l1 * c2;
+    let m12 = i2 + s2 * l1 * c2;
+    let h1 = -s2 * l1 * sn2 * (2.0 * rate[0] * rate[1] + rate[1] * rate[1]);
+    let h2 = s2 * l1 * sn2 * rate[0] * rate[0];
+    [
+        m11 * acc[0] + m12 * acc[1] + h1,
+        m12 * acc[0] + i2 * acc[1] + h2,
+    ]
+}
+
+/// Truth: as E grows the arm becomes rigid, so |d| scales like 1/E and the joint torques tend to
+/// the closed-form rigid inverse dynamics. E x 1e6: torques within 1e-5 relative at times inside
+/// each phase of the trapezoid, 0.2 s after the last acceleration jump. A jump excites a torque
+/// vibration whose amplitude does not fall with E (only its frequency rises), so zeta = 0.5 lets
+/// it die out before the samples; the rigid limit itself does not depend on zeta. At a jump the
+/// torque of a flexible arm differs from the rigid one for any E (see the report).
+#[test]
+fn rigid_limit_matches_closed_form_inverse_dynamics() {
+    let mut p = ArmParams::default();
+    for (name, value) in [
+        ("joint2_mass", 0.2),
+        ("payload_mass", 0.1),
+        ("joint2_inertia", 2e-4),
+        ("payload_inertia", 1e-4),
+        ("hub1_inertia", 1e-3),
+        ("zeta", 0.5),
+    ] {
+        p.set_value(name, value).unwrap();
+    }
+    let flexible = simulate(&p).unwrap();
+    p.set_value("youngs_modulus", 70e9 * 1e6).unwrap();
+    // The torque needs q'' = M_ff^-1 (-K q ...), K ~ E: at the default rtol its error on this
+    // 1e6-times-stiffer arm is ~1e-4 relative, so the limit is checked at rtol 1e-10.
+    p.set_value("rtol", 1e-10).unwrap();
+    p.set_value("atol", 1e-16).unwrap();
+    let stiff = simulate(&p).unwrap();
+    let ratio = stiff.md / flexible.md;
+    println!(
+        "md flexible {} m, E x 1e6: {} m (ratio {ratio:e})",
+        flexible.md, stiff.md
+    );
+    assert!(ratio < 2e-6 && ratio > 1e-7, "|d| must fall like 1/E");
+
+    let (t_motion, a) = (p.duration, p.accel_fraction);
+    let delta = [
+        p.theta_end[0] - p.theta_start[0],
+        p.theta_end[1] - p.theta_start[1],
+    ];
+    let times = [0.2, 1.0, 1.8];
+    let samples = simulate_trajectory(&p, &times).unwrap();
+    for s in &samples {
+        // Trapezoid written from its definition: peak rate delta/(T(1-a)), acceleration
+        // delta/(T^2 a (1-a)) (0.98175 rad/s, 2.4544 rad/s^2 for the default).
+        let (acc, peak) = (
+            1.0 / (t_motion * t_motion * a * (1.0 - a)),
+            1.0 / (t_motion * (1.0 - a)),
+        );
+        let (s_norm, rate_norm, acc_norm) = if s.t < a * t_motion {
+            (0.5 * acc * s.t * s.t, acc * s.t, acc)
+        } else if s.t < (1.0 - a) * t_motion {
+            (
+                0.5 * peak * a * t_motion + peak * (s.t - a * t_motion),
+                peak,
+                0.0,
+            )
+        } else {
+            let r = t_motion - s.t;
+            (1.0 - 0.5 * acc * r * r, acc * r, -acc)
+        };
+        let th = [delta[0] * s_norm, delta[1] * s_norm];
+        assert!((th[0] - s.coordinates[0]).abs() < 1e-12);
+        let rigid = rigid_torque(
+            &p,
+            th,
+            [delta[0] * rate_norm, delta[1] * rate_norm],
+            [delta[0] * acc_norm, delta[1] * acc_norm],
+        );
+        for r in 0..2 {
+            let rel = (s.torque[r] - rigid[r]).abs() / rigid[r].abs();
+            println!(
+                "t {} joint {}: flexible {} rigid {} rel {rel:e}",
+                s.t,
+                r + 1,
+                s.torque[r],
+                rigid[r]
+            );
+            assert!(rel < 1e-5);
+        }
+    }
+}
+
+/// Truth: a converged solution does not move when the tolerance tightens. Default design,
+/// default tolerances versus rtol / 100: ve and md agree to 1e-6 relative (issue requirement).
+#[test]
+fn outputs_converge_when_rtol_tightens() {
+    let p = ArmParams::default();
+    let base = simulate(&p).unwrap();
+    let mut tight = p.clone();
+    tight.set_value("rtol", p.rtol / 100.0).unwrap();
+    let fine = simulate(&tight).unwrap();
+    for (name, a, b) in [
+        ("ve", base.ve, fine.ve),
+        ("md", base.md, fine.md),
+        ("residual", base.residual, fine.residual),
+        ("peak_torque1", base.peak_torque[0], fine.peak_torque[0]),
+        ("peak_torque2", base.peak_torque[1], fine.peak_torque[1]),
+    ] {
+        println!("{name}: {a} vs {b} (rel {:e})", (a - b).abs() / b.abs());
+    }
+    assert!((base.ve - fine.ve).abs() < 1e-6 * fine.ve);
+    assert!((base.md - fine.md).abs() < 1e-6 * fine.md);
+}
