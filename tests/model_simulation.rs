@@ -163,3 +163,62 @@ fn outputs_converge_when_rtol_tightens() {
     assert!((base.ve - fine.ve).abs() < 1e-6 * fine.ve);
     assert!((base.md - fine.md).abs() < 1e-6 * fine.md);
 }
+
+/// Truth: md and residual are the maxima of the continuous |d(t)| of the dense output. Checked
+/// against a brute-force search of the same trajectory: a 20 us grid over the whole run, then a
+/// 2 ns grid around the grid's best point. Stiffest corner of the study (modes up to ~5000 rad/s,
+/// where a 1 ms grid reads md 8e-4 low) and the mid design.
+#[test]
+fn md_and_residual_are_continuous_time_maxima() {
+    for (length, thickness, width) in [(0.2, 0.004, 0.07), (0.8, 0.0025, 0.055)] {
+        let mut p = ArmParams::default();
+        for link in ["1", "2"] {
+            p.set_value(&format!("L{link}"), length).unwrap();
+            p.set_value(&format!("T{link}"), thickness).unwrap();
+            p.set_value(&format!("W{link}"), width).unwrap();
+        }
+        let out = simulate(&p).unwrap();
+        let end = p.duration + p.settle;
+        let brute = |from: f64, to: f64| -> f64 {
+            let norm = |d: [f64; 2]| (d[0] * d[0] + d[1] * d[1]).sqrt();
+            let n = ((to - from) / 2e-5) as usize;
+            let grid: Vec<f64> = (0..=n)
+                .map(|i| from + (to - from) * i as f64 / n as f64)
+                .collect();
+            let coarse = simulate_trajectory(&p, &grid).unwrap();
+            let best = coarse
+                .iter()
+                .max_by(|a, b| norm(a.deflection).total_cmp(&norm(b.deflection)))
+                .unwrap();
+            let fine: Vec<f64> = (0..=20000)
+                .map(|i| (best.t - 2e-5 + 2e-9 * i as f64).clamp(from, to))
+                .collect();
+            let fine = simulate_trajectory(&p, &fine).unwrap();
+            let top = fine
+                .iter()
+                .max_by(|a, b| norm(a.deflection).total_cmp(&norm(b.deflection)))
+                .unwrap();
+            println!("brute-force maximum at t = {} s", top.t);
+            norm(top.deflection)
+        };
+        let (md, residual) = (brute(0.0, end), brute(p.duration, end));
+        let millisecond: Vec<f64> = (0..=3000).map(|i| i as f64 * 1e-3).collect();
+        let coarse = simulate_trajectory(&p, &millisecond).unwrap();
+        let coarse_md = coarse
+            .iter()
+            .map(|s| (s.deflection[0].powi(2) + s.deflection[1].powi(2)).sqrt())
+            .fold(0.0, f64::max);
+        println!(
+            "a 1 ms grid gives md {coarse_md} ({:.2e} low)",
+            1.0 - coarse_md / md
+        );
+        println!(
+            "L {length}: md {} vs brute force {md} (rel {:e}); residual {} vs {residual}",
+            out.md,
+            (out.md - md) / md,
+            out.residual
+        );
+        assert!((out.md - md).abs() < 1e-9 * md);
+        assert!((out.residual - residual).abs() < 1e-9 * residual);
+    }
+}

@@ -17,6 +17,8 @@ pub trait ArmSystem<const S: usize>: OdeSystem<S> {
     fn set_segment(&mut self, segment: &Segment);
     /// End-effector deviation d = p_ee - p_rigid(theta) at (t, y), m.
     fn deflection(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2];
+    /// |d|^2 at (t, y), m^2 (cheaper than `deflection`).
+    fn deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64;
     /// Joint torques at (t, y) given the state derivative dy there, N m.
     fn torque(&self, t: f64, y: &SVector<f64, S>, dy: &SVector<f64, S>) -> [f64; 2];
     /// Joint angles and elastic coordinates Q at (t, y).
@@ -78,8 +80,9 @@ impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> OdeSystem
     fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
         let motion = self.profile.eval(t, self.piece);
         let (q, qd) = self.generalised(&motion, y);
-        let m = self.design.mass_matrix(&q);
-        let h = self.design.velocity_forces(&q, &qd);
+        let cfg = self.design.configuration(&q);
+        let m: SMatrix<f64, NQ, NQ> = self.design.mass_matrix_at(&cfg);
+        let h = self.design.velocity_forces_at(&cfg, &qd);
         let elastic = self.design.elastic_forces(&q, &qd);
         // M_ff q_f'' = -(M_fr theta'' + h_f + K q_f + D q_f').
         let mut rhs = SVector::<f64, NF>::zeros();
@@ -95,8 +98,7 @@ impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> OdeSystem
             dy[j] = y[NF + j];
             dy[NF + j] = accel[j];
         }
-        let d = self.design.deflection(&q);
-        dy[2 * NF] = d[0] * d[0] + d[1] * d[1];
+        dy[2 * NF] = self.design.deflection_squared(&cfg);
     }
 }
 
@@ -114,6 +116,14 @@ impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> ArmSystem
         let motion = self.profile.eval(t, self.piece);
         let (q, _) = self.generalised(&motion, y);
         self.design.deflection(&q)
+    }
+
+    #[inline]
+    fn deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64 {
+        let motion = self.profile.eval(t, self.piece);
+        let (q, _) = self.generalised(&motion, y);
+        self.design
+            .deflection_squared(&self.design.configuration(&q))
     }
 
     fn torque(&self, t: f64, y: &SVector<f64, S>, dy: &SVector<f64, S>) -> [f64; 2] {
@@ -226,9 +236,10 @@ impl<const N: usize, const NQ: usize, const S: usize> OdeSystem<S> for ForcedArm
     #[inline]
     fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
         let (q, qd) = Self::split(y);
-        let m = self.design.mass_matrix(&q);
+        let cfg = self.design.configuration(&q);
+        let m: SMatrix<f64, NQ, NQ> = self.design.mass_matrix_at(&cfg);
         let mut force =
-            -(self.design.velocity_forces(&q, &qd) + self.design.elastic_forces(&q, &qd));
+            -(self.design.velocity_forces_at(&cfg, &qd) + self.design.elastic_forces(&q, &qd));
         let tau = self.applied_torque(t, &q, &qd);
         force[0] += tau[0];
         force[1] += tau[1];
@@ -237,8 +248,7 @@ impl<const N: usize, const NQ: usize, const S: usize> OdeSystem<S> for ForcedArm
             dy[j] = qd[j];
             dy[NQ + j] = accel[j];
         }
-        let d = self.design.deflection(&q);
-        dy[2 * NQ] = d[0] * d[0] + d[1] * d[1];
+        dy[2 * NQ] = self.design.deflection_squared(&cfg);
         dy[2 * NQ + 1] = self.design.damping_power(&qd);
     }
 }
@@ -263,6 +273,13 @@ impl<const N: usize, const NQ: usize, const S: usize> ArmSystem<S> for ForcedArm
     #[inline]
     fn deflection(&self, _t: f64, y: &SVector<f64, S>) -> [f64; 2] {
         self.design.deflection(&Self::split(y).0)
+    }
+
+    #[inline]
+    fn deflection_squared(&self, _t: f64, y: &SVector<f64, S>) -> f64 {
+        let q: SVector<f64, NQ> = y.fixed_rows::<NQ>(0).into_owned();
+        self.design
+            .deflection_squared(&self.design.configuration(&q))
     }
 
     fn torque(&self, t: f64, y: &SVector<f64, S>, _dy: &SVector<f64, S>) -> [f64; 2] {

@@ -20,13 +20,21 @@ fn dot2(a: [f64; 2], b: [f64; 2]) -> f64 {
     a[0] * b[0] + a[1] * b[1]
 }
 
-/// Configuration quantities shared by M and h.
-struct Configuration<const N: usize> {
+/// Configuration quantities shared by M, h and the deflection (two sin/cos pairs per state).
+pub struct Configuration<const N: usize> {
     q1: SVector<f64, N>,
     q2: SVector<f64, N>,
     /// Link-1 tip deflection v1(L1), m.
     tip_deflection1: f64,
-    /// Link-2 base angle relative to link 1: theta2 + v1'(L1), rad (cosine, sine).
+    /// Link-2 tip deflection v2(L2), m.
+    tip_deflection2: f64,
+    /// theta2, rad (cosine, sine).
+    cos_theta2: f64,
+    sin_theta2: f64,
+    /// Link-1 tip slope v1'(L1), rad (cosine, sine).
+    cos_slope1: f64,
+    sin_slope1: f64,
+    /// Link-2 base angle relative to link 1: beta = theta2 + v1'(L1), rad (cosine, sine).
     cos_beta: f64,
     sin_beta: f64,
 }
@@ -35,18 +43,42 @@ impl<const N: usize> Design<N> {
     /// Number of generalised coordinates, 2 + 2N.
     pub const COORDS: usize = 2 + 2 * N;
 
-    fn configuration<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> Configuration<N> {
+    /// The configuration-dependent quantities of Q.
+    #[inline]
+    pub fn configuration<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> Configuration<N> {
         const { assert!(NQ == 2 + 2 * N) };
         let q1: SVector<f64, N> = q.fixed_rows::<N>(2).into_owned();
         let q2: SVector<f64, N> = q.fixed_rows::<N>(2 + N).into_owned();
-        let beta = q[1] + self.tip_slope[0].dot(&q1);
+        let (sin_theta2, cos_theta2) = q[1].sin_cos();
+        let (sin_slope1, cos_slope1) = self.tip_slope[0].dot(&q1).sin_cos();
         Configuration {
             tip_deflection1: self.tip_value[0].dot(&q1),
+            tip_deflection2: self.tip_value[1].dot(&q2),
             q1,
             q2,
-            cos_beta: beta.cos(),
-            sin_beta: beta.sin(),
+            cos_theta2,
+            sin_theta2,
+            cos_slope1,
+            sin_slope1,
+            cos_beta: cos_theta2 * cos_slope1 - sin_theta2 * sin_slope1,
+            sin_beta: sin_theta2 * cos_slope1 + cos_theta2 * sin_slope1,
         }
+    }
+
+    /// |d|^2 = |p_ee - p_rigid|^2, m^2, from the configuration alone (rotation-invariant form:
+    /// R(-theta1) d = [0, v1(L1)] + R(theta2) (R(v1'(L1)) [L2, v2(L2)] - [L2, 0])).
+    #[inline]
+    pub fn deflection_squared(&self, cfg: &Configuration<N>) -> f64 {
+        let d = self.deflection_in_link1_frame(cfg);
+        d[0] * d[0] + d[1] * d[1]
+    }
+
+    #[inline]
+    fn deflection_in_link1_frame(&self, cfg: &Configuration<N>) -> [f64; 2] {
+        let l2 = self.length[1];
+        let tip = rotate(cfg.cos_slope1, cfg.sin_slope1, [l2, cfg.tip_deflection2]);
+        let rel = rotate(cfg.cos_theta2, cfg.sin_theta2, [tip[0] - l2, tip[1]]);
+        [rel[0], cfg.tip_deflection1 + rel[1]]
     }
 
     /// Coefficient of Q'_k in the link-2 base angular velocity a2' (1, 1, phi_1j'(L1), 0).
@@ -61,7 +93,13 @@ impl<const N: usize> Design<N> {
 
     /// Mass matrix M(Q), kg-based (rows/columns: theta1, theta2, q_1j, q_2j).
     pub fn mass_matrix<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> SMatrix<f64, NQ, NQ> {
-        let cfg = self.configuration(q);
+        self.mass_matrix_at(&self.configuration(q))
+    }
+
+    /// Mass matrix at a precomputed configuration.
+    #[inline]
+    pub fn mass_matrix_at<const NQ: usize>(&self, cfg: &Configuration<N>) -> SMatrix<f64, NQ, NQ> {
+        const { assert!(NQ == 2 + 2 * N) };
         let [link1, link2] = &self.link;
         let mut m = SMatrix::<f64, NQ, NQ>::zeros();
 
@@ -147,7 +185,17 @@ impl<const N: usize> Design<N> {
         q: &SVector<f64, NQ>,
         qd: &SVector<f64, NQ>,
     ) -> SVector<f64, NQ> {
-        let cfg = self.configuration(q);
+        self.velocity_forces_at(&self.configuration(q), qd)
+    }
+
+    /// Velocity forces at a precomputed configuration.
+    #[inline]
+    pub fn velocity_forces_at<const NQ: usize>(
+        &self,
+        cfg: &Configuration<N>,
+        qd: &SVector<f64, NQ>,
+    ) -> SVector<f64, NQ> {
+        const { assert!(NQ == 2 + 2 * N) };
         let [link1, link2] = &self.link;
         let qd1: SVector<f64, N> = qd.fixed_rows::<N>(2).into_owned();
         let qd2: SVector<f64, N> = qd.fixed_rows::<N>(2 + N).into_owned();
@@ -230,26 +278,18 @@ impl<const N: usize> Design<N> {
     /// End-effector position p2(L2), m.
     pub fn end_effector<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
         let cfg = self.configuration(q);
-        let (c1, s1) = (q[0].cos(), q[0].sin());
+        let (s1, c1) = q[0].sin_cos();
         let joint2 = rotate(c1, s1, [self.length[0], cfg.tip_deflection1]);
-        let angle2 = q[0] + q[1] + self.tip_slope[0].dot(&cfg.q1);
-        let link2 = rotate(
-            angle2.cos(),
-            angle2.sin(),
-            [self.length[1], self.tip_value[1].dot(&cfg.q2)],
-        );
+        let (s2, c2) = (q[0] + q[1] + self.tip_slope[0].dot(&cfg.q1)).sin_cos();
+        let link2 = rotate(c2, s2, [self.length[1], cfg.tip_deflection2]);
         [joint2[0] + link2[0], joint2[1] + link2[1]]
     }
 
-    /// End-effector deviation d = p_ee - p_rigid(theta), m.
+    /// End-effector deviation d = p_ee - p_rigid(theta), m (inertial frame).
     pub fn deflection<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
-        let ee = self.end_effector(q);
-        let (c1, s1) = (q[0].cos(), q[0].sin());
-        let (c12, s12) = ((q[0] + q[1]).cos(), (q[0] + q[1]).sin());
-        [
-            ee[0] - self.length[0] * c1 - self.length[1] * c12,
-            ee[1] - self.length[0] * s1 - self.length[1] * s12,
-        ]
+        let d = self.deflection_in_link1_frame(&self.configuration(q));
+        let (s1, c1) = q[0].sin_cos();
+        rotate(c1, s1, d)
     }
 }
 

@@ -23,58 +23,53 @@ pub struct ArmOutputs {
 /// With the step sizes the error control gives, |d|^2 varies by far less than 2% between
 /// samples a quarter step apart, so a maximum above the running one cannot hide below it.
 const REFINE_THRESHOLD: f64 = 0.98;
-/// Golden-section iterations: bracket 0.5 shrinks to ~1e-7 of a step.
-const GOLDEN_ITERATIONS: usize = 32;
+/// Successive parabolic interpolation: iterations and the theta resolution that ends them.
+const PARABOLIC_ITERATIONS: usize = 8;
+const THETA_RESOLUTION: f64 = 1e-9;
 
-/// Running continuous-time maximum of g(theta) = |d|^2 over accepted steps.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct PeakSearch {
-    /// Running maximum of |d|^2, m^2.
-    pub max_squared: f64,
-}
-
-impl PeakSearch {
-    /// Updates the maximum with one step: g at theta = 0, 1/4, 1/2, 3/4, 1 (g0 and g1 given), then
-    /// golden-section refinement around the best sample when it comes near the running maximum.
-    pub fn observe(&mut self, g0: f64, g1: f64, g: impl Fn(f64) -> f64) {
-        let mut best = (0.0, g0);
-        if g1 > best.1 {
-            best = (1.0, g1);
-        }
-        for theta in [0.25, 0.5, 0.75] {
-            let value = g(theta);
-            if value > best.1 {
-                best = (theta, value);
-            }
-        }
-        if best.1 >= REFINE_THRESHOLD * self.max_squared && best.1 > 0.0 {
-            let (mut a, mut b) = ((best.0 - 0.25).max(0.0), (best.0 + 0.25).min(1.0));
-            let ratio = 0.5 * (5f64.sqrt() - 1.0);
-            let mut c = b - ratio * (b - a);
-            let mut d = a + ratio * (b - a);
-            let (mut gc, mut gd) = (g(c), g(d));
-            for _ in 0..GOLDEN_ITERATIONS {
-                if gc > gd {
-                    b = d;
-                    d = c;
-                    gd = gc;
-                    c = b - ratio * (b - a);
-                    gc = g(c);
-                } else {
-                    a = c;
-                    c = d;
-                    gc = gd;
-                    d = a + ratio * (b - a);
-                    gd = g(d);
-                }
-            }
-            best.1 = best.1.max(gc).max(gd);
-        }
-        self.max_squared = self.max_squared.max(best.1);
+/// The maximum of g(theta) = |d|^2 over one step, theta in [0, 1]: g at 0, 1/4, 1/2, 3/4, 1
+/// (g0 and g1 given), refined by successive parabolic interpolation around the best sample when
+/// that sample comes within REFINE_THRESHOLD of `running_max` (otherwise the step cannot hold a
+/// new maximum and the best sample is returned).
+pub fn step_maximum(g0: f64, g1: f64, running_max: f64, g: impl Fn(f64) -> f64) -> f64 {
+    let theta = [0.0, 0.25, 0.5, 0.75, 1.0];
+    let mut value = [g0, 0.0, 0.0, 0.0, g1];
+    for i in 1..4 {
+        value[i] = g(theta[i]);
     }
-
-    /// The maximum of |d|, m.
-    pub fn max(&self) -> f64 {
-        self.max_squared.sqrt()
+    let best = (0..5).fold(0, |b, i| if value[i] > value[b] { i } else { b });
+    let mut best_value = value[best];
+    if best_value < REFINE_THRESHOLD * running_max || best_value <= 0.0 {
+        return best_value;
     }
+    // Bracket (a, b, c) with the best sample in the middle (or next to an end point).
+    let centre = best.clamp(1, 3);
+    let (mut a, mut b, mut c) = (theta[centre - 1], theta[centre], theta[centre + 1]);
+    let (mut ga, mut gb, mut gc) = (value[centre - 1], value[centre], value[centre + 1]);
+    for _ in 0..PARABOLIC_ITERATIONS {
+        let denominator = (b - a) * (gb - gc) - (b - c) * (gb - ga);
+        if denominator.abs() < f64::MIN_POSITIVE {
+            break;
+        }
+        let numerator = (b - a).powi(2) * (gb - gc) - (b - c).powi(2) * (gb - ga);
+        let v = (b - 0.5 * numerator / denominator).clamp(a, c);
+        if (v - b).abs() < THETA_RESOLUTION {
+            break;
+        }
+        let gv = g(v);
+        best_value = best_value.max(gv);
+        // Keep the three points around the larger value.
+        if v > b {
+            if gv >= gb {
+                (a, ga, b, gb) = (b, gb, v, gv);
+            } else {
+                (c, gc) = (v, gv);
+            }
+        } else if gv >= gb {
+            (c, gc, b, gb) = (b, gb, v, gv);
+        } else {
+            (a, ga) = (v, gv);
+        }
+    }
+    best_value.max(gb)
 }

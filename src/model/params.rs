@@ -131,7 +131,7 @@ impl Default for ArmParams {
 }
 
 /// Default relative tolerance (chosen so that tightening it 100x moves ve and md by < 1e-6 relative).
-pub const DEFAULT_RTOL: f64 = 1e-8;
+pub const DEFAULT_RTOL: f64 = 1e-6;
 /// Default absolute tolerance on the elastic coordinates, m.
 pub const DEFAULT_ATOL: f64 = 1e-12;
 

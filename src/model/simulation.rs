@@ -8,7 +8,7 @@ use super::drive::{ArmSystem, ForcedArm, PrescribedArm, TorqueLaw};
 use super::dynamics::with_modes;
 use super::integrals::Design;
 use super::integrate::{integrate, Failure, Stats, Step, Tolerances};
-use super::outputs::{ArmOutputs, PeakSearch};
+use super::outputs::{step_maximum, ArmOutputs};
 use super::params::{ArmParams, DriveKind, ParamError};
 use super::profile::{Piece, Profile, Segment};
 
@@ -94,11 +94,11 @@ pub fn simulate(params: &ArmParams) -> Result<ArmOutputs, SimError> {
 pub fn simulate_with_stats(params: &ArmParams) -> Result<(ArmOutputs, SimStats), SimError> {
     params.validate()?;
     let run = dispatch_run(params, &[], None)?;
-    let md = run.md.max();
+    let md = run.md_squared.sqrt();
     let outputs = ArmOutputs {
         ve: run.ve,
         md,
-        residual: run.residual.max(),
+        residual: run.residual_squared.sqrt(),
         peak_torque: run.peak_torque,
         mass: params.arm_mass(),
         small_deflection_exceeded: md > 0.05 * (params.length1 + params.length2),
@@ -153,8 +153,9 @@ pub fn integrate_forced(
 /// What one run collects.
 struct Run {
     ve: f64,
-    md: PeakSearch,
-    residual: PeakSearch,
+    /// max |d|^2 over [0, T + Ts] and over [T, T + Ts], m^2.
+    md_squared: f64,
+    residual_squared: f64,
     peak_torque: [f64; 2],
     stats: SimStats,
     samples: Vec<TrajectorySample>,
@@ -309,9 +310,8 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
     params: &ArmParams,
     times: &[f64],
 ) -> Result<Run, SimError> {
-    let squared = |d: [f64; 2]| d[0] * d[0] + d[1] * d[1];
-    let mut md = PeakSearch::default();
-    let mut residual = PeakSearch::default();
+    let mut md_squared: f64 = 0.0;
+    let mut residual_squared: f64 = 0.0;
     let mut peak_torque = [0.0f64; 2];
     let mut stats = SimStats::default();
     let mut samples = Vec::with_capacity(times.len());
@@ -327,22 +327,28 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         for r in 0..2 {
             peak_torque[r] = peak_torque[r].max(tau0[r].abs());
         }
-        let mut g_old = squared(system.deflection(segment.start, &y));
-        md.max_squared = md.max_squared.max(g_old);
+        let mut g_old = system.deflection_squared(segment.start, &y);
+        md_squared = md_squared.max(g_old);
         if in_residual {
-            residual.max_squared = residual.max_squared.max(g_old);
+            residual_squared = residual_squared.max(g_old);
         }
         while next_sample < times.len() && times[next_sample] <= segment.start {
             samples.push(sample_at(system, segment.start, &y, &dy0));
             next_sample += 1;
         }
         let observer = |step: &Step<S>| {
-            let g_new = squared(system.deflection(step.time(1.0), &step.y));
+            let g_new = system.deflection_squared(step.time(1.0), &step.y);
             let g =
-                |theta: f64| squared(system.deflection(step.time(theta), &step.interpolate(theta)));
-            md.observe(g_old, g_new, g);
+                |theta: f64| system.deflection_squared(step.time(theta), &step.interpolate(theta));
+            let running = if in_residual {
+                residual_squared
+            } else {
+                md_squared
+            };
+            let step_max = step_maximum(g_old, g_new, running, g);
+            md_squared = md_squared.max(step_max);
             if in_residual {
-                residual.observe(g_old, g_new, g);
+                residual_squared = residual_squared.max(step_max);
             }
             g_old = g_new;
             let tau = system.torque(step.time(1.0), &step.y, &step.dy);
@@ -368,8 +374,8 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
     }
     Ok(Run {
         ve: y[A::VE],
-        md,
-        residual,
+        md_squared,
+        residual_squared,
         peak_torque,
         stats,
         samples,

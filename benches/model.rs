@@ -1,0 +1,149 @@
+//! Speed of the model: one right-hand side, full simulations, and the hand-written Dopri5
+//! against ode_solvers 0.6's Dopri5 on the same problem.
+//!
+//! Run: cargo bench --bench model
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use flexsa::model::drive::PrescribedArm;
+use flexsa::model::integrals::Design;
+use flexsa::model::integrate::{integrate, OdeSystem, Tolerances};
+use flexsa::model::profile::Profile;
+use flexsa::model::{simulate, ArmParams};
+use nalgebra::SVector;
+
+fn design(length: f64, thickness: f64, width: f64, rtol: f64) -> ArmParams {
+    let mut p = ArmParams::default();
+    for link in ["1", "2"] {
+        p.set_value(&format!("L{link}"), length).unwrap();
+        p.set_value(&format!("T{link}"), thickness).unwrap();
+        p.set_value(&format!("W{link}"), width).unwrap();
+    }
+    p.set_value("rtol", rtol).unwrap();
+    p
+}
+
+fn mid(rtol: f64) -> ArmParams {
+    design(0.8, 0.0025, 0.055, rtol)
+}
+
+fn stiff(rtol: f64) -> ArmParams {
+    design(0.2, 0.004, 0.07, rtol)
+}
+
+type Mid = PrescribedArm<'static, 2, 6, 4, 9>;
+
+fn rhs(c: &mut Criterion) {
+    let p = mid(1e-6);
+    let design: &'static Design<2> = Box::leak(Box::new(Design::<2>::new(&p)));
+    let profile = Profile::new(&p);
+    let mut system: Mid = PrescribedArm::new(design, profile);
+    let (segments, _) = profile.segments();
+    flexsa::model::drive::ArmSystem::set_segment(&mut system, &segments[0]);
+    let y = SVector::<f64, 9>::from_column_slice(&[
+        0.02, -0.001, 0.01, 0.0002, 0.1, 0.01, -0.05, 0.001, 0.0,
+    ]);
+    let mut dy = SVector::<f64, 9>::zeros();
+    c.bench_function("rhs_prescribed_2modes", |b| {
+        b.iter(|| {
+            system.rhs(black_box(0.3), black_box(&y), &mut dy);
+            black_box(&dy);
+        })
+    });
+}
+
+fn simulations(c: &mut Criterion) {
+    let mut group = c.benchmark_group("simulate");
+    group.sample_size(30);
+    for (name, p) in [
+        ("mid_rtol1e-6", mid(1e-6)),
+        ("stiff_rtol1e-6", stiff(1e-6)),
+        ("mid_default_rtol", mid(ArmParams::default().rtol)),
+        ("stiff_default_rtol", stiff(ArmParams::default().rtol)),
+    ] {
+        group.bench_function(name, |b| b.iter(|| simulate(black_box(&p)).unwrap()));
+    }
+    group.finish();
+}
+
+/// ode_solvers' System over the same prescribed-drive right-hand side.
+struct Wrapped<'a>(&'a Mid);
+
+impl ode_solvers::System<f64, SVector<f64, 9>> for Wrapped<'_> {
+    fn system(&self, t: f64, y: &SVector<f64, 9>, dy: &mut SVector<f64, 9>) {
+        self.0.rhs(t, y, dy);
+    }
+}
+
+/// The same problem for both: the default manoeuvre of the mid design, segment by segment,
+/// rtol 1e-6 and a uniform atol 1e-12 (ode_solvers takes one scalar atol), no output search.
+fn steppers(c: &mut Criterion) {
+    let p = mid(1e-6);
+    let design: &'static Design<2> = Box::leak(Box::new(Design::<2>::new(&p)));
+    let profile = Profile::new(&p);
+    let (segments, count) = profile.segments();
+    let segments = segments[..count].to_vec();
+    let run_mine = || {
+        let mut system: Mid = PrescribedArm::new(design, profile);
+        let tol = Tolerances {
+            rtol: 1e-6,
+            atol: SVector::from_element(1e-12),
+            max_steps: 1_000_000,
+        };
+        let mut y = SVector::<f64, 9>::zeros();
+        let mut steps = 0;
+        for s in &segments {
+            flexsa::model::drive::ArmSystem::set_segment(&mut system, s);
+            let (y_end, stats) = integrate(&system, s.start, s.end, y, &tol, |_| ()).unwrap();
+            y = y_end;
+            steps += stats.accepted;
+        }
+        (y, steps)
+    };
+    let run_crate = || {
+        let mut system: Mid = PrescribedArm::new(design, profile);
+        let mut y = SVector::<f64, 9>::zeros();
+        let mut steps = 0;
+        for s in &segments {
+            flexsa::model::drive::ArmSystem::set_segment(&mut system, s);
+            let mut stepper = ode_solvers::Dopri5::from_param(
+                Wrapped(&system),
+                s.start,
+                s.end,
+                s.end - s.start,
+                y,
+                1e-6,
+                1e-12,
+                0.9,
+                0.04,
+                0.2,
+                10.0,
+                s.end - s.start,
+                0.0,
+                1_000_000,
+                u32::MAX,
+                ode_solvers::OutputType::Sparse,
+            );
+            let stats = stepper.integrate().unwrap();
+            y = *stepper.y_out().last().unwrap();
+            steps += stats.accepted_steps as usize;
+        }
+        (y, steps)
+    };
+    let (a, b) = (run_mine(), run_crate());
+    eprintln!(
+        "same problem: hand-written {} steps, ve {:.9e}; ode_solvers {} steps, ve {:.9e}",
+        a.1, a.0[8], b.1, b.0[8]
+    );
+    let mut group = c.benchmark_group("stepper_mid_rtol1e-6");
+    group.sample_size(30);
+    group.bench_function("hand_written_dopri5", |bench| {
+        bench.iter(|| black_box(run_mine()))
+    });
+    group.bench_function("ode_solvers_dopri5", |bench| {
+        bench.iter(|| black_box(run_crate()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, rhs, simulations, steppers);
+criterion_main!(benches);

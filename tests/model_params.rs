@@ -1,0 +1,149 @@
+//! Parameter parsing and validation: every rejected case of the issue has its message checked
+//! (the message must name the field, the value and what is allowed), at the library and the CLI.
+
+use flexsa::model::{ArmParams, ParamError, ProfileKind};
+use std::process::Command;
+
+fn rejected(name: &str, value: &str) -> String {
+    let mut p = ArmParams::default();
+    let e = p.set(name, value).expect_err("must be rejected");
+    e.to_string()
+}
+
+#[test]
+fn unknown_name_is_rejected_with_the_allowed_names() {
+    let msg = rejected("length", "0.5");
+    assert!(
+        msg.contains("`length`") && msg.contains("L1") && msg.contains("theta_end"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn non_positive_lengths_thicknesses_widths_are_rejected() {
+    for name in ["L1", "T1", "W1", "L2", "T2", "W2"] {
+        for value in ["0", "-0.2", "-3cm", "0mm"] {
+            let msg = rejected(name, value);
+            assert!(msg.contains(&format!("`{name}`")), "{msg}");
+            assert!(msg.contains(value), "{msg}");
+            assert!(msg.contains("positive length"), "{msg}");
+        }
+    }
+}
+
+#[test]
+fn modes_outside_one_to_six_are_rejected() {
+    for value in ["0", "7", "2.5", "-1"] {
+        let msg = rejected("modes", value);
+        assert!(msg.contains("`modes`") && msg.contains("1 to 6"), "{msg}");
+    }
+    let mut p = ArmParams::default();
+    p.set("modes", "6").unwrap();
+    assert_eq!(p.modes, 6);
+}
+
+#[test]
+fn non_numbers_are_rejected() {
+    for (name, value) in [
+        ("L1", "abc"),
+        ("zeta", "0.0.1"),
+        ("modes", "two"),
+        ("rtol", "NaN"),
+        ("L2", "5 inch"),
+    ] {
+        let msg = rejected(name, value);
+        assert!(
+            msg.contains(&format!("`{name}`")) && msg.contains("not a number"),
+            "{msg}"
+        );
+    }
+    let msg = rejected("theta_end", "90");
+    assert!(
+        msg.contains("`theta_end`") && msg.contains("degrees"),
+        "{msg}"
+    );
+    let msg = rejected("profile", "sine");
+    assert!(
+        msg.contains("`profile`") && msg.contains("trapezoidal, cycloidal or quintic"),
+        "{msg}"
+    );
+    let msg = rejected("drive", "servo");
+    assert!(msg.contains("prescribed, pd or torque"), "{msg}");
+    let msg = rejected("accel_fraction", "0.7");
+    assert!(msg.contains("0 < a <= 0.5"), "{msg}");
+}
+
+#[test]
+fn units_and_angles_are_parsed() {
+    let mut p = ArmParams::default();
+    p.set("L1", "80cm").unwrap();
+    p.set("T1", "2.5mm").unwrap();
+    p.set("W1", "0.055m").unwrap();
+    p.set("theta_end", "90,45").unwrap();
+    p.set("profile", "quintic").unwrap();
+    assert!((p.length1 - 0.8).abs() < 1e-15 && (p.thickness1 - 0.0025).abs() < 1e-15);
+    assert!((p.width1 - 0.055).abs() < 1e-15);
+    assert!((p.theta_end[1] - std::f64::consts::FRAC_PI_4).abs() < 1e-15);
+    assert_eq!(p.profile, ProfileKind::Quintic);
+    for name in ArmParams::NUMERIC_FIELDS {
+        let v = p.get_value(name).unwrap();
+        p.set_value(name, v).unwrap();
+    }
+    p.validate().unwrap();
+    // Mass: rho W T L per link plus lumped masses.
+    p.set_value("payload_mass", 0.25).unwrap();
+    let links = 2700.0 * (0.055 * 0.0025 * 0.8 * 2.0);
+    assert!((p.arm_mass() - links - 0.25).abs() < 1e-12);
+}
+
+#[test]
+fn validate_catches_fields_set_directly() {
+    let mut p = ArmParams::default();
+    p.thickness2 = -1.0;
+    match p.validate() {
+        Err(ParamError::OutOfRange { field, .. }) => assert_eq!(field, "T2"),
+        other => panic!("expected OutOfRange, got {other:?}"),
+    }
+    let mut p = ArmParams::default();
+    p.modes = 9;
+    assert!(p.validate().unwrap_err().to_string().contains("`modes`"));
+}
+
+/// The CLI: invalid input exits 2 with the message on stderr; a valid run prints one JSON object.
+#[test]
+fn cli_reports_bad_input_and_prints_json() {
+    let exe = env!("CARGO_BIN_EXE_flexsa");
+    for args in [
+        vec!["simulate", "--set", "L1=-1"],
+        vec!["simulate", "--set", "modes=7"],
+        vec!["simulate", "--set", "foo=1"],
+        vec!["simulate", "--set", "T2=thin"],
+    ] {
+        let out = Command::new(exe).args(&args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        let field = args[2].split('=').next().unwrap();
+        assert!(err.contains(&format!("`{field}`")), "{err}");
+        assert!(out.stdout.is_empty());
+    }
+    let out = Command::new(exe)
+        .args([
+            "simulate",
+            "--set",
+            "L1=60cm",
+            "--set",
+            "theta_end=45,30",
+            "--set",
+            "rtol=1e-6",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in ["ve", "md", "residual", "mass"] {
+        assert!(v[key].as_f64().unwrap() > 0.0, "{key}");
+    }
+    assert_eq!(v["peak_torque"].as_array().unwrap().len(), 2);
+    assert!(v["small_deflection_exceeded"].is_boolean());
+    assert_eq!(v["params"]["L1"].as_f64(), Some(0.6));
+}
