@@ -7,6 +7,7 @@
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
 use super::integrals::Design;
+use super::modes::MAX_MODES;
 use super::params::{ArmParams, ParamError};
 
 /// Rotates a planar vector by the angle with cosine `c` and sine `s`.
@@ -81,94 +82,47 @@ impl<const N: usize> Design<N> {
         [rel[0], cfg.tip_deflection1 + rel[1]]
     }
 
-    /// Coefficient of Q'_k in the link-2 base angular velocity a2' (1, 1, phi_1j'(L1), 0).
-    #[inline]
-    fn base_rate_coefficient(&self, k: usize) -> f64 {
-        match k {
-            0 | 1 => 1.0,
-            _ if k < 2 + N => self.tip_slope[0][k - 2],
-            _ => 0.0,
-        }
-    }
-
     /// Mass matrix M(Q), kg-based (rows/columns: theta1, theta2, q_1j, q_2j).
     pub fn mass_matrix<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> SMatrix<f64, NQ, NQ> {
         self.mass_matrix_at(&self.configuration(q))
     }
 
-    /// Mass matrix at a precomputed configuration.
+    /// Mass matrix at a precomputed configuration: the per-design constant part plus the terms
+    /// that depend on Q. Link 2's kinetic energy is 1/2 int m |E Q' + (c.Q') [-v2, x] +
+    /// [0, v2']|^2 (link-2 frame), with the joint-2 velocity sum_k E_k Q'_k, E_k = R(-beta) e_k,
+    /// e_theta1 = [-v1(L1), L1], e_q1j = [0, phi_1j(L1)]; c the base-rate coefficients.
     #[inline]
     pub fn mass_matrix_at<const NQ: usize>(&self, cfg: &Configuration<N>) -> SMatrix<f64, NQ, NQ> {
         const { assert!(NQ == 2 + 2 * N) };
         let [link1, link2] = &self.link;
-        let mut m = SMatrix::<f64, NQ, NQ>::zeros();
-
-        // Link 1 (with motor-2 mass): rotation about the hub plus its own deflection.
-        m[(0, 0)] =
-            link1.second_moment + cfg.q1.dot(&(link1.phi_phi_mass * cfg.q1)) + self.hub1_inertia;
-        for j in 0..N {
-            m[(0, 2 + j)] = link1.x_phi_mass[j];
-            for k in 0..N {
-                m[(2 + j, 2 + k)] = link1.phi_phi_mass[(j, k)];
-            }
-        }
-
-        // Link 2 (with payload mass). Joint-2 velocity (frame 1) is sum_k e_k Q'_k over the
-        // coordinates that move joint 2: e_theta1 = [-v1(L1), L1], e_q1j = [0, phi_1j(L1)].
-        let joint_jacobian = |k: usize| -> [f64; 2] {
-            match k {
-                0 => [-cfg.tip_deflection1, self.length[0]],
-                _ if (2..2 + N).contains(&k) => [0.0, self.tip_value[0][k - 2]],
-                _ => [0.0, 0.0],
-            }
-        };
-        // int m [-v2, x] dx in frame 2, rotated to frame 1.
-        let rotation_first_moment = [-link2.phi_mass.dot(&cfg.q2), link2.first_moment];
-        let g1 = rotate(cfg.cos_beta, cfg.sin_beta, rotation_first_moment);
-        let rotation_inertia = link2.second_moment + cfg.q2.dot(&(link2.phi_phi_mass * cfg.q2));
+        let c = &self.base_rate;
         let moving = 2 + N;
-        for k in 0..moving {
-            let ek = joint_jacobian(k);
-            let ck = self.base_rate_coefficient(k);
-            for l in k..moving {
-                let el = joint_jacobian(l);
-                let cl = self.base_rate_coefficient(l);
-                m[(k, l)] += link2.mass * dot2(ek, el)
-                    + cl * dot2(ek, g1)
-                    + ck * dot2(el, g1)
-                    + ck * cl * rotation_inertia;
-            }
-            // Coupling with link-2 modes: int m phi_2j (dp/dQ_k)_y, frame-2 y of e_k is
-            // -sin(beta) e_x + cos(beta) e_y.
-            let ek_y2 = -cfg.sin_beta * ek[0] + cfg.cos_beta * ek[1];
-            for j in 0..N {
-                m[(k, moving + j)] = link2.phi_mass[j] * ek_y2 + ck * link2.x_phi_mass[j];
-            }
-        }
+        let mut m = SMatrix::<f64, NQ, NQ>::from_fn(|r, k| self.mass_constant[r][k]);
+        let v1 = cfg.tip_deflection1;
+        let tip1 = &self.tip_value[0];
+        m[(0, 0)] += cfg.q1.dot(&(link1.phi_phi_mass * cfg.q1)) + link2.mass * v1 * v1;
+        // int m [-v2, x] dx of link 2, rotated to link 1's frame: g1 = R(beta) g.
+        let g1 = rotate(
+            cfg.cos_beta,
+            cfg.sin_beta,
+            [-link2.phi_mass.dot(&cfg.q2), link2.first_moment],
+        );
+        let rotation_inertia = cfg.q2.dot(&(link2.phi_phi_mass * cfg.q2));
+        // e_k . g1 and the frame-2 y component of E_k.
+        let mut e_dot_g = [0.0; 2 + 2 * MAX_MODES];
+        let mut e_y2 = [0.0; 2 + 2 * MAX_MODES];
+        e_dot_g[0] = -v1 * g1[0] + self.length[0] * g1[1];
+        e_y2[0] = cfg.sin_beta * v1 + cfg.cos_beta * self.length[0];
         for j in 0..N {
-            for k in 0..N {
-                m[(moving + j, moving + k)] = link2.phi_phi_mass[(j, k)];
-            }
+            e_dot_g[2 + j] = tip1[j] * g1[1];
+            e_y2[2 + j] = cfg.cos_beta * tip1[j];
         }
-
-        // Rotary inertias: J_h2 turns with a2, J_p with a2 + v2'(L2); constant Jacobians.
-        for k in 0..NQ {
-            let ck = self.base_rate_coefficient(k);
-            let pk = ck
-                + if k >= moving {
-                    self.tip_slope[1][k - moving]
-                } else {
-                    0.0
-                };
-            for l in k..NQ {
-                let cl = self.base_rate_coefficient(l);
-                let pl = cl
-                    + if l >= moving {
-                        self.tip_slope[1][l - moving]
-                    } else {
-                        0.0
-                    };
-                m[(k, l)] += self.joint2_inertia * ck * cl + self.payload_inertia * pk * pl;
+        for k in 0..moving {
+            for l in k..moving {
+                m[(k, l)] += c[l] * e_dot_g[k] + c[k] * e_dot_g[l] + c[k] * c[l] * rotation_inertia;
+            }
+            for j in 0..N {
+                m[(k, moving + j)] += link2.phi_mass[j] * e_y2[k];
             }
         }
         for k in 0..NQ {

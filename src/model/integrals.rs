@@ -7,12 +7,25 @@ use std::sync::OnceLock;
 
 use nalgebra::{SMatrix, SVector};
 
-use super::modes::ModeShape;
+use super::modes::{ModeShape, MAX_MODES};
 use super::params::ArmParams;
 
-/// Gauss-Legendre panels per link and nodes per panel: exact to round-off for b_6 = 17.3.
-const PANELS: usize = 24;
+/// Gauss-Legendre panels per link and nodes per panel. The integrands are entire functions
+/// (products of exp, sin, cos of b x/L with b <= 17.3); 4 x 12 nodes reproduce the closed forms
+/// to ~1e-14 (tests/model_modes.rs) and the reference to round-off (tests/model_reference.rs).
+const PANELS: usize = 4;
 const NODES: usize = 12;
+
+/// Quadrature nodes (m) and weights on [0, length].
+fn nodes_on(length: f64) -> impl Iterator<Item = (f64, f64)> {
+    let panel = length / PANELS as f64;
+    (0..PANELS).flat_map(move |p| {
+        let centre = (p as f64 + 0.5) * panel;
+        gauss_legendre()
+            .iter()
+            .map(move |&(x, w)| (centre + 0.5 * panel * x, 0.5 * panel * w))
+    })
+}
 
 /// Gauss-Legendre nodes and weights on [-1, 1] (Newton on the Legendre recurrence).
 fn gauss_legendre() -> &'static [(f64, f64); NODES] {
@@ -45,15 +58,7 @@ fn gauss_legendre() -> &'static [(f64, f64); NODES] {
 
 /// Integral of `f` over [0, length] by composite Gauss-Legendre.
 pub fn integrate_over(length: f64, mut f: impl FnMut(f64) -> f64) -> f64 {
-    let panel = length / PANELS as f64;
-    let mut total = 0.0;
-    for p in 0..PANELS {
-        let centre = (p as f64 + 0.5) * panel;
-        for &(x, w) in gauss_legendre() {
-            total += w * f(centre + 0.5 * panel * x);
-        }
-    }
-    0.5 * panel * total
+    nodes_on(length).map(|(x, w)| w * f(x)).sum()
 }
 
 /// Inertia integrals of one link (lumped masses included, see the module docs); kg-based.
@@ -94,7 +99,14 @@ pub struct Design<const N: usize> {
     pub frequency: [SVector<f64, N>; 2],
     /// Roots b_j of 1 + cos b cosh b = 0.
     pub beta: SVector<f64, N>,
+    /// Coefficients c_k of Q'_k in link 2's base rate a2' = theta1' + theta2' + v1'(L1)'.
+    pub base_rate: [f64; MAX_COORDS],
+    /// The configuration-independent part of M (see `dynamics`), upper-left (2+2N)^2 used.
+    pub mass_constant: [[f64; MAX_COORDS]; MAX_COORDS],
 }
+
+/// Most generalised coordinates: 2 + 2 * MAX_MODES.
+pub const MAX_COORDS: usize = 2 + 2 * MAX_MODES;
 
 impl<const N: usize> Design<N> {
     /// Precomputes the modal integrals of a design (params assumed validated, params.modes == N).
@@ -128,36 +140,40 @@ impl<const N: usize> Design<N> {
             l.mass = mass_per_length * length + tip_mass;
             l.first_moment = mass_per_length * length * length / 2.0 + tip_mass * length;
             l.second_moment = mass_per_length * length.powi(3) / 3.0 + tip_mass * length * length;
+            // Shapes tabulated once at the nodes; every integral is a weighted sum over them.
+            let mut phi_phi = SMatrix::<f64, N, N>::zeros();
+            for (x, w) in nodes_on(length) {
+                let value: [f64; N] = std::array::from_fn(|j| shapes[j].value(x));
+                let curvature: [f64; N] = std::array::from_fn(|j| shapes[j].curvature(x));
+                for j in 0..N {
+                    l.phi_mass[j] += w * mass_per_length * value[j];
+                    l.x_phi_mass[j] += w * mass_per_length * x * value[j];
+                    for k in 0..N {
+                        phi_phi[(j, k)] += w * value[j] * value[k];
+                        stiffness[i][(j, k)] += w * flexural_rigidity * curvature[j] * curvature[k];
+                    }
+                }
+            }
             for j in 0..N {
                 beta[j] = shapes[j].beta;
                 let tip = shapes[j].value(length);
                 tip_value[i][j] = tip;
                 tip_slope[i][j] = shapes[j].slope(length);
-                l.phi_mass[j] = mass_per_length * integrate_over(length, |x| shapes[j].value(x))
-                    + tip_mass * tip;
-                l.x_phi_mass[j] = mass_per_length
-                    * integrate_over(length, |x| x * shapes[j].value(x))
-                    + tip_mass * length * tip;
+                l.phi_mass[j] += tip_mass * tip;
+                l.x_phi_mass[j] += tip_mass * length * tip;
+                let w = (shapes[j].beta / length).powi(2)
+                    * (flexural_rigidity / mass_per_length).sqrt();
+                frequency[i][j] = w;
+                damping[i][j] = 2.0 * params.zeta * w * mass_per_length * phi_phi[(j, j)];
+            }
+            for j in 0..N {
                 for k in 0..N {
-                    let phi_phi =
-                        integrate_over(length, |x| shapes[j].value(x) * shapes[k].value(x));
-                    l.phi_phi_mass[(j, k)] =
-                        mass_per_length * phi_phi + tip_mass * tip * shapes[k].value(length);
-                    stiffness[i][(j, k)] = flexural_rigidity
-                        * integrate_over(length, |x| {
-                            shapes[j].curvature(x) * shapes[k].curvature(x)
-                        });
-                    if j == k {
-                        let modal_mass = mass_per_length * phi_phi;
-                        let w = (shapes[j].beta / length).powi(2)
-                            * (flexural_rigidity / mass_per_length).sqrt();
-                        frequency[i][j] = w;
-                        damping[i][j] = 2.0 * params.zeta * w * modal_mass;
-                    }
+                    l.phi_phi_mass[(j, k)] = mass_per_length * phi_phi[(j, k)]
+                        + tip_mass * tip_value[i][j] * tip_value[i][k];
                 }
             }
         }
-        Design {
+        let mut design = Design {
             length: [params.length1, params.length2],
             link,
             tip_value,
@@ -169,6 +185,74 @@ impl<const N: usize> Design<N> {
             damping,
             frequency,
             beta,
+            base_rate: [0.0; MAX_COORDS],
+            mass_constant: [[0.0; MAX_COORDS]; MAX_COORDS],
+        };
+        design.precompute_mass();
+        design
+    }
+
+    /// Fills `base_rate` and `mass_constant`: every term of M that does not depend on Q.
+    fn precompute_mass(&mut self) {
+        let n = 2 + 2 * N;
+        let moving = 2 + N;
+        let [link1, link2] = self.link;
+        let (l1, tip1) = (self.length[0], self.tip_value[0]);
+        let mut c = [0.0; MAX_COORDS];
+        c[0] = 1.0;
+        c[1] = 1.0;
+        for j in 0..N {
+            c[2 + j] = self.tip_slope[0][j];
         }
+        // Rate of the payload's angle a2 + v2'(L2).
+        let mut payload_rate = c;
+        for j in 0..N {
+            payload_rate[moving + j] = self.tip_slope[1][j];
+        }
+        let mut m = [[0.0; MAX_COORDS]; MAX_COORDS];
+        // Link 1 (with motor-2 mass) and the hub rotor.
+        m[0][0] = link1.second_moment + self.hub1_inertia;
+        for j in 0..N {
+            m[0][2 + j] = link1.x_phi_mass[j];
+            for k in 0..N {
+                m[2 + j][2 + k] = link1.phi_phi_mass[(j, k)];
+            }
+        }
+        // Link 2 (with payload): joint-2 translation mu2 e_k.e_l (constant parts) and the
+        // rotation c_k c_l int m x^2; coupling of its modes with the base rate.
+        m[0][0] += link2.mass * l1 * l1;
+        for j in 0..N {
+            m[0][2 + j] += link2.mass * l1 * tip1[j];
+            for k in 0..N {
+                m[2 + j][2 + k] += link2.mass * tip1[j] * tip1[k];
+            }
+        }
+        for k in 0..moving {
+            for l in 0..moving {
+                m[k][l] += c[k] * c[l] * link2.second_moment;
+            }
+            for j in 0..N {
+                m[k][moving + j] += c[k] * link2.x_phi_mass[j];
+            }
+        }
+        for j in 0..N {
+            for k in 0..N {
+                m[moving + j][moving + k] = link2.phi_phi_mass[(j, k)];
+            }
+        }
+        // Rotors with constant Jacobians: J_h2 turns with a2, J_p with a2 + v2'(L2).
+        for k in 0..n {
+            for l in 0..n {
+                m[k][l] += self.joint2_inertia * c[k] * c[l]
+                    + self.payload_inertia * payload_rate[k] * payload_rate[l];
+            }
+        }
+        for k in 0..n {
+            for l in 0..k {
+                m[k][l] = m[l][k];
+            }
+        }
+        self.base_rate = c;
+        self.mass_constant = m;
     }
 }
