@@ -51,6 +51,27 @@ fn rhs(c: &mut Criterion) {
     });
 }
 
+/// The 4x4 SPD solve of the elastic rows (2 modes): hand-written Cholesky vs nalgebra's.
+fn cholesky(c: &mut Criterion) {
+    let p = mid(1e-6);
+    let design = Design::<2>::new(&p);
+    let q = SVector::<f64, 6>::from_column_slice(&[0.3, 0.9, 0.02, -0.001, 0.01, 0.0002]);
+    let m = design.mass_matrix(&q);
+    let m_ff: nalgebra::SMatrix<f64, 4, 4> = m.fixed_view::<4, 4>(2, 2).into_owned();
+    let b = SVector::<f64, 4>::new(0.1, -0.2, 0.3, 0.05);
+    let hand = flexsa::model::drive::solve_spd(&m_ff, &b);
+    let crate_solution = flexsa::model::drive::solve_spd_nalgebra(&m_ff, &b);
+    assert!((hand - crate_solution).amax() < 1e-12 * crate_solution.amax());
+    let mut group = c.benchmark_group("cholesky_solve_4x4");
+    group.bench_function("hand_written", |bench| {
+        bench.iter(|| flexsa::model::drive::solve_spd(black_box(&m_ff), black_box(&b)))
+    });
+    group.bench_function("nalgebra", |bench| {
+        bench.iter(|| flexsa::model::drive::solve_spd_nalgebra(black_box(&m_ff), black_box(&b)))
+    });
+    group.finish();
+}
+
 fn simulations(c: &mut Criterion) {
     let mut group = c.benchmark_group("simulate");
     group.sample_size(30);
@@ -145,5 +166,5 @@ fn steppers(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, rhs, simulations, steppers);
+criterion_group!(benches, rhs, cholesky, simulations, steppers);
 criterion_main!(benches);

@@ -19,15 +19,65 @@ pub trait ArmSystem<const S: usize>: OdeSystem<S> {
     fn deflection(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2];
     /// |d|^2 at (t, y), m^2 (cheaper than `deflection`).
     fn deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64;
-    /// Joint torques at (t, y) given the state derivative dy there, N m.
-    fn torque(&self, t: f64, y: &SVector<f64, S>, dy: &SVector<f64, S>) -> [f64; 2];
+    /// Joint torques (N m) and |d|^2 (m^2) at (t, y), given the state derivative dy there.
+    fn torque_and_deflection_squared(
+        &self,
+        t: f64,
+        y: &SVector<f64, S>,
+        dy: &SVector<f64, S>,
+    ) -> ([f64; 2], f64);
     /// Joint angles and elastic coordinates Q at (t, y).
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64>;
 }
 
-/// Solves the symmetric positive-definite system a x = b on the stack; NaN if a is not SPD.
+/// Solves the symmetric positive-definite system a x = b by Cholesky on the stack; NaN if a is
+/// not positive definite. Hand-written because nalgebra's generic Cholesky + solve took a quarter
+/// of the right-hand side at these sizes (benches/model.rs: cholesky_solve_4x4, both measured).
 #[inline]
-fn solve_spd<const D: usize>(a: SMatrix<f64, D, D>, b: &SVector<f64, D>) -> SVector<f64, D> {
+pub fn solve_spd<const D: usize>(a: &SMatrix<f64, D, D>, b: &SVector<f64, D>) -> SVector<f64, D> {
+    let mut l = [[0.0f64; D]; D];
+    for j in 0..D {
+        let mut diagonal = a[(j, j)];
+        for k in 0..j {
+            diagonal -= l[j][k] * l[j][k];
+        }
+        if diagonal.is_nan() || diagonal <= 0.0 {
+            return SVector::from_element(f64::NAN);
+        }
+        let pivot = diagonal.sqrt();
+        l[j][j] = pivot;
+        let inverse = 1.0 / pivot;
+        for i in j + 1..D {
+            let mut sum = a[(i, j)];
+            for k in 0..j {
+                sum -= l[i][k] * l[j][k];
+            }
+            l[i][j] = sum * inverse;
+        }
+    }
+    let mut x = [0.0f64; D];
+    for i in 0..D {
+        let mut sum = b[i];
+        for k in 0..i {
+            sum -= l[i][k] * x[k];
+        }
+        x[i] = sum / l[i][i];
+    }
+    for i in (0..D).rev() {
+        let mut sum = x[i];
+        for k in i + 1..D {
+            sum -= l[k][i] * x[k];
+        }
+        x[i] = sum / l[i][i];
+    }
+    SVector::from(x)
+}
+
+/// nalgebra's Cholesky solve, kept for the benchmark that justifies `solve_spd`.
+pub fn solve_spd_nalgebra<const D: usize>(
+    a: &SMatrix<f64, D, D>,
+    b: &SVector<f64, D>,
+) -> SVector<f64, D> {
     match a.cholesky() {
         Some(chol) => chol.solve(b),
         None => SVector::from_element(f64::NAN),
@@ -93,7 +143,7 @@ impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> OdeSystem
                 + elastic[2 + j]);
         }
         let m_ff: SMatrix<f64, NF, NF> = m.fixed_view::<NF, NF>(2, 2).into_owned();
-        let accel = solve_spd(m_ff, &rhs);
+        let accel = solve_spd(&m_ff, &rhs);
         for j in 0..NF {
             dy[j] = y[NF + j];
             dy[NF + j] = accel[j];
@@ -126,11 +176,17 @@ impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> ArmSystem
             .deflection_squared(&self.design.configuration(&q))
     }
 
-    fn torque(&self, t: f64, y: &SVector<f64, S>, dy: &SVector<f64, S>) -> [f64; 2] {
+    fn torque_and_deflection_squared(
+        &self,
+        t: f64,
+        y: &SVector<f64, S>,
+        dy: &SVector<f64, S>,
+    ) -> ([f64; 2], f64) {
         let motion = self.profile.eval(t, self.piece);
         let (q, qd) = self.generalised(&motion, y);
-        let m = self.design.mass_matrix(&q);
-        let h = self.design.velocity_forces(&q, &qd);
+        let cfg = self.design.configuration(&q);
+        let m: SMatrix<f64, NQ, NQ> = self.design.mass_matrix_at(&cfg);
+        let h = self.design.velocity_forces_at(&cfg, &qd);
         let mut tau = [h[0], h[1]];
         for (r, tau_r) in tau.iter_mut().enumerate() {
             *tau_r += m[(r, 0)] * motion.accel[0] + m[(r, 1)] * motion.accel[1];
@@ -138,7 +194,7 @@ impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> ArmSystem
                 *tau_r += m[(r, 2 + j)] * dy[NF + j];
             }
         }
-        tau
+        (tau, self.design.deflection_squared(&cfg))
     }
 
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64> {
@@ -243,7 +299,7 @@ impl<const N: usize, const NQ: usize, const S: usize> OdeSystem<S> for ForcedArm
         let tau = self.applied_torque(t, &q, &qd);
         force[0] += tau[0];
         force[1] += tau[1];
-        let accel = solve_spd(m, &force);
+        let accel = solve_spd(&m, &force);
         for j in 0..NQ {
             dy[j] = qd[j];
             dy[NQ + j] = accel[j];
@@ -282,9 +338,17 @@ impl<const N: usize, const NQ: usize, const S: usize> ArmSystem<S> for ForcedArm
             .deflection_squared(&self.design.configuration(&q))
     }
 
-    fn torque(&self, t: f64, y: &SVector<f64, S>, _dy: &SVector<f64, S>) -> [f64; 2] {
+    fn torque_and_deflection_squared(
+        &self,
+        t: f64,
+        y: &SVector<f64, S>,
+        _dy: &SVector<f64, S>,
+    ) -> ([f64; 2], f64) {
         let (q, qd) = Self::split(y);
-        self.applied_torque(t, &q, &qd)
+        let g = self
+            .design
+            .deflection_squared(&self.design.configuration(&q));
+        (self.applied_torque(t, &q, &qd), g)
     }
 
     fn coordinates(&self, _t: f64, y: &SVector<f64, S>) -> Vec<f64> {

@@ -20,30 +20,31 @@ pub struct ArmOutputs {
 }
 
 /// Fraction of the running maximum above which a step's samples trigger a refined search.
-/// With the step sizes the error control gives, |d|^2 varies by far less than 2% between
-/// samples a quarter step apart, so a maximum above the running one cannot hide below it.
-const REFINE_THRESHOLD: f64 = 0.98;
+/// Samples half a step apart miss an interior peak of |d|^2 by at most sin^2(w h / 4) for an
+/// oscillation of frequency w; the error control keeps w h well below 1 for the modes that carry
+/// the deflection, so the miss is < 10% and a new maximum cannot hide below this threshold
+/// (checked against brute force in tests/model_simulation.rs).
+const REFINE_THRESHOLD: f64 = 0.9;
 /// Successive parabolic interpolation: iterations and the theta resolution that ends them.
-const PARABOLIC_ITERATIONS: usize = 8;
+const PARABOLIC_ITERATIONS: usize = 10;
 const THETA_RESOLUTION: f64 = 1e-9;
 
-/// The maximum of g(theta) = |d|^2 over one step, theta in [0, 1]: g at 0, 1/4, 1/2, 3/4, 1
-/// (g0 and g1 given), refined by successive parabolic interpolation around the best sample when
-/// that sample comes within REFINE_THRESHOLD of `running_max` (otherwise the step cannot hold a
-/// new maximum and the best sample is returned).
+/// The maximum of g(theta) = |d|^2 over one step, theta in [0, 1]. g at 0, 1/2, 1 (g0 and g1
+/// given) decide whether the step can hold a new maximum (best sample within REFINE_THRESHOLD of
+/// `running_max`); if so, g at 1/4 and 3/4 too, then successive parabolic interpolation around
+/// the best of the five samples.
 pub fn step_maximum(g0: f64, g1: f64, running_max: f64, g: impl Fn(f64) -> f64) -> f64 {
+    let g_mid = g(0.5);
+    let screen = g0.max(g_mid).max(g1);
+    if screen < REFINE_THRESHOLD * running_max || screen <= 0.0 {
+        return screen;
+    }
     let theta = [0.0, 0.25, 0.5, 0.75, 1.0];
-    let mut value = [g0, 0.0, 0.0, 0.0, g1];
-    for i in 1..4 {
-        value[i] = g(theta[i]);
-    }
-    let best = (0..5).fold(0, |b, i| if value[i] > value[b] { i } else { b });
-    let mut best_value = value[best];
-    if best_value < REFINE_THRESHOLD * running_max || best_value <= 0.0 {
-        return best_value;
-    }
-    // Bracket (a, b, c) with the best sample in the middle (or next to an end point).
-    let centre = best.clamp(1, 3);
+    let value = [g0, g(0.25), g_mid, g(0.75), g1];
+    let best_index = (0..5).fold(0, |b, i| if value[i] > value[b] { i } else { b });
+    let mut best = value[best_index];
+    // Bracket (a, b, c) around the best sample (next to it when it is an end point).
+    let centre = best_index.clamp(1, 3);
     let (mut a, mut b, mut c) = (theta[centre - 1], theta[centre], theta[centre + 1]);
     let (mut ga, mut gb, mut gc) = (value[centre - 1], value[centre], value[centre + 1]);
     for _ in 0..PARABOLIC_ITERATIONS {
@@ -57,7 +58,7 @@ pub fn step_maximum(g0: f64, g1: f64, running_max: f64, g: impl Fn(f64) -> f64) 
             break;
         }
         let gv = g(v);
-        best_value = best_value.max(gv);
+        best = best.max(gv);
         // Keep the three points around the larger value.
         if v > b {
             if gv >= gb {
@@ -71,5 +72,5 @@ pub fn step_maximum(g0: f64, g1: f64, running_max: f64, g: impl Fn(f64) -> f64) 
             (a, ga) = (v, gv);
         }
     }
-    best_value.max(gb)
+    best
 }

@@ -323,11 +323,10 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         // Right-sided values at the segment start.
         let mut dy0 = SVector::<f64, S>::zeros();
         system.rhs(segment.start, &y, &mut dy0);
-        let tau0 = system.torque(segment.start, &y, &dy0);
+        let (tau0, mut g_old) = system.torque_and_deflection_squared(segment.start, &y, &dy0);
         for r in 0..2 {
             peak_torque[r] = peak_torque[r].max(tau0[r].abs());
         }
-        let mut g_old = system.deflection_squared(segment.start, &y);
         md_squared = md_squared.max(g_old);
         if in_residual {
             residual_squared = residual_squared.max(g_old);
@@ -337,7 +336,8 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
             next_sample += 1;
         }
         let observer = |step: &Step<S>| {
-            let g_new = system.deflection_squared(step.time(1.0), &step.y);
+            let (tau, g_new) =
+                system.torque_and_deflection_squared(step.time(1.0), &step.y, &step.dy);
             let g =
                 |theta: f64| system.deflection_squared(step.time(theta), &step.interpolate(theta));
             let running = if in_residual {
@@ -351,7 +351,6 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
                 residual_squared = residual_squared.max(step_max);
             }
             g_old = g_new;
-            let tau = system.torque(step.time(1.0), &step.y, &step.dy);
             for r in 0..2 {
                 peak_torque[r] = peak_torque[r].max(tau[r].abs());
             }
@@ -393,6 +392,6 @@ fn sample_at<const S: usize, A: ArmSystem<S>>(
         t,
         coordinates: system.coordinates(t, y),
         deflection: system.deflection(t, y),
-        torque: system.torque(t, y, dy),
+        torque: system.torque_and_deflection_squared(t, y, dy).0,
     }
 }
