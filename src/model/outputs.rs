@@ -30,13 +30,21 @@ const PARABOLIC_ITERATIONS: usize = 10;
 const THETA_RESOLUTION: f64 = 1e-9;
 
 /// The maximum of g(theta) = |d|^2 over one step, theta in [0, 1]. g at 0, 1/2, 1 (g0 and g1
-/// given) decide whether the step can hold a new maximum (best sample within REFINE_THRESHOLD of
-/// `running_max`); if so, g at 1/4 and 3/4 too, then successive parabolic interpolation around
-/// the best of the five samples.
+/// given) decide whether the step can hold a new interior maximum (best sample within
+/// REFINE_THRESHOLD of `running_max`, and the parabola through them peaks inside the step); if
+/// so, g at 1/4 and 3/4 too, then successive parabolic interpolation around the best of the five.
 pub fn step_maximum(g0: f64, g1: f64, running_max: f64, g: impl Fn(f64) -> f64) -> f64 {
     let g_mid = g(0.5);
     let screen = g0.max(g_mid).max(g1);
     if screen < REFINE_THRESHOLD * running_max || screen <= 0.0 {
+        return screen;
+    }
+    // The parabola through the three samples: a step that rises or falls throughout (vertex well
+    // outside the step, or convex) has its maximum at an end point, which is already exact.
+    let curvature = 2.0 * (g1 - 2.0 * g_mid + g0);
+    let slope = g1 - g0 - curvature;
+    let vertex = -slope / (2.0 * curvature);
+    if curvature >= 0.0 || !(-0.25..=1.25).contains(&vertex) {
         return screen;
     }
     let theta = [0.0, 0.25, 0.5, 0.75, 1.0];
