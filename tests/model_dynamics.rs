@@ -135,7 +135,7 @@ fn mass_matrix_equals_direct_quadrature_of_kinetic_energy() {
                 }
             }
         };
-        for link in 0..2 {
+        for (link, mass_per_length) in masses.iter().enumerate() {
             let panels = 4000;
             let dx = kin.l[link] / panels as f64;
             for i in 0..=panels {
@@ -148,7 +148,7 @@ fn mass_matrix_equals_direct_quadrature_of_kinetic_energy() {
                     2.0
                 };
                 let jac = jacobian(&|qq: &[f64]| kin.point(link, qq, x), &q);
-                add(&mut m, masses[link] * w * dx / 3.0, &jac);
+                add(&mut m, mass_per_length * w * dx / 3.0, &jac);
             }
         }
         add(

@@ -98,14 +98,18 @@ fn units_and_angles_are_parsed() {
 
 #[test]
 fn validate_catches_fields_set_directly() {
-    let mut p = ArmParams::default();
-    p.thickness2 = -1.0;
+    let p = ArmParams {
+        thickness2: -1.0,
+        ..ArmParams::default()
+    };
     match p.validate() {
         Err(ParamError::OutOfRange { field, .. }) => assert_eq!(field, "T2"),
         other => panic!("expected OutOfRange, got {other:?}"),
     }
-    let mut p = ArmParams::default();
-    p.modes = 9;
+    let p = ArmParams {
+        modes: 9,
+        ..ArmParams::default()
+    };
     assert!(p.validate().unwrap_err().to_string().contains("`modes`"));
 }
 

@@ -167,13 +167,13 @@ fn simulations_match_independent_reference() {
             assert!(rel < 1e-5, "{name}: {key} differs by {rel:e}");
         }
         let want = numbers(&reference["peak_torque"]);
-        for r in 0..2 {
-            let rel = (out.peak_torque[r] - want[r]).abs() / want[r].abs();
+        for (r, want_r) in want.iter().enumerate() {
+            let rel = (out.peak_torque[r] - want_r).abs() / want_r.abs();
             println!(
                 "{name:28} peak_torque{} mine {:.12e} ref {:.12e} rel {rel:.2e}",
                 r + 1,
                 out.peak_torque[r],
-                want[r]
+                want_r
             );
             assert!(
                 rel < 1e-4,

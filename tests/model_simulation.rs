@@ -128,14 +128,12 @@ fn rigid_limit_matches_closed_form_inverse_dynamics() {
             [delta[0] * rate_norm, delta[1] * rate_norm],
             [delta[0] * acc_norm, delta[1] * acc_norm],
         );
-        for r in 0..2 {
-            let rel = (s.torque[r] - rigid[r]).abs() / rigid[r].abs();
+        for (r, (flexible, rigid)) in s.torque.iter().zip(rigid).enumerate() {
+            let rel = (flexible - rigid).abs() / rigid.abs();
             println!(
-                "t {} joint {}: flexible {} rigid {} rel {rel:e}",
+                "t {} joint {}: flexible {flexible} rigid {rigid} rel {rel:e}",
                 s.t,
-                r + 1,
-                s.torque[r],
-                rigid[r]
+                r + 1
             );
             assert!(rel < 1e-5);
         }

@@ -34,6 +34,7 @@ pub trait ArmSystem<const S: usize>: OdeSystem<S> {
 /// not positive definite. Hand-written because nalgebra's generic Cholesky + solve took a quarter
 /// of the right-hand side at these sizes (benches/model.rs: cholesky_solve_4x4, both measured).
 #[inline]
+#[allow(clippy::needless_range_loop)] // index form mirrors the textbook recurrences
 pub fn solve_spd<const D: usize>(a: &SMatrix<f64, D, D>, b: &SVector<f64, D>) -> SVector<f64, D> {
     let mut l = [[0.0f64; D]; D];
     for j in 0..D {

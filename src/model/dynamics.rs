@@ -308,12 +308,12 @@ pub(crate) use with_modes;
 
 #[derive(Clone, Debug)]
 enum AnyDesign {
-    M1(Design<1>),
-    M2(Design<2>),
-    M3(Design<3>),
-    M4(Design<4>),
-    M5(Design<5>),
-    M6(Design<6>),
+    M1(Box<Design<1>>),
+    M2(Box<Design<2>>),
+    M3(Box<Design<3>>),
+    M4(Box<Design<4>>),
+    M5(Box<Design<5>>),
+    M6(Box<Design<6>>),
 }
 
 /// Runtime-sized view of the equations of motion, for tests against independent references.
@@ -364,12 +364,12 @@ impl ArmDynamics {
     pub fn new(params: &ArmParams) -> Result<ArmDynamics, ParamError> {
         params.validate()?;
         let design = match params.modes {
-            1 => AnyDesign::M1(Design::new(params)),
-            2 => AnyDesign::M2(Design::new(params)),
-            3 => AnyDesign::M3(Design::new(params)),
-            4 => AnyDesign::M4(Design::new(params)),
-            5 => AnyDesign::M5(Design::new(params)),
-            _ => AnyDesign::M6(Design::new(params)),
+            1 => AnyDesign::M1(Box::new(Design::new(params))),
+            2 => AnyDesign::M2(Box::new(Design::new(params))),
+            3 => AnyDesign::M3(Box::new(Design::new(params))),
+            4 => AnyDesign::M4(Box::new(Design::new(params))),
+            5 => AnyDesign::M5(Box::new(Design::new(params))),
+            _ => AnyDesign::M6(Box::new(Design::new(params))),
         };
         Ok(ArmDynamics {
             design,

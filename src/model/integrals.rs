@@ -193,6 +193,7 @@ impl<const N: usize> Design<N> {
     }
 
     /// Fills `base_rate` and `mass_constant`: every term of M that does not depend on Q.
+    #[allow(clippy::needless_range_loop)] // matrix indices, as in the equations
     fn precompute_mass(&mut self) {
         let n = 2 + 2 * N;
         let moving = 2 + N;

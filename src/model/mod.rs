@@ -25,8 +25,10 @@
 //! p_rigid = [L1 cos th1 + L2 cos(th1 + th2), L1 sin th1 + L2 sin(th1 + th2)].
 //!
 //! # Energies and equations of motion
-//! Kinetic energy 1/2 sum_i int m_i |p_i'|^2 dx + 1/2 J_h1 th1'^2 + 1/2 m_h2 |p1(L1)'|^2
-//! + 1/2 J_h2 a2'^2 + 1/2 m_p |p2(L2)'|^2 + 1/2 J_p (a2' + v2'(L2)')^2 = 1/2 Q'^T M(Q) Q'.
+//! ```text
+//! T = 1/2 sum_i int m_i |p_i'|^2 dx + 1/2 J_h1 th1'^2 + 1/2 m_h2 |p1(L1)'|^2
+//!     + 1/2 J_h2 a2'^2 + 1/2 m_p |p2(L2)'|^2 + 1/2 J_p (a2' + v2'(L2)')^2 = 1/2 Q'^T M(Q) Q'
+//! ```
 //! Strain energy 1/2 sum_i int EI_i (v_i'')^2 dx = 1/2 Q^T K Q. Modal damping D = diag(2 zeta w_ij
 //! m_ij) with m_ij = int m_i phi_j^2 dx and w_ij = (b_j/L_i)^2 sqrt(EI_i/m_i). Lagrange gives
 //! M(Q) Q'' + h(Q, Q') + K Q + D Q' = [tau1, tau2, 0, ..., 0], h the full Coriolis and centrifugal
