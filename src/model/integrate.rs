@@ -210,6 +210,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
     let mut fac_old: f64 = 1e-4;
     let mut rejected_last = false;
     let mut non_finite_in_a_row = 0;
+    let mut last_rejection_non_finite = false;
     let mut last = false;
     while !last {
         if stats.accepted + stats.rejected >= tol.max_steps {
@@ -219,6 +220,10 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
             });
         }
         if 0.1 * h.abs() <= f64::EPSILON * t.abs().max(span) {
+            // Shrinking towards a point past which the right-hand side is not finite.
+            if last_rejection_non_finite {
+                return Err(Failure::NonFinite { t });
+            }
             return Err(Failure::StepSizeUnderflow { t, h });
         }
         if t + 1.01 * h >= t_end {
@@ -244,6 +249,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
         if !err.is_finite() {
             // Too large a step can overflow; shrink hard, and give up only if it persists.
             non_finite_in_a_row += 1;
+            last_rejection_non_finite = true;
             if non_finite_in_a_row >= 30 {
                 return Err(Failure::NonFinite { t });
             }
@@ -284,6 +290,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
             k1 = k7;
             t = t_new;
         } else {
+            last_rejection_non_finite = false;
             h_new = h / (1.0 / FAC_MIN).min(fac11 / SAFETY);
             rejected_last = true;
             last = false;

@@ -395,3 +395,28 @@ fn sample_at<const S: usize, A: ArmSystem<S>>(
         torque: system.torque_and_deflection_squared(t, y, dy).0,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A failure's message carries the time, the kind and the design's values.
+    #[test]
+    fn failure_messages_include_the_design() {
+        let p = ArmParams::default();
+        let e = SimError::from_failure(Failure::StepLimit { t: 1.25, steps: 7 }, &p);
+        let text = e.to_string();
+        assert!(
+            text.contains("t = 1.25 s") && text.contains("step limit of 7 steps"),
+            "{text}"
+        );
+        assert!(
+            text.contains("L1=0.8") && text.contains("youngs_modulus=70000000000"),
+            "{text}"
+        );
+        let e = SimError::from_failure(Failure::NonFinite { t: 0.5 }, &p);
+        assert!(e.to_string().contains("non-finite") && e.to_string().contains("T2=0.0025"));
+        let e = SimError::from_failure(Failure::StepSizeUnderflow { t: 0.5, h: 1e-17 }, &p);
+        assert!(e.to_string().contains("underflow") && e.to_string().contains("drive=prescribed"));
+    }
+}

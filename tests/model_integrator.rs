@@ -1,0 +1,195 @@
+//! The Dormand-Prince integrator and the full-dynamics drives against exact solutions.
+
+use flexsa::model::integrate::{integrate, Failure, OdeSystem, Tolerances};
+use flexsa::model::{integrate_forced, simulate_trajectory, ArmDynamics, ArmParams};
+use nalgebra::SVector;
+
+struct Oscillator(f64);
+
+impl OdeSystem<2> for Oscillator {
+    fn rhs(&self, _t: f64, y: &SVector<f64, 2>, dy: &mut SVector<f64, 2>) {
+        dy[0] = y[1];
+        dy[1] = -self.0 * self.0 * y[0];
+    }
+}
+
+fn tolerances(rtol: f64, atol: f64, max_steps: usize) -> Tolerances<2> {
+    Tolerances {
+        rtol,
+        atol: SVector::from_element(atol),
+        max_steps,
+    }
+}
+
+/// Truth: y'' = -w^2 y, y(0) = 1, y'(0) = 0 has y = cos(w t). The end point and the dense output
+/// inside every step (4th-order interpolant) follow it.
+#[test]
+fn oscillator_end_point_and_dense_output_are_exact() {
+    let w = 7.0;
+    let mut worst_dense: f64 = 0.0;
+    let (y, stats) = integrate(
+        &Oscillator(w),
+        0.0,
+        10.0,
+        SVector::from([1.0, 0.0]),
+        &tolerances(1e-11, 1e-13, 100_000),
+        |step| {
+            for theta in [0.1, 0.37, 0.5, 0.81] {
+                let exact = (w * step.time(theta)).cos();
+                worst_dense = worst_dense.max((step.interpolate_component(0, theta) - exact).abs());
+            }
+        },
+    )
+    .unwrap();
+    let end_error = (y[0] - (w * 10.0).cos()).abs();
+    println!(
+        "{} steps, end error {end_error:e}, worst dense error {worst_dense:e}",
+        stats.accepted
+    );
+    assert!(end_error < 1e-8);
+    assert!(worst_dense < 1e-8);
+}
+
+struct Blowup;
+
+impl OdeSystem<2> for Blowup {
+    fn rhs(&self, t: f64, y: &SVector<f64, 2>, dy: &mut SVector<f64, 2>) {
+        dy[0] = if t > 0.5 { f64::NAN } else { y[1] };
+        dy[1] = 0.0;
+    }
+}
+
+/// Truth: each failure comes back as its typed error, never a panic.
+#[test]
+fn failures_are_typed() {
+    let limit = integrate(
+        &Oscillator(50.0),
+        0.0,
+        100.0,
+        SVector::from([1.0, 0.0]),
+        &tolerances(1e-10, 1e-12, 50),
+        |_| (),
+    );
+    assert!(
+        matches!(limit, Err(Failure::StepLimit { steps: 50, .. })),
+        "{limit:?}"
+    );
+    let nan = integrate(
+        &Blowup,
+        0.0,
+        1.0,
+        SVector::from([1.0, 1.0]),
+        &tolerances(1e-8, 1e-10, 10_000),
+        |_| (),
+    );
+    match nan {
+        Err(Failure::NonFinite { t }) => assert!(t <= 0.5, "t = {t}"),
+        other => panic!("expected NonFinite, got {other:?}"),
+    }
+}
+
+/// Truth: the work-energy theorem. Under a constant joint torque (bang-bang drive before its
+/// switch) the torque's work tau . (theta(t) - theta(0)) equals the change of kinetic + strain
+/// energy plus the energy the modal damping removed.
+#[test]
+fn torque_drive_work_equals_energy_change_plus_dissipation() {
+    let mut p = ArmParams::default();
+    p.set("drive", "torque").unwrap();
+    for (name, value) in [
+        ("torque1", 0.8),
+        ("torque2", -0.3),
+        ("torque_switch", 1.5),
+        ("zeta", 0.03),
+        ("rtol", 1e-11),
+        ("atol", 1e-14),
+        ("payload_mass", 0.1),
+    ] {
+        p.set_value(name, value).unwrap();
+    }
+    let arm = ArmDynamics::new(&p).unwrap();
+    let n = arm.n_coords();
+    let (q0, qd0) = (vec![0.0; n], vec![0.0; n]);
+    let end = integrate_forced(&p, &q0, &qd0, 1.5).unwrap();
+    let energy = arm.kinetic_energy(&end.q, &end.qd) + arm.strain_energy(&end.q);
+    let work = 0.8 * end.q[0] - 0.3 * end.q[1];
+    let balance = (work - energy - end.dissipated).abs() / work.abs();
+    println!(
+        "work {work} J, energy {energy} J, dissipated {} J, imbalance {balance:e}",
+        end.dissipated
+    );
+    assert!(
+        end.dissipated > 1e-3 * work,
+        "damping must take a visible share"
+    );
+    assert!(balance < 1e-8);
+}
+
+/// Truth: with the rigid inverse-dynamics feed-forward, a rigid arm follows the reference exactly
+/// and the PD terms have nothing to correct; the tracking error of a flexible arm comes from its
+/// deflection, so it falls like 1/E. Checked at E x 1e2 and x 1e4 (zeta 0.5, hub inertia
+/// 0.01 kg m^2): the worst joint error over four times inside the phases falls ~100x.
+#[test]
+fn pd_drive_tracking_error_vanishes_in_the_rigid_limit() {
+    let tracking_error = |stiffening: f64| -> f64 {
+        let mut p = ArmParams::default();
+        p.set("drive", "pd").unwrap();
+        for (name, value) in [
+            ("youngs_modulus", 70e9 * stiffening),
+            ("zeta", 0.5),
+            ("hub1_inertia", 0.01),
+            ("rtol", 1e-9),
+        ] {
+            p.set_value(name, value).unwrap();
+        }
+        let samples = simulate_trajectory(&p, &[0.2, 1.0, 1.8, 2.5]).unwrap();
+        let (a, delta) = (p.accel_fraction, std::f64::consts::FRAC_PI_2);
+        let mut worst: f64 = 0.0;
+        for s in &samples {
+            let tau = s.t / p.duration;
+            let (acc, peak) = (1.0 / (a * (1.0 - a)), 1.0 / (1.0 - a));
+            let norm = if tau < a {
+                0.5 * acc * tau * tau
+            } else if tau < 1.0 - a {
+                0.5 * peak * a + peak * (tau - a)
+            } else if tau < 1.0 {
+                1.0 - 0.5 * acc * (1.0 - tau).powi(2)
+            } else {
+                1.0
+            };
+            for r in 0..2 {
+                worst = worst.max((s.coordinates[r] - delta * norm).abs());
+            }
+        }
+        worst
+    };
+    let (soft, stiff) = (tracking_error(1e2), tracking_error(1e4));
+    println!("worst tracking error: E x 1e2 {soft:e} rad, E x 1e4 {stiff:e} rad");
+    assert!(stiff < 1e-4, "rigid-limit tracking error {stiff:e}");
+    assert!(stiff < 0.03 * soft, "tracking error must fall like 1/E");
+}
+
+struct Singular;
+
+impl OdeSystem<2> for Singular {
+    fn rhs(&self, t: f64, _y: &SVector<f64, 2>, dy: &mut SVector<f64, 2>) {
+        dy[0] = 1.0 / (1.0 - t).powi(2);
+        dy[1] = 0.0;
+    }
+}
+
+/// Truth: y' = 1/(1 - t)^2 is singular at t = 1, so the step size must collapse there.
+#[test]
+fn singularity_gives_step_size_underflow() {
+    let result = integrate(
+        &Singular,
+        0.0,
+        2.0,
+        SVector::from([1.0, 0.0]),
+        &tolerances(1e-8, 1e-10, 1_000_000),
+        |_| (),
+    );
+    match result {
+        Err(Failure::StepSizeUnderflow { t, .. }) => assert!((t - 1.0).abs() < 1e-6, "t = {t}"),
+        other => panic!("expected step-size underflow at t = 1, got {other:?}"),
+    }
+}
