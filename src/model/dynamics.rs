@@ -7,6 +7,7 @@
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
 use super::integrals::Design;
+use super::modes::MAX_MODES;
 use super::params::{ArmParams, ParamError};
 
 /// Rotates a planar vector by the angle with cosine `c` and sine `s`.
@@ -20,13 +21,21 @@ fn dot2(a: [f64; 2], b: [f64; 2]) -> f64 {
     a[0] * b[0] + a[1] * b[1]
 }
 
-/// Configuration quantities shared by M and h.
-struct Configuration<const N: usize> {
+/// Configuration quantities shared by M, h and the deflection (two sin/cos pairs per state).
+pub struct Configuration<const N: usize> {
     q1: SVector<f64, N>,
     q2: SVector<f64, N>,
     /// Link-1 tip deflection v1(L1), m.
     tip_deflection1: f64,
-    /// Link-2 base angle relative to link 1: theta2 + v1'(L1), rad (cosine, sine).
+    /// Link-2 tip deflection v2(L2), m.
+    tip_deflection2: f64,
+    /// theta2, rad (cosine, sine).
+    cos_theta2: f64,
+    sin_theta2: f64,
+    /// Link-1 tip slope v1'(L1), rad (cosine, sine).
+    cos_slope1: f64,
+    sin_slope1: f64,
+    /// Link-2 base angle relative to link 1: beta = theta2 + v1'(L1), rad (cosine, sine).
     cos_beta: f64,
     sin_beta: f64,
 }
@@ -35,102 +44,85 @@ impl<const N: usize> Design<N> {
     /// Number of generalised coordinates, 2 + 2N.
     pub const COORDS: usize = 2 + 2 * N;
 
-    fn configuration<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> Configuration<N> {
+    /// The configuration-dependent quantities of Q.
+    #[inline]
+    pub fn configuration<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> Configuration<N> {
         const { assert!(NQ == 2 + 2 * N) };
         let q1: SVector<f64, N> = q.fixed_rows::<N>(2).into_owned();
         let q2: SVector<f64, N> = q.fixed_rows::<N>(2 + N).into_owned();
-        let beta = q[1] + self.tip_slope[0].dot(&q1);
+        let (sin_theta2, cos_theta2) = q[1].sin_cos();
+        let (sin_slope1, cos_slope1) = self.tip_slope[0].dot(&q1).sin_cos();
         Configuration {
             tip_deflection1: self.tip_value[0].dot(&q1),
+            tip_deflection2: self.tip_value[1].dot(&q2),
             q1,
             q2,
-            cos_beta: beta.cos(),
-            sin_beta: beta.sin(),
+            cos_theta2,
+            sin_theta2,
+            cos_slope1,
+            sin_slope1,
+            cos_beta: cos_theta2 * cos_slope1 - sin_theta2 * sin_slope1,
+            sin_beta: sin_theta2 * cos_slope1 + cos_theta2 * sin_slope1,
         }
     }
 
-    /// Coefficient of Q'_k in the link-2 base angular velocity a2' (1, 1, phi_1j'(L1), 0).
+    /// |d|^2 = |p_ee - p_rigid|^2, m^2, from the configuration alone (rotation-invariant form:
+    /// R(-theta1) d = [0, v1(L1)] + R(theta2) (R(v1'(L1)) [L2, v2(L2)] - [L2, 0])).
     #[inline]
-    fn base_rate_coefficient(&self, k: usize) -> f64 {
-        match k {
-            0 | 1 => 1.0,
-            _ if k < 2 + N => self.tip_slope[0][k - 2],
-            _ => 0.0,
-        }
+    pub fn deflection_squared(&self, cfg: &Configuration<N>) -> f64 {
+        let d = self.deflection_in_link1_frame(cfg);
+        d[0] * d[0] + d[1] * d[1]
+    }
+
+    #[inline]
+    fn deflection_in_link1_frame(&self, cfg: &Configuration<N>) -> [f64; 2] {
+        let l2 = self.length[1];
+        let tip = rotate(cfg.cos_slope1, cfg.sin_slope1, [l2, cfg.tip_deflection2]);
+        let rel = rotate(cfg.cos_theta2, cfg.sin_theta2, [tip[0] - l2, tip[1]]);
+        [rel[0], cfg.tip_deflection1 + rel[1]]
     }
 
     /// Mass matrix M(Q), kg-based (rows/columns: theta1, theta2, q_1j, q_2j).
     pub fn mass_matrix<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> SMatrix<f64, NQ, NQ> {
-        let cfg = self.configuration(q);
+        self.mass_matrix_at(&self.configuration(q))
+    }
+
+    /// Mass matrix at a precomputed configuration: the per-design constant part plus the terms
+    /// that depend on Q. Link 2's kinetic energy is 1/2 int m |E Q' + (c.Q') [-v2, x] +
+    /// [0, v2']|^2 (link-2 frame), with the joint-2 velocity sum_k E_k Q'_k, E_k = R(-beta) e_k,
+    /// e_theta1 = [-v1(L1), L1], e_q1j = [0, phi_1j(L1)]; c the base-rate coefficients.
+    #[inline]
+    pub fn mass_matrix_at<const NQ: usize>(&self, cfg: &Configuration<N>) -> SMatrix<f64, NQ, NQ> {
+        const { assert!(NQ == 2 + 2 * N) };
         let [link1, link2] = &self.link;
-        let mut m = SMatrix::<f64, NQ, NQ>::zeros();
-
-        // Link 1 (with motor-2 mass): rotation about the hub plus its own deflection.
-        m[(0, 0)] =
-            link1.second_moment + cfg.q1.dot(&(link1.phi_phi_mass * cfg.q1)) + self.hub1_inertia;
-        for j in 0..N {
-            m[(0, 2 + j)] = link1.x_phi_mass[j];
-            for k in 0..N {
-                m[(2 + j, 2 + k)] = link1.phi_phi_mass[(j, k)];
-            }
-        }
-
-        // Link 2 (with payload mass). Joint-2 velocity (frame 1) is sum_k e_k Q'_k over the
-        // coordinates that move joint 2: e_theta1 = [-v1(L1), L1], e_q1j = [0, phi_1j(L1)].
-        let joint_jacobian = |k: usize| -> [f64; 2] {
-            match k {
-                0 => [-cfg.tip_deflection1, self.length[0]],
-                _ if (2..2 + N).contains(&k) => [0.0, self.tip_value[0][k - 2]],
-                _ => [0.0, 0.0],
-            }
-        };
-        // int m [-v2, x] dx in frame 2, rotated to frame 1.
-        let rotation_first_moment = [-link2.phi_mass.dot(&cfg.q2), link2.first_moment];
-        let g1 = rotate(cfg.cos_beta, cfg.sin_beta, rotation_first_moment);
-        let rotation_inertia = link2.second_moment + cfg.q2.dot(&(link2.phi_phi_mass * cfg.q2));
+        let c = &self.base_rate;
         let moving = 2 + N;
-        for k in 0..moving {
-            let ek = joint_jacobian(k);
-            let ck = self.base_rate_coefficient(k);
-            for l in k..moving {
-                let el = joint_jacobian(l);
-                let cl = self.base_rate_coefficient(l);
-                m[(k, l)] += link2.mass * dot2(ek, el)
-                    + cl * dot2(ek, g1)
-                    + ck * dot2(el, g1)
-                    + ck * cl * rotation_inertia;
-            }
-            // Coupling with link-2 modes: int m phi_2j (dp/dQ_k)_y, frame-2 y of e_k is
-            // -sin(beta) e_x + cos(beta) e_y.
-            let ek_y2 = -cfg.sin_beta * ek[0] + cfg.cos_beta * ek[1];
-            for j in 0..N {
-                m[(k, moving + j)] = link2.phi_mass[j] * ek_y2 + ck * link2.x_phi_mass[j];
-            }
-        }
+        let mut m = SMatrix::<f64, NQ, NQ>::from_fn(|r, k| self.mass_constant[r][k]);
+        let v1 = cfg.tip_deflection1;
+        let tip1 = &self.tip_value[0];
+        m[(0, 0)] += cfg.q1.dot(&(link1.phi_phi_mass * cfg.q1)) + link2.mass * v1 * v1;
+        // int m [-v2, x] dx of link 2, rotated to link 1's frame: g1 = R(beta) g.
+        let g1 = rotate(
+            cfg.cos_beta,
+            cfg.sin_beta,
+            [-link2.phi_mass.dot(&cfg.q2), link2.first_moment],
+        );
+        let rotation_inertia = cfg.q2.dot(&(link2.phi_phi_mass * cfg.q2));
+        // e_k . g1 and the frame-2 y component of E_k.
+        let mut e_dot_g = [0.0; 2 + 2 * MAX_MODES];
+        let mut e_y2 = [0.0; 2 + 2 * MAX_MODES];
+        e_dot_g[0] = -v1 * g1[0] + self.length[0] * g1[1];
+        e_y2[0] = cfg.sin_beta * v1 + cfg.cos_beta * self.length[0];
         for j in 0..N {
-            for k in 0..N {
-                m[(moving + j, moving + k)] = link2.phi_phi_mass[(j, k)];
-            }
+            e_dot_g[2 + j] = tip1[j] * g1[1];
+            e_y2[2 + j] = cfg.cos_beta * tip1[j];
         }
-
-        // Rotary inertias: J_h2 turns with a2, J_p with a2 + v2'(L2); constant Jacobians.
-        for k in 0..NQ {
-            let ck = self.base_rate_coefficient(k);
-            let pk = ck
-                + if k >= moving {
-                    self.tip_slope[1][k - moving]
-                } else {
-                    0.0
-                };
-            for l in k..NQ {
-                let cl = self.base_rate_coefficient(l);
-                let pl = cl
-                    + if l >= moving {
-                        self.tip_slope[1][l - moving]
-                    } else {
-                        0.0
-                    };
-                m[(k, l)] += self.joint2_inertia * ck * cl + self.payload_inertia * pk * pl;
+        for k in 0..moving {
+            for l in k..moving {
+                m[(k, l)] += c[l] * e_dot_g[k] + c[k] * e_dot_g[l] + c[k] * c[l] * rotation_inertia;
+            }
+            for j in 0..N {
+                m[(k, moving + j)] += link2.phi_mass[j] * e_y2[k];
             }
         }
         for k in 0..NQ {
@@ -147,7 +139,17 @@ impl<const N: usize> Design<N> {
         q: &SVector<f64, NQ>,
         qd: &SVector<f64, NQ>,
     ) -> SVector<f64, NQ> {
-        let cfg = self.configuration(q);
+        self.velocity_forces_at(&self.configuration(q), qd)
+    }
+
+    /// Velocity forces at a precomputed configuration.
+    #[inline]
+    pub fn velocity_forces_at<const NQ: usize>(
+        &self,
+        cfg: &Configuration<N>,
+        qd: &SVector<f64, NQ>,
+    ) -> SVector<f64, NQ> {
+        const { assert!(NQ == 2 + 2 * N) };
         let [link1, link2] = &self.link;
         let qd1: SVector<f64, N> = qd.fixed_rows::<N>(2).into_owned();
         let qd2: SVector<f64, N> = qd.fixed_rows::<N>(2 + N).into_owned();
@@ -230,26 +232,18 @@ impl<const N: usize> Design<N> {
     /// End-effector position p2(L2), m.
     pub fn end_effector<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
         let cfg = self.configuration(q);
-        let (c1, s1) = (q[0].cos(), q[0].sin());
+        let (s1, c1) = q[0].sin_cos();
         let joint2 = rotate(c1, s1, [self.length[0], cfg.tip_deflection1]);
-        let angle2 = q[0] + q[1] + self.tip_slope[0].dot(&cfg.q1);
-        let link2 = rotate(
-            angle2.cos(),
-            angle2.sin(),
-            [self.length[1], self.tip_value[1].dot(&cfg.q2)],
-        );
+        let (s2, c2) = (q[0] + q[1] + self.tip_slope[0].dot(&cfg.q1)).sin_cos();
+        let link2 = rotate(c2, s2, [self.length[1], cfg.tip_deflection2]);
         [joint2[0] + link2[0], joint2[1] + link2[1]]
     }
 
-    /// End-effector deviation d = p_ee - p_rigid(theta), m.
+    /// End-effector deviation d = p_ee - p_rigid(theta), m (inertial frame).
     pub fn deflection<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
-        let ee = self.end_effector(q);
-        let (c1, s1) = (q[0].cos(), q[0].sin());
-        let (c12, s12) = ((q[0] + q[1]).cos(), (q[0] + q[1]).sin());
-        [
-            ee[0] - self.length[0] * c1 - self.length[1] * c12,
-            ee[1] - self.length[0] * s1 - self.length[1] * s12,
-        ]
+        let d = self.deflection_in_link1_frame(&self.configuration(q));
+        let (s1, c1) = q[0].sin_cos();
+        rotate(c1, s1, d)
     }
 }
 
@@ -314,12 +308,12 @@ pub(crate) use with_modes;
 
 #[derive(Clone, Debug)]
 enum AnyDesign {
-    M1(Design<1>),
-    M2(Design<2>),
-    M3(Design<3>),
-    M4(Design<4>),
-    M5(Design<5>),
-    M6(Design<6>),
+    M1(Box<Design<1>>),
+    M2(Box<Design<2>>),
+    M3(Box<Design<3>>),
+    M4(Box<Design<4>>),
+    M5(Box<Design<5>>),
+    M6(Box<Design<6>>),
 }
 
 /// Runtime-sized view of the equations of motion, for tests against independent references.
@@ -370,12 +364,12 @@ impl ArmDynamics {
     pub fn new(params: &ArmParams) -> Result<ArmDynamics, ParamError> {
         params.validate()?;
         let design = match params.modes {
-            1 => AnyDesign::M1(Design::new(params)),
-            2 => AnyDesign::M2(Design::new(params)),
-            3 => AnyDesign::M3(Design::new(params)),
-            4 => AnyDesign::M4(Design::new(params)),
-            5 => AnyDesign::M5(Design::new(params)),
-            _ => AnyDesign::M6(Design::new(params)),
+            1 => AnyDesign::M1(Box::new(Design::new(params))),
+            2 => AnyDesign::M2(Box::new(Design::new(params))),
+            3 => AnyDesign::M3(Box::new(Design::new(params))),
+            4 => AnyDesign::M4(Box::new(Design::new(params))),
+            5 => AnyDesign::M5(Box::new(Design::new(params))),
+            _ => AnyDesign::M6(Box::new(Design::new(params))),
         };
         Ok(ArmDynamics {
             design,
