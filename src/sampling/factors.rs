@@ -6,6 +6,7 @@ use statrs::distribution::{ContinuousCDF, LogNormal, Normal, Triangular};
 /// Probability distribution of one factor. Values are drawn by the inverse CDF of a point of the
 /// unit cube, so a Sobol point keeps its low-discrepancy structure in physical space.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
 pub enum Distribution {
     /// Uniform on `[min, max)`; mapped exactly as SALib does, `u * (max - min) + min`.
     Uniform { min: f64, max: f64 },

@@ -6,6 +6,7 @@ use super::{monte_carlo, FactorSpace, SamplingError};
 
 /// Source of the base matrix `[A | B]`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum SamplerKind {
     /// Sobol sequence of dimension 2D (Joe-Kuo D6), optionally scrambled.
     Sobol,
