@@ -14,7 +14,7 @@ use crate::report::{
     FailuresSection, FlagsSection, OutputSection, RatioSection, Report, RunSection,
     SamplingSection, StudySection,
 };
-use crate::sampling::{saltelli, SaltelliDesign, SamplerKind, SamplingError};
+use crate::sampling::{saltelli, SaltelliDesign, SamplingError};
 use crate::study::{ModelSpec, Scale, Study, StudyError, RATIO_FIELDS};
 
 /// Why a study could not produce a report.
@@ -62,7 +62,7 @@ pub fn with_threads<T: Send>(
 
 /// The study's Saltelli design.
 pub fn design(study: &Study) -> Result<SaltelliDesign, RunError> {
-    Ok(saltelli(&study.factor_space()?, &study.saltelli_options())?)
+    Ok(saltelli(&study.factor_space()?, &study.sampling)?)
 }
 
 /// Samples, evaluates and analyses a study on `threads` workers.
@@ -181,7 +181,6 @@ fn analyse(
     let n = layout.evaluations();
     let names = study.factor_names();
     let dim = layout.dim;
-    let sobol = study.sobol_options();
     let rows = independent_rows(design);
 
     let mut outputs = Map::new();
@@ -193,7 +192,7 @@ fn analyse(
             .expect("the batch evaluates every model output");
         let y = on_scale(raw, spec.scale);
         let indices: SobolIndices =
-            analyze(&layout, &y, &sobol).map_err(|error| RunError::Analysis {
+            analyze(&layout, &y, &study.analysis).map_err(|error| RunError::Analysis {
                 output: spec.name.clone(),
                 error,
             })?;
@@ -277,10 +276,7 @@ fn analyse(
             evaluations: n,
             failed: batch.failures.len(),
             seed: study.sampling.seed,
-            sampler: match study.sampling.sampler {
-                SamplerKind::Sobol => "sobol".into(),
-                SamplerKind::MonteCarlo => "monte_carlo".into(),
-            },
+            sampler: study.sampling.sampler,
             scramble: study.sampling.scramble,
             warnings: design.warnings().to_vec(),
         },

@@ -18,7 +18,7 @@ use nalgebra::DMatrix;
 use statrs::distribution::{ContinuousCDF, Normal};
 
 /// Options of [`analyze`].
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize)]
 pub struct SobolOptions {
     /// Bootstrap resamples of the base rows (default 1000, at least 2).
     pub bootstrap: usize,

@@ -8,6 +8,7 @@ use serde_json::{Map, Value};
 
 use crate::analysis::ratio::RatioAnalysis;
 use crate::analysis::{Estimate, SobolIndices};
+use crate::sampling::SamplerKind;
 use crate::study::{Scale, Study};
 
 #[derive(Clone, Debug, Serialize)]
@@ -40,7 +41,7 @@ pub struct SamplingSection {
     /// Designs whose evaluation failed (listed under `failures`).
     pub failed: usize,
     pub seed: u64,
-    pub sampler: String,
+    pub sampler: SamplerKind,
     pub scramble: bool,
     pub warnings: Vec<String>,
 }

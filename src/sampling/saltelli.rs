@@ -15,7 +15,7 @@ pub enum SamplerKind {
 }
 
 /// Options of [`saltelli`].
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize)]
 pub struct SaltelliOptions {
     /// `N`, the number of base rows; at least 2, a power of two for Sobol.
     pub base_samples: usize,

@@ -63,8 +63,8 @@ pub struct Study {
     pub model: ModelSpec,
     pub factors: Vec<FactorSpec>,
     pub outputs: Vec<OutputSpec>,
-    pub sampling: SamplingSpec,
-    pub analysis: AnalysisSpec,
+    pub sampling: SaltelliOptions,
+    pub analysis: SobolOptions,
     pub report: ReportSpec,
 }
 
@@ -157,23 +157,6 @@ pub struct OutputSpec {
 }
 
 #[derive(Clone, Debug, Serialize)]
-pub struct SamplingSpec {
-    pub base_samples: usize,
-    pub second_order: bool,
-    pub sampler: SamplerKind,
-    pub scramble: bool,
-    pub skip_first: bool,
-    pub seed: u64,
-}
-
-#[derive(Clone, Debug, Serialize)]
-pub struct AnalysisSpec {
-    pub bootstrap: usize,
-    pub confidence: f64,
-    pub seed: u64,
-}
-
-#[derive(Clone, Debug, Serialize)]
 pub struct ReportSpec {
     /// Ratio analysis of R = L1 L2 / (T1 T2 W1 W2); on by default when the six factors are present.
     pub ratio: bool,
@@ -252,25 +235,6 @@ impl Study {
         .map_err(|e| StudyError::new(format!("factors: {e}")))
     }
 
-    pub fn saltelli_options(&self) -> SaltelliOptions {
-        SaltelliOptions {
-            base_samples: self.sampling.base_samples,
-            second_order: self.sampling.second_order,
-            sampler: self.sampling.sampler,
-            scramble: self.sampling.scramble,
-            skip_first: self.sampling.skip_first,
-            seed: self.sampling.seed,
-        }
-    }
-
-    pub fn sobol_options(&self) -> SobolOptions {
-        SobolOptions {
-            bootstrap: self.analysis.bootstrap,
-            confidence: self.analysis.confidence,
-            seed: self.analysis.seed,
-        }
-    }
-
     /// Number of model evaluations the study needs.
     pub fn evaluations(&self) -> usize {
         let d = self.factors.len();
@@ -329,17 +293,7 @@ fn parse_model(value: &Value) -> Result<ModelSpec, StudyError> {
             Ok(ModelSpec::Ishigami { a, b })
         }
         "g_function" => {
-            let f = Obj::new(
-                fixed.ok_or_else(|| StudyError::new(format!("{fixed_path}: missing; give \"a\": [a_1, ..., a_D]")))?,
-                &fixed_path,
-                &["a"],
-            )?;
-            let a = f.f64_array("a")?.ok_or_else(|| {
-                StudyError::new(format!("{fixed_path}.a: missing; give one a_i >= 0 per factor"))
-            })?;
-            if a.is_empty() {
-                return Err(StudyError::new(format!("{fixed_path}.a: must hold at least one value")));
-            }
+            let a = required_numbers(fixed, &fixed_path, "a", "one a_i >= 0 per factor")?;
             if let Some((i, x)) = a.iter().enumerate().find(|(_, x)| **x < 0.0) {
                 return Err(StudyError::new(format!(
                     "{fixed_path}.a[{i}]: {x} is not allowed: a_i must be >= 0"
@@ -348,25 +302,32 @@ fn parse_model(value: &Value) -> Result<ModelSpec, StudyError> {
             Ok(ModelSpec::GFunction { a })
         }
         "linear" => {
-            let f = Obj::new(
-                fixed.ok_or_else(|| StudyError::new(format!("{fixed_path}: missing; give \"coefficients\": [c_1, ..., c_D]")))?,
-                &fixed_path,
-                &["coefficients"],
-            )?;
-            let coefficients = f.f64_array("coefficients")?.ok_or_else(|| {
-                StudyError::new(format!("{fixed_path}.coefficients: missing; give one number per factor"))
-            })?;
-            if coefficients.is_empty() {
-                return Err(StudyError::new(format!(
-                    "{fixed_path}.coefficients: must hold at least one value"
-                )));
-            }
+            let coefficients =
+                required_numbers(fixed, &fixed_path, "coefficients", "one number per factor")?;
             Ok(ModelSpec::Linear { coefficients })
         }
         other => Err(StudyError::new(format!(
             "model.type: \"{other}\" is not a model; allowed: flexible_arm, ishigami, g_function, linear"
         ))),
     }
+}
+
+/// The non-empty number array `fixed.<key>` of an analytic model.
+fn required_numbers(
+    fixed: Option<&Value>,
+    fixed_path: &str,
+    key: &str,
+    what: &str,
+) -> Result<Vec<f64>, StudyError> {
+    let missing = || StudyError::new(format!("{fixed_path}.{key}: missing; give {what}"));
+    let obj = Obj::new(fixed.ok_or_else(missing)?, fixed_path, &[key])?;
+    let values = obj.f64_array(key)?.ok_or_else(missing)?;
+    if values.is_empty() {
+        return Err(StudyError::new(format!(
+            "{fixed_path}.{key}: must hold at least one value ({what})"
+        )));
+    }
+    Ok(values)
 }
 
 /// The physical kind of a flexible-arm field, which fixes its units.
@@ -620,7 +581,7 @@ fn parse_outputs(value: &Value, model: &ModelSpec) -> Result<Vec<OutputSpec>, St
     Ok(out)
 }
 
-fn parse_sampling(value: &Value) -> Result<SamplingSpec, StudyError> {
+fn parse_sampling(value: &Value) -> Result<SaltelliOptions, StudyError> {
     let obj = Obj::new(
         value,
         "sampling",
@@ -652,7 +613,7 @@ fn parse_sampling(value: &Value) -> Result<SamplingSpec, StudyError> {
             "sampling.scramble: only the sobol sampler can be scrambled; remove it or use \"sampler\": \"sobol\"",
         ));
     }
-    Ok(SamplingSpec {
+    Ok(SaltelliOptions {
         base_samples,
         second_order: obj.bool("second_order")?.unwrap_or(true),
         sampler,
@@ -662,8 +623,8 @@ fn parse_sampling(value: &Value) -> Result<SamplingSpec, StudyError> {
     })
 }
 
-fn parse_analysis(value: Option<&Value>, sampling_seed: u64) -> Result<AnalysisSpec, StudyError> {
-    let default = AnalysisSpec {
+fn parse_analysis(value: Option<&Value>, sampling_seed: u64) -> Result<SobolOptions, StudyError> {
+    let default = SobolOptions {
         bootstrap: 1000,
         confidence: 0.95,
         seed: sampling_seed,
@@ -678,7 +639,7 @@ fn parse_analysis(value: Option<&Value>, sampling_seed: u64) -> Result<AnalysisS
             "analysis.confidence: {confidence} is not allowed: use a level strictly between 0 and 1, e.g. 0.95"
         )));
     }
-    Ok(AnalysisSpec {
+    Ok(SobolOptions {
         bootstrap: obj
             .usize_in("bootstrap", 10, 1_000_000)?
             .unwrap_or(default.bootstrap),
