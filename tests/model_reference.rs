@@ -123,8 +123,10 @@ fn matrices_match_independent_reference() {
     }
 }
 
-/// Truth: the reference's end-to-end outputs (its own integration at rtol 1e-11, with its
-/// accuracy estimate |out(1e-11) - out(1e-9)|), for the prescribed drive.
+/// Truth: the reference's end-to-end outputs (its own DOP853 integration at rtol 1e-11, accuracy
+/// estimate |out(1e-11) - out(1e-9)| ~ 1e-12), prescribed drive, 6 designs, run here at the
+/// default tolerances: ve, md, residual within 1e-5 (they agree to ~1e-9), peak torques within
+/// 1e-4 (step-end sampling of the torque gives ~3e-5 at rtol 1e-6), states at sample times 1e-5.
 #[test]
 fn simulations_match_independent_reference() {
     let fixture = fixture();
@@ -181,19 +183,20 @@ fn simulations_match_independent_reference() {
                 r + 1
             );
         }
-        if let Some(samples) = sim.get("samples").and_then(Value::as_array) {
-            let times: Vec<f64> = samples.iter().map(|s| s["t"].as_f64().unwrap()).collect();
-            let mine = simulate_trajectory(&p, &times).unwrap();
-            for (s, m) in samples.iter().zip(&mine) {
-                let d = numbers(&s["d"]);
-                let rel_d = max_rel(&m.deflection, &d);
-                let rel_tau = max_rel(&m.torque, &numbers(&s["tau"]));
-                println!(
-                    "{name:28} t {:.3}: d rel {rel_d:.2e}, tau rel {rel_tau:.2e}",
-                    m.t
-                );
-                assert!(rel_d < 1e-5 && rel_tau < 1e-4);
-            }
+        let flag = sim["validity_flag"].as_bool().unwrap();
+        assert_eq!(out.small_deflection_exceeded, flag, "{name}: validity flag");
+        let samples = sim["samples"].as_array().unwrap();
+        let times: Vec<f64> = samples.iter().map(|s| s["t"].as_f64().unwrap()).collect();
+        let mine = simulate_trajectory(&p, &times).unwrap();
+        for (s, m) in samples.iter().zip(&mine) {
+            let rel_q = max_rel(&m.coordinates[2..], &numbers(&s["q"]));
+            let rel_d = max_rel(&m.deflection, &numbers(&s["deflection"]));
+            let rel_tau = max_rel(&m.torque, &numbers(&s["tau"]));
+            println!(
+                "{name:28} t {:.3}: q rel {rel_q:.2e}, d rel {rel_d:.2e}, tau rel {rel_tau:.2e}",
+                m.t
+            );
+            assert!(rel_q < 1e-5 && rel_d < 1e-5 && rel_tau < 1e-5);
         }
     }
 }
