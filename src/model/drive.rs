@@ -2,6 +2,8 @@
 //! elastic rows are integrated, torques follow from the joint rows) and the full forward dynamics
 //! under a PD-plus-feed-forward or an open-loop bang-bang torque.
 
+use std::cell::Cell;
+
 use nalgebra::{SMatrix, SVector};
 
 use super::integrals::Design;
@@ -19,13 +21,8 @@ pub trait ArmSystem<const S: usize>: OdeSystem<S> {
     fn deflection(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2];
     /// |d|^2 at (t, y), m^2 (cheaper than `deflection`).
     fn deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64;
-    /// Joint torques (N m) and |d|^2 (m^2) at (t, y), given the state derivative dy there.
-    fn torque_and_deflection_squared(
-        &self,
-        t: f64,
-        y: &SVector<f64, S>,
-        dy: &SVector<f64, S>,
-    ) -> ([f64; 2], f64);
+    /// Joint torques (N m) and |d|^2 (m^2) at (t, y).
+    fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64);
     /// Joint angles and elastic coordinates Q at (t, y).
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64>;
 }
@@ -90,6 +87,9 @@ pub struct PrescribedArm<'a, const N: usize, const NQ: usize, const NF: usize, c
     design: &'a Design<N>,
     profile: Profile,
     piece: Piece,
+    /// Torques and |d|^2 of the latest right-hand side: the last stage of an accepted step is
+    /// evaluated at its end point, so the step's outputs need no second evaluation there.
+    latest: Cell<(f64, SVector<f64, S>, [f64; 2], f64)>,
 }
 
 impl<'a, const N: usize, const NQ: usize, const NF: usize, const S: usize>
@@ -101,6 +101,7 @@ impl<'a, const N: usize, const NQ: usize, const NF: usize, const S: usize>
             design,
             profile,
             piece: Piece::Accelerate,
+            latest: Cell::new((f64::NAN, SVector::zeros(), [0.0; 2], 0.0)),
         }
     }
 
@@ -124,32 +125,73 @@ impl<'a, const N: usize, const NQ: usize, const NF: usize, const S: usize>
     }
 }
 
+/// Everything one evaluation of the prescribed-drive dynamics yields.
+struct Evaluation<const NQ: usize, const NF: usize> {
+    motion: JointMotion,
+    mass: SMatrix<f64, NQ, NQ>,
+    velocity_forces: SVector<f64, NQ>,
+    /// q_f'' from the elastic rows.
+    elastic_accel: SVector<f64, NF>,
+    /// |d|^2, m^2.
+    deflection_squared: f64,
+}
+
+impl<const N: usize, const NQ: usize, const NF: usize, const S: usize>
+    PrescribedArm<'_, N, NQ, NF, S>
+{
+    /// Solves the elastic rows M_ff q_f'' = -(M_fr theta'' + h_f + K q_f + D q_f') at (t, y).
+    #[inline]
+    fn evaluate(&self, t: f64, y: &SVector<f64, S>) -> Evaluation<NQ, NF> {
+        let motion = self.profile.eval(t, self.piece);
+        let (q, qd) = self.generalised(&motion, y);
+        let cfg = self.design.configuration(&q);
+        let mass: SMatrix<f64, NQ, NQ> = self.design.mass_matrix_at(&cfg);
+        let velocity_forces = self.design.velocity_forces_at(&cfg, &qd);
+        let elastic = self.design.elastic_forces(&q, &qd);
+        let mut rhs = SVector::<f64, NF>::zeros();
+        for j in 0..NF {
+            rhs[j] = -(mass[(2 + j, 0)] * motion.accel[0]
+                + mass[(2 + j, 1)] * motion.accel[1]
+                + velocity_forces[2 + j]
+                + elastic[2 + j]);
+        }
+        let m_ff: SMatrix<f64, NF, NF> = mass.fixed_view::<NF, NF>(2, 2).into_owned();
+        Evaluation {
+            elastic_accel: solve_spd(&m_ff, &rhs),
+            deflection_squared: self.design.deflection_squared(&cfg),
+            motion,
+            mass,
+            velocity_forces,
+        }
+    }
+
+    /// Joint torques from the joint rows: tau = M_rr theta'' + M_rf q_f'' + h_r.
+    #[inline]
+    fn joint_torques(e: &Evaluation<NQ, NF>) -> [f64; 2] {
+        let mut tau = [e.velocity_forces[0], e.velocity_forces[1]];
+        for (r, tau_r) in tau.iter_mut().enumerate() {
+            *tau_r += e.mass[(r, 0)] * e.motion.accel[0] + e.mass[(r, 1)] * e.motion.accel[1];
+            for j in 0..NF {
+                *tau_r += e.mass[(r, 2 + j)] * e.elastic_accel[j];
+            }
+        }
+        tau
+    }
+}
+
 impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> OdeSystem<S>
     for PrescribedArm<'_, N, NQ, NF, S>
 {
     #[inline]
     fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
-        let motion = self.profile.eval(t, self.piece);
-        let (q, qd) = self.generalised(&motion, y);
-        let cfg = self.design.configuration(&q);
-        let m: SMatrix<f64, NQ, NQ> = self.design.mass_matrix_at(&cfg);
-        let h = self.design.velocity_forces_at(&cfg, &qd);
-        let elastic = self.design.elastic_forces(&q, &qd);
-        // M_ff q_f'' = -(M_fr theta'' + h_f + K q_f + D q_f').
-        let mut rhs = SVector::<f64, NF>::zeros();
-        for j in 0..NF {
-            rhs[j] = -(m[(2 + j, 0)] * motion.accel[0]
-                + m[(2 + j, 1)] * motion.accel[1]
-                + h[2 + j]
-                + elastic[2 + j]);
-        }
-        let m_ff: SMatrix<f64, NF, NF> = m.fixed_view::<NF, NF>(2, 2).into_owned();
-        let accel = solve_spd(&m_ff, &rhs);
+        let e = self.evaluate(t, y);
         for j in 0..NF {
             dy[j] = y[NF + j];
-            dy[NF + j] = accel[j];
+            dy[NF + j] = e.elastic_accel[j];
         }
-        dy[2 * NF] = self.design.deflection_squared(&cfg);
+        dy[2 * NF] = e.deflection_squared;
+        self.latest
+            .set((t, *y, Self::joint_torques(&e), e.deflection_squared));
     }
 }
 
@@ -177,25 +219,13 @@ impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> ArmSystem
             .deflection_squared(&self.design.configuration(&q))
     }
 
-    fn torque_and_deflection_squared(
-        &self,
-        t: f64,
-        y: &SVector<f64, S>,
-        dy: &SVector<f64, S>,
-    ) -> ([f64; 2], f64) {
-        let motion = self.profile.eval(t, self.piece);
-        let (q, qd) = self.generalised(&motion, y);
-        let cfg = self.design.configuration(&q);
-        let m: SMatrix<f64, NQ, NQ> = self.design.mass_matrix_at(&cfg);
-        let h = self.design.velocity_forces_at(&cfg, &qd);
-        let mut tau = [h[0], h[1]];
-        for (r, tau_r) in tau.iter_mut().enumerate() {
-            *tau_r += m[(r, 0)] * motion.accel[0] + m[(r, 1)] * motion.accel[1];
-            for j in 0..NF {
-                *tau_r += m[(r, 2 + j)] * dy[NF + j];
-            }
+    fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64) {
+        let (latest_t, latest_y, tau, g) = self.latest.get();
+        if latest_t == t && latest_y == *y {
+            return (tau, g);
         }
-        (tau, self.design.deflection_squared(&cfg))
+        let e = self.evaluate(t, y);
+        (Self::joint_torques(&e), e.deflection_squared)
     }
 
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64> {
@@ -339,12 +369,7 @@ impl<const N: usize, const NQ: usize, const S: usize> ArmSystem<S> for ForcedArm
             .deflection_squared(&self.design.configuration(&q))
     }
 
-    fn torque_and_deflection_squared(
-        &self,
-        t: f64,
-        y: &SVector<f64, S>,
-        _dy: &SVector<f64, S>,
-    ) -> ([f64; 2], f64) {
+    fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64) {
         let (q, qd) = Self::split(y);
         let g = self
             .design

@@ -29,12 +29,10 @@ const REFINE_THRESHOLD: f64 = 0.9;
 const PARABOLIC_ITERATIONS: usize = 10;
 const THETA_RESOLUTION: f64 = 1e-9;
 
-/// The maximum of g(theta) = |d|^2 over one step, theta in [0, 1]. g at 0, 1/2, 1 (g0 and g1
-/// given) decide whether the step can hold a new interior maximum (best sample within
+/// The maximum of g(theta) (|d|^2 or tau^2) over one step, theta in [0, 1]. g at 0, 1/2, 1 (given) decide whether the step can hold a new interior maximum (best sample within
 /// REFINE_THRESHOLD of `running_max`, and the parabola through them peaks inside the step); if
 /// so, g at 1/4 and 3/4 too, then successive parabolic interpolation around the best of the five.
-pub fn step_maximum(g0: f64, g1: f64, running_max: f64, g: impl Fn(f64) -> f64) -> f64 {
-    let g_mid = g(0.5);
+pub fn step_maximum(g0: f64, g_mid: f64, g1: f64, running_max: f64, g: impl Fn(f64) -> f64) -> f64 {
     let screen = g0.max(g_mid).max(g1);
     if screen < REFINE_THRESHOLD * running_max || screen <= 0.0 {
         return screen;

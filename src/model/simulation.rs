@@ -1,6 +1,8 @@
 //! One simulation of a design: segment by segment (restarted at the breakpoints), collecting the
 //! outputs from every accepted step's dense output.
 
+use std::cell::Cell;
+
 use nalgebra::SVector;
 use serde::Serialize;
 
@@ -321,9 +323,8 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         system.set_segment(segment);
         let in_residual = segment.start >= residual_start * (1.0 - 1e-12);
         // Right-sided values at the segment start.
-        let mut dy0 = SVector::<f64, S>::zeros();
-        system.rhs(segment.start, &y, &mut dy0);
-        let (tau0, mut g_old) = system.torque_and_deflection_squared(segment.start, &y, &dy0);
+        let (tau0, mut g_old) = system.torque_and_deflection_squared(segment.start, &y);
+        let mut tau_old = tau0;
         for r in 0..2 {
             peak_torque[r] = peak_torque[r].max(tau0[r].abs());
         }
@@ -332,12 +333,13 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
             residual_squared = residual_squared.max(g_old);
         }
         while next_sample < times.len() && times[next_sample] <= segment.start {
-            samples.push(sample_at(system, segment.start, &y, &dy0));
+            samples.push(sample_at(system, segment.start, &y));
             next_sample += 1;
         }
         let observer = |step: &Step<S>| {
-            let (tau, g_new) =
-                system.torque_and_deflection_squared(step.time(1.0), &step.y, &step.dy);
+            let (tau_new, g_new) = system.torque_and_deflection_squared(step.time(1.0), &step.y);
+            let (tau_mid, g_mid) =
+                system.torque_and_deflection_squared(step.time(0.5), &step.interpolate(0.5));
             let g =
                 |theta: f64| system.deflection_squared(step.time(theta), &step.interpolate(theta));
             let running = if in_residual {
@@ -345,23 +347,42 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
             } else {
                 md_squared
             };
-            let step_max = step_maximum(g_old, g_new, running, g);
+            let step_max = step_maximum(g_old, g_mid, g_new, running, g);
             md_squared = md_squared.max(step_max);
             if in_residual {
                 residual_squared = residual_squared.max(step_max);
             }
             g_old = g_new;
+            // Torques: the same continuous search, one joint at a time; each refinement sample
+            // serves both joints.
+            let shared = Cell::new((f64::NAN, [0.0; 2]));
+            let tau_at = |theta: f64| -> [f64; 2] {
+                let (cached_theta, cached) = shared.get();
+                if cached_theta == theta {
+                    return cached;
+                }
+                let tau = system
+                    .torque_and_deflection_squared(step.time(theta), &step.interpolate(theta))
+                    .0;
+                shared.set((theta, tau));
+                tau
+            };
             for r in 0..2 {
-                peak_torque[r] = peak_torque[r].max(tau[r].abs());
+                let peak = step_maximum(
+                    tau_old[r] * tau_old[r],
+                    tau_mid[r] * tau_mid[r],
+                    tau_new[r] * tau_new[r],
+                    peak_torque[r] * peak_torque[r],
+                    |theta| tau_at(theta)[r].powi(2),
+                );
+                peak_torque[r] = peak_torque[r].max(peak.sqrt());
             }
+            tau_old = tau_new;
             let t_new = step.time(1.0);
             while next_sample < times.len() && times[next_sample] <= t_new {
                 let theta = ((times[next_sample] - step.t_old) / step.h).clamp(0.0, 1.0);
                 let t = step.time(theta);
-                let y_t = step.interpolate(theta);
-                let mut dy_t = SVector::<f64, S>::zeros();
-                system.rhs(t, &y_t, &mut dy_t);
-                samples.push(sample_at(system, t, &y_t, &dy_t));
+                samples.push(sample_at(system, t, &step.interpolate(theta)));
                 next_sample += 1;
             }
         };
@@ -386,13 +407,12 @@ fn sample_at<const S: usize, A: ArmSystem<S>>(
     system: &A,
     t: f64,
     y: &SVector<f64, S>,
-    dy: &SVector<f64, S>,
 ) -> TrajectorySample {
     TrajectorySample {
         t,
         coordinates: system.coordinates(t, y),
         deflection: system.deflection(t, y),
-        torque: system.torque_and_deflection_squared(t, y, dy).0,
+        torque: system.torque_and_deflection_squared(t, y).0,
     }
 }
 
