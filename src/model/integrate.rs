@@ -2,10 +2,16 @@
 //! fixed-size stack state (no heap). Each accepted step is handed to an observer together with
 //! its dense-output coefficients, so continuous-time maxima can be searched inside the step.
 //!
-//! Hand-written rather than ode_solvers 0.6 because that crate's `solout` callback sees only the
-//! step end point (no dense coefficients), its continuous-output model allocates a Vec per step,
-//! it flags stiffness as an error, and a non-finite right-hand side only surfaces as a step-limit
-//! error after 100000 rejected steps. See benches/model.rs for the measured comparison.
+//! Hand-written rather than ode_solvers 0.6. That crate does take a fixed-size `SVector` state
+//! and can be restarted per segment, but its `solout` callback sees only the step's end point (no
+//! dense coefficients), so a maximum inside a step cannot be searched while integrating; its
+//! continuous-output model allocates a Vec per step and hides the step boundaries; `integrate`
+//! allocates its stage vectors and (sparse output) pushes every step into a Vec; it raises
+//! stiffness as an error (switchable off); a non-finite right-hand side comes back as a plain
+//! step-size underflow. Measured on the same problem (benches/model.rs, group
+//! stepper_mid_rtol1e-6: mid design, default manoeuvre, rtol 1e-6, atol 1e-12, both 1500 steps,
+//! same ve to 1e-9): this stepper 1.47 ms, ode_solvers 1.80 ms (criterion medians, 2-core
+//! machine shared with other builds).
 
 use nalgebra::SVector;
 

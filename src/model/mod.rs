@@ -47,8 +47,25 @@
 //! # Outputs (SI)
 //! ve = int_0^(T+Ts) |d|^2 dt (m^2 s, an extra state); md = max |d| over [0, T+Ts] and residual =
 //! max |d| over [T, T+Ts] (m), continuous-time maxima searched in each step's dense output;
-//! peak_torque = [max |tau1|, max |tau2|] (N m) over step ends and both sides of each breakpoint;
-//! mass (kg). `small_deflection_exceeded` flags md > 5% of L1 + L2 (information, not an error).
+//! peak_torque = [max |tau1|, max |tau2|] (N m), continuous-time maxima found the same way, with
+//! both one-sided values at each breakpoint (each segment evaluates its own side); mass (kg).
+//! `small_deflection_exceeded` flags md > 5% of L1 + L2 (information, not an error).
+//!
+//! Peak torques and acceleration jumps: at a jump of the prescribed acceleration the elastic
+//! coordinates cannot respond instantly, so the joint torque jumps by the *effective* inertia
+//! (M_rr - M_rf M_ff^-1 M_fr) times the jump, and the vibration this excites makes the torque
+//! oscillate about the rigid value with an amplitude that does not shrink as E grows (only its
+//! frequency rises). Peak torques of the trapezoidal profile therefore stay above the rigid-arm
+//! peak for any stiffness; away from the jumps, once that vibration has decayed, the torques tend
+//! to the rigid inverse dynamics (tests/model_simulation.rs).
+//!
+//! # Defaults chosen here (the issue is silent)
+//! Geometry: the centre of the paper's ranges, L = 0.8 m, T = 2.5 mm, W = 5.5 cm for both links.
+//! rtol = 1e-6 (tightening it 100x moves ve and md by ~1e-9 on the default design), atol = 1e-12 m
+//! on the elastic coordinates (the stiffest study design deflects ~1e-4 m, so rtol governs).
+//! PD: kp = 100 N m/rad, kd = 10 N m s/rad on both joints (collocated PD plus feed-forward is
+//! stable for any positive gains). Bang-bang: torque1 = 1.0 N m, torque2 = 0.3 N m,
+//! torque_switch = 1 s (+ on [0, 1 s), - on [1 s, 2 s), zero after).
 
 pub mod drive;
 pub mod dynamics;

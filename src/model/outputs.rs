@@ -11,7 +11,8 @@ pub struct ArmOutputs {
     pub md: f64,
     /// Residual vibration: max |d| over [T, T + Ts], m.
     pub residual: f64,
-    /// [max |tau1|, max |tau2|], N m (both one-sided values at acceleration jumps).
+    /// [max |tau1|, max |tau2|], N m: continuous-time maxima, both one-sided values at
+    /// acceleration jumps.
     pub peak_torque: [f64; 2],
     /// Arm mass (links + lumped masses), kg.
     pub mass: f64,
