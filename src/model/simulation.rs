@@ -17,6 +17,9 @@ use super::profile::{Piece, Profile, Segment};
 /// Accepted + rejected steps allowed per segment before `SimError::StepLimit`.
 pub const MAX_STEPS_PER_SEGMENT: usize = 2_000_000;
 
+/// Longest state vector: full dynamics with 6 modes, 2 (2 + 12) + 2.
+const MAX_STATE: usize = 30;
+
 /// Why a simulation failed. Display includes the design's values.
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum SimError {
@@ -161,7 +164,8 @@ struct Run {
     peak_torque: [f64; 2],
     stats: SimStats,
     samples: Vec<TrajectorySample>,
-    final_state: Vec<f64>,
+    /// The state at the end, in the first S entries (fixed size: no heap on the hot path).
+    final_state: [f64; MAX_STATE],
 }
 
 fn dispatch_run(
@@ -399,7 +403,11 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         peak_torque,
         stats,
         samples,
-        final_state: y.as_slice().to_vec(),
+        final_state: {
+            let mut state = [0.0; MAX_STATE];
+            state[..S].copy_from_slice(y.as_slice());
+            state
+        },
     })
 }
 

@@ -1,0 +1,48 @@
+//! The hot path does not touch the heap: a counting global allocator around one full default
+//! simulation (prescribed drive) and around right-hand-side evaluations.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use flexsa::model::drive::PrescribedArm;
+use flexsa::model::integrals::Design;
+use flexsa::model::integrate::OdeSystem;
+use flexsa::model::profile::Profile;
+use flexsa::model::{simulate, ArmParams};
+use nalgebra::SVector;
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Truth: the allocation counter does not move while the model runs (the only test in this
+/// binary, so no other thread allocates meanwhile).
+#[test]
+fn simulation_and_rhs_do_not_allocate() {
+    let params = ArmParams::default();
+    let design = Design::<2>::new(&params);
+    let system: PrescribedArm<2, 6, 4, 9> = PrescribedArm::new(&design, Profile::new(&params));
+    let y = SVector::<f64, 9>::from_element(1e-3);
+    let mut dy = SVector::<f64, 9>::zeros();
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for i in 0..1000 {
+        system.rhs(i as f64 * 1e-3, &y, &mut dy);
+    }
+    let outputs = simulate(&params).unwrap();
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert!(outputs.md > 0.0 && dy.iter().all(|v| v.is_finite()));
+    assert_eq!(after - before, 0, "heap allocations on the hot path");
+}
