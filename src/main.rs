@@ -1,7 +1,17 @@
 //! flexsa command line: a thin layer over the library.
 
 use clap::{Parser, Subcommand};
-use flexsa::model::{simulate_with_stats, ArmParams, ParamError};
+use flexsa::model::{simulate_with_stats, ArmOutputs, ArmParams, ParamError, SimStats};
+use serde::Serialize;
+
+/// What `simulate` prints: the outputs, the validity flag, the integration counters, the design.
+#[derive(Serialize)]
+struct SimulateReport<'a> {
+    #[serde(flatten)]
+    outputs: ArmOutputs,
+    stats: SimStats,
+    params: &'a ArmParams,
+}
 
 #[derive(Parser)]
 #[command(
@@ -50,17 +60,12 @@ fn main() {
             });
             match simulate_with_stats(&params) {
                 Ok((outputs, stats)) => {
-                    let report = serde_json::json!({
-                        "ve": outputs.ve,
-                        "md": outputs.md,
-                        "residual": outputs.residual,
-                        "peak_torque": outputs.peak_torque,
-                        "mass": outputs.mass,
-                        "small_deflection_exceeded": outputs.small_deflection_exceeded,
-                        "stats": stats,
-                        "params": params,
-                    });
-                    println!("{report}");
+                    let report = SimulateReport {
+                        outputs,
+                        stats,
+                        params: &params,
+                    };
+                    println!("{}", serde_json::to_string(&report).expect("serialisable"));
                 }
                 Err(e) => {
                     eprintln!("flexsa simulate: {e}");

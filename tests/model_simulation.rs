@@ -220,3 +220,27 @@ fn md_and_residual_are_continuous_time_maxima() {
         assert!((out.residual - residual).abs() < 1e-9 * residual);
     }
 }
+
+/// Truth: with no settle time the residual interval [T, T] is the single instant T, so residual
+/// = |d(T)|; trajectory times outside the run are rejected by name.
+#[test]
+fn zero_settle_residual_is_the_end_deflection() {
+    let mut p = ArmParams::default();
+    p.set_value("settle", 0.0).unwrap();
+    let out = simulate(&p).unwrap();
+    let end = simulate_trajectory(&p, &[p.duration]).unwrap();
+    let d = end[0].deflection;
+    let at_end = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    assert!(
+        (out.residual - at_end).abs() < 1e-12 * at_end,
+        "{} vs {at_end}",
+        out.residual
+    );
+    let err = simulate_trajectory(&p, &[0.5, 7.0])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("`times`") && err.contains("ascending times within [0, 2] s"),
+        "{err}"
+    );
+}

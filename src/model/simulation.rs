@@ -118,6 +118,15 @@ pub fn simulate_trajectory(
     times: &[f64],
 ) -> Result<Vec<TrajectorySample>, SimError> {
     params.validate()?;
+    let end = params.duration + params.settle;
+    let ordered = times.windows(2).all(|w| w[0] <= w[1]);
+    if !ordered || times.iter().any(|t| !(0.0..=end).contains(t)) {
+        return Err(SimError::InvalidParams(ParamError::OutOfRange {
+            field: "times".into(),
+            value: format!("{times:?}"),
+            allowed: format!("ascending times within [0, {end}] s"),
+        }));
+    }
     Ok(dispatch_run(params, times, None)?.samples)
 }
 
@@ -258,8 +267,8 @@ impl ToleranceScale {
     }
 }
 
-/// Segments for the full-dynamics drives: the profile's pieces (the PD reference jumps there),
-/// split further at the bang-bang switching times; or one segment [0, t_end] for a free run.
+/// Segments for the full-dynamics drives: the profile's pieces (the PD reference jumps there), or
+/// [0, t_end] for a free run, split further at the bang-bang switching times.
 fn forced_segments(
     params: &ArmParams,
     profile: &Profile,
@@ -270,15 +279,19 @@ fn forced_segments(
         end: 0.0,
         piece: Piece::Hold,
     }; 8];
-    if let Some(t_end) = t_end {
-        out[0] = Segment {
-            start: 0.0,
-            end: t_end,
-            piece: Piece::Hold,
-        };
-        return (out, 1);
-    }
-    let (pieces, count) = profile.segments();
+    let (pieces, count) = match t_end {
+        // A free run: one hold piece (the PD law holds theta_end), split at the switches below.
+        Some(t_end) => {
+            let mut hold = [Segment {
+                start: 0.0,
+                end: t_end,
+                piece: Piece::Hold,
+            }; 4];
+            hold[0].end = t_end;
+            (hold, 1)
+        }
+        None => profile.segments(),
+    };
     let mut breaks: Vec<f64> = pieces[..count].iter().map(|s| s.start).collect();
     let end = pieces[count - 1].end;
     breaks.push(end);
@@ -323,6 +336,9 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
     let mut samples = Vec::with_capacity(times.len());
     let mut next_sample = 0;
     let residual_start = params.duration;
+    // |d|^2 at the end of the run: the residual when the settle time is zero.
+    let mut g_end = 0.0;
+    let mut any_residual = false;
     for segment in segments {
         system.set_segment(segment);
         let in_residual = segment.start >= residual_start * (1.0 - 1e-12);
@@ -395,6 +411,11 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
                 .map_err(|f| SimError::from_failure(f, params))?;
         stats.add(&segment_stats);
         y = y_end;
+        g_end = g_old;
+        any_residual |= in_residual;
+    }
+    if !any_residual {
+        residual_squared = g_end;
     }
     Ok(Run {
         ve: y[A::VE],
