@@ -6,8 +6,7 @@
 
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
-use super::integrals::Design;
-use super::modes::MAX_MODES;
+use super::integrals::{Design, MAX_COORDS};
 use super::params::{ArmParams, ParamError};
 
 /// Rotates a planar vector by the angle with cosine `c` and sine `s`.
@@ -41,9 +40,6 @@ pub struct Configuration<const N: usize> {
 }
 
 impl<const N: usize> Design<N> {
-    /// Number of generalised coordinates, 2 + 2N.
-    pub const COORDS: usize = 2 + 2 * N;
-
     /// The configuration-dependent quantities of Q.
     #[inline]
     pub fn configuration<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> Configuration<N> {
@@ -109,8 +105,8 @@ impl<const N: usize> Design<N> {
         );
         let rotation_inertia = cfg.q2.dot(&(link2.phi_phi_mass * cfg.q2));
         // e_k . g1 and the frame-2 y component of E_k.
-        let mut e_dot_g = [0.0; 2 + 2 * MAX_MODES];
-        let mut e_y2 = [0.0; 2 + 2 * MAX_MODES];
+        let mut e_dot_g = [0.0; MAX_COORDS];
+        let mut e_y2 = [0.0; MAX_COORDS];
         e_dot_g[0] = -v1 * g1[0] + self.length[0] * g1[1];
         e_y2[0] = cfg.sin_beta * v1 + cfg.cos_beta * self.length[0];
         for j in 0..N {

@@ -56,11 +56,6 @@ impl Profile {
         }
     }
 
-    /// Motion time T, s.
-    pub fn duration(&self) -> f64 {
-        self.duration
-    }
-
     /// The integration segments over [0, T + Ts], split where the acceleration may jump (and at T).
     /// Zero-length pieces are dropped. Returns the array and how many entries are used.
     pub fn segments(&self) -> ([Segment; 4], usize) {
@@ -135,16 +130,5 @@ impl Profile {
             motion.accel[i] = self.delta[i] * dds / (self.duration * self.duration);
         }
         motion
-    }
-
-    /// Joint motion at time t, choosing the piece that contains t (the later one at a breakpoint).
-    pub fn at(&self, t: f64) -> JointMotion {
-        let (segments, count) = self.segments();
-        let piece = segments[..count]
-            .iter()
-            .rev()
-            .find(|s| t >= s.start)
-            .map_or(segments[0].piece, |s| s.piece);
-        self.eval(t, piece)
     }
 }
