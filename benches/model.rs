@@ -75,12 +75,8 @@ fn cholesky(c: &mut Criterion) {
 fn simulations(c: &mut Criterion) {
     let mut group = c.benchmark_group("simulate");
     group.sample_size(30);
-    for (name, p) in [
-        ("mid_rtol1e-6", mid(1e-6)),
-        ("stiff_rtol1e-6", stiff(1e-6)),
-        ("mid_default_rtol", mid(ArmParams::default().rtol)),
-        ("stiff_default_rtol", stiff(ArmParams::default().rtol)),
-    ] {
+    // The default rtol is 1e-6, so these are also the default simulations.
+    for (name, p) in [("mid_rtol1e-6", mid(1e-6)), ("stiff_rtol1e-6", stiff(1e-6))] {
         group.bench_function(name, |b| b.iter(|| simulate(black_box(&p)).unwrap()));
     }
     group.finish();

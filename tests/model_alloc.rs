@@ -1,5 +1,5 @@
-//! The hot path does not touch the heap: a counting global allocator around one full default
-//! simulation (prescribed drive) and around right-hand-side evaluations.
+//! The hot path does not touch the heap: a counting global allocator around full default
+//! simulations (prescribed and bang-bang drives) and right-hand-side evaluations.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -42,7 +42,11 @@ fn simulation_and_rhs_do_not_allocate() {
         system.rhs(i as f64 * 1e-3, &y, &mut dy);
     }
     let outputs = simulate(&params).unwrap();
+    let mut bang_bang = params.clone();
+    bang_bang.set("drive", "torque").unwrap();
+    let forced = simulate(&bang_bang).unwrap();
     let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert!(forced.md > 0.0);
     assert!(outputs.md > 0.0 && dy.iter().all(|v| v.is_finite()));
     assert_eq!(after - before, 0, "heap allocations on the hot path");
 }

@@ -292,18 +292,34 @@ fn forced_segments(
         }
         None => profile.segments(),
     };
-    let mut breaks: Vec<f64> = pieces[..count].iter().map(|s| s.start).collect();
+    // At most 4 piece starts, the end and 2 switching times (a fixed array: no heap).
+    let mut breaks = [0.0; 7];
+    let mut len = 0;
+    for piece in &pieces[..count] {
+        breaks[len] = piece.start;
+        len += 1;
+    }
     let end = pieces[count - 1].end;
-    breaks.push(end);
+    breaks[len] = end;
+    len += 1;
     if params.drive == DriveKind::Torque {
         for t in [params.torque_switch, 2.0 * params.torque_switch] {
             if t > 0.0 && t < end {
-                breaks.push(t);
+                breaks[len] = t;
+                len += 1;
             }
         }
     }
+    let breaks = &mut breaks[..len];
     breaks.sort_by(f64::total_cmp);
-    breaks.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * end);
+    let mut unique = 1;
+    for i in 1..breaks.len() {
+        if breaks[i] - breaks[unique - 1] > 1e-12 * end {
+            breaks[unique] = breaks[i];
+            unique += 1;
+        }
+    }
+    let breaks = &breaks[..unique];
     let mut n = 0;
     for w in breaks.windows(2) {
         let mid = 0.5 * (w[0] + w[1]);
