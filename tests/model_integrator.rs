@@ -193,3 +193,23 @@ fn singularity_gives_step_size_underflow() {
         other => panic!("expected step-size underflow at t = 1, got {other:?}"),
     }
 }
+
+/// Truth: the per-step maximum search on functions with known maxima: an interior peak of
+/// 1 + cos(w (theta - 0.37)) is found to round-off, a monotone step returns its end point, and a
+/// step far below the running maximum is only screened.
+#[test]
+fn step_maximum_finds_known_peaks() {
+    use flexsa::model::outputs::step_maximum;
+    for (w, peak_at) in [(1.0, 0.37), (2.5, 0.9), (0.3, 0.02)] {
+        let g = |theta: f64| 1.0 + (w * (theta - peak_at)).cos();
+        let found = step_maximum(g(0.0), g(0.5), g(1.0), 1.5, g);
+        assert!((found - 2.0).abs() < 1e-12, "w {w} peak {peak_at}: {found}");
+    }
+    let rising = |theta: f64| theta * theta;
+    assert_eq!(step_maximum(0.0, 0.25, 1.0, 0.5, rising), 1.0);
+    let below = |theta: f64| 0.1 + (theta - 0.5).powi(2) * -0.01;
+    assert_eq!(
+        step_maximum(below(0.0), below(0.5), below(1.0), 10.0, below),
+        0.1
+    );
+}
