@@ -55,9 +55,10 @@
 //! coordinates cannot respond instantly, so the joint torque jumps by the *effective* inertia
 //! (M_rr - M_rf M_ff^-1 M_fr) times the jump, and the vibration this excites makes the torque
 //! oscillate about the rigid value with an amplitude that does not shrink as E grows (only its
-//! frequency rises). Peak torques of the trapezoidal profile therefore stay above the rigid-arm
-//! peak for any stiffness; away from the jumps, once that vibration has decayed, the torques tend
-//! to the rigid inverse dynamics (tests/model_simulation.rs).
+//! frequency rises). Peak torques of the trapezoidal profile therefore stay near twice the
+//! rigid-arm peak for any stiffness (default design, joint 1: 3.25 N m at E x 1e4 and x 1e6
+//! against a rigid peak of 1.63 N m); away from the jumps, once that vibration has decayed, the
+//! torques tend to the rigid inverse dynamics (tests/model_simulation.rs).
 //!
 //! # Defaults chosen here (the issue is silent)
 //! Geometry: the centre of the paper's ranges, L = 0.8 m, T = 2.5 mm, W = 5.5 cm for both links.
