@@ -87,8 +87,8 @@ pub struct PrescribedArm<'a, const N: usize, const NQ: usize, const NF: usize, c
     design: &'a Design<N>,
     profile: Profile,
     piece: Piece,
-    /// Torques and |d|^2 of the latest right-hand side: the last stage of an accepted step is
-    /// evaluated at its end point, so the step's outputs need no second evaluation there.
+    /// Torques and |d|^2 of the latest step-end stage (`rhs_at_step_end`): an accepted step's
+    /// outputs at its end point need no second evaluation.
     latest: Cell<(f64, SVector<f64, S>, [f64; 2], f64)>,
 }
 
@@ -184,6 +184,16 @@ impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> OdeSystem
 {
     #[inline]
     fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        let e = self.evaluate(t, y);
+        for j in 0..NF {
+            dy[j] = y[NF + j];
+            dy[NF + j] = e.elastic_accel[j];
+        }
+        dy[2 * NF] = e.deflection_squared;
+    }
+
+    #[inline]
+    fn rhs_at_step_end(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
         let e = self.evaluate(t, y);
         for j in 0..NF {
             dy[j] = y[NF + j];

@@ -10,14 +10,20 @@
 //! stiffness as an error (switchable off); a non-finite right-hand side comes back as a plain
 //! step-size underflow. Measured on the same problem (benches/model.rs, group
 //! stepper_mid_rtol1e-6: mid design, default manoeuvre, rtol 1e-6, atol 1e-12, both 1500 steps,
-//! same ve to 1e-9): this stepper 1.47 ms, ode_solvers 1.80 ms (criterion medians, 2-core
-//! machine shared with other builds).
+//! same ve to 1e-9): this stepper 1.64 ms, ode_solvers 1.74 ms (criterion medians), and only this
+//! one gives the observer each step's dense coefficients.
 
 use nalgebra::SVector;
 
 /// A system y' = f(t, y) of S first-order equations.
 pub trait OdeSystem<const S: usize> {
     fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>);
+
+    /// The last stage of a step, at its end point (the FSAL evaluation; it becomes the step's
+    /// derivative if accepted). A system may keep by-products of it for the observer.
+    fn rhs_at_step_end(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        self.rhs(t, y, dy);
+    }
 }
 
 /// Error-control settings. Component i is accepted when its error estimate is below
@@ -248,7 +254,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
         let t_new = if last { t_end } else { t + h };
         system.rhs(t_new, &y6, &mut k6);
         let y_new = y + (k1 * A71 + k3 * A73 + k4 * A74 + k5 * A75 + k6 * A76) * h;
-        system.rhs(t_new, &y_new, &mut k7);
+        system.rhs_at_step_end(t_new, &y_new, &mut k7);
         stats.evaluations += 6;
         let error = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
         let err = error_norm(&error, &y, &y_new, tol);
