@@ -125,8 +125,8 @@ fn matrices_match_independent_reference() {
 
 /// Truth: the reference's end-to-end outputs (its own DOP853 integration at rtol 1e-11, accuracy
 /// estimate |out(1e-11) - out(1e-9)| ~ 1e-12), prescribed drive, 6 designs, run here at the
-/// default tolerances: ve, md, residual within 1e-5 (they agree to ~1e-9), peak torques within
-/// 1e-4 (step-end sampling of the torque gives ~3e-5 at rtol 1e-6), states at sample times 1e-5.
+/// default rtol 1e-6: ve, md, residual and peak torques within 1e-6 (observed <= 8e-8), states,
+/// deflections and torques at the sample times within 1e-5 (observed <= 1e-6).
 #[test]
 fn simulations_match_independent_reference() {
     let fixture = fixture();
@@ -166,7 +166,7 @@ fn simulations_match_independent_reference() {
             let rel = (mine - want).abs() / want.abs();
             let their = accuracy.get(key).and_then(Value::as_f64).unwrap_or(0.0) / want.abs();
             println!("{name:28} {key:10} mine {mine:.12e} ref {want:.12e} rel {rel:.2e} (ref accuracy {their:.1e})");
-            assert!(rel < 1e-5, "{name}: {key} differs by {rel:e}");
+            assert!(rel < 1e-6, "{name}: {key} differs by {rel:e}");
         }
         let want = numbers(&reference["peak_torque"]);
         for (r, want_r) in want.iter().enumerate() {
