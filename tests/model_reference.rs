@@ -178,7 +178,7 @@ fn simulations_match_independent_reference() {
                 want_r
             );
             assert!(
-                rel < 1e-4,
+                rel < 1e-6,
                 "{name}: peak torque {} differs by {rel:e}",
                 r + 1
             );
