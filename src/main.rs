@@ -10,7 +10,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand, ValueEnum};
 
 use flexsa::batch::{Evaluator, Observer, ProgressBarObserver, Silent, StudyEvaluator};
-use flexsa::model::{simulate, ArmParams};
+use flexsa::model::{simulate_with_stats, ArmOutputs, ArmParams, SimStats};
 use flexsa::pipeline::{self, RunError};
 use flexsa::report::compare;
 use flexsa::sampling::{read_outputs_csv, RowOrder};
@@ -126,6 +126,15 @@ fn runtime(message: impl Into<String>) -> Failure {
         code: 1,
         message: message.into(),
     }
+}
+
+/// What `simulate` prints: the outputs, the validity flag, the integration counters, the design.
+#[derive(serde::Serialize)]
+struct SimulateReport<'a> {
+    #[serde(flatten)]
+    outputs: ArmOutputs,
+    stats: SimStats,
+    params: &'a ArmParams,
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -320,10 +329,15 @@ fn cmd_simulate(sets: &[String]) -> Result<(), Failure> {
             .map_err(|e| invalid(e.to_string()))?;
     }
     params.validate().map_err(|e| invalid(e.to_string()))?;
-    let outputs = simulate(&params).map_err(|e| runtime(e.to_string()))?;
+    let (outputs, stats) = simulate_with_stats(&params).map_err(|e| runtime(e.to_string()))?;
+    let report = SimulateReport {
+        outputs,
+        stats,
+        params: &params,
+    };
     println!(
         "{}",
-        serde_json::to_string_pretty(&outputs).expect("outputs serialise")
+        serde_json::to_string_pretty(&report).expect("outputs serialise")
     );
     Ok(())
 }

@@ -123,8 +123,10 @@ fn matrices_match_independent_reference() {
     }
 }
 
-/// Truth: the reference's end-to-end outputs (its own integration at rtol 1e-11, with its
-/// accuracy estimate |out(1e-11) - out(1e-9)|), for the prescribed drive.
+/// Truth: the reference's end-to-end outputs (its own DOP853 integration at rtol 1e-11, accuracy
+/// estimate |out(1e-11) - out(1e-9)| ~ 1e-12), prescribed drive, 6 designs, run here at the
+/// default rtol 1e-6: ve, md, residual and peak torques within 1e-6 (observed <= 8e-8), states,
+/// deflections and torques at the sample times within 1e-5 (observed <= 1e-6).
 #[test]
 fn simulations_match_independent_reference() {
     let fixture = fixture();
@@ -164,7 +166,7 @@ fn simulations_match_independent_reference() {
             let rel = (mine - want).abs() / want.abs();
             let their = accuracy.get(key).and_then(Value::as_f64).unwrap_or(0.0) / want.abs();
             println!("{name:28} {key:10} mine {mine:.12e} ref {want:.12e} rel {rel:.2e} (ref accuracy {their:.1e})");
-            assert!(rel < 1e-5, "{name}: {key} differs by {rel:e}");
+            assert!(rel < 1e-6, "{name}: {key} differs by {rel:e}");
         }
         let want = numbers(&reference["peak_torque"]);
         for (r, want_r) in want.iter().enumerate() {
@@ -176,24 +178,25 @@ fn simulations_match_independent_reference() {
                 want_r
             );
             assert!(
-                rel < 1e-4,
+                rel < 1e-6,
                 "{name}: peak torque {} differs by {rel:e}",
                 r + 1
             );
         }
-        if let Some(samples) = sim.get("samples").and_then(Value::as_array) {
-            let times: Vec<f64> = samples.iter().map(|s| s["t"].as_f64().unwrap()).collect();
-            let mine = simulate_trajectory(&p, &times).unwrap();
-            for (s, m) in samples.iter().zip(&mine) {
-                let d = numbers(&s["d"]);
-                let rel_d = max_rel(&m.deflection, &d);
-                let rel_tau = max_rel(&m.torque, &numbers(&s["tau"]));
-                println!(
-                    "{name:28} t {:.3}: d rel {rel_d:.2e}, tau rel {rel_tau:.2e}",
-                    m.t
-                );
-                assert!(rel_d < 1e-5 && rel_tau < 1e-4);
-            }
+        let flag = sim["validity_flag"].as_bool().unwrap();
+        assert_eq!(out.small_deflection_exceeded, flag, "{name}: validity flag");
+        let samples = sim["samples"].as_array().unwrap();
+        let times: Vec<f64> = samples.iter().map(|s| s["t"].as_f64().unwrap()).collect();
+        let mine = simulate_trajectory(&p, &times).unwrap();
+        for (s, m) in samples.iter().zip(&mine) {
+            let rel_q = max_rel(&m.coordinates[2..], &numbers(&s["q"]));
+            let rel_d = max_rel(&m.deflection, &numbers(&s["deflection"]));
+            let rel_tau = max_rel(&m.torque, &numbers(&s["tau"]));
+            println!(
+                "{name:28} t {:.3}: q rel {rel_q:.2e}, d rel {rel_d:.2e}, tau rel {rel_tau:.2e}",
+                m.t
+            );
+            assert!(rel_q < 1e-5 && rel_d < 1e-5 && rel_tau < 1e-5);
         }
     }
 }

@@ -2,16 +2,28 @@
 //! fixed-size stack state (no heap). Each accepted step is handed to an observer together with
 //! its dense-output coefficients, so continuous-time maxima can be searched inside the step.
 //!
-//! Hand-written rather than ode_solvers 0.6 because that crate's `solout` callback sees only the
-//! step end point (no dense coefficients), its continuous-output model allocates a Vec per step,
-//! it flags stiffness as an error, and a non-finite right-hand side only surfaces as a step-limit
-//! error after 100000 rejected steps. See benches/model.rs for the measured comparison.
+//! Hand-written rather than ode_solvers 0.6. That crate does take a fixed-size `SVector` state
+//! and can be restarted per segment, but its `solout` callback sees only the step's end point (no
+//! dense coefficients), so a maximum inside a step cannot be searched while integrating; its
+//! continuous-output model allocates a Vec per step and hides the step boundaries; `integrate`
+//! allocates its stage vectors and (sparse output) pushes every step into a Vec; it raises
+//! stiffness as an error (switchable off); a non-finite right-hand side comes back as a plain
+//! step-size underflow. Measured on the same problem (benches/model.rs, group
+//! stepper_mid_rtol1e-6: mid design, default manoeuvre, rtol 1e-6, atol 1e-12, both 1500 steps,
+//! same ve to 1e-9): this stepper 1.64 ms, ode_solvers 1.74 ms (criterion medians), and only this
+//! one gives the observer each step's dense coefficients.
 
 use nalgebra::SVector;
 
 /// A system y' = f(t, y) of S first-order equations.
 pub trait OdeSystem<const S: usize> {
     fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>);
+
+    /// The last stage of a step, at its end point (the FSAL evaluation; it becomes the step's
+    /// derivative if accepted). A system may keep by-products of it for the observer.
+    fn rhs_at_step_end(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        self.rhs(t, y, dy);
+    }
 }
 
 /// Error-control settings. Component i is accepted when its error estimate is below
@@ -242,7 +254,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
         let t_new = if last { t_end } else { t + h };
         system.rhs(t_new, &y6, &mut k6);
         let y_new = y + (k1 * A71 + k3 * A73 + k4 * A74 + k5 * A75 + k6 * A76) * h;
-        system.rhs(t_new, &y_new, &mut k7);
+        system.rhs_at_step_end(t_new, &y_new, &mut k7);
         stats.evaluations += 6;
         let error = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
         let err = error_norm(&error, &y, &y_new, tol);

@@ -1,6 +1,8 @@
 //! One simulation of a design: segment by segment (restarted at the breakpoints), collecting the
 //! outputs from every accepted step's dense output.
 
+use std::cell::Cell;
+
 use nalgebra::SVector;
 use serde::Serialize;
 
@@ -14,6 +16,9 @@ use super::profile::{Piece, Profile, Segment};
 
 /// Accepted + rejected steps allowed per segment before `SimError::StepLimit`.
 pub const MAX_STEPS_PER_SEGMENT: usize = 2_000_000;
+
+/// Longest state vector: full dynamics with 6 modes, 2 (2 + 12) + 2.
+const MAX_STATE: usize = 30;
 
 /// Why a simulation failed. Display includes the design's values.
 #[derive(Debug, Clone, thiserror::Error)]
@@ -113,6 +118,15 @@ pub fn simulate_trajectory(
     times: &[f64],
 ) -> Result<Vec<TrajectorySample>, SimError> {
     params.validate()?;
+    let end = params.duration + params.settle;
+    let ordered = times.windows(2).all(|w| w[0] <= w[1]);
+    if !ordered || times.iter().any(|t| !(0.0..=end).contains(t)) {
+        return Err(SimError::InvalidParams(ParamError::OutOfRange {
+            field: "times".into(),
+            value: format!("{times:?}"),
+            allowed: format!("ascending times within [0, {end}] s"),
+        }));
+    }
     Ok(dispatch_run(params, times, None)?.samples)
 }
 
@@ -159,7 +173,8 @@ struct Run {
     peak_torque: [f64; 2],
     stats: SimStats,
     samples: Vec<TrajectorySample>,
-    final_state: Vec<f64>,
+    /// The state at the end, in the first S entries (fixed size: no heap on the hot path).
+    final_state: [f64; MAX_STATE],
 }
 
 fn dispatch_run(
@@ -252,8 +267,8 @@ impl ToleranceScale {
     }
 }
 
-/// Segments for the full-dynamics drives: the profile's pieces (the PD reference jumps there),
-/// split further at the bang-bang switching times; or one segment [0, t_end] for a free run.
+/// Segments for the full-dynamics drives: the profile's pieces (the PD reference jumps there), or
+/// [0, t_end] for a free run, split further at the bang-bang switching times.
 fn forced_segments(
     params: &ArmParams,
     profile: &Profile,
@@ -264,27 +279,47 @@ fn forced_segments(
         end: 0.0,
         piece: Piece::Hold,
     }; 8];
-    if let Some(t_end) = t_end {
-        out[0] = Segment {
-            start: 0.0,
-            end: t_end,
-            piece: Piece::Hold,
-        };
-        return (out, 1);
+    let (pieces, count) = match t_end {
+        // A free run: one hold piece (the PD law holds theta_end), split at the switches below.
+        Some(t_end) => {
+            let mut hold = [Segment {
+                start: 0.0,
+                end: t_end,
+                piece: Piece::Hold,
+            }; 4];
+            hold[0].end = t_end;
+            (hold, 1)
+        }
+        None => profile.segments(),
+    };
+    // At most 4 piece starts, the end and 2 switching times (a fixed array: no heap).
+    let mut breaks = [0.0; 7];
+    let mut len = 0;
+    for piece in &pieces[..count] {
+        breaks[len] = piece.start;
+        len += 1;
     }
-    let (pieces, count) = profile.segments();
-    let mut breaks: Vec<f64> = pieces[..count].iter().map(|s| s.start).collect();
     let end = pieces[count - 1].end;
-    breaks.push(end);
+    breaks[len] = end;
+    len += 1;
     if params.drive == DriveKind::Torque {
         for t in [params.torque_switch, 2.0 * params.torque_switch] {
             if t > 0.0 && t < end {
-                breaks.push(t);
+                breaks[len] = t;
+                len += 1;
             }
         }
     }
+    let breaks = &mut breaks[..len];
     breaks.sort_by(f64::total_cmp);
-    breaks.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * end);
+    let mut unique = 1;
+    for i in 1..breaks.len() {
+        if breaks[i] - breaks[unique - 1] > 1e-12 * end {
+            breaks[unique] = breaks[i];
+            unique += 1;
+        }
+    }
+    let breaks = &breaks[..unique];
     let mut n = 0;
     for w in breaks.windows(2) {
         let mid = 0.5 * (w[0] + w[1]);
@@ -317,13 +352,15 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
     let mut samples = Vec::with_capacity(times.len());
     let mut next_sample = 0;
     let residual_start = params.duration;
+    // |d|^2 at the end of the run: the residual when the settle time is zero.
+    let mut g_end = 0.0;
+    let mut any_residual = false;
     for segment in segments {
         system.set_segment(segment);
         let in_residual = segment.start >= residual_start * (1.0 - 1e-12);
         // Right-sided values at the segment start.
-        let mut dy0 = SVector::<f64, S>::zeros();
-        system.rhs(segment.start, &y, &mut dy0);
-        let (tau0, mut g_old) = system.torque_and_deflection_squared(segment.start, &y, &dy0);
+        let (tau0, mut g_old) = system.torque_and_deflection_squared(segment.start, &y);
+        let mut tau_old = tau0;
         for r in 0..2 {
             peak_torque[r] = peak_torque[r].max(tau0[r].abs());
         }
@@ -332,12 +369,13 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
             residual_squared = residual_squared.max(g_old);
         }
         while next_sample < times.len() && times[next_sample] <= segment.start {
-            samples.push(sample_at(system, segment.start, &y, &dy0));
+            samples.push(sample_at(system, segment.start, &y));
             next_sample += 1;
         }
         let observer = |step: &Step<S>| {
-            let (tau, g_new) =
-                system.torque_and_deflection_squared(step.time(1.0), &step.y, &step.dy);
+            let (tau_new, g_new) = system.torque_and_deflection_squared(step.time(1.0), &step.y);
+            let (tau_mid, g_mid) =
+                system.torque_and_deflection_squared(step.time(0.5), &step.interpolate(0.5));
             let g =
                 |theta: f64| system.deflection_squared(step.time(theta), &step.interpolate(theta));
             let running = if in_residual {
@@ -345,23 +383,42 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
             } else {
                 md_squared
             };
-            let step_max = step_maximum(g_old, g_new, running, g);
+            let step_max = step_maximum(g_old, g_mid, g_new, running, g);
             md_squared = md_squared.max(step_max);
             if in_residual {
                 residual_squared = residual_squared.max(step_max);
             }
             g_old = g_new;
+            // Torques: the same continuous search, one joint at a time; each refinement sample
+            // serves both joints.
+            let shared = Cell::new((f64::NAN, [0.0; 2]));
+            let tau_at = |theta: f64| -> [f64; 2] {
+                let (cached_theta, cached) = shared.get();
+                if cached_theta == theta {
+                    return cached;
+                }
+                let tau = system
+                    .torque_and_deflection_squared(step.time(theta), &step.interpolate(theta))
+                    .0;
+                shared.set((theta, tau));
+                tau
+            };
             for r in 0..2 {
-                peak_torque[r] = peak_torque[r].max(tau[r].abs());
+                let peak = step_maximum(
+                    tau_old[r] * tau_old[r],
+                    tau_mid[r] * tau_mid[r],
+                    tau_new[r] * tau_new[r],
+                    peak_torque[r] * peak_torque[r],
+                    |theta| tau_at(theta)[r].powi(2),
+                );
+                peak_torque[r] = peak_torque[r].max(peak.sqrt());
             }
+            tau_old = tau_new;
             let t_new = step.time(1.0);
             while next_sample < times.len() && times[next_sample] <= t_new {
                 let theta = ((times[next_sample] - step.t_old) / step.h).clamp(0.0, 1.0);
                 let t = step.time(theta);
-                let y_t = step.interpolate(theta);
-                let mut dy_t = SVector::<f64, S>::zeros();
-                system.rhs(t, &y_t, &mut dy_t);
-                samples.push(sample_at(system, t, &y_t, &dy_t));
+                samples.push(sample_at(system, t, &step.interpolate(theta)));
                 next_sample += 1;
             }
         };
@@ -370,6 +427,11 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
                 .map_err(|f| SimError::from_failure(f, params))?;
         stats.add(&segment_stats);
         y = y_end;
+        g_end = g_old;
+        any_residual |= in_residual;
+    }
+    if !any_residual {
+        residual_squared = g_end;
     }
     Ok(Run {
         ve: y[A::VE],
@@ -378,7 +440,11 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         peak_torque,
         stats,
         samples,
-        final_state: y.as_slice().to_vec(),
+        final_state: {
+            let mut state = [0.0; MAX_STATE];
+            state[..S].copy_from_slice(y.as_slice());
+            state
+        },
     })
 }
 
@@ -386,13 +452,12 @@ fn sample_at<const S: usize, A: ArmSystem<S>>(
     system: &A,
     t: f64,
     y: &SVector<f64, S>,
-    dy: &SVector<f64, S>,
 ) -> TrajectorySample {
     TrajectorySample {
         t,
         coordinates: system.coordinates(t, y),
         deflection: system.deflection(t, y),
-        torque: system.torque_and_deflection_squared(t, y, dy).0,
+        torque: system.torque_and_deflection_squared(t, y).0,
     }
 }
 
