@@ -8,13 +8,13 @@ use serde_json::{Map, Value};
 use crate::analysis::correlation::spearman;
 use crate::analysis::ratio::{design_ratio, ratio_analysis_clustered, RatioOptions};
 use crate::analysis::tradeoffs::{best_under_budgets, mass_budgets, pareto_front, TradeoffError};
-use crate::analysis::{analyze, AnalysisError, SobolIndices};
+use crate::analysis::{analyze_named, AnalysisError, SobolIndices};
 use crate::batch::{evaluate_all, BatchOutcome, Failure, Observer, StudyEvaluator};
 use crate::report::{
     FailuresSection, FlagsSection, OutputSection, RatioSection, Report, RunSection,
     SamplingSection, StudySection,
 };
-use crate::sampling::{saltelli, SaltelliDesign, SamplingError};
+use crate::sampling::{saltelli, Block, SaltelliDesign, SamplingError};
 use crate::study::{ModelSpec, Scale, Study, StudyError, RATIO_FIELDS};
 
 /// Why a study could not produce a report.
@@ -166,8 +166,9 @@ fn on_scale(raw: &[f64], scale: Scale) -> Vec<f64> {
 fn independent_rows(design: &SaltelliDesign) -> Vec<usize> {
     let layout = design.layout();
     let per = layout.rows_per_base();
+    let (a, b) = (layout.offset(Block::A), layout.offset(Block::B));
     (0..layout.base_samples)
-        .flat_map(|b| [b * per, b * per + per - 1])
+        .flat_map(|n| [n * per + a, n * per + b])
         .collect()
 }
 
@@ -192,9 +193,11 @@ fn analyse(
             .expect("the batch evaluates every model output");
         let y = on_scale(raw, spec.scale);
         let indices: SobolIndices =
-            analyze(&layout, &y, &study.analysis).map_err(|error| RunError::Analysis {
-                output: spec.name.clone(),
-                error,
+            analyze_named(&layout, &y, &study.analysis, &names).map_err(|error| {
+                RunError::Analysis {
+                    output: spec.name.clone(),
+                    error,
+                }
             })?;
         let rank: Vec<f64> = (0..dim)
             .map(|i| {

@@ -7,5 +7,6 @@ pub mod sobol;
 pub mod tradeoffs;
 
 pub use self::sobol::{
-    analyze, analyze_many, AnalysisError, Checks, Estimate, SobolIndices, SobolOptions,
+    analyze, analyze_many, analyze_named, AnalysisError, Checks, Estimate, SobolIndices,
+    SobolOptions,
 };

@@ -194,6 +194,28 @@ pub fn analyze(
     Ok(analyze_many(layout, &[outputs], opts)?.remove(0))
 }
 
+/// As [`analyze`], with the factors' names for the diagnostics' warnings (instead of their
+/// 1-based positions).
+pub fn analyze_named(
+    layout: &Layout,
+    outputs: &[f64],
+    opts: &SobolOptions,
+    names: &[&str],
+) -> Result<SobolIndices, AnalysisError> {
+    check_options(layout, opts)?;
+    let seed = opts.seed;
+    let counts = move |r: usize, w: &mut [f64]| bootstrap::seeded_counts(seed, r, w);
+    Ok(estimate(
+        layout,
+        &[outputs],
+        opts.bootstrap,
+        opts.confidence,
+        &counts,
+        names,
+    )?
+    .remove(0))
+}
+
 /// Sobol indices of several outputs of the same design. Outputs with the same failed rows share
 /// one bootstrap (same resampled rows), computed in one matrix product per block of resamples.
 /// The first output that cannot be analysed (wrong length, too many failures, constant) makes
@@ -206,7 +228,14 @@ pub fn analyze_many(
     check_options(layout, opts)?;
     let seed = opts.seed;
     let counts = move |r: usize, w: &mut [f64]| bootstrap::seeded_counts(seed, r, w);
-    estimate(layout, outputs, opts.bootstrap, opts.confidence, &counts)
+    estimate(
+        layout,
+        outputs,
+        opts.bootstrap,
+        opts.confidence,
+        &counts,
+        &[],
+    )
 }
 
 /// As [`analyze`], but with the bootstrap resamples given: `resamples[r]` lists the
@@ -251,7 +280,15 @@ pub fn analyze_with_resamples(
             w[i] += 1.0;
         }
     };
-    Ok(estimate(layout, &[outputs], resamples.len(), confidence, &counts)?.remove(0))
+    Ok(estimate(
+        layout,
+        &[outputs],
+        resamples.len(),
+        confidence,
+        &counts,
+        &[],
+    )?
+    .remove(0))
 }
 
 fn estimate(
@@ -260,6 +297,7 @@ fn estimate(
     resamples: usize,
     confidence: f64,
     counts: &(dyn Fn(usize, &mut [f64]) + Sync),
+    names: &[&str],
 ) -> Result<Vec<SobolIndices>, AnalysisError> {
     let prepared: Vec<Prepared> = outputs
         .iter()
@@ -319,7 +357,9 @@ fn estimate(
             }
             let mut point = vec![0.0; m];
             bootstrap::indices_from_sums(&sums, rows as f64, d, so, &mut point);
-            diagnostics::assemble(layout, p.mean, p.std, rows, &point, reps, confidence, z)
+            diagnostics::assemble(
+                layout, p.mean, p.std, rows, &point, reps, confidence, z, names,
+            )
         })
         .collect();
     Ok(results)

@@ -50,8 +50,20 @@ pub(super) fn assemble(
     reps: &[f64],
     confidence: f64,
     z: f64,
+    names: &[&str],
 ) -> SobolIndices {
     let (d, m) = (layout.dim, point.len());
+    // Warnings name factors by their names when known, else by 1-based position.
+    let label = |i: usize| -> String {
+        names
+            .get(i)
+            .map_or_else(|| format!("factor {}", i + 1), |n| n.to_string())
+    };
+    let start_label = |i: usize| -> String {
+        names
+            .get(i)
+            .map_or_else(|| format!("Factor {}", i + 1), |n| n.to_string())
+    };
     let resamples = reps.len() / m;
     let column = |f: &dyn Fn(&[f64]) -> f64| -> Vec<f64> { reps.chunks_exact(m).map(f).collect() };
     let est = |q: usize| interval(point[q], column(&|r| r[q]), confidence, z);
@@ -116,9 +128,9 @@ pub(super) fn assemble(
         );
         if gap.ci_high < 0.0 {
             warnings.push(format!(
-                "Factor {}: total-order index {:.3} is below its first-order index {:.3} beyond sampling error \
+                "{}: total-order index {:.3} is below its first-order index {:.3} beyond sampling error \
                  (ST - S1 {level} interval {:.3} to {:.3}); increase base_samples.",
-                i + 1,
+                start_label(i),
                 point[d + i],
                 point[i],
                 gap.ci_low,
@@ -142,9 +154,9 @@ pub(super) fn assemble(
             let gap = interval(slack(point), column(&|r| slack(r)), confidence, z);
             if gap.ci_high < 0.0 {
                 warnings.push(format!(
-                    "Factor {}: S1 plus its second-order indices exceeds its total-order index {:.3} beyond sampling \
+                    "{}: S1 plus its second-order indices exceeds its total-order index {:.3} beyond sampling \
                      error (ST - S1 - sum S2 {level} interval {:.3} to {:.3}); increase base_samples or check the outputs.",
-                    i + 1,
+                    start_label(i),
                     point[d + i],
                     gap.ci_low,
                     gap.ci_high
@@ -157,18 +169,18 @@ pub(super) fn assemble(
         first_order
             .iter()
             .enumerate()
-            .map(|(i, e)| (format!("S1 of factor {}", i + 1), e)),
+            .map(|(i, e)| (format!("S1 of {}", label(i)), e)),
     );
     named.extend(
         total_order
             .iter()
             .enumerate()
-            .map(|(i, e)| (format!("ST of factor {}", i + 1), e)),
+            .map(|(i, e)| (format!("ST of {}", label(i)), e)),
     );
     if let Some(s2) = &second_order {
         named.extend(
             s2.iter()
-                .map(|(i, j, e)| (format!("S2 of factors {} and {}", i + 1, j + 1), e)),
+                .map(|(i, j, e)| (format!("S2 of {} and {}", label(*i), label(*j)), e)),
         );
     }
     for (name, e) in &named {
