@@ -73,7 +73,7 @@ enum Command {
     },
     /// Simulate one arm design with the defaults, changed by --set NAME=VALUE; prints JSON.
     Simulate {
-        /// NAME=VALUE, SI; lengths may carry a unit (80cm, 2.5mm); theta_end in degrees ("90,90").
+        /// NAME=VALUE: SI, or with a unit (80cm, 2.5mm, 70GPa, 45deg); theta_end in degrees ("90,90").
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
     },

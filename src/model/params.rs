@@ -2,6 +2,8 @@
 
 use serde::Serialize;
 
+use crate::units::{parse_quantity, Quantity};
+
 /// Joint-motion profile of the rest-to-rest manoeuvre.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -154,8 +156,6 @@ pub enum ParamError {
     },
 }
 
-const LENGTH_NAMES: [&str; 6] = ["L1", "T1", "W1", "L2", "T2", "W2"];
-
 impl ArmParams {
     /// Every name `set` accepts. torque1/torque2 are the bang-bang amplitudes (N m), torque_switch the
     /// switching time (s): +torque on [0, ts), -torque on [ts, 2 ts), 0 afterwards. Defaults: torque
@@ -229,9 +229,9 @@ impl ArmParams {
         "theta_start2",
     ];
 
-    /// Sets a field from command-line text: numbers in SI; the six lengths may carry an `m`, `cm` or
-    /// `mm` suffix; `theta_end`/`theta_start` are two angles in degrees, "90,90"; `profile` and
-    /// `drive` are names.
+    /// Sets a field from command-line text: a number in SI, or with a unit of its quantity
+    /// (`80cm`, `2.5 mm`, `70 GPa`, `45 deg`; see [`crate::units`]); `theta_end`/`theta_start` are
+    /// two angles in degrees, "90,90"; `profile` and `drive` are names.
     pub fn set(&mut self, name: &str, value: &str) -> Result<(), ParamError> {
         let text = value.trim();
         match name {
@@ -277,30 +277,44 @@ impl ArmParams {
                 self.set_value(first, angles[0])?;
                 self.set_value(second, angles[1])
             }
-            _ if LENGTH_NAMES.contains(&name) => {
-                let allowed =
-                    "a positive length in m, optionally with suffix m, cm or mm (e.g. 80cm)";
-                let (number, scale) = if let Some(n) = text.strip_suffix("mm") {
-                    (n, 1e-3)
-                } else if let Some(n) = text.strip_suffix("cm") {
-                    (n, 1e-2)
-                } else if let Some(n) = text.strip_suffix('m') {
-                    (n, 1.0)
-                } else {
-                    (text, 1.0)
-                };
-                let metres = parse_number(name, number.trim(), allowed)? * scale;
-                self.set_value(name, metres)
-                    .map_err(|_| out_of_range(name, text, allowed))
-            }
-            _ if Self::NUMERIC_FIELDS.contains(&name) && !name.starts_with("theta_") => {
-                let allowed = allowed_for(name);
-                let number = parse_number(name, text, allowed)?;
-                self.set_value(name, number)
+            // Single joint angles (theta_end1, ...) are SI (rad) unless a unit says otherwise.
+            _ if Self::NUMERIC_FIELDS.contains(&name) => {
+                let quantity = Self::quantity(name);
+                let value = parse_quantity(text, quantity).map_err(|e| ParamError::NotANumber {
+                    field: name.to_string(),
+                    value: text.to_string(),
+                    allowed: format!("{} ({e})", allowed_for(name)),
+                })?;
+                // Report the value as the user wrote it, unit included.
+                self.set_value(name, value).map_err(|e| match e {
+                    ParamError::OutOfRange { field, allowed, .. } => ParamError::OutOfRange {
+                        field,
+                        value: text.to_string(),
+                        allowed,
+                    },
+                    other => other,
+                })
             }
             _ => Err(ParamError::UnknownField {
                 name: name.to_string(),
             }),
+        }
+    }
+
+    /// The physical kind of a numeric field, which fixes the units `set` and studies accept.
+    pub fn quantity(name: &str) -> Quantity {
+        match name {
+            "L1" | "T1" | "W1" | "L2" | "T2" | "W2" => Quantity::Length,
+            "theta_end1" | "theta_end2" | "theta_start1" | "theta_start2" => Quantity::Angle,
+            "density" => Quantity::Density,
+            "youngs_modulus" => Quantity::Pressure,
+            "joint2_mass" | "payload_mass" => Quantity::Mass,
+            "hub1_inertia" | "joint2_inertia" | "payload_inertia" => Quantity::Inertia,
+            "duration" | "settle" | "torque_switch" => Quantity::Time,
+            "torque1" | "torque2" => Quantity::Torque,
+            "kp1" | "kp2" => Quantity::Stiffness,
+            "kd1" | "kd2" => Quantity::AngularDamping,
+            _ => Quantity::Dimensionless,
         }
     }
 

@@ -16,7 +16,6 @@
 //! the report records.
 
 mod json;
-pub mod units;
 
 use std::path::Path;
 
@@ -26,8 +25,8 @@ use serde_json::Value;
 use crate::analysis::SobolOptions;
 use crate::model::ArmParams;
 use crate::sampling::{Distribution, Factor, FactorSpace, SaltelliOptions, SamplerKind};
+use crate::units::Quantity;
 use json::{display_path, Obj};
-use units::{parse_quantity, Quantity};
 
 /// An invalid study: the message names the field, the value and what is allowed.
 #[derive(Debug, Clone, thiserror::Error)]
@@ -330,39 +329,15 @@ fn required_numbers(
     Ok(values)
 }
 
-/// The physical kind of a flexible-arm field, which fixes its units.
-pub fn arm_field_quantity(field: &str) -> Quantity {
-    match field {
-        "L1" | "T1" | "W1" | "L2" | "T2" | "W2" => Quantity::Length,
-        "theta_end1" | "theta_end2" => Quantity::Angle,
-        "density" => Quantity::Density,
-        "youngs_modulus" => Quantity::Pressure,
-        "joint2_mass" | "payload_mass" => Quantity::Mass,
-        "hub1_inertia" | "joint2_inertia" | "payload_inertia" => Quantity::Inertia,
-        "duration" | "settle" | "torque_switch" => Quantity::Time,
-        "torque1" | "torque2" => Quantity::Torque,
-        "kp1" | "kp2" => Quantity::Stiffness,
-        "kd1" | "kd2" => Quantity::AngularDamping,
-        _ => Quantity::Dimensionless,
-    }
-}
-
 fn apply_fixed(
     params: &mut ArmParams,
     field: &str,
     value: &Value,
     path: &str,
 ) -> Result<(), StudyError> {
-    let numeric = ArmParams::NUMERIC_FIELDS.contains(&field);
-    let result = match value {
-        Value::Number(n) if numeric => params.set_value(field, n.as_f64().unwrap_or(f64::NAN)),
-        Value::String(s) if numeric => {
-            let si = parse_quantity(s, arm_field_quantity(field))
-                .map_err(|e| StudyError::new(format!("{path}: {e}")))?;
-            params.set_value(field, si)
-        }
-        Value::String(s) => params.set(field, s),
-        Value::Number(n) => params.set(field, &n.to_string()),
+    let text = match value {
+        Value::Number(n) => n.to_string(),
+        Value::String(s) => s.clone(),
         other => {
             return Err(StudyError::at(
                 path,
@@ -371,6 +346,7 @@ fn apply_fixed(
             ))
         }
     };
+    let result = params.set(field, &text);
     result.map_err(|e| StudyError::new(format!("{path}: {e}")))
 }
 
@@ -416,7 +392,7 @@ fn parse_factors(value: &Value, model: &ModelSpec) -> Result<Vec<FactorSpec>, St
             )));
         }
         let quantity = match model {
-            ModelSpec::FlexibleArm { .. } => arm_field_quantity(&field),
+            ModelSpec::FlexibleArm { .. } => ArmParams::quantity(&field),
             _ => Quantity::Dimensionless,
         };
         let scale = match obj.str("unit")? {

@@ -1,5 +1,5 @@
-//! Units a study may write next to a number. Everything is converted to SI before it
-//! reaches the sampler or the model; the report states SI.
+//! Units a user may write next to a number (in a study or after `--set`). Everything is
+//! converted to SI before it reaches the sampler or the model; reports state SI.
 
 /// The physical kind of a model field, which fixes the units it accepts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
