@@ -27,7 +27,7 @@ pub trait OdeSystem<const S: usize> {
 }
 
 /// Error-control settings. Component i is accepted when its error estimate is below
-/// atol[i] + rtol * |y_i|; atol[i] = infinity excludes a component from the control.
+/// `atol[i] + rtol * |y_i|`; `atol[i]` = infinity excludes a component from the control.
 #[derive(Clone, Copy, Debug)]
 pub struct Tolerances<const S: usize> {
     pub rtol: f64,

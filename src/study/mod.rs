@@ -12,7 +12,7 @@
 //! }
 //! ```
 //!
-//! Every number is converted to SI on reading ([`units`]); the resolved study (SI) is what
+//! Every number is converted to SI on reading ([`crate::units`]); the resolved study (SI) is what
 //! the report records.
 
 mod json;
