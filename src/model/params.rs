@@ -140,7 +140,7 @@ pub const DEFAULT_ATOL: f64 = 1e-12;
 /// Why a parameter was rejected. Display names the field, the value and what is allowed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {
-    #[error("unknown parameter `{name}`; allowed names: {}", ArmParams::FIELD_NAMES.join(" "))]
+    #[error("unknown parameter `{name}`; allowed names: {}", ArmParams::field_names().join(" "))]
     UnknownField { name: String },
     #[error("parameter `{field}`: `{value}` is not a number; allowed: {allowed}")]
     NotANumber {
@@ -157,42 +157,22 @@ pub enum ParamError {
 }
 
 impl ArmParams {
-    /// Every name `set` accepts. torque1/torque2 are the bang-bang amplitudes (N m), torque_switch the
-    /// switching time (s): +torque on [0, ts), -torque on [ts, 2 ts), 0 afterwards. Defaults: torque
-    /// 1.0 and 0.3 N m, ts = 1 s; PD gains kp = 100 N m/rad, kd = 10 N m s/rad on both joints.
-    pub const FIELD_NAMES: &'static [&'static str] = &[
-        "L1",
-        "T1",
-        "W1",
-        "L2",
-        "T2",
-        "W2",
-        "density",
-        "youngs_modulus",
-        "modes",
-        "zeta",
-        "hub1_inertia",
-        "joint2_mass",
-        "joint2_inertia",
-        "payload_mass",
-        "payload_inertia",
-        "duration",
-        "accel_fraction",
-        "settle",
-        "profile",
-        "drive",
-        "theta_end",
-        "rtol",
-        "atol",
-        "kp1",
-        "kp2",
-        "kd1",
-        "kd2",
-        "torque1",
-        "torque2",
-        "torque_switch",
-        "theta_start",
-    ];
+    /// The names `set` accepts besides the numeric ones: names (`profile`, `drive`) and the
+    /// joint-angle pairs in degrees (`theta_end`, `theta_start`, "90,90").
+    pub const TEXT_FIELDS: &'static [&'static str] =
+        &["profile", "drive", "theta_end", "theta_start"];
+
+    /// Every name `set` accepts: [`Self::NUMERIC_FIELDS`] then [`Self::TEXT_FIELDS`].
+    /// torque1/torque2 are the bang-bang amplitudes (N m), torque_switch the switching time (s):
+    /// +torque on [0, ts), -torque on [ts, 2 ts), 0 afterwards. Defaults: torque 1.0 and 0.3 N m,
+    /// ts = 1 s; PD gains kp = 100 N m/rad, kd = 10 N m s/rad on both joints.
+    pub fn field_names() -> Vec<&'static str> {
+        Self::NUMERIC_FIELDS
+            .iter()
+            .chain(Self::TEXT_FIELDS)
+            .copied()
+            .collect()
+    }
 
     /// Names that `set_value` accepts (all numeric fields, SI; "modes" as a number; joint angles in rad).
     pub const NUMERIC_FIELDS: &'static [&'static str] = &[

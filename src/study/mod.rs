@@ -264,11 +264,7 @@ fn parse_model(value: &Value) -> Result<ModelSpec, StudyError> {
         "flexible_arm" => {
             let mut params = ArmParams::default();
             if let Some(fixed) = fixed {
-                let allowed: Vec<&str> = ArmParams::FIELD_NAMES
-                    .iter()
-                    .chain(ArmParams::NUMERIC_FIELDS.iter())
-                    .copied()
-                    .collect();
+                let allowed = ArmParams::field_names();
                 let fixed = Obj::new(fixed, &fixed_path, &allowed)?;
                 for (field, v) in fixed.entries() {
                     apply_fixed(&mut params, field, v, &fixed.child_path(field))?;
