@@ -9,9 +9,9 @@ use crate::analysis::correlation::spearman;
 use crate::analysis::ratio::{design_ratio, ratio_analysis_clustered, RatioOptions};
 use crate::analysis::tradeoffs::{best_under_budgets, mass_budgets, pareto_front, TradeoffError};
 use crate::analysis::{analyze_named, AnalysisError, SobolIndices};
-use crate::batch::{evaluate_all, BatchOutcome, Failure, Observer, StudyEvaluator};
+use crate::batch::{evaluate_all, BatchOutcome, DesignFlags, Failure, Observer, StudyEvaluator};
 use crate::report::{
-    FailuresSection, FlagsSection, OutputSection, RatioSection, Report, RunSection,
+    CountSection, FailuresSection, FlagsSection, OutputSection, RatioSection, Report, RunSection,
     SamplingSection, StudySection,
 };
 use crate::sampling::{saltelli, Block, SaltelliDesign, SamplingError};
@@ -132,7 +132,7 @@ pub fn analyze_external(
         let batch = BatchOutcome {
             output_names,
             columns: kept,
-            flagged: vec![false; n],
+            flags: vec![DesignFlags::default(); n],
             failures: Vec::new(),
             completed: n,
             interrupted: false,
@@ -215,13 +215,18 @@ fn analyse(
                 .expect("output section serialises"),
         );
         let flagged = (0..n)
-            .filter(|r| batch.flagged[*r] && y[*r].is_finite())
+            .filter(|r| batch.flags[*r].outside_small_deflection && y[*r].is_finite())
             .count();
         flags_by_output.insert(spec.name.clone(), Value::from(flagged));
         scaled_columns.push(y);
     }
 
-    let flagged_total = batch.flagged.iter().filter(|f| **f).count();
+    let flagged_total = batch
+        .flags
+        .iter()
+        .filter(|f| f.outside_small_deflection)
+        .count();
+    let above_yield = batch.flags.iter().filter(|f| f.above_yield).count();
     let per_design = match &study.model {
         ModelSpec::FlexibleArm { .. } => Some(design_dimensions(design, evaluator)),
         _ => None,
@@ -288,6 +293,10 @@ fn analyse(
             outside_small_deflection: flagged_total,
             fraction: flagged_total as f64 / n as f64,
             by_output: flags_by_output,
+            above_yield: CountSection {
+                count: above_yield,
+                fraction: above_yield as f64 / n as f64,
+            },
         },
         failures: FailuresSection {
             count: batch.failures.len(),

@@ -2,7 +2,7 @@
 
 use std::sync::atomic::AtomicBool;
 
-use flexsa::batch::{evaluate_all, DesignStatus, Evaluator, Silent};
+use flexsa::batch::{evaluate_all, DesignFlags, DesignStatus, Evaluator, Silent};
 use flexsa::pipeline;
 use flexsa::study::Study;
 use serde_json::Value;
@@ -53,7 +53,10 @@ impl Evaluator for Flaky {
         }
         out[0] = x[0] + 2.0 * x[1];
         DesignStatus::Ok {
-            flagged: x[1] > 0.5,
+            flags: DesignFlags {
+                outside_small_deflection: x[1] > 0.5,
+                above_yield: false,
+            },
         }
     }
 }

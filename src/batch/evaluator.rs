@@ -3,13 +3,23 @@
 use crate::model::{analytic, simulate, ArmParams};
 use crate::study::{ModelSpec, Study, ARM_OUTPUTS};
 
+/// Where an evaluated design stands against the model's stated validity (kept and counted in
+/// the report, never dropped).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct DesignFlags {
+    /// md > 5% of L1 + L2: outside small-deflection theory.
+    pub outside_small_deflection: bool,
+    /// A link's peak root stress exceeds the yield strength.
+    pub above_yield: bool,
+}
+
 /// The result of evaluating one design.
 #[derive(Clone, Debug, PartialEq)]
 pub enum DesignStatus {
     /// Not run (the batch was stopped first).
     Skipped,
-    /// Evaluated; `flagged` when outside the model's validity (kept, counted in the report).
-    Ok { flagged: bool },
+    /// Evaluated, with its validity flags.
+    Ok { flags: DesignFlags },
     /// The model failed; the message carries the reason.
     Failed(String),
 }
@@ -86,7 +96,9 @@ impl Evaluator for StudyEvaluator {
         let params = match self.arm_params(x) {
             None => {
                 out[0] = self.analytic(x);
-                return DesignStatus::Ok { flagged: false };
+                return DesignStatus::Ok {
+                    flags: DesignFlags::default(),
+                };
             }
             Some(Err(e)) => return DesignStatus::Failed(format!("invalid design: {e}")),
             Some(Ok(p)) => p,
@@ -100,10 +112,15 @@ impl Evaluator for StudyEvaluator {
                     o.residual,
                     o.peak_torque[0],
                     o.peak_torque[1],
+                    o.peak_stress[0],
+                    o.peak_stress[1],
                     o.mass,
                 ]);
                 DesignStatus::Ok {
-                    flagged: o.small_deflection_exceeded,
+                    flags: DesignFlags {
+                        outside_small_deflection: o.small_deflection_exceeded,
+                        above_yield: o.above_yield,
+                    },
                 }
             }
             Err(e) => DesignStatus::Failed(e.to_string()),

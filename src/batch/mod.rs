@@ -10,7 +10,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::Serialize;
 
-pub use evaluator::{DesignStatus, Evaluator, StudyEvaluator};
+pub use evaluator::{DesignFlags, DesignStatus, Evaluator, StudyEvaluator};
 pub use progress::{Observer, ProgressBarObserver, Silent};
 
 /// One design that could not be evaluated.
@@ -30,8 +30,8 @@ pub struct BatchOutcome {
     pub output_names: Vec<&'static str>,
     /// `columns[j][k]`: output j of design k; NaN where design k failed or was not run.
     pub columns: Vec<Vec<f64>>,
-    /// Per design: outside the model's stated validity (e.g. small-deflection theory).
-    pub flagged: Vec<bool>,
+    /// Per design: where it stands against the model's stated validity.
+    pub flags: Vec<DesignFlags>,
     pub failures: Vec<Failure>,
     /// Designs evaluated (successfully or not) before the batch ended.
     pub completed: usize,
@@ -89,13 +89,13 @@ pub fn evaluate_all(
         }
     }
     let mut failures = Vec::new();
-    let mut flagged = vec![false; n];
+    let mut flags = vec![DesignFlags::default(); n];
     let mut completed = 0;
     for (k, st) in status.into_iter().enumerate() {
         match st {
-            DesignStatus::Ok { flagged: f } => {
+            DesignStatus::Ok { flags: f } => {
                 completed += 1;
-                flagged[k] = f;
+                flags[k] = f;
             }
             DesignStatus::Failed(error) => {
                 completed += 1;
@@ -111,7 +111,7 @@ pub fn evaluate_all(
     BatchOutcome {
         output_names,
         columns,
-        flagged,
+        flags,
         failures,
         completed,
         interrupted: completed < n,

@@ -25,6 +25,8 @@ pub trait ArmSystem<const S: usize>: OdeSystem<S> {
     fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64);
     /// Joint angles and elastic coordinates Q at (t, y).
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64>;
+    /// Bending stress at each link's root, E (T_i/2) |curvature(0)|, Pa, at (t, y).
+    fn root_stress(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2];
 }
 
 /// Solves the symmetric positive-definite system a x = b by Cholesky on the stack; NaN if a is
@@ -242,6 +244,11 @@ impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> ArmSystem
         let motion = self.profile.eval(t, self.piece);
         self.generalised(&motion, y).0.as_slice().to_vec()
     }
+
+    #[inline]
+    fn root_stress(&self, _t: f64, y: &SVector<f64, S>) -> [f64; 2] {
+        self.design.root_stress(|k| y[k])
+    }
 }
 
 /// The joint torque law of the full-dynamics drives.
@@ -389,5 +396,10 @@ impl<const N: usize, const NQ: usize, const S: usize> ArmSystem<S> for ForcedArm
 
     fn coordinates(&self, _t: f64, y: &SVector<f64, S>) -> Vec<f64> {
         Self::split(y).0.as_slice().to_vec()
+    }
+
+    #[inline]
+    fn root_stress(&self, _t: f64, y: &SVector<f64, S>) -> [f64; 2] {
+        self.design.root_stress(|k| y[2 + k])
     }
 }

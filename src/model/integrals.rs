@@ -91,6 +91,8 @@ pub struct Design<const N: usize> {
     pub hub1_inertia: f64,
     pub joint2_inertia: f64,
     pub payload_inertia: f64,
+    /// Root bending stress per unit elastic coordinate, E (T_i/2) phi_ij''(0), Pa/m.
+    pub root_stress_per_q: [SVector<f64, N>; 2],
     /// EI_i int phi_j'' phi_k'' dx, N/m.
     pub stiffness: [SMatrix<f64, N, N>; 2],
     /// Modal damping 2 zeta w_ij m_ij, N s/m (m_ij from the bare link).
@@ -131,6 +133,7 @@ impl<const N: usize> Design<N> {
         let mut damping = [SVector::<f64, N>::zeros(); 2];
         let mut frequency = [SVector::<f64, N>::zeros(); 2];
         let mut beta = SVector::<f64, N>::zeros();
+        let mut root_stress_per_q = [SVector::<f64, N>::zeros(); 2];
         for (i, &(length, thickness, width)) in geometry.iter().enumerate() {
             let mass_per_length = params.density * width * thickness;
             let flexural_rigidity = params.youngs_modulus * width * thickness.powi(3) / 12.0;
@@ -159,6 +162,8 @@ impl<const N: usize> Design<N> {
                 let tip = shapes[j].value(length);
                 tip_value[i][j] = tip;
                 tip_slope[i][j] = shapes[j].slope(length);
+                root_stress_per_q[i][j] =
+                    params.youngs_modulus * 0.5 * thickness * shapes[j].curvature(0.0);
                 l.phi_mass[j] += tip_mass * tip;
                 l.x_phi_mass[j] += tip_mass * length * tip;
                 let w = (shapes[j].beta / length).powi(2)
@@ -181,6 +186,7 @@ impl<const N: usize> Design<N> {
             hub1_inertia: params.hub1_inertia,
             joint2_inertia: params.joint2_inertia,
             payload_inertia: params.payload_inertia,
+            root_stress_per_q,
             stiffness,
             damping,
             frequency,
@@ -190,6 +196,18 @@ impl<const N: usize> Design<N> {
         };
         design.precompute_mass();
         design
+    }
+
+    /// Root bending stresses [sigma_1, sigma_2], Pa, from the elastic coordinates
+    /// (`elastic(k)` = q_1k for k < N, q_2(k-N) after).
+    #[inline]
+    pub fn root_stress(&self, elastic: impl Fn(usize) -> f64) -> [f64; 2] {
+        std::array::from_fn(|i| {
+            let curvature_stress: f64 = (0..N)
+                .map(|j| self.root_stress_per_q[i][j] * elastic(i * N + j))
+                .sum();
+            curvature_stress.abs()
+        })
     }
 
     /// Fills `base_rate` and `mass_constant`: every term of M that does not depend on Q.

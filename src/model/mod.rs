@@ -81,7 +81,7 @@ pub mod simulation;
 
 pub use dynamics::ArmDynamics;
 pub use outputs::ArmOutputs;
-pub use params::{ArmParams, DriveKind, ParamError, ProfileKind};
+pub use params::{ArmParams, Basis, DampingModel, DriveKind, Formulation, ParamError, ProfileKind};
 pub use simulation::{
     integrate_forced, simulate, simulate_trajectory, simulate_with_stats, ForcedMotion, SimError,
     SimStats, TrajectorySample,

@@ -14,10 +14,15 @@ pub struct ArmOutputs {
     /// [max |tau1|, max |tau2|], N m: continuous-time maxima, both one-sided values at
     /// acceleration jumps.
     pub peak_torque: [f64; 2],
+    /// [max sigma_1, max sigma_2], Pa: peak bending stress at each link's root over the run,
+    /// sigma_i = E (T_i / 2) |curvature at the root| (continuous-time maxima).
+    pub peak_stress: [f64; 2],
     /// Arm mass (links + lumped masses), kg.
     pub mass: f64,
     /// md > 5% of (L1 + L2): outside small-deflection theory (information, not an error).
     pub small_deflection_exceeded: bool,
+    /// A peak root stress exceeds `yield_strength`: the link would yield (information).
+    pub above_yield: bool,
 }
 
 /// Fraction of the running maximum above which a step's samples trigger a refined search.
@@ -60,7 +65,12 @@ pub fn step_maximum(g0: f64, g_mid: f64, g1: f64, running_max: f64, g: impl Fn(f
             break;
         }
         let numerator = (b - a).powi(2) * (gb - gc) - (b - c).powi(2) * (gb - ga);
-        let v = (b - 0.5 * numerator / denominator).clamp(a, c);
+        let v = b - 0.5 * numerator / denominator;
+        // A non-finite g (a diverging state) gives no usable vertex: keep the best sample.
+        if !v.is_finite() {
+            break;
+        }
+        let v = v.clamp(a, c);
         if (v - b).abs() < THETA_RESOLUTION {
             break;
         }

@@ -29,6 +29,42 @@ pub enum DriveKind {
     Torque,
 }
 
+/// How the links' deflection is kinematically described: a second formulation is a second
+/// implementation of the arm behind the same interface, chosen here.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Formulation {
+    /// Linear (small-deflection) kinematics: lateral deflection v(x) in each link's frame,
+    /// no foreshortening (the source paper's model).
+    AssumedModes,
+    /// Exact planar kinematics of inextensible Euler-Bernoulli links: the cross-section angle is
+    /// the field, positions are integrals of (cos, sin) of it along the link.
+    GeometricallyExact,
+}
+
+/// Which shape functions span each link's deflection.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Basis {
+    /// Clamped-free (cantilever) modes on both links: the source paper's model; link 1's tip
+    /// can carry neither force nor moment.
+    ClampedFree,
+    /// Shapes that carry the joint loads (see `model::basis`): the default.
+    JointLoads,
+}
+
+/// How the links' internal damping is modelled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DampingModel {
+    /// Each link's own modes (of its clamped basis) get the damping ratio zeta.
+    Modal,
+    /// Stiffness-proportional (Rayleigh beta) bending damping D_i = beta_i K_i with
+    /// beta_i = 2 zeta / omega_i1, omega_i1 the link's clamped-free first frequency: the first
+    /// mode gets zeta, higher modes more (zeta omega_j / omega_1). Exudyn's natural choice.
+    StiffnessProportional,
+}
+
 /// One design of the two-link flexible arm plus its manoeuvre and integration settings. SI units
 /// throughout (m, kg, s, rad, N m). Serialised with the command-line names.
 #[derive(Clone, Debug, Serialize)]
@@ -57,8 +93,13 @@ pub struct ArmParams {
     pub youngs_modulus: f64,
     /// Assumed (clamped-free) modes per link, 1..=6.
     pub modes: usize,
-    /// Modal damping ratio, the same for every mode.
+    /// Damping ratio zeta (of every mode, or of the first under stiffness-proportional damping).
     pub zeta: f64,
+    pub damping_model: DampingModel,
+    /// Yield strength of the link material, Pa (flags designs whose root stress exceeds it).
+    pub yield_strength: f64,
+    pub formulation: Formulation,
+    pub basis: Basis,
     /// Hub-1 rotor inertia, kg m^2.
     pub hub1_inertia: f64,
     /// Motor-2 mass at joint 2, kg.
@@ -110,6 +151,10 @@ impl Default for ArmParams {
             youngs_modulus: 70e9,
             modes: 2,
             zeta: 0.01,
+            damping_model: DampingModel::Modal,
+            yield_strength: DEFAULT_YIELD_STRENGTH,
+            formulation: Formulation::AssumedModes,
+            basis: Basis::JointLoads,
             hub1_inertia: 0.0,
             joint2_mass: 0.0,
             joint2_inertia: 0.0,
@@ -131,6 +176,9 @@ impl Default for ArmParams {
         }
     }
 }
+
+/// Default yield strength, Pa: aluminium 6061-T6.
+pub const DEFAULT_YIELD_STRENGTH: f64 = 270e6;
 
 /// Default relative tolerance (chosen so that tightening it 100x moves ve and md by < 1e-6 relative).
 pub const DEFAULT_RTOL: f64 = 1e-6;
@@ -159,8 +207,15 @@ pub enum ParamError {
 impl ArmParams {
     /// The names `set` accepts besides the numeric ones: names (`profile`, `drive`) and the
     /// joint-angle pairs in degrees (`theta_end`, `theta_start`, "90,90").
-    pub const TEXT_FIELDS: &'static [&'static str] =
-        &["profile", "drive", "theta_end", "theta_start"];
+    pub const TEXT_FIELDS: &'static [&'static str] = &[
+        "profile",
+        "drive",
+        "formulation",
+        "basis",
+        "damping_model",
+        "theta_end",
+        "theta_start",
+    ];
 
     /// Every name `set` accepts: [`Self::NUMERIC_FIELDS`] then [`Self::TEXT_FIELDS`].
     /// torque1/torque2 are the bang-bang amplitudes (N m), torque_switch the switching time (s):
@@ -186,6 +241,7 @@ impl ArmParams {
         "youngs_modulus",
         "modes",
         "zeta",
+        "yield_strength",
         "hub1_inertia",
         "joint2_mass",
         "joint2_inertia",
@@ -239,6 +295,36 @@ impl ArmParams {
                 };
                 Ok(())
             }
+            "formulation" => {
+                self.formulation = match text {
+                    "assumed_modes" => Formulation::AssumedModes,
+                    "geometrically_exact" => Formulation::GeometricallyExact,
+                    _ => {
+                        return Err(out_of_range(
+                            name,
+                            text,
+                            "assumed_modes or geometrically_exact",
+                        ))
+                    }
+                };
+                Ok(())
+            }
+            "basis" => {
+                self.basis = match text {
+                    "clamped_free" => Basis::ClampedFree,
+                    "joint_loads" => Basis::JointLoads,
+                    _ => return Err(out_of_range(name, text, "joint_loads or clamped_free")),
+                };
+                Ok(())
+            }
+            "damping_model" => {
+                self.damping_model = match text {
+                    "modal" => DampingModel::Modal,
+                    "stiffness_proportional" => DampingModel::StiffnessProportional,
+                    _ => return Err(out_of_range(name, text, "modal or stiffness_proportional")),
+                };
+                Ok(())
+            }
             "theta_end" | "theta_start" => {
                 let allowed = "two finite angles in degrees separated by a comma, e.g. 90,90";
                 let parts: Vec<&str> = text.split(',').map(str::trim).collect();
@@ -287,7 +373,7 @@ impl ArmParams {
             "L1" | "T1" | "W1" | "L2" | "T2" | "W2" => Quantity::Length,
             "theta_end1" | "theta_end2" | "theta_start1" | "theta_start2" => Quantity::Angle,
             "density" => Quantity::Density,
-            "youngs_modulus" => Quantity::Pressure,
+            "youngs_modulus" | "yield_strength" => Quantity::Pressure,
             "joint2_mass" | "payload_mass" => Quantity::Mass,
             "hub1_inertia" | "joint2_inertia" | "payload_inertia" => Quantity::Inertia,
             "duration" | "settle" | "torque_switch" => Quantity::Time,
@@ -315,6 +401,7 @@ impl ArmParams {
                 return Ok(());
             }
             "zeta" => &mut self.zeta,
+            "yield_strength" => &mut self.yield_strength,
             "hub1_inertia" => &mut self.hub1_inertia,
             "joint2_mass" => &mut self.joint2_mass,
             "joint2_inertia" => &mut self.joint2_inertia,
@@ -359,6 +446,7 @@ impl ArmParams {
             "youngs_modulus" => self.youngs_modulus,
             "modes" => self.modes as f64,
             "zeta" => self.zeta,
+            "yield_strength" => self.yield_strength,
             "hub1_inertia" => self.hub1_inertia,
             "joint2_mass" => self.joint2_mass,
             "joint2_inertia" => self.joint2_inertia,
@@ -417,9 +505,24 @@ impl ArmParams {
             .iter()
             .map(|name| format!("{name}={}", self.get_value(name).unwrap_or(f64::NAN)))
             .collect();
-        parts.push(format!("profile={:?} drive={:?}", self.profile, self.drive).to_lowercase());
+        parts.push(format!(
+            "profile={} drive={} formulation={} basis={} damping_model={}",
+            text_name(&self.profile),
+            text_name(&self.drive),
+            text_name(&self.formulation),
+            text_name(&self.basis),
+            text_name(&self.damping_model)
+        ));
         parts.join(" ")
     }
+}
+
+/// The study/command-line name of an enum value (its serde name).
+pub fn text_name<T: Serialize>(value: &T) -> String {
+    serde_json::to_value(value)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
 }
 
 fn out_of_range(field: &str, value: &str, allowed: &str) -> ParamError {
@@ -447,6 +550,7 @@ fn allowed_for(name: &str) -> &'static str {
         "L1" | "T1" | "W1" | "L2" | "T2" | "W2" => "a positive length in m",
         "density" => "a positive density in kg/m^3",
         "youngs_modulus" => "a positive modulus in Pa",
+        "yield_strength" => "a positive stress in Pa (e.g. 270MPa)",
         "modes" => "an integer from 1 to 6",
         "zeta" => "a damping ratio from 0 to 10",
         "hub1_inertia" | "joint2_inertia" | "payload_inertia" => "an inertia >= 0 in kg m^2",
@@ -466,8 +570,8 @@ fn allowed_for(name: &str) -> &'static str {
 fn check_field(name: &str, value: f64) -> Result<(), ParamError> {
     let ok = value.is_finite()
         && match name {
-            "L1" | "T1" | "W1" | "L2" | "T2" | "W2" | "density" | "youngs_modulus" | "duration"
-            | "torque_switch" => value > 0.0,
+            "L1" | "T1" | "W1" | "L2" | "T2" | "W2" | "density" | "youngs_modulus"
+            | "yield_strength" | "duration" | "torque_switch" => value > 0.0,
             "modes" => value.fract() == 0.0 && (1.0..=6.0).contains(&value),
             "zeta" => (0.0..=10.0).contains(&value),
             "accel_fraction" => value > 0.0 && value <= 0.5,

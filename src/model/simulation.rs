@@ -77,6 +77,8 @@ pub struct TrajectorySample {
     pub deflection: [f64; 2],
     /// Joint torques, N m.
     pub torque: [f64; 2],
+    /// Root bending stresses, Pa.
+    pub root_stress: [f64; 2],
 }
 
 /// Final state of `integrate_forced`.
@@ -105,9 +107,28 @@ pub fn simulate_with_stats(params: &ArmParams) -> Result<(ArmOutputs, SimStats),
         md,
         residual: run.residual_squared.sqrt(),
         peak_torque: run.peak_torque,
+        peak_stress: run.peak_stress,
         mass: params.arm_mass(),
         small_deflection_exceeded: md > 0.05 * (params.length1 + params.length2),
+        above_yield: run.peak_stress.iter().any(|s| *s > params.yield_strength),
     };
+    let values = [
+        outputs.ve,
+        outputs.md,
+        outputs.residual,
+        outputs.peak_torque[0],
+        outputs.peak_torque[1],
+        outputs.peak_stress[0],
+        outputs.peak_stress[1],
+    ];
+    // An overflowing state can stay finite in the integrator's norm yet give infinite outputs:
+    // such a design has failed, and must never reach the estimators as a number.
+    if values.iter().any(|v| !v.is_finite()) {
+        return Err(SimError::NonFinite {
+            t: params.duration + params.settle,
+            design: params.summary(),
+        });
+    }
     Ok((outputs, run.stats))
 }
 
@@ -171,6 +192,7 @@ struct Run {
     md_squared: f64,
     residual_squared: f64,
     peak_torque: [f64; 2],
+    peak_stress: [f64; 2],
     stats: SimStats,
     samples: Vec<TrajectorySample>,
     /// The state at the end, in the first S entries (fixed size: no heap on the hot path).
@@ -348,6 +370,7 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
     let mut md_squared: f64 = 0.0;
     let mut residual_squared: f64 = 0.0;
     let mut peak_torque = [0.0f64; 2];
+    let mut peak_stress = [0.0f64; 2];
     let mut stats = SimStats::default();
     let mut samples = Vec::with_capacity(times.len());
     let mut next_sample = 0;
@@ -361,8 +384,10 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         // Right-sided values at the segment start.
         let (tau0, mut g_old) = system.torque_and_deflection_squared(segment.start, &y);
         let mut tau_old = tau0;
+        let mut stress_old = system.root_stress(segment.start, &y);
         for r in 0..2 {
             peak_torque[r] = peak_torque[r].max(tau0[r].abs());
+            peak_stress[r] = peak_stress[r].max(stress_old[r]);
         }
         md_squared = md_squared.max(g_old);
         if in_residual {
@@ -414,6 +439,22 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
                 peak_torque[r] = peak_torque[r].max(peak.sqrt());
             }
             tau_old = tau_new;
+            // Root stresses: the same search (they depend on the state alone).
+            let stress_new = system.root_stress(step.time(1.0), &step.y);
+            let stress_mid = system.root_stress(step.time(0.5), &step.interpolate(0.5));
+            for r in 0..2 {
+                let peak = step_maximum(
+                    stress_old[r] * stress_old[r],
+                    stress_mid[r] * stress_mid[r],
+                    stress_new[r] * stress_new[r],
+                    peak_stress[r] * peak_stress[r],
+                    |theta| {
+                        system.root_stress(step.time(theta), &step.interpolate(theta))[r].powi(2)
+                    },
+                );
+                peak_stress[r] = peak_stress[r].max(peak.sqrt());
+            }
+            stress_old = stress_new;
             let t_new = step.time(1.0);
             while next_sample < times.len() && times[next_sample] <= t_new {
                 let theta = ((times[next_sample] - step.t_old) / step.h).clamp(0.0, 1.0);
@@ -438,6 +479,7 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         md_squared,
         residual_squared,
         peak_torque,
+        peak_stress,
         stats,
         samples,
         final_state: {
@@ -458,6 +500,7 @@ fn sample_at<const S: usize, A: ArmSystem<S>>(
         coordinates: system.coordinates(t, y),
         deflection: system.deflection(t, y),
         torque: system.torque_and_deflection_squared(t, y).0,
+        root_stress: system.root_stress(t, y),
     }
 }
 

@@ -76,6 +76,15 @@ pub struct FlagsSection {
     pub fraction: f64,
     /// Per output: flagged designs among those the output's analysis used.
     pub by_output: Map<String, Value>,
+    /// Designs whose peak root stress exceeds the yield strength (`yield_strength`).
+    pub above_yield: CountSection,
+}
+
+/// A count of designs and its fraction of the evaluated ones.
+#[derive(Clone, Debug, Serialize)]
+pub struct CountSection {
+    pub count: usize,
+    pub fraction: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]

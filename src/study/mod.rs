@@ -108,6 +108,7 @@ impl ModelSpec {
             "ve" => "m^2 s",
             "md" | "residual" => "m",
             "peak_torque1" | "peak_torque2" => "N m",
+            "peak_stress1" | "peak_stress2" => "Pa",
             "mass" => "kg",
             _ => "1",
         }
@@ -115,12 +116,14 @@ impl ModelSpec {
 }
 
 /// The flexible arm's outputs, as columns.
-pub const ARM_OUTPUTS: [&str; 6] = [
+pub const ARM_OUTPUTS: [&str; 8] = [
     "ve",
     "md",
     "residual",
     "peak_torque1",
     "peak_torque2",
+    "peak_stress1",
+    "peak_stress2",
     "mass",
 ];
 
