@@ -273,6 +273,55 @@ impl TorqueLaw {
             },
         }
     }
+
+    /// The bang-bang sign on a segment (+1, -1 or 0, from the segment's midpoint; 1 for PD):
+    /// the switching times are segment breakpoints, so the sign is constant on each.
+    pub fn sign_on(&self, segment: &Segment) -> f64 {
+        match *self {
+            TorqueLaw::BangBang { switch, .. } => {
+                let mid = 0.5 * (segment.start + segment.end);
+                if mid < switch {
+                    1.0
+                } else if mid < 2.0 * switch {
+                    -1.0
+                } else {
+                    0.0
+                }
+            }
+            TorqueLaw::Pd { .. } => 1.0,
+        }
+    }
+
+    /// Joint torques (N m) at time t and joint state (angles, rates), with `bang_sign` from
+    /// [`Self::sign_on`]; `rigid` returns the rigid-arm inverse dynamics along the reference
+    /// motion (the PD feed-forward), supplied by each formulation.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn torque(
+        &self,
+        bang_sign: f64,
+        profile: &Profile,
+        piece: Piece,
+        t: f64,
+        angle: [f64; 2],
+        rate: [f64; 2],
+        rigid: impl FnOnce(&JointMotion) -> [f64; 2],
+    ) -> [f64; 2] {
+        match *self {
+            TorqueLaw::BangBang { amplitude, .. } => {
+                [bang_sign * amplitude[0], bang_sign * amplitude[1]]
+            }
+            TorqueLaw::Pd { kp, kd } => {
+                let reference = profile.eval(t, piece);
+                let feed_forward = rigid(&reference);
+                std::array::from_fn(|r| {
+                    feed_forward[r]
+                        + kp[r] * (reference.angle[r] - angle[r])
+                        + kd[r] * (reference.rate[r] - rate[r])
+                })
+            }
+        }
+    }
 }
 
 /// Full forward dynamics, state y = [Q (NQ), Q' (NQ), ve, dissipated energy].
@@ -308,31 +357,28 @@ impl<'a, const N: usize, const NQ: usize, const S: usize> ForcedArm<'a, N, NQ, S
     /// Joint torques of the law at time t and joint state (angles, rates).
     #[inline]
     fn applied_torque(&self, t: f64, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> [f64; 2] {
-        match self.law {
-            TorqueLaw::BangBang { amplitude, .. } => {
-                [self.bang_sign * amplitude[0], self.bang_sign * amplitude[1]]
+        let rigid = |reference: &JointMotion| {
+            let mut q_ref = SVector::<f64, NQ>::zeros();
+            let mut qd_ref = SVector::<f64, NQ>::zeros();
+            for r in 0..2 {
+                q_ref[r] = reference.angle[r];
+                qd_ref[r] = reference.rate[r];
             }
-            TorqueLaw::Pd { kp, kd } => {
-                let reference = self.profile.eval(t, self.piece);
-                let mut q_ref = SVector::<f64, NQ>::zeros();
-                let mut qd_ref = SVector::<f64, NQ>::zeros();
-                for r in 0..2 {
-                    q_ref[r] = reference.angle[r];
-                    qd_ref[r] = reference.rate[r];
-                }
-                let m = self.design.mass_matrix(&q_ref);
-                let h = self.design.velocity_forces(&q_ref, &qd_ref);
-                let mut tau = [0.0; 2];
-                for r in 0..2 {
-                    tau[r] = m[(r, 0)] * reference.accel[0]
-                        + m[(r, 1)] * reference.accel[1]
-                        + h[r]
-                        + kp[r] * (reference.angle[r] - q[r])
-                        + kd[r] * (reference.rate[r] - qd[r]);
-                }
-                tau
-            }
-        }
+            let m = self.design.mass_matrix(&q_ref);
+            let h = self.design.velocity_forces(&q_ref, &qd_ref);
+            std::array::from_fn(|r| {
+                m[(r, 0)] * reference.accel[0] + m[(r, 1)] * reference.accel[1] + h[r]
+            })
+        };
+        self.law.torque(
+            self.bang_sign,
+            &self.profile,
+            self.piece,
+            t,
+            [q[0], q[1]],
+            [qd[0], qd[1]],
+            rigid,
+        )
     }
 }
 
@@ -362,16 +408,7 @@ impl<const N: usize, const NQ: usize, const S: usize> ArmSystem<S> for ForcedArm
 
     fn set_segment(&mut self, segment: &Segment) {
         self.piece = segment.piece;
-        if let TorqueLaw::BangBang { switch, .. } = self.law {
-            let mid = 0.5 * (segment.start + segment.end);
-            self.bang_sign = if mid < switch {
-                1.0
-            } else if mid < 2.0 * switch {
-                -1.0
-            } else {
-                0.0
-            };
-        }
+        self.bang_sign = self.law.sign_on(segment);
     }
 
     #[inline]

@@ -71,6 +71,7 @@
 pub mod analytic;
 pub mod drive;
 pub mod dynamics;
+pub mod geometrically_exact;
 pub mod integrals;
 pub mod integrate;
 pub mod modes;

@@ -8,10 +8,11 @@ use serde::Serialize;
 
 use super::drive::{ArmSystem, ForcedArm, PrescribedArm, TorqueLaw};
 use super::dynamics::with_modes;
+use super::geometrically_exact::{self, ExactArm, ExactForced, ExactPrescribed};
 use super::integrals::Design;
 use super::integrate::{integrate, Failure, Stats, Step, Tolerances};
 use super::outputs::{step_maximum, ArmOutputs};
-use super::params::{ArmParams, DriveKind, ParamError};
+use super::params::{ArmParams, DriveKind, Formulation, ParamError};
 use super::profile::{Piece, Profile, Segment};
 
 /// Accepted + rejected steps allowed per segment before `SimError::StepLimit`.
@@ -205,72 +206,131 @@ fn dispatch_run(
     forced_start: Option<(&[f64], f64)>,
 ) -> Result<Run, SimError> {
     let profile = Profile::new(params);
-    with_modes!(params.modes, |N, NQ, NF, SP, SF| {
-        let design = Design::<N>::new(params);
-        let scale = ToleranceScale::new(params);
-        match (params.drive, forced_start) {
-            (DriveKind::Prescribed, _) => {
-                let (segments, count) = profile.segments();
+    let prescribed = params.drive == DriveKind::Prescribed;
+    // One monomorphic instance per (modes, formulation, drive); both formulations share the
+    // tolerances, the segments and the segment loop.
+    with_modes!(params.modes, |N, NQ, NF, SP, SF| match params.formulation {
+        Formulation::AssumedModes => {
+            let design = Design::<N>::new(params);
+            if prescribed {
                 let mut system = PrescribedArm::<N, NQ, NF, SP>::new(&design, profile);
-                let mut atol = SVector::<f64, SP>::zeros();
-                for i in 0..2 {
-                    for j in 0..N {
-                        atol[i * N + j] = scale.elastic;
-                        atol[NF + i * N + j] = scale.elastic * design.frequency[i][j];
-                    }
-                }
-                atol[2 * NF] = scale.ve;
-                let tol = Tolerances {
-                    rtol: params.rtol,
-                    atol,
-                    max_steps: MAX_STEPS_PER_SEGMENT,
-                };
-                run_segments(
-                    &mut system,
-                    &segments[..count],
-                    SVector::zeros(),
-                    &tol,
-                    params,
-                    times,
-                )
-            }
-            (_, start) => {
-                let (segments, count) = forced_segments(params, &profile, start.map(|s| s.1));
+                run_prescribed(&mut system, &design.frequency, &profile, params, times)
+            } else {
                 let law = TorqueLaw::new(params);
                 let mut system = ForcedArm::<N, NQ, SF>::new(&design, profile, law);
-                let mut atol = SVector::<f64, SF>::zeros();
-                let angle_tol = scale.elastic / (params.length1 + params.length2);
-                for r in 0..2 {
-                    atol[r] = angle_tol;
-                    atol[NQ + r] = angle_tol * design.frequency[0][0];
-                }
-                for i in 0..2 {
-                    for j in 0..N {
-                        atol[2 + i * N + j] = scale.elastic;
-                        atol[NQ + 2 + i * N + j] = scale.elastic * design.frequency[i][j];
-                    }
-                }
-                atol[2 * NQ] = scale.ve;
-                // The dissipated-energy diagnostic does not steer the step size.
-                atol[2 * NQ + 1] = f64::INFINITY;
-                let tol = Tolerances {
-                    rtol: params.rtol,
-                    atol,
-                    max_steps: MAX_STEPS_PER_SEGMENT,
-                };
-                let y0 = match start {
-                    Some((initial, _)) => SVector::<f64, SF>::from_column_slice(initial),
-                    None => {
-                        let mut y0 = SVector::<f64, SF>::zeros();
-                        y0[0] = params.theta_start[0];
-                        y0[1] = params.theta_start[1];
-                        y0
-                    }
-                };
-                run_segments(&mut system, &segments[..count], y0, &tol, params, times)
+                run_forced(
+                    &mut system,
+                    &design.frequency,
+                    &profile,
+                    params,
+                    times,
+                    forced_start,
+                )
+            }
+        }
+        Formulation::GeometricallyExact => {
+            const K: usize = geometrically_exact::nodes_per_link(N);
+            let arm = ExactArm::<N, NQ, K>::new(params);
+            let frequency = arm.design.frequency;
+            if prescribed {
+                let mut system = ExactPrescribed::<N, NQ, NF, K, SP>::new(&arm, profile);
+                run_prescribed(&mut system, &frequency, &profile, params, times)
+            } else {
+                let law = TorqueLaw::new(params);
+                let mut system = ExactForced::<N, NQ, K, SF>::new(&arm, profile, law);
+                run_forced(
+                    &mut system,
+                    &frequency,
+                    &profile,
+                    params,
+                    times,
+                    forced_start,
+                )
             }
         }
     })
+}
+
+/// The prescribed drive of either formulation, state [q_f (2N), q_f' (2N), ve]: elastic
+/// coordinates atol (m), their rates atol w_ij (m/s), ve its own scale.
+fn run_prescribed<const N: usize, const SP: usize, A: ArmSystem<SP>>(
+    system: &mut A,
+    frequency: &[SVector<f64, N>; 2],
+    profile: &Profile,
+    params: &ArmParams,
+    times: &[f64],
+) -> Result<Run, SimError> {
+    let nf = 2 * N;
+    debug_assert_eq!(SP, 2 * nf + 1);
+    let scale = ToleranceScale::new(params);
+    let (segments, count) = profile.segments();
+    let mut atol = SVector::<f64, SP>::zeros();
+    for i in 0..2 {
+        for j in 0..N {
+            atol[i * N + j] = scale.elastic;
+            atol[nf + i * N + j] = scale.elastic * frequency[i][j];
+        }
+    }
+    atol[2 * nf] = scale.ve;
+    let tol = Tolerances {
+        rtol: params.rtol,
+        atol,
+        max_steps: MAX_STEPS_PER_SEGMENT,
+    };
+    run_segments(
+        system,
+        &segments[..count],
+        SVector::zeros(),
+        &tol,
+        params,
+        times,
+    )
+}
+
+/// The full-dynamics drives of either formulation, state [Q, Q', ve, dissipated]: joint angles
+/// atol/(L1 + L2) (rad), their rates that times w_11, elastic coordinates as in the prescribed
+/// drive; the dissipated-energy diagnostic does not steer the step size.
+fn run_forced<const N: usize, const SF: usize, A: ArmSystem<SF>>(
+    system: &mut A,
+    frequency: &[SVector<f64, N>; 2],
+    profile: &Profile,
+    params: &ArmParams,
+    times: &[f64],
+    start: Option<(&[f64], f64)>,
+) -> Result<Run, SimError> {
+    let nq = 2 + 2 * N;
+    debug_assert_eq!(SF, 2 * nq + 2);
+    let scale = ToleranceScale::new(params);
+    let (segments, count) = forced_segments(params, profile, start.map(|s| s.1));
+    let mut atol = SVector::<f64, SF>::zeros();
+    let angle_tol = scale.elastic / (params.length1 + params.length2);
+    for r in 0..2 {
+        atol[r] = angle_tol;
+        atol[nq + r] = angle_tol * frequency[0][0];
+    }
+    for i in 0..2 {
+        for j in 0..N {
+            atol[2 + i * N + j] = scale.elastic;
+            atol[nq + 2 + i * N + j] = scale.elastic * frequency[i][j];
+        }
+    }
+    atol[2 * nq] = scale.ve;
+    atol[2 * nq + 1] = f64::INFINITY;
+    let tol = Tolerances {
+        rtol: params.rtol,
+        atol,
+        max_steps: MAX_STEPS_PER_SEGMENT,
+    };
+    let y0 = match start {
+        Some((initial, _)) => SVector::<f64, SF>::from_column_slice(initial),
+        None => {
+            let mut y0 = SVector::<f64, SF>::zeros();
+            y0[0] = params.theta_start[0];
+            y0[1] = params.theta_start[1];
+            y0
+        }
+    };
+    run_segments(system, &segments[..count], y0, &tol, params, times)
 }
 
 /// Absolute-tolerance scales: elastic coordinates in m (atol); their rates atol * w_ij; ve

@@ -1,0 +1,286 @@
+//! The drive systems of the geometrically exact arm, behind the same [`ArmSystem`] interface as
+//! the assumed-modes ones (`model::drive`): the prescribed drive (only the elastic rows are
+//! integrated, torques from the joint rows) and the full forward dynamics under a [`TorqueLaw`]
+//! (PD with rigid inverse-dynamics feed-forward, or open-loop bang-bang). States and their
+//! layout are the assumed-modes drives' own, so tolerances, outputs and `integrate_forced` are
+//! shared.
+
+use std::cell::Cell;
+
+use nalgebra::{SMatrix, SVector};
+
+use super::super::drive::{solve_spd, ArmSystem, TorqueLaw};
+use super::super::integrate::OdeSystem;
+use super::super::profile::{JointMotion, Piece, Profile, Segment};
+use super::assembly::ExactArm;
+
+/// Prescribed drive, state y = [q_f (NF), q_f' (NF), ve].
+pub struct ExactPrescribed<
+    'a,
+    const N: usize,
+    const NQ: usize,
+    const NF: usize,
+    const K: usize,
+    const S: usize,
+> {
+    arm: &'a ExactArm<N, NQ, K>,
+    profile: Profile,
+    piece: Piece,
+    /// Torques and |d|^2 of the latest step-end stage (`rhs_at_step_end`).
+    latest: Cell<(f64, SVector<f64, S>, [f64; 2], f64)>,
+}
+
+/// Everything one evaluation of the prescribed-drive dynamics yields.
+struct Evaluation<const NQ: usize, const NF: usize> {
+    motion: JointMotion,
+    mass: SMatrix<f64, NQ, NQ>,
+    velocity_forces: SVector<f64, NQ>,
+    elastic_accel: SVector<f64, NF>,
+    deflection_squared: f64,
+}
+
+impl<'a, const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: usize>
+    ExactPrescribed<'a, N, NQ, NF, K, S>
+{
+    pub fn new(arm: &'a ExactArm<N, NQ, K>, profile: Profile) -> Self {
+        const { assert!(NQ == 2 + 2 * N && NF == 2 * N && S == 2 * NF + 1) };
+        ExactPrescribed {
+            arm,
+            profile,
+            piece: Piece::Accelerate,
+            latest: Cell::new((f64::NAN, SVector::zeros(), [0.0; 2], 0.0)),
+        }
+    }
+
+    #[inline]
+    fn generalised(
+        motion: &JointMotion,
+        y: &SVector<f64, S>,
+    ) -> (SVector<f64, NQ>, SVector<f64, NQ>) {
+        let mut q = SVector::<f64, NQ>::zeros();
+        let mut qd = SVector::<f64, NQ>::zeros();
+        for r in 0..2 {
+            q[r] = motion.angle[r];
+            qd[r] = motion.rate[r];
+        }
+        for j in 0..NF {
+            q[2 + j] = y[j];
+            qd[2 + j] = y[NF + j];
+        }
+        (q, qd)
+    }
+
+    /// Solves M_ff q_f'' = -(M_fr theta'' + h_f + K q_f + D q_f') at (t, y).
+    #[inline]
+    fn evaluate(&self, t: f64, y: &SVector<f64, S>) -> Evaluation<NQ, NF> {
+        let motion = self.profile.eval(t, self.piece);
+        let (q, qd) = Self::generalised(&motion, y);
+        let cfg = self.arm.configuration(&q);
+        let (mass, velocity_forces) = self.arm.mass_and_velocity_forces(&cfg, &qd);
+        let elastic = self.arm.design.elastic_forces(&q, &qd);
+        let mut rhs = SVector::<f64, NF>::zeros();
+        for j in 0..NF {
+            rhs[j] = -(mass[(2 + j, 0)] * motion.accel[0]
+                + mass[(2 + j, 1)] * motion.accel[1]
+                + velocity_forces[2 + j]
+                + elastic[2 + j]);
+        }
+        let m_ff: SMatrix<f64, NF, NF> = mass.fixed_view::<NF, NF>(2, 2).into_owned();
+        Evaluation {
+            elastic_accel: solve_spd(&m_ff, &rhs),
+            deflection_squared: self.arm.deflection_squared(&cfg),
+            motion,
+            mass,
+            velocity_forces,
+        }
+    }
+
+    /// tau = M_rr theta'' + M_rf q_f'' + h_r.
+    #[inline]
+    fn joint_torques(e: &Evaluation<NQ, NF>) -> [f64; 2] {
+        std::array::from_fn(|r| {
+            let mut tau = e.velocity_forces[r]
+                + e.mass[(r, 0)] * e.motion.accel[0]
+                + e.mass[(r, 1)] * e.motion.accel[1];
+            for j in 0..NF {
+                tau += e.mass[(r, 2 + j)] * e.elastic_accel[j];
+            }
+            tau
+        })
+    }
+
+    #[inline]
+    fn write(e: &Evaluation<NQ, NF>, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        for j in 0..NF {
+            dy[j] = y[NF + j];
+            dy[NF + j] = e.elastic_accel[j];
+        }
+        dy[2 * NF] = e.deflection_squared;
+    }
+}
+
+impl<const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: usize> OdeSystem<S>
+    for ExactPrescribed<'_, N, NQ, NF, K, S>
+{
+    #[inline]
+    fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        Self::write(&self.evaluate(t, y), y, dy);
+    }
+
+    #[inline]
+    fn rhs_at_step_end(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        let e = self.evaluate(t, y);
+        Self::write(&e, y, dy);
+        self.latest
+            .set((t, *y, Self::joint_torques(&e), e.deflection_squared));
+    }
+}
+
+impl<const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: usize> ArmSystem<S>
+    for ExactPrescribed<'_, N, NQ, NF, K, S>
+{
+    const VE: usize = 2 * NF;
+
+    fn set_segment(&mut self, segment: &Segment) {
+        self.piece = segment.piece;
+    }
+
+    #[inline]
+    fn deflection(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2] {
+        let motion = self.profile.eval(t, self.piece);
+        self.arm.deflection(&Self::generalised(&motion, y).0)
+    }
+
+    #[inline]
+    fn deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64 {
+        let motion = self.profile.eval(t, self.piece);
+        let q = Self::generalised(&motion, y).0;
+        self.arm.deflection_squared(&self.arm.configuration(&q))
+    }
+
+    fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64) {
+        let (latest_t, latest_y, tau, g) = self.latest.get();
+        if latest_t == t && latest_y == *y {
+            return (tau, g);
+        }
+        let e = self.evaluate(t, y);
+        (Self::joint_torques(&e), e.deflection_squared)
+    }
+
+    fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64> {
+        let motion = self.profile.eval(t, self.piece);
+        Self::generalised(&motion, y).0.as_slice().to_vec()
+    }
+
+    #[inline]
+    fn root_stress(&self, _t: f64, y: &SVector<f64, S>) -> [f64; 2] {
+        self.arm.design.root_stress(|k| y[k])
+    }
+}
+
+/// Full forward dynamics, state y = [Q (NQ), Q' (NQ), ve, dissipated energy].
+pub struct ExactForced<'a, const N: usize, const NQ: usize, const K: usize, const S: usize> {
+    arm: &'a ExactArm<N, NQ, K>,
+    profile: Profile,
+    law: TorqueLaw,
+    piece: Piece,
+    bang_sign: f64,
+}
+
+impl<'a, const N: usize, const NQ: usize, const K: usize, const S: usize>
+    ExactForced<'a, N, NQ, K, S>
+{
+    pub fn new(arm: &'a ExactArm<N, NQ, K>, profile: Profile, law: TorqueLaw) -> Self {
+        const { assert!(NQ == 2 + 2 * N && S == 2 * NQ + 2) };
+        ExactForced {
+            arm,
+            profile,
+            law,
+            piece: Piece::Accelerate,
+            bang_sign: 1.0,
+        }
+    }
+
+    #[inline]
+    fn split(y: &SVector<f64, S>) -> (SVector<f64, NQ>, SVector<f64, NQ>) {
+        (
+            y.fixed_rows::<NQ>(0).into_owned(),
+            y.fixed_rows::<NQ>(NQ).into_owned(),
+        )
+    }
+
+    #[inline]
+    fn applied_torque(&self, t: f64, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> [f64; 2] {
+        self.law.torque(
+            self.bang_sign,
+            &self.profile,
+            self.piece,
+            t,
+            [q[0], q[1]],
+            [qd[0], qd[1]],
+            |reference| {
+                self.arm
+                    .rigid_torque(reference.angle, reference.rate, reference.accel)
+            },
+        )
+    }
+}
+
+impl<const N: usize, const NQ: usize, const K: usize, const S: usize> OdeSystem<S>
+    for ExactForced<'_, N, NQ, K, S>
+{
+    #[inline]
+    fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        let (q, qd) = Self::split(y);
+        let cfg = self.arm.configuration(&q);
+        let (m, h) = self.arm.mass_and_velocity_forces(&cfg, &qd);
+        let mut force = -(h + self.arm.design.elastic_forces(&q, &qd));
+        let tau = self.applied_torque(t, &q, &qd);
+        force[0] += tau[0];
+        force[1] += tau[1];
+        let accel = solve_spd(&m, &force);
+        for j in 0..NQ {
+            dy[j] = qd[j];
+            dy[NQ + j] = accel[j];
+        }
+        dy[2 * NQ] = self.arm.deflection_squared(&cfg);
+        dy[2 * NQ + 1] = self.arm.design.damping_power(&qd);
+    }
+}
+
+impl<const N: usize, const NQ: usize, const K: usize, const S: usize> ArmSystem<S>
+    for ExactForced<'_, N, NQ, K, S>
+{
+    const VE: usize = 2 * NQ;
+
+    fn set_segment(&mut self, segment: &Segment) {
+        self.piece = segment.piece;
+        self.bang_sign = self.law.sign_on(segment);
+    }
+
+    #[inline]
+    fn deflection(&self, _t: f64, y: &SVector<f64, S>) -> [f64; 2] {
+        self.arm.deflection(&Self::split(y).0)
+    }
+
+    #[inline]
+    fn deflection_squared(&self, _t: f64, y: &SVector<f64, S>) -> f64 {
+        let q: SVector<f64, NQ> = y.fixed_rows::<NQ>(0).into_owned();
+        self.arm.deflection_squared(&self.arm.configuration(&q))
+    }
+
+    fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64) {
+        let (q, qd) = Self::split(y);
+        let g = self.arm.deflection_squared(&self.arm.configuration(&q));
+        (self.applied_torque(t, &q, &qd), g)
+    }
+
+    fn coordinates(&self, _t: f64, y: &SVector<f64, S>) -> Vec<f64> {
+        Self::split(y).0.as_slice().to_vec()
+    }
+
+    #[inline]
+    fn root_stress(&self, _t: f64, y: &SVector<f64, S>) -> [f64; 2] {
+        self.arm.design.root_stress(|k| y[2 + k])
+    }
+}
