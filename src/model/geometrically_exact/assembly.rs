@@ -24,6 +24,10 @@
 //! accumulated in u and mapped back once: Q' -> u' = E^T Q', M = E X E^T, h = E y, with
 //! E = I + c e_1^T, c = [1, 0, phi_1j'(L1), 0].
 
+// Node, link and coordinate indices as in the equations (and fixed-size loops the compiler
+// unrolls and vectorises).
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::{SMatrix, SVector};
 
 use super::super::integrals::Design;
@@ -455,14 +459,13 @@ impl<const N: usize, const NQ: usize, const K: usize> ExactArm<N, NQ, K> {
         // Back to Q: M = E X E^T, h = E y, E = I + c e_1^T.
         let mut c = [0.0; NQ];
         c[0] = 1.0;
-        for j in 0..N {
-            c[2 + j] = self.joint_slope[j];
-        }
+        c[2..2 + N].copy_from_slice(&self.joint_slope);
         let mut m = self.rotor;
         let x11 = x[(1, 1)];
         for r in 0..NQ {
-            for s in 0..NQ {
+            for s in r..NQ {
                 m[(r, s)] += x[(r, s)] + c[r] * x[(1, s)] + x[(r, 1)] * c[s] + c[r] * c[s] * x11;
+                m[(s, r)] = m[(r, s)];
             }
         }
         let mut h = SVector::<f64, NQ>::zeros();

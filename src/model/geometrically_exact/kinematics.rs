@@ -8,6 +8,10 @@
 //! Jacobian) is a polynomial of degree < K; the full-length row is the Gauss rule itself (exact to
 //! degree 2K - 1). Everything here runs once per design, on the stack (no heap).
 
+// Node, link and coordinate indices as in the equations (and fixed-size loops the compiler
+// unrolls and vectorises).
+#![allow(clippy::needless_range_loop)]
+
 /// Gauss-Legendre nodes (ascending) and weights on [-1, 1], by Newton on the Legendre recurrence.
 pub fn gauss_legendre<const K: usize>() -> ([f64; K], [f64; K]) {
     let mut nodes = [0.0; K];
