@@ -1,14 +1,15 @@
-//! Speed of the model: one right-hand side, full simulations, and the hand-written Dopri5
-//! against ode_solvers 0.6's Dopri5 on the same problem.
+//! Speed of the model: one right-hand side, full simulations (both formulations), and the
+//! hand-written Dopri5 against ode_solvers 0.6's Dopri5 on the same problem.
 //!
-//! Run: cargo bench --bench model
+//! Run: cargo bench --bench model (side by side: `-- rhs_prescribed`, `-- simulate/`)
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use flexsa::model::drive::PrescribedArm;
+use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm, ExactPrescribed};
 use flexsa::model::integrals::Design;
 use flexsa::model::integrate::{integrate, OdeSystem, Tolerances};
 use flexsa::model::profile::Profile;
-use flexsa::model::{simulate, ArmParams};
+use flexsa::model::{simulate, simulate_with_stats, ArmParams};
 use nalgebra::SVector;
 
 fn design(length: f64, thickness: f64, width: f64, rtol: f64) -> ArmParams {
@@ -30,6 +31,16 @@ fn stiff(rtol: f64) -> ArmParams {
     design(0.2, 0.004, 0.07, rtol)
 }
 
+/// The floppiest corner of the study (md 1.26 (L1 + L2) in the geometrically exact model).
+fn floppy(rtol: f64) -> ArmParams {
+    design(1.4, 0.001, 0.04, rtol)
+}
+
+fn exact(mut p: ArmParams) -> ArmParams {
+    p.set("formulation", "geometrically_exact").unwrap();
+    p
+}
+
 type Mid = PrescribedArm<'static, 2, 6, 4, 9>;
 
 fn rhs(c: &mut Criterion) {
@@ -46,6 +57,17 @@ fn rhs(c: &mut Criterion) {
     c.bench_function("rhs_prescribed_2modes", |b| {
         b.iter(|| {
             system.rhs(black_box(0.3), black_box(&y), &mut dy);
+            black_box(&dy);
+        })
+    });
+    // The same state in the geometrically exact formulation (8 nodes per link).
+    const K: usize = nodes_per_link(2);
+    let arm: &'static ExactArm<2, 6, K> = Box::leak(Box::new(ExactArm::new(&p)));
+    let mut exact: ExactPrescribed<'static, 2, 6, 4, K, 9> = ExactPrescribed::new(arm, profile);
+    flexsa::model::drive::ArmSystem::set_segment(&mut exact, &segments[0]);
+    c.bench_function("rhs_prescribed_2modes_geometrically_exact", |b| {
+        b.iter(|| {
+            exact.rhs(black_box(0.3), black_box(&y), &mut dy);
             black_box(&dy);
         })
     });
@@ -75,8 +97,21 @@ fn cholesky(c: &mut Criterion) {
 fn simulations(c: &mut Criterion) {
     let mut group = c.benchmark_group("simulate");
     group.sample_size(30);
-    // The default rtol is 1e-6, so these are also the default simulations.
-    for (name, p) in [("mid_rtol1e-6", mid(1e-6)), ("stiff_rtol1e-6", stiff(1e-6))] {
+    // The default rtol is 1e-6, so these are also the default simulations; the assumed-modes
+    // and geometrically exact formulations side by side (steps and right-hand sides printed).
+    for (name, p) in [
+        ("mid_rtol1e-6", mid(1e-6)),
+        ("mid_rtol1e-6_geometrically_exact", exact(mid(1e-6))),
+        ("stiff_rtol1e-6", stiff(1e-6)),
+        ("stiff_rtol1e-6_geometrically_exact", exact(stiff(1e-6))),
+        ("floppy_rtol1e-6", floppy(1e-6)),
+        ("floppy_rtol1e-6_geometrically_exact", exact(floppy(1e-6))),
+    ] {
+        let (outputs, stats) = simulate_with_stats(&p).unwrap();
+        eprintln!(
+            "{name}: md {:.4e} m, {} accepted + {} rejected steps, {} right-hand sides",
+            outputs.md, stats.accepted_steps, stats.rejected_steps, stats.rhs_evaluations
+        );
         group.bench_function(name, |b| b.iter(|| simulate(black_box(&p)).unwrap()));
     }
     group.finish();

@@ -4,13 +4,14 @@
 //! assumed-modes formulation as a peer in the small-amplitude limit, inextensibility at large
 //! deflection, quadrature convergence, and failure (not panic) on bad states.
 
-use flexsa::model::drive::ArmSystem;
+use flexsa::model::drive::{ArmSystem, TorqueLaw};
 use flexsa::model::geometrically_exact::{
-    nodes_per_link, shape_functions, ExactArm, ExactPrescribed, LinkRule,
+    nodes_per_link, shape_functions, ExactArm, ExactForced, ExactPrescribed, LinkRule,
 };
 use flexsa::model::integrals::Design;
-use flexsa::model::integrate::{integrate, Tolerances};
-use flexsa::model::profile::Profile;
+use flexsa::model::integrate::{integrate, Step, Tolerances};
+use flexsa::model::outputs::step_maximum;
+use flexsa::model::profile::{Piece, Profile, Segment};
 use flexsa::model::{integrate_forced, simulate, simulate_trajectory, ArmParams, SimError};
 use nalgebra::{SMatrix, SVector};
 
@@ -769,4 +770,116 @@ fn strain_energy_is_the_shared_stiffness_of_the_adapter_shapes() {
     let mine = arm.strain_energy(&q);
     println!("strain energy {mine} J, direct {direct} J");
     assert!((mine - direct).abs() < 1e-7 * direct);
+}
+
+/// ve and md (continuous maxima, the same search as `simulate`) of the bang-bang drive with a
+/// fixed K nodes per link: a reference outside the production node ladder.
+fn bang_bang_reference<const K: usize>(p: &ArmParams) -> (f64, f64) {
+    let arm = ExactArm::<2, 6, K>::new(p);
+    let mut system = ExactForced::<2, 6, K, 14>::new(&arm, Profile::new(p), TorqueLaw::new(p));
+    let (f, total) = (arm.design.frequency, p.length1 + p.length2);
+    let mut atol = SVector::<f64, 14>::zeros();
+    for r in 0..2 {
+        atol[r] = p.atol / total;
+        atol[6 + r] = p.atol / total * f[0][0];
+    }
+    for i in 0..2 {
+        for j in 0..2 {
+            atol[2 + 2 * i + j] = p.atol;
+            atol[8 + 2 * i + j] = p.atol * f[i][j];
+        }
+    }
+    atol[12] = p.atol * total * (p.duration + p.settle);
+    atol[13] = f64::INFINITY;
+    let tol = Tolerances {
+        rtol: p.rtol,
+        atol,
+        max_steps: 10_000_000,
+    };
+    let ts = p.torque_switch;
+    let mut y = SVector::<f64, 14>::zeros();
+    let mut md_squared: f64 = 0.0;
+    for (start, end) in [(0.0, ts), (ts, 2.0 * ts), (2.0 * ts, p.duration + p.settle)] {
+        let segment = Segment {
+            start,
+            end,
+            piece: Piece::Hold,
+        };
+        system.set_segment(&segment);
+        let mut g_old = system.deflection_squared(start, &y);
+        md_squared = md_squared.max(g_old);
+        let observer = |step: &Step<14>| {
+            let g =
+                |theta: f64| system.deflection_squared(step.time(theta), &step.interpolate(theta));
+            let (g_mid, g_new) = (g(0.5), g(1.0));
+            md_squared = md_squared.max(step_maximum(g_old, g_mid, g_new, md_squared, g));
+            g_old = g_new;
+        };
+        y = integrate(&system, start, end, y, &tol, observer).unwrap().0;
+    }
+    (y[12], md_squared.sqrt())
+}
+
+/// Truth: a converged reference. Bang-bang torques of the torque study (0.95, 0.25 N m) whip a
+/// floppy link 2 (1.4 m, 1 mm) on a stiff link 1 (0.2 m, 4 mm) into S-shapes (second shape
+/// coefficient up to 0.4 L, root stress 550 MPa): 8 nodes miss ve by 8% (tail 0.69), 16 by 1e-5
+/// (tail 0.05), so `simulate` repeats the run with 32 (tail 2e-4). It must agree with a fixed
+/// 48-node integration to 1e-6 (measured: ve 1.3e-8, md 3e-12).
+#[test]
+fn whipping_links_are_rerun_with_more_nodes() {
+    let mut p = loaded_params(2);
+    for (name, value) in [
+        ("L1", 0.2),
+        ("T1", 0.004),
+        ("W1", 0.07),
+        ("L2", 1.4),
+        ("T2", 0.001),
+        ("W2", 0.04),
+        ("hub1_inertia", 0.0),
+        ("joint2_mass", 0.0),
+        ("joint2_inertia", 0.0),
+        ("payload_mass", 0.0),
+        ("payload_inertia", 0.0),
+        ("torque1", 0.95),
+        ("torque2", 0.25),
+    ] {
+        p.set_value(name, value).unwrap();
+    }
+    p.set("drive", "torque").unwrap();
+    let out = simulate(&p).unwrap();
+    let (ve, md) = bang_bang_reference::<48>(&p);
+    let coarse = bang_bang_reference::<K2>(&p);
+    let (dve, dmd) = (((out.ve - ve) / ve).abs(), ((out.md - md) / md).abs());
+    println!(
+        "whipping link: simulate ve {} md {}; 48 nodes ve {ve} md {md} (rel {dve:.1e}, {dmd:.1e}); 8 nodes alone ve {} ({:.1e})",
+        out.ve,
+        out.md,
+        coarse.0,
+        ((coarse.0 - ve) / ve).abs()
+    );
+    assert!(dve < 1e-6 && dmd < 1e-6);
+    assert!(
+        ((coarse.0 - ve) / ve).abs() > 1e-2,
+        "8 nodes alone are far off here"
+    );
+}
+
+/// Bad input: a curl no node count of the ladder resolves (10 N m bang-bang on the floppy arm,
+/// links wound around themselves: GPa strains) is a failed design with its error, naming the
+/// formulation, the nodes and the tail.
+#[test]
+fn unresolvable_curl_is_a_failed_design() {
+    let mut p = equal_links(1.4, 0.001, 0.04);
+    p.set("drive", "torque").unwrap();
+    p.set_value("torque1", 10.0).unwrap();
+    p.set_value("torque2", 2.5).unwrap();
+    match simulate(&p) {
+        Err(e @ SimError::Unresolved { nodes: 32, .. }) => {
+            let text = e.to_string();
+            println!("{text}");
+            assert!(text.contains("geometrically exact") && text.contains("32 quadrature nodes"));
+            assert!(text.contains("L1=1.4"));
+        }
+        other => panic!("expected an unresolved design, got {other:?}"),
+    }
 }

@@ -38,6 +38,13 @@ pub enum SimError {
     },
     #[error("integration failed at t = {t} s: non-finite state (mass matrix singular or overflow); design: {design}")]
     NonFinite { t: f64, design: String },
+    #[error("geometrically exact formulation: {nodes} quadrature nodes per link cannot resolve the links' shape (tangent-field tail {tail:e} > {tolerance:e}: the links curl more than the nodes can follow, far past what small strains allow); design: {design}")]
+    Unresolved {
+        nodes: usize,
+        tail: f64,
+        tolerance: f64,
+        design: String,
+    },
 }
 
 impl SimError {
@@ -229,26 +236,70 @@ fn dispatch_run(
             }
         }
         Formulation::GeometricallyExact => {
+            // Nodes per link: the production count, doubled while the arm's shape outruns them
+            // (see `geometrically_exact::RESOLUTION_TOLERANCE`).
             const K: usize = geometrically_exact::nodes_per_link(N);
-            let arm = ExactArm::<N, NQ, K>::new(params);
-            let frequency = arm.design.frequency;
-            if prescribed {
-                let mut system = ExactPrescribed::<N, NQ, NF, K, SP>::new(&arm, profile);
-                run_prescribed(&mut system, &frequency, &profile, params, times)
+            let tolerance = geometrically_exact::RESOLUTION_TOLERANCE;
+            let start = forced_start;
+            let (run, tail) = run_exact::<N, NQ, NF, SP, SF, K>(params, &profile, times, start)?;
+            if tail <= tolerance {
+                return Ok(run);
+            }
+            let (run, tail) =
+                run_exact::<N, NQ, NF, SP, SF, { 2 * K }>(params, &profile, times, start)?;
+            if tail <= tolerance {
+                return Ok(run);
+            }
+            let (run, tail) =
+                run_exact::<N, NQ, NF, SP, SF, { 4 * K }>(params, &profile, times, start)?;
+            if tail <= tolerance {
+                Ok(run)
             } else {
-                let law = TorqueLaw::new(params);
-                let mut system = ExactForced::<N, NQ, K, SF>::new(&arm, profile, law);
-                run_forced(
-                    &mut system,
-                    &frequency,
-                    &profile,
-                    params,
-                    times,
-                    forced_start,
-                )
+                Err(SimError::Unresolved {
+                    nodes: 4 * K,
+                    tail,
+                    tolerance,
+                    design: params.summary(),
+                })
             }
         }
     })
+}
+
+/// One geometrically exact simulation with K nodes per link, and the largest quadrature tail
+/// of the states its outputs come from.
+fn run_exact<
+    const N: usize,
+    const NQ: usize,
+    const NF: usize,
+    const SP: usize,
+    const SF: usize,
+    const K: usize,
+>(
+    params: &ArmParams,
+    profile: &Profile,
+    times: &[f64],
+    forced_start: Option<(&[f64], f64)>,
+) -> Result<(Run, f64), SimError> {
+    let arm = ExactArm::<N, NQ, K>::new(params);
+    let frequency = arm.design.frequency;
+    if params.drive == DriveKind::Prescribed {
+        let mut system = ExactPrescribed::<N, NQ, NF, K, SP>::new(&arm, *profile);
+        let run = run_prescribed(&mut system, &frequency, profile, params, times)?;
+        Ok((run, system.worst_tail()))
+    } else {
+        let law = TorqueLaw::new(params);
+        let mut system = ExactForced::<N, NQ, K, SF>::new(&arm, *profile, law);
+        let run = run_forced(
+            &mut system,
+            &frequency,
+            profile,
+            params,
+            times,
+            forced_start,
+        )?;
+        Ok((run, system.worst_tail()))
+    }
 }
 
 /// The prescribed drive of either formulation, state [q_f (2N), q_f' (2N), ve]: elastic

@@ -294,6 +294,15 @@ impl<const N: usize, const NQ: usize, const K: usize> ExactArm<N, NQ, K> {
         }
     }
 
+    /// The quadrature's resolution of a configuration: the larger of the two links' tangent-field
+    /// tails ([`LinkRule::tail`]), dimensionless.
+    #[inline]
+    pub fn resolution(&self, cfg: &Configuration<K>) -> f64 {
+        self.rule[0]
+            .tail(&cfg.cos[0], &cfg.sin[0])
+            .max(self.rule[1].tail(&cfg.cos[1], &cfg.sin[1]))
+    }
+
     /// |d|^2 at a configuration, m^2.
     #[inline]
     pub fn deflection_squared(&self, cfg: &Configuration<K>) -> f64 {
@@ -399,7 +408,7 @@ impl<const N: usize, const NQ: usize, const K: usize> ExactArm<N, NQ, K> {
                 let row = &upper[n];
                 for j in n..K {
                     let l = row[j];
-                    for m in 0..NQ {
+                    for m in 0..N + 2 {
                         vc[m] += l * xc[j][m];
                         vs[m] += l * xs[j][m];
                     }

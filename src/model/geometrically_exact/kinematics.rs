@@ -70,6 +70,9 @@ pub struct LinkRule<const K: usize> {
     unit_weights: [f64; K],
     /// Nodes on [-1, 1].
     unit_nodes: [f64; K],
+    /// Rows of the discrete Legendre transform for the two highest degrees K - 2 and K - 1:
+    /// a_m = sum_k tail[.][k] f(s_k), dimensionless.
+    tail: [[f64; K]; 2],
 }
 
 impl<const K: usize> LinkRule<K> {
@@ -84,11 +87,43 @@ impl<const K: usize> LinkRule<K> {
             cumulative: [[0.0; K]; K],
             unit_weights,
             unit_nodes,
+            tail: [[0.0; K]; 2],
         };
         for i in 0..K {
             rule.cumulative[i] = rule.cumulative_row(rule.nodes[i]);
         }
+        for k in 0..K {
+            let x = unit_nodes[k];
+            let (mut p_prev, mut p) = (1.0, x);
+            for m in 1..K - 1 {
+                let p_next = ((2 * m + 1) as f64 * x * p - m as f64 * p_prev) / (m + 1) as f64;
+                p_prev = p;
+                p = p_next;
+            }
+            // p_prev = P_(K-2)(x), p = P_(K-1)(x).
+            for (row, (degree, value)) in [(K - 2, p_prev), (K - 1, p)].into_iter().enumerate() {
+                rule.tail[row][k] = 0.5 * (2 * degree + 1) as f64 * unit_weights[k] * value;
+            }
+        }
         rule
+    }
+
+    /// Resolution of a unit tangent field (cos psi, sin psi) sampled at the nodes: the size of its
+    /// two highest Legendre coefficients, sqrt(|a_(K-2)|^2 + |a_(K-1)|^2) (dimensionless; the
+    /// field itself has size 1). Spectral coefficients of a smooth field decay geometrically, so
+    /// this tail bounds what the degree K - 1 interpolant misses: the relative error of the
+    /// positions and Jacobians.
+    pub fn tail(&self, cos: &[f64; K], sin: &[f64; K]) -> f64 {
+        let mut sum = 0.0;
+        for row in &self.tail {
+            let (mut a, mut b) = (0.0, 0.0);
+            for k in 0..K {
+                a += row[k] * cos[k];
+                b += row[k] * sin[k];
+            }
+            sum += a * a + b * b;
+        }
+        sum.sqrt()
     }
 
     /// The row r(s), m, with int_0^s f ds' ~ sum_k r_k f(s_k) for s in [0, L]: the integral of the

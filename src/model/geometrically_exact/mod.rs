@@ -20,6 +20,11 @@ pub const fn nodes_per_link(modes: usize) -> usize {
     }
 }
 
+/// Largest quadrature tail ([`ExactArm::resolution`]: the two highest Legendre coefficients of
+/// a link's unit tangent field at its nodes) a run may reach before it is repeated with twice
+/// the nodes per link (up to 4x the production count, then `SimError::Unresolved`).
+pub const RESOLUTION_TOLERANCE: f64 = 1e-2;
+
 /// THE shape functions of link `link` (0 or 1): the one place the geometrically exact
 /// formulation takes its phi_ij from. Today the assumed-modes model's clamped-free modes
 /// (`ModeShape::new(j + 1, L_i)`), so both formulations share one basis; when the basis is

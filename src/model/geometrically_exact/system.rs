@@ -26,8 +26,10 @@ pub struct ExactPrescribed<
     arm: &'a ExactArm<N, NQ, K>,
     profile: Profile,
     piece: Piece,
-    /// Torques and |d|^2 of the latest step-end stage (`rhs_at_step_end`).
-    latest: Cell<(f64, SVector<f64, S>, [f64; 2], f64)>,
+    /// Torques, |d|^2 and the quadrature tail of the latest step-end stage (`rhs_at_step_end`).
+    latest: Cell<(f64, SVector<f64, S>, [f64; 2], f64, f64)>,
+    /// Largest quadrature tail ([`ExactArm::resolution`]) over the accepted states seen.
+    worst_tail: Cell<f64>,
 }
 
 /// Everything one evaluation of the prescribed-drive dynamics yields.
@@ -37,6 +39,7 @@ struct Evaluation<const NQ: usize, const NF: usize> {
     velocity_forces: SVector<f64, NQ>,
     elastic_accel: SVector<f64, NF>,
     deflection_squared: f64,
+    tail: f64,
 }
 
 impl<'a, const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: usize>
@@ -48,8 +51,14 @@ impl<'a, const N: usize, const NQ: usize, const NF: usize, const K: usize, const
             arm,
             profile,
             piece: Piece::Accelerate,
-            latest: Cell::new((f64::NAN, SVector::zeros(), [0.0; 2], 0.0)),
+            latest: Cell::new((f64::NAN, SVector::zeros(), [0.0; 2], 0.0, 0.0)),
+            worst_tail: Cell::new(0.0),
         }
+    }
+
+    /// Largest quadrature tail over the states the outputs were taken from (accepted steps).
+    pub fn worst_tail(&self) -> f64 {
+        self.worst_tail.get()
     }
 
     #[inline]
@@ -89,6 +98,7 @@ impl<'a, const N: usize, const NQ: usize, const NF: usize, const K: usize, const
         Evaluation {
             elastic_accel: solve_spd(&m_ff, &rhs),
             deflection_squared: self.arm.deflection_squared(&cfg),
+            tail: self.arm.resolution(&cfg),
             motion,
             mass,
             velocity_forces,
@@ -132,7 +142,7 @@ impl<const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: 
         let e = self.evaluate(t, y);
         Self::write(&e, y, dy);
         self.latest
-            .set((t, *y, Self::joint_torques(&e), e.deflection_squared));
+            .set((t, *y, Self::joint_torques(&e), e.deflection_squared, e.tail));
     }
 }
 
@@ -159,11 +169,15 @@ impl<const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: 
     }
 
     fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64) {
-        let (latest_t, latest_y, tau, g) = self.latest.get();
+        // Called for the states the outputs come from (accepted steps, their interior samples,
+        // segment starts): the quadrature tail is tracked here.
+        let (latest_t, latest_y, tau, g, tail) = self.latest.get();
         if latest_t == t && latest_y == *y {
+            self.worst_tail.set(self.worst_tail.get().max(tail));
             return (tau, g);
         }
         let e = self.evaluate(t, y);
+        self.worst_tail.set(self.worst_tail.get().max(e.tail));
         (Self::joint_torques(&e), e.deflection_squared)
     }
 
@@ -185,6 +199,8 @@ pub struct ExactForced<'a, const N: usize, const NQ: usize, const K: usize, cons
     law: TorqueLaw,
     piece: Piece,
     bang_sign: f64,
+    /// Largest quadrature tail ([`ExactArm::resolution`]) over the accepted states seen.
+    worst_tail: Cell<f64>,
 }
 
 impl<'a, const N: usize, const NQ: usize, const K: usize, const S: usize>
@@ -198,7 +214,13 @@ impl<'a, const N: usize, const NQ: usize, const K: usize, const S: usize>
             law,
             piece: Piece::Accelerate,
             bang_sign: 1.0,
+            worst_tail: Cell::new(0.0),
         }
+    }
+
+    /// Largest quadrature tail over the states the outputs were taken from (accepted steps).
+    pub fn worst_tail(&self) -> f64 {
+        self.worst_tail.get()
     }
 
     #[inline]
@@ -271,8 +293,14 @@ impl<const N: usize, const NQ: usize, const K: usize, const S: usize> ArmSystem<
 
     fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64) {
         let (q, qd) = Self::split(y);
-        let g = self.arm.deflection_squared(&self.arm.configuration(&q));
-        (self.applied_torque(t, &q, &qd), g)
+        let cfg = self.arm.configuration(&q);
+        // Called for the states the outputs come from: the quadrature tail is tracked here.
+        self.worst_tail
+            .set(self.worst_tail.get().max(self.arm.resolution(&cfg)));
+        (
+            self.applied_torque(t, &q, &qd),
+            self.arm.deflection_squared(&cfg),
+        )
     }
 
     fn coordinates(&self, _t: f64, y: &SVector<f64, S>) -> Vec<f64> {
