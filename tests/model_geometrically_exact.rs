@@ -493,31 +493,43 @@ fn curled_initial_state() -> (Vec<f64>, Vec<f64>) {
     (q, qd)
 }
 
-fn energy(arm: &ExactArm<2, 6, K2>, q: &[f64], qd: &[f64]) -> f64 {
-    let (q, qd) = (
-        SVector::<f64, 6>::from_column_slice(q),
-        SVector::<f64, 6>::from_column_slice(qd),
-    );
-    arm.kinetic_energy(&q, &qd) + arm.strain_energy(&q)
+/// Kinetic + strain energy, J, of the discretisation with `nodes` per link (the one a run used:
+/// the energy is conserved for the discrete system integrated).
+fn energy(p: &ArmParams, nodes: usize, q: &[f64], qd: &[f64]) -> f64 {
+    fn of<const K: usize>(p: &ArmParams, q: &[f64], qd: &[f64]) -> f64 {
+        let arm = ExactArm::<2, 6, K>::new(p);
+        let (q, qd) = (
+            SVector::<f64, 6>::from_column_slice(q),
+            SVector::<f64, 6>::from_column_slice(qd),
+        );
+        arm.kinetic_energy(&q, &qd) + arm.strain_energy(&q)
+    }
+    match nodes {
+        K2 => of::<K2>(p, q, qd),
+        16 => of::<16>(p, q, qd),
+        32 => of::<32>(p, q, qd),
+        other => panic!("no energy for {other} nodes"),
+    }
 }
 
 /// Truth: with zero torque and zero damping the system is conservative, so kinetic + strain
 /// energy is constant; from a strongly curled initial state over 2 s at rtol 1e-11 the drift is
-/// integrator error only (measured ~1e-10 relative; bound 1e-8, as for the assumed-modes model).
-/// The discrete model is itself an exact Lagrangian system (point masses at the nodes), so the
-/// quadrature does not break conservation.
+/// integrator error only (measured 2.7e-10 relative; bound 1e-8, as for the assumed-modes
+/// model). The discrete model is itself an exact Lagrangian system (point masses at the nodes),
+/// so the quadrature does not break conservation; the energy is that of the discretisation the
+/// run used (this curl takes the node ladder to 16 per link).
 #[test]
 fn free_motion_from_a_curled_state_conserves_energy() {
     let p = free_params(0.0);
-    let arm = ExactArm::<2, 6, K2>::new(&p);
     let (q0, qd0) = curled_initial_state();
     let turns = tip_turns(&p, &SVector::<f64, 6>::from_column_slice(&q0));
-    let e0 = energy(&arm, &q0, &qd0);
     let end = integrate_forced(&p, &q0, &qd0, 2.0).unwrap();
-    let e1 = energy(&arm, &end.q, &end.qd);
+    let nodes = end.nodes_per_link.expect("a geometrically exact run");
+    let e0 = energy(&p, nodes, &q0, &qd0);
+    let e1 = energy(&p, nodes, &end.q, &end.qd);
     let drift = (e1 - e0).abs() / e0;
     println!(
-        "tips turned {:.2}, {:.2} rad: E0 = {e0} J, E(2 s) = {e1} J, relative drift {drift:.2e}",
+        "tips turned {:.2}, {:.2} rad ({nodes} nodes per link): E0 = {e0} J, E(2 s) = {e1} J, relative drift {drift:.2e}",
         turns[0], turns[1]
     );
     assert!(turns[0].abs() > 1.0 && turns[1].abs() > 0.8);
@@ -529,14 +541,14 @@ fn free_motion_from_a_curled_state_conserves_energy() {
 #[test]
 fn damped_energy_loss_equals_dissipation() {
     let p = free_params(0.05);
-    let arm = ExactArm::<2, 6, K2>::new(&p);
     let (q0, qd0) = curled_initial_state();
-    let e0 = energy(&arm, &q0, &qd0);
     let end = integrate_forced(&p, &q0, &qd0, 2.0).unwrap();
-    let lost = e0 - energy(&arm, &end.q, &end.qd);
+    let nodes = end.nodes_per_link.expect("a geometrically exact run");
+    let e0 = energy(&p, nodes, &q0, &qd0);
+    let lost = e0 - energy(&p, nodes, &end.q, &end.qd);
     let rel = ((lost - end.dissipated) / end.dissipated).abs();
     println!(
-        "E0 {e0} J, lost {lost} J, dissipated {} J (rel {rel:.2e})",
+        "{nodes} nodes per link: E0 {e0} J, lost {lost} J, dissipated {} J (rel {rel:.2e})",
         end.dissipated
     );
     assert!(lost > 0.05 * e0, "damping must remove a visible share");

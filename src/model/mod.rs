@@ -1,4 +1,5 @@
-//! The planar two-link arm with flexible links: physics core.
+//! The planar two-link arm with flexible links: physics core. Two formulations (`formulation=`):
+//! the assumed-modes derivation below (the default) and [`geometrically_exact`] (exact kinematics).
 //!
 //! # Model
 //! Each link i = 1, 2 is an aluminium Euler-Bernoulli beam of length L_i, thickness T_i (the

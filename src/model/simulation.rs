@@ -64,6 +64,10 @@ pub struct SimStats {
     pub accepted_steps: usize,
     pub rejected_steps: usize,
     pub rhs_evaluations: usize,
+    /// Quadrature nodes per link of the geometrically exact run the outputs come from (the
+    /// production count, or 2x / 4x where the links curled beyond it); None for assumed modes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nodes_per_link: Option<usize>,
 }
 
 impl SimStats {
@@ -98,6 +102,8 @@ pub struct ForcedMotion {
     pub ve: f64,
     /// Integral of the damping power Q'^T D Q' dt, J.
     pub dissipated: f64,
+    /// The geometrically exact discretisation the state belongs to (see `SimStats`).
+    pub nodes_per_link: Option<usize>,
 }
 
 /// Simulates one design under its manoeuvre and drive. Thread-safe (no shared state).
@@ -190,6 +196,7 @@ pub fn integrate_forced(
         qd: y[n..2 * n].to_vec(),
         ve: y[2 * n],
         dissipated: y[2 * n + 1],
+        nodes_per_link: run.stats.nodes_per_link,
     })
 }
 
@@ -285,12 +292,13 @@ fn run_exact<
     let frequency = arm.design.frequency;
     if params.drive == DriveKind::Prescribed {
         let mut system = ExactPrescribed::<N, NQ, NF, K, SP>::new(&arm, *profile);
-        let run = run_prescribed(&mut system, &frequency, profile, params, times)?;
+        let mut run = run_prescribed(&mut system, &frequency, profile, params, times)?;
+        run.stats.nodes_per_link = Some(K);
         Ok((run, system.worst_tail()))
     } else {
         let law = TorqueLaw::new(params);
         let mut system = ExactForced::<N, NQ, K, SF>::new(&arm, *profile, law);
-        let run = run_forced(
+        let mut run = run_forced(
             &mut system,
             &frequency,
             profile,
@@ -298,6 +306,7 @@ fn run_exact<
             times,
             forced_start,
         )?;
+        run.stats.nodes_per_link = Some(K);
         Ok((run, system.worst_tail()))
     }
 }

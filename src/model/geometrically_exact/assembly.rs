@@ -15,7 +15,20 @@
 //! which is Kane's sum_i mu_i J_i^T J_i and sum_i mu_i J_i^T a_v,i with J_i = sum_l C_il
 //! e_perp(psi_l) p_l^T and a_v,i = -sum_l C_il e(psi_l) psi_l'^2 (collected by node pairs: every
 //! product of two cumulative sums becomes one W). W is constant per design, so a right-hand side
-//! costs one sin_cos per node and O(K^2) multiply-adds per pair of links (W_11, W_12, W_22).
+//! costs one sin_cos per node plus the sums below.
+//!
+//! # Factored sums
+//! With cos(psi_k - psi_l) = c_k c_l + s_k s_l and sin(psi_k - psi_l) = s_k c_l - c_k s_l every
+//! sum is a pair of quadratic or bilinear forms in W. Each diagonal block is factored once,
+//! W_ii = L L^T (Cholesky), so (c o f_a)^T W_ii (c o f_b) = (L^T (c o f_a)) . (L^T (c o f_b)):
+//! one triangular product of the N + 2 columns [c o f_0..f_N, c o psi'^2] (and their sin
+//! twins) per link, K (K + 1)/2 (N + 2) multiply-adds each. The coupling block is rank one,
+//! W_12 = w1 column^T (all of link 2 and the payload see joint 2 at sum_k w1_k e_k): its sums
+//! separate into O(K (N + 1)) products. This is the structure of the Jacobians: every column of
+//! link 2 except its own q_2j is the joint's Jacobian plus a multiple of the perpendicular of
+//! r2(s) - r2(0). Measured (2 modes, 8 nodes, `rhs_prescribed_2modes_geometrically_exact`):
+//! about 4.3k instructions for M and h, 2.4k for the configuration (16 sin_cos), 6.9k for the
+//! whole prescribed right-hand side against 1.0k for the assumed-modes one.
 //!
 //! # Reduced gradients
 //! In the coordinates u = [theta1, beta2, q_1j, q_2j] with beta2 = theta1 + theta2 +

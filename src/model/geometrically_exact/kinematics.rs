@@ -63,7 +63,7 @@ pub struct LinkRule<const K: usize> {
     pub nodes: [f64; K],
     /// Weights w_k (sum L), m: int_0^L f ds ~ sum_k w_k f(s_k).
     pub weights: [f64; K],
-    /// cumulative[i][k], m: int_0^(s_i) f ds ~ sum_k cumulative[i][k] f(s_k), exact for
+    /// `cumulative[i][k]`, m: int_0^(s_i) f ds ~ sum_k `cumulative[i][k]` f(s_k), exact for
     /// polynomials f of degree < K.
     pub cumulative: [[f64; K]; K],
     /// Weights on [-1, 1].

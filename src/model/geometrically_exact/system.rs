@@ -26,10 +26,21 @@ pub struct ExactPrescribed<
     arm: &'a ExactArm<N, NQ, K>,
     profile: Profile,
     piece: Piece,
-    /// Torques, |d|^2 and the quadrature tail of the latest step-end stage (`rhs_at_step_end`).
-    latest: Cell<(f64, SVector<f64, S>, [f64; 2], f64, f64)>,
+    /// By-products of the latest step-end stage (`rhs_at_step_end`).
+    latest: Cell<StepEnd<S>>,
     /// Largest quadrature tail ([`ExactArm::resolution`]) over the accepted states seen.
     worst_tail: Cell<f64>,
+}
+
+/// What the step-end stage leaves for the observer: an accepted step's outputs at its end point
+/// need no second evaluation.
+#[derive(Clone, Copy)]
+struct StepEnd<const S: usize> {
+    t: f64,
+    y: SVector<f64, S>,
+    torque: [f64; 2],
+    deflection_squared: f64,
+    tail: f64,
 }
 
 /// Everything one evaluation of the prescribed-drive dynamics yields.
@@ -51,7 +62,13 @@ impl<'a, const N: usize, const NQ: usize, const NF: usize, const K: usize, const
             arm,
             profile,
             piece: Piece::Accelerate,
-            latest: Cell::new((f64::NAN, SVector::zeros(), [0.0; 2], 0.0, 0.0)),
+            latest: Cell::new(StepEnd {
+                t: f64::NAN,
+                y: SVector::zeros(),
+                torque: [0.0; 2],
+                deflection_squared: 0.0,
+                tail: 0.0,
+            }),
             worst_tail: Cell::new(0.0),
         }
     }
@@ -141,8 +158,13 @@ impl<const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: 
     fn rhs_at_step_end(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
         let e = self.evaluate(t, y);
         Self::write(&e, y, dy);
-        self.latest
-            .set((t, *y, Self::joint_torques(&e), e.deflection_squared, e.tail));
+        self.latest.set(StepEnd {
+            t,
+            y: *y,
+            torque: Self::joint_torques(&e),
+            deflection_squared: e.deflection_squared,
+            tail: e.tail,
+        });
     }
 }
 
@@ -171,10 +193,10 @@ impl<const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: 
     fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64) {
         // Called for the states the outputs come from (accepted steps, their interior samples,
         // segment starts): the quadrature tail is tracked here.
-        let (latest_t, latest_y, tau, g, tail) = self.latest.get();
-        if latest_t == t && latest_y == *y {
-            self.worst_tail.set(self.worst_tail.get().max(tail));
-            return (tau, g);
+        let latest = self.latest.get();
+        if latest.t == t && latest.y == *y {
+            self.worst_tail.set(self.worst_tail.get().max(latest.tail));
+            return (latest.torque, latest.deflection_squared);
         }
         let e = self.evaluate(t, y);
         self.worst_tail.set(self.worst_tail.get().max(e.tail));
