@@ -13,6 +13,7 @@ use flexsa::batch::{Evaluator, Observer, ProgressBarObserver, Silent, StudyEvalu
 use flexsa::model::{simulate_with_stats, ArmOutputs, ArmParams, SimStats};
 use flexsa::pipeline::{self, RunError};
 use flexsa::report::compare;
+use flexsa::report::history::{self, History};
 use flexsa::sampling::{read_outputs_csv, RowOrder};
 use flexsa::study::{Study, DEFAULT_STUDY};
 
@@ -76,6 +77,13 @@ enum Command {
         /// NAME=VALUE: SI, or with a unit (80cm, 2.5mm, 70GPa, 45deg); theta_end in degrees ("90,90").
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
+        /// Also write the time history as CSV (t, joint angles, end-effector deviation and |d|,
+        /// elastic coordinates, joint torques, root stresses; SI, units in the header).
+        #[arg(long, value_name = "PATH")]
+        history: Option<PathBuf>,
+        /// Sampling interval of the history, s (dense output: any interval, not only step ends).
+        #[arg(long, value_name = "SECONDS", default_value_t = 1e-3)]
+        history_dt: f64,
     },
     /// Put several reports side by side (Markdown), with the source paper's claims checked.
     Compare {
@@ -161,7 +169,11 @@ fn main() -> ExitCode {
             threads,
         } => cmd_analyze(&study, &outputs, output, order.into(), threads),
         Command::Validate { study, threads } => cmd_validate(&study, threads),
-        Command::Simulate { set } => cmd_simulate(&set),
+        Command::Simulate {
+            set,
+            history,
+            history_dt,
+        } => cmd_simulate(&set, history.as_deref(), history_dt),
         Command::Compare { reports } => cmd_compare(&reports),
     };
     match result {
@@ -316,7 +328,7 @@ fn cmd_validate(path: &Path, threads: Option<usize>) -> Result<(), Failure> {
     Ok(())
 }
 
-fn cmd_simulate(sets: &[String]) -> Result<(), Failure> {
+fn cmd_simulate(sets: &[String], history: Option<&Path>, history_dt: f64) -> Result<(), Failure> {
     let mut params = ArmParams::default();
     for s in sets {
         let (name, value) = s.split_once('=').ok_or_else(|| {
@@ -329,7 +341,27 @@ fn cmd_simulate(sets: &[String]) -> Result<(), Failure> {
             .map_err(|e| invalid(e.to_string()))?;
     }
     params.validate().map_err(|e| invalid(e.to_string()))?;
+    // Everything that can fail is checked before the simulation: the interval and the file.
+    let history_file = match history {
+        Some(path) => {
+            let end = params.duration + params.settle;
+            if !(history_dt.is_finite() && history_dt >= history::MIN_INTERVAL && history_dt <= end)
+            {
+                return Err(invalid(format!(
+                    "--history-dt: {history_dt} is not allowed; give an interval in s from {} to the simulated span {end}",
+                    history::MIN_INTERVAL
+                )));
+            }
+            Some(PendingFile::create(path).map_err(|e| invalid(e.to_string()))?)
+        }
+        None => None,
+    };
     let (outputs, stats) = simulate_with_stats(&params).map_err(|e| runtime(e.to_string()))?;
+    if let Some(file) = history_file {
+        let sampled = History::sample(&params, history_dt).map_err(|e| runtime(e.to_string()))?;
+        file.write_with(|out| sampled.write_csv(out))
+            .map_err(|e| runtime(e.to_string()))?;
+    }
     let report = SimulateReport {
         outputs,
         stats,
@@ -357,4 +389,67 @@ fn cmd_compare(paths: &[PathBuf]) -> Result<(), Failure> {
     }
     print!("{}", compare::markdown(&reports));
     Ok(())
+}
+
+/// A file written whole or not at all: a temporary file beside the target, created up front (so
+/// an unwritable place fails before any work), filled, synced and renamed over the target.
+struct PendingFile {
+    target: PathBuf,
+    temporary: PathBuf,
+    file: std::fs::File,
+}
+
+impl PendingFile {
+    fn create(target: &Path) -> Result<PendingFile, String> {
+        let name = target
+            .file_name()
+            .ok_or_else(|| format!("{}: not a file path", target.display()))?;
+        let directory = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        if target.is_dir() {
+            return Err(format!(
+                "{}: is a directory; give a file path",
+                target.display()
+            ));
+        }
+        let temporary = directory.join(format!(
+            ".{}.{}.tmp",
+            name.to_string_lossy(),
+            std::process::id()
+        ));
+        let file = std::fs::File::create(&temporary)
+            .map_err(|e| format!("cannot write {}: {e}", target.display()))?;
+        Ok(PendingFile {
+            target: target.to_path_buf(),
+            temporary,
+            file,
+        })
+    }
+
+    fn write_with(
+        self,
+        fill: impl FnOnce(&mut std::io::BufWriter<&std::fs::File>) -> std::io::Result<()>,
+    ) -> Result<(), String> {
+        let result = (|| {
+            let mut out = std::io::BufWriter::new(&self.file);
+            fill(&mut out)?;
+            out.flush()?;
+            drop(out);
+            self.file.sync_all()?;
+            std::fs::rename(&self.temporary, &self.target)
+        })();
+        result.map_err(|e| {
+            let _ = std::fs::remove_file(&self.temporary);
+            format!("cannot write {}: {e}", self.target.display())
+        })
+    }
+}
+
+impl Drop for PendingFile {
+    fn drop(&mut self) {
+        // Gone after a successful rename; removed when the work failed before writing.
+        let _ = std::fs::remove_file(&self.temporary);
+    }
 }

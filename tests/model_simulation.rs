@@ -244,3 +244,28 @@ fn zero_settle_residual_is_the_end_deflection() {
         "{err}"
     );
 }
+
+/// A design whose integration diverges (ten turns of each joint in 2 s) is an error value the
+/// batch records as a failed design, never a panic and never a non-finite output (issue 8).
+#[test]
+fn a_diverging_design_is_an_error_not_a_panic() {
+    let mut p = ArmParams::default();
+    p.set("theta_end", "3600,3600").unwrap();
+    let result = std::panic::catch_unwind(|| simulate(&p));
+    let outcome = result.expect("no panic");
+    assert!(outcome.is_err(), "{outcome:?}");
+    let study = flexsa::study::Study::parse(
+        r#"{ "name": "diverging", "model": { "type": "flexible_arm", "fixed": { "theta_end": "3600,3600" } },
+             "factors": [ { "name": "L1", "min": 70, "max": 90, "unit": "cm" } ],
+             "outputs": ["md"], "sampling": { "base_samples": 4 } }"#,
+    )
+    .expect("a valid study");
+    use flexsa::batch::{DesignStatus, Evaluator, StudyEvaluator};
+    let evaluator = StudyEvaluator::new(&study);
+    let mut out = vec![0.0; evaluator.output_names().len()];
+    let status = evaluator.evaluate(&[0.8], &mut out);
+    assert!(
+        matches!(status, DesignStatus::Failed(ref e) if e.contains("integration failed")),
+        "{status:?}"
+    );
+}

@@ -169,3 +169,35 @@ fn invalid_sampled_designs_are_counted_not_fatal() {
         }
     }
 }
+
+/// Truth: the report's above-yield count is the number of sampled designs whose own simulation
+/// gives a peak root stress above the study's `yield_strength` (counted here design by design
+/// through `simulate`), beside the small-deflection count (md > 5 % of L1 + L2).
+#[test]
+fn above_yield_counts_the_designs_whose_root_stress_exceeds_the_yield_strength() {
+    let study = Study::parse(
+        r#"{ "name": "yield", "model": { "type": "flexible_arm",
+               "fixed": { "yield_strength": "60 MPa", "theta_end": "45,45" } },
+             "factors": [ { "name": "T1", "min": 1, "max": 4, "unit": "mm" },
+                          { "name": "L1", "min": 40, "max": 120, "unit": "cm" } ],
+             "outputs": ["md"], "sampling": { "base_samples": 8, "second_order": false },
+             "report": { "ratio": false, "tradeoffs": false } }"#,
+    )
+    .expect("a valid study");
+    let r = report_json(&study, 2);
+    let design = pipeline::design(&study).unwrap();
+    let evaluator = flexsa::batch::StudyEvaluator::new(&study);
+    let (mut above, mut outside) = (0, 0);
+    for k in 0..design.layout().evaluations() {
+        let params = evaluator.arm_params(design.point(k)).unwrap().unwrap();
+        let o = flexsa::model::simulate(&params).unwrap();
+        above += usize::from(o.peak_stress.iter().any(|s| *s > 60e6));
+        outside += usize::from(o.md > 0.05 * (params.length1 + params.length2));
+    }
+    let n = design.layout().evaluations();
+    assert!(above > 0 && above < n, "{above} of {n}");
+    assert_eq!(r["flags"]["above_yield"]["count"], above);
+    assert_eq!(r["flags"]["outside_small_deflection"], outside);
+    let fraction = r["flags"]["above_yield"]["fraction"].as_f64().unwrap();
+    assert_eq!(fraction, above as f64 / n as f64);
+}

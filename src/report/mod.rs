@@ -2,6 +2,7 @@
 //! from the `run` timings). The README documents every key.
 
 pub mod compare;
+pub mod history;
 
 use serde::Serialize;
 use serde_json::{Map, Value};

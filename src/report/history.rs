@@ -1,0 +1,68 @@
+//! Time histories of one simulation as CSV: what users plot and what a reviewer compares with
+//! another code. The samples come from the integrator's dense output on a uniform grid (the same
+//! run as `simulate`, not a re-run per time and not only the step ends).
+
+use std::io::{self, Write};
+
+use crate::model::{simulate_trajectory, ArmParams, SimError, TrajectorySample};
+
+/// Finest sampling interval accepted, s (a 3 s run at 1 us is 3e6 rows, about 0.5 GB of text).
+pub const MIN_INTERVAL: f64 = 1e-6;
+
+/// The sampled history of one design.
+pub struct History {
+    pub modes: usize,
+    pub samples: Vec<TrajectorySample>,
+}
+
+impl History {
+    /// Simulates `params` and samples the state every `interval` s over [0, T + Ts] (the end
+    /// time included). `interval` must be finite and at least [`MIN_INTERVAL`].
+    pub fn sample(params: &ArmParams, interval: f64) -> Result<History, SimError> {
+        let end = params.duration + params.settle;
+        let count = (end / interval + 1e-9).floor() as usize;
+        let mut times: Vec<f64> = (0..=count).map(|k| k as f64 * interval).collect();
+        if end - times[count] > 1e-9 * end {
+            times.push(end);
+        }
+        Ok(History {
+            modes: params.modes,
+            samples: simulate_trajectory(params, &times)?,
+        })
+    }
+
+    /// Column names with their units.
+    pub fn header(&self) -> Vec<String> {
+        let mut names: Vec<String> = ["t_s", "theta1_rad", "theta2_rad", "dx_m", "dy_m", "d_m"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        for link in 1..=2 {
+            for j in 1..=self.modes {
+                names.push(format!("q{link}_{j}_m"));
+            }
+        }
+        names.extend(
+            ["tau1_Nm", "tau2_Nm", "stress1_Pa", "stress2_Pa"]
+                .iter()
+                .map(|s| s.to_string()),
+        );
+        names
+    }
+
+    /// Writes the header and one row per sample (full precision, shortest round-trip form).
+    pub fn write_csv(&self, out: &mut impl Write) -> io::Result<()> {
+        writeln!(out, "{}", self.header().join(","))?;
+        for s in &self.samples {
+            let d = s.deflection;
+            let mut row: Vec<f64> = vec![s.t, s.coordinates[0], s.coordinates[1], d[0], d[1]];
+            row.push(d[0].hypot(d[1]));
+            row.extend_from_slice(&s.coordinates[2..]);
+            row.extend_from_slice(&s.torque);
+            row.extend_from_slice(&s.root_stress);
+            let text: Vec<String> = row.iter().map(|v| v.to_string()).collect();
+            writeln!(out, "{}", text.join(","))?;
+        }
+        Ok(())
+    }
+}
