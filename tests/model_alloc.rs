@@ -2,7 +2,7 @@
 //! simulations (prescribed and bang-bang drives) and right-hand-side evaluations.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use flexsa::model::drive::PrescribedArm;
 use flexsa::model::integrals::Design;
@@ -13,11 +13,19 @@ use nalgebra::SVector;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Allocations made by this thread: the test harness's own threads allocate at times of
+    /// their choosing (output capture, timers), which must not count against the model.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -28,8 +36,7 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// Truth: the allocation counter does not move while the model runs (the only test in this
-/// binary, so no other thread allocates meanwhile).
+/// Truth: this thread's allocation counter does not move while the model runs.
 #[test]
 fn simulation_and_rhs_do_not_allocate() {
     let params = ArmParams::default();
@@ -37,7 +44,7 @@ fn simulation_and_rhs_do_not_allocate() {
     let system: PrescribedArm<2, 6, 4, 9> = PrescribedArm::new(&design, Profile::new(&params));
     let y = SVector::<f64, 9>::from_element(1e-3);
     let mut dy = SVector::<f64, 9>::zeros();
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     for i in 0..1000 {
         system.rhs(i as f64 * 1e-3, &y, &mut dy);
     }
@@ -45,7 +52,7 @@ fn simulation_and_rhs_do_not_allocate() {
     let mut bang_bang = params.clone();
     bang_bang.set("drive", "torque").unwrap();
     let forced = simulate(&bang_bang).unwrap();
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     assert!(forced.md > 0.0);
     assert!(outputs.md > 0.0 && dy.iter().all(|v| v.is_finite()));
     assert_eq!(after - before, 0, "heap allocations on the hot path");
