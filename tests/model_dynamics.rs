@@ -1,12 +1,16 @@
 //! The assembled matrices against independent truths: kinetic energy by direct quadrature of the
 //! issue's kinematics, Lagrange's velocity terms from finite differences of M, cantilever theory.
 
-use flexsa::model::modes::{cantilever_root, ModeShape};
-use flexsa::model::{ArmDynamics, ArmParams};
+use flexsa::model::basis::ShapeFunction;
+use flexsa::model::modes::cantilever_root;
+use flexsa::model::{ArmDynamics, ArmParams, Basis};
 use nalgebra::DMatrix;
 
-fn loaded_params(modes: usize) -> ArmParams {
-    let mut p = ArmParams::default();
+fn loaded_params(basis: Basis, modes: usize) -> ArmParams {
+    let mut p = ArmParams {
+        basis,
+        ..ArmParams::default()
+    };
     for (name, value) in [
         ("modes", modes as f64),
         ("L1", 0.7),
@@ -46,18 +50,21 @@ fn sample_state(modes: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
     (q, qd)
 }
 
-/// Positions straight from the kinematics (independent of the implementation):
+/// Positions straight from the kinematics (independent of the implementation; the
+/// shape functions are the model's, checked on their own in tests/model_basis.rs and
+/// tests/model_modes.rs):
 /// p1(x) = R(th1)[x, v1], p2(x) = p1(L1) + R(th1 + v1'(L1) + th2)[x, v2]. Returns the point of
 /// link `link` at x, plus the absolute angle of link 2's tip frame when asked for its tip.
 struct Kinematics {
     l: [f64; 2],
-    shapes: [Vec<ModeShape>; 2],
+    shapes: [Vec<ShapeFunction>; 2],
 }
 
 impl Kinematics {
     fn new(p: &ArmParams) -> Kinematics {
         let l = [p.length1, p.length2];
-        let shapes = [0, 1].map(|i| (1..=p.modes).map(|j| ModeShape::new(j, l[i])).collect());
+        let arm = ArmDynamics::new(p).unwrap();
+        let shapes = [arm.shapes(0), arm.shapes(1)];
         Kinematics { l, shapes }
     }
     fn v(&self, i: usize, q: &[f64], x: f64) -> (f64, f64) {
@@ -117,8 +124,13 @@ fn jacobian<const D: usize>(f: &dyn Fn(&[f64]) -> [f64; D], q: &[f64]) -> Vec<[f
 /// and the integral by composite Simpson (4000 panels). Agreement to 1e-7 of max |M|.
 #[test]
 fn mass_matrix_equals_direct_quadrature_of_kinetic_energy() {
-    for modes in [1, 2, 4] {
-        let p = loaded_params(modes);
+    for (basis, modes) in [
+        (Basis::ClampedFree, 1),
+        (Basis::ClampedFree, 2),
+        (Basis::JointLoads, 2),
+        (Basis::JointLoads, 4),
+    ] {
+        let p = loaded_params(basis, modes);
         let arm = ArmDynamics::new(&p).unwrap();
         let kin = Kinematics::new(&p);
         let (q, _) = sample_state(modes, 7 + modes as u64);
@@ -172,7 +184,7 @@ fn mass_matrix_equals_direct_quadrature_of_kinetic_energy() {
         let mine = arm.mass_matrix(&q);
         let scale = m.amax();
         let diff = (&mine - &m).amax() / scale;
-        println!("modes {modes}: max |M - M_quadrature| / max|M| = {diff:e}");
+        println!("{basis:?} x{modes}: max |M - M_quadrature| / max|M| = {diff:e}");
         assert!(
             diff < 1e-7,
             "mass matrix differs from direct quadrature by {diff:e}"
@@ -186,8 +198,8 @@ fn mass_matrix_equals_direct_quadrature_of_kinetic_energy() {
 /// (the Christoffel form), here with dM/dQ by central differences of the mass matrix.
 #[test]
 fn velocity_forces_equal_christoffel_terms_of_mass_matrix() {
-    for modes in [1, 3] {
-        let p = loaded_params(modes);
+    for (basis, modes) in [(Basis::ClampedFree, 1), (Basis::JointLoads, 3)] {
+        let p = loaded_params(basis, modes);
         let arm = ArmDynamics::new(&p).unwrap();
         let (q, qd) = sample_state(modes, 99);
         let n = q.len();
@@ -214,7 +226,7 @@ fn velocity_forces_equal_christoffel_terms_of_mass_matrix() {
             scale = scale.max(hi.abs());
             worst = worst.max((hi - h[i]).abs());
         }
-        println!("modes {modes}: max |h - christoffel| = {worst:e} (scale {scale:e})");
+        println!("{basis:?} x{modes}: max |h - christoffel| = {worst:e} (scale {scale:e})");
         assert!(worst < 1e-7 * scale);
     }
 }
@@ -240,9 +252,19 @@ fn block_frequencies(m: &DMatrix<f64>, k: &DMatrix<f64>, start: usize, n: usize)
 /// w2/w1 = 6.2669, w3/w1 = 17.5475 are those tabulated in the seed thesis's structural appendix.
 /// Joints locked: link 2's block on its own; link 1's block with a negligible link 2
 /// (L2 = 1 mm, W2 = 1 nm: its 7e-12 kg at link 1's tip moves link 1's frequencies by ~1e-10).
+/// Both bases (with the joint-loads basis link 1's shapes carry that 7e-12 kg tip body).
 #[test]
 fn locked_joint_frequencies_are_cantilever_frequencies() {
-    let mut p = ArmParams::default();
+    for basis in [Basis::ClampedFree, Basis::JointLoads] {
+        locked_joint_frequencies_for(basis);
+    }
+}
+
+fn locked_joint_frequencies_for(basis: Basis) {
+    let mut p = ArmParams {
+        basis,
+        ..ArmParams::default()
+    };
     p.set_value("modes", 6.0).unwrap();
     p.set("L1", "0.7").unwrap();
     p.set("T1", "3mm").unwrap();
@@ -266,7 +288,7 @@ fn locked_joint_frequencies_are_cantilever_frequencies() {
                 cantilever_root(j + 1).powi(2) * (ei / (mass_per_length * length.powi(4))).sqrt();
             let rel = (wj - exact).abs() / exact;
             println!(
-                "link {} mode {}: {wj} rad/s vs {exact} (rel {rel:e})",
+                "{basis:?} link {} mode {}: {wj} rad/s vs {exact} (rel {rel:e})",
                 link + 1,
                 j + 1
             );
@@ -290,10 +312,20 @@ fn locked_joint_frequencies_are_cantilever_frequencies() {
 /// Truth: a cantilever under the distributed load q(x) = m alpha x (a hub turning with angular
 /// acceleration alpha, seen in the link frame) has the static tip deflection
 /// w_tip = 11 q0 L^4 / (120 EI), q0 = m alpha L (beam tables, linearly varying load). From the
-/// assembled matrices at zero velocity: K_ff q = -M_f,theta1 alpha; 3 modes within 0.5%.
+/// assembled matrices at zero velocity: K_ff q = -M_f,theta1 alpha; 3 functions within 0.5%, both
+/// bases (link 2 negligible: the joint-locked arm with real link 2 is tests/model_basis.rs).
 #[test]
 fn quasi_static_tip_deflection_from_matrices() {
-    let mut p = ArmParams::default();
+    for basis in [Basis::ClampedFree, Basis::JointLoads] {
+        quasi_static_tip_deflection_for(basis);
+    }
+}
+
+fn quasi_static_tip_deflection_for(basis: Basis) {
+    let mut p = ArmParams {
+        basis,
+        ..ArmParams::default()
+    };
     p.set_value("modes", 3.0).unwrap();
     p.set("L2", "1mm").unwrap();
     p.set_value("W2", 1e-9).unwrap();
@@ -305,14 +337,13 @@ fn quasi_static_tip_deflection_from_matrices() {
     let kf = k.view((2, 2), (3, 3)).into_owned();
     let load = -m.view((2, 0), (3, 1)).into_owned() * alpha;
     let q1 = kf.lu().solve(&load).unwrap();
-    let tip: f64 = (0..3)
-        .map(|j| ModeShape::new(j + 1, p.length1).value(p.length1) * q1[j])
-        .sum();
+    let shapes = arm.shapes(0);
+    let tip: f64 = (0..3).map(|j| shapes[j].value(p.length1) * q1[j]).sum();
     let mass_per_length = p.density * p.width1 * p.thickness1;
     let ei = p.youngs_modulus * p.width1 * p.thickness1.powi(3) / 12.0;
     let exact = 11.0 * mass_per_length * alpha * p.length1.powi(5) / (120.0 * ei);
     let rel = (tip.abs() - exact).abs() / exact;
-    println!("static tip {tip} m vs beam table {exact} m: rel {rel:e}");
+    println!("{basis:?}: static tip {tip} m vs beam table {exact} m: rel {rel:e}");
     assert!(tip < 0.0, "the tip lags behind a positive hub acceleration");
     assert!(rel < 0.005);
 }

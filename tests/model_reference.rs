@@ -2,7 +2,7 @@
 //! another engineer's Python implementation (sympy derivation + numeric quadrature) of exactly the
 //! issue's definitions; generator tests/fixtures/make_arm_reference.py.
 
-use flexsa::model::{simulate, simulate_trajectory, ArmDynamics, ArmParams};
+use flexsa::model::{simulate, simulate_trajectory, ArmDynamics, ArmParams, Basis};
 use serde_json::Value;
 
 fn fixture() -> Value {
@@ -18,8 +18,13 @@ fn numbers(v: &Value) -> Vec<f64> {
     }
 }
 
+/// The fixture was made with clamped-free shapes on both links (the earlier model), so it is
+/// checked against `basis=clamped_free`.
 fn design(params: &Value) -> ArmParams {
-    let mut p = ArmParams::default();
+    let mut p = ArmParams {
+        basis: Basis::ClampedFree,
+        ..ArmParams::default()
+    };
     for (name, value) in params.as_object().unwrap() {
         p.set_value(name, value.as_f64().unwrap())
             .unwrap_or_else(|e| panic!("fixture parameter {name}: {e}"));

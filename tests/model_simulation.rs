@@ -1,16 +1,24 @@
 //! End-to-end simulations against analytic limits, plus the integrator's convergence.
 
-use flexsa::model::modes::ModeShape;
-use flexsa::model::{simulate, simulate_trajectory, ArmParams};
+use flexsa::model::{simulate, simulate_trajectory, ArmDynamics, ArmParams, Basis};
 
 /// Truth: a cantilever under the distributed load m alpha x has the static tip deflection
 /// 11 m alpha L^5 / (120 EI) (beam tables). Here link 1 is accelerated by the prescribed drive at
 /// constant alpha for 2 s with heavy (critical) modal damping, so the transient has died
 /// (e^(-w1 t) (1 + w1 t) ~ 1e-15) and centrifugal stiffening (theta'/w1)^2 ~ 2e-5 is negligible;
-/// link 2 is negligible (1 mm long, 1 nm wide). 3 modes, within 0.5%.
+/// link 2 is negligible (1 mm long, 1 nm wide). 3 functions, within 0.5%, both bases.
 #[test]
 fn quasi_static_tip_deflection_through_the_integrator() {
-    let mut p = ArmParams::default();
+    for basis in [Basis::ClampedFree, Basis::JointLoads] {
+        quasi_static_tip_deflection_for(basis);
+    }
+}
+
+fn quasi_static_tip_deflection_for(basis: Basis) {
+    let mut p = ArmParams {
+        basis,
+        ..ArmParams::default()
+    };
     for (name, value) in [
         ("modes", 3.0),
         ("zeta", 1.0),
@@ -28,14 +36,13 @@ fn quasi_static_tip_deflection_through_the_integrator() {
     let alpha = 0.8 / (10.0f64.powi(2) * 0.2 * 0.8);
     let samples = simulate_trajectory(&p, &[1.9]).unwrap();
     let q = &samples[0].coordinates;
-    let tip: f64 = (0..3)
-        .map(|j| ModeShape::new(j + 1, p.length1).value(p.length1) * q[2 + j])
-        .sum();
+    let shapes = ArmDynamics::new(&p).unwrap().shapes(0);
+    let tip: f64 = (0..3).map(|j| shapes[j].value(p.length1) * q[2 + j]).sum();
     let mass_per_length = p.density * p.width1 * p.thickness1;
     let ei = p.youngs_modulus * p.width1 * p.thickness1.powi(3) / 12.0;
     let exact = 11.0 * mass_per_length * alpha * p.length1.powi(5) / (120.0 * ei);
     let rel = (-tip - exact).abs() / exact;
-    println!("tip deflection {tip} m, beam table {exact} m, rel {rel:e}");
+    println!("{basis:?}: tip deflection {tip} m, beam table {exact} m, rel {rel:e}");
     assert!(rel < 0.005);
 }
 

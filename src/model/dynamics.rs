@@ -6,6 +6,7 @@
 
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
+use super::basis::ShapeFunction;
 use super::integrals::{Design, MAX_COORDS};
 use super::params::{ArmParams, ParamError};
 
@@ -209,9 +210,11 @@ impl<const N: usize> Design<N> {
         for i in 0..2 {
             let offset = 2 + i * N;
             let qi: SVector<f64, N> = q.fixed_rows::<N>(offset).into_owned();
+            let qdi: SVector<f64, N> = qd.fixed_rows::<N>(offset).into_owned();
             let stiff = self.stiffness[i] * qi;
+            let damp = self.damping[i] * qdi;
             for j in 0..N {
-                f[offset + j] = stiff[j] + self.damping[i][j] * qd[offset + j];
+                f[offset + j] = stiff[j] + damp[j];
             }
         }
         f
@@ -220,8 +223,10 @@ impl<const N: usize> Design<N> {
     /// Damping power Q'^T D Q', W.
     pub fn damping_power<const NQ: usize>(&self, qd: &SVector<f64, NQ>) -> f64 {
         (0..2)
-            .flat_map(|i| (0..N).map(move |j| (i, j)))
-            .map(|(i, j)| self.damping[i][j] * qd[2 + i * N + j].powi(2))
+            .map(|i| {
+                let qdi: SVector<f64, N> = qd.fixed_rows::<N>(2 + i * N).into_owned();
+                qdi.dot(&(self.damping[i] * qdi))
+            })
             .sum()
     }
 
@@ -410,14 +415,16 @@ impl ArmDynamics {
         })
     }
 
-    /// Modal damping matrix D = diag(2 zeta w_ij m_ij) on the elastic coordinates, N s/m.
+    /// Damping matrix D (block-diagonal over the links, zero joint rows), N s/m.
     pub fn damping_matrix(&self) -> DMatrix<f64> {
         let n = self.modes;
         dispatch!(self, |d, NQ| {
             let mut c = DMatrix::zeros(NQ, NQ);
             for i in 0..2 {
                 for a in 0..n {
-                    c[(2 + i * n + a, 2 + i * n + a)] = d.damping[i][a];
+                    for b in 0..n {
+                        c[(2 + i * n + a, 2 + i * n + b)] = d.damping[i][(a, b)];
+                    }
                 }
             }
             c
@@ -442,15 +449,22 @@ impl ArmDynamics {
         dispatch!(self, |d, NQ| d.end_effector(&fixed::<NQ>(q)))
     }
 
-    /// Roots b_j of 1 + cos b cosh b = 0 used for each link's modes.
+    /// Roots b_j of link 1's shape functions (with clamped-free modes, those of
+    /// 1 + cos b cosh b = 0, the same on both links).
     pub fn betas(&self) -> Vec<f64> {
+        self.shapes(0).iter().map(ShapeFunction::root).collect()
+    }
+
+    /// The shape functions of link `link` (0 or 1).
+    pub fn shapes(&self, link: usize) -> Vec<ShapeFunction> {
         dispatch!(self, |d, NQ| {
             let _ = NQ;
-            d.beta.as_slice().to_vec()
+            d.shapes[link].to_vec()
         })
     }
 
-    /// Cantilever natural frequencies w_ij = (b_j/L_i)^2 sqrt(EI_i/m_i) of link `link` (0 or 1), rad/s.
+    /// The clamped natural frequencies of link `link` (0 or 1) in its basis, rad/s (clamped-free
+    /// modes: the exact w_ij = (b_j/L_i)^2 sqrt(EI_i/m_i); see `Design::frequency`).
     pub fn cantilever_frequencies(&self, link: usize) -> Vec<f64> {
         dispatch!(self, |d, NQ| {
             let _ = NQ;

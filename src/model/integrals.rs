@@ -7,8 +7,9 @@ use std::sync::OnceLock;
 
 use nalgebra::{SMatrix, SVector};
 
-use super::modes::{ModeShape, MAX_MODES};
-use super::params::ArmParams;
+use super::basis::{shape_functions, ShapeFunction};
+use super::modes::MAX_MODES;
+use super::params::{ArmParams, Basis, DampingModel};
 
 /// Gauss-Legendre panels per link and nodes per panel. The integrands are entire functions
 /// (products of exp, sin, cos of b x/L with b <= 17.3); 4 x 12 nodes reproduce the closed forms
@@ -78,10 +79,12 @@ pub struct LinkInertia<const N: usize> {
     pub phi_phi_mass: SMatrix<f64, N, N>,
 }
 
-/// Everything per design that the equations of motion need, for N modes per link.
+/// Everything per design that the equations of motion need, for N shape functions per link.
 #[derive(Clone, Debug)]
 pub struct Design<const N: usize> {
     pub length: [f64; 2],
+    /// Each link's shape functions phi_ij (see [`super::basis`]).
+    pub shapes: [[ShapeFunction; N]; 2],
     /// Link inertia integrals; link 0 includes m_h2 at its tip, link 1 the payload mass.
     pub link: [LinkInertia<N>; 2],
     /// phi_ij(L_i), dimensionless.
@@ -95,16 +98,125 @@ pub struct Design<const N: usize> {
     pub root_stress_per_q: [SVector<f64, N>; 2],
     /// EI_i int phi_j'' phi_k'' dx, N/m.
     pub stiffness: [SMatrix<f64, N, N>; 2],
-    /// Modal damping 2 zeta w_ij m_ij, N s/m (m_ij from the bare link).
-    pub damping: [SVector<f64, N>; 2],
-    /// Cantilever frequencies w_ij = (b_j/L_i)^2 sqrt(EI_i/m_i), rad/s.
+    /// Damping matrix D_i of each link's coordinates, N s/m (see [`damping_matrix`]).
+    pub damping: [SMatrix<f64, N, N>; 2],
+    /// The link's own clamped natural frequencies in its basis (the bare link, lumped masses
+    /// excluded), ascending, rad/s: for clamped-free modes the exact w_ij = (b_j/L_i)^2
+    /// sqrt(EI_i/m_i); otherwise the Ritz values sqrt(eig(K_i, M_i)), M_i = m_i int phi phi dx.
     pub frequency: [SVector<f64, N>; 2],
-    /// Roots b_j of 1 + cos b cosh b = 0.
-    pub beta: SVector<f64, N>,
     /// Coefficients c_k of Q'_k in link 2's base rate a2' = theta1' + theta2' + v1'(L1)'.
     pub base_rate: [f64; MAX_COORDS],
     /// The configuration-independent part of M (see `dynamics`), upper-left (2+2N)^2 used.
     pub mass_constant: [[f64; MAX_COORDS]; MAX_COORDS],
+}
+
+/// One link's damping matrix (N s/m) and clamped frequencies (rad/s, ascending), from its shapes,
+/// int phi phi dx (`phi_phi`, m), mass per length m (kg/m), stiffness K (N/m) and EI/m (m^4/s^2).
+///
+/// Modal: every clamped mode of the bare link in its basis, the generalised eigenproblem
+/// (K, M) with M = m int phi phi dx, gets the ratio zeta: D = M Phi diag(2 zeta w_k) Phi^T M, Phi
+/// M-orthonormal (computed as L V diag V^T L^T from M = L L^T, L^-1 K L^-T = V diag(w^2) V^T).
+/// Clamped-free modes are M-orthogonal, so there D = diag(2 zeta w_j m int phi_j^2) with the
+/// exact w_j, evaluated as such (bit for bit the earlier model).
+/// Stiffness-proportional: D = (2 zeta / w_1) K, w_1 = (1.8751040687119611/L)^2 sqrt(EI/m) the
+/// bare link's clamped-free first frequency, in either basis (Exudyn's definition).
+fn link_damping<const N: usize>(
+    params: &ArmParams,
+    shapes: &[ShapeFunction; N],
+    phi_phi: &SMatrix<f64, N, N>,
+    mass_per_length: f64,
+    stiffness: &SMatrix<f64, N, N>,
+    ei_per_m: f64,
+) -> (SMatrix<f64, N, N>, SVector<f64, N>) {
+    let length = shapes[0].length();
+    let mut frequency = SVector::<f64, N>::zeros();
+    let mut modal = SMatrix::<f64, N, N>::zeros();
+    if params.basis == Basis::ClampedFree {
+        for j in 0..N {
+            let w = (shapes[j].root() / length).powi(2) * ei_per_m.sqrt();
+            frequency[j] = w;
+            modal[(j, j)] = 2.0 * params.zeta * w * mass_per_length * phi_phi[(j, j)];
+        }
+    } else {
+        let mass = phi_phi * mass_per_length;
+        let l = mass
+            .cholesky()
+            .expect("a link's mass matrix in its basis is positive definite")
+            .l();
+        let l_inv = l
+            .try_inverse()
+            .expect("a Cholesky factor with a positive diagonal is invertible");
+        let reduced = l_inv * stiffness * l_inv.transpose();
+        let (eigenvalues, eigenvectors) = symmetric_eigen(0.5 * (reduced + reduced.transpose()));
+        let mut order: [usize; N] = std::array::from_fn(|j| j);
+        order.sort_by(|&a, &b| eigenvalues[a].total_cmp(&eigenvalues[b]));
+        let mut scaled = SMatrix::<f64, N, N>::zeros();
+        for (rank, &k) in order.iter().enumerate() {
+            let w = eigenvalues[k].max(0.0).sqrt();
+            frequency[rank] = w;
+            let column = l * eigenvectors.column(k);
+            scaled += column * column.transpose() * (2.0 * params.zeta * w);
+        }
+        modal = scaled;
+    }
+    let damping = match params.damping_model {
+        DampingModel::Modal => modal,
+        DampingModel::StiffnessProportional => {
+            let first = (1.8751040687119611 / length).powi(2) * ei_per_m.sqrt();
+            stiffness * (2.0 * params.zeta / first)
+        }
+    };
+    (damping, frequency)
+}
+
+/// Eigenvalues and orthonormal eigenvectors (columns) of a symmetric matrix by cyclic Jacobi
+/// rotations, on the stack (nalgebra's `SymmetricEigen` needs a concrete size); sweeps until the
+/// off-diagonal part is below 1e-15 of the matrix's norm.
+#[allow(clippy::needless_range_loop)] // index form mirrors the rotation formulas
+pub fn symmetric_eigen<const N: usize>(
+    mut a: SMatrix<f64, N, N>,
+) -> (SVector<f64, N>, SMatrix<f64, N, N>) {
+    let mut v = SMatrix::<f64, N, N>::identity();
+    let scale = a.norm();
+    for _ in 0..100 {
+        let mut off = 0.0;
+        for p in 0..N {
+            for q in p + 1..N {
+                off += a[(p, q)] * a[(p, q)];
+            }
+        }
+        if off.sqrt() <= 1e-15 * scale {
+            break;
+        }
+        for p in 0..N {
+            for q in p + 1..N {
+                if a[(p, q)] == 0.0 {
+                    continue;
+                }
+                let theta = (a[(q, q)] - a[(p, p)]) / (2.0 * a[(p, q)]);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..N {
+                    let (akp, akq) = (a[(k, p)], a[(k, q)]);
+                    a[(k, p)] = c * akp - s * akq;
+                    a[(k, q)] = s * akp + c * akq;
+                }
+                for k in 0..N {
+                    let (apk, aqk) = (a[(p, k)], a[(q, k)]);
+                    a[(p, k)] = c * apk - s * aqk;
+                    a[(q, k)] = s * apk + c * aqk;
+                }
+                for k in 0..N {
+                    let (vkp, vkq) = (v[(k, p)], v[(k, q)]);
+                    v[(k, p)] = c * vkp - s * vkq;
+                    v[(k, q)] = s * vkp + c * vkq;
+                }
+            }
+        }
+    }
+    (SVector::from_fn(|j, _| a[(j, j)]), v)
 }
 
 /// Most generalised coordinates: 2 + 2 * MAX_MODES.
@@ -130,14 +242,15 @@ impl<const N: usize> Design<N> {
         let mut tip_value = [SVector::<f64, N>::zeros(); 2];
         let mut tip_slope = [SVector::<f64, N>::zeros(); 2];
         let mut stiffness = [SMatrix::<f64, N, N>::zeros(); 2];
-        let mut damping = [SVector::<f64, N>::zeros(); 2];
+        let mut damping = [SMatrix::<f64, N, N>::zeros(); 2];
         let mut frequency = [SVector::<f64, N>::zeros(); 2];
-        let mut beta = SVector::<f64, N>::zeros();
         let mut root_stress_per_q = [SVector::<f64, N>::zeros(); 2];
+        let all_shapes: [[ShapeFunction; N]; 2] =
+            [shape_functions(params, 0), shape_functions(params, 1)];
         for (i, &(length, thickness, width)) in geometry.iter().enumerate() {
             let mass_per_length = params.density * width * thickness;
             let flexural_rigidity = params.youngs_modulus * width * thickness.powi(3) / 12.0;
-            let shapes: [ModeShape; N] = std::array::from_fn(|j| ModeShape::new(j + 1, length));
+            let shapes = &all_shapes[i];
             let tip_mass = lumped_tip_mass[i];
             let l = &mut link[i];
             l.mass = mass_per_length * length + tip_mass;
@@ -158,7 +271,6 @@ impl<const N: usize> Design<N> {
                 }
             }
             for j in 0..N {
-                beta[j] = shapes[j].beta;
                 let tip = shapes[j].value(length);
                 tip_value[i][j] = tip;
                 tip_slope[i][j] = shapes[j].slope(length);
@@ -166,10 +278,6 @@ impl<const N: usize> Design<N> {
                     params.youngs_modulus * 0.5 * thickness * shapes[j].curvature(0.0);
                 l.phi_mass[j] += tip_mass * tip;
                 l.x_phi_mass[j] += tip_mass * length * tip;
-                let w = (shapes[j].beta / length).powi(2)
-                    * (flexural_rigidity / mass_per_length).sqrt();
-                frequency[i][j] = w;
-                damping[i][j] = 2.0 * params.zeta * w * mass_per_length * phi_phi[(j, j)];
             }
             for j in 0..N {
                 for k in 0..N {
@@ -177,9 +285,18 @@ impl<const N: usize> Design<N> {
                         + tip_mass * tip_value[i][j] * tip_value[i][k];
                 }
             }
+            (damping[i], frequency[i]) = link_damping(
+                params,
+                shapes,
+                &phi_phi,
+                mass_per_length,
+                &stiffness[i],
+                flexural_rigidity / mass_per_length,
+            );
         }
         let mut design = Design {
             length: [params.length1, params.length2],
+            shapes: all_shapes,
             link,
             tip_value,
             tip_slope,
@@ -190,7 +307,6 @@ impl<const N: usize> Design<N> {
             stiffness,
             damping,
             frequency,
-            beta,
             base_rate: [0.0; MAX_COORDS],
             mass_constant: [[0.0; MAX_COORDS]; MAX_COORDS],
         };

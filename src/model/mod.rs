@@ -69,6 +69,7 @@
 //! torque_switch = 1 s (+ on [0, 1 s), - on [1 s, 2 s), zero after).
 
 pub mod analytic;
+pub mod basis;
 pub mod drive;
 pub mod dynamics;
 pub mod integrals;

@@ -2,6 +2,7 @@
 
 use serde::Serialize;
 
+use super::basis::MIN_JOINT_LOADS_FUNCTIONS;
 use crate::units::{parse_quantity, Quantity};
 
 /// Joint-motion profile of the rest-to-rest manoeuvre.
@@ -91,7 +92,7 @@ pub struct ArmParams {
     pub density: f64,
     /// Young's modulus, Pa.
     pub youngs_modulus: f64,
-    /// Assumed (clamped-free) modes per link, 1..=6.
+    /// Shape functions per link: 2..=6 with `basis=joint_loads`, 1..=6 with `clamped_free`.
     pub modes: usize,
     /// Damping ratio zeta (of every mode, or of the first under stiffness-proportional damping).
     pub zeta: f64,
@@ -480,6 +481,17 @@ impl ArmParams {
                 .get_value(name)
                 .expect("every numeric field has a getter");
             check_field(name, value)?;
+        }
+        if self.basis == Basis::JointLoads && self.modes < MIN_JOINT_LOADS_FUNCTIONS {
+            return Err(out_of_range(
+                "modes",
+                &self.modes.to_string(),
+                &format!(
+                    "an integer from {MIN_JOINT_LOADS_FUNCTIONS} to 6 with basis=joint_loads (a tip \
+                     force and a tip moment need two shapes per link); 1 to 6 with \
+                     basis=clamped_free"
+                ),
+            ));
         }
         // The manoeuvre must fit in the simulated span (all breakpoints positive and ordered).
         if !(self.duration + self.settle).is_finite() {
