@@ -1,5 +1,7 @@
 //! The hot path does not touch the heap: a counting global allocator around full default
-//! simulations (prescribed and bang-bang drives) and right-hand-side evaluations.
+//! simulations (prescribed and bang-bang drives), a PD-driven design with lumped masses
+//! (clamped-mass shapes on both links, roots found inside `simulate`) and right-hand-side
+//! evaluations.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -45,8 +47,14 @@ fn simulation_and_rhs_do_not_allocate() {
     let mut bang_bang = params.clone();
     bang_bang.set("drive", "torque").unwrap();
     let forced = simulate(&bang_bang).unwrap();
+    let mut loaded = params.clone();
+    loaded.set("drive", "pd").unwrap();
+    loaded.set_value("payload_mass", 0.1).unwrap();
+    loaded.set_value("joint2_mass", 0.2).unwrap();
+    loaded.set_value("modes", 3.0).unwrap();
+    let pd = simulate(&loaded).unwrap();
     let after = ALLOCATIONS.load(Ordering::SeqCst);
-    assert!(forced.md > 0.0);
+    assert!(forced.md > 0.0 && pd.md > 0.0);
     assert!(outputs.md > 0.0 && dy.iter().all(|v| v.is_finite()));
     assert_eq!(after - before, 0, "heap allocations on the hot path");
 }

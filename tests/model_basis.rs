@@ -4,7 +4,7 @@
 //! damping models against the damped eigenvalues of the assembled matrices.
 
 use flexsa::model::basis::ShapeFunction;
-use flexsa::model::{ArmDynamics, ArmParams, Basis};
+use flexsa::model::{ArmDynamics, ArmParams, Basis, DampingModel};
 use nalgebra::{DMatrix, DVector};
 
 /// A design: (L, T, W) of both links (m) and the lumped masses
@@ -369,6 +369,100 @@ fn stepped_arm_quasi_static_tip_deflection_matches_the_moment_integral() {
                 100.0 * rel
             );
             assert!(rel.abs() < 0.005, "{}: {rel}", case.name);
+        }
+    }
+}
+
+/// A link's bare mass matrix m int phi_j phi_k dx by composite Simpson (2000 panels) of its
+/// shape functions, kg.
+fn bare_mass(shapes: &[ShapeFunction], mass_per_length: f64, length: f64) -> DMatrix<f64> {
+    let n = shapes.len();
+    let panels = 2000;
+    let dx = length / panels as f64;
+    let mut m = DMatrix::zeros(n, n);
+    for i in 0..=panels {
+        let x = i as f64 * dx;
+        let w = match i {
+            0 => 1.0,
+            _ if i == panels => 1.0,
+            _ if i % 2 == 1 => 4.0,
+            _ => 2.0,
+        } * dx
+            / 3.0;
+        for a in 0..n {
+            for b in 0..n {
+                m[(a, b)] += w * mass_per_length * shapes[a].value(x) * shapes[b].value(x);
+            }
+        }
+    }
+    m
+}
+
+/// Damping ratios -Re(l)/|l| and frequencies |l| (rad/s) of M x'' + D x' + K x = 0, one per
+/// mode (the eigenvalues l of the first-order form [[0, I], [-M^-1 K, -M^-1 D]] with Im l > 0),
+/// ascending in frequency.
+fn damped_modes(m: &DMatrix<f64>, d: &DMatrix<f64>, k: &DMatrix<f64>) -> Vec<(f64, f64)> {
+    let n = m.nrows();
+    let m_inv = m.clone().try_inverse().unwrap();
+    let mut a = DMatrix::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        a[(i, n + i)] = 1.0;
+    }
+    a.view_mut((n, 0), (n, n)).copy_from(&(-&m_inv * k));
+    a.view_mut((n, n), (n, n)).copy_from(&(-&m_inv * d));
+    let mut modes: Vec<(f64, f64)> = a
+        .complex_eigenvalues()
+        .iter()
+        .filter(|l| l.im > 0.0)
+        .map(|l| (-l.re / l.norm(), l.norm()))
+        .collect();
+    modes.sort_by(|x, y| x.1.total_cmp(&y.1));
+    assert_eq!(modes.len(), n, "every mode underdamped");
+    modes
+}
+
+/// Truth: the damping ratio of each mode of a linear system M x'' + D x' + K x = 0 is
+/// -Re(l)/|l| of its eigenvalues l (first-order form), computed here without the model's
+/// construction. Each link clamped on its own (bare mass by quadrature of its shape functions,
+/// the model's blocks of K and D): `modal` gives every mode the ratio zeta (1e-9); with the
+/// joint-loads basis the shapes are not orthogonal in that mass, so this checks the full
+/// matrices. `stiffness_proportional` gives mode j the ratio zeta w_j / w_1 with w_1 =
+/// (1.8751040687119611/L)^2 sqrt(EI/m) (Exudyn's definition: the bare link's first clamped-free
+/// frequency), both bases. Design with lumped masses (clamped-mass shapes on both links), 3
+/// functions per link, zeta 0.03.
+#[test]
+fn damping_models_give_the_defined_modal_ratios() {
+    let zeta = 0.03;
+    for basis in [Basis::JointLoads, Basis::ClampedFree] {
+        for model in [DampingModel::Modal, DampingModel::StiffnessProportional] {
+            let mut p = params(&CASES[7], basis, 3);
+            p.set_value("zeta", zeta).unwrap();
+            p.damping_model = model;
+            let arm = ArmDynamics::new(&p).unwrap();
+            let (k, d) = (arm.stiffness_matrix(), arm.damping_matrix());
+            for (link, (length, (m, ei))) in [p.length1, p.length2]
+                .into_iter()
+                .zip(sections(&p))
+                .enumerate()
+            {
+                let start = 2 + 3 * link;
+                let kb = k.view((start, start), (3, 3)).into_owned();
+                let db = d.view((start, start), (3, 3)).into_owned();
+                let mb = bare_mass(&arm.shapes(link), m, length);
+                let first = (1.8751040687119611 / length).powi(2) * (ei / m).sqrt();
+                for (j, (ratio, w)) in damped_modes(&mb, &db, &kb).into_iter().enumerate() {
+                    let expected = match model {
+                        DampingModel::Modal => zeta,
+                        DampingModel::StiffnessProportional => zeta * w / first,
+                    };
+                    println!(
+                        "{basis:?} {model:?} link {} mode {}: w {w:.3} rad/s, ratio {ratio:.9} (expected {expected:.9})",
+                        link + 1,
+                        j + 1
+                    );
+                    assert!((ratio - expected).abs() < 1e-9, "{ratio} vs {expected}");
+                }
+            }
         }
     }
 }

@@ -42,6 +42,37 @@ fn modes_outside_one_to_six_are_rejected() {
     assert_eq!(p.modes, 6);
 }
 
+/// The joint-loads basis needs two shapes per link (a tip force and a tip moment); clamped-free
+/// modes allow one. The cross-field check lives in `validate`, so it names `modes`, the value and
+/// both ranges, whichever field was set last.
+#[test]
+fn joint_loads_basis_needs_two_functions_per_link() {
+    let mut p = ArmParams::default();
+    p.set("modes", "1").unwrap();
+    let msg = p.validate().unwrap_err().to_string();
+    assert!(
+        msg.contains("`modes`")
+            && msg.contains("value 1 ")
+            && msg.contains("from 2 to 6 with basis=joint_loads")
+            && msg.contains("1 to 6 with basis=clamped_free"),
+        "{msg}"
+    );
+    p.set("basis", "clamped_free").unwrap();
+    p.validate().unwrap();
+    let msg = rejected("basis", "free_free");
+    assert!(
+        msg.contains("`basis`")
+            && msg.contains("free_free")
+            && msg.contains("joint_loads or clamped_free"),
+        "{msg}"
+    );
+    let msg = rejected("damping_model", "rayleigh");
+    assert!(
+        msg.contains("`damping_model`") && msg.contains("modal or stiffness_proportional"),
+        "{msg}"
+    );
+}
+
 #[test]
 fn non_numbers_are_rejected() {
     for (name, value) in [
@@ -120,6 +151,7 @@ fn cli_reports_bad_input_and_prints_json() {
     for args in [
         vec!["simulate", "--set", "L1=-1"],
         vec!["simulate", "--set", "modes=7"],
+        vec!["simulate", "--set", "modes=1"],
         vec!["simulate", "--set", "foo=1"],
         vec!["simulate", "--set", "T2=thin"],
     ] {
@@ -150,4 +182,21 @@ fn cli_reports_bad_input_and_prints_json() {
     assert_eq!(v["peak_torque"].as_array().unwrap().len(), 2);
     assert!(v["small_deflection_exceeded"].is_boolean());
     assert_eq!(v["params"]["L1"].as_f64(), Some(0.6));
+    assert_eq!(v["params"]["basis"].as_str(), Some("joint_loads"));
+    let out = Command::new(exe)
+        .args([
+            "simulate",
+            "--set",
+            "basis=clamped_free",
+            "--set",
+            "modes=1",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
