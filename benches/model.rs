@@ -8,7 +8,7 @@ use flexsa::model::drive::PrescribedArm;
 use flexsa::model::integrals::Design;
 use flexsa::model::integrate::{integrate, OdeSystem, Tolerances};
 use flexsa::model::profile::Profile;
-use flexsa::model::{simulate, ArmParams};
+use flexsa::model::{simulate, simulate_with_stats, ArmParams, Basis};
 use nalgebra::SVector;
 
 fn design(length: f64, thickness: f64, width: f64, rtol: f64) -> ArmParams {
@@ -72,12 +72,50 @@ fn cholesky(c: &mut Criterion) {
     group.finish();
 }
 
+fn with_basis(mut p: ArmParams, basis: Basis) -> ArmParams {
+    p.basis = basis;
+    p
+}
+
+/// Default simulations (rtol 1e-6, 2 functions per link) of the mid design and the stiff
+/// corner, in the default joint-loads basis and in the earlier clamped-free one.
 fn simulations(c: &mut Criterion) {
     let mut group = c.benchmark_group("simulate");
     group.sample_size(30);
-    // The default rtol is 1e-6, so these are also the default simulations.
-    for (name, p) in [("mid_rtol1e-6", mid(1e-6)), ("stiff_rtol1e-6", stiff(1e-6))] {
+    for (name, p) in [
+        (
+            "mid_clamped_free",
+            with_basis(mid(1e-6), Basis::ClampedFree),
+        ),
+        ("mid_joint_loads", with_basis(mid(1e-6), Basis::JointLoads)),
+        (
+            "stiff_clamped_free",
+            with_basis(stiff(1e-6), Basis::ClampedFree),
+        ),
+        (
+            "stiff_joint_loads",
+            with_basis(stiff(1e-6), Basis::JointLoads),
+        ),
+    ] {
+        let (_, stats) = simulate_with_stats(&p).unwrap();
+        eprintln!(
+            "{name}: {} accepted, {} rejected steps",
+            stats.accepted_steps, stats.rejected_steps
+        );
         group.bench_function(name, |b| b.iter(|| simulate(black_box(&p)).unwrap()));
+    }
+    group.finish();
+}
+
+/// Per-design setup (shape functions, integrals, damping): clamped-free modes against the
+/// joint-loads basis (clamped-mass roots by scan and bisection, the links' eigenproblems).
+fn design_setup(c: &mut Criterion) {
+    let mut group = c.benchmark_group("design_new_2");
+    for (name, p) in [
+        ("clamped_free", with_basis(mid(1e-6), Basis::ClampedFree)),
+        ("joint_loads", with_basis(mid(1e-6), Basis::JointLoads)),
+    ] {
+        group.bench_function(name, |b| b.iter(|| Design::<2>::new(black_box(&p))));
     }
     group.finish();
 }
@@ -162,5 +200,5 @@ fn steppers(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, rhs, cholesky, simulations, steppers);
+criterion_group!(benches, rhs, cholesky, simulations, design_setup, steppers);
 criterion_main!(benches);

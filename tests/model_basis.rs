@@ -266,8 +266,8 @@ fn linear_tip_deflection(arm: &ArmDynamics, p: &ArmParams, q: &DVector<f64>) -> 
 
 /// The exact quasi-static tip deflection of the joint-locked straight arm under joint-1
 /// angular acceleration alpha: the inertial load q(X) = m(X) alpha X (m(X) per segment, X from
-/// joint 1), point loads m_h2 alpha L1 and m_p alpha L, rotor torques J_h2 alpha (carried by link
-/// 1) and J_p alpha. Bending moment M(X) = int_X^L q(s) (s - X) ds + point loads; curvature M/EI
+/// joint 1), point loads m_h2 alpha L1 and m_p alpha L, rotor torques J_h2 alpha (carried by
+/// link 1 only) and J_p alpha. Bending moment M(X) = int_X^L q(s) (s - X) ds + point loads; curvature M/EI
 /// integrated twice from the clamp: w(L) = int_0^L (L - X) M(X)/EI(X) dX. Per segment M is a
 /// cubic in X, so 5-point Gauss-Legendre on each segment is exact.
 fn exact_static_tip(p: &ArmParams, alpha: f64) -> f64 {
@@ -462,6 +462,47 @@ fn damping_models_give_the_defined_modal_ratios() {
                     );
                     assert!((ratio - expected).abs() < 1e-9, "{ratio} vs {expected}");
                 }
+            }
+        }
+    }
+}
+
+/// Truth: convergence in the number of functions. The same linear model with 6 joint-loads
+/// functions per link is the converged reference (from 4 to 6 functions the mid design's
+/// default-manoeuvre ve and md move by < 0.01 %); 2 functions per link (the default) within 0.5 % on ve and md on the default
+/// manoeuvre of the mid design and at small amplitude (0.9 deg on both joints, where linear
+/// kinematics is exact) on the mid design and on a 0.5 m link 1 carrying a 1.1 m link 2. Two
+/// clamped-free modes are shown beside: on the mid design's default manoeuvre ve is more than
+/// 3 % low (measured -6.5 %).
+#[test]
+fn two_functions_per_link_match_the_converged_basis_in_simulation() {
+    let runs: [(&str, &Case, &str); 3] = [
+        ("mid, default manoeuvre", &CASES[0], "90,90"),
+        ("mid, 0.9 deg", &CASES[0], "0.9,0.9"),
+        ("stepped 0.5/1.1, 0.9 deg", &CASES[5], "0.9,0.9"),
+    ];
+    for (name, case, theta_end) in runs {
+        let run = |basis: Basis, modes: usize| {
+            let mut p = params(case, basis, modes);
+            p.set("theta_end", theta_end).unwrap();
+            flexsa::model::simulate(&p).unwrap()
+        };
+        let converged = run(Basis::JointLoads, 6);
+        for (basis, modes) in [(Basis::JointLoads, 2), (Basis::ClampedFree, 2)] {
+            let out = run(basis, modes);
+            let ve = out.ve / converged.ve - 1.0;
+            let md = out.md / converged.md - 1.0;
+            println!(
+                "{name:26} {basis:?} x{modes}: ve {:.6e} ({:+.3} %), md {:.6e} ({:+.3} %) against 6 joint-loads functions",
+                out.ve,
+                100.0 * ve,
+                out.md,
+                100.0 * md
+            );
+            if basis == Basis::JointLoads {
+                assert!(ve.abs() < 0.005 && md.abs() < 0.005, "{name}: {ve} {md}");
+            } else if name.starts_with("mid, default") {
+                assert!(ve < -0.03, "clamped-free ve {ve}");
             }
         }
     }

@@ -28,31 +28,36 @@
 //! eigenproblem, see `Design`), and the mass matrix stays well conditioned.
 //!
 //! ## Why this basis: measured
-//! Joint-locked arm (both joint angles held, straight, Q = 0): the first two natural frequencies
-//! against the exact stepped-beam solution, and the quasi-static tip deflection under a joint-1
+//! Joint-locked straight arm (both joint angles held, Q = 0): the first two natural frequencies
+//! against the exact stepped-beam solution and the quasi-static tip deflection under a joint-1
 //! acceleration against the exact beam solution (11 q0 L^4/(120 EI) for a uniform arm), with 2
-//! functions per link. Worst |error| over seven designs of the study range (uniform mid, stiff
-//! corner and floppy corner; links of different lengths and sections, among them L1 = 1.4 m stiff
-//! carrying a 0.2 m thin link 2 and the reverse) and 60 random designs of the range (15 with
-//! lumped masses); prototype (numpy) of the same Ritz assembly, then tests/model_basis.rs:
+//! functions per link: worst |error| over seven designs of the study range (uniform mid, stiff and
+//! floppy corners; links of different lengths and sections, among them a stiff 1.4 m link 1
+//! carrying a thin 0.2 m link 2 and the reverse) and, for the last three rows, 60 random designs
+//! of the range (15 with lumped masses), from a numpy prototype of the same Ritz assembly; tests/model_basis.rs
+//! reproduces its figures on eight designs. Last columns: the mass matrix's condition number and
+//! the highest joint-locked frequency of the stiff corner (explicit-stepper stability).
 //!
-//! | basis, 2 functions per link                         | w1      | w2      | tip deflection |
-//! |-----------------------------------------------------|---------|---------|----------------|
-//! | clamped-free (today's)                              | 22 %    | 51 %    | 34 %           |
-//! | (a) link 1: static tip-force and tip-moment shapes  | 0.4 %   | 37 %    | 0.15 %         |
-//! | (a) link 1: clamped-free 1 + tip-force shape        | 12 %    | 8.4 %   | 6.7 %          |
-//! | (b) clamped-mass modes (this basis)                 | 0.003 % | 0.34 %  | 0.05 %         |
-//! | (c) modes of the joint-locked arm, cut at joint 2   | exact   | exact   | 0.03 %         |
+//! | 2 functions per link                               | w1      | w2     | tip    | cond M | w_max     |
+//! |----------------------------------------------------|---------|--------|--------|--------|-----------|
+//! | clamped-free modes (the earlier model)             | 9.4 %   | 20 %   | 17 %   | 1e6    | 5400 /s   |
+//! | (a) link 1: clamped-free 1 + static tip-force shape | 3.4 %   | 8.4 %  | 6.7 %  | 2.5e6  | 5790 /s   |
+//! | (a) link 1: static tip-force and tip-moment shapes | 0.39 %  | 37 %   | 0.15 % | 3e5    | 6720 /s   |
+//! | (b) clamped-mass modes (this basis)                | 0.003 % | 0.34 % | 0.05 % | 2.5e3  | 6330 /s   |
+//! | (c) joint-locked arm's modes, cut at joint 2       | exact   | exact  | 0.03 % | 2e10   | 6980 /s   |
 //!
-//! (The uniform mid design, clamped-free: w1 +3.1 %, w2 +12 %, tip -6.9 %.) With 3 functions per
-//! link (a) with [tip force, tip moment, first clamped-clamped mode] (Craig-Bampton) reaches
-//! 0.14 % on w2; (b) 0.03 %. (a) with 2 functions fails when link 2 is short and light (link 1's
-//! own second mode is not in a cubic); (c) is exact by construction at the straight
-//! configuration only, its per-link pieces are nearly dependent (mass-matrix condition number up
-//! to 2e10 against 2.5e3 for (b) and 1e6 for clamped-free), and its highest frequency is higher.
-//! (b) meets the targets (0.5 %) with 2 functions per link, so `modes` = 2 stays the default;
-//! its highest joint-locked frequency is 1.17x that of 2 clamped-free modes (stiff corner:
-//! 6330 against 5400 rad/s), which sets the explicit stepper's stability bound.
+//! Link 2 keeps clamped-free modes in (a). (a) with static shapes only fails when link 2 is short
+//! and light (link 1's own second mode is not a cubic); with 3 functions ([tip force, tip moment,
+//! first clamped-clamped mode], Craig-Bampton) it reaches 0.14 % on w2, (b) 0.03 %. (c) is exact
+//! by construction but only at the straight configuration, its per-link pieces are nearly
+//! dependent (condition number 2e10) and its highest frequency is the highest. (b) meets the 0.5 %
+//! targets with 2 functions per link at 1.17x the clamped-free highest frequency, and keeps M well
+//! conditioned (Cholesky in the stepper). Bent arm (theta2 = 90 and 143 deg), against 6 functions:
+//! w1 within 0.11 %, w2 within 1.5 % with 2 functions (0.5 % with 3; clamped-free 2: 4-33 %).
+//! Default manoeuvre, linear model, 2 against 6 functions: mid design ve +0.02 %, md +0.36 %
+//! (clamped-free 2: -6.5 %, -0.5 %); stiff corner ve -0.11 %, md -0.01 % (clamped-free 2: +12 %,
+//! -7.3 %); at 0.9 deg joint angles within 0.05 % on mid and stepped designs (clamped-free 2: up
+//! to -19 % ve, -8.7 % md with a 0.5 m link 1 carrying a 1.1 m link 2).
 //!
 //! At least 2 functions per link: a tip force and a tip moment are two independent loads.
 

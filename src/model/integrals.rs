@@ -98,7 +98,8 @@ pub struct Design<const N: usize> {
     pub root_stress_per_q: [SVector<f64, N>; 2],
     /// EI_i int phi_j'' phi_k'' dx, N/m.
     pub stiffness: [SMatrix<f64, N, N>; 2],
-    /// Damping matrix D_i of each link's coordinates, N s/m (see [`damping_matrix`]).
+    /// Damping matrix D_i of each link's coordinates, N s/m: `modal` (every clamped mode of the
+    /// bare link in its basis gets zeta) or `stiffness_proportional` (see the model docs).
     pub damping: [SMatrix<f64, N, N>; 2],
     /// The link's own clamped natural frequencies in its basis (the bare link, lumped masses
     /// excluded), ascending, rad/s: for clamped-free modes the exact w_ij = (b_j/L_i)^2

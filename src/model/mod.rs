@@ -6,16 +6,23 @@
 //! flexural rigidity EI (N m^2). Lumped: hub-1 inertia J_h1, motor-2 mass m_h2 and inertia J_h2 at
 //! joint 2, payload m_p and J_p at the tip. Motion in a horizontal plane: no gravity.
 //!
-//! Deflection v_i(x, t) = sum_j phi_j(x) q_ij(t) with n = 1..=6 clamped-free (cantilever) modes
-//! phi_j(x) = cosh(b_j x/L) - cos(b_j x/L) - s_j (sinh(b_j x/L) - sin(b_j x/L)),
-//! s_j = (cosh b_j + cos b_j)/(sinh b_j + sin b_j), b_j the roots of 1 + cos b cosh b = 0 (computed
-//! by a root finder in [`modes`]), unnormalised so that phi_j(L) = 2 (-1)^(j+1).
+//! Deflection v_i(x, t) = sum_j phi_ij(x) q_ij(t), n = `modes` shape functions per link, all
+//! clamped at the link's root ([`basis`]):
+//! - `basis=joint_loads` (default, n = 2..=6): clamped-mass modes, the exact modes of the link
+//!   clamped at its root and carrying at its tip the rigid body of everything outboard (link 1:
+//!   link 2 as a straight rigid rod with motor 2 and the payload; link 2: the payload). They carry
+//!   the force and moment at joint 2 that clamped-free shapes cannot: with 2 per link the
+//!   joint-locked arm's first two frequencies are within 0.34 % of the exact stepped beam and its
+//!   quasi-static tip deflection within 0.05 % (clamped-free: 3 % and 12 % off, 6.9 % low on the
+//!   mid design); measured figures in [`basis`].
+//! - `basis=clamped_free` (n = 1..=6): the cantilever modes phi_j(x) = cosh(b_j x/L) - cos(b_j
+//!   x/L) - s_j (sinh(b_j x/L) - sin(b_j x/L)), s_j = (cosh b_j + cos b_j)/(sinh b_j + sin b_j),
+//!   b_j the roots of 1 + cos b cosh b = 0 ([`modes`]), phi_j(L) = 2 (-1)^(j+1): the earlier
+//!   model, reproduced bit for bit.
 //!
-//! Why clamped-free: the source paper used simply supported shapes sin(j pi x/L). Those vanish at
-//! x = L, so each link's tip stays on its chord and, with link 2's base frame turning with link 1's
-//! chord, the end effector stays exactly at its rigid position: its deflection is identically zero,
-//! so those shapes cannot produce the deflections the paper reports. Clamped-free shapes (a link
-//! clamped in its hub, free at its tip) are used instead.
+//! Why not the source paper's simply supported shapes sin(j pi x/L): they vanish at x = L, so each
+//! link's tip stays on its chord and, with link 2's base frame turning with link 1's chord, the
+//! end effector stays exactly at its rigid position: its deflection is identically zero.
 //!
 //! # Coordinates and kinematics
 //! Q = [theta1, theta2, q_11..q_1n, q_21..q_2n] (rad, rad, m...). De Luca-Siciliano planar model
@@ -29,8 +36,13 @@
 //! T = 1/2 sum_i int m_i |p_i'|^2 dx + 1/2 J_h1 th1'^2 + 1/2 m_h2 |p1(L1)'|^2
 //!     + 1/2 J_h2 a2'^2 + 1/2 m_p |p2(L2)'|^2 + 1/2 J_p (a2' + v2'(L2)')^2 = 1/2 Q'^T M(Q) Q'
 //! ```
-//! Strain energy 1/2 sum_i int EI_i (v_i'')^2 dx = 1/2 Q^T K Q. Modal damping D = diag(2 zeta w_ij
-//! m_ij) with m_ij = int m_i phi_j^2 dx and w_ij = (b_j/L_i)^2 sqrt(EI_i/m_i). Lagrange gives
+//! Strain energy 1/2 sum_i int EI_i (v_i'')^2 dx = 1/2 Q^T K Q. Damping D, one block D_i per link
+//! (`damping_model`, [`integrals`]): `modal` (default), every clamped mode of the bare link in its
+//! basis (eigenproblem K_i, M_i = m_i int phi phi dx) gets the ratio zeta, D_i = M_i Phi
+//! diag(2 zeta w_k) Phi^T M_i (clamped-free: diag(2 zeta w_ij m_i int phi_j^2) with w_ij =
+//! (b_j/L_i)^2 sqrt(EI_i/m_i)); `stiffness_proportional`, D_i = (2 zeta / w_i1) K_i with w_i1 =
+//! (1.8751040687119611/L_i)^2 sqrt(EI_i/m_i), the bare link's first cantilever frequency (Exudyn's
+//! definition: mode j of the link gets zeta w_j/w_i1). Lagrange gives
 //! M(Q) Q'' + h(Q, Q') + K Q + D Q' = [tau1, tau2, 0, ..., 0], h the full Coriolis and centrifugal
 //! terms ([`dynamics`]); the modal integrals are computed once per design ([`integrals`]).
 //!
@@ -41,8 +53,12 @@
 //! pd (full dynamics, rigid inverse-dynamics feed-forward + PD), torque (open-loop bang-bang).
 //! Integration: Dormand-Prince 5(4) with dense output ([`integrate`]), restarted at every
 //! breakpoint where the acceleration may jump. Error control per component: elastic coordinates
-//! atol (m) + rtol |q|, their rates atol w_ij (m/s), joint angles atol/(L1+L2) (rad), ve
-//! atol (L1+L2)(T+Ts).
+//! atol (m) + rtol |q|, their rates atol w_ij (m/s, w_ij the link's clamped frequencies in its
+//! basis), joint angles atol/(L1+L2) (rad), ve atol (L1+L2)(T+Ts). The stepper is explicit: on
+//! stiff designs its step is bounded by stability at the highest frequency of the elastic system,
+//! not by accuracy (stiff corner 0.2 m, 4 mm, 7 cm: joint-locked highest frequency 6330 rad/s
+//! with 2 joint-loads functions per link, 5400 rad/s with 2 clamped-free modes; 7770 against
+//! 6990 accepted steps).
 //!
 //! # Outputs (SI)
 //! ve = int_0^(T+Ts) |d|^2 dt (m^2 s, an extra state); md = max |d| over [0, T+Ts] and residual =
@@ -62,6 +78,9 @@
 //!
 //! # Defaults chosen here (the issue is silent)
 //! Geometry: the centre of the paper's ranges, L = 0.8 m, T = 2.5 mm, W = 5.5 cm for both links.
+//! Basis: `joint_loads` with `modes` = 2, the fewest that meet issue 8's targets (0.5 %) on every
+//! measured design; 3 per link costs 1.5x (mid) to 2.4x (stiff corner) the steps for changes of
+//! ~0.1 % in ve and md. Damping: `modal`, zeta = 0.01.
 //! rtol = 1e-6 (tightening it 100x moves ve and md by ~1e-9 on the default design), atol = 1e-12 m
 //! on the elastic coordinates (the stiffest study design deflects ~1e-4 m, so rtol governs).
 //! PD: kp = 100 N m/rad, kd = 10 N m s/rad on both joints (collocated PD plus feed-forward is
