@@ -56,9 +56,12 @@
 //! atol (m) + rtol |q|, their rates atol w_ij (m/s, w_ij the link's clamped frequencies in its
 //! basis), joint angles atol/(L1+L2) (rad), ve atol (L1+L2)(T+Ts). The stepper is explicit: on
 //! stiff designs its step is bounded by stability at the highest frequency of the elastic system,
-//! not by accuracy (stiff corner 0.2 m, 4 mm, 7 cm: joint-locked highest frequency 6330 rad/s
-//! with 2 joint-loads functions per link, 5400 rad/s with 2 clamped-free modes; 7770 against
-//! 6990 accepted steps).
+//! not by accuracy. Stiff corner (0.2 m, 4 mm, 7 cm): joint-locked highest frequency 6330 rad/s
+//! with 2 joint-loads functions per link against 5400 rad/s with 2 clamped-free modes, and
+//! 7440-7840 accepted steps for any rtol from 1e-3 to 1e-8 (clamped-free 6550-7110), about 1.3x
+//! the stability minimum 3 s x w_max / 3.3 = 5750 (Dormand-Prince: h w_max <= 3.3). An integrator
+//! whose stability does not depend on w_max (implicit, Rosenbrock, or exponential for the linear
+//! elastic part) would remove that cost.
 //!
 //! # Outputs (SI)
 //! ve = int_0^(T+Ts) |d|^2 dt (m^2 s, an extra state); md = max |d| over [0, T+Ts] and residual =

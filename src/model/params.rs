@@ -150,6 +150,7 @@ impl Default for ArmParams {
             width2: 0.055,
             density: 2700.0,
             youngs_modulus: 70e9,
+            // The fewest joint-loads functions that meet issue 8's targets (see `model::basis`).
             modes: 2,
             zeta: 0.01,
             damping_model: DampingModel::Modal,
