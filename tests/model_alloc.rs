@@ -1,12 +1,13 @@
 //! The hot path does not touch the heap: a counting global allocator around full default
 //! simulations (prescribed and bang-bang drives), a PD-driven design with lumped masses
-//! (clamped-mass shapes on both links, roots found inside `simulate`) and right-hand-side
-//! evaluations.
+//! (clamped-mass shapes on both links, roots found inside `simulate`), the geometrically exact
+//! formulation with all three drives, and right-hand-side evaluations of both formulations.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use flexsa::model::drive::PrescribedArm;
+use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm, ExactPrescribed};
 use flexsa::model::integrals::Design;
 use flexsa::model::integrate::OdeSystem;
 use flexsa::model::profile::Profile;
@@ -60,7 +61,25 @@ fn simulation_and_rhs_do_not_allocate() {
     loaded.set_value("joint2_mass", 0.2).unwrap();
     loaded.set_value("modes", 3.0).unwrap();
     let pd = simulate(&loaded).unwrap();
+    // The geometrically exact formulation: its right-hand side, then every drive end to end
+    // (the per-design tables are built inside `simulate`, on the stack as well).
+    const K: usize = nodes_per_link(2);
+    let arm = ExactArm::<2, 6, K>::new(&params);
+    let exact: ExactPrescribed<2, 6, 4, K, 9> = ExactPrescribed::new(&arm, Profile::new(&params));
+    for i in 0..1000 {
+        exact.rhs(i as f64 * 1e-3, &y, &mut dy);
+    }
+    let mut exact_md = [0.0; 3];
+    let mut exact_params = params.clone();
+    exact_params
+        .set("formulation", "geometrically_exact")
+        .unwrap();
+    for (md, drive) in exact_md.iter_mut().zip(["prescribed", "pd", "torque"]) {
+        exact_params.set("drive", drive).unwrap();
+        *md = simulate(&exact_params).unwrap().md;
+    }
     let after = allocations();
+    assert!(exact_md.iter().all(|md| *md > 0.0));
     assert!(forced.md > 0.0 && pd.md > 0.0);
     assert!(outputs.md > 0.0 && dy.iter().all(|v| v.is_finite()));
     assert_eq!(after - before, 0, "heap allocations on the hot path");
