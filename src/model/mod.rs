@@ -1,5 +1,14 @@
 //! The planar two-link arm with flexible links: physics core.
 //!
+//! # Formulations
+//! One arm description ([`params`]), two kinematic formulations behind the same interface
+//! ([`drive::ArmSystem`], one segment loop in [`simulation`]), chosen by `formulation`:
+//! `assumed_modes` (default for `flexsa simulate`; linear kinematics, derived below) and
+//! `geometrically_exact` ([`geometrically_exact`]; exact planar kinematics of inextensible
+//! links, the cross-section angle psi_i(s) = theta + sum_j phi_ij'(s) q_ij as the field, positions
+//! integrals of (cos psi, sin psi)), the shipped studies' choice. Both use the same basis, the
+//! same stiffness and damping, and agree in the small-amplitude limit (tests/model_geometrically_exact.rs).
+//!
 //! # Model
 //! Each link i = 1, 2 is an aluminium Euler-Bernoulli beam of length L_i, thickness T_i (the
 //! bending direction) and width W_i: A = W T, I = W T^3/12, mass per length m = rho A (kg/m),
@@ -67,8 +76,32 @@
 //! ve = int_0^(T+Ts) |d|^2 dt (m^2 s, an extra state); md = max |d| over [0, T+Ts] and residual =
 //! max |d| over [T, T+Ts] (m), continuous-time maxima searched in each step's dense output;
 //! peak_torque = [max |tau1|, max |tau2|] (N m), continuous-time maxima found the same way, with
-//! both one-sided values at each breakpoint (each segment evaluates its own side); mass (kg).
-//! `small_deflection_exceeded` flags md > 5% of L1 + L2 (information, not an error).
+//! both one-sided values at each breakpoint (each segment evaluates its own side);
+//! peak_stress = [max sigma_1, max sigma_2] (Pa), sigma_i = E (T_i/2) |sum_j phi_ij''(0) q_ij| the
+//! bending stress at link i's root (both formulations: psi_i'(0) is the same sum), continuous-time
+//! maxima; mass (kg). A diverging run (non-finite state or output) is a `SimError`, never a number.
+//!
+//! Validity flags (information, not errors): `above_yield` when a peak root stress exceeds
+//! `yield_strength` (default 270 MPa, 6061-T6); `small_deflection_exceeded` when md > 5 % of
+//! L1 + L2. What that threshold means, measured against the geometrically exact formulation
+//! (`cargo run --release --example linear_model_error 2000 7`: 2000 designs of the korayem2013
+//! ranges at its manoeuvre; error of the assumed-modes ve and md, median [10 %, 90 %]):
+//!
+//! | exact md/(L1+L2) | designs | ve error | md error |
+//! |---|---|---|---|
+//! | < 0.01 | 73 | +0.1 % [-0.2, +0.6] | +0.0 % [+0.0, +0.1] |
+//! | 0.01-0.05 | 199 | +0.2 % [-0.7, +1.1] | +0.1 % [-0.2, +0.2] |
+//! | 0.05-0.1 | 158 | +0.2 % [-2.8, +2.1] | +0.2 % [-2.4, +1.1] |
+//! | 0.1-0.2 | 289 | +1.3 % [-0.9, +7.8] | +1.0 % [-1.4, +3.7] |
+//! | 0.2-0.5 | 761 | +1.4 % [-2.8, +19.1] | +4.3 % [-0.0, +11.2] |
+//! | 0.5-1 | 403 | +8.8 % [-6.6, +56.1] | +8.9 % [-9.7, +38.6] |
+//! | > 1 | 117 | +80.7 % [-3.8, +173.5] | +39.2 % [-6.4, +62.9] |
+//!
+//! So below the 5 % flag the linear kinematics is within about 1 % of the exact ones; up to 10 %
+//! within 3 %; past 20 % of the reach its errors are tens of percent and it overestimates. The
+//! geometrically exact formulation holds across the range (within 1 % of the Exudyn peer on ve
+//! and md up to md/(L1+L2) = 1.3, tests/model_peer.rs), so with it the flag only says where the
+//! linear model would have been wrong.
 //!
 //! Peak torques and acceleration jumps: at a jump of the prescribed acceleration the elastic
 //! coordinates cannot respond instantly, so the joint torque jumps by the *effective* inertia
