@@ -9,7 +9,7 @@ use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm, ExactPrescrib
 use flexsa::model::integrals::Design;
 use flexsa::model::integrate::{integrate, OdeSystem, Tolerances};
 use flexsa::model::profile::Profile;
-use flexsa::model::{simulate, simulate_with_stats, ArmParams};
+use flexsa::model::{simulate, simulate_with_stats, ArmParams, Basis};
 use nalgebra::SVector;
 
 fn design(length: f64, thickness: f64, width: f64, rtol: f64) -> ArmParams {
@@ -94,18 +94,34 @@ fn cholesky(c: &mut Criterion) {
     group.finish();
 }
 
+fn with_basis(mut p: ArmParams, basis: Basis) -> ArmParams {
+    p.basis = basis;
+    p
+}
+
+/// Default simulations (rtol 1e-6, 2 functions per link) of the mid design and the stiff
+/// corner, in the default joint-loads basis and in the earlier clamped-free one.
 fn simulations(c: &mut Criterion) {
     let mut group = c.benchmark_group("simulate");
     group.sample_size(30);
-    // The default rtol is 1e-6, so these are also the default simulations; the assumed-modes
-    // and geometrically exact formulations side by side (steps and right-hand sides printed).
+    // The default rtol is 1e-6, so these are also the default simulations: the earlier
+    // clamped-free basis, the joint-loads basis (default) and the geometrically exact
+    // formulation side by side (steps and right-hand sides printed).
     for (name, p) in [
-        ("mid_rtol1e-6", mid(1e-6)),
-        ("mid_rtol1e-6_geometrically_exact", exact(mid(1e-6))),
-        ("stiff_rtol1e-6", stiff(1e-6)),
-        ("stiff_rtol1e-6_geometrically_exact", exact(stiff(1e-6))),
-        ("floppy_rtol1e-6", floppy(1e-6)),
-        ("floppy_rtol1e-6_geometrically_exact", exact(floppy(1e-6))),
+        (
+            "mid_clamped_free",
+            with_basis(mid(1e-6), Basis::ClampedFree),
+        ),
+        ("mid_joint_loads", mid(1e-6)),
+        ("mid_geometrically_exact", exact(mid(1e-6))),
+        (
+            "stiff_clamped_free",
+            with_basis(stiff(1e-6), Basis::ClampedFree),
+        ),
+        ("stiff_joint_loads", stiff(1e-6)),
+        ("stiff_geometrically_exact", exact(stiff(1e-6))),
+        ("floppy_joint_loads", floppy(1e-6)),
+        ("floppy_geometrically_exact", exact(floppy(1e-6))),
     ] {
         let (outputs, stats) = simulate_with_stats(&p).unwrap();
         eprintln!(
@@ -113,6 +129,19 @@ fn simulations(c: &mut Criterion) {
             outputs.md, stats.accepted_steps, stats.rejected_steps, stats.rhs_evaluations
         );
         group.bench_function(name, |b| b.iter(|| simulate(black_box(&p)).unwrap()));
+    }
+    group.finish();
+}
+
+/// Per-design setup (shape functions, integrals, damping): clamped-free modes against the
+/// joint-loads basis (clamped-mass roots by scan and bisection, the links' eigenproblems).
+fn design_setup(c: &mut Criterion) {
+    let mut group = c.benchmark_group("design_new_2");
+    for (name, p) in [
+        ("clamped_free", with_basis(mid(1e-6), Basis::ClampedFree)),
+        ("joint_loads", with_basis(mid(1e-6), Basis::JointLoads)),
+    ] {
+        group.bench_function(name, |b| b.iter(|| Design::<2>::new(black_box(&p))));
     }
     group.finish();
 }
@@ -197,5 +226,5 @@ fn steppers(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, rhs, cholesky, simulations, steppers);
+criterion_group!(benches, rhs, cholesky, simulations, design_setup, steppers);
 criterion_main!(benches);

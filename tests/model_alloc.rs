@@ -1,9 +1,10 @@
 //! The hot path does not touch the heap: a counting global allocator around full default
-//! simulations (prescribed and bang-bang drives; the geometrically exact formulation with all
-//! three drives) and right-hand-side evaluations of both formulations.
+//! simulations (prescribed and bang-bang drives), a PD-driven design with lumped masses
+//! (clamped-mass shapes on both links, roots found inside `simulate`), the geometrically exact
+//! formulation with all three drives, and right-hand-side evaluations of both formulations.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use flexsa::model::drive::PrescribedArm;
 use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm, ExactPrescribed};
@@ -15,11 +16,19 @@ use nalgebra::SVector;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Allocations made by this thread: the test harness's own threads allocate at times of
+    /// their choosing (output capture, timers), which must not count against the model.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -30,8 +39,7 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-/// Truth: the allocation counter does not move while the model runs (the only test in this
-/// binary, so no other thread allocates meanwhile).
+/// Truth: this thread's allocation counter does not move while the model runs.
 #[test]
 fn simulation_and_rhs_do_not_allocate() {
     let params = ArmParams::default();
@@ -39,7 +47,7 @@ fn simulation_and_rhs_do_not_allocate() {
     let system: PrescribedArm<2, 6, 4, 9> = PrescribedArm::new(&design, Profile::new(&params));
     let y = SVector::<f64, 9>::from_element(1e-3);
     let mut dy = SVector::<f64, 9>::zeros();
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     for i in 0..1000 {
         system.rhs(i as f64 * 1e-3, &y, &mut dy);
     }
@@ -47,6 +55,12 @@ fn simulation_and_rhs_do_not_allocate() {
     let mut bang_bang = params.clone();
     bang_bang.set("drive", "torque").unwrap();
     let forced = simulate(&bang_bang).unwrap();
+    let mut loaded = params.clone();
+    loaded.set("drive", "pd").unwrap();
+    loaded.set_value("payload_mass", 0.1).unwrap();
+    loaded.set_value("joint2_mass", 0.2).unwrap();
+    loaded.set_value("modes", 3.0).unwrap();
+    let pd = simulate(&loaded).unwrap();
     // The geometrically exact formulation: its right-hand side, then every drive end to end
     // (the per-design tables are built inside `simulate`, on the stack as well).
     const K: usize = nodes_per_link(2);
@@ -60,20 +74,13 @@ fn simulation_and_rhs_do_not_allocate() {
     exact_params
         .set("formulation", "geometrically_exact")
         .unwrap();
-    let allocations_before_exact = ALLOCATIONS.load(Ordering::SeqCst);
     for (md, drive) in exact_md.iter_mut().zip(["prescribed", "pd", "torque"]) {
         exact_params.set("drive", drive).unwrap();
         *md = simulate(&exact_params).unwrap().md;
     }
-    // `set` builds no strings on success, so nothing but the simulations ran meanwhile.
-    assert_eq!(
-        ALLOCATIONS.load(Ordering::SeqCst) - allocations_before_exact,
-        0,
-        "heap allocations in the geometrically exact simulations"
-    );
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     assert!(exact_md.iter().all(|md| *md > 0.0));
-    assert!(forced.md > 0.0);
+    assert!(forced.md > 0.0 && pd.md > 0.0);
     assert!(outputs.md > 0.0 && dy.iter().all(|v| v.is_finite()));
     assert_eq!(after - before, 0, "heap allocations on the hot path");
 }

@@ -4,9 +4,10 @@
 //! assumed-modes formulation as a peer in the small-amplitude limit, inextensibility at large
 //! deflection, quadrature convergence, and failure (not panic) on bad states.
 
+use flexsa::model::basis::{shape_functions, ShapeFunction};
 use flexsa::model::drive::{ArmSystem, TorqueLaw};
 use flexsa::model::geometrically_exact::{
-    nodes_per_link, shape_functions, ExactArm, ExactForced, ExactPrescribed, LinkRule,
+    nodes_per_link, ExactArm, ExactForced, ExactPrescribed, LinkRule,
 };
 use flexsa::model::integrals::Design;
 use flexsa::model::integrate::{integrate, Step, Tolerances};
@@ -87,16 +88,25 @@ fn curled_state<const NQ: usize>(p: &ArmParams, seed: u64) -> (SVector<f64, NQ>,
     (q, qd)
 }
 
+/// The study basis's shape functions of both links (the only thing the definitions below share
+/// with the implementation).
+fn basis_shapes(p: &ArmParams) -> [Vec<ShapeFunction>; 2] {
+    std::array::from_fn(|link| match p.modes {
+        2 => shape_functions::<2>(p, link).to_vec(),
+        3 => shape_functions::<3>(p, link).to_vec(),
+        6 => shape_functions::<6>(p, link).to_vec(),
+        n => panic!("no test shapes for {n} functions"),
+    })
+}
+
 /// Link tip angles relative to the link roots, rad (phi_ij'(L_i) q_ij summed), for reporting.
 fn tip_turns<const NQ: usize>(p: &ArmParams, q: &SVector<f64, NQ>) -> [f64; 2] {
     let n = p.modes;
     let lengths = [p.length1, p.length2];
+    let shapes = basis_shapes(p);
     std::array::from_fn(|i| {
         (0..n)
-            .map(|j| {
-                flexsa::model::modes::ModeShape::new(j + 1, lengths[i]).slope(lengths[i])
-                    * q[2 + i * n + j]
-            })
+            .map(|j| shapes[i][j].slope(lengths[i]) * q[2 + i * n + j])
             .sum()
     })
 }
@@ -189,15 +199,15 @@ struct Definition {
     length: [f64; 2],
     modes: usize,
     panels: usize,
+    shapes: [Vec<ShapeFunction>; 2],
 }
 
 impl Definition {
     fn angle(&self, q: &[f64], link: usize, s: f64) -> f64 {
         let n = self.modes;
         let slope = |i: usize, s: f64| -> f64 {
-            let shapes =
-                (0..n).map(|j| flexsa::model::modes::ModeShape::new(j + 1, self.length[i]));
-            shapes
+            self.shapes[i]
+                .iter()
                 .zip(&q[2 + i * n..2 + (i + 1) * n])
                 .map(|(f, c)| f.slope(s) * c)
                 .sum()
@@ -253,6 +263,7 @@ fn mass_matrix_equals_direct_quadrature_of_kinetic_energy() {
             length: [p.length1, p.length2],
             modes: N,
             panels: 1000,
+            shapes: basis_shapes(&p),
         };
         let step = 1e-6;
         let perturbed = |k: usize, sign: f64| {
@@ -660,7 +671,7 @@ fn floppy_arm_stays_within_its_length() {
 /// against 2K agree to 1e-8 relative (100x below the default rtol, so the quadrature never
 /// competes with the integrator). Prescribed default manoeuvre on the floppy design (the most
 /// curled of the study's range: md 1.26 (L1 + L2)) and the mid design, the same integration as
-/// `simulate` (step-end maxima for md). Measured, 2 functions: K = 8 vs 16, floppy ve 8e-10,
+/// `simulate` (continuous-time maxima for md). Measured, 2 functions: K = 8 vs 16, floppy ve 8e-10,
 /// md 6e-9; mid 2e-10, 1e-9 (6 nodes: 1e-6, too coarse). 3 functions at 12, 6 at 16 nodes.
 #[test]
 fn outputs_converge_in_the_nodes() {
@@ -688,8 +699,18 @@ fn outputs_converge_in_the_nodes() {
         let mut md_squared: f64 = 0.0;
         for segment in &segments[..count] {
             system.set_segment(segment);
+            let mut g_old = system.deflection_squared(segment.start, &y);
+            // Continuous-time maxima as `simulate` searches them: step-end samples alone move
+            // by ~(w h)^2 ~ 1e-6 when round-off shifts the step sequence.
             let observer = |step: &flexsa::model::integrate::Step<S>| {
-                md_squared = md_squared.max(system.deflection_squared(step.time(1.0), &step.y));
+                let g = |theta: f64| {
+                    system.deflection_squared(step.time(theta), &step.interpolate(theta))
+                };
+                let g_new = g(1.0);
+                let peak =
+                    flexsa::model::outputs::step_maximum(g_old, g(0.5), g_new, md_squared, g);
+                md_squared = md_squared.max(peak);
+                g_old = g_new;
             };
             y = integrate(&system, segment.start, segment.end, y, &tol, observer)
                 .unwrap()
@@ -755,7 +776,7 @@ fn bad_states_fail_with_an_error() {
 /// strain energy 1/2 EI int psi'^2 = 1/2 q^T K q uses the shared stiffness (checked here against
 /// a direct quadrature of EI int (sum phi_j'' q_j)^2 over the adapter's shapes).
 #[test]
-fn strain_energy_is_the_shared_stiffness_of_the_adapter_shapes() {
+fn strain_energy_is_the_shared_stiffness_of_the_basis_shapes() {
     let p = loaded_params(3);
     let arm = ExactArm::<3, 8, { nodes_per_link(3) }>::new(&p);
     let (q, _) = curled_state::<8>(&p, 51);

@@ -46,7 +46,6 @@ use nalgebra::{SMatrix, SVector};
 use super::super::integrals::Design;
 use super::super::params::ArmParams;
 use super::kinematics::LinkRule;
-use super::shape_functions;
 
 /// Rigid-arm inertia sums (kg m^2) for the feed-forward of the PD drive: the W blocks summed
 /// over their nodes, which are int m x^2 type moments of the straight links.
@@ -151,13 +150,13 @@ fn transpose<const K: usize>(a: &[[f64; K]; K]) -> [[f64; K]; K] {
 }
 
 impl<const N: usize, const NQ: usize, const K: usize> ExactArm<N, NQ, K> {
-    /// The tables of a design (params validated, params.modes == N), with the shape functions of
-    /// [`shape_functions`].
+    /// The tables of a design (params validated, params.modes == N), with the assumed-modes
+    /// design's shape functions (`Design<N>.shapes`, the study's `basis`): both formulations
+    /// share one basis, one stiffness and one damping.
     pub fn new(params: &ArmParams) -> ExactArm<N, NQ, K> {
-        let shapes = [0, 1].map(|link| shape_functions::<N>(params, link));
-        Self::with_slopes(params, Design::new(params), |link, j, s| {
-            shapes[link][j].slope(s)
-        })
+        let design = Design::new(params);
+        let shapes = design.shapes;
+        Self::with_slopes(params, design, |link, j, s| shapes[link][j].slope(s))
     }
 
     /// The tables with shape slopes phi_ij'(s) (1/m) given by `slope(link, j, s)` (link 0 or 1,

@@ -120,9 +120,6 @@ pub use assembly::{Configuration, ExactArm};
 pub use kinematics::LinkRule;
 pub use system::{ExactForced, ExactPrescribed};
 
-use super::modes::ModeShape;
-use super::params::ArmParams;
-
 /// Gauss-Legendre nodes per link for `modes` shape functions per link (see the module docs,
 /// Settings: the convergence measurements behind these counts).
 pub const fn nodes_per_link(modes: usize) -> usize {
@@ -142,17 +139,3 @@ pub const fn nodes_per_link(modes: usize) -> usize {
 /// under bang-bang torque, whose runs scatter by up to 4e-7 at every node count: integrator
 /// error at rtol 1e-6, not quadrature); above it the errors ranged from 4e-9 to 8e-2.
 pub const RESOLUTION_TOLERANCE: f64 = 1e-2;
-
-/// THE shape functions of link `link` (0 or 1): the one place the geometrically exact
-/// formulation takes its phi_ij from. Today the assumed-modes model's clamped-free modes
-/// (`ModeShape::new(j + 1, L_i)`), so both formulations share one basis; when the basis becomes
-/// selectable (`Design<N>.shapes`) this adapter returns those objects instead (same
-/// `value/slope/curvature` methods), and K, D and the root stresses follow from `Design` as now.
-pub fn shape_functions<const N: usize>(params: &ArmParams, link: usize) -> [ModeShape; N] {
-    let length = if link == 0 {
-        params.length1
-    } else {
-        params.length2
-    };
-    std::array::from_fn(|j| ModeShape::new(j + 1, length))
-}
