@@ -251,8 +251,9 @@ impl Definition {
 /// the outer integral by Simpson on the same grid (together ~1e-10 of max |M|). At strongly
 /// curled states (link tips turned by up to 1.2 rad), the difference is the production
 /// quadrature's and converges with the nodes: < 1e-6 of max |M| at the production nodes
-/// (measured up to 2e-7 with 8 nodes, 2 functions; 3e-9 with 12 nodes, 3 functions) and < 1e-9
-/// at twice as many (measured <= 2e-10, the reference's own floor); the end effector likewise.
+/// (measured, default `joint_loads` basis: up to 2.5e-8 with 8 nodes, 2 functions, 1.7e-9 with
+/// 12 nodes, 3 functions; `clamped_free` 2e-7 and 3e-9) and < 1e-9 at twice as many (measured
+/// <= 2.8e-10, the reference's own floor); the end effector likewise.
 #[test]
 fn mass_matrix_equals_direct_quadrature_of_kinetic_energy() {
     fn check<const N: usize, const NQ: usize, const K: usize>(seed: u64, tolerance: f64) {
@@ -444,7 +445,7 @@ fn mass_matrix_and_velocity_forces_are_rotation_invariant() {
 /// their kinematics agree to first order in q, so M(theta, q = 0) and, for rigid motion
 /// (q' = 0), h are the same: the assumed-modes formulation as a peer (its modal integrals on
 /// 48 nodes per link). To 1e-8 of max |M| (the 8-node interpolation of the shapes: measured
-/// 7e-10) at random joint angles; the PD feed-forward (`rigid_torque`) equals the joint rows of
+/// 1e-10 with `joint_loads`, 1.3e-9 with `clamped_free`) at random joint angles; the PD feed-forward (`rigid_torque`) equals the joint rows of
 /// M theta'' + h there.
 #[test]
 fn undeformed_arm_matches_the_assumed_modes_formulation() {
@@ -525,7 +526,7 @@ fn energy(p: &ArmParams, nodes: usize, q: &[f64], qd: &[f64]) -> f64 {
 
 /// Truth: with zero torque and zero damping the system is conservative, so kinetic + strain
 /// energy is constant; from a strongly curled initial state over 2 s at rtol 1e-11 the drift is
-/// integrator error only (measured 2.7e-10 relative; bound 1e-8, as for the assumed-modes
+/// integrator error only (measured 3.5e-10 relative; bound 1e-8, as for the assumed-modes
 /// model). The discrete model is itself an exact Lagrangian system (point masses at the nodes),
 /// so the quadrature does not break conservation; the energy is that of the discretisation the
 /// run used (this curl takes the node ladder to 16 per link).
@@ -591,13 +592,15 @@ fn small_amplitude_differences(drive: &str, degrees: f64) -> (f64, f64) {
 /// linearised in q (foreshortening and the axial-tension (centrifugal stiffening) terms are
 /// second order). Leading-order argument: mirroring the manoeuvre (theta -> -theta) mirrors the
 /// arm, d -> -d, so |d| and ve are even in the amplitude A; the relative differences are
-/// c A^2 (1 + O(A^2)), not O(A): from 0.9 deg to 0.09 deg they must shrink by 100 (measured:
-/// prescribed ve 100.002, md 99.991; pd 100.001, 100.068). The O(A^2) correction, measured
-/// between 9 and 0.9 deg as 1.6%, is 1.6e-4 at 0.9 deg; the integrator's errors nearly cancel
+/// c A^2 (1 + O(A^2)), not O(A): from 0.9 deg to 0.09 deg they must shrink by 100 (measured,
+/// mid design, 2 functions, `joint_loads`: prescribed ve 99.984, md 99.995; pd 99.990, 99.990;
+/// `clamped_free`: 100.002, 99.991; 100.001, 100.068). The O(A^2) correction, measured between
+/// 9 and 0.9 deg as 1.6% at most, is 1.6e-4 at 0.9 deg; the integrator's errors nearly cancel
 /// (both formulations take the same steps); so |ratio/100 - 1| < 1%.
-/// The torque drive's differences at 0.09 deg (3.6e-8) are within reach of the 8-node quadrature
-/// floor (3e-9 in ve, gone at 12 nodes), so there the check is the floor-aware one:
-/// |d(0.09) - d(0.9)/100| below the 1e-8 the quadrature convergence test guarantees.
+/// The torque drive's differences at 0.09 deg (4.8e-8 in ve) are within reach of the 8-node
+/// quadrature floor (7e-10 with `joint_loads`, 3e-9 with `clamped_free`; gone at 12 nodes), so
+/// there the check is the floor-aware one: |d(0.09) - d(0.9)/100| below the 1e-8 the quadrature
+/// convergence test guarantees (measured ratios 101.4 and 101.6).
 #[test]
 fn small_amplitude_limit_agrees_with_assumed_modes() {
     for drive in ["prescribed", "pd", "torque"] {
@@ -625,7 +628,8 @@ fn small_amplitude_limit_agrees_with_assumed_modes() {
 /// and |r1(L1)| <= L1 at all times (a conservation-like bound on the history, 1 ms samples of the
 /// dense output). On the floppy design (L 1.4 m, T 1 mm, W 4 cm) the linear kinematics stretch the
 /// arm past its length, so there the formulations must part: the assumed-modes md exceeds the
-/// geometrically exact one (measured 5.46 m against 3.53 m on a 2.8 m arm).
+/// geometrically exact one (measured with `joint_loads`: 5.39 m against 3.64 m on a 2.8 m arm;
+/// `clamped_free` 5.46 m against 3.53 m).
 #[test]
 fn floppy_arm_stays_within_its_length() {
     let exact = equal_links(1.4, 0.001, 0.04);
@@ -671,8 +675,10 @@ fn floppy_arm_stays_within_its_length() {
 /// against 2K agree to 1e-8 relative (100x below the default rtol, so the quadrature never
 /// competes with the integrator). Prescribed default manoeuvre on the floppy design (the most
 /// curled of the study's range: md 1.26 (L1 + L2)) and the mid design, the same integration as
-/// `simulate` (continuous-time maxima for md). Measured, 2 functions: K = 8 vs 16, floppy ve 8e-10,
-/// md 6e-9; mid 2e-10, 1e-9 (6 nodes: 1e-6, too coarse). 3 functions at 12, 6 at 16 nodes.
+/// `simulate` (continuous-time maxima for md), in both bases. Measured, 2 functions, K = 8 vs 16:
+/// `clamped_free` (the binding basis) floppy ve 8e-10, md 6e-9, mid 2e-10, 3e-10 (6 nodes: 1e-6,
+/// too coarse); `joint_loads` floppy 2e-11, 8e-12, mid 1e-12, 3e-12. 3 functions at 12, 6 at
+/// 16 nodes.
 #[test]
 fn outputs_converge_in_the_nodes() {
     fn outputs<const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: usize>(
@@ -729,15 +735,20 @@ fn outputs_converge_in_the_nodes() {
             ((coarse.1 - fine.1) / fine.1).abs(),
         );
         println!(
-            "{name}, {N} functions, {} vs {K} nodes: ve {dve:.1e}, md {dmd:.1e}",
+            "{name} ({}), {N} functions, {} vs {K} nodes: ve {dve:.1e}, md {dmd:.1e}",
+            flexsa::model::params::text_name(&p.basis),
             K / 2
         );
         assert!(dve < 1e-8 && dmd < 1e-8);
     }
-    for (name, length, thickness, width) in
-        [("floppy", 1.4, 0.001, 0.04), ("mid", 0.8, 0.0025, 0.055)]
-    {
+    for (name, length, thickness, width, basis) in [
+        ("floppy", 1.4, 0.001, 0.04, "joint_loads"),
+        ("mid", 0.8, 0.0025, 0.055, "joint_loads"),
+        ("floppy", 1.4, 0.001, 0.04, "clamped_free"),
+        ("mid", 0.8, 0.0025, 0.055, "clamped_free"),
+    ] {
         let mut p = equal_links(length, thickness, width);
+        p.set("basis", basis).unwrap();
         check::<2, 6, 4, { 2 * K2 }, 9>(&p, outputs::<2, 6, 4, K2, 9>(&p), name);
         p.set_value("modes", 3.0).unwrap();
         const K3: usize = nodes_per_link(3);
@@ -854,10 +865,10 @@ fn bang_bang_reference<const K: usize>(p: &ArmParams) -> (f64, f64) {
 }
 
 /// Truth: a converged reference. Bang-bang torques of the torque study (0.95, 0.25 N m) whip a
-/// floppy link 2 (1.4 m, 1 mm) on a stiff link 1 (0.2 m, 4 mm) into S-shapes (second shape
-/// coefficient up to 0.4 L, root stress 550 MPa): 8 nodes miss ve by 8% (tail 0.69), 16 by 1e-5
-/// (tail 0.05), so `simulate` repeats the run with 32 (tail 2e-4). It must agree with a fixed
-/// 48-node integration to 1e-6 (measured: ve 1.3e-8, md 3e-12).
+/// floppy link 2 (1.4 m, 1 mm) on a stiff link 1 (0.2 m, 4 mm) into S-shapes (root stress
+/// 551 MPa): with `joint_loads` 8 nodes miss ve by 10% (tail 0.74), 16 by 1.2e-5 (tail 0.024),
+/// so `simulate` repeats the run with 32 (tail 1e-4). It must agree with a fixed 48-node
+/// integration to 1e-6 (measured: ve 1.4e-8, md 2.5e-12).
 #[test]
 fn whipping_links_are_rerun_with_more_nodes() {
     let mut p = loaded_params(2);

@@ -51,36 +51,38 @@
 //! direction).
 //!
 //! # Settings
-//! - `modes` (1..=6, the shared field): shape functions per link; the functions themselves come
-//!   from [`shape_functions`], the one adapter (today the clamped-free modes).
+//! - `modes` (1..=6, the shared field): shape functions per link; the functions themselves are
+//!   the study's `basis` (`Design<N>.shapes`: `joint_loads`, the default, or `clamped_free`),
+//!   the assumed-modes formulation's own, so both formulations share one basis.
 //! - Nodes per link: [`nodes_per_link`] by modes, 8 (1-2), 12 (3-4), 14 (5), 16 (6), the fewest
 //!   for which ve and md agree with twice the nodes to 1e-8 relative (100x below the default
-//!   rtol) over the prescribed korayem2013 range (floppy and mid designs; 6 nodes leave 1e-6 at 2
-//!   modes). A run whose links curl beyond its nodes is repeated with 2x, then 4x the nodes
-//!   ([`RESOLUTION_TOLERANCE`] on the tangent field's Legendre tail, checked on every state the
-//!   outputs come from; calibrated: below 1e-2 every measured output was within 1e-7 of the
-//!   converged value). Over the korayem2013 ranges (300 random designs) 12% of the prescribed
-//!   runs are repeated with 16 nodes (the long thin links: the floppy corner has tail 1.01e-2 at
-//!   8 nodes, where its outputs are still within 6e-9), 21% under the torque study's bang-bang
-//!   torques, which whip floppy links into S-shapes needing 16-32.
+//!   rtol) over the prescribed korayem2013 range in both bases (floppy and mid designs). The
+//!   binding basis is `clamped_free` (2 modes, floppy corner, 8 against 16 nodes: ve 8e-10, md
+//!   6e-9; 6 nodes leave 1e-6); `joint_loads` is smoother (8 nodes: 2e-11). A run whose links
+//!   curl beyond its nodes is repeated with 2x, then 4x the nodes ([`RESOLUTION_TOLERANCE`] on
+//!   the tangent field's Legendre tail, checked on every state the outputs come from; calibrated
+//!   in both bases: below 1e-2 every measured output was within 1e-7 of the converged value).
+//!   Over the korayem2013 ranges (300 random designs, 2 modes), with `joint_loads` no prescribed
+//!   run and 12% of the torque study's runs are repeated (its bang-bang torques whip floppy
+//!   links into S-shapes needing 16-32 nodes); with `clamped_free` 12% and 21%.
 //! - `rtol`, `atol` and the per-component tolerance structure: shared with the assumed-modes
 //!   formulation.
 //!
 //! # Validity
 //! - Any rotation and any curl of the links that the shape functions span: a full circle of
 //!   uniform curvature is represented to 1e-10 L with 8 nodes (tests). The shapes limit the
-//!   deflected form, as in the assumed-modes model (today clamped-free shapes, which cannot carry
-//!   link 2's load at link 1's tip; see issue 8).
+//!   deflected form, as in the assumed-modes model.
 //! - Inextensible, shear-rigid, no rotary inertia of the sections: errors O(strain) and
 //!   O((T/L)^2), below 0.2% and 4e-4 over the study's range at stresses below yield.
 //! - Linear elastic material: a design above `yield_strength` is still simulated, and flagged
 //!   (`above_yield`). Curls that 4x the production nodes cannot resolve (links wound around
 //!   themselves, strains of GPa) are failed designs (`SimError::Unresolved`).
-//! - Against the assumed-modes formulation with the same shapes (tests and benches): in the
-//!   small-amplitude limit the relative differences are c A^2 (4.7e-6 in ve, 9.5e-6 in md at
-//!   0.9 deg on the mid design); at the default manoeuvre md differs by 0.00% on the stiff corner,
-//!   6% on the mid design (0.524 m assumed-modes against 0.493 m exact) and 55% on the floppy
-//!   corner (5.46 m against 3.53 m on a 2.8 m arm, whose linear kinematics reach 4.4 m).
+//! - Against the assumed-modes formulation with the same shapes (2 modes, `joint_loads`; tests
+//!   and benches): in the small-amplitude limit the relative differences are c A^2 (4.8e-6 in
+//!   ve, 9.0e-6 in md at 0.9 deg on the mid design); at the default manoeuvre the assumed-modes
+//!   md is the same to 6 digits on the stiff corner (ve 0.1% lower), 7% higher on the mid design
+//!   (0.529 m against 0.495 m; ve 1%) and 48% higher on the floppy corner (5.39 m against
+//!   3.64 m on a 2.8 m arm, whose linear kinematics stretch it to 4.30 m; ve 121%).
 //!
 //! # Outputs
 //! The shared [`ArmOutputs`](super::ArmOutputs): ve, md, residual, peak torques (continuous-time
@@ -107,7 +109,7 @@
 //!   assumed-modes formulation (all drives); the floppy arm within its length (and the
 //!   formulations parting there); output convergence in the nodes; the node ladder against a
 //!   48-node reference; unresolvable curls and non-finite states as failed designs; the strain
-//!   energy of the adapter shapes.
+//!   energy of the basis shapes.
 //! - `tests/model_alloc.rs`: no heap allocation in `simulate` for all three drives.
 //! - `benches/model.rs`: `rhs_prescribed_2modes_geometrically_exact` and `simulate/*` (mid,
 //!   stiff, floppy designs, both formulations).
@@ -134,8 +136,9 @@ pub const fn nodes_per_link(modes: usize) -> usize {
 /// Largest quadrature tail ([`ExactArm::resolution`]: the two highest Legendre coefficients of
 /// a link's unit tangent field at its nodes, dimensionless) a run may reach before it is repeated
 /// with twice the nodes per link (up to 4x the production count, then `SimError::Unresolved`).
-/// Calibrated on 8 designs across the study range x 3 drives at 8-24 nodes against 32: every
-/// run below it had ve and md within 1e-7 of the converged values (apart from the stiff corner
-/// under bang-bang torque, whose runs scatter by up to 4e-7 at every node count: integrator
-/// error at rtol 1e-6, not quadrature); above it the errors ranged from 4e-9 to 8e-2.
+/// Calibrated on 8 designs across the study range x 3 drives x both bases at 8-24 nodes against
+/// 32: every run below it had ve and md within 1e-7 of the converged values (apart from the
+/// stiff corner under bang-bang torque in `clamped_free`, whose runs scatter by up to 4e-7 at
+/// every node count: integrator error at rtol 1e-6, not quadrature); above it the errors ranged
+/// from 4e-9 to 1.8e-1.
 pub const RESOLUTION_TOLERANCE: f64 = 1e-2;
