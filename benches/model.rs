@@ -125,8 +125,14 @@ fn simulations(c: &mut Criterion) {
     ] {
         let (outputs, stats) = simulate_with_stats(&p).unwrap();
         eprintln!(
-            "{name}: md {:.4e} m, {} accepted + {} rejected steps, {} right-hand sides",
-            outputs.md, stats.accepted_steps, stats.rejected_steps, stats.rhs_evaluations
+            "{name}: md {:.4e} m, {} accepted + {} rejected steps, {} right-hand sides{}",
+            outputs.md,
+            stats.accepted_steps,
+            stats.rejected_steps,
+            stats.rhs_evaluations,
+            stats
+                .nodes_per_link
+                .map_or(String::new(), |k| format!(", {k} nodes per link"))
         );
         group.bench_function(name, |b| b.iter(|| simulate(black_box(&p)).unwrap()));
     }
