@@ -1,14 +1,24 @@
 //! flexsa: Sobol global sensitivity analysis of a planar two-link arm with flexible links.
 //!
 //! Data flow, one module per stage: [`study`] definition -> [`sampling`] -> [`model`] evaluation
-//! ([`batch`]) -> [`analysis`] -> [`report`]; [`pipeline`] runs them in order, and [`units`]
-//! converts what users write to SI.
+//! ([`batch`]) -> [`analysis`] -> [`report`]; [`pipeline`] runs them in order, [`store`] keeps
+//! every finished evaluation so that runs resume and extend, [`files`] writes outputs safely,
+//! [`interrupt`] turns signals into a clean stop, and [`units`] converts what users write to SI.
 
 pub mod analysis;
 pub mod batch;
+pub mod files;
+pub mod interrupt;
 pub mod model;
 pub mod pipeline;
 pub mod report;
 pub mod sampling;
+pub mod store;
 pub mod study;
 pub mod units;
+
+/// Version of the model's numbers. **Bump it whenever a change to `src/model/` (or to how the
+/// batch turns a design into outputs) changes any output for any design**: it is part of the
+/// store's fingerprint ([`store::Fingerprint`]), so stores made by an older model are refused
+/// instead of mixing old and new numbers in one report.
+pub const MODEL_VERSION: u32 = 1;

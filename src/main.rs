@@ -1,20 +1,29 @@
 //! `flexsa`: the command line over the library. Exit codes: 0 success, 1 runtime failure,
-//! 2 invalid input; messages go to stderr.
+//! 2 invalid input, 128 + the signal's number for a run stopped by SIGINT, SIGTERM or SIGHUP;
+//! messages go to stderr. Each `cmd_*` resolves its arguments (for `run` and `validate`, into a
+//! [`cli::plan::RunPlan`]) and calls the library.
+
+mod cli;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::sync::atomic::Ordering;
 
 use clap::{Parser, Subcommand, ValueEnum};
 
-use flexsa::batch::{Evaluator, Observer, ProgressBarObserver, Silent, StudyEvaluator};
+use cli::plan::{PlanError, RunArgs, RunPlan};
+use flexsa::batch::{Observer, ProgressBarObserver, Silent};
+use flexsa::files::{
+    check_writable, safe_file_stem, write_atomic, write_string_atomic, FileLock, LockError,
+};
+use flexsa::interrupt;
 use flexsa::model::{simulate_with_stats, ArmOutputs, ArmParams, SimStats};
-use flexsa::pipeline::{self, RunError};
+use flexsa::pipeline::{self, RunError, RunOptions, StoreState, StoreTarget, Target};
 use flexsa::report::compare;
 use flexsa::sampling::{read_outputs_csv, RowOrder};
-use flexsa::study::{Study, DEFAULT_STUDY};
+use flexsa::store::{ExportError, Store};
+use flexsa::study::Study;
 
 #[derive(Parser)]
 #[command(
@@ -27,18 +36,35 @@ struct Cli {
     command: Command,
 }
 
+/// The options `run` and `validate` share: the files a run writes and its threads.
+#[derive(clap::Args)]
+struct RunFiles {
+    /// Report path [default: <study name>.report.json in the working directory].
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Evaluation store [default: <study name>.flexsa.sqlite beside the report].
+    #[arg(long, conflicts_with = "no_store")]
+    store: Option<PathBuf>,
+    /// Keep no store: nothing survives a stop, nothing is reused.
+    #[arg(long)]
+    no_store: bool,
+    /// Discard the store's evaluations first (also those of another study).
+    #[arg(long, conflicts_with = "no_store")]
+    fresh: bool,
+    /// Worker threads, 1 to 4 per core (at least 64) [default: all cores].
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Sample, evaluate in parallel, analyse and write the report (default study: korayem2013).
+    /// Sample, evaluate in parallel, analyse and write the report (default study: korayem2013);
+    /// resumes from the study's store.
     Run {
         /// Study definition (JSON); without it the embedded korayem2013 study runs.
         study: Option<PathBuf>,
-        /// Report path [default: <study name>.report.json in the working directory].
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        /// Worker threads [default: all cores].
-        #[arg(long)]
-        threads: Option<usize>,
+        #[command(flatten)]
+        files: RunFiles,
         /// No progress bar.
         #[arg(short, long)]
         quiet: bool,
@@ -58,6 +84,7 @@ enum Command {
         /// Outputs CSV, rows in the design's order.
         #[arg(long)]
         outputs: PathBuf,
+        /// Report path [default: <study name>.analyze.report.json in the working directory].
         #[arg(short, long)]
         output: Option<PathBuf>,
         #[arg(long, value_enum, default_value_t = Order::Salib)]
@@ -65,11 +92,11 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
-    /// Check a study and print what it would run, with a time estimate from trial simulations.
+    /// Check a study and the files a run would write; print the plan and a time estimate.
     Validate {
         study: PathBuf,
-        #[arg(long)]
-        threads: Option<usize>,
+        #[command(flatten)]
+        files: RunFiles,
     },
     /// Simulate one arm design with the defaults, changed by --set NAME=VALUE; prints JSON.
     Simulate {
@@ -81,6 +108,13 @@ enum Command {
     Compare {
         #[arg(required = true)]
         reports: Vec<PathBuf>,
+    },
+    /// Write every evaluation of a store as CSV (factors and all outputs, canonical order).
+    Export {
+        store: PathBuf,
+        /// CSV path [default: <store name>.evaluations.csv in the working directory].
+        #[arg(short, long)]
+        output: Option<PathBuf>,
     },
 }
 
@@ -99,7 +133,7 @@ impl From<Order> for RowOrder {
     }
 }
 
-/// An error with the exit code it maps to.
+/// An error with the exit code it maps to; code 0 ends quietly (a closed stdout).
 struct Failure {
     code: u8,
     message: String,
@@ -111,6 +145,18 @@ impl From<RunError> for Failure {
             code: e.exit_code() as u8,
             message: e.to_string(),
         }
+    }
+}
+
+impl From<PlanError> for Failure {
+    fn from(e: PlanError) -> Failure {
+        invalid(e.0)
+    }
+}
+
+impl From<LockError> for Failure {
+    fn from(e: LockError) -> Failure {
+        runtime(e.to_string())
     }
 }
 
@@ -128,6 +174,24 @@ fn runtime(message: impl Into<String>) -> Failure {
     }
 }
 
+/// Writes to stdout; a closed pipe (`| head`) ends the command quietly.
+fn print(text: &str) -> Result<(), Failure> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(Failure {
+            code: 0,
+            message: String::new(),
+        }),
+        Err(e) => Err(runtime(format!("cannot write to standard output: {e}"))),
+    }
+}
+
+/// A message on stderr (never fails: a closed stderr loses it).
+fn note(message: &str) {
+    let _ = writeln!(std::io::stderr(), "flexsa: {message}");
+}
+
 /// What `simulate` prints: the outputs, the validity flag, the integration counters, the design.
 #[derive(serde::Serialize)]
 struct SimulateReport<'a> {
@@ -137,17 +201,14 @@ struct SimulateReport<'a> {
     params: &'a ArmParams,
 }
 
-static STOP: AtomicBool = AtomicBool::new(false);
-
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run {
             study,
-            output,
-            threads,
+            files,
             quiet,
-        } => cmd_run(study.as_deref(), output, threads, quiet),
+        } => plan(study.as_deref(), files, quiet).and_then(|p| cmd_run(&p)),
         Command::Sample {
             study,
             output,
@@ -160,93 +221,160 @@ fn main() -> ExitCode {
             order,
             threads,
         } => cmd_analyze(&study, &outputs, output, order.into(), threads),
-        Command::Validate { study, threads } => cmd_validate(&study, threads),
+        Command::Validate { study, files } => {
+            plan(Some(&study), files, true).and_then(|p| cmd_validate(&p))
+        }
         Command::Simulate { set } => cmd_simulate(&set),
         Command::Compare { reports } => cmd_compare(&reports),
+        Command::Export { store, output } => cmd_export(&store, output),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("flexsa: {}", f.message);
+            if !f.message.is_empty() {
+                note(&f.message);
+            }
             ExitCode::from(f.code)
         }
     }
+}
+
+fn plan(study: Option<&Path>, files: RunFiles, quiet: bool) -> Result<RunPlan, Failure> {
+    Ok(RunPlan::resolve(RunArgs {
+        study,
+        output: files.output,
+        store: files.store,
+        no_store: files.no_store,
+        fresh: files.fresh,
+        threads: files.threads,
+        quiet,
+    })?)
 }
 
 fn load_study(path: &Path) -> Result<Study, Failure> {
     Study::load(path).map_err(|e| invalid(e.to_string()))
 }
 
-fn write_file(path: &Path, text: &str) -> Result<(), Failure> {
-    std::fs::write(path, text).map_err(|e| runtime(format!("cannot write {}: {e}", path.display())))
+/// The files a run writes, for the up-front checks.
+fn targets(plan: &RunPlan) -> Vec<Target<'_>> {
+    let mut t = vec![Target {
+        path: &plan.report,
+        option: plan.report_option,
+        in_place: false,
+    }];
+    if let Some(store) = &plan.store {
+        t.push(Target {
+            path: store,
+            option: plan.store_option,
+            in_place: true,
+        });
+    }
+    t
 }
 
-fn report_path(output: Option<PathBuf>, study: &Study) -> PathBuf {
-    output.unwrap_or_else(|| PathBuf::from(format!("{}.report.json", study.name)))
-}
-
-fn cmd_run(
-    study: Option<&Path>,
-    output: Option<PathBuf>,
-    threads: Option<usize>,
-    quiet: bool,
-) -> Result<(), Failure> {
-    let study = match study {
-        Some(p) => load_study(p)?,
-        None => Study::parse(DEFAULT_STUDY).map_err(|e| invalid(format!("embedded study: {e}")))?,
-    };
-    let path = report_path(output, &study);
-    // The first Ctrl-C stops the batch cleanly; a second one ends the process at once.
-    let _ = ctrlc::set_handler(|| {
-        if STOP.swap(true, Ordering::SeqCst) {
-            std::process::exit(130);
-        }
-        eprintln!("\nflexsa: stopping after the simulations in progress (Ctrl-C again to abort)");
-    });
+fn cmd_run(plan: &RunPlan) -> Result<(), Failure> {
+    let study = &plan.study;
+    pipeline::preflight(study, plan.threads, &targets(plan), None)?;
+    // One run per store and per report at a time (held until the process ends).
+    let _store_lock = plan.store.as_deref().map(FileLock::acquire).transpose()?;
+    let _report_lock = FileLock::acquire(&plan.report)?;
+    interrupt::install(
+        "stopping after the simulations in progress; every finished evaluation is kept in the store",
+    );
     let bar;
-    let observer: &dyn Observer = if quiet {
+    let observer: &dyn Observer = if plan.quiet {
         &Silent
     } else {
         bar = ProgressBarObserver::new(&study.name);
         &bar
     };
-    eprintln!(
-        "flexsa: study \"{}\": {} factors, {} evaluations",
+    note(&format!(
+        "study \"{}\": {} factors, {} evaluations; store: {}",
         study.name,
         study.factors.len(),
-        study.evaluations()
+        study.evaluations(),
+        plan.store
+            .as_ref()
+            .map_or("none (--no-store)".into(), |p| p.display().to_string())
+    ));
+    let result = pipeline::run_with(
+        study,
+        &RunOptions {
+            threads: plan.threads,
+            store: plan.store.as_ref().map(|path| StoreTarget {
+                path: path.clone(),
+                fresh: plan.fresh,
+            }),
+            study_text: &plan.study_text,
+            command_line: plan.command_line.clone(),
+            observer,
+            stop: &interrupt::STOP,
+        },
     );
-    let report = pipeline::run(&study, threads, observer, &STOP)?;
-    write_file(&path, &report.to_json())?;
-    eprintln!(
-        "flexsa: {} evaluations ({} failed) in {:.1} s on {} threads; report written to {}",
+    let report = match result {
+        Ok(r) => r,
+        Err(e @ RunError::Interrupted { .. }) => {
+            let hint = if plan.store.is_some() {
+                format!("; to resume, run: {}", plan.resume_command())
+            } else {
+                String::new()
+            };
+            return Err(Failure {
+                code: e.exit_code() as u8,
+                message: format!("{e}{hint}"),
+            });
+        }
+        Err(e) => return Err(e.into()),
+    };
+    if interrupt::STOP.load(Ordering::SeqCst) {
+        // A signal after the analysis: the report is complete, write it and say so.
+        note("the signal came after the analysis; writing the report");
+    }
+    write_string_atomic(&plan.report, &report.to_json()).map_err(|e| {
+        runtime(format!(
+            "cannot write the report {}: {e}; any previous file there is unchanged{}",
+            plan.report.display(),
+            if plan.store.is_some() {
+                "; every evaluation is in the store: rerun to write the report without recomputing"
+            } else {
+                ""
+            }
+        ))
+    })?;
+    note(&format!(
+        "{} evaluations ({} computed, {} reused from the store, {} failed) in {:.1} s on {} threads; report written to {}",
         report.sampling.evaluations,
+        report.run.evaluations_computed,
+        report.run.evaluations_reused,
         report.sampling.failed,
         report.run.wall_s,
         report.run.threads,
-        path.display()
-    );
+        plan.report.display()
+    ));
     Ok(())
 }
 
 fn cmd_sample(study: &Path, output: &Path, order: RowOrder) -> Result<(), Failure> {
     let study = load_study(study)?;
+    let target = Target {
+        path: output,
+        option: "-o",
+        in_place: false,
+    };
+    pipeline::preflight_files(&study, &[target])?;
     let design = pipeline::design(&study)?;
     for w in design.warnings() {
-        eprintln!("flexsa: warning: {w}");
+        note(&format!("warning: {w}"));
     }
-    let file = std::fs::File::create(output)
-        .map_err(|e| runtime(format!("cannot write {}: {e}", output.display())))?;
-    let mut w = std::io::BufWriter::new(file);
-    design
-        .write_csv(&mut w, &study.factor_names(), order)
-        .and_then(|_| w.flush())
-        .map_err(|e| runtime(format!("cannot write {}: {e}", output.display())))?;
-    eprintln!(
-        "flexsa: {} designs written to {}",
+    write_atomic(output, |w| {
+        design.write_csv(w, &study.factor_names(), order)
+    })
+    .map_err(|e| runtime(format!("cannot write {}: {e}", output.display())))?;
+    note(&format!(
+        "{} designs written to {}",
         design.layout().evaluations(),
         output.display()
-    );
+    ));
     Ok(())
 }
 
@@ -258,62 +386,118 @@ fn cmd_analyze(
     threads: Option<usize>,
 ) -> Result<(), Failure> {
     let study = load_study(study)?;
+    let path = output.clone().unwrap_or_else(|| {
+        PathBuf::from(format!(
+            "{}.analyze.report.json",
+            safe_file_stem(&study.name)
+        ))
+    });
+    let target = Target {
+        path: &path,
+        option: if output.is_some() {
+            "-o"
+        } else {
+            "report (default from the study name)"
+        },
+        in_place: false,
+    };
+    pipeline::preflight(&study, threads, &[target], None)?;
     let layout = pipeline::design(&study)?.layout();
     let file = std::fs::File::open(outputs)
-        .map_err(|e| invalid(format!("cannot read {}: {e}", outputs.display())))?;
+        .map_err(|e| invalid(format!("--outputs {}: cannot read it: {e}", outputs.display())))?;
     let (names, columns) = read_outputs_csv(file, &layout, order)
-        .map_err(|e| invalid(format!("{}: {e}", outputs.display())))?;
-    let report = pipeline::analyze_external(&study, &names, columns, threads)?;
-    let path = report_path(output, &study);
-    write_file(&path, &report.to_json())?;
-    eprintln!("flexsa: report written to {}", path.display());
+        .map_err(|e| invalid(format!("--outputs {}: {e}", outputs.display())))?;
+    interrupt::install("stopping the analysis");
+    let report = pipeline::analyze_external(
+        &study,
+        &names,
+        columns,
+        threads,
+        &interrupt::STOP,
+        std::env::args().collect(),
+    )?;
+    write_string_atomic(&path, &report.to_json()).map_err(|e| {
+        runtime(format!(
+            "cannot write the report {}: {e}; any previous file there is unchanged",
+            path.display()
+        ))
+    })?;
+    note(&format!(
+        "{} evaluations ({} failed or missing); report written to {}",
+        report.sampling.evaluations,
+        report.sampling.failed,
+        path.display()
+    ));
     Ok(())
 }
 
-fn cmd_validate(path: &Path, threads: Option<usize>) -> Result<(), Failure> {
-    let study = load_study(path)?;
-    let design = pipeline::design(&study)?;
-    println!("study \"{}\" is valid", study.name);
-    println!("factors ({}):", study.factors.len());
+fn cmd_validate(plan: &RunPlan) -> Result<(), Failure> {
+    let study = &plan.study;
+    pipeline::preflight(study, plan.threads, &targets(plan), None)?;
+    let design = pipeline::design(study)?;
+    let mut s = String::new();
+    let mut line = |text: String| {
+        s.push_str(&text);
+        s.push('\n');
+    };
+    line(format!("study \"{}\" is valid", study.name));
+    line(format!("factors ({}):", study.factors.len()));
     for f in &study.factors {
-        println!(
+        line(format!(
             "  {:<14} -> {:<14} {:?} ({})",
             f.name, f.field, f.distribution, f.unit
-        );
+        ));
     }
     let outputs: Vec<String> = study
         .outputs
         .iter()
         .map(|o| format!("{} ({:?})", o.name, o.scale).to_lowercase())
         .collect();
-    println!("outputs: {}", outputs.join(", "));
+    line(format!("outputs: {}", outputs.join(", ")));
     let layout = design.layout();
-    println!(
+    line(format!(
         "sampling: {} base samples, second order {}, {} evaluations",
         layout.base_samples,
         if layout.second_order { "on" } else { "off" },
         layout.evaluations()
-    );
+    ));
+    let memory = pipeline::memory_estimate(study);
+    line(format!(
+        "memory: about {:.1} MB ({} bytes per evaluation)",
+        memory.bytes / 1e6,
+        memory.per_evaluation
+    ));
+    line(format!("report: {}", plan.report.display()));
+    match &plan.store {
+        None => line("store: none (--no-store)".into()),
+        Some(path) => {
+            let state = pipeline::inspect_store(study, &design, path, plan.fresh)?;
+            line(match state {
+                StoreState::New if path.exists() => format!(
+                    "store: {} (--fresh: its evaluations will be discarded)",
+                    path.display()
+                ),
+                StoreState::New => format!("store: {} (new)", path.display()),
+                StoreState::Matching { stored, usable } => format!(
+                    "store: {} ({stored} evaluations stored; a run reuses {usable} and computes {})",
+                    path.display(),
+                    layout.evaluations() - usable
+                ),
+            });
+        }
+    }
     for w in design.warnings() {
-        println!("warning: {w}");
+        line(format!("warning: {w}"));
     }
-    // Time a handful of designs spread over the sample, one at a time.
-    let evaluator = StudyEvaluator::new(&study);
-    let trials = 8.min(layout.evaluations());
-    let mut out = vec![0.0; evaluator.output_names().len()];
-    let start = Instant::now();
-    for t in 0..trials {
-        let k = t * layout.evaluations() / trials;
-        evaluator.evaluate(design.point(k), &mut out);
-    }
-    let per = start.elapsed().as_secs_f64() / trials as f64;
-    let (_, workers) = pipeline::with_threads(threads, || ())?;
-    println!(
-        "estimated time: {:.1} s on {workers} threads ({:.3} ms per evaluation over {trials} trials)",
-        per * layout.evaluations() as f64 / workers as f64,
-        per * 1e3
-    );
-    Ok(())
+    let t = pipeline::estimate_time(study, &design, plan.threads)?;
+    line(format!(
+        "estimated time: {:.1} s on {} threads ({:.3} ms per evaluation over {} trials)",
+        t.total_s,
+        t.workers,
+        t.per_evaluation_s * 1e3,
+        t.trials
+    ));
+    print(&s)
 }
 
 fn cmd_simulate(sets: &[String]) -> Result<(), Failure> {
@@ -326,7 +510,7 @@ fn cmd_simulate(sets: &[String]) -> Result<(), Failure> {
         })?;
         params
             .set(name.trim(), value.trim())
-            .map_err(|e| invalid(e.to_string()))?;
+            .map_err(|e| invalid(format!("--set {s}: {e}")))?;
     }
     params.validate().map_err(|e| invalid(e.to_string()))?;
     let (outputs, stats) = simulate_with_stats(&params).map_err(|e| runtime(e.to_string()))?;
@@ -335,11 +519,9 @@ fn cmd_simulate(sets: &[String]) -> Result<(), Failure> {
         stats,
         params: &params,
     };
-    println!(
-        "{}",
-        serde_json::to_string_pretty(&report).expect("outputs serialise")
-    );
-    Ok(())
+    let mut text = serde_json::to_string_pretty(&report).expect("outputs serialise");
+    text.push('\n');
+    print(&text)
 }
 
 fn cmd_compare(paths: &[PathBuf]) -> Result<(), Failure> {
@@ -349,12 +531,59 @@ fn cmd_compare(paths: &[PathBuf]) -> Result<(), Failure> {
             .map_err(|e| invalid(format!("cannot read {}: {e}", p.display())))?;
         let report: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| invalid(format!("{}: not a JSON report: {e}", p.display())))?;
+        compare::check_report(&report).map_err(|why| {
+            invalid(format!(
+                "{} is not a flexsa report: {why} (reports come from flexsa run or analyze)",
+                p.display()
+            ))
+        })?;
         let label = report["study"]["name"]
             .as_str()
             .map(str::to_string)
             .unwrap_or_else(|| p.display().to_string());
         reports.push(compare::Labelled { label, report });
     }
-    print!("{}", compare::markdown(&reports));
+    print(&compare::markdown(&reports))
+}
+
+fn cmd_export(store_path: &Path, output: Option<PathBuf>) -> Result<(), Failure> {
+    let store = Store::open_read_only(store_path).map_err(|e| Failure {
+        code: e.exit_code() as u8,
+        message: e.to_string(),
+    })?;
+    let path = output.clone().unwrap_or_else(|| {
+        let name = store_path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let stem = name
+            .strip_suffix(".sqlite")
+            .unwrap_or(&name)
+            .trim_end_matches(".flexsa");
+        PathBuf::from(format!("{}.evaluations.csv", safe_file_stem(stem)))
+    });
+    let option = if output.is_some() {
+        "-o"
+    } else {
+        "CSV (default from the store name)"
+    };
+    check_writable(&path, option, false).map_err(|e| invalid(e.to_string()))?;
+    let mut summary = None;
+    write_atomic(&path, |w| match store.export_csv(w) {
+        Ok(s) => {
+            summary = Some(s);
+            Ok(())
+        }
+        Err(ExportError::Io(e)) => Err(e),
+        Err(ExportError::Store(e)) => Err(std::io::Error::other(e.to_string())),
+    })
+    .map_err(|e| runtime(format!("cannot export to {}: {e}", path.display())))?;
+    let s = summary.expect("a successful export has a summary");
+    note(&format!(
+        "{} evaluations ({} failed) written to {}",
+        s.rows,
+        s.failed,
+        path.display()
+    ));
     Ok(())
 }

@@ -1,20 +1,34 @@
-//! The whole study, stage by stage: sample -> evaluate (batch) -> analyse -> report.
+//! The whole study, stage by stage: check -> sample -> evaluate (batch, with the store) ->
+//! analyse -> report.
+//!
+//! [`preflight`] checks everything that could fail after the first simulation (paths, thread
+//! count, memory, settings the analysis would refuse) so that a run fails in a second, not
+//! after hours; `flexsa validate` runs the same checks. [`run_with`] evaluates the study,
+//! resuming from and recording into the store when one is given.
 
-use std::sync::atomic::AtomicBool;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use serde_json::{Map, Value};
 
 use crate::analysis::correlation::spearman;
-use crate::analysis::ratio::{design_ratio, ratio_analysis_clustered, RatioOptions};
+use crate::analysis::ratio::{
+    design_ratio, ratio_analysis_clustered, RatioOptions, MIN_BOOTSTRAP, MIN_DESIGNS_PER_BIN,
+};
 use crate::analysis::tradeoffs::{best_under_budgets, mass_budgets, pareto_front, TradeoffError};
 use crate::analysis::{analyze_named, AnalysisError, SobolIndices};
-use crate::batch::{evaluate_all, BatchOutcome, DesignFlags, Failure, Observer, StudyEvaluator};
+use crate::batch::{
+    evaluate_from, BatchOutcome, Checkpoint, DesignFlags, DesignStatus, Evaluator, Failure,
+    FailureKind, Observer, Observers, StudyEvaluator,
+};
+use crate::files::{check_writable, PathError};
 use crate::report::{
-    CountSection, FailuresSection, FlagsSection, OutputSection, RatioSection, Report, RunSection,
-    SamplingSection, StudySection,
+    CountSection, FailuresSection, FlagsSection, OutputSection, ProvenanceSection, RatioSection,
+    Report, RunSection, SamplingSection, StudySection,
 };
 use crate::sampling::{saltelli, Block, SaltelliDesign, SamplingError};
+use crate::store::{Fingerprint, Store, StoreError};
 use crate::study::{ModelSpec, Scale, Study, StudyError, RATIO_FIELDS};
 
 /// Why a study could not produce a report.
@@ -24,6 +38,13 @@ pub enum RunError {
     Study(#[from] StudyError),
     #[error("sampling: {0}")]
     Sampling(#[from] SamplingError),
+    /// Input that is well-formed but cannot work (the message names the setting).
+    #[error("{0}")]
+    Input(String),
+    #[error("{0}")]
+    Path(#[from] PathError),
+    #[error("{0}")]
+    Store(#[from] StoreError),
     #[error("analysis of output \"{output}\": {error}")]
     Analysis {
         output: String,
@@ -31,19 +52,46 @@ pub enum RunError {
     },
     #[error("ratio analysis of output \"{output}\": {error}")]
     Ratio { output: String, error: String },
-    #[error("interrupted: {completed} of {total} evaluations done; no report written")]
-    Interrupted { completed: usize, total: usize },
+    #[error("interrupted {}: {completed} of {total} evaluations finished{}", if *.during_analysis { "during the analysis" } else { "" }, match stored_in { Some(p) => format!(", all of them kept in the store {p}"), None => ", nothing kept (no store)".into() })]
+    Interrupted {
+        completed: usize,
+        total: usize,
+        during_analysis: bool,
+        stored_in: Option<String>,
+    },
     #[error("{0}")]
     Runtime(String),
 }
 
 impl RunError {
-    /// 2 for invalid input, 1 for a failure at run time.
+    /// 2 for invalid input, 1 for a failure at run time, 128 + the signal for a stopped run.
     pub fn exit_code(&self) -> i32 {
         match self {
-            RunError::Study(_) | RunError::Sampling(_) => 2,
+            RunError::Study(_) | RunError::Sampling(_) | RunError::Input(_) | RunError::Path(_) => {
+                2
+            }
+            RunError::Store(e) => e.exit_code(),
+            RunError::Interrupted { .. } => crate::interrupt::exit_code(),
             _ => 1,
         }
+    }
+}
+
+/// Most worker threads accepted: 4 per core, and at least 64.
+pub fn max_threads() -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    (4 * cores).max(64)
+}
+
+/// Checks a `--threads` value: 1 to [`max_threads`].
+pub fn check_threads(threads: Option<usize>) -> Result<(), RunError> {
+    match threads {
+        Some(t) if t == 0 || t > max_threads() => Err(RunError::Input(format!(
+            "--threads {t}: use 1 to {} worker threads (4 per core here, at least 64); leave it out to use every core ({})",
+            max_threads(),
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        ))),
+        _ => Ok(()),
     }
 }
 
@@ -52,6 +100,7 @@ pub fn with_threads<T: Send>(
     threads: Option<usize>,
     job: impl FnOnce() -> T + Send,
 ) -> Result<(T, usize), RunError> {
+    check_threads(threads)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
@@ -65,59 +114,363 @@ pub fn design(study: &Study) -> Result<SaltelliDesign, RunError> {
     Ok(saltelli(&study.factor_space()?, &study.sampling)?)
 }
 
-/// Samples, evaluates and analyses a study on `threads` workers.
+/// The memory a run of a study needs, estimated before anything is allocated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MemoryEstimate {
+    pub evaluations: usize,
+    /// Bytes per evaluation: the design row, the batch's outputs (twice: rows and columns),
+    /// each design's status, the analysed columns and, for the arm, its dimensions and ratio.
+    pub per_evaluation: usize,
+    pub bytes: f64,
+}
+
+/// The memory estimate of `study`.
+pub fn memory_estimate(study: &Study) -> MemoryEstimate {
+    let d = study.factors.len();
+    let w = study.model.output_names().len();
+    let o = study.outputs.len();
+    let mut per = 8 * d + 16 * w + std::mem::size_of::<DesignStatus>() + 2 + 24 * o;
+    if matches!(study.model, ModelSpec::FlexibleArm { .. }) {
+        // Six dimensions, R and mass per design; the ratio analysis's copies.
+        per += 64 + 24 + 8 * o;
+    }
+    let evaluations = study.evaluations();
+    MemoryEstimate {
+        evaluations,
+        per_evaluation: per,
+        bytes: per as f64 * evaluations as f64,
+    }
+}
+
+/// Memory available to a new process (Linux `MemAvailable`), bytes; `None` where unknown.
+pub fn available_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+fn gb(bytes: f64) -> String {
+    format!("{:.1} GB", bytes / 1e9)
+}
+
+/// A file a command will write, for [`preflight`].
+#[derive(Clone, Debug)]
+pub struct Target<'a> {
+    pub path: &'a Path,
+    /// The option that chose it, for messages (`-o`, `--store`).
+    pub option: &'a str,
+    /// Opened in place (the store) rather than replaced.
+    pub in_place: bool,
+}
+
+/// Everything that can be checked before the first simulation, in the order a user would fix
+/// it: the thread count, the files to write, settings the analysis would refuse for this
+/// design, and the memory the run needs against what the machine has (`memory` overrides the
+/// machine's, for tests). Every failure names the setting and what is allowed (exit code 2).
+pub fn preflight(
+    study: &Study,
+    threads: Option<usize>,
+    targets: &[Target],
+    memory: Option<f64>,
+) -> Result<(), RunError> {
+    check_threads(threads)?;
+    for t in targets {
+        check_writable(t.path, t.option, t.in_place)?;
+    }
+    let n = study.sampling.base_samples;
+    let evaluations = study.evaluations();
+    if study.report.ratio {
+        let bins = study.report.ratio_bins;
+        let needed = bins * MIN_DESIGNS_PER_BIN;
+        if evaluations < needed {
+            return Err(RunError::Input(format!(
+                "report.ratio_bins = {bins}: the ratio analysis needs at least {MIN_DESIGNS_PER_BIN} designs per bin, {needed} designs, but the study has {evaluations} (sampling.base_samples = {n}); use ratio_bins = {} or less, raise base_samples, or set report.ratio to false",
+                (evaluations / MIN_DESIGNS_PER_BIN).max(2)
+            )));
+        }
+        if study.analysis.bootstrap < MIN_BOOTSTRAP {
+            return Err(RunError::Input(format!(
+                "analysis.bootstrap = {}: the ratio analysis needs at least {MIN_BOOTSTRAP} resamples; raise analysis.bootstrap or set report.ratio to false",
+                study.analysis.bootstrap
+            )));
+        }
+    }
+    check_memory(study, &memory_estimate(study), memory)
+}
+
+/// The up-front checks of a command that only writes the design (`sample`): the files, and
+/// the memory of the design itself.
+pub fn preflight_files(study: &Study, targets: &[Target]) -> Result<(), RunError> {
+    for t in targets {
+        check_writable(t.path, t.option, t.in_place)?;
+    }
+    let per = 8 * study.factors.len();
+    let estimate = MemoryEstimate {
+        evaluations: study.evaluations(),
+        per_evaluation: per,
+        bytes: per as f64 * study.evaluations() as f64,
+    };
+    check_memory(study, &estimate, None)
+}
+
+/// Refuses a study whose `estimate` exceeds the memory available (`memory`, or the machine's).
+fn check_memory(
+    study: &Study,
+    estimate: &MemoryEstimate,
+    memory: Option<f64>,
+) -> Result<(), RunError> {
+    let n = study.sampling.base_samples;
+    let evaluations = estimate.evaluations;
+    if let Some(available) = memory.or_else(available_memory) {
+        if estimate.bytes > available {
+            let per_base = estimate.per_evaluation as f64 * (evaluations / n) as f64;
+            let fits = (available / per_base).max(2.0) as usize;
+            let fits = if fits.is_power_of_two() {
+                fits
+            } else {
+                fits.next_power_of_two() / 2
+            };
+            return Err(RunError::Input(format!(
+                "sampling.base_samples = {n}: the run needs about {} of memory ({evaluations} evaluations at about {} bytes each) but {} is available; use base_samples = {fits} or less",
+                gb(estimate.bytes),
+                estimate.per_evaluation,
+                gb(available)
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// A time estimate from a few trial evaluations spread over the design, one at a time.
+#[derive(Clone, Copy, Debug)]
+pub struct TimeEstimate {
+    pub trials: usize,
+    pub per_evaluation_s: f64,
+    /// The whole batch on `workers` threads, assuming perfect scaling.
+    pub total_s: f64,
+    pub workers: usize,
+}
+
+/// Times up to 8 evaluations of `design` and scales to the whole batch on `threads` workers.
+pub fn estimate_time(
+    study: &Study,
+    design: &SaltelliDesign,
+    threads: Option<usize>,
+) -> Result<TimeEstimate, RunError> {
+    let evaluator = StudyEvaluator::new(study);
+    let n = design.layout().evaluations();
+    let trials = 8.min(n);
+    let mut out = vec![0.0; evaluator.output_names().len()];
+    let start = Instant::now();
+    for t in 0..trials {
+        evaluator.evaluate(design.point(t * n / trials), &mut out);
+    }
+    let per = start.elapsed().as_secs_f64() / trials as f64;
+    let (_, workers) = with_threads(threads, || ())?;
+    Ok(TimeEstimate {
+        trials,
+        per_evaluation_s: per,
+        total_s: per * n as f64 / workers as f64,
+        workers,
+    })
+}
+
+/// Where a run keeps its evaluations.
+#[derive(Clone, Debug)]
+pub struct StoreTarget {
+    pub path: PathBuf,
+    /// Discard the store's evaluations (and a mismatching fingerprint) first.
+    pub fresh: bool,
+}
+
+/// How [`run_with`] runs a study.
+pub struct RunOptions<'a> {
+    pub threads: Option<usize>,
+    pub store: Option<StoreTarget>,
+    /// The text of the study file (kept in the store).
+    pub study_text: &'a str,
+    /// The command line, for the report's provenance.
+    pub command_line: Vec<String>,
+    pub observer: &'a dyn Observer,
+    /// Polled before each design and between analysis stages.
+    pub stop: &'a AtomicBool,
+}
+
+/// Samples, evaluates and analyses a study on `threads` workers, without a store.
 pub fn run(
     study: &Study,
     threads: Option<usize>,
     observer: &dyn Observer,
     stop: &AtomicBool,
 ) -> Result<Report, RunError> {
+    run_with(
+        study,
+        &RunOptions {
+            threads,
+            store: None,
+            study_text: "",
+            command_line: Vec::new(),
+            observer,
+            stop,
+        },
+    )
+}
+
+/// What the store says about a study before a run: how many of its evaluations it holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StoreState {
+    /// No store file yet.
+    New,
+    /// A store of this study: `stored` evaluations in all, `usable` of them in this design.
+    Matching { stored: usize, usable: usize },
+}
+
+/// Inspects the store at `path` for `study` without changing it (`validate`): a store of
+/// another study is the same error a run would give.
+pub fn inspect_store(
+    study: &Study,
+    design: &SaltelliDesign,
+    path: &Path,
+    fresh: bool,
+) -> Result<StoreState, RunError> {
+    if !path.exists() {
+        return Ok(StoreState::New);
+    }
+    let store = Store::open_read_only(path)?;
+    let fp = Fingerprint::of(study);
+    if fresh {
+        return Ok(StoreState::New);
+    }
+    store.check(&fp)?;
+    let mut checkpoint = Checkpoint::new(
+        design.layout().evaluations(),
+        study.model.output_names().len(),
+    );
+    let usable = store.load(design, &mut checkpoint)?;
+    Ok(StoreState::Matching {
+        stored: store.len()?,
+        usable,
+    })
+}
+
+/// Samples, evaluates and analyses a study. With a store, its finished evaluations of this
+/// design are reused (never recomputed) and every new one is committed as the batch runs; the
+/// report is the same, bit for bit apart from `run` and `provenance`, however the work was
+/// split between runs and threads.
+pub fn run_with(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
     let start = Instant::now();
-    let (result, threads) = with_threads(threads, || -> Result<Report, RunError> {
+    let fingerprint = Fingerprint::of(study);
+    let (result, threads) = with_threads(opts.threads, || -> Result<Report, RunError> {
         let design = design(study)?;
+        let layout = design.layout();
         let evaluator = StudyEvaluator::new(study);
-        let dim = design.layout().dim;
-        let batch = evaluate_all(&evaluator, design.points(), dim, observer, stop);
+        let width = evaluator.output_names().len();
+        let mut checkpoint = Checkpoint::new(layout.evaluations(), width);
+        let mut store = None;
+        if let Some(target) = &opts.store {
+            let mut s = Store::open(&target.path)?;
+            s.bind(
+                &fingerprint,
+                opts.study_text,
+                &study.factor_names(),
+                evaluator.output_names(),
+                target.fresh,
+            )?;
+            s.load(&design, &mut checkpoint)?;
+            store = Some(s);
+        }
+        let stored_in = store.as_ref().map(|s| s.path().to_string());
+        let write_failed = AtomicBool::new(false);
+        let (batch, written) = std::thread::scope(|scope| {
+            let recorder = store.map(|s| s.start_writer(scope, layout, &write_failed));
+            let batch = {
+                let mut list: Vec<&dyn Observer> = vec![opts.observer];
+                if let Some(r) = &recorder {
+                    list.push(r);
+                }
+                let observers = Observers(list);
+                evaluate_from(
+                    &evaluator,
+                    design.points(),
+                    layout.dim,
+                    checkpoint,
+                    &observers,
+                    &[opts.stop, &write_failed],
+                )
+            };
+            (batch, recorder.map(|r| r.finish()))
+        });
+        if let Some(Err(e)) = written {
+            return Err(RunError::Runtime(format!(
+                "{e}; the batch stopped with {} of {} evaluations finished; those committed before the failure are kept: fix the cause (e.g. free disk space) and rerun to resume",
+                batch.completed,
+                layout.evaluations()
+            )));
+        }
         if batch.interrupted {
             return Err(RunError::Interrupted {
                 completed: batch.completed,
-                total: design.layout().evaluations(),
+                total: layout.evaluations(),
+                during_analysis: false,
+                stored_in,
             });
         }
-        analyse(study, &design, &evaluator, &batch)
+        let interrupted = || RunError::Interrupted {
+            completed: batch.completed,
+            total: layout.evaluations(),
+            during_analysis: true,
+            stored_in: stored_in.clone(),
+        };
+        let mut report = analyse(study, &design, &evaluator, &batch, opts.stop, &interrupted)?;
+        report.run.evaluations_computed = batch.computed();
+        report.run.evaluations_reused = batch.reused;
+        report.run.store = stored_in.clone();
+        Ok(report)
     })?;
     let mut report = result?;
     let wall_s = start.elapsed().as_secs_f64();
-    report.run = RunSection {
-        engine_version: env!("CARGO_PKG_VERSION"),
-        threads,
-        wall_s,
-        evaluations_per_s: Some(report.sampling.evaluations as f64 / wall_s),
-    };
+    report.run.threads = threads;
+    report.run.wall_s = wall_s;
+    report.run.evaluations_per_s = Some(report.run.evaluations_computed as f64 / wall_s);
+    report.provenance = ProvenanceSection::new(&fingerprint, opts.command_line.clone());
     Ok(report)
 }
 
-/// Analyses outputs computed elsewhere (`flexsa analyze`): `columns` hold every output the
-/// study names, in canonical order; NaN marks a failed evaluation.
+/// Analyses outputs computed elsewhere (`flexsa analyze`): `columns[j]` holds output
+/// `names[j]` in canonical order; NaN (or an infinite value) marks a failed evaluation. A
+/// design with no value for one of the study's outputs is counted and listed as failed. For
+/// the flexible arm the validity flags are computed from the outputs the file gives: md
+/// against 5 % of L1 + L2 (the design's lengths), the peak stresses against the yield
+/// strength; a flag whose outputs are missing is reported as `null` (not assessed).
 pub fn analyze_external(
     study: &Study,
     names: &[String],
     columns: Vec<Vec<f64>>,
     threads: Option<usize>,
+    stop: &AtomicBool,
+    command_line: Vec<String>,
 ) -> Result<Report, RunError> {
     let start = Instant::now();
     let (result, threads) = with_threads(threads, || -> Result<Report, RunError> {
         let design = design(study)?;
         let evaluator = StudyEvaluator::new(study);
         let n = design.layout().evaluations();
+        let column = |name: &str| names.iter().position(|n| n == name).map(|j| &columns[j]);
         let mut output_names: Vec<&'static str> = Vec::new();
         let mut kept = Vec::new();
         for spec in &study.outputs {
-            let j = names.iter().position(|n| *n == spec.name).ok_or_else(|| {
-                RunError::Runtime(format!(
-                    "the outputs file has no column \"{}\" (columns: {})",
+            let values = column(&spec.name).ok_or_else(|| {
+                RunError::Input(format!(
+                    "the outputs file has no column \"{}\" (its columns: {}); the study's outputs are {}",
                     spec.name,
-                    names.join(", ")
+                    names.join(", "),
+                    study
+                        .outputs
+                        .iter()
+                        .map(|o| o.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ))
             })?;
             let name = study
@@ -127,26 +480,83 @@ pub fn analyze_external(
                 .find(|n| **n == spec.name)
                 .expect("study outputs are model outputs");
             output_names.push(name);
-            kept.push(columns[j].clone());
+            kept.push(values.clone());
+        }
+        // Flags from the outputs given, where the model defines them.
+        let mut flags = vec![DesignFlags::default(); n];
+        let mut small_deflection_assessed = false;
+        let mut yield_assessed = false;
+        if let ModelSpec::FlexibleArm { .. } = &study.model {
+            let md = column("md");
+            let stress = (column("peak_stress1"), column("peak_stress2"));
+            small_deflection_assessed = md.is_some();
+            yield_assessed = stress.0.is_some() && stress.1.is_some();
+            for (k, f) in flags.iter_mut().enumerate() {
+                let Some(Ok(p)) = evaluator.arm_params(design.point(k)) else {
+                    continue;
+                };
+                if let Some(md) = md {
+                    f.outside_small_deflection = md[k] > 0.05 * (p.length1 + p.length2);
+                }
+                if let (Some(s1), Some(s2)) = stress {
+                    f.above_yield = s1[k] > p.yield_strength || s2[k] > p.yield_strength;
+                }
+            }
+        }
+        // A design with a missing (NaN or infinite) study output failed somewhere else.
+        let failures: Vec<Failure> = (0..n)
+            .filter_map(|k| {
+                let missing: Vec<&str> = study
+                    .outputs
+                    .iter()
+                    .zip(&kept)
+                    .filter(|(_, c)| !c[k].is_finite())
+                    .map(|(s, _)| s.name.as_str())
+                    .collect();
+                (!missing.is_empty()).then(|| Failure {
+                    index: k,
+                    design: design.point(k).to_vec(),
+                    kind: FailureKind::Other,
+                    error: format!(
+                        "the outputs file gives no finite value for {}",
+                        missing.join(", ")
+                    ),
+                })
+            })
+            .collect();
+        for f in &failures {
+            flags[f.index] = DesignFlags::default();
         }
         let batch = BatchOutcome {
             output_names,
             columns: kept,
-            flags: vec![DesignFlags::default(); n],
-            failures: Vec::new(),
+            flags,
+            failures,
             completed: n,
+            reused: 0,
             interrupted: false,
             wall_s: 0.0,
         };
-        analyse(study, &design, &evaluator, &batch)
+        let interrupted = || RunError::Interrupted {
+            completed: n,
+            total: n,
+            during_analysis: true,
+            stored_in: None,
+        };
+        let mut report = analyse(study, &design, &evaluator, &batch, stop, &interrupted)?;
+        if !small_deflection_assessed {
+            report.flags.outside_small_deflection = None;
+            report.flags.fraction = None;
+        }
+        if !yield_assessed {
+            report.flags.above_yield = None;
+        }
+        Ok(report)
     })?;
     let mut report = result?;
-    report.run = RunSection {
-        engine_version: env!("CARGO_PKG_VERSION"),
-        threads,
-        wall_s: start.elapsed().as_secs_f64(),
-        evaluations_per_s: None,
-    };
+    report.run.threads = threads;
+    report.run.wall_s = start.elapsed().as_secs_f64();
+    report.provenance = ProvenanceSection::new(&Fingerprint::of(study), command_line);
     Ok(report)
 }
 
@@ -177,7 +587,16 @@ fn analyse(
     design: &SaltelliDesign,
     evaluator: &StudyEvaluator,
     batch: &BatchOutcome,
+    stop: &AtomicBool,
+    interrupted: &dyn Fn() -> RunError,
 ) -> Result<Report, RunError> {
+    let check_stop = || {
+        if stop.load(Ordering::Relaxed) {
+            Err(interrupted())
+        } else {
+            Ok(())
+        }
+    };
     let layout = design.layout();
     let n = layout.evaluations();
     let names = study.factor_names();
@@ -188,6 +607,7 @@ fn analyse(
     let mut scaled_columns = Vec::new();
     let mut flags_by_output = Map::new();
     for (k, spec) in study.outputs.iter().enumerate() {
+        check_stop()?;
         let raw = batch
             .column(&spec.name)
             .expect("the batch evaluates every model output");
@@ -231,6 +651,7 @@ fn analyse(
         ModelSpec::FlexibleArm { .. } => Some(design_dimensions(design, evaluator)),
         _ => None,
     };
+    check_stop()?;
     let ratio = if study.report.ratio {
         let dims = per_design.as_ref().expect("ratio needs the arm model");
         // Invalid designs (e.g. a sampled negative thickness) have no R and no outputs.
@@ -265,6 +686,7 @@ fn analyse(
     } else {
         None
     };
+    check_stop()?;
     let tradeoffs = if study.report.tradeoffs {
         let dims = per_design.as_ref().expect("trade-offs need the arm model");
         Some(tradeoffs_section(study, batch, dims)?)
@@ -290,13 +712,13 @@ fn analyse(
         },
         outputs,
         flags: FlagsSection {
-            outside_small_deflection: flagged_total,
-            fraction: flagged_total as f64 / n as f64,
+            outside_small_deflection: Some(flagged_total),
+            fraction: Some(flagged_total as f64 / n as f64),
             by_output: flags_by_output,
-            above_yield: CountSection {
+            above_yield: Some(CountSection {
                 count: above_yield,
                 fraction: above_yield as f64 / n as f64,
-            },
+            }),
         },
         failures: FailuresSection {
             count: batch.failures.len(),
@@ -309,12 +731,8 @@ fn analyse(
         },
         ratio,
         tradeoffs,
-        run: RunSection {
-            engine_version: env!("CARGO_PKG_VERSION"),
-            threads: 0,
-            wall_s: 0.0,
-            evaluations_per_s: None,
-        },
+        run: RunSection::default(),
+        provenance: ProvenanceSection::default(),
     })
 }
 
@@ -324,7 +742,7 @@ fn failure_value(f: &Failure, names: &[&str]) -> Value {
         .zip(&f.design)
         .map(|(n, v)| (n.to_string(), Value::from(*v)))
         .collect();
-    serde_json::json!({ "index": f.index, "design": design, "error": f.error })
+    serde_json::json!({ "index": f.index, "design": design, "kind": f.kind, "error": f.error })
 }
 
 /// The link dimensions, R and mass of one design.

@@ -19,7 +19,7 @@ fn report(t2: f64, l2: f64, rho_l2: f64, at_edge: bool, interior: bool) -> Value
     });
     let optimum = json!({ "r_cm2": est(500.0, 100.0), "at_edge": at_edge, "interior": interior });
     json!({
-        "study": { "name": "synthetic" },
+        "study": { "name": "synthetic", "definition": { "model": { "type": "flexible_arm" } } },
         "factors": ["L1", "L2", "T2"],
         "sampling": { "base_samples": 1024, "evaluations": 8192, "failed": 0 },
         "flags": { "outside_small_deflection": 3 },

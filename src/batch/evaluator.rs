@@ -1,6 +1,6 @@
 //! Turning one sampled design into model outputs.
 
-use crate::model::{analytic, simulate, ArmParams};
+use crate::model::{analytic, simulate, ArmParams, SimError};
 use crate::study::{ModelSpec, Study, ARM_OUTPUTS};
 
 /// Where an evaluated design stands against the model's stated validity (kept and counted in
@@ -13,6 +13,47 @@ pub struct DesignFlags {
     pub above_yield: bool,
 }
 
+/// Why a design could not be evaluated, by kind (stored with each failed evaluation, so a
+/// resumed run knows the failure will recur: every kind here is deterministic).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureKind {
+    /// The design's values are outside what the model accepts (e.g. a negative thickness).
+    InvalidDesign,
+    /// The adaptive integrator's step size fell below its floor.
+    StepSizeUnderflow,
+    /// The integrator reached its step limit.
+    StepLimit,
+    /// The state became non-finite (the design diverged).
+    NonFinite,
+    /// Any other failure (evaluators outside the built-in models, outputs files).
+    Other,
+}
+
+impl FailureKind {
+    /// The name stored and reported (snake_case).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FailureKind::InvalidDesign => "invalid_design",
+            FailureKind::StepSizeUnderflow => "step_size_underflow",
+            FailureKind::StepLimit => "step_limit",
+            FailureKind::NonFinite => "non_finite",
+            FailureKind::Other => "other",
+        }
+    }
+
+    /// The kind named by [`Self::as_str`]; an unknown name (a newer store) is `Other`.
+    pub fn parse(name: &str) -> FailureKind {
+        match name {
+            "invalid_design" => FailureKind::InvalidDesign,
+            "step_size_underflow" => FailureKind::StepSizeUnderflow,
+            "step_limit" => FailureKind::StepLimit,
+            "non_finite" => FailureKind::NonFinite,
+            _ => FailureKind::Other,
+        }
+    }
+}
+
 /// The result of evaluating one design.
 #[derive(Clone, Debug, PartialEq)]
 pub enum DesignStatus {
@@ -21,7 +62,17 @@ pub enum DesignStatus {
     /// Evaluated, with its validity flags.
     Ok { flags: DesignFlags },
     /// The model failed; the message carries the reason.
-    Failed(String),
+    Failed { kind: FailureKind, error: String },
+}
+
+impl DesignStatus {
+    /// A failure of `kind` with its message.
+    pub fn failed(kind: FailureKind, error: impl Into<String>) -> DesignStatus {
+        DesignStatus::Failed {
+            kind,
+            error: error.into(),
+        }
+    }
 }
 
 /// A model as the batch sees it: factor values in, output columns out.
@@ -100,7 +151,9 @@ impl Evaluator for StudyEvaluator {
                     flags: DesignFlags::default(),
                 };
             }
-            Some(Err(e)) => return DesignStatus::Failed(format!("invalid design: {e}")),
+            Some(Err(e)) => {
+                return DesignStatus::failed(FailureKind::InvalidDesign, format!("invalid design: {e}"))
+            }
             Some(Ok(p)) => p,
         };
         match simulate(&params) {
@@ -123,7 +176,15 @@ impl Evaluator for StudyEvaluator {
                     },
                 }
             }
-            Err(e) => DesignStatus::Failed(e.to_string()),
+            Err(e) => {
+                let kind = match &e {
+                    SimError::InvalidParams(_) => FailureKind::InvalidDesign,
+                    SimError::StepSizeUnderflow { .. } => FailureKind::StepSizeUnderflow,
+                    SimError::StepLimit { .. } => FailureKind::StepLimit,
+                    SimError::NonFinite { .. } => FailureKind::NonFinite,
+                };
+                DesignStatus::failed(kind, e.to_string())
+            }
         }
     }
 }

@@ -1,5 +1,9 @@
 //! The parallel batch: every design of a sample evaluated once, in parallel, with results
 //! kept in design order so the thread count never changes a number.
+//!
+//! A batch can start from a [`Checkpoint`] (designs already finished, e.g. loaded from the
+//! store): those are never evaluated again, and the outcome is the same as if they had been.
+//! Observers see every evaluated design ([`Observer::evaluated`]); the store's writer is one.
 
 mod evaluator;
 mod progress;
@@ -10,8 +14,8 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::Serialize;
 
-pub use evaluator::{DesignFlags, DesignStatus, Evaluator, StudyEvaluator};
-pub use progress::{Observer, ProgressBarObserver, Silent};
+pub use evaluator::{DesignFlags, DesignStatus, Evaluator, FailureKind, StudyEvaluator};
+pub use progress::{Observer, Observers, ProgressBarObserver, Silent};
 
 /// One design that could not be evaluated.
 #[derive(Clone, Debug, Serialize)]
@@ -20,6 +24,7 @@ pub struct Failure {
     pub index: usize,
     /// Factor values, SI, factor order.
     pub design: Vec<f64>,
+    pub kind: FailureKind,
     pub error: String,
 }
 
@@ -33,8 +38,10 @@ pub struct BatchOutcome {
     /// Per design: where it stands against the model's stated validity.
     pub flags: Vec<DesignFlags>,
     pub failures: Vec<Failure>,
-    /// Designs evaluated (successfully or not) before the batch ended.
+    /// Designs finished (successfully or not) when the batch ended, reused ones included.
     pub completed: usize,
+    /// Designs taken from the checkpoint, not evaluated by this batch.
+    pub reused: usize,
     pub interrupted: bool,
     pub wall_s: f64,
 }
@@ -45,6 +52,58 @@ impl BatchOutcome {
             .iter()
             .position(|n| *n == name)
             .map(|j| self.columns[j].as_slice())
+    }
+
+    /// Designs this batch evaluated itself.
+    pub fn computed(&self) -> usize {
+        self.completed - self.reused
+    }
+}
+
+/// Designs already finished before a batch starts: their outputs and status, canonical order.
+#[derive(Clone, Debug)]
+pub struct Checkpoint {
+    width: usize,
+    /// `values[k * width + j]`: output j of design k (NaN where not finished or failed).
+    values: Vec<f64>,
+    status: Vec<DesignStatus>,
+}
+
+impl Checkpoint {
+    /// No design finished, for `evaluations` designs of `width` outputs each.
+    pub fn new(evaluations: usize, width: usize) -> Checkpoint {
+        Checkpoint {
+            width,
+            values: vec![f64::NAN; evaluations * width],
+            status: vec![DesignStatus::Skipped; evaluations],
+        }
+    }
+
+    /// Records design `k` as finished with `outputs` (one per output; ignored unless `Ok`).
+    pub fn record(&mut self, k: usize, outputs: &[f64], status: DesignStatus) {
+        let row = &mut self.values[k * self.width..(k + 1) * self.width];
+        if matches!(status, DesignStatus::Ok { .. }) {
+            row.copy_from_slice(outputs);
+        } else {
+            row.fill(f64::NAN);
+        }
+        self.status[k] = status;
+    }
+
+    pub fn is_finished(&self, k: usize) -> bool {
+        !matches!(self.status[k], DesignStatus::Skipped)
+    }
+
+    /// Number of finished designs.
+    pub fn finished(&self) -> usize {
+        self.status
+            .iter()
+            .filter(|s| !matches!(s, DesignStatus::Skipped))
+            .count()
+    }
+
+    pub fn evaluations(&self) -> usize {
+        self.status.len()
     }
 }
 
@@ -59,25 +118,55 @@ pub fn evaluate_all(
     observer: &dyn Observer,
     stop: &AtomicBool,
 ) -> BatchOutcome {
+    let n = points.len() / dim;
+    let checkpoint = Checkpoint::new(n, evaluator.output_names().len());
+    evaluate_from(evaluator, points, dim, checkpoint, observer, &[stop])
+}
+
+/// As [`evaluate_all`], starting from `checkpoint`: its finished designs are kept as they are
+/// and only the others are evaluated. The batch stops early once any flag in `stop` is set.
+pub fn evaluate_from(
+    evaluator: &dyn Evaluator,
+    points: &[f64],
+    dim: usize,
+    checkpoint: Checkpoint,
+    observer: &dyn Observer,
+    stop: &[&AtomicBool],
+) -> BatchOutcome {
     let start = Instant::now();
     let n = points.len() / dim;
     let output_names = evaluator.output_names().to_vec();
     let width = output_names.len();
-    let mut values = vec![f64::NAN; n * width];
-    let mut status: Vec<DesignStatus> = vec![DesignStatus::Skipped; n];
+    assert_eq!(
+        (checkpoint.evaluations(), checkpoint.width),
+        (n, width),
+        "the checkpoint must match the design and the evaluator"
+    );
+    let reused = checkpoint.finished();
+    let Checkpoint {
+        mut values,
+        mut status,
+        ..
+    } = checkpoint;
+    let stopped = || stop.iter().any(|s| s.load(Ordering::Relaxed));
     observer.started(n);
+    if reused > 0 {
+        observer.advanced(reused);
+    }
     values
         .par_chunks_mut(width)
         .zip(status.par_iter_mut())
         .enumerate()
         .for_each(|(k, (out, st))| {
-            if stop.load(Ordering::Relaxed) {
+            if !matches!(st, DesignStatus::Skipped) || stopped() {
                 return;
             }
-            *st = evaluator.evaluate(&points[k * dim..(k + 1) * dim], out);
+            let x = &points[k * dim..(k + 1) * dim];
+            *st = evaluator.evaluate(x, out);
             if !matches!(st, DesignStatus::Ok { .. }) {
                 out.fill(f64::NAN);
             }
+            observer.evaluated(k, x, out, st);
             observer.advanced(1);
         });
     observer.finished();
@@ -97,11 +186,12 @@ pub fn evaluate_all(
                 completed += 1;
                 flags[k] = f;
             }
-            DesignStatus::Failed(error) => {
+            DesignStatus::Failed { kind, error } => {
                 completed += 1;
                 failures.push(Failure {
                     index: k,
                     design: points[k * dim..(k + 1) * dim].to_vec(),
+                    kind,
                     error,
                 });
             }
@@ -114,6 +204,7 @@ pub fn evaluate_all(
         flags,
         failures,
         completed,
+        reused,
         interrupted: completed < n,
         wall_s: start.elapsed().as_secs_f64(),
     }

@@ -9,6 +9,49 @@ pub struct Labelled {
     pub report: Value,
 }
 
+/// Checks that `report` is a flexsa report (`run` or `analyze`): an object with `study.name`,
+/// `study.definition`, `factors` (names), `sampling.evaluations`, `outputs` (an object) and
+/// `run.engine_version`. The error names the first key that is missing or of the wrong kind.
+pub fn check_report(report: &Value) -> Result<(), String> {
+    let checks: [(&str, &Value, fn(&Value) -> bool, &str); 6] = [
+        ("study.name", &report["study"]["name"], Value::is_string, "a string"),
+        ("study.definition", &report["study"]["definition"], Value::is_object, "an object"),
+        ("factors", &report["factors"], |v| v.as_array().is_some_and(|a| a.iter().all(Value::is_string)), "a list of factor names"),
+        ("sampling.evaluations", &report["sampling"]["evaluations"], Value::is_u64, "a count"),
+        ("outputs", &report["outputs"], Value::is_object, "an object of outputs"),
+        ("run.engine_version", &report["run"]["engine_version"], Value::is_string, "a string"),
+    ];
+    if !report.is_object() {
+        return Err("it is not a JSON object".into());
+    }
+    for (key, value, ok, what) in checks {
+        if value.is_null() {
+            return Err(format!("it has no {key}"));
+        }
+        if !ok(value) {
+            return Err(format!("{key} is {value}, not {what}"));
+        }
+    }
+    Ok(())
+}
+
+/// Why the paper's claims cannot be judged on a report, if they cannot: they are about the
+/// flexible arm and its link dimensions.
+fn not_arm(report: &Value, factor: &str) -> Option<String> {
+    let model = report["study"]["definition"]["model"]["type"]
+        .as_str()
+        .unwrap_or("unknown");
+    if model != "flexible_arm" {
+        return Some(format!(
+            "not assessable (the model is {model}, not the flexible arm)"
+        ));
+    }
+    let has = report["factors"]
+        .as_array()
+        .is_some_and(|f| f.iter().any(|n| n == factor));
+    (!has).then(|| format!("not assessable (the study does not vary {factor})"))
+}
+
 fn fmt_estimate(v: &Value) -> String {
     match (
         v["value"].as_f64(),
@@ -66,6 +109,9 @@ fn top_first_order(out: &Value) -> Option<(String, bool)> {
 
 /// Claim 1: T2 has the largest first-order index for every output.
 pub fn claim_t2_most_influential(report: &Value) -> String {
+    if let Some(why) = not_arm(report, "T2") {
+        return why;
+    }
     let Some(outputs) = report["outputs"].as_object() else {
         return "no outputs".into();
     };
@@ -94,6 +140,9 @@ pub fn claim_t2_most_influential(report: &Value) -> String {
 
 /// Claim 2: VE falls as L2 grows (negative rank correlation of L2 with ve).
 pub fn claim_ve_falls_with_l2(report: &Value) -> String {
+    if let Some(why) = not_arm(report, "L2") {
+        return why;
+    }
     let out = &report["outputs"]["ve"];
     let (Some(rho), Some(n)) = (
         out["rank_correlation"]["L2"].as_f64(),
@@ -115,6 +164,9 @@ pub fn claim_ve_falls_with_l2(report: &Value) -> String {
 
 /// Claim 3: an interior optimal R exists, per output.
 pub fn claim_interior_optimum(report: &Value) -> String {
+    if let Some(why) = not_arm(report, "T2") {
+        return why;
+    }
     let Some(outputs) = report["ratio"]["outputs"].as_object() else {
         return "not assessable (no ratio section)".into();
     };
@@ -157,7 +209,10 @@ pub fn markdown(reports: &[Labelled]) -> String {
         )
     });
     row(&mut s, "outside small deflection", &|r| {
-        format!("{}", r["flags"]["outside_small_deflection"])
+        match &r["flags"]["outside_small_deflection"] {
+            Value::Null => "-".into(),
+            v => v.to_string(),
+        }
     });
     let factors = factor_names(reports);
     for out in output_names(reports) {

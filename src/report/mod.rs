@@ -1,5 +1,6 @@
 //! The JSON report: stable keys, SI units, deterministic for a given study and seed (apart
-//! from the `run` timings). The README documents every key.
+//! from `run` and `provenance`, which say how and when it was made). The README documents
+//! every key.
 
 pub mod compare;
 
@@ -24,12 +25,14 @@ pub struct Report {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tradeoffs: Option<Map<String, Value>>,
     pub run: RunSection,
+    pub provenance: ProvenanceSection,
 }
 
 #[derive(Clone, Debug, Serialize)]
 pub struct StudySection {
     pub name: String,
-    /// The resolved study, SI throughout.
+    /// The resolved study as a study file, SI throughout; it passes `flexsa validate` and
+    /// runs the same designs.
     pub definition: Value,
 }
 
@@ -70,14 +73,16 @@ pub struct OutputSection {
 
 #[derive(Clone, Debug, Serialize)]
 pub struct FlagsSection {
-    /// Designs whose md exceeds 5% of L1 + L2, outside small-deflection theory.
-    pub outside_small_deflection: usize,
+    /// Designs whose md exceeds 5% of L1 + L2, outside small-deflection theory; `null` when
+    /// not assessed (`analyze` of a file without md).
+    pub outside_small_deflection: Option<usize>,
     /// Same, as a fraction of the evaluated designs.
-    pub fraction: f64,
+    pub fraction: Option<f64>,
     /// Per output: flagged designs among those the output's analysis used.
     pub by_output: Map<String, Value>,
-    /// Designs whose peak root stress exceeds the yield strength (`yield_strength`).
-    pub above_yield: CountSection,
+    /// Designs whose peak root stress exceeds the yield strength (`yield_strength`); `null`
+    /// when not assessed.
+    pub above_yield: Option<CountSection>,
 }
 
 /// A count of designs and its fraction of the evaluated ones.
@@ -103,13 +108,94 @@ pub struct RatioSection {
     pub outputs: Map<String, Value>,
 }
 
+/// How this report was made: changes from run to run of the same study and seed.
 #[derive(Clone, Debug, Serialize)]
 pub struct RunSection {
     pub engine_version: &'static str,
     pub threads: usize,
     pub wall_s: f64,
+    /// Evaluations computed by this run, per second of its wall time.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub evaluations_per_s: Option<f64>,
+    /// Evaluations this run computed.
+    pub evaluations_computed: usize,
+    /// Evaluations taken from the store (computed by earlier runs).
+    pub evaluations_reused: usize,
+    /// The store used, if any.
+    pub store: Option<String>,
+}
+
+impl Default for RunSection {
+    fn default() -> Self {
+        RunSection {
+            engine_version: env!("CARGO_PKG_VERSION"),
+            threads: 0,
+            wall_s: 0.0,
+            evaluations_per_s: None,
+            evaluations_computed: 0,
+            evaluations_reused: 0,
+            store: None,
+        }
+    }
+}
+
+/// Where the report comes from: enough to reproduce it. Like `run`, left out of
+/// determinism comparisons.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ProvenanceSection {
+    /// The study's store key ([`crate::store::Fingerprint`]).
+    pub fingerprint: String,
+    /// The full command line, one argument per element.
+    pub command_line: Vec<String>,
+    pub engine_version: &'static str,
+    /// [`crate::MODEL_VERSION`].
+    pub model_version: u32,
+    /// The git commit the binary was built from, when the build knew it.
+    pub git_revision: Option<&'static str>,
+    /// When the report was made, UTC, RFC 3339.
+    pub timestamp: String,
+}
+
+impl ProvenanceSection {
+    pub fn new(fingerprint: &crate::store::Fingerprint, command_line: Vec<String>) -> Self {
+        ProvenanceSection {
+            fingerprint: fingerprint.hash.clone(),
+            command_line,
+            engine_version: env!("CARGO_PKG_VERSION"),
+            model_version: crate::MODEL_VERSION,
+            git_revision: option_env!("FLEXSA_GIT_REVISION").filter(|r| !r.is_empty()),
+            timestamp: timestamp_utc(),
+        }
+    }
+}
+
+/// The current time, UTC, as RFC 3339 to the second (`2026-04-01T12:00:00Z`).
+pub fn timestamp_utc() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    format_utc(secs)
+}
+
+/// Seconds since the Unix epoch as RFC 3339 UTC (Howard Hinnant's civil-from-days).
+pub fn format_utc(secs: u64) -> String {
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
 }
 
 /// The {value, ci_low, ci_high, half_width} record of one index.

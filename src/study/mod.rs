@@ -20,7 +20,7 @@ mod json;
 use std::path::Path;
 
 use serde::Serialize;
-use serde_json::Value;
+use serde_json::{Map, Value};
 
 use crate::analysis::SobolOptions;
 use crate::model::ArmParams;
@@ -252,9 +252,97 @@ impl Study {
         self.factors.iter().map(|f| f.name.as_str()).collect()
     }
 
-    /// The resolved definition, SI throughout, as recorded in reports.
+    /// The resolved definition as a study file: SI throughout (every unit is the SI one, so
+    /// reading it back gives the same values bit for bit), every model setting and default
+    /// spelled out. It is what reports record, and it passes [`Study::parse`] itself.
     pub fn definition(&self) -> Value {
-        serde_json::to_value(self).expect("a study always serialises")
+        let mut top = Map::new();
+        top.insert("name".into(), Value::from(self.name.clone()));
+        if let Some(d) = &self.description {
+            top.insert("description".into(), Value::from(d.clone()));
+        }
+        top.insert("model".into(), self.model.definition());
+        let factors: Vec<Value> = self.factors.iter().map(FactorSpec::definition).collect();
+        top.insert("factors".into(), Value::from(factors));
+        let outputs: Vec<Value> = self
+            .outputs
+            .iter()
+            .map(|o| serde_json::json!({ "name": o.name, "scale": o.scale }))
+            .collect();
+        top.insert("outputs".into(), Value::from(outputs));
+        let s = &self.sampling;
+        top.insert(
+            "sampling".into(),
+            serde_json::json!({
+                "base_samples": s.base_samples,
+                "second_order": s.second_order,
+                "sampler": s.sampler,
+                "scramble": s.scramble,
+                "skip_first": s.skip_first,
+                "seed": s.seed,
+            }),
+        );
+        top.insert(
+            "analysis".into(),
+            serde_json::to_value(&self.analysis).expect("analysis options serialise"),
+        );
+        top.insert(
+            "report".into(),
+            serde_json::to_value(&self.report).expect("report options serialise"),
+        );
+        Value::Object(top)
+    }
+}
+
+impl ModelSpec {
+    /// The model as a study file's `model` object: `type` and every fixed setting (SI).
+    pub fn definition(&self) -> Value {
+        let fixed = match self {
+            ModelSpec::FlexibleArm { fixed } => {
+                let serialised = serde_json::to_value(fixed).expect("parameters serialise");
+                let mut m = Map::new();
+                for name in ArmParams::NUMERIC_FIELDS {
+                    let v = fixed.get_value(name).expect("every numeric field has a getter");
+                    let value = if *name == "modes" {
+                        Value::from(fixed.modes)
+                    } else {
+                        Value::from(v)
+                    };
+                    m.insert(name.to_string(), value);
+                }
+                // Named settings (profile, drive, formulation, ...); the angle pairs are
+                // already there as theta_end1/2 and theta_start1/2 (rad).
+                for name in ArmParams::TEXT_FIELDS {
+                    if let Some(Value::String(text)) = serialised.get(*name) {
+                        m.insert(name.to_string(), Value::from(text.clone()));
+                    }
+                }
+                Value::Object(m)
+            }
+            ModelSpec::Ishigami { a, b } => serde_json::json!({ "a": a, "b": b }),
+            ModelSpec::GFunction { a } => serde_json::json!({ "a": a }),
+            ModelSpec::Linear { coefficients } => {
+                serde_json::json!({ "coefficients": coefficients })
+            }
+        };
+        let kind = serde_json::to_value(self).expect("a model serialises")["type"].clone();
+        serde_json::json!({ "type": kind, "fixed": fixed })
+    }
+}
+
+impl FactorSpec {
+    /// The factor as a study file's entry: distribution parameters in SI, with the SI unit.
+    pub fn definition(&self) -> Value {
+        let mut m = Map::new();
+        m.insert("name".into(), Value::from(self.name.clone()));
+        m.insert("field".into(), Value::from(self.field.clone()));
+        let dist = serde_json::to_value(&self.distribution).expect("a distribution serialises");
+        for (k, v) in dist.as_object().expect("distributions serialise as objects") {
+            let key = if k == "type" { "distribution" } else { k.as_str() };
+            m.insert(key.to_string(), v.clone());
+        }
+        m.insert("unit".into(), Value::from(self.unit));
+        Value::Object(m)
     }
 }
 

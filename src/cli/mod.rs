@@ -1,0 +1,3 @@
+//! The command line's own parts (kept out of the library, as ripgrep keeps `flags/`).
+
+pub mod plan;

@@ -1,0 +1,221 @@
+//! The files flexsa writes: file names made from study names, the up-front check that a path
+//! can be written, atomic replacement, and the lock that keeps two runs apart.
+//!
+//! Every file (report, design CSV, export) is written to a temporary file in the target's
+//! directory (`.flexsa-tmp-*`), flushed, fsynced and renamed over the target, then the
+//! directory is fsynced: a reader sees the old file or the new one, never a mix, and a failed
+//! write (full disk, I/O error) leaves the previous file as it was.
+
+use std::fs::{File, OpenOptions};
+use std::io::{self, BufWriter, Read, Seek, Write};
+use std::path::{Path, PathBuf};
+
+/// Longest file stem made from a study name, in characters.
+pub const MAX_STEM: usize = 100;
+
+/// The file stem a study name gives, by this rule: every character other than an ASCII letter,
+/// digit, `-`, `_` or `.` becomes `_`; a leading `.` becomes `_` (no hidden files, no `..`);
+/// the result is cut at [`MAX_STEM`] characters; an empty name gives `study`. The result is
+/// always a plain file name in the working directory, never a path: `"../escaped"` gives
+/// `_._escaped`, `"/etc/x"` gives `_etc_x`.
+pub fn safe_file_stem(name: &str) -> String {
+    let mut stem: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .take(MAX_STEM)
+        .collect();
+    if stem.starts_with('.') {
+        stem.replace_range(0..1, "_");
+    }
+    if stem.is_empty() {
+        stem.push_str("study");
+    }
+    stem
+}
+
+/// The directory a file path lives in (`.` for a bare file name).
+pub fn parent_dir(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// A path that cannot be written, found before any work starts (exit code 2).
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{option} {path}: {reason}")]
+pub struct PathError {
+    /// The option or setting that chose the path (`-o`, `--store`, the default name).
+    pub option: String,
+    pub path: String,
+    pub reason: String,
+}
+
+/// Checks that `path` can be (re)written by [`write_atomic`] or opened as a store: its
+/// directory exists and a file can be created in it (one is created and removed), and the
+/// path is not a directory. `existing_rw` also checks that an existing file opens for reading
+/// and writing (the store is updated in place).
+pub fn check_writable(path: &Path, option: &str, existing_rw: bool) -> Result<(), PathError> {
+    let fail = |reason: String| PathError {
+        option: option.to_string(),
+        path: path.display().to_string(),
+        reason,
+    };
+    if path.is_dir() {
+        return Err(fail("is a directory; give a file path".into()));
+    }
+    let dir = parent_dir(path);
+    if !dir.exists() {
+        return Err(fail(format!(
+            "the directory {} does not exist; create it first",
+            dir.display()
+        )));
+    }
+    if !dir.is_dir() {
+        return Err(fail(format!("{} is not a directory", dir.display())));
+    }
+    tempfile::Builder::new()
+        .prefix(".flexsa-check-")
+        .tempfile_in(dir)
+        .map_err(|e| fail(format!("cannot create a file in {}: {e}", dir.display())))?;
+    if existing_rw && path.exists() {
+        OpenOptions::new()
+            .read(true)
+            .write(true)
+            .open(path)
+            .map_err(|e| fail(format!("cannot open it for reading and writing: {e}")))?;
+    }
+    Ok(())
+}
+
+/// Writes `path` atomically: `write` fills a temporary file in the same directory, which is
+/// flushed, fsynced and renamed over `path` (the directory is fsynced after). On any error the
+/// temporary file is removed and `path` is untouched. A new file gets mode 0644, a replaced
+/// one keeps its mode.
+pub fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+) -> io::Result<()> {
+    let dir = parent_dir(path);
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".flexsa-tmp-")
+        .tempfile_in(dir)?;
+    {
+        let mut w = BufWriter::new(tmp.as_file_mut());
+        write(&mut w)?;
+        w.flush()?;
+    }
+    let permissions = match std::fs::metadata(path) {
+        Ok(m) => m.permissions(),
+        Err(_) => default_permissions(tmp.as_file())?,
+    };
+    tmp.as_file().set_permissions(permissions)?;
+    tmp.as_file().sync_all()?;
+    tmp.persist(path).map_err(|e| e.error)?;
+    if let Ok(d) = File::open(dir) {
+        // Makes the rename durable; not every platform can fsync a directory.
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
+/// [`write_atomic`] of a whole string.
+pub fn write_string_atomic(path: &Path, text: &str) -> io::Result<()> {
+    write_atomic(path, |w| w.write_all(text.as_bytes()))
+}
+
+#[cfg(unix)]
+fn default_permissions(_: &File) -> io::Result<std::fs::Permissions> {
+    use std::os::unix::fs::PermissionsExt;
+    Ok(std::fs::Permissions::from_mode(0o644))
+}
+
+#[cfg(not(unix))]
+fn default_permissions(f: &File) -> io::Result<std::fs::Permissions> {
+    Ok(f.metadata()?.permissions())
+}
+
+/// Why a lock could not be taken.
+#[derive(Debug, thiserror::Error)]
+pub enum LockError {
+    #[error("{target} is in use by another flexsa process{}; wait for it to finish, or choose another path (lock file {lock})", pid.as_ref().map(|p| format!(" (pid {p})")).unwrap_or_default())]
+    Busy {
+        target: String,
+        lock: String,
+        pid: Option<String>,
+    },
+    #[error("cannot lock {target} (lock file {lock}): {source}")]
+    Io {
+        target: String,
+        lock: String,
+        #[source]
+        source: io::Error,
+    },
+}
+
+/// An exclusive advisory lock (`flock`) on `.<file name>.lock` beside a target file, held
+/// until dropped (or the process ends, however it ends). The lock file holds the holder's
+/// pid and is left in place: removing it while others may open it would let two processes
+/// hold "the" lock at once.
+#[derive(Debug)]
+pub struct FileLock {
+    _file: File,
+    path: PathBuf,
+}
+
+impl FileLock {
+    /// The lock file of `target`.
+    pub fn lock_path(target: &Path) -> PathBuf {
+        let name = target
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "flexsa".into());
+        parent_dir(target).join(format!(".{name}.lock"))
+    }
+
+    /// Takes the lock of `target` without waiting: `Busy` when another process holds it.
+    pub fn acquire(target: &Path) -> Result<FileLock, LockError> {
+        let path = Self::lock_path(target);
+        let io_err = |source| LockError::Io {
+            target: target.display().to_string(),
+            lock: path.display().to_string(),
+            source,
+        };
+        let mut file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(io_err)?;
+        match file.try_lock() {
+            Ok(()) => {
+                file.set_len(0).map_err(io_err)?;
+                file.rewind().map_err(io_err)?;
+                write!(file, "{}", std::process::id()).map_err(io_err)?;
+                Ok(FileLock { _file: file, path })
+            }
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let mut pid = String::new();
+                let _ = file.read_to_string(&mut pid);
+                let pid = pid.trim();
+                Err(LockError::Busy {
+                    target: target.display().to_string(),
+                    lock: path.display().to_string(),
+                    pid: (!pid.is_empty()).then(|| pid.to_string()),
+                })
+            }
+            Err(std::fs::TryLockError::Error(e)) => Err(io_err(e)),
+        }
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}

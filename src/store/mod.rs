@@ -1,0 +1,769 @@
+//! The evaluation store: every finished evaluation of a study, kept in an SQLite file as the
+//! batch runs, so that a stopped, killed or crashed run loses at most the last commit and a
+//! rerun continues where it stopped (and a larger N reuses a smaller N's evaluations).
+//!
+//! All SQL of flexsa is in this file; the schema is in `schema.rs`, the study key in
+//! [`fingerprint`]. The batch sees the store in two roles (as argmin separates observers from
+//! checkpoints): [`Store::load`] fills a [`Checkpoint`] before the batch, and the [`Recorder`]
+//! is an [`Observer`] that sends each evaluated design to one writer thread.
+//!
+//! # Layout
+//! - `meta(key, value)`: `fingerprint` (hex SHA-256), `fingerprint_parts` (the JSON it hashes),
+//!   `study` (the text of the study file of the latest run), `factor_names` and
+//!   `output_names` (JSON arrays), `flexsa_version` and `created_at` of the store.
+//! - `evaluations`, one row per finished design, keyed by `(base_row, block)`: the base row
+//!   `n` of the Saltelli design and the matrix the row comes from, coded `0` = A, `1` = B,
+//!   `2 + i` = AB_(i+1), `2 + D + i` = BA_(i+1) (D factors). This key does not depend on N or
+//!   on `second_order` (a canonical index would), so a study with a larger N, or with second
+//!   order turned on, finds every row it shares with a smaller one. `x` and `y` are the factor
+//!   values and every output of the model (not only the study's), little-endian `f64` bytes,
+//!   bit-exact (a REAL column would turn NaN into NULL); `status` is `ok` or `failed`, with
+//!   `failure_kind` and `error` for a failure; `outside_small_deflection` and `above_yield`
+//!   are the validity flags (0/1). Failed designs are stored and never retried: every failure
+//!   kind of the built-in models is deterministic, so a rerun would fail the same way.
+//!
+//! # Locking
+//! One writer per store: `flexsa run` takes an exclusive lock on a lock file beside it
+//! ([`crate::files::FileLock`], `.<store file name>.lock`) before opening it and holds it until it
+//! exits; a second run on the same store exits with code 1 at once, saying which process holds
+//! it. Inside the process one thread writes: the rayon workers send finished designs through a
+//! channel (`Connection` is `Send`, not `Sync`). Readers (`flexsa export`, `validate`) take no
+//! lock: WAL lets them read a consistent snapshot while a run writes.
+//!
+//! # Compatibility
+//! The schema version is `PRAGMA user_version`, raised by migrations that are only appended
+//! and only add (`schema.rs`, after cargo's `util/sqlite.rs`); `PRAGMA application_id` marks the
+//! file as flexsa's. A store from an older flexsa is migrated on open; one from a newer flexsa
+//! (a higher version) is refused with exit 2 rather than misread. Numbers change only through
+//! [`crate::MODEL_VERSION`], which is part of the fingerprint: a store made before a change of
+//! the model's numbers no longer matches and is refused (exit 2, naming `model_version`) until
+//! the run is started `--fresh`.
+//!
+//! # Performance
+//! Workers never touch SQLite: they send a record (two small byte vectors) down an unbounded
+//! channel and go on. The writer thread inserts into an open transaction and commits every
+//! [`COMMIT_ROWS`] rows or [`COMMIT_INTERVAL`] after the first uncommitted row, whichever comes
+//! first, so a kill loses at most about half a second of work, and an fsync (`synchronous =
+//! FULL`) happens at most a few times a second. Measured on the quick and korayem2013 studies,
+//! the store's cost is within run-to-run noise (README, Performance; `benches/store.rs`).
+//!
+//! # Filesystems
+//! The store uses WAL (write-ahead logging), which needs the `-wal` and `-shm` files beside it
+//! and shared memory between processes on the same machine: fine on a local disk, unsafe on a
+//! network file system (NFS, SMB), where SQLite's locks and shared memory are unreliable. Put
+//! the store on a local disk (`--store PATH`), or run with `--no-store`. If the file system
+//! cannot do WAL, SQLite keeps its rollback journal and the store still works, only slower.
+
+pub mod fingerprint;
+mod schema;
+
+use std::io::Write;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::thread::{Scope, ScopedJoinHandle};
+use std::time::{Duration, Instant};
+
+use rusqlite::{params, Connection, OpenFlags, OptionalExtension};
+
+use crate::batch::{Checkpoint, DesignFlags, DesignStatus, FailureKind, Observer};
+use crate::sampling::{Block, Layout, SaltelliDesign};
+pub use fingerprint::Fingerprint;
+
+/// Rows the writer commits at once at most.
+pub const COMMIT_ROWS: usize = 256;
+/// Longest time a finished evaluation waits for its commit.
+pub const COMMIT_INTERVAL: Duration = Duration::from_millis(500);
+
+/// `PRAGMA application_id` of a flexsa store ("FXSA").
+const APPLICATION_ID: i64 = 0x4658_5341;
+
+/// Why the store could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    #[error("store {path}: {source}")]
+    Sqlite {
+        path: String,
+        #[source]
+        source: rusqlite::Error,
+    },
+    #[error("{path} is not a flexsa store: {detail}; choose another path with --store PATH")]
+    NotAStore { path: String, detail: String },
+    #[error("no store at {path}")]
+    Missing { path: String },
+    #[error("store {path} was written by a newer flexsa (schema version {found}; this build knows versions up to {known}); use that flexsa, or another store with --store PATH")]
+    Newer { path: String, found: i64, known: i64 },
+    #[error("store {path} holds evaluations of a different study: {}; run with --fresh to discard them, or choose another store with --store PATH", differences.join("; "))]
+    Mismatch {
+        path: String,
+        differences: Vec<String>,
+    },
+    #[error("store {path}: the stored evaluation of base row {base_row}, block {block} has factor values other than the study's design ({detail}); run with --fresh to discard the store's evaluations")]
+    DesignMismatch {
+        path: String,
+        base_row: i64,
+        block: String,
+        detail: String,
+    },
+}
+
+impl StoreError {
+    /// 2 where the store does not fit the study or is not a store (the user chose it),
+    /// 1 for a failure while using it (disk full, I/O error, lock).
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            StoreError::Sqlite { .. } => 1,
+            _ => 2,
+        }
+    }
+}
+
+/// The code of `block` in the `evaluations.block` column (see the module docs).
+pub fn block_code(block: Block, dim: usize) -> i64 {
+    (match block {
+        Block::A => 0,
+        Block::B => 1,
+        Block::AB(i) => 2 + i,
+        Block::BA(i) => 2 + dim + i,
+    }) as i64
+}
+
+/// The block a code stands for, for a design of `dim` factors.
+pub fn block_from_code(code: i64, dim: usize) -> Option<Block> {
+    let c = usize::try_from(code).ok()?;
+    match c {
+        0 => Some(Block::A),
+        1 => Some(Block::B),
+        _ if c < 2 + dim => Some(Block::AB(c - 2)),
+        _ if c < 2 + 2 * dim => Some(Block::BA(c - 2 - dim)),
+        _ => None,
+    }
+}
+
+/// `A`, `B`, `AB_1`, ..., `BA_1`, ... (1-based, as the sampling docs write them).
+pub fn block_name(block: Block) -> String {
+    match block {
+        Block::A => "A".into(),
+        Block::B => "B".into(),
+        Block::AB(i) => format!("AB_{}", i + 1),
+        Block::BA(i) => format!("BA_{}", i + 1),
+    }
+}
+
+fn to_bytes(values: &[f64]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+fn from_bytes(bytes: &[u8]) -> Vec<f64> {
+    bytes
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("chunks of 8 bytes")))
+        .collect()
+}
+
+/// The state of a store once bound to a study ([`Store::bind`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Bound {
+    /// The store was empty (new) before.
+    pub new: bool,
+    /// Evaluations discarded because of `fresh`.
+    pub discarded: usize,
+}
+
+/// What the writer thread did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WriterStats {
+    pub rows: usize,
+    pub commits: usize,
+}
+
+/// What [`Store::export_csv`] wrote.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ExportSummary {
+    pub rows: usize,
+    pub failed: usize,
+}
+
+/// An open store. All SQL of flexsa goes through this type.
+pub struct Store {
+    conn: Connection,
+    path: String,
+}
+
+impl Store {
+    /// Opens the store at `path`, creating it if it does not exist, in WAL mode, migrated to
+    /// the current schema.
+    pub fn open(path: &Path) -> Result<Store, StoreError> {
+        let name = path.display().to_string();
+        let conn = Connection::open(path).map_err(|e| sql(&name, e))?;
+        Store::init(conn, name, true)
+    }
+
+    /// Opens an existing store for reading only (`export`, `validate`).
+    pub fn open_read_only(path: &Path) -> Result<Store, StoreError> {
+        let name = path.display().to_string();
+        if !path.exists() {
+            return Err(StoreError::Missing { path: name });
+        }
+        let conn = Connection::open_with_flags(
+            path,
+            OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
+        )
+        .map_err(|e| sql(&name, e))?;
+        Store::init(conn, name, false)
+    }
+
+    /// A store in memory (tests, benchmarks).
+    pub fn open_in_memory() -> Result<Store, StoreError> {
+        let name = ":memory:".to_string();
+        let conn = Connection::open_in_memory().map_err(|e| sql(&name, e))?;
+        Store::init(conn, name, true)
+    }
+
+    fn init(conn: Connection, path: String, write: bool) -> Result<Store, StoreError> {
+        let not_a_store = |e: rusqlite::Error| match e {
+            rusqlite::Error::SqliteFailure(f, _)
+                if f.code == rusqlite::ErrorCode::NotADatabase =>
+            {
+                StoreError::NotAStore {
+                    path: path.clone(),
+                    detail: "the file is not an SQLite database".into(),
+                }
+            }
+            e => sql(&path, e),
+        };
+        conn.busy_timeout(Duration::from_secs(5))
+            .map_err(|e| sql(&path, e))?;
+        let version: i64 = conn
+            .query_row("PRAGMA user_version", [], |r| r.get(0))
+            .map_err(not_a_store)?;
+        let app: i64 = conn
+            .query_row("PRAGMA application_id", [], |r| r.get(0))
+            .map_err(not_a_store)?;
+        let tables: i64 = conn
+            .query_row("SELECT count(*) FROM sqlite_master", [], |r| r.get(0))
+            .map_err(not_a_store)?;
+        if (version > 0 && app != APPLICATION_ID) || (version == 0 && tables > 0) {
+            return Err(StoreError::NotAStore {
+                path,
+                detail: "an SQLite database that flexsa did not create".into(),
+            });
+        }
+        let known = schema::current_version();
+        if version > known {
+            return Err(StoreError::Newer {
+                path,
+                found: version,
+                known,
+            });
+        }
+        let store = Store { conn, path };
+        if write {
+            // WAL where the file system can do it (see Filesystems); the journal otherwise.
+            let _mode: String = store
+                .conn
+                .query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0))
+                .map_err(|e| store.err(e))?;
+            store
+                .conn
+                .execute_batch("PRAGMA synchronous = FULL")
+                .map_err(|e| store.err(e))?;
+            store.migrate(version)?;
+        } else if version == 0 {
+            return Err(StoreError::NotAStore {
+                path: store.path,
+                detail: "the file is empty".into(),
+            });
+        }
+        Ok(store)
+    }
+
+    fn err(&self, e: rusqlite::Error) -> StoreError {
+        sql(&self.path, e)
+    }
+
+    /// Applies the migrations after `from`, each in its own exclusive transaction.
+    fn migrate(&self, from: i64) -> Result<(), StoreError> {
+        for (i, step) in schema::MIGRATIONS.iter().enumerate().skip(from as usize) {
+            let text = format!(
+                "BEGIN EXCLUSIVE;\n{step}\nPRAGMA application_id = {APPLICATION_ID};\nPRAGMA user_version = {};\nCOMMIT;",
+                i + 1
+            );
+            if let Err(e) = self.conn.execute_batch(&text) {
+                let _ = self.conn.execute_batch("ROLLBACK");
+                return Err(self.err(e));
+            }
+        }
+        Ok(())
+    }
+
+    /// The path the store was opened at.
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
+    /// `PRAGMA user_version`: the schema version.
+    pub fn schema_version(&self) -> Result<i64, StoreError> {
+        self.conn
+            .query_row("PRAGMA user_version", [], |r| r.get(0))
+            .map_err(|e| self.err(e))
+    }
+
+    /// One `meta` value.
+    pub fn meta(&self, key: &str) -> Result<Option<String>, StoreError> {
+        self.conn
+            .query_row("SELECT value FROM meta WHERE key = ?1", [key], |r| r.get(0))
+            .optional()
+            .map_err(|e| self.err(e))
+    }
+
+    fn set_meta(&self, key: &str, value: &str) -> Result<(), StoreError> {
+        self.conn
+            .execute(
+                "INSERT INTO meta (key, value) VALUES (?1, ?2)
+                 ON CONFLICT (key) DO UPDATE SET value = excluded.value",
+                [key, value],
+            )
+            .map(|_| ())
+            .map_err(|e| self.err(e))
+    }
+
+    /// The fingerprint the store was made for; `None` for a new store.
+    pub fn fingerprint(&self) -> Result<Option<Fingerprint>, StoreError> {
+        let (Some(hash), Some(parts)) = (self.meta("fingerprint")?, self.meta("fingerprint_parts")?)
+        else {
+            return Ok(None);
+        };
+        let parts = serde_json::from_str(&parts).map_err(|e| StoreError::NotAStore {
+            path: self.path.clone(),
+            detail: format!("its fingerprint_parts are not JSON ({e})"),
+        })?;
+        Ok(Some(Fingerprint { hash, parts }))
+    }
+
+    /// Checks that the store belongs to `fp` (a new, empty store does): `Mismatch` names every
+    /// part that differs.
+    pub fn check(&self, fp: &Fingerprint) -> Result<(), StoreError> {
+        match self.fingerprint()? {
+            Some(stored) if stored.hash != fp.hash => {
+                let mut differences = fp.differences(&stored.parts, 6);
+                if differences.is_empty() {
+                    differences.push(format!(
+                        "fingerprint {} in the store, {} for the study",
+                        stored.hash, fp.hash
+                    ));
+                }
+                Err(StoreError::Mismatch {
+                    path: self.path.clone(),
+                    differences,
+                })
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// Binds the store to a study: a new store records `fp`, the study text and the column
+    /// names; a store of the same study is kept (its study text updated); a store of another
+    /// study is refused unless `fresh`, which discards its evaluations (also when it matches).
+    pub fn bind(
+        &mut self,
+        fp: &Fingerprint,
+        study_text: &str,
+        factor_names: &[&str],
+        output_names: &[&str],
+        fresh: bool,
+    ) -> Result<Bound, StoreError> {
+        let stored = self.fingerprint()?;
+        if !fresh {
+            self.check(fp)?;
+        }
+        let tx = self.conn.transaction().map_err(|e| sql(&self.path, e))?;
+        let discarded = if fresh {
+            tx.execute("DELETE FROM evaluations", [])
+                .map_err(|e| sql(&self.path, e))?
+        } else {
+            0
+        };
+        tx.commit().map_err(|e| sql(&self.path, e))?;
+        let names = |n: &[&str]| serde_json::to_string(n).expect("names serialise");
+        self.set_meta("fingerprint", &fp.hash)?;
+        self.set_meta("fingerprint_parts", &fp.parts.to_string())?;
+        self.set_meta("study", study_text)?;
+        self.set_meta("factor_names", &names(factor_names))?;
+        self.set_meta("output_names", &names(output_names))?;
+        if stored.is_none() || fresh {
+            self.set_meta("flexsa_version", env!("CARGO_PKG_VERSION"))?;
+            self.set_meta("created_at", &crate::report::timestamp_utc())?;
+        }
+        Ok(Bound {
+            new: stored.is_none(),
+            discarded,
+        })
+    }
+
+    /// Number of stored evaluations.
+    pub fn len(&self) -> Result<usize, StoreError> {
+        self.conn
+            .query_row("SELECT count(*) FROM evaluations", [], |r| r.get::<_, i64>(0))
+            .map(|n| n as usize)
+            .map_err(|e| self.err(e))
+    }
+
+    pub fn is_empty(&self) -> Result<bool, StoreError> {
+        Ok(self.len()? == 0)
+    }
+
+    /// The stored column names (`factor_names` or `output_names`).
+    fn names(&self, key: &str) -> Result<Vec<String>, StoreError> {
+        let text = self.meta(key)?.ok_or_else(|| StoreError::NotAStore {
+            path: self.path.clone(),
+            detail: format!("it has no {key} (no run has used it)"),
+        })?;
+        serde_json::from_str(&text).map_err(|e| StoreError::NotAStore {
+            path: self.path.clone(),
+            detail: format!("its {key} are not a JSON list ({e})"),
+        })
+    }
+
+    /// Fills `checkpoint` with the stored evaluations of `design` (canonical order) and returns
+    /// how many there were. Rows the design does not have (base rows beyond its N, BA rows of a
+    /// first-order design) are left in the store. Each stored row's factor values must equal
+    /// the design's bit for bit.
+    pub fn load(
+        &self,
+        design: &SaltelliDesign,
+        checkpoint: &mut Checkpoint,
+    ) -> Result<usize, StoreError> {
+        let layout = design.layout();
+        let width = self.names("output_names").map(|n| n.len()).unwrap_or(0);
+        let mut stmt = self
+            .conn
+            .prepare(
+                "SELECT base_row, block, x, y, status, failure_kind, error,
+                        outside_small_deflection, above_yield
+                 FROM evaluations WHERE base_row < ?1",
+            )
+            .map_err(|e| self.err(e))?;
+        let mut rows = stmt
+            .query([layout.base_samples as i64])
+            .map_err(|e| self.err(e))?;
+        let mut loaded = 0;
+        while let Some(row) = rows.next().map_err(|e| sql(&self.path, e))? {
+            let get = |e: rusqlite::Error| sql(&self.path, e);
+            let base_row: i64 = row.get(0).map_err(get)?;
+            let code: i64 = row.get(1).map_err(get)?;
+            let Some(block) = block_from_code(code, layout.dim) else {
+                continue;
+            };
+            if matches!(block, Block::BA(_)) && !layout.second_order {
+                continue;
+            }
+            let k = base_row as usize * layout.rows_per_base() + layout.offset(block);
+            let x: Vec<u8> = row.get(2).map_err(get)?;
+            let expected = to_bytes(design.point(k));
+            if x != expected {
+                return Err(StoreError::DesignMismatch {
+                    path: self.path.clone(),
+                    base_row,
+                    block: block_name(block),
+                    detail: format!(
+                        "store {:?}, design {:?}",
+                        from_bytes(&x),
+                        design.point(k)
+                    ),
+                });
+            }
+            let y = from_bytes(&row.get::<_, Vec<u8>>(3).map_err(get)?);
+            if y.len() != width {
+                return Err(StoreError::NotAStore {
+                    path: self.path.clone(),
+                    detail: format!(
+                        "base row {base_row}, block {} holds {} outputs; its output_names list {width}",
+                        block_name(block),
+                        y.len()
+                    ),
+                });
+            }
+            let status: String = row.get(4).map_err(get)?;
+            let status = if status == "ok" {
+                DesignStatus::Ok {
+                    flags: DesignFlags {
+                        outside_small_deflection: row.get::<_, i64>(7).map_err(get)? != 0,
+                        above_yield: row.get::<_, i64>(8).map_err(get)? != 0,
+                    },
+                }
+            } else {
+                let kind: Option<String> = row.get(5).map_err(get)?;
+                let error: Option<String> = row.get(6).map_err(get)?;
+                DesignStatus::Failed {
+                    kind: FailureKind::parse(kind.as_deref().unwrap_or("")),
+                    error: error.unwrap_or_default(),
+                }
+            };
+            checkpoint.record(k, &y, status);
+            loaded += 1;
+        }
+        Ok(loaded)
+    }
+
+    /// Moves the store to a writer thread in `scope`, fed by the returned [`Recorder`] (an
+    /// observer of a batch over a design of `layout`). If a write fails, the writer sets
+    /// `failed` (which the batch polls, to stop) and ends; [`Recorder::finish`] returns the error.
+    pub fn start_writer<'scope, 'env>(
+        self,
+        scope: &'scope Scope<'scope, 'env>,
+        layout: Layout,
+        failed: &'env AtomicBool,
+    ) -> Recorder<'scope> {
+        let (tx, rx) = mpsc::channel::<Record>();
+        let handle = scope.spawn(move || {
+            let result = self.write_all(&rx);
+            if result.is_err() {
+                failed.store(true, Ordering::SeqCst);
+            }
+            result
+        });
+        Recorder {
+            tx: Some(tx),
+            layout,
+            handle: Some(handle),
+        }
+    }
+
+    /// The writer loop: one open transaction, committed every `COMMIT_ROWS` rows or
+    /// `COMMIT_INTERVAL` after its first row, and when the channel closes.
+    fn write_all(&self, rx: &mpsc::Receiver<Record>) -> Result<WriterStats, StoreError> {
+        let mut stats = WriterStats::default();
+        let mut pending = 0usize;
+        let mut first = Instant::now();
+        loop {
+            let next = if pending == 0 {
+                rx.recv().map_err(|_| mpsc::RecvTimeoutError::Disconnected)
+            } else {
+                let wait = COMMIT_INTERVAL.saturating_sub(first.elapsed());
+                rx.recv_timeout(wait)
+            };
+            match next {
+                Ok(record) => {
+                    if pending == 0 {
+                        self.conn
+                            .execute_batch("BEGIN IMMEDIATE")
+                            .map_err(|e| self.err(e))?;
+                        first = Instant::now();
+                    }
+                    self.insert(&record)?;
+                    pending += 1;
+                    stats.rows += 1;
+                    if pending >= COMMIT_ROWS || first.elapsed() >= COMMIT_INTERVAL {
+                        self.commit()?;
+                        stats.commits += 1;
+                        pending = 0;
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    self.commit()?;
+                    stats.commits += 1;
+                    pending = 0;
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    if pending > 0 {
+                        self.commit()?;
+                        stats.commits += 1;
+                    }
+                    return Ok(stats);
+                }
+            }
+        }
+    }
+
+    fn commit(&self) -> Result<(), StoreError> {
+        self.conn.execute_batch("COMMIT").map_err(|e| {
+            let _ = self.conn.execute_batch("ROLLBACK");
+            self.err(e)
+        })
+    }
+
+    fn insert(&self, r: &Record) -> Result<(), StoreError> {
+        let mut stmt = self
+            .conn
+            .prepare_cached(
+                "INSERT OR REPLACE INTO evaluations
+                 (base_row, block, x, y, status, failure_kind, error,
+                  outside_small_deflection, above_yield)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
+            )
+            .map_err(|e| self.err(e))?;
+        stmt.execute(params![
+            r.base_row,
+            r.block,
+            r.x,
+            r.y,
+            if r.kind.is_none() { "ok" } else { "failed" },
+            r.kind,
+            r.error,
+            r.flags.outside_small_deflection as i64,
+            r.flags.above_yield as i64,
+        ])
+        .map(|_| ())
+        .map_err(|e| self.err(e))
+    }
+
+    /// Writes every stored evaluation as CSV, in canonical order (by base row, then A,
+    /// AB_1..AB_D, BA_1..BA_D, B): `base_row`, `block`, the factors, every output, `status`,
+    /// `failure_kind`, the two flags (0/1), `error`. Values are shortest round-trip decimals;
+    /// a failed design's outputs are empty cells (NaN to pandas).
+    pub fn export_csv<W: Write>(&self, w: W) -> Result<ExportSummary, ExportError> {
+        let factors = self.names("factor_names")?;
+        let outputs = self.names("output_names")?;
+        let dim = factors.len();
+        let mut w = std::io::BufWriter::new(w);
+        let mut header: Vec<String> = vec!["base_row".into(), "block".into()];
+        header.extend(factors.iter().map(|n| csv_field(n)));
+        header.extend(outputs.iter().map(|n| csv_field(n)));
+        header.extend(
+            [
+                "status",
+                "failure_kind",
+                "outside_small_deflection",
+                "above_yield",
+                "error",
+            ]
+            .map(String::from),
+        );
+        writeln!(w, "{}", header.join(","))?;
+        let order = format!(
+            "SELECT base_row, block, x, y, status, failure_kind, error,
+                    outside_small_deflection, above_yield
+             FROM evaluations
+             ORDER BY base_row, CASE WHEN block = 0 THEN 0 WHEN block = 1 THEN {} ELSE block - 1 END",
+            2 * dim + 1
+        );
+        let mut stmt = self.conn.prepare(&order).map_err(|e| self.err(e))?;
+        let mut rows = stmt.query([]).map_err(|e| self.err(e))?;
+        let mut summary = ExportSummary { rows: 0, failed: 0 };
+        while let Some(row) = rows.next().map_err(|e| sql(&self.path, e))? {
+            let get = |e: rusqlite::Error| sql(&self.path, e);
+            let base_row: i64 = row.get(0).map_err(get)?;
+            let code: i64 = row.get(1).map_err(get)?;
+            let block = block_from_code(code, dim)
+                .map(block_name)
+                .unwrap_or_else(|| format!("code_{code}"));
+            write!(w, "{base_row},{block}")?;
+            for v in from_bytes(&row.get::<_, Vec<u8>>(2).map_err(get)?) {
+                write!(w, ",{v:?}")?;
+            }
+            for v in from_bytes(&row.get::<_, Vec<u8>>(3).map_err(get)?) {
+                if v.is_nan() {
+                    w.write_all(b",")?;
+                } else {
+                    write!(w, ",{v:?}")?;
+                }
+            }
+            let status: String = row.get(4).map_err(get)?;
+            let kind: Option<String> = row.get(5).map_err(get)?;
+            let error: Option<String> = row.get(6).map_err(get)?;
+            let osd: i64 = row.get(7).map_err(get)?;
+            let ay: i64 = row.get(8).map_err(get)?;
+            writeln!(
+                w,
+                ",{status},{},{osd},{ay},{}",
+                kind.unwrap_or_default(),
+                csv_field(&error.unwrap_or_default())
+            )?;
+            summary.rows += 1;
+            summary.failed += usize::from(status != "ok");
+        }
+        w.flush()?;
+        Ok(summary)
+    }
+}
+
+/// Why an export failed: the store, or the output.
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    #[error("{0}")]
+    Store(#[from] StoreError),
+    #[error("cannot write the CSV: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+fn sql(path: &str, source: rusqlite::Error) -> StoreError {
+    StoreError::Sqlite {
+        path: path.to_string(),
+        source,
+    }
+}
+
+/// A CSV field, quoted when it holds a comma, a quote or a line break.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// One finished evaluation on its way to the writer.
+struct Record {
+    base_row: i64,
+    block: i64,
+    x: Vec<u8>,
+    y: Vec<u8>,
+    /// `None` for a success.
+    kind: Option<&'static str>,
+    error: Option<String>,
+    flags: DesignFlags,
+}
+
+/// The store's observer of a batch: sends each evaluated design to the writer thread.
+pub struct Recorder<'scope> {
+    tx: Option<mpsc::Sender<Record>>,
+    layout: Layout,
+    handle: Option<ScopedJoinHandle<'scope, Result<WriterStats, StoreError>>>,
+}
+
+impl Recorder<'_> {
+    /// Closes the channel, waits for the last commit and returns what the writer did.
+    pub fn finish(mut self) -> Result<WriterStats, StoreError> {
+        self.tx.take();
+        self.handle
+            .take()
+            .expect("finish is called once")
+            .join()
+            .expect("the store writer does not panic")
+    }
+}
+
+impl Observer for Recorder<'_> {
+    fn evaluated(&self, index: usize, x: &[f64], outputs: &[f64], status: &DesignStatus) {
+        let rpb = self.layout.rows_per_base();
+        let (base_row, pos) = (index / rpb, index % rpb);
+        let d = self.layout.dim;
+        let block = match pos {
+            0 => Block::A,
+            _ if pos == rpb - 1 => Block::B,
+            _ if pos <= d => Block::AB(pos - 1),
+            _ => Block::BA(pos - 1 - d),
+        };
+        let (kind, error, flags) = match status {
+            DesignStatus::Ok { flags } => (None, None, *flags),
+            DesignStatus::Failed { kind, error } => {
+                (Some(kind.as_str()), Some(error.clone()), DesignFlags::default())
+            }
+            DesignStatus::Skipped => return,
+        };
+        let record = Record {
+            base_row: base_row as i64,
+            block: block_code(block, self.layout.dim),
+            x: to_bytes(x),
+            y: to_bytes(outputs),
+            kind,
+            error,
+            flags,
+        };
+        if let Some(tx) = &self.tx {
+            // A closed channel means the writer failed; `finish` reports why.
+            let _ = tx.send(record);
+        }
+    }
+}

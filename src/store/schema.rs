@@ -1,0 +1,29 @@
+//! The store's schema, as an ordered list of migrations tracked by `PRAGMA user_version`
+//! (the scheme of cargo's `util/sqlite.rs`). Migrations are only ever appended: never edited,
+//! reordered or removed, and each one is additive, so an older store opens in a newer flexsa.
+
+/// Migration `i` brings a store from `user_version = i` to `i + 1`.
+pub(crate) const MIGRATIONS: &[&str] = &[
+    // 1: the study the store belongs to (key/value) and one row per finished evaluation.
+    "CREATE TABLE meta (
+        key   TEXT PRIMARY KEY NOT NULL,
+        value TEXT NOT NULL
+    );
+    CREATE TABLE evaluations (
+        base_row INTEGER NOT NULL,
+        block    INTEGER NOT NULL,
+        x        BLOB NOT NULL,
+        y        BLOB NOT NULL,
+        status   TEXT NOT NULL CHECK (status IN ('ok', 'failed')),
+        failure_kind TEXT,
+        error    TEXT,
+        outside_small_deflection INTEGER NOT NULL,
+        above_yield INTEGER NOT NULL,
+        PRIMARY KEY (base_row, block)
+    ) WITHOUT ROWID;",
+];
+
+/// The schema version this build writes.
+pub(crate) fn current_version() -> i64 {
+    MIGRATIONS.len() as i64
+}
