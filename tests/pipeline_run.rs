@@ -2,7 +2,7 @@
 
 use std::sync::atomic::AtomicBool;
 
-use flexsa::batch::{evaluate_all, DesignFlags, DesignStatus, Evaluator, Silent};
+use flexsa::batch::{evaluate_all, DesignFlags, DesignStatus, Evaluator, FailureKind, Silent};
 use flexsa::pipeline;
 use flexsa::study::Study;
 use serde_json::Value;
@@ -12,6 +12,7 @@ fn report_json(study: &Study, threads: usize) -> Value {
     let report = pipeline::run(study, Some(threads), &Silent, &stop).expect("study runs");
     let mut v: Value = serde_json::from_str(&report.to_json()).unwrap();
     v.as_object_mut().unwrap().remove("run");
+    v.as_object_mut().unwrap().remove("provenance");
     v
 }
 
@@ -49,7 +50,7 @@ impl Evaluator for Flaky {
     }
     fn evaluate(&self, x: &[f64], out: &mut [f64]) -> DesignStatus {
         if x[0] > 0.97 {
-            return DesignStatus::Failed(format!("x1 = {} is too large", x[0]));
+            return DesignStatus::failed(FailureKind::Other, format!("x1 = {} is too large", x[0]));
         }
         out[0] = x[0] + 2.0 * x[1];
         DesignStatus::Ok {

@@ -102,6 +102,8 @@ pub enum AnalysisError {
     },
     #[error("output {output}: every used evaluation equals {value}; Sobol indices of a constant output are undefined")]
     ConstantOutput { output: usize, value: f64 },
+    #[error("output {output}: its standard deviation overflows f64 (largest magnitude {largest:e}); rescale the output (e.g. another unit) or analyse it on the log10 scale")]
+    Overflow { output: usize, largest: f64 },
 }
 
 /// One output, ready for estimation.
@@ -139,9 +141,33 @@ fn prepare(layout: &Layout, y: &[f64], output: usize) -> Result<Prepared, Analys
     }
     let rows = || used.iter().flat_map(|&r| &y[r * rpb..(r + 1) * rpb]);
     let count = (used.len() * rpb) as f64;
-    let mean = rows().sum::<f64>() / count;
-    let std = (rows().map(|v| (v - mean) * (v - mean)).sum::<f64>() / count).sqrt();
-    if std == 0.0 || !std.is_finite() {
+    let mut mean = rows().sum::<f64>() / count;
+    let mut std = (rows().map(|v| (v - mean) * (v - mean)).sum::<f64>() / count).sqrt();
+    // Standardisation works on y / scale: scale 1 (exact) unless the values overflow.
+    let (mut scale, mut z_mean, mut z_std) = (1.0, mean, std);
+    if !mean.is_finite() || !std.is_finite() {
+        // Finite values near f64::MAX overflow the sums and the squares: compute both on the
+        // values divided by the largest magnitude (a power of two, so exact), then scale back.
+        // Ordinary outputs never take this path, so their numbers do not change.
+        let big = rows().fold(0.0f64, |m, v| m.max(v.abs()));
+        scale = 2f64.powi(big.log2().ceil() as i32);
+        let scaled_mean = rows().map(|v| v / scale).sum::<f64>() / count;
+        let scaled_std = (rows()
+            .map(|v| (v / scale - scaled_mean) * (v / scale - scaled_mean))
+            .sum::<f64>()
+            / count)
+            .sqrt();
+        (z_mean, z_std) = (scaled_mean, scaled_std);
+        mean = scaled_mean * scale;
+        std = scaled_std * scale;
+        if !std.is_finite() {
+            return Err(AnalysisError::Overflow {
+                output,
+                largest: big,
+            });
+        }
+    }
+    if z_std == 0.0 {
         return Err(AnalysisError::ConstantOutput {
             output,
             value: y[used[0] * rpb],
@@ -153,7 +179,7 @@ fn prepare(layout: &Layout, y: &[f64], output: usize) -> Result<Prepared, Analys
     for (col, &r) in terms.chunks_exact_mut(k).zip(&used) {
         // Standardised as SALib does, (y - mean) / std over all used rows.
         for (zi, yi) in z.iter_mut().zip(&y[r * rpb..(r + 1) * rpb]) {
-            *zi = (yi - mean) / std;
+            *zi = (yi / scale - z_mean) / z_std;
         }
         bootstrap::terms(&z, d, layout.second_order, col);
     }
