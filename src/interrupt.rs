@@ -14,10 +14,36 @@ pub static STOP: AtomicBool = AtomicBool::new(false);
 /// The number of the first signal received; 0 before any.
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
 
+/// While set, the first signal ends the process at once with this message: for stages that
+/// lose nothing when cut short (the analysis, once every evaluation is stored).
+static AT_ONCE: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
+
+/// Until the guard is dropped, a signal ends the process at once (exit 128 + signal) after
+/// printing `message`, instead of waiting for the current stage to end. Only has an effect
+/// where [`install`] was called (the command line).
+pub fn exit_at_once(message: String) -> AtOnceGuard {
+    *AT_ONCE.lock().unwrap_or_else(|e| e.into_inner()) = Some(message);
+    if STOP.load(Ordering::SeqCst) && INSTALLED.load(Ordering::SeqCst) {
+        // A signal came just before: honour it now.
+        imp::exit_now(signal().unwrap_or(2));
+    }
+    AtOnceGuard(())
+}
+
+/// Restores the ordinary handling of signals when dropped.
+pub struct AtOnceGuard(());
+
+impl Drop for AtOnceGuard {
+    fn drop(&mut self) {
+        *AT_ONCE.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+}
+
+static INSTALLED: AtomicBool = AtomicBool::new(false);
+
 /// Installs the handlers (once per process; later calls do nothing): a thread waits for
 /// the signals and sets [`STOP`], printing `message` to stderr on the first one.
 pub fn install(message: &'static str) {
-    static INSTALLED: AtomicBool = AtomicBool::new(false);
     if INSTALLED.swap(true, Ordering::SeqCst) {
         return;
     }
@@ -56,6 +82,18 @@ mod imp {
     use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
     use signal_hook::iterator::Signals;
 
+    /// Ends the process for `sig` with the at-once message, if one is set.
+    pub fn exit_now(sig: i32) {
+        let message = super::AT_ONCE
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone();
+        if let Some(m) = message {
+            let _ = writeln!(std::io::stderr(), "\nflexsa: {}: {m}", super::signal_name(sig));
+            std::process::exit(128 + sig);
+        }
+    }
+
     pub fn install(message: &'static str) {
         let Ok(mut signals) = Signals::new([SIGINT, SIGTERM, SIGHUP]) else {
             let _ = writeln!(
@@ -75,6 +113,7 @@ mod imp {
                     std::process::exit(128 + sig);
                 }
                 super::SIGNAL.store(sig, Ordering::SeqCst);
+                exit_now(sig);
                 let _ = writeln!(
                     std::io::stderr(),
                     "\nflexsa: {}: {message} (a second signal aborts)",
@@ -88,4 +127,5 @@ mod imp {
 #[cfg(not(unix))]
 mod imp {
     pub fn install(_message: &'static str) {}
+    pub fn exit_now(_sig: i32) {}
 }

@@ -422,7 +422,13 @@ pub fn run_with(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
             during_analysis: true,
             stored_in: stored_in.clone(),
         };
+        // Nothing is lost by stopping the analysis: a signal now ends the run at once.
+        let _at_once = crate::interrupt::exit_at_once(match &stored_in {
+            Some(p) => format!("stopped during the analysis; all {} evaluations are kept in the store {p}: rerun the same command to analyse them without recomputing", batch.completed),
+            None => "stopped during the analysis (no store: nothing is kept)".into(),
+        });
         let mut report = analyse(study, &design, &evaluator, &batch, opts.stop, &interrupted)?;
+        drop(_at_once);
         report.run.evaluations_computed = batch.computed();
         report.run.evaluations_reused = batch.reused;
         report.run.store = stored_in.clone();
@@ -543,7 +549,9 @@ pub fn analyze_external(
             during_analysis: true,
             stored_in: None,
         };
+        let at_once = crate::interrupt::exit_at_once("stopped during the analysis".into());
         let mut report = analyse(study, &design, &evaluator, &batch, stop, &interrupted)?;
+        drop(at_once);
         if !small_deflection_assessed {
             report.flags.outside_small_deflection = None;
             report.flags.fraction = None;
