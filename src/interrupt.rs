@@ -89,7 +89,11 @@ mod imp {
             .unwrap_or_else(|e| e.into_inner())
             .clone();
         if let Some(m) = message {
-            let _ = writeln!(std::io::stderr(), "\nflexsa: {}: {m}", super::signal_name(sig));
+            let _ = writeln!(
+                std::io::stderr(),
+                "\nflexsa: {}: {m}",
+                super::signal_name(sig)
+            );
             std::process::exit(128 + sig);
         }
     }

@@ -403,8 +403,12 @@ fn cmd_analyze(
     };
     pipeline::preflight(&study, threads, &[target], None)?;
     let layout = pipeline::design(&study)?.layout();
-    let file = std::fs::File::open(outputs)
-        .map_err(|e| invalid(format!("--outputs {}: cannot read it: {e}", outputs.display())))?;
+    let file = std::fs::File::open(outputs).map_err(|e| {
+        invalid(format!(
+            "--outputs {}: cannot read it: {e}",
+            outputs.display()
+        ))
+    })?;
     let (names, columns) = read_outputs_csv(file, &layout, order)
         .map_err(|e| invalid(format!("--outputs {}: {e}", outputs.display())))?;
     interrupt::install("stopping the analysis");

@@ -57,8 +57,10 @@ fn stored(path: &Path) -> usize {
     else {
         return 0;
     };
-    conn.query_row("SELECT count(*) FROM evaluations", [], |r| r.get::<_, i64>(0))
-        .map_or(0, |n| n as usize)
+    conn.query_row("SELECT count(*) FROM evaluations", [], |r| {
+        r.get::<_, i64>(0)
+    })
+    .map_or(0, |n| n as usize)
 }
 
 /// Waits until the store holds at least `rows` rows or the child exits; true if it got there.
@@ -99,7 +101,16 @@ fn reference(dir: &Path, study: &Value) -> Value {
     std::fs::create_dir_all(&own).unwrap();
     std::fs::write(own.join("s.json"), study.to_string()).unwrap();
     let o = Command::new(bin())
-        .args(["run", "s.json", "-q", "--no-store", "--threads", "2", "-o", "r.json"])
+        .args([
+            "run",
+            "s.json",
+            "-q",
+            "--no-store",
+            "--threads",
+            "2",
+            "-o",
+            "r.json",
+        ])
         .current_dir(&own)
         .output()
         .unwrap();
@@ -125,18 +136,40 @@ fn sigkill_at_several_points_then_resume_gives_the_uninterrupted_report() {
         let reached = wait_for_rows(&mut child, &store, rows);
         let _ = child.kill();
         let o = finish(child);
-        assert!(reached, "the run ended before {rows} rows: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            reached,
+            "the run ended before {rows} rows: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         let now = stored(&store);
-        assert!(now >= rows && now >= before, "{now} rows after the kill at {rows}");
+        assert!(
+            now >= rows && now >= before,
+            "{now} rows after the kill at {rows}"
+        );
         before = now;
         assert!(!dir.join("killed.report.json").exists());
     }
-    let o = Command::new(bin()).args(["run", "s.json", "-q", "--threads", "2"]).current_dir(&dir).output().unwrap();
+    let o = Command::new(bin())
+        .args(["run", "s.json", "-q", "--threads", "2"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("killed.report.json")).unwrap()).unwrap();
-    assert_eq!(r["run"]["evaluations_reused"].as_u64().unwrap() as usize, before);
-    assert_eq!(r["run"]["evaluations_computed"].as_u64().unwrap() as usize, 448 - before);
-    assert_eq!(comparable(&dir.join("killed.report.json")), reference(&dir, &study));
+    let r: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("killed.report.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        r["run"]["evaluations_reused"].as_u64().unwrap() as usize,
+        before
+    );
+    assert_eq!(
+        r["run"]["evaluations_computed"].as_u64().unwrap() as usize,
+        448 - before
+    );
+    assert_eq!(
+        comparable(&dir.join("killed.report.json")),
+        reference(&dir, &study)
+    );
     // No temporary files are left behind by the kills.
     let leftovers: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
@@ -157,13 +190,24 @@ fn termination_signals_stop_cleanly_and_say_how_to_resume() {
     let args = ["run", "s.json", "-q", "--threads", "1"];
     for (name, code, rows) in [("TERM", 143, 30), ("INT", 130, 120), ("HUP", 129, 250)] {
         let mut child = start(&dir, &args);
-        assert!(wait_for_rows(&mut child, &store, rows), "SIG{name}: finished too early");
+        assert!(
+            wait_for_rows(&mut child, &store, rows),
+            "SIG{name}: finished too early"
+        );
         signal(&child, name);
         let o = finish(child);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(code), "SIG{name}: {err}");
-        assert!(err.contains(&format!("SIG{name}: stopping after the simulations in progress")), "{err}");
-        assert!(err.contains("to resume, run: flexsa run s.json -q --threads 1"), "{err}");
+        assert!(
+            err.contains(&format!(
+                "SIG{name}: stopping after the simulations in progress"
+            )),
+            "{err}"
+        );
+        assert!(
+            err.contains("to resume, run: flexsa run s.json -q --threads 1"),
+            "{err}"
+        );
         // The message's count is what the store holds: nothing finished was lost.
         let finished: usize = err
             .split("evaluations finished")
@@ -173,11 +217,21 @@ fn termination_signals_stop_cleanly_and_say_how_to_resume() {
             .and_then(|s| s.trim().parse().ok())
             .unwrap_or_else(|| panic!("no count in: {err}"));
         assert_eq!(stored(&store), finished, "{err}");
-        assert!(err.contains("all of them kept in the store killed.flexsa.sqlite"), "{err}");
+        assert!(
+            err.contains("all of them kept in the store killed.flexsa.sqlite"),
+            "{err}"
+        );
     }
-    let o = Command::new(bin()).args(["run", "s.json", "-q"]).current_dir(&dir).output().unwrap();
+    let o = Command::new(bin())
+        .args(["run", "s.json", "-q"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(comparable(&dir.join("killed.report.json")), reference(&dir, &study));
+    assert_eq!(
+        comparable(&dir.join("killed.report.json")),
+        reference(&dir, &study)
+    );
 }
 
 /// A second signal does not wait for the simulations in flight (here each takes a fraction
@@ -211,9 +265,9 @@ fn a_signal_during_the_analysis_stops_it() {
         "name": "long_analysis",
         "model": { "type": "ishigami" },
         "factors": [
-            { "name": "x1", "min": -3.14159, "max": 3.14159 },
-            { "name": "x2", "min": -3.14159, "max": 3.14159 },
-            { "name": "x3", "min": -3.14159, "max": 3.14159 }
+            { "name": "x1", "min": -3.0, "max": 3.0 },
+            { "name": "x2", "min": -3.0, "max": 3.0 },
+            { "name": "x3", "min": -3.0, "max": 3.0 }
         ],
         "outputs": ["y"],
         "sampling": { "base_samples": 16384, "seed": 1 },
@@ -222,7 +276,10 @@ fn a_signal_during_the_analysis_stops_it() {
     std::fs::write(dir.join("s.json"), study.to_string()).unwrap();
     let store = dir.join("long_analysis.flexsa.sqlite");
     let mut child = start(&dir, &["run", "s.json", "-q"]);
-    assert!(wait_for_rows(&mut child, &store, 16384 * 8), "finished before the analysis");
+    assert!(
+        wait_for_rows(&mut child, &store, 16384 * 8),
+        "finished before the analysis"
+    );
     std::thread::sleep(Duration::from_millis(300));
     let sent = Instant::now();
     signal(&child, "INT");
@@ -230,7 +287,10 @@ fn a_signal_during_the_analysis_stops_it() {
     let waited = sent.elapsed();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{err}");
-    assert!(err.contains("stopped during the analysis; all 131072 evaluations are kept in the store"), "{err}");
+    assert!(
+        err.contains("stopped during the analysis; all 131072 evaluations are kept in the store"),
+        "{err}"
+    );
     assert!(!dir.join("long_analysis.report.json").exists());
     // It stopped, rather than finishing the bootstrap (which takes far longer than this).
     assert!(waited < Duration::from_secs(2), "{waited:?}");

@@ -39,9 +39,9 @@ fn ishigami(n: usize) -> Value {
         "name": "ishi",
         "model": { "type": "ishigami", "fixed": { "a": 7, "b": 0.1 } },
         "factors": [
-            { "name": "x1", "min": -3.14159, "max": 3.14159 },
-            { "name": "x2", "min": -3.14159, "max": 3.14159 },
-            { "name": "x3", "min": -3.14159, "max": 3.14159 }
+            { "name": "x1", "min": -3.0, "max": 3.0 },
+            { "name": "x2", "min": -3.0, "max": 3.0 },
+            { "name": "x3", "min": -3.0, "max": 3.0 }
         ],
         "outputs": ["y"],
         "sampling": { "base_samples": n, "seed": 1 },
@@ -132,7 +132,10 @@ fn cli_case(label: &'static str, args: &[&str], code: i32, needle: &'static str)
 fn csv_case(label: &'static str, csv: &str, needle: &'static str) -> Case {
     Case {
         label,
-        files: vec![("s.json", ishigami(4).to_string()), ("y.csv", csv.to_string())],
+        files: vec![
+            ("s.json", ishigami(4).to_string()),
+            ("y.csv", csv.to_string()),
+        ],
         args: ["analyze", "s.json", "--outputs", "y.csv", "-o", "r.json"]
             .map(String::from)
             .to_vec(),
@@ -162,114 +165,638 @@ fn cases() -> Vec<Case> {
         text_case("not JSON", "{ this is not json", "not valid JSON"),
         text_case("a JSON array", "[1, 2, 3]", "expected a JSON object"),
         text_case("empty file", "", "not valid JSON"),
-        study_case("unknown top-level key", with(i(), &[("/nmae", s("x"))]), 2, "unknown key \"nmae\""),
+        study_case(
+            "unknown top-level key",
+            with(i(), &[("/nmae", s("x"))]),
+            2,
+            "unknown key \"nmae\"",
+        ),
         study_case("no name", with(i(), &[("/name", None)]), 2, "name: missing"),
-        study_case("empty name", with(i(), &[("/name", s("  "))]), 2, "name: must not be empty"),
-        study_case("name not a string", with(i(), &[("/name", n(5.0))]), 2, "name"),
+        study_case(
+            "empty name",
+            with(i(), &[("/name", s("  "))]),
+            2,
+            "name: must not be empty",
+        ),
+        study_case(
+            "name not a string",
+            with(i(), &[("/name", n(5.0))]),
+            2,
+            "name",
+        ),
         // --- model
-        study_case("no model", with(i(), &[("/model", None)]), 2, "model: missing"),
-        study_case("unknown model type", with(i(), &[("/model/type", s("banana"))]), 2, "model.type"),
-        study_case("model without type", with(i(), &[("/model/type", None)]), 2, "model.type"),
-        study_case("unknown model key", with(i(), &[("/model/colour", s("red"))]), 2, "unknown key \"colour\""),
-        study_case("ishigami a not a number", with(i(), &[("/model/fixed/a", s("seven"))]), 2, "model.fixed.a"),
-        study_case("g_function without a", with(i(), &[("/model", Some(json!({"type": "g_function"})))]), 2, "model.fixed.a"),
-        study_case("g_function negative a", with(i(), &[("/model", Some(json!({"type": "g_function", "fixed": {"a": [-1, 0, 0]}})))]), 2, "model.fixed.a[0]"),
-        study_case("linear empty coefficients", with(i(), &[("/model", Some(json!({"type": "linear", "fixed": {"coefficients": []}})))]), 2, "coefficients"),
-        study_case("arm unknown fixed field", with(a(), &[("/model/fixed/colour", s("blue"))]), 2, "colour"),
-        study_case("arm negative modulus", with(a(), &[("/model/fixed/youngs_modulus", s("-70 GPa"))]), 2, "youngs_modulus"),
-        study_case("arm unknown unit", with(a(), &[("/model/fixed/youngs_modulus", s("70 furlongs"))]), 2, "youngs_modulus"),
-        study_case("arm too many modes", with(a(), &[("/model/fixed/modes", n(9.0))]), 2, "modes"),
-        study_case("arm one end angle", with(a(), &[("/model/fixed/theta_end", s("90"))]), 2, "theta_end"),
-        study_case("arm unknown profile", with(a(), &[("/model/fixed/profile", s("square"))]), 2, "profile"),
-        study_case("arm unknown drive", with(a(), &[("/model/fixed/drive", s("magic"))]), 2, "drive"),
-        study_case("arm unknown formulation", with(a(), &[("/model/fixed/formulation", s("lumped"))]), 2, "formulation"),
-        study_case("arm fixed value a boolean", with(a(), &[("/model/fixed/zeta", Some(json!(true)))]), 2, "model.fixed.zeta"),
+        study_case(
+            "no model",
+            with(i(), &[("/model", None)]),
+            2,
+            "model: missing",
+        ),
+        study_case(
+            "unknown model type",
+            with(i(), &[("/model/type", s("banana"))]),
+            2,
+            "model.type",
+        ),
+        study_case(
+            "model without type",
+            with(i(), &[("/model/type", None)]),
+            2,
+            "model.type",
+        ),
+        study_case(
+            "unknown model key",
+            with(i(), &[("/model/colour", s("red"))]),
+            2,
+            "unknown key \"colour\"",
+        ),
+        study_case(
+            "ishigami a not a number",
+            with(i(), &[("/model/fixed/a", s("seven"))]),
+            2,
+            "model.fixed.a",
+        ),
+        study_case(
+            "g_function without a",
+            with(i(), &[("/model", Some(json!({"type": "g_function"})))]),
+            2,
+            "model.fixed.a",
+        ),
+        study_case(
+            "g_function negative a",
+            with(
+                i(),
+                &[(
+                    "/model",
+                    Some(json!({"type": "g_function", "fixed": {"a": [-1, 0, 0]}})),
+                )],
+            ),
+            2,
+            "model.fixed.a[0]",
+        ),
+        study_case(
+            "linear empty coefficients",
+            with(
+                i(),
+                &[(
+                    "/model",
+                    Some(json!({"type": "linear", "fixed": {"coefficients": []}})),
+                )],
+            ),
+            2,
+            "coefficients",
+        ),
+        study_case(
+            "arm unknown fixed field",
+            with(a(), &[("/model/fixed/colour", s("blue"))]),
+            2,
+            "colour",
+        ),
+        study_case(
+            "arm negative modulus",
+            with(a(), &[("/model/fixed/youngs_modulus", s("-70 GPa"))]),
+            2,
+            "youngs_modulus",
+        ),
+        study_case(
+            "arm unknown unit",
+            with(a(), &[("/model/fixed/youngs_modulus", s("70 furlongs"))]),
+            2,
+            "youngs_modulus",
+        ),
+        study_case(
+            "arm too many modes",
+            with(a(), &[("/model/fixed/modes", n(9.0))]),
+            2,
+            "modes",
+        ),
+        study_case(
+            "arm one end angle",
+            with(a(), &[("/model/fixed/theta_end", s("90"))]),
+            2,
+            "theta_end",
+        ),
+        study_case(
+            "arm unknown profile",
+            with(a(), &[("/model/fixed/profile", s("square"))]),
+            2,
+            "profile",
+        ),
+        study_case(
+            "arm unknown drive",
+            with(a(), &[("/model/fixed/drive", s("magic"))]),
+            2,
+            "drive",
+        ),
+        study_case(
+            "arm unknown formulation",
+            with(a(), &[("/model/fixed/formulation", s("lumped"))]),
+            2,
+            "formulation",
+        ),
+        study_case(
+            "arm fixed value a boolean",
+            with(a(), &[("/model/fixed/zeta", Some(json!(true)))]),
+            2,
+            "model.fixed.zeta",
+        ),
         // --- factors
-        study_case("no factors", with(i(), &[("/factors", None)]), 2, "factors: missing"),
-        study_case("empty factors", with(i(), &[("/factors", Some(json!([])))]), 2, "factors: at least one"),
-        study_case("factors not a list", with(i(), &[("/factors", s("x1"))]), 2, "factors"),
-        study_case("factor without name", with(i(), &[("/factors/0/name", None)]), 2, "factors[0].name"),
-        study_case("factor on an unknown field", with(a(), &[("/factors/0/name", s("L9"))]), 2, "L9"),
-        study_case("two factors on one field", with(a(), &[("/factors/1/field", s("L1"))]), 2, "already varied"),
-        study_case("unknown distribution", with(i(), &[("/factors/0/distribution", s("cauchy"))]), 2, "factors[0] (x1).distribution"),
-        study_case("uniform without max", with(i(), &[("/factors/0/max", None)]), 2, "factors[0] (x1).max"),
-        study_case("uniform with sd", with(i(), &[("/factors/0/sd", n(1.0))]), 2, "factors[0] (x1).sd"),
-        study_case("min above max", with(i(), &[("/factors/0/min", n(4.0))]), 2, "x1"),
-        study_case("min not a number", with(i(), &[("/factors/0/min", s("abc"))]), 2, "factors[0].min"),
-        study_case("normal with negative sd", with(i(), &[("/factors/0", Some(json!({"name": "x1", "distribution": "normal", "mean": 0, "sd": -1})))]), 2, "sd"),
-        study_case("lognormal sigma 0", with(i(), &[("/factors/0", Some(json!({"name": "x1", "distribution": "lognormal", "mu": 0, "sigma": 0})))]), 2, "sigma"),
-        study_case("triangular mode outside", with(i(), &[("/factors/0", Some(json!({"name": "x1", "distribution": "triangular", "min": 0, "mode": 5, "max": 1})))]), 2, "mode"),
-        study_case("truncated normal in the far tail", with(i(), &[("/factors/0", Some(json!({"name": "x1", "distribution": "truncated_normal", "mean": 0, "sd": 1, "min": 100, "max": 101})))]), 2, "x1"),
-        study_case("a length in kg", with(a(), &[("/factors/0/unit", s("kg"))]), 2, "factors[0] (L1).unit"),
-        study_case("zero thickness in range", with(a(), &[("/factors/1/min", n(0.0))]), 2, "T1"),
-        study_case("ishigami with two factors", with(i(), &[("/factors/2", None)]), 2, "exactly one factor"),
+        study_case(
+            "no factors",
+            with(i(), &[("/factors", None)]),
+            2,
+            "factors: missing",
+        ),
+        study_case(
+            "empty factors",
+            with(i(), &[("/factors", Some(json!([])))]),
+            2,
+            "factors: at least one",
+        ),
+        study_case(
+            "factors not a list",
+            with(i(), &[("/factors", s("x1"))]),
+            2,
+            "factors",
+        ),
+        study_case(
+            "factor without name",
+            with(i(), &[("/factors/0/name", None)]),
+            2,
+            "factors[0].name",
+        ),
+        study_case(
+            "factor on an unknown field",
+            with(a(), &[("/factors/0/name", s("L9"))]),
+            2,
+            "L9",
+        ),
+        study_case(
+            "two factors on one field",
+            with(a(), &[("/factors/1/field", s("L1"))]),
+            2,
+            "already varied",
+        ),
+        study_case(
+            "unknown distribution",
+            with(i(), &[("/factors/0/distribution", s("cauchy"))]),
+            2,
+            "factors[0] (x1).distribution",
+        ),
+        study_case(
+            "uniform without max",
+            with(i(), &[("/factors/0/max", None)]),
+            2,
+            "factors[0] (x1).max",
+        ),
+        study_case(
+            "uniform with sd",
+            with(i(), &[("/factors/0/sd", n(1.0))]),
+            2,
+            "factors[0] (x1).sd",
+        ),
+        study_case(
+            "min above max",
+            with(i(), &[("/factors/0/min", n(4.0))]),
+            2,
+            "x1",
+        ),
+        study_case(
+            "min not a number",
+            with(i(), &[("/factors/0/min", s("abc"))]),
+            2,
+            "factors[0].min",
+        ),
+        study_case(
+            "normal with negative sd",
+            with(
+                i(),
+                &[(
+                    "/factors/0",
+                    Some(json!({"name": "x1", "distribution": "normal", "mean": 0, "sd": -1})),
+                )],
+            ),
+            2,
+            "sd",
+        ),
+        study_case(
+            "lognormal sigma 0",
+            with(
+                i(),
+                &[(
+                    "/factors/0",
+                    Some(json!({"name": "x1", "distribution": "lognormal", "mu": 0, "sigma": 0})),
+                )],
+            ),
+            2,
+            "sigma",
+        ),
+        study_case(
+            "triangular mode outside",
+            with(
+                i(),
+                &[(
+                    "/factors/0",
+                    Some(
+                        json!({"name": "x1", "distribution": "triangular", "min": 0, "mode": 5, "max": 1}),
+                    ),
+                )],
+            ),
+            2,
+            "mode",
+        ),
+        study_case(
+            "truncated normal in the far tail",
+            with(
+                i(),
+                &[(
+                    "/factors/0",
+                    Some(
+                        json!({"name": "x1", "distribution": "truncated_normal", "mean": 0, "sd": 1, "min": 100, "max": 101}),
+                    ),
+                )],
+            ),
+            2,
+            "x1",
+        ),
+        study_case(
+            "a length in kg",
+            with(a(), &[("/factors/0/unit", s("kg"))]),
+            2,
+            "factors[0] (L1).unit",
+        ),
+        study_case(
+            "zero thickness in range",
+            with(a(), &[("/factors/1/min", n(0.0))]),
+            2,
+            "T1",
+        ),
+        study_case(
+            "ishigami with two factors",
+            with(i(), &[("/factors/2", None)]),
+            2,
+            "exactly one factor",
+        ),
         // --- outputs
-        study_case("no outputs", with(i(), &[("/outputs", None)]), 2, "outputs: missing"),
-        study_case("empty outputs", with(i(), &[("/outputs", Some(json!([])))]), 2, "outputs: at least one"),
-        study_case("unknown output", with(a(), &[("/outputs/1", s("vee"))]), 2, "outputs[1]"),
-        study_case("output twice", with(a(), &[("/outputs/1", s("ve"))]), 2, "listed twice"),
-        study_case("unknown scale", with(a(), &[("/outputs/0/scale", s("ln"))]), 2, "outputs[0].scale"),
+        study_case(
+            "no outputs",
+            with(i(), &[("/outputs", None)]),
+            2,
+            "outputs: missing",
+        ),
+        study_case(
+            "empty outputs",
+            with(i(), &[("/outputs", Some(json!([])))]),
+            2,
+            "outputs: at least one",
+        ),
+        study_case(
+            "unknown output",
+            with(a(), &[("/outputs/1", s("vee"))]),
+            2,
+            "outputs[1]",
+        ),
+        study_case(
+            "output twice",
+            with(a(), &[("/outputs/1", s("ve"))]),
+            2,
+            "listed twice",
+        ),
+        study_case(
+            "unknown scale",
+            with(a(), &[("/outputs/0/scale", s("ln"))]),
+            2,
+            "outputs[0].scale",
+        ),
         // --- sampling
-        study_case("no sampling", with(i(), &[("/sampling", None)]), 2, "sampling: missing"),
-        study_case("base_samples 1", with(i(), &[("/sampling/base_samples", n(1.0))]), 2, "sampling.base_samples"),
-        study_case("base_samples 2^25", with(i(), &[("/sampling/base_samples", Some(json!(1u64 << 25)))]), 2, "sampling.base_samples"),
-        study_case("base_samples negative", with(i(), &[("/sampling/base_samples", n(-5.0))]), 2, "sampling.base_samples"),
-        study_case("base_samples fractional", with(i(), &[("/sampling/base_samples", n(2.5))]), 2, "sampling.base_samples"),
-        study_case("unknown sampler", with(i(), &[("/sampling/sampler", s("latin"))]), 2, "sampling.sampler"),
-        study_case("scrambled Monte Carlo", with(i(), &[("/sampling/sampler", s("monte_carlo")), ("/sampling/scramble", Some(json!(true)))]), 2, "sampling.scramble"),
-        study_case("negative seed", with(i(), &[("/sampling/seed", n(-1.0))]), 2, "sampling.seed"),
-        study_case("second_order as text", with(i(), &[("/sampling/second_order", s("yes"))]), 2, "sampling.second_order"),
+        study_case(
+            "no sampling",
+            with(i(), &[("/sampling", None)]),
+            2,
+            "sampling: missing",
+        ),
+        study_case(
+            "base_samples 1",
+            with(i(), &[("/sampling/base_samples", n(1.0))]),
+            2,
+            "sampling.base_samples",
+        ),
+        study_case(
+            "base_samples 2^25",
+            with(i(), &[("/sampling/base_samples", Some(json!(1u64 << 25)))]),
+            2,
+            "sampling.base_samples",
+        ),
+        study_case(
+            "base_samples negative",
+            with(i(), &[("/sampling/base_samples", n(-5.0))]),
+            2,
+            "sampling.base_samples",
+        ),
+        study_case(
+            "base_samples fractional",
+            with(i(), &[("/sampling/base_samples", n(2.5))]),
+            2,
+            "sampling.base_samples",
+        ),
+        study_case(
+            "unknown sampler",
+            with(i(), &[("/sampling/sampler", s("latin"))]),
+            2,
+            "sampling.sampler",
+        ),
+        study_case(
+            "scrambled Monte Carlo",
+            with(
+                i(),
+                &[
+                    ("/sampling/sampler", s("monte_carlo")),
+                    ("/sampling/scramble", Some(json!(true))),
+                ],
+            ),
+            2,
+            "sampling.scramble",
+        ),
+        study_case(
+            "negative seed",
+            with(i(), &[("/sampling/seed", n(-1.0))]),
+            2,
+            "sampling.seed",
+        ),
+        study_case(
+            "second_order as text",
+            with(i(), &[("/sampling/second_order", s("yes"))]),
+            2,
+            "sampling.second_order",
+        ),
         // --- analysis and report
-        study_case("confidence 1.5", with(i(), &[("/analysis/confidence", n(1.5))]), 2, "analysis.confidence"),
-        study_case("bootstrap 5", with(i(), &[("/analysis/bootstrap", n(5.0))]), 2, "analysis.bootstrap"),
-        study_case("unknown analysis key", with(i(), &[("/analysis/method", s("jansen"))]), 2, "unknown key \"method\""),
-        study_case("ratio on an analytic model", with(i(), &[("/report", Some(json!({"ratio": true})))]), 2, "report.ratio"),
-        study_case("trade-offs on an analytic model", with(i(), &[("/report", Some(json!({"tradeoffs": true})))]), 2, "report.tradeoffs"),
-        study_case("ratio_bins 1", with(a(), &[("/report/ratio_bins", n(1.0))]), 2, "report.ratio_bins"),
+        study_case(
+            "confidence 1.5",
+            with(i(), &[("/analysis/confidence", n(1.5))]),
+            2,
+            "analysis.confidence",
+        ),
+        study_case(
+            "bootstrap 5",
+            with(i(), &[("/analysis/bootstrap", n(5.0))]),
+            2,
+            "analysis.bootstrap",
+        ),
+        study_case(
+            "unknown analysis key",
+            with(i(), &[("/analysis/method", s("jansen"))]),
+            2,
+            "unknown key \"method\"",
+        ),
+        study_case(
+            "ratio on an analytic model",
+            with(i(), &[("/report", Some(json!({"ratio": true})))]),
+            2,
+            "report.ratio",
+        ),
+        study_case(
+            "trade-offs on an analytic model",
+            with(i(), &[("/report", Some(json!({"tradeoffs": true})))]),
+            2,
+            "report.tradeoffs",
+        ),
+        study_case(
+            "ratio_bins 1",
+            with(a(), &[("/report/ratio_bins", n(1.0))]),
+            2,
+            "report.ratio_bins",
+        ),
         // --- settings that used to fail only after the whole batch
-        study_case("ratio_bins 1000 at N = 64", with(arm(64), &[("/report/ratio_bins", u(1000))]), 2, "report.ratio_bins = 1000"),
-        study_case("base_samples 2 on the arm", with(a(), &[("/sampling/base_samples", u(2)), ("/report/ratio_bins", u(10))]), 2, "report.ratio_bins = 10"),
-        study_case("bootstrap 50 with the ratio analysis", with(a(), &[("/analysis/bootstrap", u(50))]), 2, "analysis.bootstrap = 50"),
-        study_case("N = 2^24 does not fit in memory", with(a(), &[("/sampling/base_samples", Some(json!(1u64 << 24)))]), 2, "sampling.base_samples = 16777216: the run needs about"),
+        study_case(
+            "ratio_bins 1000 at N = 64",
+            with(arm(64), &[("/report/ratio_bins", u(1000))]),
+            2,
+            "report.ratio_bins = 1000",
+        ),
+        study_case(
+            "base_samples 2 on the arm",
+            with(
+                a(),
+                &[
+                    ("/sampling/base_samples", u(2)),
+                    ("/report/ratio_bins", u(10)),
+                ],
+            ),
+            2,
+            "report.ratio_bins = 10",
+        ),
+        study_case(
+            "bootstrap 50 with the ratio analysis",
+            with(a(), &[("/analysis/bootstrap", u(50))]),
+            2,
+            "analysis.bootstrap = 50",
+        ),
+        study_case(
+            "N = 2^24 does not fit in memory",
+            with(a(), &[("/sampling/base_samples", Some(json!(1u64 << 24)))]),
+            2,
+            "sampling.base_samples = 16777216: the run needs about",
+        ),
         // --- command lines
-        cli_case("missing study file", &["validate", "nothere.json"], 2, "cannot read study file"),
-        cli_case("study is a directory", &["validate", "."], 2, "cannot read study file"),
-        cli_case("threads 0", &["run", "s.json", "--threads", "0"], 2, "--threads 0"),
-        cli_case("threads 10000", &["run", "s.json", "--threads", "10000"], 2, "--threads 10000: use 1 to"),
-        cli_case("threads 10000 in validate", &["validate", "s.json", "--threads", "10000"], 2, "--threads 10000"),
-        cli_case("threads not a number", &["run", "s.json", "--threads", "many"], 2, "--threads"),
-        cli_case("report in a missing directory", &["run", "s.json", "-o", "/nonexistent_dir/r.json"], 2, "-o /nonexistent_dir/r.json: the directory /nonexistent_dir does not exist"),
-        cli_case("report is a directory", &["run", "s.json", "-o", "."], 2, "-o .: is a directory"),
-        cli_case("report where no file can be made", &["run", "s.json", "-o", "/proc/r.json"], 2, "cannot create a file in /proc"),
-        cli_case("validate checks the report path", &["validate", "s.json", "-o", "/nonexistent_dir/r.json"], 2, "/nonexistent_dir does not exist"),
-        cli_case("store in a missing directory", &["run", "s.json", "--store", "/nonexistent_dir/s.sqlite"], 2, "--store /nonexistent_dir/s.sqlite"),
-        cli_case("store is a study file", &["run", "s.json", "--store", "arm.json"], 2, "arm.json is not a flexsa store"),
-        cli_case("store equals report", &["run", "s.json", "--store", "r.json", "-o", "r.json"], 2, "must be different files"),
-        cli_case("store and no-store", &["run", "s.json", "--store", "x.sqlite", "--no-store"], 2, "--no-store"),
-        cli_case("fresh and no-store", &["run", "s.json", "--fresh", "--no-store"], 2, "--no-store"),
+        cli_case(
+            "missing study file",
+            &["validate", "nothere.json"],
+            2,
+            "cannot read study file",
+        ),
+        cli_case(
+            "study is a directory",
+            &["validate", "."],
+            2,
+            "cannot read study file",
+        ),
+        cli_case(
+            "threads 0",
+            &["run", "s.json", "--threads", "0"],
+            2,
+            "--threads 0",
+        ),
+        cli_case(
+            "threads 10000",
+            &["run", "s.json", "--threads", "10000"],
+            2,
+            "--threads 10000: use 1 to",
+        ),
+        cli_case(
+            "threads 10000 in validate",
+            &["validate", "s.json", "--threads", "10000"],
+            2,
+            "--threads 10000",
+        ),
+        cli_case(
+            "threads not a number",
+            &["run", "s.json", "--threads", "many"],
+            2,
+            "--threads",
+        ),
+        cli_case(
+            "report in a missing directory",
+            &["run", "s.json", "-o", "/nonexistent_dir/r.json"],
+            2,
+            "-o /nonexistent_dir/r.json: the directory /nonexistent_dir does not exist",
+        ),
+        cli_case(
+            "report is a directory",
+            &["run", "s.json", "-o", "."],
+            2,
+            "-o .: is a directory",
+        ),
+        cli_case(
+            "report where no file can be made",
+            &["run", "s.json", "-o", "/proc/r.json"],
+            2,
+            "cannot create a file in /proc",
+        ),
+        cli_case(
+            "validate checks the report path",
+            &["validate", "s.json", "-o", "/nonexistent_dir/r.json"],
+            2,
+            "/nonexistent_dir does not exist",
+        ),
+        cli_case(
+            "store in a missing directory",
+            &["run", "s.json", "--store", "/nonexistent_dir/s.sqlite"],
+            2,
+            "--store /nonexistent_dir/s.sqlite",
+        ),
+        cli_case(
+            "store is a study file",
+            &["run", "s.json", "--store", "arm.json"],
+            2,
+            "arm.json is not a flexsa store",
+        ),
+        cli_case(
+            "store equals report",
+            &["run", "s.json", "--store", "r.json", "-o", "r.json"],
+            2,
+            "must be different files",
+        ),
+        cli_case(
+            "store and no-store",
+            &["run", "s.json", "--store", "x.sqlite", "--no-store"],
+            2,
+            "--no-store",
+        ),
+        cli_case(
+            "fresh and no-store",
+            &["run", "s.json", "--fresh", "--no-store"],
+            2,
+            "--no-store",
+        ),
         cli_case("unknown subcommand", &["frobnicate"], 2, "frobnicate"),
         cli_case("unknown flag", &["run", "s.json", "--turbo"], 2, "--turbo"),
-        cli_case("simulate unknown field", &["simulate", "--set", "L9=1"], 2, "L9"),
-        cli_case("simulate negative thickness", &["simulate", "--set", "T1=-2mm"], 2, "T1"),
-        cli_case("simulate without value", &["simulate", "--set", "L1"], 2, "NAME=VALUE"),
-        cli_case("simulate seven modes", &["simulate", "--set", "modes=7"], 2, "modes"),
-        cli_case("simulate bad unit", &["simulate", "--set", "W2=wide"], 2, "W2"),
+        cli_case(
+            "simulate unknown field",
+            &["simulate", "--set", "L9=1"],
+            2,
+            "L9",
+        ),
+        cli_case(
+            "simulate negative thickness",
+            &["simulate", "--set", "T1=-2mm"],
+            2,
+            "T1",
+        ),
+        cli_case(
+            "simulate without value",
+            &["simulate", "--set", "L1"],
+            2,
+            "NAME=VALUE",
+        ),
+        cli_case(
+            "simulate seven modes",
+            &["simulate", "--set", "modes=7"],
+            2,
+            "modes",
+        ),
+        cli_case(
+            "simulate bad unit",
+            &["simulate", "--set", "W2=wide"],
+            2,
+            "W2",
+        ),
         cli_case("compare nothing", &["compare"], 2, "REPORTS"),
-        cli_case("compare a missing file", &["compare", "none.json"], 2, "cannot read none.json"),
-        cli_case("compare a study file", &["compare", "s.json"], 2, "s.json is not a flexsa report"),
-        cli_case("export a missing store", &["export", "none.sqlite"], 2, "no store at none.sqlite"),
-        cli_case("export a study file", &["export", "s.json"], 2, "s.json is not a flexsa store"),
-        cli_case("sample to a missing directory", &["sample", "s.json", "-o", "/nonexistent_dir/d.csv"], 2, "-o /nonexistent_dir/d.csv"),
-        cli_case("analyze to a missing directory", &["analyze", "s.json", "--outputs", "s.json", "-o", "/nonexistent_dir/r.json"], 2, "/nonexistent_dir does not exist"),
-        cli_case("analyze a missing outputs file", &["analyze", "s.json", "--outputs", "none.csv", "-o", "r.json"], 2, "--outputs none.csv"),
+        cli_case(
+            "compare a missing file",
+            &["compare", "none.json"],
+            2,
+            "cannot read none.json",
+        ),
+        cli_case(
+            "compare a study file",
+            &["compare", "s.json"],
+            2,
+            "s.json is not a flexsa report",
+        ),
+        cli_case(
+            "export a missing store",
+            &["export", "none.sqlite"],
+            2,
+            "no store at none.sqlite",
+        ),
+        cli_case(
+            "export a study file",
+            &["export", "s.json"],
+            2,
+            "s.json is not a flexsa store",
+        ),
+        cli_case(
+            "sample to a missing directory",
+            &["sample", "s.json", "-o", "/nonexistent_dir/d.csv"],
+            2,
+            "-o /nonexistent_dir/d.csv",
+        ),
+        cli_case(
+            "analyze to a missing directory",
+            &[
+                "analyze",
+                "s.json",
+                "--outputs",
+                "s.json",
+                "-o",
+                "/nonexistent_dir/r.json",
+            ],
+            2,
+            "/nonexistent_dir does not exist",
+        ),
+        cli_case(
+            "analyze a missing outputs file",
+            &["analyze", "s.json", "--outputs", "none.csv", "-o", "r.json"],
+            2,
+            "--outputs none.csv",
+        ),
         // --- outputs CSVs for analyze (ishigami, N = 4: 32 rows)
         csv_case("empty CSV", "", "the file is empty"),
-        csv_case("too few rows", &y_rows(3), "3 data rows, but the design has 32"),
+        csv_case(
+            "too few rows",
+            &y_rows(3),
+            "3 data rows, but the design has 32",
+        ),
         csv_case("too many rows", &y_rows(40), "more data rows than the 32"),
-        csv_case("a word among numbers", &format!("y\nabc\n{}", "1\n".repeat(31)), "column `y`"),
-        csv_case("no column for the output", &format!("z\n{}", "1\n".repeat(32)), "no column \"y\""),
-        csv_case("empty header field", &format!("y,\n{}", "1,2\n".repeat(32)), "header field 2 is empty"),
-        csv_case("a row with extra fields", &format!("y\n1,2\n{}", "1\n".repeat(31)), "2 fields, but the header names 1"),
+        csv_case(
+            "a word among numbers",
+            &format!("y\nabc\n{}", "1\n".repeat(31)),
+            "column `y`",
+        ),
+        csv_case(
+            "no column for the output",
+            &format!("z\n{}", "1\n".repeat(32)),
+            "no column \"y\"",
+        ),
+        csv_case(
+            "empty header field",
+            &format!("y,\n{}", "1,2\n".repeat(32)),
+            "header field 2 is empty",
+        ),
+        csv_case(
+            "a row with extra fields",
+            &format!("y\n1,2\n{}", "1\n".repeat(31)),
+            "2 fields, but the header names 1",
+        ),
     ]
 }
 
@@ -301,11 +828,19 @@ fn malformed_input_is_refused_with_its_exit_code_and_the_field_named() {
         {
             failures.push(format!(
                 "{} ({:?}): exit {:?}, reports {reports:?}, stderr: {err}",
-                case.label, case.args, o.status.code()
+                case.label,
+                case.args,
+                o.status.code()
             ));
         }
     }
-    assert!(failures.is_empty(), "{} of {} cases failed:\n{}", failures.len(), cases.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases failed:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
 }
 
 #[test]
@@ -315,13 +850,22 @@ fn a_store_of_another_study_names_what_changed() {
     let o = flexsa_in(&dir, &["run", "s.json", "-q"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(dir.join("ishi.flexsa.sqlite").exists());
-    let changed = with(ishigami(8), &[("/factors/0/max", n(3.0)), ("/sampling/seed", u(4))]);
+    let changed = with(
+        ishigami(8),
+        &[("/factors/0/max", n(2.0)), ("/sampling/seed", u(4))],
+    );
     std::fs::write(dir.join("s.json"), changed.to_string()).unwrap();
     for cmd in ["run", "validate"] {
-        let o = flexsa_in(&dir, &[cmd, "s.json", "-q"][..if cmd == "run" { 3 } else { 2 }]);
+        let o = flexsa_in(
+            &dir,
+            &[cmd, "s.json", "-q"][..if cmd == "run" { 3 } else { 2 }],
+        );
         assert_eq!(o.status.code(), Some(2), "{cmd}: {}", stderr(&o));
         let e = stderr(&o);
-        assert!(e.contains("factors[0].distribution.max: store 3.14159, study 3.0"), "{e}");
+        assert!(
+            e.contains("factors[0].distribution.max: store 3.0, study 2.0"),
+            "{e}"
+        );
         assert!(e.contains("seed: store 1, study 4"), "{e}");
         assert!(e.contains("--fresh"), "{e}");
     }
@@ -335,7 +879,11 @@ fn study_names_never_escape_the_working_directory() {
     let root = scratch("names");
     let cwd = root.join("work");
     std::fs::create_dir_all(&cwd).unwrap();
-    for (name, stem) in [("../escaped", "_._escaped"), ("/tmp/abs", "_tmp_abs"), ("a b/c", "a_b_c")] {
+    for (name, stem) in [
+        ("../escaped", "_._escaped"),
+        ("/tmp/abs", "_tmp_abs"),
+        ("a b/c", "a_b_c"),
+    ] {
         let study = with(ishigami(8), &[("/name", s(name))]);
         std::fs::write(cwd.join("s.json"), study.to_string()).unwrap();
         let o = flexsa_in(&cwd, &["run", "s.json", "-q"]);
@@ -343,7 +891,10 @@ fn study_names_never_escape_the_working_directory() {
         assert!(cwd.join(format!("{stem}.report.json")).exists(), "{name}");
         assert!(cwd.join(format!("{stem}.flexsa.sqlite")).exists(), "{name}");
     }
-    let outside: Vec<_> = std::fs::read_dir(&root).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let outside: Vec<_> = std::fs::read_dir(&root)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(outside, vec![std::ffi::OsString::from("work")]);
     assert!(!Path::new("/tmp/abs.report.json").exists());
 }
@@ -360,7 +911,10 @@ fn a_failed_write_leaves_the_previous_file_intact() {
     });
     assert!(err.is_err());
     assert_eq!(std::fs::read_to_string(&path).unwrap(), "old report\n");
-    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names, vec![std::ffi::OsString::from("report.json")]);
     #[cfg(unix)]
     {
@@ -379,8 +933,16 @@ fn a_second_run_on_a_locked_store_or_report_exits_1() {
     let held = flexsa::files::FileLock::acquire(&store).unwrap();
     let o = flexsa_in(&dir, &["run", "s.json", "-q"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("is in use by another flexsa process"), "{}", stderr(&o));
-    assert!(stderr(&o).contains(&format!("pid {}", std::process::id())), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("is in use by another flexsa process"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(
+        stderr(&o).contains(&format!("pid {}", std::process::id())),
+        "{}",
+        stderr(&o)
+    );
     assert!(!dir.join("ishi.report.json").exists());
     drop(held);
     let report = dir.join("ishi.report.json");
@@ -397,7 +959,11 @@ fn a_second_run_on_a_locked_store_or_report_exits_1() {
 fn broken_pipes_end_quietly() {
     let dir = scratch("pipe");
     std::fs::write(dir.join("s.json"), ishigami(8).to_string()).unwrap();
-    for args in [vec!["validate", "s.json"], vec!["simulate"], vec!["compare", "r.json"]] {
+    for args in [
+        vec!["validate", "s.json"],
+        vec!["simulate"],
+        vec!["compare", "r.json"],
+    ] {
         if args[0] == "compare" {
             let o = flexsa_in(&dir, &["run", "s.json", "-q", "-o", "r.json"]);
             assert!(o.status.success());
@@ -412,7 +978,12 @@ fn broken_pipes_end_quietly() {
         // Close the read end at once, as `head` does after its line.
         drop(child.stdout.take());
         let mut err = String::new();
-        child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+        child
+            .stderr
+            .take()
+            .unwrap()
+            .read_to_string(&mut err)
+            .unwrap();
         let status = child.wait().unwrap();
         assert_eq!(status.code(), Some(0), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
@@ -430,7 +1001,9 @@ fn analyze_accounts_for_missing_rows_and_computes_the_flags() {
     assert!(o.status.success(), "{}", stderr(&o));
     let o = flexsa_in(&dir, &["export", "arm.flexsa.sqlite", "-o", "all.csv"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let run: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("arm.report.json")).unwrap()).unwrap();
+    let run: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("arm.report.json")).unwrap())
+            .unwrap();
     // The exported ve and md columns, two rows blanked.
     let text = std::fs::read_to_string(dir.join("all.csv")).unwrap();
     let mut lines = text.lines();
@@ -450,18 +1023,29 @@ fn analyze_accounts_for_missing_rows_and_computes_the_flags() {
     let o = flexsa_in(&dir, &["analyze", "s.json", "--outputs", "y.csv"]);
     assert!(o.status.success(), "{}", stderr(&o));
     // Not the run report: its own default name.
-    let a: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("arm.analyze.report.json")).unwrap()).unwrap();
-    let unchanged: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("arm.report.json")).unwrap()).unwrap();
+    let a: Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("arm.analyze.report.json")).unwrap(),
+    )
+    .unwrap();
+    let unchanged: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("arm.report.json")).unwrap())
+            .unwrap();
     assert_eq!(unchanged, run);
     assert_eq!(a["sampling"]["failed"], 2);
     assert_eq!(a["failures"]["count"], 2);
     assert_eq!(a["failures"]["listed"][0]["index"], 3);
-    assert!(a["failures"]["listed"][0]["error"].as_str().unwrap().contains("md"));
+    assert!(a["failures"]["listed"][0]["error"]
+        .as_str()
+        .unwrap()
+        .contains("md"));
     let flagged_run = run["flags"]["outside_small_deflection"].as_u64().unwrap();
     let flagged = a["flags"]["outside_small_deflection"].as_u64().unwrap();
     assert!(flagged_run > 0);
     // The two blanked rows can only remove flags.
-    assert!(flagged <= flagged_run && flagged + 2 >= flagged_run, "{flagged} vs {flagged_run}");
+    assert!(
+        flagged <= flagged_run && flagged + 2 >= flagged_run,
+        "{flagged} vs {flagged_run}"
+    );
     // Without the stresses, above_yield is not assessed.
     assert!(a["flags"]["above_yield"].is_null());
 }
@@ -473,7 +1057,9 @@ fn huge_outputs_do_not_overflow_the_variance() {
     let dir = scratch("huge");
     let study = ishigami(64);
     std::fs::write(dir.join("s.json"), study.to_string()).unwrap();
-    assert!(flexsa_in(&dir, &["sample", "s.json", "-o", "d.csv"]).status.success());
+    assert!(flexsa_in(&dir, &["sample", "s.json", "-o", "d.csv"])
+        .status
+        .success());
     let text = std::fs::read_to_string(dir.join("d.csv")).unwrap();
     let (mut small, mut huge) = (String::from("y\n"), String::from("y\n"));
     for line in text.lines().skip(1) {
@@ -486,10 +1072,22 @@ fn huge_outputs_do_not_overflow_the_variance() {
     std::fs::write(dir.join("small.csv"), small).unwrap();
     std::fs::write(dir.join("huge.csv"), huge).unwrap();
     for name in ["small", "huge"] {
-        let o = flexsa_in(&dir, &["analyze", "s.json", "--outputs", &format!("{name}.csv"), "-o", &format!("{name}.json")]);
+        let o = flexsa_in(
+            &dir,
+            &[
+                "analyze",
+                "s.json",
+                "--outputs",
+                &format!("{name}.csv"),
+                "-o",
+                &format!("{name}.json"),
+            ],
+        );
         assert!(o.status.success(), "{name}: {}", stderr(&o));
     }
-    let read = |n: &str| -> Value { serde_json::from_str(&std::fs::read_to_string(dir.join(n)).unwrap()).unwrap() };
+    let read = |n: &str| -> Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join(n)).unwrap()).unwrap()
+    };
     let (s, h) = (read("small.json"), read("huge.json"));
     for kind in ["first_order", "total_order"] {
         for f in ["x1", "x2", "x3"] {
@@ -512,12 +1110,23 @@ fn compare_refuses_non_reports_and_marks_claims_not_assessable() {
     std::fs::write(dir.join("empty.json"), "{}").unwrap();
     let o = flexsa_in(&dir, &["compare", "empty.json"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("empty.json is not a flexsa report: it has no study.name"), "{}", stderr(&o));
-    assert!(flexsa_in(&dir, &["run", "s.json", "-q", "-o", "r.json"]).status.success());
+    assert!(
+        stderr(&o).contains("empty.json is not a flexsa report: it has no study.name"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(flexsa_in(&dir, &["run", "s.json", "-q", "-o", "r.json"])
+        .status
+        .success());
     let o = flexsa_in(&dir, &["compare", "r.json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let md = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(md.matches("not assessable (the model is ishigami, not the flexible arm)").count(), 3, "{md}");
+    assert_eq!(
+        md.matches("not assessable (the model is ishigami, not the flexible arm)")
+            .count(),
+        3,
+        "{md}"
+    );
     assert!(!md.contains("does not hold"), "{md}");
 }
 
@@ -528,26 +1137,53 @@ fn the_report_says_where_it_comes_from_and_embeds_a_valid_study() {
     std::fs::write(dir.join("s.json"), ishigami(8).to_string()).unwrap();
     let o = flexsa_in(&dir, &["run", "s.json", "-q", "--threads", "1"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let r: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("ishi.report.json")).unwrap()).unwrap();
+    let r: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("ishi.report.json")).unwrap())
+            .unwrap();
     let p = &r["provenance"];
     assert_eq!(p["fingerprint"].as_str().unwrap().len(), 64);
-    assert_eq!(p["command_line"], json!([bin(), "run", "s.json", "-q", "--threads", "1"]));
+    assert_eq!(
+        p["command_line"],
+        json!([bin(), "run", "s.json", "-q", "--threads", "1"])
+    );
     assert_eq!(p["engine_version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(p["model_version"], flexsa::MODEL_VERSION);
     let ts = p["timestamp"].as_str().unwrap();
-    assert!(ts.len() == 20 && ts.ends_with('Z') && ts.as_bytes()[10] == b'T', "{ts}");
+    assert!(
+        ts.len() == 20 && ts.ends_with('Z') && ts.as_bytes()[10] == b'T',
+        "{ts}"
+    );
     assert_eq!(r["run"]["evaluations_computed"], 64);
     assert_eq!(r["run"]["evaluations_reused"], 0);
-    std::fs::write(dir.join("embedded.json"), r["study"]["definition"].to_string()).unwrap();
+    std::fs::write(
+        dir.join("embedded.json"),
+        r["study"]["definition"].to_string(),
+    )
+    .unwrap();
     let o = flexsa_in(&dir, &["validate", "embedded.json", "--no-store"]);
     assert!(o.status.success(), "{}", stderr(&o));
     // The same store key: a run of the embedded study reuses every evaluation.
-    let o = flexsa_in(&dir, &["run", "embedded.json", "-q", "-o", "again.json", "--store", "ishi.flexsa.sqlite"]);
+    let o = flexsa_in(
+        &dir,
+        &[
+            "run",
+            "embedded.json",
+            "-q",
+            "-o",
+            "again.json",
+            "--store",
+            "ishi.flexsa.sqlite",
+        ],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
-    let again: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("again.json")).unwrap()).unwrap();
+    let again: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("again.json")).unwrap()).unwrap();
     assert_eq!(again["run"]["evaluations_reused"], 64);
     assert_eq!(flexsa::report::format_utc(0), "1970-01-01T00:00:00Z");
-    assert_eq!(flexsa::report::format_utc(951_827_696), "2000-02-29T12:34:56Z");
+    assert_eq!(
+        flexsa::report::format_utc(951_827_696),
+        "2000-02-29T12:34:56Z"
+    );
 }
 
 #[test]
@@ -558,7 +1194,9 @@ fn export_writes_every_stored_evaluation_in_canonical_order() {
     let o = flexsa_in(&dir, &["export", "ishi.flexsa.sqlite"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(dir.join("ishi.evaluations.csv")).unwrap();
-    assert!(flexsa_in(&dir, &["sample", "s.json", "-o", "d.csv"]).status.success());
+    assert!(flexsa_in(&dir, &["sample", "s.json", "-o", "d.csv"])
+        .status
+        .success());
     let design = std::fs::read_to_string(dir.join("d.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().skip(1).collect();
     let points: Vec<&str> = design.lines().skip(1).collect();

@@ -19,7 +19,10 @@ fn ishigami(base_samples: usize, extra: &str) -> (Study, String) {
         env!("CARGO_MANIFEST_DIR")
     ))
     .unwrap()
-    .replace("\"base_samples\": 8192", &format!("\"base_samples\": {base_samples}{extra}"));
+    .replace(
+        "\"base_samples\": 8192",
+        &format!("\"base_samples\": {base_samples}{extra}"),
+    );
     (Study::parse(&text).unwrap(), text)
 }
 
@@ -124,7 +127,11 @@ fn a_new_store_is_at_the_current_schema_version_in_wal_mode() {
 fn files_that_are_not_stores_are_refused_not_overwritten() {
     let dir = scratch("notastore");
     let text = dir.join("notes.txt");
-    std::fs::write(&text, "hello, this is not a database at all, just text.\n".repeat(20)).unwrap();
+    std::fs::write(
+        &text,
+        "hello, this is not a database at all, just text.\n".repeat(20),
+    )
+    .unwrap();
     let err = Store::open(&text).err().expect("refused");
     assert!(matches!(err, StoreError::NotAStore { .. }), "{err}");
     assert_eq!(err.exit_code(), 2);
@@ -226,7 +233,10 @@ fn the_fingerprint_ignores_n_second_order_outputs_and_analysis_and_names_what_ch
     }
     let diff = Fingerprint::of(&stiffer).differences(&Fingerprint::of(&arm).parts, 6);
     assert_eq!(diff.len(), 1, "{diff:?}");
-    assert!(diff[0].starts_with("model.fixed.youngs_modulus"), "{diff:?}");
+    assert!(
+        diff[0].starts_with("model.fixed.youngs_modulus"),
+        "{diff:?}"
+    );
     let parts = Fingerprint::of(&arm).parts;
     for key in ["formulation", "basis", "damping_model", "yield_strength"] {
         assert!(parts["model"]["fixed"].get(key).is_some(), "{key}");
@@ -272,7 +282,7 @@ fn stored_rows_round_trip_bit_for_bit_with_failures_and_flags() {
     let values = [f64::MIN_POSITIVE, -0.0, 1e308, 3.5];
     std::thread::scope(|s| {
         let rec = store.start_writer(s, layout, &failed);
-        for k in 0..4 {
+        for (k, value) in values.iter().enumerate() {
             let status = match k {
                 1 => DesignStatus::failed(FailureKind::StepLimit, "too many steps, \"quoted\""),
                 2 => DesignStatus::Ok {
@@ -285,7 +295,7 @@ fn stored_rows_round_trip_bit_for_bit_with_failures_and_flags() {
                     flags: DesignFlags::default(),
                 },
             };
-            let y = if k == 1 { f64::NAN } else { values[k] };
+            let y = if k == 1 { f64::NAN } else { *value };
             rec.evaluated(k, design.point(k), &[y], &status);
         }
         let stats = rec.finish().unwrap();
@@ -307,7 +317,10 @@ fn stored_rows_round_trip_bit_for_bit_with_failures_and_flags() {
         &Silent,
         &[&AtomicBool::new(false)],
     );
-    assert_eq!((batch.reused, batch.computed()), (4, layout.evaluations() - 4));
+    assert_eq!(
+        (batch.reused, batch.computed()),
+        (4, layout.evaluations() - 4)
+    );
     let y = batch.column("y").unwrap();
     for k in [0, 2, 3] {
         assert_eq!(y[k].to_bits(), values[k].to_bits(), "row {k}");
@@ -346,7 +359,9 @@ fn a_store_of_another_study_is_refused_naming_the_change_unless_fresh() {
     run(&a, &text, Some(&path), 2, &Silent, &stop).unwrap();
     let (mut b, text_b) = ishigami(16, "");
     b.sampling.seed = 5;
-    let err = run(&b, &text_b, Some(&path), 2, &Silent, &stop).err().unwrap();
+    let err = run(&b, &text_b, Some(&path), 2, &Silent, &stop)
+        .err()
+        .unwrap();
     assert_eq!(err.exit_code(), 2);
     assert!(err.to_string().contains("seed: store 1, study 5"), "{err}");
     assert!(err.to_string().contains("--fresh"), "{err}");
@@ -444,7 +459,10 @@ fn interrupted_runs_resume_to_the_uninterrupted_report() {
         assert!(stored_in.is_some());
         assert!(completed >= done_before + after, "piece {i}: {completed}");
         // Everything finished is in the store.
-        assert_eq!(Store::open_read_only(&path).unwrap().len().unwrap(), completed);
+        assert_eq!(
+            Store::open_read_only(&path).unwrap().len().unwrap(),
+            completed
+        );
         done_before = completed;
     }
     let stop = AtomicBool::new(false);
@@ -492,11 +510,10 @@ fn a_stored_row_that_disagrees_with_the_design_is_refused() {
             [],
         )
         .unwrap();
-    let err = run(&study, &text, Some(&path), 2, &Silent, &stop).err().unwrap();
-    assert!(
-        err.to_string().contains("base row 3, block AB_1"),
-        "{err}"
-    );
+    let err = run(&study, &text, Some(&path), 2, &Silent, &stop)
+        .err()
+        .unwrap();
+    assert!(err.to_string().contains("base row 3, block AB_1"), "{err}");
     assert_eq!(err.exit_code(), 2);
 }
 
@@ -522,7 +539,13 @@ fn the_store_is_committed_while_the_batch_runs() {
     let path = dir.join("s.sqlite");
     let mut store = Store::open(&path).unwrap();
     store
-        .bind(&Fingerprint::of(&study), &text, &study.factor_names(), &["y"], false)
+        .bind(
+            &Fingerprint::of(&study),
+            &text,
+            &study.factor_names(),
+            &["y"],
+            false,
+        )
         .unwrap();
     let failed = AtomicBool::new(false);
     let seen_midway = std::thread::scope(|s| {
@@ -531,7 +554,10 @@ fn the_store_is_committed_while_the_batch_runs() {
             std::thread::sleep(std::time::Duration::from_millis(700));
             Store::open_read_only(&path).unwrap().len().unwrap()
         });
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
         pool.install(|| {
             flexsa::batch::evaluate_from(
                 &Slow,

@@ -152,7 +152,10 @@ impl Evaluator for StudyEvaluator {
                 };
             }
             Some(Err(e)) => {
-                return DesignStatus::failed(FailureKind::InvalidDesign, format!("invalid design: {e}"))
+                return DesignStatus::failed(
+                    FailureKind::InvalidDesign,
+                    format!("invalid design: {e}"),
+                )
             }
             Some(Ok(p)) => p,
         };

@@ -13,13 +13,45 @@ pub struct Labelled {
 /// `study.definition`, `factors` (names), `sampling.evaluations`, `outputs` (an object) and
 /// `run.engine_version`. The error names the first key that is missing or of the wrong kind.
 pub fn check_report(report: &Value) -> Result<(), String> {
-    let checks: [(&str, &Value, fn(&Value) -> bool, &str); 6] = [
-        ("study.name", &report["study"]["name"], Value::is_string, "a string"),
-        ("study.definition", &report["study"]["definition"], Value::is_object, "an object"),
-        ("factors", &report["factors"], |v| v.as_array().is_some_and(|a| a.iter().all(Value::is_string)), "a list of factor names"),
-        ("sampling.evaluations", &report["sampling"]["evaluations"], Value::is_u64, "a count"),
-        ("outputs", &report["outputs"], Value::is_object, "an object of outputs"),
-        ("run.engine_version", &report["run"]["engine_version"], Value::is_string, "a string"),
+    /// A key, its value, the test it must pass and what it must be.
+    type Check<'a> = (&'static str, &'a Value, fn(&Value) -> bool, &'static str);
+    let checks: [Check; 6] = [
+        (
+            "study.name",
+            &report["study"]["name"],
+            Value::is_string,
+            "a string",
+        ),
+        (
+            "study.definition",
+            &report["study"]["definition"],
+            Value::is_object,
+            "an object",
+        ),
+        (
+            "factors",
+            &report["factors"],
+            |v| v.as_array().is_some_and(|a| a.iter().all(Value::is_string)),
+            "a list of factor names",
+        ),
+        (
+            "sampling.evaluations",
+            &report["sampling"]["evaluations"],
+            Value::is_u64,
+            "a count",
+        ),
+        (
+            "outputs",
+            &report["outputs"],
+            Value::is_object,
+            "an object of outputs",
+        ),
+        (
+            "run.engine_version",
+            &report["run"]["engine_version"],
+            Value::is_string,
+            "a string",
+        ),
     ];
     if !report.is_object() {
         return Err("it is not a JSON object".into());
@@ -208,12 +240,14 @@ pub fn markdown(reports: &[Labelled]) -> String {
             r["sampling"]["evaluations"], r["sampling"]["failed"]
         )
     });
-    row(&mut s, "outside small deflection", &|r| {
-        match &r["flags"]["outside_small_deflection"] {
+    row(
+        &mut s,
+        "outside small deflection",
+        &|r| match &r["flags"]["outside_small_deflection"] {
             Value::Null => "-".into(),
             v => v.to_string(),
-        }
-    });
+        },
+    );
     let factors = factor_names(reports);
     for out in output_names(reports) {
         row(&mut s, &format!("**{out}** scale"), &|r| {

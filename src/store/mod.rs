@@ -41,10 +41,12 @@
 //!
 //! # Performance
 //! Workers never touch SQLite: they send a record (two small byte vectors) down an unbounded
-//! channel and go on. The writer thread inserts into an open transaction and commits every
-//! [`COMMIT_ROWS`] rows or [`COMMIT_INTERVAL`] after the first uncommitted row, whichever comes
-//! first, so a kill loses at most about half a second of work, and an fsync (`synchronous =
-//! FULL`) happens at most a few times a second. Measured on the quick and korayem2013 studies,
+//! channel and go on. The writer thread inserts into an open transaction and commits it
+//! [`COMMIT_INTERVAL`] after its first row, or as soon as it holds [`COMMIT_ROWS`] rows and no
+//! other row is waiting; a backlog (a cheap model finishing thousands of designs a second)
+//! goes into one larger transaction rather than one fsync per few hundred rows. So a kill
+//! loses at most about half a second of work, and the commit's fsync (`synchronous = FULL`)
+//! happens a few times a second at most. Measured on the quick and korayem2013 studies,
 //! the store's cost is within run-to-run noise (README, Performance; `benches/store.rs`).
 //!
 //! # Filesystems
@@ -92,7 +94,11 @@ pub enum StoreError {
     #[error("no store at {path}")]
     Missing { path: String },
     #[error("store {path} was written by a newer flexsa (schema version {found}; this build knows versions up to {known}); use that flexsa, or another store with --store PATH")]
-    Newer { path: String, found: i64, known: i64 },
+    Newer {
+        path: String,
+        found: i64,
+        known: i64,
+    },
     #[error("store {path} holds evaluations of a different study: {}; run with --fresh to discard them, or choose another store with --store PATH", differences.join("; "))]
     Mismatch {
         path: String,
@@ -222,9 +228,7 @@ impl Store {
 
     fn init(conn: Connection, path: String, write: bool) -> Result<Store, StoreError> {
         let not_a_store = |e: rusqlite::Error| match e {
-            rusqlite::Error::SqliteFailure(f, _)
-                if f.code == rusqlite::ErrorCode::NotADatabase =>
-            {
+            rusqlite::Error::SqliteFailure(f, _) if f.code == rusqlite::ErrorCode::NotADatabase => {
                 StoreError::NotAStore {
                     path: path.clone(),
                     detail: "the file is not an SQLite database".into(),
@@ -330,7 +334,8 @@ impl Store {
 
     /// The fingerprint the store was made for; `None` for a new store.
     pub fn fingerprint(&self) -> Result<Option<Fingerprint>, StoreError> {
-        let (Some(hash), Some(parts)) = (self.meta("fingerprint")?, self.meta("fingerprint_parts")?)
+        let (Some(hash), Some(parts)) =
+            (self.meta("fingerprint")?, self.meta("fingerprint_parts")?)
         else {
             return Ok(None);
         };
@@ -404,7 +409,9 @@ impl Store {
     /// Number of stored evaluations.
     pub fn len(&self) -> Result<usize, StoreError> {
         self.conn
-            .query_row("SELECT count(*) FROM evaluations", [], |r| r.get::<_, i64>(0))
+            .query_row("SELECT count(*) FROM evaluations", [], |r| {
+                r.get::<_, i64>(0)
+            })
             .map(|n| n as usize)
             .map_err(|e| self.err(e))
     }
@@ -466,11 +473,7 @@ impl Store {
                     path: self.path.clone(),
                     base_row,
                     block: block_name(block),
-                    detail: format!(
-                        "store {:?}, design {:?}",
-                        from_bytes(&x),
-                        design.point(k)
-                    ),
+                    detail: format!("store {:?}, design {:?}", from_bytes(&x), design.point(k)),
                 });
             }
             let y = from_bytes(&row.get::<_, Vec<u8>>(3).map_err(get)?);
@@ -530,8 +533,10 @@ impl Store {
         }
     }
 
-    /// The writer loop: one open transaction, committed every `COMMIT_ROWS` rows or
-    /// `COMMIT_INTERVAL` after its first row, and when the channel closes.
+    /// The writer loop: one open transaction, committed `COMMIT_INTERVAL` after its first row,
+    /// or once it holds `COMMIT_ROWS` rows and no other row is waiting (a backlog of cheap
+    /// rows goes into one larger transaction instead of one fsync per `COMMIT_ROWS`), and when
+    /// the channel closes.
     fn write_all(&self, rx: &mpsc::Receiver<Record>) -> Result<WriterStats, StoreError> {
         let mut stats = WriterStats::default();
         let mut pending = 0usize;
@@ -539,9 +544,16 @@ impl Store {
         loop {
             let next = if pending == 0 {
                 rx.recv().map_err(|_| mpsc::RecvTimeoutError::Disconnected)
+            } else if pending >= COMMIT_ROWS {
+                match rx.try_recv() {
+                    Ok(r) => Ok(r),
+                    Err(mpsc::TryRecvError::Empty) => Err(mpsc::RecvTimeoutError::Timeout),
+                    Err(mpsc::TryRecvError::Disconnected) => {
+                        Err(mpsc::RecvTimeoutError::Disconnected)
+                    }
+                }
             } else {
-                let wait = COMMIT_INTERVAL.saturating_sub(first.elapsed());
-                rx.recv_timeout(wait)
+                rx.recv_timeout(COMMIT_INTERVAL.saturating_sub(first.elapsed()))
             };
             match next {
                 Ok(record) => {
@@ -554,7 +566,7 @@ impl Store {
                     self.insert(&record)?;
                     pending += 1;
                     stats.rows += 1;
-                    if pending >= COMMIT_ROWS || first.elapsed() >= COMMIT_INTERVAL {
+                    if first.elapsed() >= COMMIT_INTERVAL {
                         self.commit()?;
                         stats.commits += 1;
                         pending = 0;
@@ -747,9 +759,11 @@ impl Observer for Recorder<'_> {
         };
         let (kind, error, flags) = match status {
             DesignStatus::Ok { flags } => (None, None, *flags),
-            DesignStatus::Failed { kind, error } => {
-                (Some(kind.as_str()), Some(error.clone()), DesignFlags::default())
-            }
+            DesignStatus::Failed { kind, error } => (
+                Some(kind.as_str()),
+                Some(error.clone()),
+                DesignFlags::default(),
+            ),
             DesignStatus::Skipped => return,
         };
         let record = Record {

@@ -302,7 +302,9 @@ impl ModelSpec {
                 let serialised = serde_json::to_value(fixed).expect("parameters serialise");
                 let mut m = Map::new();
                 for name in ArmParams::NUMERIC_FIELDS {
-                    let v = fixed.get_value(name).expect("every numeric field has a getter");
+                    let v = fixed
+                        .get_value(name)
+                        .expect("every numeric field has a getter");
                     let value = if *name == "modes" {
                         Value::from(fixed.modes)
                     } else {
@@ -337,8 +339,15 @@ impl FactorSpec {
         m.insert("name".into(), Value::from(self.name.clone()));
         m.insert("field".into(), Value::from(self.field.clone()));
         let dist = serde_json::to_value(&self.distribution).expect("a distribution serialises");
-        for (k, v) in dist.as_object().expect("distributions serialise as objects") {
-            let key = if k == "type" { "distribution" } else { k.as_str() };
+        for (k, v) in dist
+            .as_object()
+            .expect("distributions serialise as objects")
+        {
+            let key = if k == "type" {
+                "distribution"
+            } else {
+                k.as_str()
+            };
             m.insert(key.to_string(), v.clone());
         }
         m.insert("unit".into(), Value::from(self.unit));
