@@ -6,7 +6,10 @@
 //! `cargo bench --bench store` runs the quick study (896 simulations, 10 pairs) and the
 //! writer alone on a cheap model (Ishigami, 131,072 rows: the cost per stored row).
 //! `FLEXSA_BENCH_FULL=1 cargo bench --bench store` adds korayem2013 (14,336 simulations,
-//! 3 pairs). `FLEXSA_BENCH_PAIRS=N` changes the number of pairs.
+//! 3 pairs; `FLEXSA_BENCH_FULL_PAIRS=N` changes that). `FLEXSA_BENCH_PAIRS=N` changes the
+//! number of pairs of the others. Besides wall time it reports the ratio of CPU time (user +
+//! system, every thread of the process), which other processes on a shared machine disturb
+//! less than wall time.
 
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -21,8 +24,27 @@ fn load(name: &str) -> (Study, String) {
     (Study::parse(&text).expect("valid"), text)
 }
 
-fn once(study: &Study, text: &str, store: Option<&std::path::Path>) -> f64 {
+/// CPU time of this process so far (user + system, all threads), s; Linux `/proc/self/stat`
+/// (clock ticks, usually 100 per second), 0 elsewhere.
+fn cpu_s() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // Fields after the command name (which is in parentheses): utime is the 12th, stime the 13th.
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    f.iter().sum::<f64>() / 100.0
+}
+
+/// Wall and CPU seconds of one run.
+fn once(study: &Study, text: &str, store: Option<&std::path::Path>) -> (f64, f64) {
     let stop = AtomicBool::new(false);
+    let cpu = cpu_s();
     let start = Instant::now();
     let report = pipeline::run_with(
         study,
@@ -40,7 +62,7 @@ fn once(study: &Study, text: &str, store: Option<&std::path::Path>) -> f64 {
     )
     .expect("the study runs");
     assert_eq!(report.run.evaluations_reused, 0);
-    start.elapsed().as_secs_f64()
+    (start.elapsed().as_secs_f64(), cpu_s() - cpu)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -55,7 +77,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn paired(label: &str, study: &Study, text: &str, pairs: usize) {
     let dir = tempfile::tempdir().expect("a temporary directory");
-    let (mut without, mut with, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut without, mut with, mut ratios, mut cpu_ratios) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     once(study, text, None); // warm-up
     for i in 0..pairs {
         let store = dir.path().join(format!("s{i}.sqlite"));
@@ -67,23 +90,25 @@ fn paired(label: &str, study: &Study, text: &str, pairs: usize) {
             let b = once(study, text, Some(&store));
             (once(study, text, None), b)
         };
-        without.push(a);
-        with.push(b);
-        ratios.push(b / a);
+        without.push(a.0);
+        with.push(b.0);
+        ratios.push(b.0 / a.0);
+        cpu_ratios.push(b.1 / a.1);
     }
-    let spread = {
-        let mut r = ratios.clone();
+    let range = |r: &[f64]| {
+        let mut r = r.to_vec();
         r.sort_by(f64::total_cmp);
         (r[0], r[r.len() - 1])
     };
+    let (lo, hi) = range(&ratios);
+    let (clo, chi) = range(&cpu_ratios);
     println!(
-        "{label}: {pairs} pairs, {} evaluations; median without store {:.3} s, with store {:.3} s; median ratio {:.4} (range {:.4} to {:.4})",
+        "{label}: {pairs} pairs, {} evaluations; median wall without store {:.3} s, with store {:.3} s; median wall ratio {:.4} (range {lo:.4} to {hi:.4}); median CPU-time ratio {:.4} (range {clo:.4} to {chi:.4})",
         study.evaluations(),
         median(without),
         median(with),
         median(ratios),
-        spread.0,
-        spread.1
+        median(cpu_ratios),
     );
 }
 
@@ -112,6 +137,10 @@ fn main() {
     paired("store/quick", &quick, &text, pairs(10));
     if std::env::var_os("FLEXSA_BENCH_FULL").is_some() {
         let (full, text) = load("korayem2013");
-        paired("store/korayem2013", &full, &text, pairs(3));
+        let full_pairs = std::env::var("FLEXSA_BENCH_FULL_PAIRS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(3);
+        paired("store/korayem2013", &full, &text, full_pairs);
     }
 }

@@ -52,7 +52,7 @@ pub enum RunError {
     },
     #[error("ratio analysis of output \"{output}\": {error}")]
     Ratio { output: String, error: String },
-    #[error("interrupted {}: {completed} of {total} evaluations finished{}", if *.during_analysis { "during the analysis" } else { "" }, match stored_in { Some(p) => format!(", all of them kept in the store {p}"), None => ", nothing kept (no store)".into() })]
+    #[error("interrupted{}: {completed} of {total} evaluations finished{}", if *.during_analysis { " during the analysis" } else { "" }, match stored_in { Some(p) => format!(", all of them kept in the store {p}"), None => ", nothing kept (no store)".into() })]
     Interrupted {
         completed: usize,
         total: usize,

@@ -719,6 +719,12 @@ fn cases() -> Vec<Case> {
             2,
             "W2",
         ),
+        cli_case(
+            "a diverging design is a failure, not a panic",
+            &["simulate", "--set", "theta_end=3600,3600"],
+            1,
+            "non-finite state",
+        ),
         cli_case("compare nothing", &["compare"], 2, "REPORTS"),
         cli_case(
             "compare a missing file",

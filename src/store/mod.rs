@@ -41,12 +41,13 @@
 //!
 //! # Performance
 //! Workers never touch SQLite: they send a record (two small byte vectors) down an unbounded
-//! channel and go on. The writer thread inserts into an open transaction and commits it
-//! [`COMMIT_INTERVAL`] after its first row, or as soon as it holds [`COMMIT_ROWS`] rows and no
-//! other row is waiting; a backlog (a cheap model finishing thousands of designs a second)
-//! goes into one larger transaction rather than one fsync per few hundred rows. So a kill
-//! loses at most about half a second of work, and the commit's fsync (`synchronous = FULL`)
-//! happens a few times a second at most. Measured on the quick and korayem2013 studies,
+//! channel and go on, without waking anyone. The writer thread wakes every [`DRAIN_INTERVAL`]
+//! (50 ms), inserts every waiting row into an open transaction, and commits it once it holds
+//! [`COMMIT_ROWS`] rows or its first row is [`COMMIT_INTERVAL`] (0.5 s) old. So a kill loses
+//! at most about half a second of work, the commit's fsync (`synchronous = FULL`) happens at
+//! most 20 times a second (twice a second for the arm), and a cheap model's thousands of rows
+//! a second go in large transactions. Measured (`cargo bench --bench store`, 2 shared cores):
+//! about 2 us of writer time per row, against about 2.6 ms per arm simulation. Measured on the quick and korayem2013 studies,
 //! the store's cost is within run-to-run noise (README, Performance; `benches/store.rs`).
 //!
 //! # Filesystems
@@ -74,8 +75,11 @@ pub use fingerprint::Fingerprint;
 
 /// Rows the writer commits at once at most.
 pub const COMMIT_ROWS: usize = 256;
-/// Longest time a finished evaluation waits for its commit.
+/// Longest time a finished evaluation waits for its commit (plus at most one
+/// [`DRAIN_INTERVAL`]).
 pub const COMMIT_INTERVAL: Duration = Duration::from_millis(500);
+/// How often the writer thread wakes to take the rows waiting in its channel.
+pub const DRAIN_INTERVAL: Duration = Duration::from_millis(50);
 
 /// `PRAGMA application_id` of a flexsa store ("FXSA").
 const APPLICATION_ID: i64 = 0x4658_5341;
@@ -533,57 +537,44 @@ impl Store {
         }
     }
 
-    /// The writer loop: one open transaction, committed `COMMIT_INTERVAL` after its first row,
-    /// or once it holds `COMMIT_ROWS` rows and no other row is waiting (a backlog of cheap
-    /// rows goes into one larger transaction instead of one fsync per `COMMIT_ROWS`), and when
-    /// the channel closes.
+    /// The writer loop. It wakes every [`DRAIN_INTERVAL`] (not once per row: on a machine with
+    /// as many cores as workers, a wake-up per row would preempt a worker each time), inserts
+    /// every waiting row into the open transaction and commits it once it holds
+    /// [`COMMIT_ROWS`] rows or its first row is [`COMMIT_INTERVAL`] old; it commits what is
+    /// left when the channel closes ([`Recorder::finish`] wakes it at once).
     fn write_all(&self, rx: &mpsc::Receiver<Record>) -> Result<WriterStats, StoreError> {
         let mut stats = WriterStats::default();
         let mut pending = 0usize;
         let mut first = Instant::now();
         loop {
-            let next = if pending == 0 {
-                rx.recv().map_err(|_| mpsc::RecvTimeoutError::Disconnected)
-            } else if pending >= COMMIT_ROWS {
+            std::thread::park_timeout(DRAIN_INTERVAL);
+            loop {
                 match rx.try_recv() {
-                    Ok(r) => Ok(r),
-                    Err(mpsc::TryRecvError::Empty) => Err(mpsc::RecvTimeoutError::Timeout),
+                    Ok(record) => {
+                        if pending == 0 {
+                            self.conn
+                                .execute_batch("BEGIN IMMEDIATE")
+                                .map_err(|e| self.err(e))?;
+                            first = Instant::now();
+                        }
+                        self.insert(&record)?;
+                        pending += 1;
+                        stats.rows += 1;
+                    }
+                    Err(mpsc::TryRecvError::Empty) => break,
                     Err(mpsc::TryRecvError::Disconnected) => {
-                        Err(mpsc::RecvTimeoutError::Disconnected)
+                        if pending > 0 {
+                            self.commit()?;
+                            stats.commits += 1;
+                        }
+                        return Ok(stats);
                     }
                 }
-            } else {
-                rx.recv_timeout(COMMIT_INTERVAL.saturating_sub(first.elapsed()))
-            };
-            match next {
-                Ok(record) => {
-                    if pending == 0 {
-                        self.conn
-                            .execute_batch("BEGIN IMMEDIATE")
-                            .map_err(|e| self.err(e))?;
-                        first = Instant::now();
-                    }
-                    self.insert(&record)?;
-                    pending += 1;
-                    stats.rows += 1;
-                    if first.elapsed() >= COMMIT_INTERVAL {
-                        self.commit()?;
-                        stats.commits += 1;
-                        pending = 0;
-                    }
-                }
-                Err(mpsc::RecvTimeoutError::Timeout) => {
-                    self.commit()?;
-                    stats.commits += 1;
-                    pending = 0;
-                }
-                Err(mpsc::RecvTimeoutError::Disconnected) => {
-                    if pending > 0 {
-                        self.commit()?;
-                        stats.commits += 1;
-                    }
-                    return Ok(stats);
-                }
+            }
+            if pending > 0 && (pending >= COMMIT_ROWS || first.elapsed() >= COMMIT_INTERVAL) {
+                self.commit()?;
+                stats.commits += 1;
+                pending = 0;
             }
         }
     }
@@ -738,11 +729,9 @@ impl Recorder<'_> {
     /// Closes the channel, waits for the last commit and returns what the writer did.
     pub fn finish(mut self) -> Result<WriterStats, StoreError> {
         self.tx.take();
-        self.handle
-            .take()
-            .expect("finish is called once")
-            .join()
-            .expect("the store writer does not panic")
+        let handle = self.handle.take().expect("finish is called once");
+        handle.thread().unpark();
+        handle.join().expect("the store writer does not panic")
     }
 }
 
