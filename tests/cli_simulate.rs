@@ -127,7 +127,7 @@ fn bad_settings_exit_2_naming_the_field() {
         ),
         (
             &["--history", "/nonexistent-dir/h.csv"],
-            &["/nonexistent-dir/h.csv", "cannot write"],
+            &["--history", "/nonexistent-dir/h.csv", "does not exist"],
         ),
     ];
     let dir = scratch("bad");

@@ -272,7 +272,7 @@ fn a_diverging_design_is_an_error_not_a_panic() {
     let mut out = vec![0.0; evaluator.output_names().len()];
     let status = evaluator.evaluate(&[0.8], &mut out);
     assert!(
-        matches!(status, DesignStatus::Failed(ref e) if e.contains("integration failed")),
+        matches!(status, DesignStatus::Failed { ref error, .. } if error.contains("integration failed")),
         "{status:?}"
     );
 }

@@ -51,7 +51,7 @@ impl History {
     }
 
     /// Writes the header and one row per sample (full precision, shortest round-trip form).
-    pub fn write_csv(&self, out: &mut impl Write) -> io::Result<()> {
+    pub fn write_csv(&self, out: &mut dyn Write) -> io::Result<()> {
         writeln!(out, "{}", self.header().join(","))?;
         for s in &self.samples {
             let d = s.deflection;
