@@ -108,7 +108,9 @@ mod imp {
         };
         std::thread::spawn(move || {
             for sig in signals.forever() {
-                if super::STOP.swap(true, Ordering::SeqCst) {
+                // The signal number is stored before STOP is set, so whoever sees STOP
+                // also sees which signal it was (and exits with its code).
+                if super::SIGNAL.load(Ordering::SeqCst) != 0 {
                     let _ = writeln!(
                         std::io::stderr(),
                         "\nflexsa: {} again: aborting",
@@ -117,6 +119,7 @@ mod imp {
                     std::process::exit(128 + sig);
                 }
                 super::SIGNAL.store(sig, Ordering::SeqCst);
+                super::STOP.store(true, Ordering::SeqCst);
                 exit_now(sig);
                 let _ = writeln!(
                     std::io::stderr(),

@@ -189,6 +189,8 @@ fn termination_signals_stop_cleanly_and_say_how_to_resume() {
     let store = dir.join("killed.flexsa.sqlite");
     let args = ["run", "s.json", "-q", "--threads", "1"];
     for (name, code, rows) in [("TERM", 143, 30), ("INT", 130, 120), ("HUP", 129, 250)] {
+        // New rows from this run: its handlers are installed by then.
+        let rows = rows.max(stored(&store) + 5);
         let mut child = start(&dir, &args);
         assert!(
             wait_for_rows(&mut child, &store, rows),
@@ -234,15 +236,23 @@ fn termination_signals_stop_cleanly_and_say_how_to_resume() {
     );
 }
 
-/// A second signal does not wait for the simulations in flight (here each takes a fraction
-/// of a second: 1000 s of settling).
+/// A second signal does not wait for the simulations in flight (here the first one takes
+/// seconds: 5000 s of settling).
 #[test]
 fn a_second_signal_aborts_at_once() {
     let dir = scratch("twice");
-    std::fs::write(dir.join("s.json"), arm_study("1000 s").to_string()).unwrap();
+    std::fs::write(dir.join("s.json"), arm_study("5000 s").to_string()).unwrap();
     let store = dir.join("killed.flexsa.sqlite");
     let mut child = start(&dir, &["run", "s.json", "-q", "--threads", "1"]);
-    assert!(wait_for_rows(&mut child, &store, 1));
+    // The store is opened after the handlers are installed.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !store.exists() {
+        assert!(child.try_wait().unwrap().is_none(), "the run ended");
+        assert!(Instant::now() < deadline, "no store after 60 s");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // Well into the first simulation, which takes seconds.
+    std::thread::sleep(Duration::from_millis(600));
     signal(&child, "INT");
     std::thread::sleep(Duration::from_millis(30));
     signal(&child, "INT");
@@ -251,7 +261,6 @@ fn a_second_signal_aborts_at_once() {
     assert_eq!(o.status.code(), Some(130), "{err}");
     assert!(err.contains("SIGINT again: aborting"), "{err}");
     assert!(!err.contains("to resume"), "{err}");
-    assert!(stored(&store) >= 1);
 }
 
 /// Ctrl-C during the analysis stops it (every evaluation is already stored), and the rerun
