@@ -20,7 +20,8 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// A small arm study: N = 32, second order, 448 simulations (about a second on one thread).
+/// A small arm study: N = 32, second order, 448 simulations (about a second on one thread);
+/// the tests that stop it several times use N = 64.
 fn arm_study(settle: &str) -> Value {
     let f = |name: &str, min: f64, max: f64| json!({ "name": name, "min": min, "max": max, "unit": "cm" });
     json!({
@@ -121,17 +122,21 @@ fn reference(dir: &Path, study: &Value) -> Value {
 #[test]
 fn sigkill_at_several_points_then_resume_gives_the_uninterrupted_report() {
     let dir = scratch("sigkill");
-    let study = arm_study("0.5 s");
+    // 896 simulations: the commits lag the batch by up to half a second, so each kill must
+    // leave plenty for the next.
+    let mut study = arm_study("2 s");
+    study["sampling"]["base_samples"] = json!(64);
     std::fs::write(dir.join("s.json"), study.to_string()).unwrap();
     let store = dir.join("killed.flexsa.sqlite");
     let args = ["run", "s.json", "-q", "--threads", "1"];
-    // At once (before or while the store is created), then after 40, 150 and 300 rows.
+    // At once (before or while the store is created), then three times after 20 rows more.
     let mut child = start(&dir, &args);
     std::thread::sleep(Duration::from_millis(20));
     child.kill().unwrap();
     finish(child);
     let mut before = stored(&store);
-    for rows in [40, 150, 300] {
+    for _ in 0..3 {
+        let rows = stored(&store) + 20;
         let mut child = start(&dir, &args);
         let reached = wait_for_rows(&mut child, &store, rows);
         let _ = child.kill();
@@ -164,7 +169,7 @@ fn sigkill_at_several_points_then_resume_gives_the_uninterrupted_report() {
     );
     assert_eq!(
         r["run"]["evaluations_computed"].as_u64().unwrap() as usize,
-        448 - before
+        896 - before
     );
     assert_eq!(
         comparable(&dir.join("killed.report.json")),
@@ -184,13 +189,16 @@ fn sigkill_at_several_points_then_resume_gives_the_uninterrupted_report() {
 #[test]
 fn termination_signals_stop_cleanly_and_say_how_to_resume() {
     let dir = scratch("signals");
-    let study = arm_study("0.5 s");
+    // Twice the designs, each simulated for longer: the store's commits lag the batch by up to
+    // half a second, so each stop must leave plenty for the next.
+    let mut study = arm_study("2 s");
+    study["sampling"]["base_samples"] = json!(64);
     std::fs::write(dir.join("s.json"), study.to_string()).unwrap();
     let store = dir.join("killed.flexsa.sqlite");
     let args = ["run", "s.json", "-q", "--threads", "1"];
-    for (name, code, rows) in [("TERM", 143, 30), ("INT", 130, 120), ("HUP", 129, 250)] {
-        // New rows from this run: its handlers are installed by then.
-        let rows = rows.max(stored(&store) + 5);
+    for (name, code) in [("TERM", 143), ("INT", 130), ("HUP", 129)] {
+        // Rows committed by this run itself: its handlers are installed by then.
+        let rows = stored(&store) + 20;
         let mut child = start(&dir, &args);
         assert!(
             wait_for_rows(&mut child, &store, rows),
