@@ -76,6 +76,21 @@ fn compare(formulation: &str) -> Vec<Row> {
         .collect()
 }
 
+/// Every row within the relative tolerances on ve and md.
+fn assert_within(rows: &[&Row], ve: f64, md: f64) {
+    for r in rows {
+        assert!(
+            r.errors[1].abs() <= md && r.errors[0].abs() <= ve,
+            "{} {} {}: ve {:+.2e}, md {:+.2e}",
+            r.name,
+            r.manoeuvre,
+            r.damping,
+            r.errors[0],
+            r.errors[1]
+        );
+    }
+}
+
 fn print(formulation: &str, rows: &[Row]) {
     println!("{formulation}: relative error against the converged Exudyn peer");
     println!("design        manoeuvre damping   md/reach     ve       md  stress1  stress2");
@@ -105,17 +120,7 @@ fn geometrically_exact_agrees_with_exudyn_at_the_default_manoeuvre() {
         .filter(|r| r.manoeuvre == "default" && r.reach_ratio >= 0.01)
         .collect();
     assert!(checked.len() >= 6, "{} runs checked", checked.len());
-    for r in checked {
-        assert!(
-            r.errors[1].abs() <= 0.03 && r.errors[0].abs() <= 0.05,
-            "{} {} {}: ve {:+.2e}, md {:+.2e}",
-            r.name,
-            r.manoeuvre,
-            r.damping,
-            r.errors[0],
-            r.errors[1]
-        );
-    }
+    assert_within(&checked, 0.05, 0.03);
 }
 
 /// Issue 8's target: at small amplitude (linear theory exact) the assumed-modes formulation
@@ -126,15 +131,5 @@ fn assumed_modes_agrees_with_exudyn_at_small_amplitude() {
     print("assumed_modes", &rows);
     let checked: Vec<&Row> = rows.iter().filter(|r| r.manoeuvre == "small").collect();
     assert!(checked.len() >= 8, "{} runs checked", checked.len());
-    for r in checked {
-        assert!(
-            r.errors[1].abs() <= 0.03 && r.errors[0].abs() <= 0.05,
-            "{} {} {}: ve {:+.2e}, md {:+.2e}",
-            r.name,
-            r.manoeuvre,
-            r.damping,
-            r.errors[0],
-            r.errors[1]
-        );
-    }
+    assert_within(&checked, 0.05, 0.03);
 }
