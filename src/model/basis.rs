@@ -62,7 +62,7 @@
 //! At least 2 functions per link: a tip force and a tip moment are two independent loads.
 
 use super::integrals::integrate_over;
-use super::modes::{cantilever_root, ModeShape};
+use super::modes::{bisect, cantilever_root, ModeShape};
 use super::params::{ArmParams, Basis};
 
 /// Fewest functions per link `basis=joint_loads` accepts (a tip force and a tip moment).
@@ -238,21 +238,6 @@ fn clamped_mass_roots<const N: usize>(
         step /= 10.0;
     }
     panic!("clamped-mass roots: fewer than {N} roots found below {end} (mu {mu}, sigma {sigma}, iota {iota})");
-}
-
-fn bisect(f: &impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, f_lo: f64) -> f64 {
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi {
-            break;
-        }
-        if (f(mid) > 0.0) == (f_lo > 0.0) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
 }
 
 /// The clamped-mass mode of root b: phi = cosh z - cos z - s (sinh z - sin z), z = b x/L, with

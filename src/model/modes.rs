@@ -10,20 +10,8 @@ pub fn cantilever_root(j: usize) -> f64 {
     assert!(j >= 1, "mode numbers start at 1");
     let f = |b: f64| b.cos() + 1.0 / b.cosh();
     let centre = (j as f64 - 0.5) * std::f64::consts::PI;
-    let (mut lo, mut hi) = (centre - 1.0, centre + 1.0);
-    let f_lo = f(lo);
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi {
-            break;
-        }
-        if (f(mid) > 0.0) == (f_lo > 0.0) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let mut b = 0.5 * (lo + hi);
+    let lo = centre - 1.0;
+    let mut b = bisect(&f, lo, centre + 1.0, f(lo));
     for _ in 0..3 {
         let derivative = -b.sin() - b.tanh() / b.cosh();
         let step = f(b) / derivative;
@@ -81,4 +69,20 @@ impl ModeShape {
         let z = k * x;
         k * k * ((-z).exp() + z.cos() - self.s * z.sin() + self.one_minus_s * z.sinh())
     }
+}
+
+/// Bisection of a sign change of `f` in [lo, hi] (`f_lo` = f(lo)) down to round-off.
+pub(crate) fn bisect(f: &impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, f_lo: f64) -> f64 {
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if (f(mid) > 0.0) == (f_lo > 0.0) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }
