@@ -1,9 +1,10 @@
 //! Estimating S1, ST and S2 for D = 6, N = 2^16, two outputs, 1000 bootstrap resamples
-//! (issue 3 target: under 2 s on the 2-core machine). SALib's time for the same job:
+//! (issue 3 target: under 2 s on the 2-core machine; issue 12: under 1 s with the default
+//! estimator). SALib's time for the same job:
 //! tests/fixtures/salib_bench.py.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use flexsa::analysis::{analyze_many, SobolOptions};
+use flexsa::analysis::{analyze_many, Estimator, SobolOptions};
 use flexsa::sampling::{saltelli, Factor, FactorSpace, SaltelliOptions};
 
 fn outputs() -> (flexsa::sampling::Layout, Vec<f64>, Vec<f64>) {
@@ -39,16 +40,24 @@ fn outputs() -> (flexsa::sampling::Layout, Vec<f64>, Vec<f64>) {
 
 fn bench(c: &mut Criterion) {
     let (layout, y1, y2) = outputs();
-    let opts = SobolOptions {
-        bootstrap: 1000,
-        confidence: 0.95,
-        seed: 1,
-    };
     let mut g = c.benchmark_group("sobol");
     g.sample_size(10);
-    g.bench_function("analyze_many_d6_n65536_two_outputs_1000_resamples", |b| {
-        b.iter(|| analyze_many(&layout, &[&y1, &y2], &opts).unwrap())
-    });
+    // The default estimator, and SALib's (today's before issue 12), side by side.
+    for estimator in [Estimator::default(), Estimator::Salib] {
+        let opts = SobolOptions {
+            bootstrap: 1000,
+            confidence: 0.95,
+            seed: 1,
+            estimator,
+        };
+        let name = format!(
+            "analyze_many_d6_n65536_two_outputs_1000_resamples_{}",
+            estimator.name()
+        );
+        g.bench_function(name, |b| {
+            b.iter(|| analyze_many(&layout, &[&y1, &y2], &opts).unwrap())
+        });
+    }
     g.finish();
 }
 

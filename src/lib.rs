@@ -13,6 +13,7 @@ pub mod model;
 pub mod pipeline;
 pub mod report;
 pub mod sampling;
+pub mod sequential;
 pub mod store;
 pub mod study;
 pub mod units;

@@ -309,7 +309,7 @@ fn cmd_run(plan: &RunPlan) -> Result<(), Failure> {
             .as_ref()
             .map_or("none (--no-store)".into(), |p| p.display().to_string())
     ));
-    let result = pipeline::run_with(
+    let result = flexsa::sequential::run(
         study,
         &RunOptions {
             threads: plan.threads,

@@ -126,7 +126,7 @@ pub struct MemoryEstimate {
 
 /// The memory estimate of `study`.
 pub fn memory_estimate(study: &Study) -> MemoryEstimate {
-    let d = study.factors.len();
+    let d = study.dim();
     let w = study.model.output_names().len();
     let o = study.outputs.len();
     let mut per = 8 * d + 16 * w + std::mem::size_of::<DesignStatus>() + 2 + 24 * o;
@@ -205,7 +205,7 @@ pub fn preflight_files(study: &Study, targets: &[Target]) -> Result<(), RunError
     for t in targets {
         check_writable(t.path, t.option, t.in_place)?;
     }
-    let per = 8 * study.factors.len();
+    let per = 8 * study.dim();
     let estimate = MemoryEstimate {
         evaluations: study.evaluations(),
         per_evaluation: per,
@@ -431,6 +431,7 @@ pub fn run_with(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
         drop(_at_once);
         report.run.evaluations_computed = batch.computed();
         report.run.evaluations_reused = batch.reused;
+        report.run.simulation_s = batch.wall_s;
         report.run.store = stored_in.clone();
         Ok(report)
     })?;
@@ -717,6 +718,8 @@ fn analyse(
             sampler: study.sampling.sampler,
             scramble: study.sampling.scramble,
             warnings: design.warnings().to_vec(),
+            rounds: None,
+            stop: None,
         },
         outputs,
         flags: FlagsSection {

@@ -1,6 +1,6 @@
 //! Estimates against analytic Sobol indices (Ishigami, Sobol's G-function, a linear model).
 
-use flexsa::analysis::{analyze, Estimate, SobolIndices, SobolOptions};
+use flexsa::analysis::{analyze, Estimate, Estimator, SobolIndices, SobolOptions};
 use flexsa::sampling::{saltelli, Distribution, Factor, FactorSpace, SaltelliOptions, SamplerKind};
 use std::f64::consts::PI;
 
@@ -21,6 +21,8 @@ fn run(factors: Vec<Factor>, opts: SaltelliOptions, model: impl Fn(&[f64]) -> f6
             bootstrap: 1000,
             confidence: 0.95,
             seed: 3,
+            // The default for the design: azzini with the BA_i rows, salib without.
+            estimator: Estimator::default_for(l.second_order),
         },
     )
     .unwrap()

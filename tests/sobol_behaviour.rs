@@ -1,6 +1,8 @@
 //! Reproducibility, failed evaluations, errors and consistency diagnostics of the estimator.
 
-use flexsa::analysis::{analyze, analyze_many, AnalysisError, SobolIndices, SobolOptions};
+use flexsa::analysis::{
+    analyze, analyze_many, AnalysisError, Estimator, SobolIndices, SobolOptions,
+};
 use flexsa::sampling::{saltelli, Factor, FactorSpace, Layout, SaltelliOptions};
 use rand::{Rng, SeedableRng};
 use std::f64::consts::PI;
@@ -35,6 +37,8 @@ fn opts() -> SobolOptions {
         bootstrap: 300,
         confidence: 0.95,
         seed: 17,
+        // The synthetic truths of the diagnostics below are derived for SALib's formulas.
+        estimator: Estimator::Salib,
     }
 }
 

@@ -2,7 +2,7 @@
 //! versions recorded in tests/fixtures/salib_sobol.json).
 
 use flexsa::analysis::sobol::analyze_with_resamples;
-use flexsa::analysis::{analyze, Estimate, SobolIndices, SobolOptions};
+use flexsa::analysis::{analyze, Estimate, Estimator, SobolIndices, SobolOptions};
 use flexsa::sampling::{
     read_outputs_csv, saltelli, Factor, FactorSpace, Layout, RowOrder, SaltelliOptions,
 };
@@ -134,6 +134,8 @@ fn point_estimates_equal_salib() {
             bootstrap: 1000,
             confidence: 0.95,
             seed: 5,
+            // SALib's formulas are the `salib` estimator; the default differs on purpose.
+            estimator: Estimator::Salib,
         };
         let s = analyze(&l, &outputs(&c), &opts).unwrap();
         let value = |e: &[Estimate]| e.iter().map(|e| e.value).collect::<Vec<_>>();

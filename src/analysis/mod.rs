@@ -2,11 +2,12 @@
 //! design ([`ratio`], [`tradeoffs`]).
 
 pub mod correlation;
+pub mod noise_floor;
 pub mod ratio;
 pub mod sobol;
 pub mod tradeoffs;
 
 pub use self::sobol::{
-    analyze, analyze_many, analyze_named, AnalysisError, Checks, Estimate, SobolIndices,
+    analyze, analyze_many, analyze_named, AnalysisError, Checks, Estimate, Estimator, SobolIndices,
     SobolOptions,
 };

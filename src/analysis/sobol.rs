@@ -1,17 +1,20 @@
 //! First-, second- and total-order Sobol indices from a Saltelli design, with bootstrap
-//! confidence intervals, as SALib 1.6 computes them (`SALib.analyze.sobol.analyze`).
+//! confidence intervals over base rows (all runs of a base row resampled together).
 //!
 //! Outputs are in the canonical order of [`crate::sampling`]: for each base row, A, AB_1..AB_D,
-//! [BA_1..BA_D], B. Estimators, on the outputs standardised over all used rows:
-//! - first order, Saltelli et al. 2010: `V_i = mean(f_B (f_ABi - f_A))`;
-//! - total order, Jansen 1999: `VT_i = mean((f_A - f_ABi)^2) / 2`;
-//! - second order (closed), Saltelli 2002: `V_ij = mean(f_BAi f_ABj - f_A f_B)`,
-//!   `S_ij = V_ij / V - S_i - S_j`;
-//!
-//! each divided by `V`, the population variance of the concatenated A and B outputs.
+//! [BA_1..BA_D], B. [`SobolOptions::estimator`] chooses the formulas ([`Estimator`]): `salib`
+//! computes what SALib 1.6 does (`SALib.analyze.sobol.analyze`, to 1e-12); the default,
+//! `azzini`, uses all four of A, B, AB_i and BA_i in every index and, at equal N, has about a
+//! third of SALib's mean squared error (README.md, "Estimators").
 
+mod azzini;
 mod bootstrap;
 mod diagnostics;
+mod estimator;
+mod jansen;
+mod salib;
+
+pub use estimator::Estimator;
 
 use crate::sampling::Layout;
 use nalgebra::DMatrix;
@@ -26,6 +29,9 @@ pub struct SobolOptions {
     pub confidence: f64,
     /// Seed of the bootstrap; resample `r` draws from a generator keyed by `(seed, r)`.
     pub seed: u64,
+    /// The formulas of S1, ST and S2 (default [`Estimator::Azzini`], which needs the BA_i rows
+    /// of a second-order design; [`Estimator::Salib`] works on any).
+    pub estimator: Estimator,
 }
 
 impl Default for SobolOptions {
@@ -34,6 +40,7 @@ impl Default for SobolOptions {
             bootstrap: 1000,
             confidence: 0.95,
             seed: 0,
+            estimator: Estimator::default(),
         }
     }
 }
@@ -116,7 +123,12 @@ struct Prepared {
     terms: Vec<f64>,
 }
 
-fn prepare(layout: &Layout, y: &[f64], output: usize) -> Result<Prepared, AnalysisError> {
+fn prepare(
+    layout: &Layout,
+    y: &[f64],
+    output: usize,
+    formulas: &dyn estimator::Formulas,
+) -> Result<Prepared, AnalysisError> {
     let (d, rpb, n) = (layout.dim, layout.rows_per_base(), layout.base_samples);
     if y.len() != layout.evaluations() {
         return Err(AnalysisError::OutputLength {
@@ -173,7 +185,7 @@ fn prepare(layout: &Layout, y: &[f64], output: usize) -> Result<Prepared, Analys
             value: y[used[0] * rpb],
         });
     }
-    let k = bootstrap::term_count(d, layout.second_order);
+    let k = formulas.term_count(d, layout.second_order);
     let mut terms = vec![0.0; k * used.len()];
     let mut z = vec![0.0; rpb];
     for (col, &r) in terms.chunks_exact_mut(k).zip(&used) {
@@ -181,7 +193,7 @@ fn prepare(layout: &Layout, y: &[f64], output: usize) -> Result<Prepared, Analys
         for (zi, yi) in z.iter_mut().zip(&y[r * rpb..(r + 1) * rpb]) {
             *zi = (yi / scale - z_mean) / z_std;
         }
-        bootstrap::terms(&z, d, layout.second_order, col);
+        formulas.terms(&z, d, layout.second_order, col);
     }
     Ok(Prepared {
         used,
@@ -205,6 +217,16 @@ fn check_options(layout: &Layout, opts: &SobolOptions) -> Result<(), AnalysisErr
             option: "confidence",
             value: opts.confidence.to_string(),
             allowed: "must lie strictly between 0 and 1, e.g. 0.95".into(),
+        });
+    }
+    if opts.estimator.needs_ba_rows() && !layout.second_order {
+        return Err(AnalysisError::InvalidOption {
+            option: "estimator",
+            value: opts.estimator.name().into(),
+            allowed: format!(
+                "needs the BA_i rows of a second-order design; use second_order = true or the estimator {}",
+                Estimator::Salib.name()
+            ),
         });
     }
     Ok(())
@@ -236,6 +258,7 @@ pub fn analyze_named(
         &[outputs],
         opts.bootstrap,
         opts.confidence,
+        opts.estimator,
         &counts,
         names,
     )?
@@ -259,14 +282,16 @@ pub fn analyze_many(
         outputs,
         opts.bootstrap,
         opts.confidence,
+        opts.estimator,
         &counts,
         &[],
     )
 }
 
-/// As [`analyze`], but with the bootstrap resamples given: `resamples[r]` lists the
-/// `used_base_rows` positions (each in `0..used_base_rows`) drawn by resample `r`. For checking against a peer tool
-/// that reports its resampled rows; not the usual entry point.
+/// As [`analyze`] with SALib's estimator, but with the bootstrap resamples given:
+/// `resamples[r]` lists the `used_base_rows` positions (each in `0..used_base_rows`) drawn by
+/// resample `r`. For checking against a peer tool that reports its resampled rows (SALib); not
+/// the usual entry point.
 #[doc(hidden)]
 pub fn analyze_with_resamples(
     layout: &Layout,
@@ -280,6 +305,7 @@ pub fn analyze_with_resamples(
             bootstrap: resamples.len(),
             confidence,
             seed: 0,
+            estimator: Estimator::Salib,
         },
     )?;
     let rpb = layout.rows_per_base();
@@ -311,6 +337,7 @@ pub fn analyze_with_resamples(
         &[outputs],
         resamples.len(),
         confidence,
+        Estimator::Salib,
         &counts,
         &[],
     )?
@@ -322,16 +349,18 @@ fn estimate(
     outputs: &[&[f64]],
     resamples: usize,
     confidence: f64,
+    estimator: Estimator,
     counts: &(dyn Fn(usize, &mut [f64]) + Sync),
     names: &[&str],
 ) -> Result<Vec<SobolIndices>, AnalysisError> {
+    let formulas = estimator.formulas();
     let prepared: Vec<Prepared> = outputs
         .iter()
         .enumerate()
-        .map(|(o, y)| prepare(layout, y, o))
+        .map(|(o, y)| prepare(layout, y, o, formulas))
         .collect::<Result<_, _>>()?;
     let (d, so) = (layout.dim, layout.second_order);
-    let k = bootstrap::term_count(d, so);
+    let k = formulas.term_count(d, so);
     let m = 2 * d + if so { d * (d - 1) / 2 } else { 0 };
     let z = Normal::new(0.0, 1.0)
         .expect("unit normal")
@@ -363,7 +392,7 @@ fn estimate(
         for (g, &p) in group.iter().enumerate() {
             let mut reps = Vec::with_capacity(resamples * m);
             for s in &sums {
-                bootstrap::indices_from_sums(&s[g * k..(g + 1) * k], rows as f64, d, so, &mut out);
+                formulas.indices(&s[g * k..(g + 1) * k], rows as f64, d, so, &mut out);
                 reps.extend_from_slice(&out);
             }
             replicates[p] = reps;
@@ -382,7 +411,7 @@ fn estimate(
                 }
             }
             let mut point = vec![0.0; m];
-            bootstrap::indices_from_sums(&sums, rows as f64, d, so, &mut point);
+            formulas.indices(&sums, rows as f64, d, so, &mut point);
             diagnostics::assemble(
                 layout, p.mean, p.std, rows, &point, reps, confidence, z, names,
             )

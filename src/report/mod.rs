@@ -8,8 +8,9 @@ pub mod history;
 use serde::Serialize;
 use serde_json::{Map, Value};
 
+use crate::analysis::noise_floor::{noise_floor, NoiseFloor};
 use crate::analysis::ratio::RatioAnalysis;
-use crate::analysis::{Estimate, SobolIndices};
+use crate::analysis::{Estimate, Estimator, SobolIndices};
 use crate::sampling::SamplerKind;
 use crate::study::{Scale, Study};
 
@@ -48,6 +49,12 @@ pub struct SamplingSection {
     pub sampler: SamplerKind,
     pub scramble: bool,
     pub warnings: Vec<String>,
+    /// Sequential sampling only: each round's N, widest half-width and time.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rounds: Option<Vec<crate::sequential::Round>>,
+    /// Sequential sampling only: why the rounds stopped.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stop: Option<crate::sequential::Stop>,
 }
 
 /// One output's indices and statistics.
@@ -57,6 +64,8 @@ pub struct OutputSection {
     pub unit: String,
     /// Scale the indices, mean and std refer to: "linear" or "log10".
     pub scale: Scale,
+    /// The estimator of the indices (`analysis.estimator`).
+    pub estimator: Estimator,
     pub mean: f64,
     pub std: f64,
     /// Base rows dropped because one of their evaluations failed (or was non-positive on a log scale).
@@ -70,6 +79,9 @@ pub struct OutputSection {
     /// sign says in which direction the factor moves the output.
     pub rank_correlation: Map<String, Value>,
     pub checks: Value,
+    /// With `analysis.dummy`: the dummy factor's noise floor and the indices under it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_floor: Option<NoiseFloor>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -115,6 +127,8 @@ pub struct RunSection {
     pub engine_version: &'static str,
     pub threads: usize,
     pub wall_s: f64,
+    /// Of `wall_s`, the time the batch of simulations took (the rest: store, analysis, report).
+    pub simulation_s: f64,
     /// Evaluations computed by this run, per second of its wall time.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub evaluations_per_s: Option<f64>,
@@ -132,6 +146,7 @@ impl Default for RunSection {
             engine_version: env!("CARGO_PKG_VERSION"),
             threads: 0,
             wall_s: 0.0,
+            simulation_s: 0.0,
             evaluations_per_s: None,
             evaluations_computed: 0,
             evaluations_reused: 0,
@@ -234,6 +249,7 @@ impl OutputSection {
         OutputSection {
             unit: spec.unit.to_string(),
             scale: spec.scale,
+            estimator: study.analysis.estimator,
             mean: indices.mean,
             std: indices.std,
             failed_base_rows: indices.failed,
@@ -247,6 +263,9 @@ impl OutputSection {
                 .map(|(n, r)| (n.to_string(), Value::from(*r)))
                 .collect(),
             checks: serde_json::to_value(&indices.checks).expect("checks serialise"),
+            noise_floor: study
+                .dummy
+                .then(|| noise_floor(indices, &names, names.len() - 1)),
         }
     }
 }

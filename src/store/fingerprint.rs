@@ -22,7 +22,8 @@ impl Fingerprint {
     ///   `ArmParams`: geometry, material, formulation, basis, damping model, yield strength,
     ///   drive, tolerances, ...);
     /// - `factors`: name, field and distribution (SI) of each factor, in order;
-    /// - `sampler`, `scramble`, `skip_first`, `seed`.
+    /// - `sampler`, `scramble`, `skip_first`, `seed`;
+    /// - `dummy: true`, only when `analysis.dummy` adds the dummy factor.
     ///
     /// `base_samples` and `second_order` are left out on purpose: the design of N base rows is
     /// the first N rows of the design of 2N (the base matrix comes from one sequence whose
@@ -51,6 +52,12 @@ impl Fingerprint {
             "skip_first": s.skip_first,
             "seed": s.seed,
         });
+        // The dummy factor changes the designs (one more column); left out when off, so the
+        // fingerprints of studies without it are what they were.
+        let mut parts = parts;
+        if study.dummy {
+            parts["dummy"] = Value::from(true);
+        }
         Fingerprint {
             hash: hash(&parts),
             parts,

@@ -6,8 +6,9 @@
 //!   "model": { "type": "flexible_arm", "fixed": { "youngs_modulus": "70 GPa", "theta_end": "90,90" } },
 //!   "factors": [ { "name": "L1", "distribution": "uniform", "min": 20, "max": 140, "unit": "cm" } ],
 //!   "outputs": [ { "name": "ve", "scale": "log10" }, "md" ],
-//!   "sampling": { "base_samples": 64, "second_order": true, "sampler": "sobol", "seed": 1 },
-//!   "analysis": { "bootstrap": 1000, "confidence": 0.95 },
+//!   "sampling": { "base_samples": 64, "second_order": true, "sampler": "sobol", "seed": 1,
+//!                 "target_half_width": 0.02, "max_base_samples": 4096, "max_wall_s": 3600 },
+//!   "analysis": { "bootstrap": 1000, "confidence": 0.95, "estimator": "azzini", "dummy": true },
 //!   "report": { "ratio_bins": 20 }
 //! }
 //! ```
@@ -22,9 +23,10 @@ use std::path::Path;
 use serde::Serialize;
 use serde_json::{Map, Value};
 
-use crate::analysis::SobolOptions;
+use crate::analysis::{Estimator, SobolOptions};
 use crate::model::ArmParams;
 use crate::sampling::{Distribution, Factor, FactorSpace, SaltelliOptions, SamplerKind};
+use crate::sequential::Sequential;
 use crate::units::Quantity;
 use json::{display_path, Obj};
 
@@ -63,9 +65,18 @@ pub struct Study {
     pub factors: Vec<FactorSpec>,
     pub outputs: Vec<OutputSpec>,
     pub sampling: SaltelliOptions,
+    /// Sampling until the intervals are tight enough (`sampling.target_half_width`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sequential: Option<Sequential>,
     pub analysis: SobolOptions,
+    /// `analysis.dummy`: a factor [`DUMMY_FACTOR`] that the model ignores, sampled and
+    /// estimated like the others, whose intervals are the noise floor of the indices.
+    pub dummy: bool,
     pub report: ReportSpec,
 }
+
+/// Name of the dummy factor of `analysis.dummy` (uniform on [0, 1], unit 1, last factor).
+pub const DUMMY_FACTOR: &str = "dummy";
 
 /// The model a study evaluates, with its fixed settings.
 #[derive(Clone, Debug, Serialize)]
@@ -205,8 +216,13 @@ impl Study {
         let model = parse_model(top.require("model")?)?;
         let factors = parse_factors(top.require("factors")?, &model)?;
         let outputs = parse_outputs(top.require("outputs")?, &model)?;
-        let sampling = parse_sampling(top.require("sampling")?)?;
-        let analysis = parse_analysis(top.get("analysis"), sampling.seed)?;
+        let (sampling, sequential) = parse_sampling(top.require("sampling")?)?;
+        let (analysis, dummy) = parse_analysis(top.get("analysis"), &sampling)?;
+        if dummy && factors.iter().any(|f| f.name == DUMMY_FACTOR) {
+            return Err(StudyError::new(format!(
+                "analysis.dummy: a factor is already called \"{DUMMY_FACTOR}\"; rename it or remove analysis.dummy"
+            )));
+        }
         let report = parse_report(top.get("report"), &model, &factors)?;
         let study = Study {
             name,
@@ -215,7 +231,9 @@ impl Study {
             factors,
             outputs,
             sampling,
+            sequential,
             analysis,
+            dummy,
             report,
         };
         // The sampler's own checks (duplicate names, bad ranges) run now, not mid-study.
@@ -223,23 +241,31 @@ impl Study {
         Ok(study)
     }
 
-    /// The factor space the sampler draws from.
+    /// The factor space the sampler draws from: the study's factors, then the dummy factor
+    /// when `analysis.dummy` is set.
     pub fn factor_space(&self) -> Result<FactorSpace, StudyError> {
-        FactorSpace::new(
-            self.factors
-                .iter()
-                .map(|f| Factor {
-                    name: f.name.clone(),
-                    distribution: f.distribution.clone(),
-                })
-                .collect(),
-        )
-        .map_err(|e| StudyError::new(format!("factors: {e}")))
+        let mut factors: Vec<Factor> = self
+            .factors
+            .iter()
+            .map(|f| Factor {
+                name: f.name.clone(),
+                distribution: f.distribution.clone(),
+            })
+            .collect();
+        if self.dummy {
+            factors.push(Factor::uniform(DUMMY_FACTOR, 0.0, 1.0));
+        }
+        FactorSpace::new(factors).map_err(|e| StudyError::new(format!("factors: {e}")))
+    }
+
+    /// Number of sampled factors: the study's, plus the dummy.
+    pub fn dim(&self) -> usize {
+        self.factors.len() + usize::from(self.dummy)
     }
 
     /// Number of model evaluations the study needs.
     pub fn evaluations(&self) -> usize {
-        let d = self.factors.len();
+        let d = self.dim();
         let per_base = if self.sampling.second_order {
             2 * d + 2
         } else {
@@ -248,8 +274,13 @@ impl Study {
         self.sampling.base_samples * per_base
     }
 
+    /// Names of the sampled factors, in design order (the dummy last, when set).
     pub fn factor_names(&self) -> Vec<&str> {
-        self.factors.iter().map(|f| f.name.as_str()).collect()
+        let mut names: Vec<&str> = self.factors.iter().map(|f| f.name.as_str()).collect();
+        if self.dummy {
+            names.push(DUMMY_FACTOR);
+        }
+        names
     }
 
     /// The resolved definition as a study file: SI throughout (every unit is the SI one, so
@@ -271,21 +302,24 @@ impl Study {
             .collect();
         top.insert("outputs".into(), Value::from(outputs));
         let s = &self.sampling;
-        top.insert(
-            "sampling".into(),
-            serde_json::json!({
-                "base_samples": s.base_samples,
-                "second_order": s.second_order,
-                "sampler": s.sampler,
-                "scramble": s.scramble,
-                "skip_first": s.skip_first,
-                "seed": s.seed,
-            }),
-        );
-        top.insert(
-            "analysis".into(),
-            serde_json::to_value(&self.analysis).expect("analysis options serialise"),
-        );
+        let mut sampling = serde_json::json!({
+            "base_samples": s.base_samples,
+            "second_order": s.second_order,
+            "sampler": s.sampler,
+            "scramble": s.scramble,
+            "skip_first": s.skip_first,
+            "seed": s.seed,
+        });
+        if let Some(q) = &self.sequential {
+            q.write_definition(sampling.as_object_mut().expect("an object"));
+        }
+        top.insert("sampling".into(), sampling);
+        let mut analysis =
+            serde_json::to_value(&self.analysis).expect("analysis options serialise");
+        if self.dummy {
+            analysis["dummy"] = Value::from(true);
+        }
+        top.insert("analysis".into(), analysis);
         top.insert(
             "report".into(),
             serde_json::to_value(&self.report).expect("report options serialise"),
@@ -653,7 +687,7 @@ fn parse_outputs(value: &Value, model: &ModelSpec) -> Result<Vec<OutputSpec>, St
     Ok(out)
 }
 
-fn parse_sampling(value: &Value) -> Result<SaltelliOptions, StudyError> {
+fn parse_sampling(value: &Value) -> Result<(SaltelliOptions, Option<Sequential>), StudyError> {
     let obj = Obj::new(
         value,
         "sampling",
@@ -664,6 +698,9 @@ fn parse_sampling(value: &Value) -> Result<SaltelliOptions, StudyError> {
             "scramble",
             "skip_first",
             "seed",
+            "target_half_width",
+            "max_base_samples",
+            "max_wall_s",
         ],
     )?;
     obj.require("base_samples")?;
@@ -685,39 +722,125 @@ fn parse_sampling(value: &Value) -> Result<SaltelliOptions, StudyError> {
             "sampling.scramble: only the sobol sampler can be scrambled; remove it or use \"sampler\": \"sobol\"",
         ));
     }
-    Ok(SaltelliOptions {
+    let sequential = parse_sequential(&obj, base_samples)?;
+    let sampling = SaltelliOptions {
         base_samples,
         second_order: obj.bool("second_order")?.unwrap_or(true),
         sampler,
         scramble,
         skip_first: obj.bool("skip_first")?.unwrap_or(true),
         seed: obj.u64("seed")?.unwrap_or(0),
-    })
+    };
+    Ok((sampling, sequential))
 }
 
-fn parse_analysis(value: Option<&Value>, sampling_seed: u64) -> Result<SobolOptions, StudyError> {
+/// `sampling.target_half_width`, `max_base_samples` and `max_wall_s`: all three absent, or
+/// a target in (0, 0.5] and a cap `base_samples * 2^k` (N doubles from `base_samples`).
+fn parse_sequential(obj: &Obj, base_samples: usize) -> Result<Option<Sequential>, StudyError> {
+    let target = obj.f64("target_half_width")?;
+    let cap = obj.get("max_base_samples");
+    let wall = obj.f64("max_wall_s")?;
+    let Some(target) = target else {
+        if cap.is_some() || wall.is_some() {
+            let key = if cap.is_some() {
+                "max_base_samples"
+            } else {
+                "max_wall_s"
+            };
+            return Err(StudyError::new(format!(
+                "sampling.{key}: only used with sampling.target_half_width; add a target half-width in (0, 0.5] (e.g. 0.02) or remove it"
+            )));
+        }
+        return Ok(None);
+    };
+    if !(target > 0.0 && target <= 0.5) {
+        return Err(StudyError::new(format!(
+            "sampling.target_half_width: {target} is not allowed: use a half-width in (0, 0.5], e.g. 0.02"
+        )));
+    }
+    let Some(cap) = cap else {
+        return Err(StudyError::new(
+            "sampling.max_base_samples: missing; sampling.target_half_width needs a cap on N, a power-of-two multiple of base_samples (e.g. 16 times base_samples)",
+        ));
+    };
+    let doubled = |k: u32| base_samples.checked_shl(k).filter(|n| *n <= 1 << 24);
+    let allowed: Vec<String> = (0..)
+        .map_while(doubled)
+        .take(6)
+        .map(|n| n.to_string())
+        .collect();
+    let max_base_samples = cap
+        .as_u64()
+        .map(|v| v as usize)
+        .filter(|v| *v >= base_samples && (*v / base_samples).is_power_of_two() && v % base_samples == 0 && *v <= 1 << 24)
+        .ok_or_else(|| {
+            StudyError::new(format!(
+                "sampling.max_base_samples: {cap} is not allowed: N doubles from base_samples = {base_samples}, so use base_samples times a power of two, at most 2^24 ({}, ...)",
+                allowed.join(", ")
+            ))
+        })?;
+    if let Some(w) = wall {
+        if !(w > 0.0 && w.is_finite()) {
+            return Err(StudyError::new(format!(
+                "sampling.max_wall_s: {w} is not allowed: use a positive number of seconds"
+            )));
+        }
+    }
+    Ok(Some(Sequential {
+        target_half_width: target,
+        max_base_samples,
+        max_wall_s: wall,
+    }))
+}
+
+fn parse_analysis(
+    value: Option<&Value>,
+    sampling: &SaltelliOptions,
+) -> Result<(SobolOptions, bool), StudyError> {
     let default = SobolOptions {
         bootstrap: 1000,
         confidence: 0.95,
-        seed: sampling_seed,
+        seed: sampling.seed,
+        estimator: Estimator::default_for(sampling.second_order),
     };
     let Some(value) = value else {
-        return Ok(default);
+        return Ok((default, false));
     };
-    let obj = Obj::new(value, "analysis", &["bootstrap", "confidence", "seed"])?;
+    let obj = Obj::new(
+        value,
+        "analysis",
+        &["bootstrap", "confidence", "seed", "estimator", "dummy"],
+    )?;
+    let estimator = match obj.str("estimator")? {
+        None => default.estimator,
+        Some(name) => Estimator::from_name(name).ok_or_else(|| {
+            StudyError::new(format!(
+                "analysis.estimator: \"{name}\" is not an estimator; allowed: {}",
+                Estimator::allowed()
+            ))
+        })?,
+    };
+    if estimator.needs_ba_rows() && !sampling.second_order {
+        return Err(StudyError::new(format!(
+            "analysis.estimator: \"{}\" needs the BA_i rows of a second-order design; set sampling.second_order to true or use \"salib\"",
+            estimator.name()
+        )));
+    }
     let confidence = obj.f64("confidence")?.unwrap_or(default.confidence);
     if !(confidence > 0.0 && confidence < 1.0) {
         return Err(StudyError::new(format!(
             "analysis.confidence: {confidence} is not allowed: use a level strictly between 0 and 1, e.g. 0.95"
         )));
     }
-    Ok(SobolOptions {
+    let options = SobolOptions {
         bootstrap: obj
             .usize_in("bootstrap", 10, 1_000_000)?
             .unwrap_or(default.bootstrap),
         confidence,
         seed: obj.u64("seed")?.unwrap_or(default.seed),
-    })
+        estimator,
+    };
+    Ok((options, obj.bool("dummy")?.unwrap_or(false)))
 }
 
 fn parse_report(
