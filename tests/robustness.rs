@@ -528,6 +528,104 @@ fn cases() -> Vec<Case> {
             2,
             "sampling.second_order",
         ),
+        // --- sequential sampling and estimators (issue 12)
+        study_case(
+            "target half-width 0",
+            with(
+                i(),
+                &[
+                    ("/sampling/target_half_width", n(0.0)),
+                    ("/sampling/max_base_samples", u(1024)),
+                ],
+            ),
+            2,
+            "sampling.target_half_width: 0 is not allowed: use a half-width in (0, 0.5]",
+        ),
+        study_case(
+            "target half-width 0.6",
+            with(
+                i(),
+                &[
+                    ("/sampling/target_half_width", n(0.6)),
+                    ("/sampling/max_base_samples", u(1024)),
+                ],
+            ),
+            2,
+            "sampling.target_half_width: 0.6 is not allowed",
+        ),
+        study_case(
+            "target half-width without a cap",
+            with(i(), &[("/sampling/target_half_width", n(0.02))]),
+            2,
+            "sampling.max_base_samples: missing",
+        ),
+        study_case(
+            "cap below base_samples",
+            with(
+                i(),
+                &[
+                    ("/sampling/target_half_width", n(0.02)),
+                    ("/sampling/max_base_samples", u(4)),
+                ],
+            ),
+            2,
+            "sampling.max_base_samples: 4 is not allowed: N doubles from base_samples = 8, so use base_samples times a power of two",
+        ),
+        study_case(
+            "cap not reached by doubling",
+            with(
+                i(),
+                &[
+                    ("/sampling/target_half_width", n(0.02)),
+                    ("/sampling/max_base_samples", u(24)),
+                ],
+            ),
+            2,
+            "sampling.max_base_samples: 24 is not allowed",
+        ),
+        study_case(
+            "cap without a target",
+            with(i(), &[("/sampling/max_base_samples", u(1024))]),
+            2,
+            "sampling.max_base_samples: only used with sampling.target_half_width",
+        ),
+        study_case(
+            "wall budget 0",
+            with(
+                i(),
+                &[
+                    ("/sampling/target_half_width", n(0.02)),
+                    ("/sampling/max_base_samples", u(1024)),
+                    ("/sampling/max_wall_s", n(0.0)),
+                ],
+            ),
+            2,
+            "sampling.max_wall_s",
+        ),
+        study_case(
+            "unknown estimator",
+            with(i(), &[("/analysis/estimator", s("owen"))]),
+            2,
+            "analysis.estimator: \"owen\" is not an estimator; allowed: salib, jansen, azzini",
+        ),
+        study_case(
+            "whole-design estimator on a first-order design",
+            with(
+                i(),
+                &[
+                    ("/analysis/estimator", s("azzini")),
+                    ("/sampling/second_order", Some(json!(false))),
+                ],
+            ),
+            2,
+            "analysis.estimator: \"azzini\" needs the BA_i rows",
+        ),
+        study_case(
+            "dummy not a boolean",
+            with(i(), &[("/analysis/dummy", s("yes"))]),
+            2,
+            "analysis.dummy",
+        ),
         // --- analysis and report
         study_case(
             "confidence 1.5",
