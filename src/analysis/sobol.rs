@@ -4,8 +4,9 @@
 //! Outputs are in the canonical order of [`crate::sampling`]: for each base row, A, AB_1..AB_D,
 //! [BA_1..BA_D], B. [`SobolOptions::estimator`] chooses the formulas ([`Estimator`]): `salib`
 //! computes what SALib 1.6 does (`SALib.analyze.sobol.analyze`, to 1e-12); the default,
-//! `azzini`, uses all four of A, B, AB_i and BA_i in every index and, at equal N, has about a
-//! third of SALib's mean squared error (README.md, "Estimators").
+//! `azzini`, uses all four of A, B, AB_i and BA_i in every index and, at equal N, has 0.16 of
+//! SALib's mean squared error on average over the test functions and N, 0.56 at worst
+//! ([`Estimator`], README.md "Estimators").
 
 mod azzini;
 mod bootstrap;

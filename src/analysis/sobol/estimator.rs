@@ -5,12 +5,35 @@
 //! computes the terms of one base row from its standardised outputs, [`Formulas::indices`]
 //! turns their sums into `[S_1..S_D, ST_1..ST_D, S_jk (j < k)]`.
 //!
-//! Mean squared error against analytic indices, 200 scrambled replicates per cell (Ishigami;
-//! Sobol G with three a-vectors; a linear model with unequal variances; D = 3 to 12;
-//! N = 64 to 4096); the ratio is the estimator's MSE over SALib's, averaged over each
-//! function's indices, then the worst function; coverage is the share of 95% percentile
-//! intervals that hold the analytic value. Command:
-//! `cargo run --release --example estimator_mse` (table in README.md, "Estimators").
+//! Mean squared error against the analytic indices over 200 independently scrambled Sobol
+//! designs per row, averaged over the function's S1, ST and S2 (in brackets: each order alone),
+//! as a ratio to SALib's; coverage: the share of 95% percentile intervals (200 resamples) that
+//! hold the analytic value. `azzini` is 0.16 of SALib's MSE on average over the rows and 0.56
+//! at worst, with coverage 0.961 overall (salib 0.962, jansen 0.956), hence the default.
+//! Command: `cargo run --release --example estimator_mse` (also in README.md, "Estimators").
+//!
+//! | function | D | N | MSE, salib | azzini / salib: all (S1, ST, S2) | jansen / salib: all | 95 % coverage: salib / jansen / azzini |
+//! |---|---|---|---|---|---|---|
+//! | Ishigami | 3 | 64 | 1.27e-2 | 0.16 (0.19, 0.43, 0.09) | 0.66 | 0.953 / 0.968 / 0.976 |
+//! | Ishigami | 3 | 256 | 1.51e-3 | 0.29 (0.31, 0.52, 0.13) | 1.07 | 0.983 / 0.976 / 0.984 |
+//! | Ishigami | 3 | 1024 | 6.91e-5 | 0.30 (0.29, 0.49, 0.25) | 0.71 | 1.000 / 1.000 / 0.999 |
+//! | Ishigami | 3 | 4096 | 1.19e-5 | 0.56 (0.59, 0.82, 0.47) | 0.74 | 1.000 / 1.000 / 0.991 |
+//! | G a=[0,1,4.5,9,99,99,99,99] | 8 | 64 | 9.77e-3 | 0.01 (0.05, 0.21, 0.00) | 2.29 | 0.915 / 0.821 / 0.930 |
+//! | G a=[0,1,4.5,9,99,99,99,99] | 8 | 256 | 7.12e-4 | 0.03 (0.13, 0.09, 0.01) | 1.48 | 0.938 / 0.989 / 0.969 |
+//! | G a=[0,1,4.5,9,99,99,99,99] | 8 | 1024 | 3.00e-5 | 0.03 (0.14, 0.19, 0.01) | 1.22 | 0.987 / 0.998 / 0.991 |
+//! | G a=[0,1,4.5,9,99,99,99,99] | 8 | 4096 | 2.15e-6 | 0.08 (0.22, 0.78, 0.04) | 1.39 | 0.999 / 1.000 / 0.996 |
+//! | G a=[0,0,0,0] | 4 | 64 | 2.32e-2 | 0.18 (0.37, 0.33, 0.09) | 0.81 | 0.927 / 0.941 / 0.934 |
+//! | G a=[0,0,0,0] | 4 | 256 | 5.87e-3 | 0.19 (0.31, 0.42, 0.09) | 0.74 | 0.940 / 0.949 / 0.941 |
+//! | G a=[0,0,0,0] | 4 | 1024 | 5.95e-4 | 0.25 (0.34, 0.55, 0.12) | 0.74 | 0.988 / 0.992 / 0.984 |
+//! | G a=[0,0,0,0] | 4 | 4096 | 1.09e-4 | 0.28 (0.35, 1.00, 0.12) | 0.77 | 0.993 / 0.989 / 0.987 |
+//! | G a=[0,0.1,0.2,0.5,1,2,3,5,9,20,50,99] | 12 | 64 | 1.42e-2 | 0.07 (0.31, 0.41, 0.03) | 1.37 | 0.908 / 0.826 / 0.900 |
+//! | G a=[0,0.1,0.2,0.5,1,2,3,5,9,20,50,99] | 12 | 256 | 2.28e-3 | 0.08 (0.38, 0.42, 0.03) | 1.03 | 0.954 / 0.972 / 0.944 |
+//! | G a=[0,0.1,0.2,0.5,1,2,3,5,9,20,50,99] | 12 | 1024 | 5.40e-4 | 0.06 (0.28, 0.38, 0.03) | 0.96 | 0.963 / 0.979 / 0.962 |
+//! | G a=[0,0.1,0.2,0.5,1,2,3,5,9,20,50,99] | 12 | 4096 | 1.08e-4 | 0.07 (0.29, 0.55, 0.03) | 0.90 | 0.980 / 0.986 / 0.967 |
+//! | linear c=[1,1.5,2,3,5,0.5] | 6 | 64 | 5.56e-4 | 0.12 (0.26, 0.73, 0.05) | 2.11 | 0.984 / 0.984 / 0.981 |
+//! | linear c=[1,1.5,2,3,5,0.5] | 6 | 256 | 8.33e-5 | 0.06 (0.11, 0.34, 0.04) | 1.44 | 1.000 / 1.000 / 1.000 |
+//! | linear c=[1,1.5,2,3,5,0.5] | 6 | 1024 | 4.94e-7 | 0.24 (0.28, 0.28, 0.08) | 8.18 | 1.000 / 1.000 / 1.000 |
+//! | linear c=[1,1.5,2,3,5,0.5] | 6 | 4096 | 7.92e-9 | 0.07 (0.11, 0.34, 0.04) | 1.08 | 1.000 / 1.000 / 1.000 |
 
 use serde::Serialize;
 
