@@ -196,7 +196,19 @@ pub fn preflight(
             )));
         }
     }
-    check_memory(study, &memory_estimate(study), memory)
+    check_memory(study, &memory_estimate(study), memory, "base_samples")?;
+    // Sequential rounds grow to max_base_samples: the largest round must fit too.
+    if let Some(q) = &study.sequential {
+        let mut largest = study.clone();
+        largest.sampling.base_samples = q.max_base_samples;
+        check_memory(
+            &largest,
+            &memory_estimate(&largest),
+            memory,
+            "max_base_samples",
+        )?;
+    }
+    Ok(())
 }
 
 /// The up-front checks of a command that only writes the design (`sample`): the files, and
@@ -211,14 +223,16 @@ pub fn preflight_files(study: &Study, targets: &[Target]) -> Result<(), RunError
         per_evaluation: per,
         bytes: per as f64 * study.evaluations() as f64,
     };
-    check_memory(study, &estimate, None)
+    check_memory(study, &estimate, None, "base_samples")
 }
 
-/// Refuses a study whose `estimate` exceeds the memory available (`memory`, or the machine's).
+/// Refuses a study whose `estimate` exceeds the memory available (`memory`, or the machine's);
+/// the message names `sampling.<field>`, the setting that sized the run.
 fn check_memory(
     study: &Study,
     estimate: &MemoryEstimate,
     memory: Option<f64>,
+    field: &str,
 ) -> Result<(), RunError> {
     let n = study.sampling.base_samples;
     let evaluations = estimate.evaluations;
@@ -232,7 +246,7 @@ fn check_memory(
                 fits.next_power_of_two() / 2
             };
             return Err(RunError::Input(format!(
-                "sampling.base_samples = {n}: the run needs about {} of memory ({evaluations} evaluations at about {} bytes each) but {} is available; use base_samples = {fits} or less",
+                "sampling.{field} = {n}: the run needs about {} of memory ({evaluations} evaluations at about {} bytes each) but {} is available; use {field} = {fits} or less",
                 gb(estimate.bytes),
                 estimate.per_evaluation,
                 gb(available)

@@ -584,6 +584,18 @@ fn cases() -> Vec<Case> {
             "sampling.max_base_samples: 24 is not allowed",
         ),
         study_case(
+            "largest round beyond memory",
+            with(
+                a(),
+                &[
+                    ("/sampling/target_half_width", n(0.02)),
+                    ("/sampling/max_base_samples", Some(json!(1u64 << 24))),
+                ],
+            ),
+            2,
+            "sampling.max_base_samples = 16777216: the run needs about",
+        ),
+        study_case(
             "cap without a target",
             with(i(), &[("/sampling/max_base_samples", u(1024))]),
             2,
