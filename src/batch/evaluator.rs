@@ -166,8 +166,16 @@ impl Evaluator for StudyEvaluator {
         };
         match simulate(&params) {
             Ok(o) => {
-                debug_assert_eq!(out.len(), ARM_OUTPUTS.len());
-                out.copy_from_slice(&[
+                let (rigid, joints) = out.split_at_mut(ARM_OUTPUTS.len());
+                // Elastic-joint studies have the joint outputs after the 8 (ARM_JOINT_OUTPUTS).
+                for (slot, value) in joints.iter_mut().zip([
+                    o.joint_deflection1,
+                    o.joint_deflection2,
+                    o.joint_residual,
+                ]) {
+                    *slot = value.unwrap_or(f64::NAN);
+                }
+                rigid.copy_from_slice(&[
                     o.ve,
                     o.md,
                     o.residual,

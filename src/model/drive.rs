@@ -27,6 +27,17 @@ pub trait ArmSystem<const S: usize>: OdeSystem<S> {
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64>;
     /// Bending stress at each link's root, E (T_i/2) |curvature(0)|, Pa, at (t, y).
     fn root_stress(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2];
+    /// Whether the system has elastic joints ([`super::joint`]): the segment loop then tracks
+    /// `joint_deflection` (a constant, so rigid-joint systems compile without it).
+    const ELASTIC_JOINTS: bool = false;
+    /// Motor angle - link angle per joint at (t, y), rad (zero for rigid joints).
+    fn joint_deflection(&self, _t: f64, _y: &SVector<f64, S>) -> [f64; 2] {
+        [0.0; 2]
+    }
+    /// Motor angles at (t, y), rad; None for an arm with rigid joints.
+    fn motor_angles(&self, _t: f64, _y: &SVector<f64, S>) -> Option<[f64; 2]> {
+        None
+    }
 }
 
 /// Solves the symmetric positive-definite system a x = b by Cholesky on the stack; NaN if a is
@@ -357,19 +368,7 @@ impl<'a, const N: usize, const NQ: usize, const S: usize> ForcedArm<'a, N, NQ, S
     /// Joint torques of the law at time t and joint state (angles, rates).
     #[inline]
     fn applied_torque(&self, t: f64, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> [f64; 2] {
-        let rigid = |reference: &JointMotion| {
-            let mut q_ref = SVector::<f64, NQ>::zeros();
-            let mut qd_ref = SVector::<f64, NQ>::zeros();
-            for r in 0..2 {
-                q_ref[r] = reference.angle[r];
-                qd_ref[r] = reference.rate[r];
-            }
-            let m = self.design.mass_matrix(&q_ref);
-            let h = self.design.velocity_forces(&q_ref, &qd_ref);
-            std::array::from_fn(|r| {
-                m[(r, 0)] * reference.accel[0] + m[(r, 1)] * reference.accel[1] + h[r]
-            })
-        };
+        let rigid = |reference: &JointMotion| self.design.rigid_torque::<NQ>(reference);
         self.law.torque(
             self.bang_sign,
             &self.profile,

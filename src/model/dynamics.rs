@@ -9,6 +9,7 @@ use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 use super::basis::ShapeFunction;
 use super::integrals::{Design, MAX_COORDS};
 use super::params::{ArmParams, ParamError};
+use super::profile::JointMotion;
 
 /// Rotates a planar vector by the angle with cosine `c` and sine `s`.
 #[inline]
@@ -191,6 +192,22 @@ impl<const N: usize> Design<N> {
             h[2 + N + j] = link2.phi_mass[j] * joint_accel2[1] - base_rate * base_rate * phi_q2[j];
         }
         h
+    }
+
+    /// Rigid-arm inverse dynamics along a joint motion (straight links, Q' = 0 in the elastic
+    /// rows): M_rr theta'' + h_r, N m; the PD drive's feed-forward.
+    pub fn rigid_torque<const NQ: usize>(&self, reference: &JointMotion) -> [f64; 2] {
+        let mut q_ref = SVector::<f64, NQ>::zeros();
+        let mut qd_ref = SVector::<f64, NQ>::zeros();
+        for r in 0..2 {
+            q_ref[r] = reference.angle[r];
+            qd_ref[r] = reference.rate[r];
+        }
+        let m = self.mass_matrix(&q_ref);
+        let h = self.velocity_forces(&q_ref, &qd_ref);
+        std::array::from_fn(|r| {
+            m[(r, 0)] * reference.accel[0] + m[(r, 1)] * reference.accel[1] + h[r]
+        })
     }
 
     /// Strain energy 1/2 sum_i q_i^T K_i q_i, J.

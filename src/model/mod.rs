@@ -131,6 +131,7 @@ pub mod dynamics;
 pub mod geometrically_exact;
 pub mod integrals;
 pub mod integrate;
+pub mod joint;
 pub mod modes;
 pub mod outputs;
 pub mod params;
@@ -138,6 +139,7 @@ pub mod profile;
 pub mod simulation;
 
 pub use dynamics::ArmDynamics;
+pub use joint::JointParams;
 pub use outputs::ArmOutputs;
 pub use params::{ArmParams, Basis, DampingModel, DriveKind, Formulation, ParamError, ProfileKind};
 pub use simulation::{

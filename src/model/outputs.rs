@@ -23,6 +23,14 @@ pub struct ArmOutputs {
     pub small_deflection_exceeded: bool,
     /// A peak root stress exceeds `yield_strength`: the link would yield (information).
     pub above_yield: bool,
+    /// Elastic joints only: max |motor angle - link angle| of joint 1 and 2 over [0, T + Ts],
+    /// rad (continuous-time maxima), and the larger of the two over the settle time [T, T + Ts].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub joint_deflection1: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub joint_deflection2: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub joint_residual: Option<f64>,
 }
 
 /// Fraction of the running maximum above which a step's samples trigger a refined search.

@@ -3,6 +3,7 @@
 use serde::Serialize;
 
 use super::basis::MIN_JOINT_LOADS_FUNCTIONS;
+use super::joint::JointParams;
 use crate::units::{parse_quantity, Quantity};
 
 /// Joint-motion profile of the rest-to-rest manoeuvre.
@@ -135,6 +136,10 @@ pub struct ArmParams {
     pub torque: [f64; 2],
     /// Bang-bang switching time, s.
     pub torque_switch: f64,
+    /// Elastic-joint settings ([`super::joint`]); all absent: rigid joints. Serialised only
+    /// when given (joint1_stiffness, ...), so rigid-joint definitions are unchanged.
+    #[serde(flatten)]
+    pub joints: JointParams,
 }
 
 impl Default for ArmParams {
@@ -175,6 +180,7 @@ impl Default for ArmParams {
             kd: [10.0, 10.0],
             torque: [1.0, 0.3],
             torque_switch: 1.0,
+            joints: JointParams::default(),
         }
     }
 }
@@ -226,6 +232,7 @@ impl ArmParams {
     pub fn field_names() -> Vec<&'static str> {
         Self::NUMERIC_FIELDS
             .iter()
+            .chain(JointParams::FIELDS)
             .chain(Self::TEXT_FIELDS)
             .copied()
             .collect()
@@ -346,7 +353,7 @@ impl ArmParams {
                 self.set_value(second, angles[1])
             }
             // Single joint angles (theta_end1, ...) are SI (rad) unless a unit says otherwise.
-            _ if Self::NUMERIC_FIELDS.contains(&name) => {
+            _ if Self::NUMERIC_FIELDS.contains(&name) || JointParams::FIELDS.contains(&name) => {
                 let quantity = Self::quantity(name);
                 let value = parse_quantity(text, quantity).map_err(|e| ParamError::NotANumber {
                     field: name.to_string(),
@@ -363,9 +370,11 @@ impl ArmParams {
                     other => other,
                 })
             }
-            _ => Err(ParamError::UnknownField {
-                name: name.to_string(),
-            }),
+            _ => Err(
+                JointParams::absent_joint(name).unwrap_or(ParamError::UnknownField {
+                    name: name.to_string(),
+                }),
+            ),
         }
     }
 
@@ -382,12 +391,21 @@ impl ArmParams {
             "torque1" | "torque2" => Quantity::Torque,
             "kp1" | "kp2" => Quantity::Stiffness,
             "kd1" | "kd2" => Quantity::AngularDamping,
+            "joint1_stiffness" | "joint2_stiffness" => Quantity::Stiffness,
+            "joint1_damping" | "joint2_damping" => Quantity::AngularDamping,
+            "motor1_inertia" | "motor2_inertia" => Quantity::Inertia,
             _ => Quantity::Dimensionless,
         }
     }
 
     /// Sets a numeric field from an SI value, checking its own range (cross-field checks: `validate`).
     pub fn set_value(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        if let Some(result) = self.joints.set_value(name, value) {
+            return result;
+        }
+        if let Some(absent) = JointParams::absent_joint(name) {
+            return Err(absent);
+        }
         check_field(name, value)?;
         let slot: &mut f64 = match name {
             "L1" => &mut self.length1,
@@ -435,8 +453,12 @@ impl ArmParams {
         Ok(())
     }
 
-    /// The SI value of a numeric field (`NUMERIC_FIELDS`), None for an unknown name.
+    /// The SI value of a numeric field (`NUMERIC_FIELDS`, or a joint field that is given), None
+    /// for an unknown name or an absent joint field.
     pub fn get_value(&self, name: &str) -> Option<f64> {
+        if let Some(joint) = self.joints.get(name) {
+            return joint;
+        }
         Some(match name {
             "L1" => self.length1,
             "T1" => self.thickness1,
@@ -494,6 +516,7 @@ impl ArmParams {
                 ),
             ));
         }
+        self.joints.validate(self.drive)?;
         // The manoeuvre must fit in the simulated span (all breakpoints positive and ordered).
         if !(self.duration + self.settle).is_finite() {
             return Err(out_of_range(
@@ -517,6 +540,7 @@ impl ArmParams {
         let mut parts: Vec<String> = Self::NUMERIC_FIELDS
             .iter()
             .map(|name| format!("{name}={}", self.get_value(name).unwrap_or(f64::NAN)))
+            .chain(self.joints.present().map(|(name, v)| format!("{name}={v}")))
             .collect();
         parts.push(format!(
             "profile={} drive={} formulation={} basis={} damping_model={}",
@@ -560,6 +584,7 @@ fn parse_number(field: &str, text: &str, allowed: &str) -> Result<f64, ParamErro
 /// What each numeric field allows, in words (used in messages).
 fn allowed_for(name: &str) -> &'static str {
     match name {
+        _ if JointParams::FIELDS.contains(&name) => JointParams::allowed(name),
         "L1" | "T1" | "W1" | "L2" | "T2" | "W2" => "a positive length in m",
         "density" => "a positive density in kg/m^3",
         "youngs_modulus" => "a positive modulus in Pa",

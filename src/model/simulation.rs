@@ -11,6 +11,7 @@ use super::dynamics::with_modes;
 use super::geometrically_exact::{self, ExactArm, ExactForced, ExactPrescribed};
 use super::integrals::Design;
 use super::integrate::{integrate, Failure, Stats, Step, Tolerances};
+use super::joint::{self, JointedArm};
 use super::outputs::{step_maximum, ArmOutputs};
 use super::params::{ArmParams, DriveKind, Formulation, ParamError};
 use super::profile::{Piece, Profile, Segment};
@@ -18,8 +19,8 @@ use super::profile::{Piece, Profile, Segment};
 /// Accepted + rejected steps allowed per segment before `SimError::StepLimit`.
 pub const MAX_STEPS_PER_SEGMENT: usize = 2_000_000;
 
-/// Longest state vector: full dynamics with 6 modes, 2 (2 + 12) + 2.
-const MAX_STATE: usize = 30;
+/// Longest state vector: elastic joints with 6 modes, 2 (2 + 12) + 6.
+const MAX_STATE: usize = joint::state_len(14);
 
 /// Why a simulation failed. Display includes the design's values.
 #[derive(Debug, Clone, thiserror::Error)]
@@ -91,6 +92,9 @@ pub struct TrajectorySample {
     pub torque: [f64; 2],
     /// Root bending stresses, Pa.
     pub root_stress: [f64; 2],
+    /// Motor angles, rad (elastic joints only; a rigid joint's is its link angle).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub motor_angle: Option<[f64; 2]>,
 }
 
 /// Final state of `integrate_forced`.
@@ -104,6 +108,8 @@ pub struct ForcedMotion {
     pub dissipated: f64,
     /// The geometrically exact discretisation the state belongs to (see `SimStats`).
     pub nodes_per_link: Option<usize>,
+    /// Motor angles and rates (rad, rad/s) with elastic joints, else None.
+    pub motor: Option<([f64; 2], [f64; 2])>,
 }
 
 /// Simulates one design under its manoeuvre and drive. Thread-safe (no shared state).
@@ -125,6 +131,20 @@ pub fn simulate_with_stats(params: &ArmParams) -> Result<(ArmOutputs, SimStats),
         mass: params.arm_mass(),
         small_deflection_exceeded: md > 0.05 * (params.length1 + params.length2),
         above_yield: run.peak_stress.iter().any(|s| *s > params.yield_strength),
+        joint_deflection1: None,
+        joint_deflection2: None,
+        joint_residual: None,
+    };
+    let elastic = params.joints.is_elastic();
+    let outputs = if elastic {
+        ArmOutputs {
+            joint_deflection1: Some(run.joint_deflection_squared[0].sqrt()),
+            joint_deflection2: Some(run.joint_deflection_squared[1].sqrt()),
+            joint_residual: Some(run.joint_residual_squared.sqrt()),
+            ..outputs
+        }
+    } else {
+        outputs
     };
     let values = [
         outputs.ve,
@@ -137,7 +157,12 @@ pub fn simulate_with_stats(params: &ArmParams) -> Result<(ArmOutputs, SimStats),
     ];
     // An overflowing state can stay finite in the integrator's norm yet give infinite outputs:
     // such a design has failed, and must never reach the estimators as a number.
-    if values.iter().any(|v| !v.is_finite()) {
+    let joint_values = [
+        run.joint_deflection_squared[0],
+        run.joint_deflection_squared[1],
+        run.joint_residual_squared,
+    ];
+    if values.iter().chain(&joint_values).any(|v| !v.is_finite()) {
         return Err(SimError::NonFinite {
             t: params.duration + params.settle,
             design: params.summary(),
@@ -173,6 +198,29 @@ pub fn integrate_forced(
     qd0: &[f64],
     t_end: f64,
 ) -> Result<ForcedMotion, SimError> {
+    let motor = (
+        [
+            q0.first().copied().unwrap_or(0.0),
+            q0.get(1).copied().unwrap_or(0.0),
+        ],
+        [
+            qd0.first().copied().unwrap_or(0.0),
+            qd0.get(1).copied().unwrap_or(0.0),
+        ],
+    );
+    integrate_forced_with_motors(params, q0, qd0, motor, t_end)
+}
+
+/// `integrate_forced` from a given motor state (angles, rates; rad, rad/s), used by arms with
+/// elastic joints (rigid joints ignore it; `integrate_forced` starts the motors at the link
+/// angles and rates, springs relaxed).
+pub fn integrate_forced_with_motors(
+    params: &ArmParams,
+    q0: &[f64],
+    qd0: &[f64],
+    motor: ([f64; 2], [f64; 2]),
+    t_end: f64,
+) -> Result<ForcedMotion, SimError> {
     params.validate()?;
     let n = 2 + 2 * params.modes;
     if params.drive == DriveKind::Prescribed || q0.len() != n || qd0.len() != n || t_end <= 0.0 {
@@ -186,17 +234,25 @@ pub fn integrate_forced(
             allowed: format!("pd or torque, {n} coordinates, t_end > 0"),
         }));
     }
-    let mut initial = vec![0.0; 2 * n + 2];
+    let elastic = params.joints.is_elastic();
+    // The jointed state carries the motors between Q' and ve (`joint::state_len`).
+    let extra = if elastic { 4 } else { 0 };
+    let mut initial = vec![0.0; 2 * n + 2 + extra];
     initial[..n].copy_from_slice(q0);
     initial[n..2 * n].copy_from_slice(qd0);
+    if elastic {
+        initial[2 * n..2 * n + 2].copy_from_slice(&motor.0);
+        initial[2 * n + 2..2 * n + 4].copy_from_slice(&motor.1);
+    }
     let run = dispatch_run(params, &[], Some((&initial, t_end)))?;
     let y = run.final_state;
     Ok(ForcedMotion {
         q: y[..n].to_vec(),
         qd: y[n..2 * n].to_vec(),
-        ve: y[2 * n],
-        dissipated: y[2 * n + 1],
+        ve: y[2 * n + extra],
+        dissipated: y[2 * n + 1 + extra],
         nodes_per_link: run.stats.nodes_per_link,
+        motor: elastic.then(|| ([y[2 * n], y[2 * n + 1]], [y[2 * n + 2], y[2 * n + 3]])),
     })
 }
 
@@ -208,6 +264,10 @@ struct Run {
     residual_squared: f64,
     peak_torque: [f64; 2],
     peak_stress: [f64; 2],
+    /// max (motor - link angle)^2 per joint over [0, T + Ts], and over both joints on
+    /// [T, T + Ts], rad^2 (zero for rigid joints).
+    joint_deflection_squared: [f64; 2],
+    joint_residual_squared: f64,
     stats: SimStats,
     samples: Vec<TrajectorySample>,
     /// The state at the end, in the first S entries (fixed size: no heap on the hot path).
@@ -226,7 +286,18 @@ fn dispatch_run(
     with_modes!(params.modes, |N, NQ, NF, SP, SF| match params.formulation {
         Formulation::AssumedModes => {
             let design = Design::<N>::new(params);
-            if prescribed {
+            if params.joints.is_elastic() {
+                const SE: usize = joint::state_len(NQ);
+                let mut system = JointedArm::<Design<N>, NQ, SE>::new(&design, profile, params);
+                run_jointed(
+                    &mut system,
+                    &design.frequency,
+                    &profile,
+                    params,
+                    times,
+                    forced_start,
+                )
+            } else if prescribed {
                 let mut system = PrescribedArm::<N, NQ, NF, SP>::new(&design, profile);
                 run_prescribed(&mut system, &design.frequency, &profile, params, times)
             } else {
@@ -248,17 +319,21 @@ fn dispatch_run(
             const K: usize = geometrically_exact::nodes_per_link(N);
             let tolerance = geometrically_exact::RESOLUTION_TOLERANCE;
             let start = forced_start;
-            let (run, tail) = run_exact::<N, NQ, NF, SP, SF, K>(params, &profile, times, start)?;
+            let (run, tail) = run_exact::<N, NQ, NF, SP, SF, { joint::state_len(NQ) }, K>(
+                params, &profile, times, start,
+            )?;
             if tail <= tolerance {
                 return Ok(run);
             }
-            let (run, tail) =
-                run_exact::<N, NQ, NF, SP, SF, { 2 * K }>(params, &profile, times, start)?;
+            let (run, tail) = run_exact::<N, NQ, NF, SP, SF, { joint::state_len(NQ) }, { 2 * K }>(
+                params, &profile, times, start,
+            )?;
             if tail <= tolerance {
                 return Ok(run);
             }
-            let (run, tail) =
-                run_exact::<N, NQ, NF, SP, SF, { 4 * K }>(params, &profile, times, start)?;
+            let (run, tail) = run_exact::<N, NQ, NF, SP, SF, { joint::state_len(NQ) }, { 4 * K }>(
+                params, &profile, times, start,
+            )?;
             if tail <= tolerance {
                 Ok(run)
             } else {
@@ -281,6 +356,7 @@ fn run_exact<
     const NF: usize,
     const SP: usize,
     const SF: usize,
+    const SE: usize,
     const K: usize,
 >(
     params: &ArmParams,
@@ -290,7 +366,19 @@ fn run_exact<
 ) -> Result<(Run, f64), SimError> {
     let arm = ExactArm::<N, NQ, K>::new(params);
     let frequency = arm.design.frequency;
-    if params.drive == DriveKind::Prescribed {
+    if params.joints.is_elastic() {
+        let mut system = JointedArm::<ExactArm<N, NQ, K>, NQ, SE>::new(&arm, *profile, params);
+        let mut run = run_jointed(
+            &mut system,
+            &frequency,
+            profile,
+            params,
+            times,
+            forced_start,
+        )?;
+        run.stats.nodes_per_link = Some(K);
+        Ok((run, system.worst_tail()))
+    } else if params.drive == DriveKind::Prescribed {
         let mut system = ExactPrescribed::<N, NQ, NF, K, SP>::new(&arm, *profile);
         let mut run = run_prescribed(&mut system, &frequency, profile, params, times)?;
         run.stats.nodes_per_link = Some(K);
@@ -387,6 +475,65 @@ fn run_forced<const N: usize, const SF: usize, A: ArmSystem<SF>>(
             let mut y0 = SVector::<f64, SF>::zeros();
             y0[0] = params.theta_start[0];
             y0[1] = params.theta_start[1];
+            y0
+        }
+    };
+    run_segments(system, &segments[..count], y0, &tol, params, times)
+}
+
+/// Either formulation with elastic joints ([`joint`]), state [Q, Q', theta_m, theta_m', ve,
+/// dissipated]: Q and Q' as in the full-dynamics drives, motor angles as joint angles, their
+/// rates atol/(L1 + L2) times the faster of w_11 and the motor's own sqrt(k/J_m). Entries a drive
+/// does not integrate have zero derivatives and so zero error.
+fn run_jointed<const N: usize, const SE: usize, A: ArmSystem<SE>>(
+    system: &mut A,
+    frequency: &[SVector<f64, N>; 2],
+    profile: &Profile,
+    params: &ArmParams,
+    times: &[f64],
+    start: Option<(&[f64], f64)>,
+) -> Result<Run, SimError> {
+    let nq = 2 + 2 * N;
+    debug_assert_eq!(SE, joint::state_len(nq));
+    let scale = ToleranceScale::new(params);
+    let (segments, count) = forced_segments(params, profile, start.map(|s| s.1));
+    let mut atol = SVector::<f64, SE>::zeros();
+    let angle_tol = scale.elastic / (params.length1 + params.length2);
+    let m0 = joint::motor_offset(nq);
+    for r in 0..2 {
+        atol[r] = angle_tol;
+        atol[nq + r] = angle_tol * frequency[0][0];
+        let motor_frequency = match (
+            params.joints.stiffness[r],
+            params.joints.motor_inertia[r].filter(|j| *j > 0.0),
+        ) {
+            (Some(k), Some(j)) => (k / j).sqrt(),
+            _ => 0.0,
+        };
+        atol[m0 + r] = angle_tol;
+        atol[m0 + 2 + r] = angle_tol * frequency[0][0].max(motor_frequency);
+    }
+    for i in 0..2 {
+        for j in 0..N {
+            atol[2 + i * N + j] = scale.elastic;
+            atol[nq + 2 + i * N + j] = scale.elastic * frequency[i][j];
+        }
+    }
+    atol[m0 + 4] = scale.ve;
+    atol[m0 + 5] = f64::INFINITY;
+    let tol = Tolerances {
+        rtol: params.rtol,
+        atol,
+        max_steps: MAX_STEPS_PER_SEGMENT,
+    };
+    let y0 = match start {
+        Some((initial, _)) => SVector::<f64, SE>::from_column_slice(initial),
+        None => {
+            let mut y0 = SVector::<f64, SE>::zeros();
+            for r in 0..2 {
+                y0[r] = params.theta_start[r];
+                y0[m0 + r] = params.theta_start[r];
+            }
             y0
         }
     };
@@ -498,6 +645,10 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
     // |d|^2 at the end of the run: the residual when the settle time is zero.
     let mut g_end = 0.0;
     let mut any_residual = false;
+    // Elastic joints only (`A::ELASTIC_JOINTS`): the gear twist, squared.
+    let mut joint_squared = [0.0f64; 2];
+    let mut joint_residual_squared: f64 = 0.0;
+    let mut joint_end = [0.0f64; 2];
     for segment in segments {
         system.set_segment(segment);
         let in_residual = segment.start >= residual_start * (1.0 - 1e-12);
@@ -512,6 +663,17 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         md_squared = md_squared.max(g_old);
         if in_residual {
             residual_squared = residual_squared.max(g_old);
+        }
+        let mut joint_old = [0.0f64; 2];
+        if A::ELASTIC_JOINTS {
+            joint_old = system.joint_deflection(segment.start, &y);
+            for r in 0..2 {
+                let squared = joint_old[r] * joint_old[r];
+                joint_squared[r] = joint_squared[r].max(squared);
+                if in_residual {
+                    joint_residual_squared = joint_residual_squared.max(squared);
+                }
+            }
         }
         while next_sample < times.len() && times[next_sample] <= segment.start {
             samples.push(sample_at(system, segment.start, &y));
@@ -575,6 +737,33 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
                 peak_stress[r] = peak_stress[r].max(peak.sqrt());
             }
             stress_old = stress_new;
+            // Gear twists: the same search.
+            if A::ELASTIC_JOINTS {
+                let joint_new = system.joint_deflection(step.time(1.0), &step.y);
+                let joint_mid = system.joint_deflection(step.time(0.5), &step.interpolate(0.5));
+                for r in 0..2 {
+                    let running = if in_residual {
+                        joint_residual_squared
+                    } else {
+                        joint_squared[r]
+                    };
+                    let peak = step_maximum(
+                        joint_old[r] * joint_old[r],
+                        joint_mid[r] * joint_mid[r],
+                        joint_new[r] * joint_new[r],
+                        running,
+                        |theta| {
+                            system.joint_deflection(step.time(theta), &step.interpolate(theta))[r]
+                                .powi(2)
+                        },
+                    );
+                    joint_squared[r] = joint_squared[r].max(peak);
+                    if in_residual {
+                        joint_residual_squared = joint_residual_squared.max(peak);
+                    }
+                }
+                joint_old = joint_new;
+            }
             let t_new = step.time(1.0);
             while next_sample < times.len() && times[next_sample] <= t_new {
                 let theta = ((times[next_sample] - step.t_old) / step.h).clamp(0.0, 1.0);
@@ -589,10 +778,12 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         stats.add(&segment_stats);
         y = y_end;
         g_end = g_old;
+        joint_end = joint_old;
         any_residual |= in_residual;
     }
     if !any_residual {
         residual_squared = g_end;
+        joint_residual_squared = joint_end[0].powi(2).max(joint_end[1].powi(2));
     }
     Ok(Run {
         ve: y[A::VE],
@@ -600,6 +791,8 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         residual_squared,
         peak_torque,
         peak_stress,
+        joint_deflection_squared: joint_squared,
+        joint_residual_squared,
         stats,
         samples,
         final_state: {
@@ -621,6 +814,7 @@ fn sample_at<const S: usize, A: ArmSystem<S>>(
         deflection: system.deflection(t, y),
         torque: system.torque_and_deflection_squared(t, y).0,
         root_stress: system.root_stress(t, y),
+        motor_angle: system.motor_angles(t, y),
     }
 }
 

@@ -31,6 +31,12 @@ impl History {
         })
     }
 
+    fn has_motors(&self) -> bool {
+        self.samples
+            .first()
+            .is_some_and(|s| s.motor_angle.is_some())
+    }
+
     /// Column names with their units.
     pub fn header(&self) -> Vec<String> {
         let mut names: Vec<String> = ["t_s", "theta1_rad", "theta2_rad", "dx_m", "dy_m", "d_m"]
@@ -47,6 +53,10 @@ impl History {
                 .iter()
                 .map(|s| s.to_string()),
         );
+        // Elastic joints: the motor angles (a rigid joint's equals its link angle).
+        if self.has_motors() {
+            names.extend(["motor1_rad".to_string(), "motor2_rad".to_string()]);
+        }
         names
     }
 
@@ -60,6 +70,9 @@ impl History {
             row.extend_from_slice(&s.coordinates[2..]);
             row.extend_from_slice(&s.torque);
             row.extend_from_slice(&s.root_stress);
+            if let Some(motor) = s.motor_angle {
+                row.extend_from_slice(&motor);
+            }
             let text: Vec<String> = row.iter().map(|v| v.to_string()).collect();
             writeln!(out, "{}", text.join(","))?;
         }

@@ -23,7 +23,7 @@ use serde::Serialize;
 use serde_json::{Map, Value};
 
 use crate::analysis::SobolOptions;
-use crate::model::ArmParams;
+use crate::model::{ArmParams, JointParams};
 use crate::sampling::{Distribution, Factor, FactorSpace, SaltelliOptions, SamplerKind};
 use crate::units::Quantity;
 use json::{display_path, Obj};
@@ -85,6 +85,9 @@ impl ModelSpec {
     /// Output names the model produces, in the order evaluators write them.
     pub fn output_names(&self) -> &'static [&'static str] {
         match self {
+            // Elastic joints add their outputs; rigid-joint studies keep the 8 (stores hold one
+            // value per output).
+            ModelSpec::FlexibleArm { fixed } if fixed.joints.is_elastic() => &ARM_JOINT_OUTPUTS,
             ModelSpec::FlexibleArm { .. } => &ARM_OUTPUTS,
             _ => &["y"],
         }
@@ -95,6 +98,7 @@ impl ModelSpec {
         match self {
             ModelSpec::FlexibleArm { .. } => ArmParams::NUMERIC_FIELDS
                 .iter()
+                .chain(JointParams::FIELDS)
                 .map(|s| s.to_string())
                 .collect(),
             ModelSpec::Ishigami { .. } => analytic_fields(3),
@@ -110,6 +114,7 @@ impl ModelSpec {
             "peak_torque1" | "peak_torque2" => "N m",
             "peak_stress1" | "peak_stress2" => "Pa",
             "mass" => "kg",
+            "joint_deflection1" | "joint_deflection2" | "joint_residual" => "rad",
             _ => "1",
         }
     }
@@ -125,6 +130,21 @@ pub const ARM_OUTPUTS: [&str; 8] = [
     "peak_stress1",
     "peak_stress2",
     "mass",
+];
+
+/// The flexible arm's outputs with elastic joints: [`ARM_OUTPUTS`] then the gear twists.
+pub const ARM_JOINT_OUTPUTS: [&str; 11] = [
+    "ve",
+    "md",
+    "residual",
+    "peak_torque1",
+    "peak_torque2",
+    "peak_stress1",
+    "peak_stress2",
+    "mass",
+    "joint_deflection1",
+    "joint_deflection2",
+    "joint_residual",
 ];
 
 fn analytic_fields(dim: usize) -> Vec<String> {
@@ -312,6 +332,10 @@ impl ModelSpec {
                     };
                     m.insert(name.to_string(), value);
                 }
+                // Joint settings only where given: rigid-joint definitions stay as they were.
+                for (name, value) in fixed.joints.present() {
+                    m.insert(name.to_string(), Value::from(value));
+                }
                 // Named settings (profile, drive, formulation, ...); the angle pairs are
                 // already there as theta_end1/2 and theta_start1/2 (rad).
                 for name in ArmParams::TEXT_FIELDS {
@@ -486,6 +510,19 @@ fn parse_factors(value: &Value, model: &ModelSpec) -> Result<Vec<FactorSpec>, St
                 "{path}.field: \"{field}\" is already varied by factor \"{}\"",
                 prev.name
             )));
+        }
+        if let ModelSpec::FlexibleArm { fixed } = model {
+            if let Some(joint) = JointParams::joint_of(&field) {
+                if fixed.joints.stiffness[joint].is_none() {
+                    return Err(StudyError::new(format!(
+                        "{path}.field: \"{field}\" varies joint {} which model.fixed declares \
+                         rigid; give model.fixed.joint{}_stiffness (any allowed value: the factor \
+                         overrides it per design) so the study has the joint outputs",
+                        joint + 1,
+                        joint + 1
+                    )));
+                }
+            }
         }
         let quantity = match model {
             ModelSpec::FlexibleArm { .. } => ArmParams::quantity(&field),

@@ -1,0 +1,643 @@
+//! Elastic joints (Spong 1987, as in Filipovic's elastic links-and-joints models): a gear that
+//! twists. Per joint i: the motor rotor (angle theta_m,i, measured like the joint angle theta_i,
+//! rad; inertia J_m,i reflected to the link side, kg m^2) drives the link through a torsional
+//! spring k_i (N m/rad) and damper c_i (N m s/rad):
+//! ```text
+//! tau_s,i = k_i (theta_m,i - theta_i) + c_i (theta_m,i' - theta_i')       (acts on the link row)
+//! J_m,i theta_m,i'' = tau_m,i - tau_s,i                                  (the motor)
+//! M(Q) Q'' + h + K Q + D Q' = [tau_s,1, tau_s,2, 0, ..., 0]
+//! ```
+//! Spong's simplifying assumption: the rotor's kinetic energy is that of its own spin,
+//! 1/2 J_m theta_m'^2 (the gyroscopic coupling with the carrier is neglected, as it is for a
+//! high-ratio gear), so the system stays Lagrangian with energy
+//! E = 1/2 Q'^T M Q' + 1/2 Q^T K Q + sum_i (1/2 J_m,i theta_m,i'^2 + 1/2 k_i (theta_m,i - theta_i)^2)
+//! and dE/dt = -Q'^T D Q' - sum_i c_i (theta_m,i' - theta_i')^2 + sum_i tau_m,i theta_m,i'.
+//!
+//! Drives: `prescribed` prescribes the motor angle (an ideal servo on the motor side; the link
+//! follows through the spring; the motor torque is J_m theta_ref'' + tau_s); `pd` closes the loop
+//! on the motor angle and rate, tau_m = tau_rigid(ref) + J_m theta_ref'' + kp (theta_ref -
+//! theta_m) + kd (theta_ref' - theta_m'), tau_rigid the rigid-arm inverse dynamics of the
+//! formulation (as for rigid joints); `torque` applies the bang-bang motor torque. A joint without
+//! a stiffness stays rigid as before: prescribed (its link angle follows the profile), or driven
+//! by the torque law directly.
+//!
+//! Both formulations take the joints through [`ArmMechanics`], the one interface the joint system
+//! [`JointedArm`] needs from an arm (mass matrix, velocity forces, link forces, deflection).
+//! State y = [Q (NQ), Q' (NQ), theta_m (2), theta_m' (2), ve, dissipated energy]; entries a drive
+//! does not integrate (a prescribed link angle, a prescribed or absent motor) stay constant (zero
+//! derivative) and are read from the profile instead.
+
+use std::cell::Cell;
+
+use nalgebra::{SMatrix, SVector};
+use serde::ser::SerializeMap;
+use serde::{Serialize, Serializer};
+
+use super::drive::{solve_spd, ArmSystem, TorqueLaw};
+use super::dynamics::Configuration as ModalConfiguration;
+use super::geometrically_exact::assembly::{Configuration as ExactConfiguration, ExactArm};
+use super::integrals::Design;
+use super::integrate::OdeSystem;
+use super::params::{ArmParams, DriveKind, ParamError};
+use super::profile::{JointMotion, Piece, Profile, Segment};
+
+/// The joints' gear settings; every entry absent means a rigid joint (the model as before).
+/// Absent entries are not serialised, so rigid-joint studies keep their definition (fingerprint).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointParams {
+    /// `joint{i}_stiffness`, N m/rad (> 0).
+    pub stiffness: [Option<f64>; 2],
+    /// `joint{i}_damping`, N m s/rad (>= 0; absent: 0).
+    pub damping: [Option<f64>; 2],
+    /// `motor{i}_inertia`, rotor inertia reflected to the link side, kg m^2 (>= 0; absent: 0;
+    /// > 0 needed under the pd and torque drives).
+    pub motor_inertia: [Option<f64>; 2],
+}
+
+impl JointParams {
+    /// The field names, SI: joint{i}_stiffness (N m/rad), joint{i}_damping (N m s/rad),
+    /// motor{i}_inertia (kg m^2).
+    pub const FIELDS: &'static [&'static str] = &[
+        "joint1_stiffness",
+        "joint2_stiffness",
+        "joint1_damping",
+        "joint2_damping",
+        "motor1_inertia",
+        "motor2_inertia",
+    ];
+
+    /// Whether any joint is elastic (has a stiffness).
+    pub fn is_elastic(&self) -> bool {
+        self.stiffness.iter().any(Option::is_some)
+    }
+
+    /// The joint (0 or 1) a joint field belongs to.
+    pub fn joint_of(name: &str) -> Option<usize> {
+        let index = Self::FIELDS.iter().position(|f| *f == name)?;
+        Some(index % 2)
+    }
+
+    /// A name shaped like a joint field but for a joint the arm does not have (joint3_stiffness,
+    /// motor0_inertia): the error that says so.
+    pub fn absent_joint(name: &str) -> Option<ParamError> {
+        let (prefix, rest, suffix) = if let Some(rest) = name.strip_prefix("joint") {
+            let (digits, suffix) = rest.split_at(rest.find('_')?);
+            ("joint", digits, suffix)
+        } else {
+            let rest = name.strip_prefix("motor")?;
+            let (digits, suffix) = rest.split_at(rest.find('_')?);
+            ("motor", digits, suffix)
+        };
+        let known = Self::FIELDS
+            .iter()
+            .any(|f| f.starts_with(prefix) && f.ends_with(suffix));
+        if rest.is_empty() || !rest.bytes().all(|b| b.is_ascii_digit()) || !known {
+            return None;
+        }
+        if rest == "1" || rest == "2" {
+            return None;
+        }
+        Some(ParamError::OutOfRange {
+            field: name.to_string(),
+            value: format!("joint {rest}"),
+            allowed: format!(
+                "the arm has two joints: {prefix}1{suffix} or {prefix}2{suffix} (joint 1 at the \
+                 hub, joint 2 between the links)"
+            ),
+        })
+    }
+
+    fn slot(&mut self, name: &str) -> Option<&mut Option<f64>> {
+        let index = Self::FIELDS.iter().position(|f| *f == name)?;
+        let joint = index % 2;
+        Some(match index / 2 {
+            0 => &mut self.stiffness[joint],
+            1 => &mut self.damping[joint],
+            _ => &mut self.motor_inertia[joint],
+        })
+    }
+
+    /// The value of a joint field: None for a name that is not one, Some(None) when absent.
+    pub fn get(&self, name: &str) -> Option<Option<f64>> {
+        let index = Self::FIELDS.iter().position(|f| *f == name)?;
+        let joint = index % 2;
+        Some(match index / 2 {
+            0 => self.stiffness[joint],
+            1 => self.damping[joint],
+            _ => self.motor_inertia[joint],
+        })
+    }
+
+    /// Sets a joint field (SI), checking its own range; None for a name that is not one.
+    pub fn set_value(&mut self, name: &str, value: f64) -> Option<Result<(), ParamError>> {
+        let checked = check(name, value);
+        let slot = self.slot(name)?;
+        Some(checked.map(|_| *slot = Some(value)))
+    }
+
+    /// The fields that are present, in `FIELDS` order.
+    pub fn present(&self) -> impl Iterator<Item = (&'static str, f64)> + '_ {
+        Self::FIELDS
+            .iter()
+            .filter_map(|name| self.get(name).flatten().map(|v| (*name, v)))
+    }
+
+    /// Range checks (fields are public) and the cross-field conditions.
+    pub fn validate(&self, drive: DriveKind) -> Result<(), ParamError> {
+        for (name, value) in self.present() {
+            check(name, value)?;
+        }
+        for i in 0..2 {
+            if self.stiffness[i].is_none() {
+                for (name, given) in [
+                    (Self::FIELDS[2 + i], self.damping[i]),
+                    (Self::FIELDS[4 + i], self.motor_inertia[i]),
+                ] {
+                    if let Some(v) = given {
+                        return Err(ParamError::OutOfRange {
+                            field: name.to_string(),
+                            value: v.to_string(),
+                            allowed: format!(
+                                "only with joint{}_stiffness: without a stiffness joint {} is \
+                                 rigid and has no gear",
+                                i + 1,
+                                i + 1
+                            ),
+                        });
+                    }
+                }
+            } else if drive != DriveKind::Prescribed && self.motor_inertia[i].unwrap_or(0.0) <= 0.0
+            {
+                return Err(ParamError::OutOfRange {
+                    field: Self::FIELDS[4 + i].to_string(),
+                    value: self.motor_inertia[i].unwrap_or(0.0).to_string(),
+                    allowed: format!(
+                        "an inertia > 0 in kg m^2 with an elastic joint {} under the pd or torque \
+                         drive (the motor equation J_m theta_m'' = tau_m - tau_spring is singular \
+                         at J_m = 0)",
+                        i + 1
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// What a joint field allows, in words.
+    pub fn allowed(name: &str) -> &'static str {
+        match Self::joint_field_kind(name) {
+            0 => "a stiffness > 0 in N m/rad (absent: a rigid joint)",
+            1 => "a damping >= 0 in N m s/rad",
+            _ => "an inertia >= 0 in kg m^2",
+        }
+    }
+
+    fn joint_field_kind(name: &str) -> usize {
+        Self::FIELDS
+            .iter()
+            .position(|f| *f == name)
+            .map_or(2, |i| i / 2)
+    }
+}
+
+fn check(name: &str, value: f64) -> Result<(), ParamError> {
+    let ok = value.is_finite()
+        && match JointParams::joint_field_kind(name) {
+            0 => value > 0.0,
+            _ => value >= 0.0,
+        };
+    if ok {
+        Ok(())
+    } else {
+        Err(ParamError::OutOfRange {
+            field: name.to_string(),
+            value: value.to_string(),
+            allowed: JointParams::allowed(name).to_string(),
+        })
+    }
+}
+
+impl Serialize for JointParams {
+    /// Only the fields given (flattened into the arm's parameters).
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut map = serializer.serialize_map(None)?;
+        for (name, value) in self.present() {
+            map.serialize_entry(name, &value)?;
+        }
+        map.end()
+    }
+}
+
+/// What the joint system needs from an arm formulation: the link side of the equations.
+pub trait ArmMechanics<const NQ: usize> {
+    type Configuration;
+    fn configuration(&self, q: &SVector<f64, NQ>) -> Self::Configuration;
+    /// M(Q) and h(Q, Q').
+    fn mass_and_velocity_forces(
+        &self,
+        cfg: &Self::Configuration,
+        qd: &SVector<f64, NQ>,
+    ) -> (SMatrix<f64, NQ, NQ>, SVector<f64, NQ>);
+    /// The links' restoring and damping forces K Q + D Q'.
+    fn link_forces(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NQ>;
+    /// Q'^T D Q', W.
+    fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64;
+    fn deflection_squared(&self, cfg: &Self::Configuration) -> f64;
+    fn deflection(&self, q: &SVector<f64, NQ>) -> [f64; 2];
+    fn root_stress(&self, q: &SVector<f64, NQ>) -> [f64; 2];
+    /// Rigid-arm inverse dynamics along a joint motion, N m (the PD feed-forward).
+    fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2];
+    /// The discretisation's resolution measure (the geometrically exact quadrature tail).
+    fn tail(&self, _cfg: &Self::Configuration) -> f64 {
+        0.0
+    }
+}
+
+impl<const N: usize, const NQ: usize> ArmMechanics<NQ> for Design<N> {
+    type Configuration = ModalConfiguration<N>;
+    #[inline]
+    fn configuration(&self, q: &SVector<f64, NQ>) -> ModalConfiguration<N> {
+        Design::configuration(self, q)
+    }
+    #[inline]
+    fn mass_and_velocity_forces(
+        &self,
+        cfg: &ModalConfiguration<N>,
+        qd: &SVector<f64, NQ>,
+    ) -> (SMatrix<f64, NQ, NQ>, SVector<f64, NQ>) {
+        (self.mass_matrix_at(cfg), self.velocity_forces_at(cfg, qd))
+    }
+    #[inline]
+    fn link_forces(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NQ> {
+        self.elastic_forces(q, qd)
+    }
+    #[inline]
+    fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64 {
+        self.damping_power(qd)
+    }
+    #[inline]
+    fn deflection_squared(&self, cfg: &ModalConfiguration<N>) -> f64 {
+        Design::deflection_squared(self, cfg)
+    }
+    #[inline]
+    fn deflection(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
+        Design::deflection(self, q)
+    }
+    #[inline]
+    fn root_stress(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
+        Design::root_stress(self, |k| q[2 + k])
+    }
+    #[inline]
+    fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2] {
+        Design::rigid_torque::<NQ>(self, reference)
+    }
+}
+
+impl<const N: usize, const NQ: usize, const K: usize> ArmMechanics<NQ> for ExactArm<N, NQ, K> {
+    type Configuration = ExactConfiguration<K>;
+    #[inline]
+    fn configuration(&self, q: &SVector<f64, NQ>) -> ExactConfiguration<K> {
+        ExactArm::configuration(self, q)
+    }
+    #[inline]
+    fn mass_and_velocity_forces(
+        &self,
+        cfg: &ExactConfiguration<K>,
+        qd: &SVector<f64, NQ>,
+    ) -> (SMatrix<f64, NQ, NQ>, SVector<f64, NQ>) {
+        ExactArm::mass_and_velocity_forces(self, cfg, qd)
+    }
+    #[inline]
+    fn link_forces(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NQ> {
+        self.design.elastic_forces(q, qd)
+    }
+    #[inline]
+    fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64 {
+        self.design.damping_power(qd)
+    }
+    #[inline]
+    fn deflection_squared(&self, cfg: &ExactConfiguration<K>) -> f64 {
+        ExactArm::deflection_squared(self, cfg)
+    }
+    #[inline]
+    fn deflection(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
+        ExactArm::deflection(self, q)
+    }
+    #[inline]
+    fn root_stress(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
+        self.design.root_stress(|k| q[2 + k])
+    }
+    #[inline]
+    fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2] {
+        ExactArm::rigid_torque(self, reference.angle, reference.rate, reference.accel)
+    }
+    #[inline]
+    fn tail(&self, cfg: &ExactConfiguration<K>) -> f64 {
+        self.resolution(cfg)
+    }
+}
+
+/// Index of the first motor angle in the jointed state (after Q and Q').
+pub const fn motor_offset(nq: usize) -> usize {
+    2 * nq
+}
+
+/// Length of the jointed state for NQ coordinates: Q, Q', 2 motor angles, 2 motor rates, ve and
+/// the dissipated energy.
+pub const fn state_len(nq: usize) -> usize {
+    2 * nq + 6
+}
+
+/// The per-run gear constants (SI), rigid joints with zeros.
+#[derive(Clone, Copy, Debug)]
+struct Gears {
+    elastic: [bool; 2],
+    stiffness: [f64; 2],
+    damping: [f64; 2],
+    motor_inertia: [f64; 2],
+}
+
+/// Everything one evaluation yields.
+struct Evaluation<const NQ: usize> {
+    accel: SVector<f64, NQ>,
+    motor_accel: [f64; 2],
+    /// Motor torque at an elastic joint, joint torque at a rigid one, N m.
+    torque: [f64; 2],
+    deflection_squared: f64,
+    dissipation: f64,
+    tail: f64,
+}
+
+/// The arm with elastic joints under any drive, for either formulation (`A`).
+pub struct JointedArm<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> {
+    arm: &'a A,
+    profile: Profile,
+    law: TorqueLaw,
+    prescribed: bool,
+    gears: Gears,
+    piece: Piece,
+    bang_sign: f64,
+    /// Torques, |d|^2 and tail of the latest step-end stage (`rhs_at_step_end`).
+    latest: Cell<(f64, SVector<f64, S>, [f64; 2], f64, f64)>,
+    worst_tail: Cell<f64>,
+}
+
+impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A, NQ, S> {
+    pub fn new(arm: &'a A, profile: Profile, params: &ArmParams) -> Self {
+        const { assert!(S == state_len(NQ)) };
+        let j = &params.joints;
+        JointedArm {
+            arm,
+            profile,
+            law: TorqueLaw::new(params),
+            prescribed: params.drive == DriveKind::Prescribed,
+            gears: Gears {
+                elastic: [j.stiffness[0].is_some(), j.stiffness[1].is_some()],
+                stiffness: j.stiffness.map(|k| k.unwrap_or(0.0)),
+                damping: j.damping.map(|c| c.unwrap_or(0.0)),
+                motor_inertia: j.motor_inertia.map(|m| m.unwrap_or(0.0)),
+            },
+            piece: Piece::Accelerate,
+            bang_sign: 1.0,
+            latest: Cell::new((f64::NAN, SVector::zeros(), [0.0; 2], 0.0, 0.0)),
+            worst_tail: Cell::new(0.0),
+        }
+    }
+
+    /// Largest quadrature tail over the states the outputs were taken from.
+    pub fn worst_tail(&self) -> f64 {
+        self.worst_tail.get()
+    }
+
+    /// Whether joint r's link angle is prescribed (a rigid joint under the prescribed drive).
+    #[inline]
+    fn link_prescribed(&self, r: usize) -> bool {
+        self.prescribed && !self.gears.elastic[r]
+    }
+
+    /// Whether joint r's motor is integrated (an elastic joint under pd or torque).
+    #[inline]
+    fn motor_integrated(&self, r: usize) -> bool {
+        !self.prescribed && self.gears.elastic[r]
+    }
+
+    /// Q, Q' and the motor angles and rates at (t, y), prescribed entries from the profile.
+    #[inline]
+    #[allow(clippy::type_complexity)]
+    fn states(
+        &self,
+        reference: &JointMotion,
+        y: &SVector<f64, S>,
+    ) -> (SVector<f64, NQ>, SVector<f64, NQ>, [f64; 2], [f64; 2]) {
+        let mut q: SVector<f64, NQ> = y.fixed_rows::<NQ>(0).into_owned();
+        let mut qd: SVector<f64, NQ> = y.fixed_rows::<NQ>(NQ).into_owned();
+        let mut motor = [0.0; 2];
+        let mut motor_rate = [0.0; 2];
+        let m0 = motor_offset(NQ);
+        for r in 0..2 {
+            if self.link_prescribed(r) {
+                q[r] = reference.angle[r];
+                qd[r] = reference.rate[r];
+            }
+            (motor[r], motor_rate[r]) = if !self.gears.elastic[r] {
+                (q[r], qd[r])
+            } else if self.prescribed {
+                (reference.angle[r], reference.rate[r])
+            } else {
+                (y[m0 + r], y[m0 + 2 + r])
+            };
+        }
+        (q, qd, motor, motor_rate)
+    }
+
+    /// Motor angle - link angle per joint, rad (0 for a rigid joint).
+    #[inline]
+    fn twist(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2] {
+        let reference = self.profile.eval(t, self.piece);
+        let (q, _, motor, _) = self.states(&reference, y);
+        std::array::from_fn(|r| motor[r] - q[r])
+    }
+
+    fn evaluate(&self, t: f64, y: &SVector<f64, S>) -> Evaluation<NQ> {
+        let reference = self.profile.eval(t, self.piece);
+        let (q, qd, motor, motor_rate) = self.states(&reference, y);
+        let g = &self.gears;
+        let cfg = self.arm.configuration(&q);
+        let (mass, velocity_forces) = self.arm.mass_and_velocity_forces(&cfg, &qd);
+        let passive = velocity_forces + self.arm.link_forces(&q, &qd);
+        let spring: [f64; 2] = std::array::from_fn(|r| {
+            g.stiffness[r] * (motor[r] - q[r]) + g.damping[r] * (motor_rate[r] - qd[r])
+        });
+        // The law acts on the motor of an elastic joint and on the link of a rigid one; its
+        // feed-forward is the rigid arm's plus the rotor's own inertia.
+        let law_torque = if self.prescribed {
+            [0.0; 2]
+        } else {
+            self.law.torque(
+                self.bang_sign,
+                &self.profile,
+                self.piece,
+                t,
+                motor,
+                motor_rate,
+                |r| {
+                    let rigid = self.arm.rigid_torque(r);
+                    std::array::from_fn(|k| rigid[k] + g.motor_inertia[k] * r.accel[k])
+                },
+            )
+        };
+        let mut force = -passive;
+        for r in 0..2 {
+            if g.elastic[r] {
+                force[r] += spring[r];
+            } else if !self.link_prescribed(r) {
+                force[r] += law_torque[r];
+            }
+        }
+        // Prescribed link angles: their accelerations are known; the remaining rows are solved
+        // with them moved to the right-hand side (the matrix stays symmetric positive definite).
+        let mut matrix = mass;
+        for r in 0..2 {
+            if self.link_prescribed(r) {
+                let a = reference.accel[r];
+                for i in 0..NQ {
+                    force[i] -= mass[(i, r)] * a;
+                }
+            }
+        }
+        for r in 0..2 {
+            if self.link_prescribed(r) {
+                for i in 0..NQ {
+                    matrix[(i, r)] = 0.0;
+                    matrix[(r, i)] = 0.0;
+                }
+                matrix[(r, r)] = 1.0;
+                force[r] = reference.accel[r];
+            }
+        }
+        let accel = solve_spd(&matrix, &force);
+        let mut motor_accel = [0.0; 2];
+        let mut torque = [0.0; 2];
+        let mut dissipation = self.arm.link_damping_power(&qd);
+        for r in 0..2 {
+            if g.elastic[r] {
+                let slip = motor_rate[r] - qd[r];
+                dissipation += g.damping[r] * slip * slip;
+                if self.prescribed {
+                    torque[r] = g.motor_inertia[r] * reference.accel[r] + spring[r];
+                } else {
+                    torque[r] = law_torque[r];
+                    motor_accel[r] = (law_torque[r] - spring[r]) / g.motor_inertia[r];
+                }
+            } else if self.link_prescribed(r) {
+                let row: f64 = (0..NQ).map(|k| mass[(r, k)] * accel[k]).sum();
+                torque[r] = row + passive[r];
+            } else {
+                torque[r] = law_torque[r];
+            }
+        }
+        Evaluation {
+            accel,
+            motor_accel,
+            torque,
+            deflection_squared: self.arm.deflection_squared(&cfg),
+            dissipation,
+            tail: self.arm.tail(&cfg),
+        }
+    }
+
+    #[inline]
+    fn write(&self, e: &Evaluation<NQ>, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        for j in 0..NQ {
+            dy[j] = y[NQ + j];
+            dy[NQ + j] = e.accel[j];
+        }
+        let m0 = motor_offset(NQ);
+        for r in 0..2 {
+            if self.link_prescribed(r) {
+                dy[r] = 0.0;
+                dy[NQ + r] = 0.0;
+            }
+            let integrated = self.motor_integrated(r);
+            dy[m0 + r] = if integrated { y[m0 + 2 + r] } else { 0.0 };
+            dy[m0 + 2 + r] = if integrated { e.motor_accel[r] } else { 0.0 };
+        }
+        dy[m0 + 4] = e.deflection_squared;
+        dy[m0 + 5] = e.dissipation;
+    }
+}
+
+impl<A: ArmMechanics<NQ>, const NQ: usize, const S: usize> OdeSystem<S>
+    for JointedArm<'_, A, NQ, S>
+{
+    #[inline]
+    fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        let e = self.evaluate(t, y);
+        self.write(&e, y, dy);
+    }
+
+    #[inline]
+    fn rhs_at_step_end(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        let e = self.evaluate(t, y);
+        self.write(&e, y, dy);
+        self.latest
+            .set((t, *y, e.torque, e.deflection_squared, e.tail));
+    }
+}
+
+impl<A: ArmMechanics<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
+    for JointedArm<'_, A, NQ, S>
+{
+    const VE: usize = motor_offset(NQ) + 4;
+    const ELASTIC_JOINTS: bool = true;
+
+    fn set_segment(&mut self, segment: &Segment) {
+        self.piece = segment.piece;
+        self.bang_sign = self.law.sign_on(segment);
+    }
+
+    #[inline]
+    fn deflection(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2] {
+        let reference = self.profile.eval(t, self.piece);
+        self.arm.deflection(&self.states(&reference, y).0)
+    }
+
+    #[inline]
+    fn deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64 {
+        let reference = self.profile.eval(t, self.piece);
+        let q = self.states(&reference, y).0;
+        self.arm.deflection_squared(&self.arm.configuration(&q))
+    }
+
+    fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64) {
+        let (latest_t, latest_y, torque, g, tail) = self.latest.get();
+        if latest_t == t && latest_y == *y {
+            self.worst_tail.set(self.worst_tail.get().max(tail));
+            return (torque, g);
+        }
+        let e = self.evaluate(t, y);
+        self.worst_tail.set(self.worst_tail.get().max(e.tail));
+        (e.torque, e.deflection_squared)
+    }
+
+    fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64> {
+        let reference = self.profile.eval(t, self.piece);
+        self.states(&reference, y).0.as_slice().to_vec()
+    }
+
+    #[inline]
+    fn root_stress(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2] {
+        let reference = self.profile.eval(t, self.piece);
+        self.arm.root_stress(&self.states(&reference, y).0)
+    }
+
+    #[inline]
+    fn joint_deflection(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2] {
+        self.twist(t, y)
+    }
+
+    fn motor_angles(&self, t: f64, y: &SVector<f64, S>) -> Option<[f64; 2]> {
+        let reference = self.profile.eval(t, self.piece);
+        Some(self.states(&reference, y).2)
+    }
+}
