@@ -232,5 +232,45 @@ fn steppers(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, rhs, cholesky, simulations, design_setup, steppers);
+/// The mid design with elastic joints (the elastic-joints study's centre: k1 = 13, k2 = 1.6
+/// N m/rad, gear damping 0.05 and 0.006 N m s/rad, prescribed motors) against rigid joints, both
+/// formulations: `cargo bench --bench model -- joints`.
+fn elastic_joints(c: &mut Criterion) {
+    let elastic = |mut p: ArmParams| {
+        for (name, value) in [
+            ("joint1_stiffness", 13.0),
+            ("joint2_stiffness", 1.6),
+            ("joint1_damping", 0.05),
+            ("joint2_damping", 0.006),
+        ] {
+            p.set_value(name, value).unwrap();
+        }
+        p
+    };
+    let mut group = c.benchmark_group("joints");
+    for (name, p) in [
+        ("mid_assumed_modes_rigid", mid(1e-6)),
+        ("mid_assumed_modes_elastic", elastic(mid(1e-6))),
+        ("mid_geometrically_exact_rigid", exact(mid(1e-6))),
+        ("mid_geometrically_exact_elastic", elastic(exact(mid(1e-6)))),
+    ] {
+        let (_, stats) = simulate_with_stats(&p).unwrap();
+        println!(
+            "{name}: {} accepted, {} rejected steps",
+            stats.accepted_steps, stats.rejected_steps
+        );
+        group.bench_function(name, |b| b.iter(|| simulate(black_box(&p)).unwrap()));
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    rhs,
+    cholesky,
+    simulations,
+    design_setup,
+    steppers,
+    elastic_joints
+);
 criterion_main!(benches);

@@ -200,3 +200,87 @@ fn cli_reports_bad_input_and_prints_json() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// Elastic joints (issue 13): negative stiffness or damping, a zero motor inertia with a finite
+/// stiffness under the torque (or pd) drive, gear settings for a rigid joint and a joint the arm
+/// does not have are refused with the field named, at the library and the CLI (exit 2).
+#[test]
+fn bad_joint_settings_are_rejected_naming_the_field() {
+    for (name, value) in [
+        ("joint1_stiffness", "-5"),
+        ("joint2_stiffness", "0"),
+        ("joint1_damping", "-0.1"),
+        ("motor2_inertia", "-1"),
+        ("joint3_stiffness", "10"),
+        ("motor0_inertia", "1"),
+    ] {
+        let msg = rejected(name, value);
+        assert!(msg.contains(&format!("`{name}`")), "{name}: {msg}");
+    }
+    assert!(rejected("joint3_stiffness", "10").contains("two joints"));
+    let mut p = ArmParams::default();
+    p.set("drive", "torque").unwrap();
+    p.set("joint1_stiffness", "50").unwrap();
+    let msg = p.validate().unwrap_err().to_string();
+    assert!(
+        msg.contains("`motor1_inertia`") && msg.contains("singular"),
+        "{msg}"
+    );
+    p.set("motor1_inertia", "0.01").unwrap();
+    p.validate().unwrap();
+    let mut p = ArmParams::default();
+    p.set("joint2_damping", "0.1").unwrap();
+    let msg = p.validate().unwrap_err().to_string();
+    assert!(
+        msg.contains("`joint2_damping`") && msg.contains("joint2_stiffness"),
+        "{msg}"
+    );
+
+    let exe = env!("CARGO_BIN_EXE_flexsa");
+    for (args, field) in [
+        (vec!["--set", "joint1_stiffness=-5"], "joint1_stiffness"),
+        (
+            vec!["--set", "joint1_stiffness=5", "--set", "joint1_damping=-1"],
+            "joint1_damping",
+        ),
+        (
+            vec![
+                "--set",
+                "drive=torque",
+                "--set",
+                "joint2_stiffness=5",
+                "--set",
+                "motor2_inertia=0",
+            ],
+            "motor2_inertia",
+        ),
+        (vec!["--set", "joint3_stiffness=5"], "joint3_stiffness"),
+    ] {
+        let out = Command::new(exe)
+            .arg("simulate")
+            .args(&args)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(&format!("`{field}`")), "{args:?}: {err}");
+        assert!(out.stdout.is_empty());
+    }
+    // A valid elastic-joint run prints the joint outputs and the gear settings.
+    let out = Command::new(exe)
+        .args([
+            "simulate",
+            "--set",
+            "joint1_stiffness=20",
+            "--set",
+            "joint2_stiffness=4",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in ["joint_deflection1", "joint_deflection2", "joint_residual"] {
+        assert!(v[key].as_f64().unwrap() > 0.0, "{key}");
+    }
+    assert_eq!(v["params"]["joint1_stiffness"].as_f64(), Some(20.0));
+}

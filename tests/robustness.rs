@@ -1218,3 +1218,65 @@ fn export_writes_every_stored_evaluation_in_canonical_order() {
         assert_eq!(&f[6..], &["ok", "", "0", "0", ""]);
     }
 }
+
+/// Elastic joints in a study file (issue 13): a stiffness for a joint the arm does not have, a
+/// negative gear stiffness, a zero motor inertia under the torque drive and a factor on a gear
+/// that model.fixed declares rigid are refused with exit 2, the field named, and no report.
+#[test]
+fn bad_joint_settings_in_a_study_exit_2_naming_the_field() {
+    let root = scratch("joints");
+    let cases = [
+        (
+            "/model/fixed/joint3_stiffness",
+            json!(10),
+            "joint3_stiffness",
+        ),
+        (
+            "/model/fixed/joint1_stiffness",
+            json!(-10),
+            "joint1_stiffness",
+        ),
+        ("/model/fixed/joint2_damping", json!(-1), "joint2_damping"),
+    ];
+    for (k, (pointer, value, needle)) in cases.iter().enumerate() {
+        let mut study = arm(8);
+        let key = pointer.rsplit('/').next().unwrap();
+        study["model"]["fixed"][key] = value.clone();
+        if *key == "joint2_damping" {
+            study["model"]["fixed"]["joint2_stiffness"] = json!(5);
+        }
+        let dir = root.join(format!("{k}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("s.json"), study.to_string()).unwrap();
+        let o = flexsa_in(&dir, &["run", "s.json", "-q"]);
+        assert_eq!(o.status.code(), Some(2), "{pointer}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{pointer}: {}", stderr(&o));
+        assert!(!dir.join("arm.report.json").exists());
+    }
+    // Torque drive, elastic joint 1 without a motor inertia.
+    let mut study = arm(8);
+    study["model"]["fixed"]["drive"] = json!("torque");
+    study["model"]["fixed"]["joint1_stiffness"] = json!(10);
+    let dir = root.join("torque");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("s.json"), study.to_string()).unwrap();
+    let o = flexsa_in(&dir, &["run", "s.json", "-q"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("motor1_inertia"), "{}", stderr(&o));
+    // A factor on a gear the fixed settings declare rigid.
+    let mut study = arm(8);
+    study["factors"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({ "name": "joint2_stiffness", "min": 1.0, "max": 5.0 }));
+    let dir = root.join("factor");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("s.json"), study.to_string()).unwrap();
+    let o = flexsa_in(&dir, &["validate", "s.json"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("model.fixed.joint2_stiffness"),
+        "{}",
+        stderr(&o)
+    );
+}

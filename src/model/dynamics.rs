@@ -72,8 +72,9 @@ impl<const N: usize> Design<N> {
         d[0] * d[0] + d[1] * d[1]
     }
 
+    /// d in link 1's root frame (turned by -theta1), m.
     #[inline]
-    fn deflection_in_link1_frame(&self, cfg: &Configuration<N>) -> [f64; 2] {
+    pub fn deflection_in_link1_frame(&self, cfg: &Configuration<N>) -> [f64; 2] {
         let l2 = self.length[1];
         let tip = rotate(cfg.cos_slope1, cfg.sin_slope1, [l2, cfg.tip_deflection2]);
         let rel = rotate(cfg.cos_theta2, cfg.sin_theta2, [tip[0] - l2, tip[1]]);

@@ -21,6 +21,11 @@
 //! a stiffness stays rigid as before: prescribed (its link angle follows the profile), or driven
 //! by the torque law directly.
 //!
+//! End-effector deviation: with elastic joints d = p_ee - p_rigid(theta_m), from the rigid arm
+//! at the motor angles (where the servos put the arm), so ve, md and residual carry the gears'
+//! twist as well as the links' bending; with rigid joints theta_m = theta, the definition as
+//! before.
+//!
 //! Both formulations take the joints through [`ArmMechanics`], the one interface the joint system
 //! [`JointedArm`] needs from an arm (mass matrix, velocity forces, link forces, deflection).
 //! State y = [Q (NQ), Q' (NQ), theta_m (2), theta_m' (2), ve, dissipated energy]; entries a drive
@@ -242,8 +247,8 @@ pub trait ArmMechanics<const NQ: usize> {
     fn link_forces(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NQ>;
     /// Q'^T D Q', W.
     fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64;
-    fn deflection_squared(&self, cfg: &Self::Configuration) -> f64;
-    fn deflection(&self, q: &SVector<f64, NQ>) -> [f64; 2];
+    /// p_ee - p_rigid(theta) in link 1's root frame, m.
+    fn link1_frame_deflection(&self, cfg: &Self::Configuration) -> [f64; 2];
     fn root_stress(&self, q: &SVector<f64, NQ>) -> [f64; 2];
     /// Rigid-arm inverse dynamics along a joint motion, N m (the PD feed-forward).
     fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2];
@@ -276,12 +281,8 @@ impl<const N: usize, const NQ: usize> ArmMechanics<NQ> for Design<N> {
         self.damping_power(qd)
     }
     #[inline]
-    fn deflection_squared(&self, cfg: &ModalConfiguration<N>) -> f64 {
-        Design::deflection_squared(self, cfg)
-    }
-    #[inline]
-    fn deflection(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
-        Design::deflection(self, q)
+    fn link1_frame_deflection(&self, cfg: &ModalConfiguration<N>) -> [f64; 2] {
+        self.deflection_in_link1_frame(cfg)
     }
     #[inline]
     fn root_stress(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
@@ -316,12 +317,8 @@ impl<const N: usize, const NQ: usize, const K: usize> ArmMechanics<NQ> for Exact
         self.design.damping_power(qd)
     }
     #[inline]
-    fn deflection_squared(&self, cfg: &ExactConfiguration<K>) -> f64 {
-        ExactArm::deflection_squared(self, cfg)
-    }
-    #[inline]
-    fn deflection(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
-        ExactArm::deflection(self, q)
+    fn link1_frame_deflection(&self, cfg: &ExactConfiguration<K>) -> [f64; 2] {
+        self.deflection_in_link1_frame(cfg)
     }
     #[inline]
     fn root_stress(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
@@ -355,6 +352,8 @@ struct Gears {
     stiffness: [f64; 2],
     damping: [f64; 2],
     motor_inertia: [f64; 2],
+    /// L1, L2, m.
+    length: [f64; 2],
 }
 
 /// Everything one evaluation yields.
@@ -396,6 +395,7 @@ impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A,
                 stiffness: j.stiffness.map(|k| k.unwrap_or(0.0)),
                 damping: j.damping.map(|c| c.unwrap_or(0.0)),
                 motor_inertia: j.motor_inertia.map(|m| m.unwrap_or(0.0)),
+                length: [params.length1, params.length2],
             },
             piece: Piece::Accelerate,
             bang_sign: 1.0,
@@ -448,6 +448,45 @@ impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A,
             };
         }
         (q, qd, motor, motor_rate)
+    }
+
+    /// The end-effector deviation from the commanded rigid arm, d = p_ee - p_rigid(theta_m), in
+    /// link 1's root frame, m: the links' deflection plus the gears' twist carried to the tip,
+    /// R(-theta1) (p_rigid(theta) - p_rigid(theta_m)), written without cancellation (half-angle
+    /// forms). With rigid joints theta_m = theta and this is the rigid-joint d.
+    #[inline]
+    fn commanded_deviation(
+        &self,
+        cfg: &A::Configuration,
+        q: &SVector<f64, NQ>,
+        motor: [f64; 2],
+    ) -> [f64; 2] {
+        let d = self.arm.link1_frame_deflection(cfg);
+        let [l1, l2] = self.gears.length;
+        // Link 1 turned by a = theta_m1 - theta1; link 2's direction from theta2 to b.
+        let a = motor[0] - q[0];
+        let b = motor[0] + motor[1] - q[0];
+        let half = 0.5 * a;
+        let (sa, _) = a.sin_cos();
+        let mean = 0.5 * (q[1] + b);
+        let gap = 0.5 * (q[1] - b);
+        let (s_mean, c_mean) = mean.sin_cos();
+        let s_gap = gap.sin();
+        [
+            d[0] + 2.0 * l1 * half.sin().powi(2) - 2.0 * l2 * s_mean * s_gap,
+            d[1] - l1 * sa + 2.0 * l2 * c_mean * s_gap,
+        ]
+    }
+
+    #[inline]
+    fn commanded_deviation_squared(
+        &self,
+        cfg: &A::Configuration,
+        q: &SVector<f64, NQ>,
+        motor: [f64; 2],
+    ) -> f64 {
+        let d = self.commanded_deviation(cfg, q, motor);
+        d[0] * d[0] + d[1] * d[1]
     }
 
     /// Motor angle - link angle per joint, rad (0 for a rigid joint).
@@ -540,7 +579,7 @@ impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A,
             accel,
             motor_accel,
             torque,
-            deflection_squared: self.arm.deflection_squared(&cfg),
+            deflection_squared: self.commanded_deviation_squared(&cfg, &q, motor),
             dissipation,
             tail: self.arm.tail(&cfg),
         }
@@ -599,14 +638,17 @@ impl<A: ArmMechanics<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
     #[inline]
     fn deflection(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2] {
         let reference = self.profile.eval(t, self.piece);
-        self.arm.deflection(&self.states(&reference, y).0)
+        let (q, _, motor, _) = self.states(&reference, y);
+        let d = self.commanded_deviation(&self.arm.configuration(&q), &q, motor);
+        let (s1, c1) = q[0].sin_cos();
+        [c1 * d[0] - s1 * d[1], s1 * d[0] + c1 * d[1]]
     }
 
     #[inline]
     fn deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64 {
         let reference = self.profile.eval(t, self.piece);
-        let q = self.states(&reference, y).0;
-        self.arm.deflection_squared(&self.arm.configuration(&q))
+        let (q, _, motor, _) = self.states(&reference, y);
+        self.commanded_deviation_squared(&self.arm.configuration(&q), &q, motor)
     }
 
     fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64) {

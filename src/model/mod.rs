@@ -143,6 +143,6 @@ pub use joint::JointParams;
 pub use outputs::ArmOutputs;
 pub use params::{ArmParams, Basis, DampingModel, DriveKind, Formulation, ParamError, ProfileKind};
 pub use simulation::{
-    integrate_forced, simulate, simulate_trajectory, simulate_with_stats, ForcedMotion, SimError,
-    SimStats, TrajectorySample,
+    integrate_forced, integrate_forced_with_motors, simulate, simulate_trajectory,
+    simulate_with_stats, ForcedMotion, SimError, SimStats, TrajectorySample,
 };

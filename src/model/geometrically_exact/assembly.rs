@@ -321,6 +321,12 @@ impl<const N: usize, const NQ: usize, const K: usize> ExactArm<N, NQ, K> {
         cfg.deflection[0] * cfg.deflection[0] + cfg.deflection[1] * cfg.deflection[1]
     }
 
+    /// d at a configuration in link 1's root frame (turned by -theta1), m.
+    #[inline]
+    pub fn deflection_in_link1_frame(&self, cfg: &Configuration<K>) -> [f64; 2] {
+        cfg.deflection
+    }
+
     /// End-effector deviation d = r2(L2) - p_rigid(theta), inertial frame, m.
     pub fn deflection(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
         let (s1, c1) = q[0].sin_cos();
