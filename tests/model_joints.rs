@@ -80,7 +80,8 @@ fn measured_frequency(p: &ArmParams, joint: usize, t_free: f64) -> f64 {
 /// link 2's motion). The torque drive's bang-bang on motor 2 (+0.2 N m on [0, 0.1 s), -0.2 on
 /// [0.1, 0.2 s)) gives zero net angular momentum, after which the twist oscillates freely.
 /// J_l = m2 L2^3/3 + m_p L2^2 + J_p + J_h2 (link 2 and its lumps about joint 2).
-/// Measured: 8e-6 relative; bound 2e-4 (the links' compliance, O(5e-5), and the crossings).
+/// Measured: -3.8e-5 relative; bound 2e-4 (the links' compliance in series with the gear,
+/// O((w/w_link)^2), and the crossings; with k2 = 10 it was -1.6e-4).
 #[test]
 fn gear_frequency_with_a_free_motor_is_the_two_inertia_frequency() {
     let mut sets = RIGID_LINKS.to_vec();
@@ -121,7 +122,9 @@ fn gear_frequency_with_a_free_motor_is_the_two_inertia_frequency() {
 /// manoeuvre turns joint 1 by 30 deg; after the motion ends (T = 0.5 s) the arm swings on the
 /// gear. J_l = J_h1 + m1 L1^3/3 + m_h2 L1^2 + J_h2 + m2 ((L1 + L2)^3 - L1^3)/3
 /// + m_p (L1 + L2)^2 + J_p, the straight arm about joint 1. Both formulations.
-/// Measured: 3e-6 (assumed modes), 3e-6 (geometrically exact); bound 2e-4.
+/// Measured: -8.9e-5 in both formulations, the links' compliance in series with the gear
+/// (w = 15.7 rad/s against the locked arm's ~1000 rad/s: (w/w_link)^2 = 2.5e-4; at k1 = 400 it
+/// was -8.9e-4, scaling with k); bound 2e-4.
 #[test]
 fn gear_frequency_with_the_motor_held_is_sqrt_k_over_link_inertia() {
     for formulation in ["assumed_modes", "geometrically_exact"] {
@@ -223,7 +226,7 @@ fn initial_state() -> (Vec<f64>, Vec<f64>, ([f64; 2], [f64; 2])) {
 /// (b) Truth: with zero motor torques and no damping the arm with its rotors and gear springs
 /// is a conservative Lagrangian system (Spong's rotor energy 1/2 J_m theta_m'^2), so the total
 /// energy is constant: over 2 s at rtol 1e-11 the drift is integrator error only. Measured
-/// 1e-10 (assumed modes) and 2e-10 (geometrically exact); bound 1e-8, as for rigid joints.
+/// 1.7e-9 (assumed modes) and 1.9e-9 (geometrically exact); bound 1e-8, as for rigid joints.
 #[test]
 fn free_motion_with_elastic_joints_conserves_energy() {
     for formulation in ["assumed_modes", "geometrically_exact"] {
@@ -243,7 +246,7 @@ fn free_motion_with_elastic_joints_conserves_energy() {
 
 /// (b) Truth: dE/dt = -Q'^T D Q' - sum c (theta_m' - theta')^2, so the energy lost equals the
 /// integrated damping power of the links and the gears (the dissipated-energy state), to
-/// integrator accuracy. Measured 3e-10 and 2e-10 relative; bound 1e-7.
+/// integrator accuracy. Measured 9e-12 and 1.6e-11 relative; bound 1e-7.
 #[test]
 fn damped_energy_loss_with_elastic_joints_equals_dissipation() {
     for formulation in ["assumed_modes", "geometrically_exact"] {
@@ -283,7 +286,7 @@ fn relative_differences(a: &ArmOutputs, b: &ArmOutputs) -> Vec<(&'static str, f6
 /// assumed modes, largest over ve, md, residual, peak torques and stresses: 3.3e-3 at k = 1e4,
 /// 3.2e-5 at 1e6, 3.2e-7 at 1e8 N m/rad, peak_stress2): at 1e8 within 2e-6, and 1e4 must be
 /// over 1000x farther, so the bound cannot hold by accident; the geometrically exact
-/// formulation at 1e6 within 1e-4 and 50x closer than at 1e4. k = 1e8 puts the gear mode at
+/// formulation at 1e6 within 1e-4 and 50x closer than at 1e4 (measured 1.5e-3 and 1.4e-5). k = 1e8 puts the gear mode at
 /// ~4e4 rad/s: the explicit stepper takes its stability-bound steps there (see the note).
 #[test]
 fn stiff_gears_recover_the_rigid_joint_arm() {
@@ -368,8 +371,8 @@ fn stiff_gear_under_pd_recovers_the_rigid_joint_arm_with_the_rotor_as_hub() {
 /// (so h = 0 and J_l is the straight arm's inertia about joint 1, as in (a)), rigid links;
 /// trapezoidal profile alpha = delta / (a (1 - a) T^2); gear damping ratio 0.5 on the gear mode
 /// sqrt(k/J_l) = 157 rad/s (its transient is down by e^-27 at t = 0.35 s < aT = 0.4 s) and link
-/// damping 0.05 (the links' own ringing, ~1000 rad/s, down by e^-17). Measured 2e-7 relative; bound 1e-4 (the links'
-/// compliance).
+/// damping 0.05 (the links' own ringing, ~1000 rad/s, down by e^-17). Measured -7e-11
+/// (assumed modes) and -1.2e-9 (geometrically exact); bound 1e-6.
 #[test]
 fn static_gear_twist_under_constant_acceleration_is_inertial_torque_over_k() {
     for formulation in ["assumed_modes", "geometrically_exact"] {
@@ -400,7 +403,7 @@ fn static_gear_twist_under_constant_acceleration_is_inertial_torque_over_k() {
         let twist = s.motor_angle.unwrap()[0] - s.coordinates[0];
         let rel = (twist - expected) / expected;
         println!("{formulation}: J_l {link} kg m^2, alpha {alpha} rad/s^2, twist {twist} rad, expected {expected} (rel {rel:.2e})");
-        assert!(rel.abs() < 1e-4, "{formulation}: {rel:e}");
+        assert!(rel.abs() < 1e-6, "{formulation}: {rel:e}");
         let out = simulate(&p).unwrap();
         // The run's maximum twist is at least the static one (the outputs see it).
         assert!(out.joint_deflection1.unwrap() >= twist * (1.0 - 1e-9));
