@@ -218,4 +218,23 @@ impl FileLock {
     pub fn path(&self) -> &Path {
         &self.path
     }
+
+    /// Who holds the lock of `target` now: the pid its lock file names (`"unknown"` if it
+    /// names none), or `None` when no process holds it. Changes nothing.
+    pub fn holder(target: &Path) -> Option<String> {
+        let mut file = File::open(Self::lock_path(target)).ok()?;
+        match file.try_lock_shared() {
+            Ok(()) => None,
+            Err(_) => {
+                let mut pid = String::new();
+                let _ = file.read_to_string(&mut pid);
+                let pid = pid.trim();
+                Some(if pid.is_empty() {
+                    "unknown".into()
+                } else {
+                    pid.to_string()
+                })
+            }
+        }
+    }
 }

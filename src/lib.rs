@@ -1,7 +1,7 @@
 //! flexsa: Sobol global sensitivity analysis of a planar two-link arm with flexible links.
 //!
 //! Data flow, one module per stage: [`study`] definition -> [`sampling`] -> [`model`] evaluation
-//! ([`batch`]) -> [`analysis`] -> [`report`]; [`pipeline`] runs them in order, [`store`] keeps
+//! ([`batch`]) -> [`analysis`] -> [`report`]; [`pipeline`] runs them in order (a [`shard`] of them on one machine of many), [`store`] keeps
 //! every finished evaluation so that runs resume and extend, [`files`] writes outputs safely,
 //! [`interrupt`] turns signals into a clean stop, and [`units`] converts what users write to SI.
 
@@ -13,6 +13,7 @@ pub mod model;
 pub mod pipeline;
 pub mod report;
 pub mod sampling;
+pub mod shard;
 pub mod store;
 pub mod study;
 pub mod units;

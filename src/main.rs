@@ -23,6 +23,9 @@ use flexsa::pipeline::{self, RunError, RunOptions, StoreState, StoreTarget, Targ
 use flexsa::report::compare;
 use flexsa::report::history::{self, History};
 use flexsa::sampling::{read_outputs_csv, RowOrder};
+use flexsa::shard::run_shard;
+use flexsa::store::merge::merge;
+use flexsa::store::status::status;
 use flexsa::store::{ExportError, Store};
 use flexsa::study::Study;
 
@@ -69,6 +72,11 @@ enum Command {
         /// No progress bar.
         #[arg(short, long)]
         quiet: bool,
+        /// Evaluate only shard I of N (I from 0) into its own store
+        /// [<study name>.shard-I-of-N.flexsa.sqlite], no report; `slurm`: I and N from the
+        /// Slurm array task. Merge the shards with `flexsa merge`.
+        #[arg(long, value_name = "I/N|slurm", conflicts_with_all = ["output", "no_store"])]
+        shard: Option<String>,
     },
     /// Write the study's design (factor values, SI) as CSV with a header row.
     Sample {
@@ -117,6 +125,18 @@ enum Command {
         #[arg(required = true)]
         reports: Vec<PathBuf>,
     },
+    /// Combine the shard stores of one study into a new store (then `flexsa run STUDY --store`).
+    Merge {
+        /// The merged store to create (must not exist).
+        #[arg(short, long, value_name = "STORE")]
+        output: PathBuf,
+        /// Shard stores of one study.
+        #[arg(required = true, value_name = "SHARD")]
+        shards: Vec<PathBuf>,
+    },
+    /// How far a store's study is: designs done, failed, missing (per shard), throughput,
+    /// time left.
+    Status { store: PathBuf },
     /// Write every evaluation of a store as CSV (factors and all outputs, canonical order).
     Export {
         store: PathBuf,
@@ -216,7 +236,8 @@ fn main() -> ExitCode {
             study,
             files,
             quiet,
-        } => plan(study.as_deref(), files, quiet).and_then(|p| cmd_run(&p)),
+            shard,
+        } => plan(study.as_deref(), files, quiet, shard.as_deref()).and_then(|p| cmd_run(&p)),
         Command::Sample {
             study,
             output,
@@ -230,7 +251,7 @@ fn main() -> ExitCode {
             threads,
         } => cmd_analyze(&study, &outputs, output, order.into(), threads),
         Command::Validate { study, files } => {
-            plan(Some(&study), files, true).and_then(|p| cmd_validate(&p))
+            plan(Some(&study), files, true, None).and_then(|p| cmd_validate(&p))
         }
         Command::Simulate {
             set,
@@ -239,6 +260,8 @@ fn main() -> ExitCode {
         } => cmd_simulate(&set, history.as_deref(), history_dt),
         Command::Compare { reports } => cmd_compare(&reports),
         Command::Export { store, output } => cmd_export(&store, output),
+        Command::Merge { output, shards } => cmd_merge(&output, &shards),
+        Command::Status { store } => cmd_status(&store),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -251,7 +274,12 @@ fn main() -> ExitCode {
     }
 }
 
-fn plan(study: Option<&Path>, files: RunFiles, quiet: bool) -> Result<RunPlan, Failure> {
+fn plan(
+    study: Option<&Path>,
+    files: RunFiles,
+    quiet: bool,
+    shard: Option<&str>,
+) -> Result<RunPlan, Failure> {
     Ok(RunPlan::resolve(RunArgs {
         study,
         output: files.output,
@@ -260,6 +288,7 @@ fn plan(study: Option<&Path>, files: RunFiles, quiet: bool) -> Result<RunPlan, F
         fresh: files.fresh,
         threads: files.threads,
         quiet,
+        shard,
     })?)
 }
 
@@ -269,11 +298,14 @@ fn load_study(path: &Path) -> Result<Study, Failure> {
 
 /// The files a run writes, for the up-front checks.
 fn targets(plan: &RunPlan) -> Vec<Target<'_>> {
-    let mut t = vec![Target {
-        path: &plan.report,
-        option: plan.report_option,
-        in_place: false,
-    }];
+    let mut t = Vec::new();
+    if plan.shard.is_none() {
+        t.push(Target {
+            path: &plan.report,
+            option: plan.report_option,
+            in_place: false,
+        });
+    }
     if let Some(store) = &plan.store {
         t.push(Target {
             path: store,
@@ -289,7 +321,10 @@ fn cmd_run(plan: &RunPlan) -> Result<(), Failure> {
     pipeline::preflight(study, plan.threads, &targets(plan), None)?;
     // One run per store and per report at a time (held until the process ends).
     let _store_lock = plan.store.as_deref().map(FileLock::acquire).transpose()?;
-    let _report_lock = FileLock::acquire(&plan.report)?;
+    let _report_lock = match plan.shard {
+        None => Some(FileLock::acquire(&plan.report)?),
+        Some(_) => None,
+    };
     interrupt::install(
         "stopping after the simulations in progress; every finished evaluation is kept in the store",
     );
@@ -300,8 +335,16 @@ fn cmd_run(plan: &RunPlan) -> Result<(), Failure> {
         bar = ProgressBarObserver::new(&study.name);
         &bar
     };
+    let part = match plan.shard {
+        Some(s) => format!(
+            "shard {s}, {} of its ",
+            s.base_rows(study.sampling.base_samples).len() * study.evaluations()
+                / study.sampling.base_samples
+        ),
+        None => String::new(),
+    };
     note(&format!(
-        "study \"{}\": {} factors, {} evaluations; store: {}",
+        "study \"{}\": {} factors, {part}{} evaluations; store: {}",
         study.name,
         study.factors.len(),
         study.evaluations(),
@@ -309,35 +352,44 @@ fn cmd_run(plan: &RunPlan) -> Result<(), Failure> {
             .as_ref()
             .map_or("none (--no-store)".into(), |p| p.display().to_string())
     ));
-    let result = pipeline::run_with(
-        study,
-        &RunOptions {
-            threads: plan.threads,
-            store: plan.store.as_ref().map(|path| StoreTarget {
-                path: path.clone(),
-                fresh: plan.fresh,
-            }),
-            study_text: &plan.study_text,
-            command_line: plan.command_line.clone(),
-            observer,
-            stop: &interrupt::STOP,
-        },
-    );
-    let report = match result {
-        Ok(r) => r,
-        Err(e @ RunError::Interrupted { .. }) => {
-            let hint = if plan.store.is_some() {
-                format!("; to resume, run: {}", plan.resume_command())
-            } else {
-                String::new()
-            };
-            return Err(Failure {
-                code: e.exit_code() as u8,
-                message: format!("{e}{hint}"),
-            });
-        }
-        Err(e) => return Err(e.into()),
+    let opts = RunOptions {
+        threads: plan.threads,
+        store: plan.store.as_ref().map(|path| StoreTarget {
+            path: path.clone(),
+            fresh: plan.fresh,
+        }),
+        study_text: &plan.study_text,
+        command_line: plan.command_line.clone(),
+        observer,
+        stop: &interrupt::STOP,
     };
+    let interrupted = |e: RunError| -> Failure {
+        match e {
+            RunError::Interrupted { .. } if plan.store.is_some() => Failure {
+                code: e.exit_code() as u8,
+                message: format!("{e}; to resume, run: {}", plan.resume_command()),
+            },
+            e => e.into(),
+        }
+    };
+    if let Some(shard) = plan.shard {
+        let o = run_shard(study, shard, &opts).map_err(interrupted)?;
+        note(&format!(
+            "shard {} (base rows {} to {}): {} evaluations ({} computed, {} reused from the store, {} failed) in {:.1} s on {} threads; store: {}; when every shard is done, merge them with: flexsa merge -o MERGED.sqlite SHARD.sqlite...",
+            o.shard,
+            o.base_rows.start,
+            o.base_rows.end - 1,
+            o.designs,
+            o.computed,
+            o.reused,
+            o.failed,
+            o.wall_s,
+            o.threads,
+            o.store
+        ));
+        return Ok(());
+    }
+    let report = pipeline::run_with(study, &opts).map_err(interrupted)?;
     if interrupt::STOP.load(Ordering::SeqCst) {
         // A signal after the analysis: the report is complete, write it and say so.
         note("the signal came after the analysis; writing the report");
@@ -623,4 +675,44 @@ fn cmd_export(store_path: &Path, output: Option<PathBuf>) -> Result<(), Failure>
         path.display()
     ));
     Ok(())
+}
+
+fn cmd_merge(output: &Path, shards: &[PathBuf]) -> Result<(), Failure> {
+    let m = merge(shards, output).map_err(|e| Failure {
+        code: e.exit_code() as u8,
+        message: e.to_string(),
+    })?;
+    note(&format!(
+        "merged {} stores of study \"{}\" into {}: {} evaluations ({} found in two stores, identical)",
+        m.inputs.len(),
+        m.study,
+        m.output,
+        m.evaluations,
+        m.duplicates
+    ));
+    let missing = m.missing_designs();
+    if missing > 0 {
+        let listed: Vec<String> = m.missing.iter().take(10).map(|r| r.to_string()).collect();
+        let more = if m.missing.len() > 10 { "; ..." } else { "" };
+        return Err(runtime(format!(
+            "{} lacks {missing} of the study's {} designs: {}{more}; run the shards that hold them (flexsa status SHARD says what each lacks) and merge again, or let `flexsa run STUDY --store {}` compute them here",
+            m.output,
+            m.designs,
+            listed.join("; "),
+            m.output
+        )));
+    }
+    note(&format!(
+        "every design is there; analyse with: flexsa run STUDY --store {}",
+        m.output
+    ));
+    Ok(())
+}
+
+fn cmd_status(store: &Path) -> Result<(), Failure> {
+    let s = status(store).map_err(|e| Failure {
+        code: e.exit_code() as u8,
+        message: e.to_string(),
+    })?;
+    print(&s.to_string())
 }

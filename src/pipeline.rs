@@ -6,6 +6,7 @@
 //! after hours; `flexsa validate` runs the same checks. [`run_with`] evaluates the study,
 //! resuming from and recording into the store when one is given.
 
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -354,6 +355,73 @@ pub fn inspect_store(
     })
 }
 
+/// Opens the store of `target` and binds it to `study` ([`Store::bind`]).
+pub fn open_store(
+    study: &Study,
+    evaluator: &StudyEvaluator,
+    target: &StoreTarget,
+    study_text: &str,
+) -> Result<Store, RunError> {
+    let mut s = Store::open(&target.path)?;
+    s.bind(
+        &Fingerprint::of(study),
+        study_text,
+        &study.factor_names(),
+        evaluator.output_names(),
+        target.fresh,
+    )?;
+    Ok(s)
+}
+
+/// Evaluates the designs of base rows `base_rows` of `design` (all of them for a run, one
+/// shard's for `--shard`). With a store (opened and bound to the study), its evaluations of
+/// those designs are reused and every new one is committed as the batch runs. The outcome
+/// holds those designs alone, in canonical order from base row `base_rows.start`'s A.
+pub fn evaluate_rows(
+    evaluator: &StudyEvaluator,
+    design: &SaltelliDesign,
+    base_rows: Range<usize>,
+    store: Option<Store>,
+    observer: &dyn Observer,
+    stop: &AtomicBool,
+) -> Result<BatchOutcome, RunError> {
+    let layout = design.layout();
+    let per = layout.rows_per_base();
+    let (first, end) = (base_rows.start * per, base_rows.end * per);
+    let mut checkpoint = Checkpoint::new(end - first, evaluator.output_names().len());
+    if let Some(s) = &store {
+        s.load_base_rows(design, base_rows, &mut checkpoint)?;
+    }
+    let write_failed = AtomicBool::new(false);
+    let (batch, written) = std::thread::scope(|scope| {
+        let recorder = store.map(|s| s.start_writer_from(scope, layout, first, &write_failed));
+        let batch = {
+            let mut list: Vec<&dyn Observer> = vec![observer];
+            if let Some(r) = &recorder {
+                list.push(r);
+            }
+            let observers = Observers(list);
+            evaluate_from(
+                evaluator,
+                &design.points()[first * layout.dim..end * layout.dim],
+                layout.dim,
+                checkpoint,
+                &observers,
+                &[stop, &write_failed],
+            )
+        };
+        (batch, recorder.map(|r| r.finish()))
+    });
+    if let Some(Err(e)) = written {
+        return Err(RunError::Runtime(format!(
+            "{e}; the batch stopped with {} of {} evaluations finished; those committed before the failure are kept: fix the cause (e.g. free disk space) and rerun to resume",
+            batch.completed,
+            end - first
+        )));
+    }
+    Ok(batch)
+}
+
 /// Samples, evaluates and analyses a study. With a store, its finished evaluations of this
 /// design are reused (never recomputed) and every new one is committed as the batch runs; the
 /// report is the same, bit for bit apart from `run` and `provenance`, however the work was
@@ -365,49 +433,20 @@ pub fn run_with(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
         let design = design(study)?;
         let layout = design.layout();
         let evaluator = StudyEvaluator::new(study);
-        let width = evaluator.output_names().len();
-        let mut checkpoint = Checkpoint::new(layout.evaluations(), width);
-        let mut store = None;
-        if let Some(target) = &opts.store {
-            let mut s = Store::open(&target.path)?;
-            s.bind(
-                &fingerprint,
-                opts.study_text,
-                &study.factor_names(),
-                evaluator.output_names(),
-                target.fresh,
-            )?;
-            s.load(&design, &mut checkpoint)?;
-            store = Some(s);
-        }
+        let store = opts
+            .store
+            .as_ref()
+            .map(|target| open_store(study, &evaluator, target, opts.study_text))
+            .transpose()?;
         let stored_in = store.as_ref().map(|s| s.path().to_string());
-        let write_failed = AtomicBool::new(false);
-        let (batch, written) = std::thread::scope(|scope| {
-            let recorder = store.map(|s| s.start_writer(scope, layout, &write_failed));
-            let batch = {
-                let mut list: Vec<&dyn Observer> = vec![opts.observer];
-                if let Some(r) = &recorder {
-                    list.push(r);
-                }
-                let observers = Observers(list);
-                evaluate_from(
-                    &evaluator,
-                    design.points(),
-                    layout.dim,
-                    checkpoint,
-                    &observers,
-                    &[opts.stop, &write_failed],
-                )
-            };
-            (batch, recorder.map(|r| r.finish()))
-        });
-        if let Some(Err(e)) = written {
-            return Err(RunError::Runtime(format!(
-                "{e}; the batch stopped with {} of {} evaluations finished; those committed before the failure are kept: fix the cause (e.g. free disk space) and rerun to resume",
-                batch.completed,
-                layout.evaluations()
-            )));
-        }
+        let batch = evaluate_rows(
+            &evaluator,
+            &design,
+            0..layout.base_samples,
+            store,
+            opts.observer,
+            opts.stop,
+        )?;
         if batch.interrupted {
             return Err(RunError::Interrupted {
                 completed: batch.completed,

@@ -107,7 +107,7 @@ fn uninterrupted(study: &Study) -> Value {
 #[test]
 fn a_new_store_is_at_the_current_schema_version_in_wal_mode() {
     let mem = Store::open_in_memory().unwrap();
-    assert_eq!(mem.schema_version().unwrap(), 1);
+    assert_eq!(mem.schema_version().unwrap(), 2);
     assert!(mem.is_empty().unwrap());
     let dir = scratch("schema");
     let path = dir.join("s.sqlite");
@@ -115,7 +115,7 @@ fn a_new_store_is_at_the_current_schema_version_in_wal_mode() {
     drop(store);
     // Reopening an existing store migrates nothing and keeps it a store.
     let again = Store::open(&path).unwrap();
-    assert_eq!(again.schema_version().unwrap(), 1);
+    assert_eq!(again.schema_version().unwrap(), 2);
     let conn = rusqlite::Connection::open(&path).unwrap();
     let mode: String = conn
         .query_row("PRAGMA journal_mode", [], |r| r.get(0))

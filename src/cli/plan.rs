@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use flexsa::files::safe_file_stem;
+use flexsa::shard::{Shard, ShardSpec};
 use flexsa::study::{Study, DEFAULT_STUDY};
 
 /// What `run` (or `validate`) will do, resolved from the command line.
@@ -24,6 +25,8 @@ pub struct RunPlan {
     pub fresh: bool,
     pub threads: Option<usize>,
     pub quiet: bool,
+    /// `--shard`: evaluate this shard only, into its own store, and write no report.
+    pub shard: Option<Shard>,
     /// The command as typed, for the report's provenance.
     pub command_line: Vec<String>,
 }
@@ -37,6 +40,8 @@ pub struct RunArgs<'a> {
     pub fresh: bool,
     pub threads: Option<usize>,
     pub quiet: bool,
+    /// `--shard I/N` or `--shard slurm`, as typed.
+    pub shard: Option<&'a str>,
 }
 
 /// An input error: the message names the argument (exit code 2).
@@ -56,7 +61,22 @@ impl RunPlan {
                 DEFAULT_STUDY.to_string(),
             ),
         };
-        let stem = safe_file_stem(&study.name);
+        let shard = args
+            .shard
+            .map(|spec| -> Result<Shard, PlanError> {
+                let shard = ShardSpec::parse(spec)
+                    .and_then(|s| s.resolve(|name| std::env::var(name).ok()))
+                    .map_err(|e| PlanError(e.to_string()))?;
+                shard
+                    .check_for(study.sampling.base_samples)
+                    .map_err(|e| PlanError(e.to_string()))?;
+                Ok(shard)
+            })
+            .transpose()?;
+        let stem = match &shard {
+            Some(s) => s.store_stem(&safe_file_stem(&study.name)),
+            None => safe_file_stem(&study.name),
+        };
         let report_option = if args.output.is_some() {
             "-o"
         } else {
@@ -97,6 +117,7 @@ impl RunPlan {
             fresh: args.fresh,
             threads: args.threads,
             quiet: args.quiet,
+            shard,
             command_line: std::env::args().collect(),
         })
     }

@@ -58,19 +58,23 @@
 //! cannot do WAL, SQLite keeps its rollback journal and the store still works, only slower.
 
 pub mod fingerprint;
+pub mod merge;
 mod schema;
+pub mod status;
 
 use std::io::Write;
+use std::ops::Range;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::thread::{Scope, ScopedJoinHandle};
-use std::time::{Duration, Instant};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use rusqlite::{params, Connection, OpenFlags, OptionalExtension};
 
 use crate::batch::{Checkpoint, DesignFlags, DesignStatus, FailureKind, Observer};
 use crate::sampling::{Block, Layout, SaltelliDesign};
+use crate::shard::Shard;
 pub use fingerprint::Fingerprint;
 
 /// Rows the writer commits at once at most.
@@ -108,6 +112,16 @@ pub enum StoreError {
         path: String,
         differences: Vec<String>,
     },
+    #[error("store {path} is damaged (truncated or corrupted: {detail}); restore it from a copy, or rerun its study with --fresh to compute its evaluations again")]
+    Damaged { path: String, detail: String },
+    #[error("store {path} holds shard {stored} of its study, not shard {given}; give each shard its own store (leave out --store for the default name), or run with --fresh to discard it")]
+    ShardMismatch {
+        path: String,
+        stored: String,
+        given: String,
+    },
+    #[error("store {path} holds evaluations of a whole run, not of a shard; give the shard its own store (leave out --store for the default name), or run with --fresh to discard them")]
+    NotAShard { path: String },
     #[error("store {path}: the stored evaluation of base row {base_row}, block {block} has factor values other than the study's design ({detail}); run with --fresh to discard the store's evaluations")]
     DesignMismatch {
         path: String,
@@ -169,6 +183,15 @@ fn from_bytes(bytes: &[u8]) -> Vec<f64> {
         .chunks_exact(8)
         .map(|c| f64::from_le_bytes(c.try_into().expect("chunks of 8 bytes")))
         .collect()
+}
+
+/// The shard a shard store holds (`meta.shard`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct StoredShard {
+    #[serde(flatten)]
+    pub shard: Shard,
+    /// Its base rows, `[start, end)`, in the study it was run for.
+    pub base_rows: [usize; 2],
 }
 
 /// The state of a store once bound to a study ([`Store::bind`]).
@@ -350,6 +373,54 @@ impl Store {
         Ok(Some(Fingerprint { hash, parts }))
     }
 
+    /// The shard the store holds (`meta.shard`), `None` for a store of a whole run.
+    pub fn shard(&self) -> Result<Option<StoredShard>, StoreError> {
+        self.meta("shard")?
+            .map(|text| {
+                serde_json::from_str(&text).map_err(|e| StoreError::NotAStore {
+                    path: self.path.clone(),
+                    detail: format!("its shard entry is not valid ({e})"),
+                })
+            })
+            .transpose()
+    }
+
+    /// Records that the store holds `shard` (base rows `base_rows`). A store that holds
+    /// another shard, or evaluations of a whole run, is refused unless `fresh` (the caller has
+    /// already discarded its evaluations then).
+    pub fn bind_shard(
+        &self,
+        shard: Shard,
+        base_rows: Range<usize>,
+        fresh: bool,
+    ) -> Result<(), StoreError> {
+        if !fresh {
+            match self.shard()? {
+                Some(stored) if stored.shard != shard => {
+                    return Err(StoreError::ShardMismatch {
+                        path: self.path.clone(),
+                        stored: stored.shard.to_string(),
+                        given: shard.to_string(),
+                    })
+                }
+                None if !self.is_empty()? => {
+                    return Err(StoreError::NotAShard {
+                        path: self.path.clone(),
+                    })
+                }
+                _ => {}
+            }
+        }
+        let stored = StoredShard {
+            shard,
+            base_rows: [base_rows.start, base_rows.end],
+        };
+        self.set_meta(
+            "shard",
+            &serde_json::to_string(&stored).expect("a shard serialises"),
+        )
+    }
+
     /// Checks that the store belongs to `fp` (a new, empty store does): `Mismatch` names every
     /// part that differs.
     pub fn check(&self, fp: &Fingerprint) -> Result<(), StoreError> {
@@ -445,18 +516,30 @@ impl Store {
         design: &SaltelliDesign,
         checkpoint: &mut Checkpoint,
     ) -> Result<usize, StoreError> {
+        self.load_base_rows(design, 0..design.layout().base_samples, checkpoint)
+    }
+
+    /// As [`Store::load`], for the designs of base rows `base_rows` only (a shard): the
+    /// checkpoint holds those designs alone, its index 0 being base row `base_rows.start`'s A.
+    pub fn load_base_rows(
+        &self,
+        design: &SaltelliDesign,
+        base_rows: Range<usize>,
+        checkpoint: &mut Checkpoint,
+    ) -> Result<usize, StoreError> {
         let layout = design.layout();
+        let first = base_rows.start * layout.rows_per_base();
         let width = self.names("output_names").map(|n| n.len()).unwrap_or(0);
         let mut stmt = self
             .conn
             .prepare(
                 "SELECT base_row, block, x, y, status, failure_kind, error,
                         outside_small_deflection, above_yield
-                 FROM evaluations WHERE base_row < ?1",
+                 FROM evaluations WHERE base_row >= ?1 AND base_row < ?2",
             )
             .map_err(|e| self.err(e))?;
         let mut rows = stmt
-            .query([layout.base_samples as i64])
+            .query([base_rows.start as i64, base_rows.end as i64])
             .map_err(|e| self.err(e))?;
         let mut loaded = 0;
         while let Some(row) = rows.next().map_err(|e| sql(&self.path, e))? {
@@ -507,7 +590,7 @@ impl Store {
                     error: error.unwrap_or_default(),
                 }
             };
-            checkpoint.record(k, &y, status);
+            checkpoint.record(k - first, &y, status);
             loaded += 1;
         }
         Ok(loaded)
@@ -522,6 +605,18 @@ impl Store {
         layout: Layout,
         failed: &'env AtomicBool,
     ) -> Recorder<'scope> {
+        self.start_writer_from(scope, layout, 0, failed)
+    }
+
+    /// As [`Store::start_writer`], for a batch over the designs from canonical index `first`
+    /// on (a shard): the batch's design `k` is the study's design `first + k`.
+    pub fn start_writer_from<'scope, 'env>(
+        self,
+        scope: &'scope Scope<'scope, 'env>,
+        layout: Layout,
+        first: usize,
+        failed: &'env AtomicBool,
+    ) -> Recorder<'scope> {
         let (tx, rx) = mpsc::channel::<Record>();
         let handle = scope.spawn(move || {
             let result = self.write_all(&rx);
@@ -533,6 +628,7 @@ impl Store {
         Recorder {
             tx: Some(tx),
             layout,
+            first,
             handle: Some(handle),
         }
     }
@@ -592,8 +688,8 @@ impl Store {
             .prepare_cached(
                 "INSERT OR REPLACE INTO evaluations
                  (base_row, block, x, y, status, failure_kind, error,
-                  outside_small_deflection, above_yield)
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
+                  outside_small_deflection, above_yield, finished_at)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
             )
             .map_err(|e| self.err(e))?;
         stmt.execute(params![
@@ -606,6 +702,7 @@ impl Store {
             r.error,
             r.flags.outside_small_deflection as i64,
             r.flags.above_yield as i64,
+            r.finished_at,
         ])
         .map(|_| ())
         .map_err(|e| self.err(e))
@@ -690,10 +787,24 @@ pub enum ExportError {
     Io(#[from] std::io::Error),
 }
 
+/// An SQLite error of the store at `path`: `Damaged` where SQLite finds the file corrupt.
 fn sql(path: &str, source: rusqlite::Error) -> StoreError {
-    StoreError::Sqlite {
-        path: path.to_string(),
-        source,
+    match &source {
+        rusqlite::Error::SqliteFailure(f, _)
+            if matches!(
+                f.code,
+                rusqlite::ErrorCode::DatabaseCorrupt | rusqlite::ErrorCode::NotADatabase
+            ) =>
+        {
+            StoreError::Damaged {
+                path: path.to_string(),
+                detail: source.to_string(),
+            }
+        }
+        _ => StoreError::Sqlite {
+            path: path.to_string(),
+            source,
+        },
     }
 }
 
@@ -716,12 +827,23 @@ struct Record {
     kind: Option<&'static str>,
     error: Option<String>,
     flags: DesignFlags,
+    /// Unix time the evaluation finished, s.
+    finished_at: f64,
+}
+
+/// Now as Unix time, s (the `finished_at` column).
+fn unix_now() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
 }
 
 /// The store's observer of a batch: sends each evaluated design to the writer thread.
 pub struct Recorder<'scope> {
     tx: Option<mpsc::Sender<Record>>,
     layout: Layout,
+    /// Canonical index of the batch's design 0.
+    first: usize,
     handle: Option<ScopedJoinHandle<'scope, Result<WriterStats, StoreError>>>,
 }
 
@@ -738,6 +860,7 @@ impl Recorder<'_> {
 impl Observer for Recorder<'_> {
     fn evaluated(&self, index: usize, x: &[f64], outputs: &[f64], status: &DesignStatus) {
         let rpb = self.layout.rows_per_base();
+        let index = self.first + index;
         let (base_row, pos) = (index / rpb, index % rpb);
         let d = self.layout.dim;
         let block = match pos {
@@ -763,6 +886,7 @@ impl Observer for Recorder<'_> {
             kind,
             error,
             flags,
+            finished_at: unix_now(),
         };
         if let Some(tx) = &self.tx {
             // A closed channel means the writer failed; `finish` reports why.

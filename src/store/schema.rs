@@ -21,6 +21,9 @@ pub(crate) const MIGRATIONS: &[&str] = &[
         above_yield INTEGER NOT NULL,
         PRIMARY KEY (base_row, block)
     ) WITHOUT ROWID;",
+    // 2: when each evaluation finished (Unix time, s; NULL in rows written before), for the
+    // throughput `flexsa status` reports.
+    "ALTER TABLE evaluations ADD COLUMN finished_at REAL;",
 ];
 
 /// The schema version this build writes.
