@@ -1,9 +1,10 @@
 //! flexsa: Sobol global sensitivity analysis of a planar two-link arm with flexible links.
 //!
 //! Data flow, one module per stage: [`study`] definition -> [`sampling`] -> [`model`] evaluation
-//! ([`batch`]) -> [`analysis`] -> [`report`]; [`pipeline`] runs them in order (a [`shard`] of them on one machine of many), [`store`] keeps
-//! every finished evaluation so that runs resume and extend, [`files`] writes outputs safely,
-//! [`interrupt`] turns signals into a clean stop, and [`units`] converts what users write to SI.
+//! ([`batch`]) -> [`analysis`] -> [`report`]; [`pipeline`] runs them in order, [`store`] keeps
+//! every finished evaluation so that runs resume and extend, [`shard`] splits a study's
+//! evaluations across machines, [`files`] writes outputs safely, [`interrupt`] turns signals
+//! into a clean stop, and [`units`] converts what users write to SI.
 
 pub mod analysis;
 pub mod batch;

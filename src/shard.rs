@@ -147,7 +147,7 @@ impl Shard {
         };
         if let Some(why) = gap {
             return Err(fail(format!(
-                "{why}; submit one contiguous array, one task per shard (--array=0-{}), and rerun failed tasks with --shard I/N (README, Running on a cluster)",
+                "{why}; submit one contiguous array, one task per shard (--array=0-{}), and rerun failed tasks with --shard I/N (in the shipped recipe: FLEXSA_SHARDS=N; README, Running on a cluster)",
                 count.max(1) - 1
             )));
         }
@@ -361,11 +361,10 @@ mod tests {
             e.contains("not contiguous: tasks 0 to 5 but 3 of them"),
             "{e}"
         );
-        // --array=0-6:2: four tasks, step 2.
+        // --array=0-6:2 (four tasks, step 2), told by its step alone.
         let e = Shard::from_slurm(env(&[
             ("SLURM_ARRAY_TASK_ID", "2"),
             ("SLURM_ARRAY_TASK_MIN", "0"),
-            ("SLURM_ARRAY_TASK_MAX", "6"),
             ("SLURM_ARRAY_TASK_COUNT", "4"),
             ("SLURM_ARRAY_TASK_STEP", "2"),
         ]))
