@@ -59,10 +59,11 @@ cleanup() {
         log "purging the packages this test installed: ${installed[*]}"
         DEBIAN_FRONTEND=noninteractive apt-get purge -y -qq "${installed[@]}" >"$work/purge.log" 2>&1 \
             || cat "$work/purge.log" >&2
-        for u in $(comm -13 <(echo "$users_before") <(cut -d: -f1 /etc/passwd | sort)); do
+        # Only the accounts these packages' scripts make (another install may run meanwhile).
+        for u in $(comm -13 <(echo "$users_before") <(cut -d: -f1 /etc/passwd | sort) | grep -xE 'munge|slurm'); do
             userdel "$u" 2>/dev/null
         done
-        for g in $(comm -13 <(echo "$groups_before") <(cut -d: -f1 /etc/group | sort)); do
+        for g in $(comm -13 <(echo "$groups_before") <(cut -d: -f1 /etc/group | sort) | grep -xE 'munge|slurm'); do
             groupdel "$g" 2>/dev/null
         done
     fi
@@ -102,9 +103,14 @@ if [ ${#missing[@]} -gt 0 ]; then
     chmod 755 /usr/sbin/policy-rc.d
     before=$(dpkg-query -W -f '${Package}\n' | sort)
     apt-get update -qq >"$work/apt.log" 2>&1 || { cat "$work/apt.log" >&2; fail "apt-get update"; }
+    planned=$(apt-get install -s --no-install-recommends "${missing[@]}" 2>/dev/null \
+        | awk '/^Inst /{print $2}' | sort)
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" \
         >>"$work/apt.log" 2>&1 || { cat "$work/apt.log" >&2; fail "apt-get install"; }
-    mapfile -t installed < <(comm -13 <(echo "$before") <(dpkg-query -W -f '${Package}\n' | sort))
+    # Purged at the end: new since the install and in apt's plan for it (not what another
+    # install on this machine brought meanwhile).
+    mapfile -t installed < <(comm -12 <(echo "$planned") \
+        <(comm -13 <(echo "$before") <(dpkg-query -W -f '${Package}\n' | sort)))
 fi
 
 # --- munge, with its own key, socket, pid and log here
