@@ -2,8 +2,9 @@
 //!
 //! Data flow, one module per stage: [`study`] definition -> [`sampling`] -> [`model`] evaluation
 //! ([`batch`]) -> [`analysis`] -> [`report`]; [`pipeline`] runs them in order, [`store`] keeps
-//! every finished evaluation so that runs resume and extend, [`files`] writes outputs safely,
-//! [`interrupt`] turns signals into a clean stop, and [`units`] converts what users write to SI.
+//! every finished evaluation so that runs resume and extend, [`shard`] splits a study's
+//! evaluations across machines, [`files`] writes outputs safely, [`interrupt`] turns signals
+//! into a clean stop, and [`units`] converts what users write to SI.
 
 pub mod analysis;
 pub mod batch;
@@ -14,6 +15,7 @@ pub mod pipeline;
 pub mod report;
 pub mod sampling;
 pub mod sequential;
+pub mod shard;
 pub mod store;
 pub mod study;
 pub mod units;
