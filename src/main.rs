@@ -20,8 +20,8 @@ use flexsa::files::{
 use flexsa::interrupt;
 use flexsa::model::{simulate_with_stats, ArmOutputs, ArmParams, SimStats};
 use flexsa::pipeline::{self, RunError, RunOptions, StoreState, StoreTarget, Target};
-use flexsa::report::compare;
 use flexsa::report::history::{self, History};
+use flexsa::report::{compare, html};
 use flexsa::sampling::{read_outputs_csv, RowOrder};
 use flexsa::store::{ExportError, Store};
 use flexsa::study::Study;
@@ -69,10 +69,30 @@ enum Command {
         /// No progress bar.
         #[arg(short, long)]
         quiet: bool,
+        /// HTML report path [default: the report's path with .html, e.g. quick.report.html].
+        #[arg(long, value_name = "PATH", conflicts_with = "no_html")]
+        html: Option<PathBuf>,
+        /// Write no HTML report.
+        #[arg(long)]
+        no_html: bool,
+    },
+    /// Make the HTML report (figures, findings, warnings; one offline file) of a JSON report;
+    /// the per-design figures read the study's store.
+    Html {
+        /// The JSON report (from flexsa run).
+        report: PathBuf,
+        /// HTML path [default: the report's path with .html].
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// The study's evaluation store [default: the report's run.store, if it exists].
+        #[arg(long)]
+        store: Option<PathBuf>,
     },
     /// Write the study's design (factor values, SI) as CSV with a header row.
     Sample {
+        /// Study definition (JSON).
         study: PathBuf,
+        /// CSV path for the design.
         #[arg(short, long)]
         output: PathBuf,
         /// Row order: salib (per base row: A, AB_1..AB_D, [BA_1..BA_D], B) or blocks.
@@ -81,6 +101,7 @@ enum Command {
     },
     /// Analyse outputs computed elsewhere for the study's design (CSV, header row of output names).
     Analyze {
+        /// Study definition (JSON) whose design the outputs belong to.
         study: PathBuf,
         /// Outputs CSV, rows in the design's order.
         #[arg(long)]
@@ -88,18 +109,22 @@ enum Command {
         /// Report path [default: <study name>.analyze.report.json in the working directory].
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// Row order of the outputs CSV: salib (per base row: A, AB_1..AB_D, [BA_1..BA_D], B) or blocks.
         #[arg(long, value_enum, default_value_t = Order::Salib)]
         order: Order,
+        /// Worker threads for the bootstrap [default: all cores].
         #[arg(long)]
         threads: Option<usize>,
     },
     /// Check a study and the files a run would write; print the plan and a time estimate.
     Validate {
+        /// Study definition (JSON).
         study: PathBuf,
         #[command(flatten)]
         files: RunFiles,
     },
     /// Simulate one arm design with the defaults, changed by --set NAME=VALUE; prints JSON.
+    #[command(after_help = flexsa::model::params::parameter_help())]
     Simulate {
         /// NAME=VALUE: SI, or with a unit (80cm, 2.5mm, 70GPa, 45deg); theta_end in degrees ("90,90").
         #[arg(long = "set", value_name = "NAME=VALUE")]
@@ -114,11 +139,13 @@ enum Command {
     },
     /// Put several reports side by side (Markdown), with the source paper's claims checked.
     Compare {
+        /// JSON reports (from flexsa run or analyze), one column each.
         #[arg(required = true)]
         reports: Vec<PathBuf>,
     },
     /// Write every evaluation of a store as CSV (factors and all outputs, canonical order).
     Export {
+        /// The evaluation store (<study>.flexsa.sqlite).
         store: PathBuf,
         /// CSV path [default: <store name>.evaluations.csv in the working directory].
         #[arg(short, long)]
@@ -128,7 +155,9 @@ enum Command {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum Order {
+    /// Per base row: A, AB_1..AB_D, [BA_1..BA_D], B (SALib's order).
     Salib,
+    /// Whole matrices one after the other: A, B, AB_1..AB_D, [BA_1..BA_D].
     Blocks,
 }
 
@@ -216,7 +245,17 @@ fn main() -> ExitCode {
             study,
             files,
             quiet,
-        } => plan(study.as_deref(), files, quiet).and_then(|p| cmd_run(&p)),
+            html,
+            no_html,
+        } => plan(study.as_deref(), files, quiet).and_then(|p| {
+            let html = (!no_html).then(|| html.unwrap_or_else(|| html::default_path(&p.report)));
+            cmd_run(&p, html.as_deref())
+        }),
+        Command::Html {
+            report,
+            output,
+            store,
+        } => cmd_html(&report, output, store),
         Command::Sample {
             study,
             output,
@@ -284,8 +323,11 @@ fn targets(plan: &RunPlan) -> Vec<Target<'_>> {
     t
 }
 
-fn cmd_run(plan: &RunPlan) -> Result<(), Failure> {
+fn cmd_run(plan: &RunPlan, html_path: Option<&Path>) -> Result<(), Failure> {
     let study = &plan.study;
+    if let Some(p) = html_path {
+        check_writable(p, "--html", false).map_err(|e| invalid(e.to_string()))?;
+    }
     pipeline::preflight(study, plan.threads, &targets(plan), None)?;
     // One run per store and per report at a time (held until the process ends).
     let _store_lock = plan.store.as_deref().map(FileLock::acquire).transpose()?;
@@ -363,7 +405,80 @@ fn cmd_run(plan: &RunPlan) -> Result<(), Failure> {
         report.run.threads,
         plan.report.display()
     ));
+    if let Some(path) = html_path {
+        let json: serde_json::Value =
+            serde_json::to_value(&report).expect("a report always serialises");
+        write_html(&json, path, plan.store.as_deref())?;
+    }
     Ok(())
+}
+
+/// Renders and writes the HTML page of `report`; says where and how long it took.
+fn write_html(
+    report: &serde_json::Value,
+    path: &Path,
+    store: Option<&Path>,
+) -> Result<(), Failure> {
+    let start = std::time::Instant::now();
+    let page = html::render_with_store(report, store);
+    write_string_atomic(path, &page).map_err(|e| {
+        runtime(format!(
+            "cannot write the HTML report {}: {e}; rerun flexsa html REPORT.json to make it",
+            path.display()
+        ))
+    })?;
+    note(&format!(
+        "HTML report written to {} ({} kB in {:.1} s)",
+        path.display(),
+        page.len() / 1000,
+        start.elapsed().as_secs_f64()
+    ));
+    Ok(())
+}
+
+fn cmd_html(report: &Path, output: Option<PathBuf>, store: Option<PathBuf>) -> Result<(), Failure> {
+    let text = std::fs::read_to_string(report)
+        .map_err(|e| invalid(format!("cannot read the report {}: {e}", report.display())))?;
+    let json: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| invalid(format!("{}: not a JSON report: {e}", report.display())))?;
+    compare::check_report(&json).map_err(|why| {
+        invalid(format!(
+            "{} is not a flexsa report: {why} (reports come from flexsa run or analyze)",
+            report.display()
+        ))
+    })?;
+    let path = output.clone().unwrap_or_else(|| html::default_path(report));
+    check_writable(
+        &path,
+        if output.is_some() {
+            "-o"
+        } else {
+            "HTML (default beside the report)"
+        },
+        false,
+    )
+    .map_err(|e| invalid(e.to_string()))?;
+    if let Some(s) = &store {
+        if !s.exists() {
+            return Err(invalid(format!(
+                "--store {}: no such file; give the study's store (<study>.flexsa.sqlite), or leave --store out for a page without the per-design figures",
+                s.display()
+            )));
+        }
+    }
+    // Without --store: the store the run recorded, relative to the report or the working directory.
+    let store = store.or_else(|| {
+        let recorded = PathBuf::from(json.pointer("/run/store")?.as_str()?);
+        let beside = report
+            .parent()
+            .zip(recorded.file_name())
+            .map(|(d, f)| d.join(f));
+        [beside, Some(recorded)]
+            .into_iter()
+            .flatten()
+            .find(|p| p.exists())
+    });
+    write_html(&json, &path, store.as_deref())
 }
 
 fn cmd_sample(study: &Path, output: &Path, order: RowOrder) -> Result<(), Failure> {

@@ -12,6 +12,7 @@ use std::time::Instant;
 
 use serde_json::{Map, Value};
 
+use crate::analysis::convergence::prefixes;
 use crate::analysis::correlation::spearman;
 use crate::analysis::ratio::{
     design_ratio, ratio_analysis_clustered, RatioOptions, MIN_BOOTSTRAP, MIN_DESIGNS_PER_BIN,
@@ -24,10 +25,10 @@ use crate::batch::{
 };
 use crate::files::{check_writable, PathError};
 use crate::report::{
-    CountSection, FailuresSection, FlagsSection, OutputSection, ProvenanceSection, RatioSection,
-    Report, RunSection, SamplingSection, StudySection,
+    self, CountSection, FailuresSection, FlagsSection, OutputSection, ProvenanceSection,
+    RatioSection, Report, RunSection, SamplingSection, StudySection,
 };
-use crate::sampling::{saltelli, Block, SaltelliDesign, SamplingError};
+use crate::sampling::{saltelli, Block, Layout, SaltelliDesign, SamplingError};
 use crate::store::{Fingerprint, Store, StoreError};
 use crate::study::{ModelSpec, Scale, Study, StudyError, RATIO_FIELDS};
 
@@ -614,19 +615,23 @@ fn analyse(
     let mut outputs = Map::new();
     let mut scaled_columns = Vec::new();
     let mut flags_by_output = Map::new();
+    let mut convergence = Map::new();
     for (k, spec) in study.outputs.iter().enumerate() {
         check_stop()?;
         let raw = batch
             .column(&spec.name)
             .expect("the batch evaluates every model output");
         let y = on_scale(raw, spec.scale);
-        let indices: SobolIndices =
-            analyze_named(&layout, &y, &study.analysis, &names).map_err(|error| {
-                RunError::Analysis {
-                    output: spec.name.clone(),
-                    error,
-                }
-            })?;
+        // One analysis for the indices and for the convergence of their prefixes.
+        let analyze = |l: &Layout, y: &[f64]| analyze_named(l, y, &study.analysis, &names);
+        let indices: SobolIndices = analyze(&layout, &y).map_err(|error| RunError::Analysis {
+            output: spec.name.clone(),
+            error,
+        })?;
+        convergence.insert(
+            spec.name.clone(),
+            report::convergence::output_levels(&prefixes(&layout, &y, &analyze), &names),
+        );
         let rank: Vec<f64> = (0..dim)
             .map(|i| {
                 let (xs, ys): (Vec<f64>, Vec<f64>) = rows
@@ -739,6 +744,7 @@ fn analyse(
         },
         ratio,
         tradeoffs,
+        convergence: Some(convergence),
         run: RunSection::default(),
         provenance: ProvenanceSection::default(),
     })

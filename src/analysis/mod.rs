@@ -1,6 +1,7 @@
 //! Analysis of evaluated designs: Sobol indices ([`sobol`]), and what the outputs say about the
 //! design ([`ratio`], [`tradeoffs`]).
 
+pub mod convergence;
 pub mod correlation;
 pub mod ratio;
 pub mod sobol;

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 pub use evaluator::{DesignFlags, DesignStatus, Evaluator, FailureKind, StudyEvaluator};
-pub use progress::{Observer, Observers, ProgressBarObserver, Silent};
+pub use progress::{LogLines, Observer, Observers, ProgressBarObserver, Silent, LOG_INTERVAL};
 
 /// One design that could not be evaluated.
 #[derive(Clone, Debug, Serialize)]
@@ -88,6 +88,16 @@ impl Checkpoint {
             row.fill(f64::NAN);
         }
         self.status[k] = status;
+    }
+
+    /// The outputs of design `k` (NaN unless it finished successfully).
+    pub fn outputs(&self, k: usize) -> &[f64] {
+        &self.values[k * self.width..(k + 1) * self.width]
+    }
+
+    /// The status of design `k` (`Skipped` when not finished).
+    pub fn status(&self, k: usize) -> &DesignStatus {
+        &self.status[k]
     }
 
     pub fn is_finished(&self, k: usize) -> bool {

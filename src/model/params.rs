@@ -606,3 +606,45 @@ fn check_field(name: &str, value: f64) -> Result<(), ParamError> {
         Err(out_of_range(name, &value.to_string(), allowed_for(name)))
     }
 }
+
+/// The `simulate --help` table: every parameter `--set` accepts, with its SI unit (and the
+/// other units it takes) and its default, generated from [`ArmParams::NUMERIC_FIELDS`],
+/// [`ArmParams::TEXT_FIELDS`], [`ArmParams::quantity`] and [`ArmParams::default`].
+pub fn parameter_help() -> String {
+    let defaults = ArmParams::default();
+    let serialised = serde_json::to_value(&defaults).unwrap_or_default();
+    let mut s = String::from("Parameters (--set NAME=VALUE; SI unless a unit is given):\n");
+    for name in ArmParams::NUMERIC_FIELDS {
+        let q = ArmParams::quantity(name);
+        let units: Vec<&str> = q.units().iter().map(|(u, _)| *u).collect();
+        let value = defaults
+            .get_value(name)
+            .map_or("?".into(), |v| v.to_string());
+        s.push_str(&format!(
+            "  {name:<16} {:<10} default {value}{}\n",
+            q.si_unit(),
+            if units.len() > 1 {
+                format!("  (also {})", units[1..].join(", "))
+            } else {
+                String::new()
+            }
+        ));
+    }
+    for name in ArmParams::TEXT_FIELDS {
+        let (unit, value) = match serialised.get(*name) {
+            Some(serde_json::Value::String(v)) => ("name", v.clone()),
+            // The joint-angle pairs: both angles in degrees.
+            Some(serde_json::Value::Array(a)) => (
+                "deg,deg",
+                a.iter()
+                    .filter_map(|v| v.as_f64())
+                    .map(|v| format!("{}", (v.to_degrees() * 1e9).round() / 1e9))
+                    .collect::<Vec<_>>()
+                    .join(","),
+            ),
+            _ => ("", "?".into()),
+        };
+        s.push_str(&format!("  {name:<16} {unit:<10} default {value}\n"));
+    }
+    s
+}

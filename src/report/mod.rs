@@ -3,7 +3,9 @@
 //! every key.
 
 pub mod compare;
+pub mod convergence;
 pub mod history;
+pub mod html;
 
 use serde::Serialize;
 use serde_json::{Map, Value};
@@ -25,6 +27,9 @@ pub struct Report {
     pub ratio: Option<RatioSection>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tradeoffs: Option<Map<String, Value>>,
+    /// Per output, the indices at N/8, N/4, N/2 and N ([`convergence`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub convergence: Option<Map<String, Value>>,
     pub run: RunSection,
     pub provenance: ProvenanceSection,
 }
@@ -209,6 +214,36 @@ pub fn estimate_value(e: &Estimate) -> Value {
     })
 }
 
+/// The first-, total- and (when present) second-order indices as JSON maps keyed by factor
+/// name (`"A:B"` for a pair).
+pub fn index_maps(
+    names: &[&str],
+    indices: &SobolIndices,
+) -> (
+    Map<String, Value>,
+    Map<String, Value>,
+    Option<Map<String, Value>>,
+) {
+    let by_factor = |est: &[Estimate]| -> Map<String, Value> {
+        names
+            .iter()
+            .zip(est)
+            .map(|(n, e)| (n.to_string(), estimate_value(e)))
+            .collect()
+    };
+    let second_order = indices.second_order.as_ref().map(|pairs| {
+        pairs
+            .iter()
+            .map(|(i, j, e)| (format!("{}:{}", names[*i], names[*j]), estimate_value(e)))
+            .collect()
+    });
+    (
+        by_factor(&indices.first_order),
+        by_factor(&indices.total_order),
+        second_order,
+    )
+}
+
 impl OutputSection {
     pub fn new(
         study: &Study,
@@ -218,19 +253,7 @@ impl OutputSection {
     ) -> OutputSection {
         let spec = &study.outputs[output];
         let names = study.factor_names();
-        let by_factor = |est: &[Estimate]| -> Map<String, Value> {
-            names
-                .iter()
-                .zip(est)
-                .map(|(n, e)| (n.to_string(), estimate_value(e)))
-                .collect()
-        };
-        let second_order = indices.second_order.as_ref().map(|pairs| {
-            pairs
-                .iter()
-                .map(|(i, j, e)| (format!("{}:{}", names[*i], names[*j]), estimate_value(e)))
-                .collect()
-        });
+        let (first_order, total_order, second_order) = index_maps(&names, indices);
         OutputSection {
             unit: spec.unit.to_string(),
             scale: spec.scale,
@@ -238,8 +261,8 @@ impl OutputSection {
             std: indices.std,
             failed_base_rows: indices.failed,
             used_base_rows: indices.used_base_rows,
-            first_order: by_factor(&indices.first_order),
-            total_order: by_factor(&indices.total_order),
+            first_order,
+            total_order,
             second_order,
             rank_correlation: names
                 .iter()
