@@ -7,6 +7,9 @@ use serde_json::Value;
 use super::plot::{self, palette, DrawResult, Est, FONT, WIDTH};
 use super::{escape, factor_names, outputs, Figure};
 
+/// Where the y axis is cut: the bands are drawn within [1 - BAND_LIMIT, BAND_LIMIT].
+const BAND_LIMIT: f64 = 1.5;
+
 /// The levels of one output: (base samples, S1 per factor, ST per factor).
 type Levels = Vec<(f64, Vec<Option<Est>>, Vec<Option<Est>>)>;
 
@@ -65,6 +68,8 @@ fn panel(
             .chain([0.0, 1.0]),
         0.03,
     );
+    // The smallest prefixes' intervals can be very wide: cut the axis at [-0.5, 1.5].
+    let (y0, y1) = (y0.max(-BAND_LIMIT + 1.0), y1.min(BAND_LIMIT));
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, 16))
         .margin(10)
@@ -73,6 +78,7 @@ fn panel(
         .build_cartesian_2d(x0..x1, y0..y1)?;
     chart
         .configure_mesh()
+        .light_line_style(plot::LIGHT)
         .x_labels(lv.len() + 2)
         .x_label_formatter(&|v| format!("{}", 2f64.powf(*v).round()))
         .x_desc("N, base samples (log scale)")
@@ -154,6 +160,6 @@ pub fn figure(report: &Value) -> Figure {
     Figure {
         title: title.into(),
         body,
-        caption: escape("Each line is one factor's index computed on the first N/8, N/4, N/2 and N base samples of the same design (no new simulation), with its confidence interval as a band. Lines that are flat and bands that shrink by about 1/sqrt(2) per doubling mean N was enough to rank the factors; lines still moving at N mean it was not."),
+        caption: escape("Each line is one factor's index computed on the first N/8, N/4, N/2 and N base samples of the same design (no new simulation), with its confidence interval as a band (the axis is cut at -0.5 and 1.5). Lines that are flat and bands that shrink by about 1/sqrt(2) per doubling mean N was enough to rank the factors; lines still moving at N mean it was not."),
     }
 }

@@ -106,6 +106,7 @@ pub fn figure(report: &Value, designs: Result<&Designs, String>) -> Figure {
             .build_cartesian_2d(0.0..end, (floor..top * 2.0).log_scale())?;
         chart
             .configure_mesh()
+            .light_line_style(plot::LIGHT)
             .x_desc("time t (s)")
             .y_desc("|d|, end-effector deviation (mm, log scale)")
             .y_label_formatter(&|v| plot::num(*v, 1))

@@ -73,6 +73,7 @@ pub fn first_total(report: &Value) -> Figure {
                 .build_cartesian_2d(-0.5..d - 0.5, lo..hi)?;
             chart
                 .configure_mesh()
+                .light_line_style(plot::LIGHT)
                 .disable_x_mesh()
                 .x_labels(0)
                 .y_desc(format!("index of {} (share of variance, 1)", o.axis()))
@@ -186,25 +187,33 @@ pub fn second_order(report: &Value) -> Figure {
             .iter()
             .map(|c| c.2.value.abs())
             .fold(0.05f64, f64::max);
-        let size = (60 + 64 * d as u32).min(WIDTH);
-        let svg = plot::svg(size, size - 20, |root| {
+        // Rows L1..(D-1)th factor, columns 2nd..Dth factor: the upper triangle without the diagonal.
+        let m = d - 1;
+        let size = (90 + 80 * m as u32).min(WIDTH);
+        let svg = plot::svg(size, size - 30, |root| {
             let mut chart = ChartBuilder::on(root)
                 .margin(12)
                 .x_label_area_size(30)
                 .y_label_area_size(50)
-                .build_cartesian_2d(-0.5..d as f64 - 0.5, (d as f64 - 0.5)..-0.5)?;
+                .build_cartesian_2d(0.5..m as f64 + 0.5, (m as f64 - 0.5)..-0.5)?;
             chart
                 .configure_mesh()
                 .disable_mesh()
                 .x_labels(0)
                 .y_labels(0)
                 .draw()?;
-            category_labels(root, &chart, &names, d as f64 - 0.5)?;
+            let style = TextStyle::from((FONT, 14).into_font())
+                .color(&DARK)
+                .pos(Pos::new(HPos::Center, VPos::Top));
+            for (j, n) in names.iter().enumerate().skip(1) {
+                let (px, py) = chart.backend_coord(&(j as f64, m as f64 - 0.5));
+                root.draw(&Text::new(n.clone(), (px, py + 6), style.clone()))?;
+            }
             let left = TextStyle::from((FONT, 14).into_font())
                 .color(&DARK)
                 .pos(Pos::new(HPos::Right, VPos::Center));
-            for (i, n) in names.iter().enumerate() {
-                let (px, py) = chart.backend_coord(&(-0.5, i as f64));
+            for (i, n) in names.iter().enumerate().take(m) {
+                let (px, py) = chart.backend_coord(&(0.5, i as f64));
                 root.draw(&Text::new(n.clone(), (px - 6, py), left.clone()))?;
             }
             for (i, j, e) in &cells {

@@ -160,7 +160,7 @@ dl.facts dt{font-weight:600}
 dl.facts dd{margin:0}
 section{margin:1em 0}
 ul{padding-left:1.3em}
-.warnings{background:#fff6e0;border-left:4px solid #e0a000;padding:6px 12px}
+.warnings{background:#fff6e0;border-left:4px solid #e0a000;padding:6px 12px 6px 30px}
 figure{margin:1.5em 0;padding:0;break-inside:avoid;page-break-inside:avoid}
 figure svg{display:block;max-width:100%;height:auto}
 .panel{margin:0.4em 0}
@@ -171,7 +171,7 @@ table{border-collapse:collapse;font-size:0.9em}
 td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}
 th:first-child,td:first-child{text-align:left}
 footer{font-size:0.85em;color:#555;border-top:1px solid #ddd;margin-top:2em;padding-top:0.5em}
-@media (max-width:600px){main{padding:8px}h1{font-size:1.3em}dl.facts{grid-template-columns:1fr}}
+@media (max-width:600px){main{padding:8px}h1{font-size:1.3em}dl.facts{grid-template-columns:1fr}.panel{overflow-x:auto}figure svg{min-width:560px}}
 @media print{main{max-width:none}a{color:inherit;text-decoration:none}}
 ";
 
@@ -338,7 +338,7 @@ fn findings(report: &Value) -> String {
         report.pointer("/flags/fraction").and_then(Value::as_f64),
     ) {
         items.push(escape(&format!(
-            "{count} designs ({:.0} %) deflect more than 5 % of L1 + L2, outside small-deflection theory (figure 7).",
+            "{count} of the designs ({:.0} %) deflect more than 5 % of L1 + L2, outside small-deflection theory (figure 7).",
             100.0 * frac
         )));
     }
@@ -347,7 +347,9 @@ fn findings(report: &Value) -> String {
         .and_then(Value::as_u64)
     {
         items.push(escape(&format!(
-            "{count} designs exceed the yield strength at a link root."
+            "{count} design{} exceed{} the yield strength at a link root (figure 7).",
+            if count == 1 { "" } else { "s" },
+            if count == 1 { "s" } else { "" }
         )));
     }
     let mut s = String::from("<section id=\"findings\">\n<h2>Key findings</h2>\n<ul>\n");

@@ -18,6 +18,8 @@ pub const S1_COLOR: RGBColor = RGBColor(31, 119, 180);
 pub const ST_COLOR: RGBColor = RGBColor(255, 127, 14);
 pub const GREY: RGBColor = RGBColor(150, 150, 150);
 pub const DARK: RGBColor = RGBColor(60, 60, 60);
+/// The minor grid lines.
+pub const LIGHT: RGBColor = RGBColor(242, 242, 242);
 
 /// One colour per factor or series (matplotlib's tab10).
 pub const PALETTE: [RGBColor; 10] = [

@@ -73,8 +73,10 @@ pub fn figure(report: &Value) -> Figure {
                 .build_cartesian_2d((r0..r1).log_scale(), y0..y1)?;
             chart
                 .configure_mesh()
+                .light_line_style(plot::LIGHT)
                 .x_desc("R = L1 L2 / (T1 T2 W1 W2) (1/cm^2, log scale)")
                 .y_desc(o.axis())
+                .x_labels(6)
                 .x_label_formatter(&|v| plot::num(*v, 2))
                 .label_style((FONT, 13))
                 .axis_desc_style((FONT, 14))
@@ -119,7 +121,7 @@ pub fn figure(report: &Value) -> Figure {
             )?;
             chart
                 .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
+                .position(SeriesLabelPosition::LowerRight)
                 .label_font((FONT, 13))
                 .background_style(WHITE.mix(0.9))
                 .border_style(GREY)

@@ -16,7 +16,7 @@ const MEDIAN_WINDOWS: usize = 20;
 pub fn running_median(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
     let mut sorted = points.to_vec();
     sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let windows = MEDIAN_WINDOWS.min(sorted.len() / 5).max(1);
+    let windows = MEDIAN_WINDOWS.min(sorted.len() / 15).max(1);
     (0..windows)
         .map(|w| {
             let chunk = &sorted[w * sorted.len() / windows..(w + 1) * sorted.len() / windows];
@@ -108,6 +108,7 @@ fn draw_panel(
         .build_cartesian_2d(x0..x1, y0..y1)?;
     chart
         .configure_mesh()
+        .light_line_style(plot::LIGHT)
         .x_labels(5)
         .y_labels(5)
         .x_label_formatter(&|v| plot::num(*v, 3))

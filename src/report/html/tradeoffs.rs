@@ -80,6 +80,7 @@ pub fn figure(report: &Value, designs: Option<&Designs>) -> Figure {
                     let mut chart = $chart;
                     chart
                         .configure_mesh()
+                        .light_line_style(plot::LIGHT)
                         .x_desc("arm mass, both links (kg)")
                         .y_desc(y_desc.clone())
                         .y_label_formatter(&|v| plot::num(*v, 2))

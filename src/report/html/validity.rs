@@ -67,8 +67,10 @@ pub fn figure(report: &Value, designs: Result<&Designs, String>) -> Figure {
             .build_cartesian_2d((r0..r1).log_scale(), 0.0..100.0)?;
         chart
             .configure_mesh()
+            .light_line_style(plot::LIGHT)
             .x_desc("R = L1 L2 / (T1 T2 W1 W2) (1/cm^2, log scale), bin median")
             .y_desc("share of the bin's designs (%)")
+            .x_labels(6)
             .x_label_formatter(&|v| plot::num(*v, 2))
             .label_style((FONT, 13))
             .axis_desc_style((FONT, 14))
