@@ -325,10 +325,10 @@ fn targets(plan: &RunPlan) -> Vec<Target<'_>> {
 
 fn cmd_run(plan: &RunPlan, html_path: Option<&Path>) -> Result<(), Failure> {
     let study = &plan.study;
+    pipeline::preflight(study, plan.threads, &targets(plan), None)?;
     if let Some(p) = html_path {
         check_writable(p, "--html", false).map_err(|e| invalid(e.to_string()))?;
     }
-    pipeline::preflight(study, plan.threads, &targets(plan), None)?;
     // One run per store and per report at a time (held until the process ends).
     let _store_lock = plan.store.as_deref().map(FileLock::acquire).transpose()?;
     let _report_lock = FileLock::acquire(&plan.report)?;

@@ -581,8 +581,9 @@ fn on_scale(raw: &[f64], scale: Scale) -> Vec<f64> {
     }
 }
 
-/// Rows holding independent samples (the A and B matrices), for rank correlations.
-fn independent_rows(design: &SaltelliDesign) -> Vec<usize> {
+/// Rows holding independent samples (the A and B matrices), for rank correlations and the
+/// HTML report's scatter plots.
+pub fn independent_rows(design: &SaltelliDesign) -> Vec<usize> {
     let layout = design.layout();
     let per = layout.rows_per_base();
     let (a, b) = (layout.offset(Block::A), layout.offset(Block::B));

@@ -9,9 +9,9 @@ use serde_json::Value;
 use crate::analysis::ratio::design_ratio;
 use crate::batch::{Checkpoint, DesignFlags, DesignStatus, StudyEvaluator};
 use crate::model::ArmParams;
-use crate::sampling::{Block, Layout, SaltelliDesign};
+use crate::sampling::{Layout, SaltelliDesign};
 use crate::store::{Fingerprint, Store};
-use crate::study::{Study, RATIO_FIELDS};
+use crate::study::{ModelSpec, Study, RATIO_FIELDS};
 
 /// Every design of a report's study with its stored outputs.
 pub struct Designs {
@@ -90,12 +90,12 @@ impl Designs {
 
     /// The rows of the A and B matrices (independent samples), canonical order.
     pub fn independent_rows(&self) -> Vec<usize> {
-        let layout = self.layout();
-        let per = layout.rows_per_base();
-        let (a, b) = (layout.offset(Block::A), layout.offset(Block::B));
-        (0..layout.base_samples)
-            .flat_map(|n| [n * per + a, n * per + b])
-            .collect()
+        crate::pipeline::independent_rows(&self.design)
+    }
+
+    /// Whether the study's model is the flexible arm (not an analytic test function).
+    pub fn is_arm(&self) -> bool {
+        matches!(self.study.model, ModelSpec::FlexibleArm { .. })
     }
 
     /// The arm parameters of design `k` (`None` for an analytic model or an invalid design).

@@ -41,7 +41,7 @@ pub fn figure(report: &Value, designs: Result<&Designs, String>) -> Figure {
             )
         }
     };
-    if designs.arm_params(0).is_none() {
+    if !designs.is_arm() {
         return Figure::note(
             title,
             "The study's model is an analytic test function: it has no time history.",

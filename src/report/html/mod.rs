@@ -120,7 +120,7 @@ pub fn render(report: &Value, designs: Result<&Designs, String>) -> String {
         scatter::figure(report, designs.clone()),
         ratio::figure(report),
         tradeoffs::figure(report, designs.clone().ok()),
-        validity::figure(report, designs.clone()),
+        validity::figure(designs.clone()),
         history::figure(report, designs),
     ];
     let mut page = String::with_capacity(1 << 20);

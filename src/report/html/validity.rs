@@ -2,7 +2,6 @@
 //! (md > 5 % of L1 + L2) and above the yield strength, in bins of R.
 
 use plotters::prelude::*;
-use serde_json::Value;
 
 use super::plot::{self, FONT, GREY, S1_COLOR, ST_COLOR, WIDTH};
 use super::{escape, Designs, Figure};
@@ -37,21 +36,16 @@ pub fn shares(designs: &Designs) -> Vec<(f64, f64, f64, usize)> {
         .collect()
 }
 
-pub fn figure(report: &Value, designs: Result<&Designs, String>) -> Figure {
+pub fn figure(designs: Result<&Designs, String>) -> Figure {
     let title = "Where the model holds";
-    if report.get("ratio").is_none()
-        && report
-            .pointer("/flags/above_yield")
-            .is_none_or(Value::is_null)
-    {
-        return Figure::note(
-            title,
-            "Validity flags (small deflection, yield) are defined for the flexible-arm model only.",
-        );
-    }
     let designs = match designs {
-        Ok(d) if d.arm_params(0).is_some() || d.len() > 1 => d,
-        Ok(_) => return Figure::note(title, "Validity flags are defined for the flexible-arm model only."),
+        Ok(d) if !d.is_arm() => {
+            return Figure::note(
+                title,
+                "Validity flags (small deflection, yield) are defined for the flexible-arm model only.",
+            )
+        }
+        Ok(d) => d,
         Err(why) => return Figure::note(title, &format!("Needs every design's flags and dimensions, kept in the study's store: {why}. The counts are in the key findings above.")),
     };
     let s = shares(designs);

@@ -1,0 +1,104 @@
+//! The command line's own documentation and the `html` command's input checks (issue 11).
+
+use std::process::Command;
+
+use flexsa::model::ArmParams;
+
+fn flexsa(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_flexsa"))
+        .args(args)
+        .output()
+        .expect("flexsa runs")
+}
+
+/// Truth: the parameter table (`ArmParams::field_names`, `ArmParams::quantity`'s SI units and
+/// `ArmParams::default`): `simulate --help` names every parameter with its unit and default.
+#[test]
+fn simulate_help_lists_every_parameter_with_unit_and_default() {
+    let out = flexsa(&["simulate", "--help"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let defaults = ArmParams::default();
+    for name in ArmParams::field_names() {
+        let line = text
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(name))
+            .unwrap_or_else(|| panic!("no line for {name} in:\n{text}"));
+        if ArmParams::NUMERIC_FIELDS.contains(&name) {
+            let unit = ArmParams::quantity(name).si_unit();
+            let value = defaults.get_value(name).unwrap().to_string();
+            assert!(line.contains(unit), "{line}: unit {unit}");
+            assert!(
+                line.contains(&format!("default {value}")),
+                "{line}: default {value}"
+            );
+        } else {
+            assert!(line.contains("default "), "{line}");
+        }
+    }
+    assert!(text.contains("default 90,90"), "theta_end in degrees");
+}
+
+/// Truth: clap's help layout, one argument per line as `  -x, --name <V>  description`: no
+/// argument of any command is left without a description.
+#[test]
+fn every_help_argument_has_a_description() {
+    for cmd in [
+        "run", "html", "sample", "analyze", "validate", "simulate", "compare", "export",
+    ] {
+        let out = flexsa(&[cmd, "--help"]);
+        assert!(out.status.success(), "{cmd}");
+        let text = String::from_utf8(out.stdout).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let mut section = "";
+        for (i, line) in lines.iter().enumerate() {
+            if line.ends_with(':') && !line.starts_with(' ') {
+                section = line;
+                continue;
+            }
+            if !(section == "Arguments:" || section == "Options:") || !line.starts_with("  ") {
+                continue;
+            }
+            let item = line.trim_start();
+            // "-o, --output <OUTPUT>  Report path ..." or "<STUDY>  Study ...", or (clap's long
+            // layout, used when a value has its own docs) the description on the next, deeper line.
+            // Argument lines are indented 2 (or 6: a long option without a short one);
+            // deeper lines are descriptions, possible values and defaults.
+            if line.len() - item.len() > 6 {
+                continue;
+            }
+            if (item.starts_with('-') && !item.starts_with("- "))
+                || item.starts_with('<')
+                || item.starts_with('[')
+            {
+                let indent = line.len() - item.len();
+                let next_deeper = lines.get(i + 1).is_some_and(|n| {
+                    let t = n.trim_start();
+                    !t.is_empty() && n.len() - t.len() > indent
+                });
+                assert!(
+                    item.contains("  ") || next_deeper,
+                    "{cmd} --help: an argument without description: {line}"
+                );
+            }
+        }
+    }
+}
+
+/// Truth: the issue's rule for bad input: exit 2 with a message naming the file, before any
+/// work; nothing written.
+#[test]
+fn html_refuses_what_is_not_a_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("x.json");
+    std::fs::write(&bad, "{\"not\": \"a report\"}").unwrap();
+    let out = flexsa(&["html", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("is not a flexsa report"), "{err}");
+    assert!(!dir.path().join("x.html").exists());
+    let missing = dir.path().join("missing.json");
+    let out = flexsa(&["html", missing.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read the report"));
+}
