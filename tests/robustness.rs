@@ -1242,7 +1242,7 @@ fn bad_joint_settings_in_a_study_exit_2_naming_the_field() {
         let mut study = arm(8);
         let key = pointer.rsplit('/').next().unwrap();
         study["model"]["fixed"][key] = value.clone();
-        if *key == "joint2_damping" {
+        if key == "joint2_damping" {
             study["model"]["fixed"]["joint2_stiffness"] = json!(5);
         }
         let dir = root.join(format!("{k}"));
