@@ -32,6 +32,16 @@ fn simulate_help_lists_every_parameter_with_unit_and_default() {
                 line.contains(&format!("default {value}")),
                 "{line}: default {value}"
             );
+        } else if name.starts_with("joint") || name.starts_with("motor") {
+            // Elastic-joint fields: SI unit, absent (rigid) by default.
+            let unit = ArmParams::quantity(name).si_unit();
+            assert!(line.contains(unit), "{line}: unit {unit}");
+            let default = if name.ends_with("_stiffness") {
+                "default none"
+            } else {
+                "default 0"
+            };
+            assert!(line.contains(default), "{line}: {default}");
         } else {
             assert!(line.contains("default "), "{line}");
         }

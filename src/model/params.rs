@@ -655,6 +655,18 @@ pub fn parameter_help() -> String {
             }
         ));
     }
+    // Elastic-joint fields: absent by default (a rigid joint).
+    for name in JointParams::FIELDS {
+        let default = if name.ends_with("_stiffness") {
+            "none (a rigid joint; a value makes it elastic)"
+        } else {
+            "0 (only with that joint's stiffness)"
+        };
+        s.push_str(&format!(
+            "  {name:<16} {:<10} default {default}\n",
+            ArmParams::quantity(name).si_unit()
+        ));
+    }
     for name in ArmParams::TEXT_FIELDS {
         let (unit, value) = match serialised.get(*name) {
             Some(serde_json::Value::String(v)) => ("name", v.clone()),
