@@ -84,6 +84,60 @@ pub fn solve_spd<const D: usize>(a: &SMatrix<f64, D, D>, b: &SVector<f64, D>) ->
     SVector::from(x)
 }
 
+/// Solves the symmetric positive-definite system a x = b by a = L D L^T (L unit lower) on the
+/// stack; NaN if a is not positive definite. No square roots and one division per column, the
+/// substitutions multiply by 1/D: the jointed system's 6x6 solve was half its run time as
+/// Cholesky (`solve_spd`), a chain of sqrt and division latencies (perf, benches/model.rs
+/// `joints`). The rigid-joint systems keep `solve_spd`, so their results stay bit-identical.
+#[inline]
+#[allow(clippy::needless_range_loop)] // index form mirrors the textbook recurrences
+pub fn solve_spd_ldlt<const D: usize>(
+    a: &SMatrix<f64, D, D>,
+    b: &SVector<f64, D>,
+) -> SVector<f64, D> {
+    // l[i][k] (k < i) holds L_ik D_k until column k is done, then L_ik.
+    let mut l = [[0.0f64; D]; D];
+    let mut inverse_pivot = [0.0f64; D];
+    for j in 0..D {
+        let mut pivot = a[(j, j)];
+        for k in 0..j {
+            pivot -= l[j][k] * l[j][k] * inverse_pivot[k];
+        }
+        if pivot.is_nan() || pivot <= 0.0 {
+            return SVector::from_element(f64::NAN);
+        }
+        inverse_pivot[j] = 1.0 / pivot;
+        for i in j + 1..D {
+            let mut sum = a[(i, j)];
+            for k in 0..j {
+                sum -= l[i][k] * l[j][k] * inverse_pivot[k];
+            }
+            l[i][j] = sum;
+        }
+    }
+    for i in 0..D {
+        for k in 0..i {
+            l[i][k] *= inverse_pivot[k];
+        }
+    }
+    let mut x = [0.0f64; D];
+    for i in 0..D {
+        let mut sum = b[i];
+        for k in 0..i {
+            sum -= l[i][k] * x[k];
+        }
+        x[i] = sum;
+    }
+    for i in (0..D).rev() {
+        let mut sum = x[i] * inverse_pivot[i];
+        for k in i + 1..D {
+            sum -= l[k][i] * x[k];
+        }
+        x[i] = sum;
+    }
+    SVector::from(x)
+}
+
 /// nalgebra's Cholesky solve, kept for the benchmark that justifies `solve_spd`.
 pub fn solve_spd_nalgebra<const D: usize>(
     a: &SMatrix<f64, D, D>,
@@ -437,5 +491,38 @@ impl<const N: usize, const NQ: usize, const S: usize> ArmSystem<S> for ForcedArm
     #[inline]
     fn root_stress(&self, _t: f64, y: &SVector<f64, S>) -> [f64; 2] {
         self.design.root_stress(|k| y[2 + k])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The LDL^T solve against nalgebra's Cholesky (an independent implementation) on an SPD
+    /// 6x6 with a spread of scales like the jointed mass matrix (B B^T + diag, entries fixed),
+    /// and NaN for a matrix that is not positive definite.
+    #[test]
+    fn ldlt_solve_matches_nalgebra_cholesky() {
+        let b_factor = SMatrix::<f64, 6, 6>::from_fn(|i, j| {
+            ((i * 7 + j * 3) % 11) as f64 / 11.0 - 0.4 + if i == j { 1.5 } else { 0.0 }
+        });
+        let scale = SMatrix::<f64, 6, 6>::from_diagonal(&SVector::<f64, 6>::from_column_slice(&[
+            1.0, 0.3, 1e-2, 1e-3, 5e-3, 1e-4,
+        ]));
+        let a = scale * b_factor * b_factor.transpose() * scale
+            + SMatrix::<f64, 6, 6>::identity() * 1e-9;
+        let b = SVector::<f64, 6>::from_column_slice(&[0.1, -0.2, 0.3, 0.05, -1e-3, 2e-4]);
+        let reference = solve_spd_nalgebra(&a, &b);
+        let x = solve_spd_ldlt(&a, &b);
+        // Both are backward stable: agreement to a few ulps of the condition number.
+        let residual = (a * x - b).amax();
+        assert!(residual < 1e-13 * b.amax(), "residual {residual}");
+        assert!(
+            (x - reference).amax() < 1e-9 * reference.amax(),
+            "{x} vs {reference}"
+        );
+        let mut indefinite = a;
+        indefinite[(3, 3)] = -1.0;
+        assert!(solve_spd_ldlt(&indefinite, &b).iter().all(|v| v.is_nan()));
     }
 }

@@ -38,7 +38,7 @@ use nalgebra::{SMatrix, SVector};
 use serde::ser::SerializeMap;
 use serde::{Serialize, Serializer};
 
-use super::drive::{solve_spd, ArmSystem, TorqueLaw};
+use super::drive::{solve_spd_ldlt, ArmSystem, TorqueLaw};
 use super::dynamics::Configuration as ModalConfiguration;
 use super::geometrically_exact::assembly::{Configuration as ExactConfiguration, ExactArm};
 use super::integrals::Design;
@@ -367,6 +367,19 @@ struct Evaluation<const NQ: usize> {
     tail: f64,
 }
 
+/// The drive side of one evaluation: what the solve needs besides the arm's matrices.
+struct Drive<const NQ: usize> {
+    reference: JointMotion,
+    q: SVector<f64, NQ>,
+    qd: SVector<f64, NQ>,
+    motor: [f64; 2],
+    motor_rate: [f64; 2],
+    /// tau_s per joint, N m (0 at a rigid joint).
+    spring: [f64; 2],
+    /// The torque law's output, N m (0 under the prescribed drive).
+    law_torque: [f64; 2],
+}
+
 /// The arm with elastic joints under any drive, for either formulation (`A`).
 pub struct JointedArm<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> {
     arm: &'a A,
@@ -466,14 +479,15 @@ impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A,
         // Link 1 turned by a = theta_m1 - theta1; link 2's direction from theta2 to b.
         let a = motor[0] - q[0];
         let b = motor[0] + motor[1] - q[0];
-        let half = 0.5 * a;
-        let (sa, _) = a.sin_cos();
+        // sin a = 2 sin(a/2) cos(a/2): one call for both terms of the first link.
+        let (s_half, c_half) = (0.5 * a).sin_cos();
+        let sa = 2.0 * s_half * c_half;
         let mean = 0.5 * (q[1] + b);
         let gap = 0.5 * (q[1] - b);
         let (s_mean, c_mean) = mean.sin_cos();
         let s_gap = gap.sin();
         [
-            d[0] + 2.0 * l1 * half.sin().powi(2) - 2.0 * l2 * s_mean * s_gap,
+            d[0] + 2.0 * l1 * s_half * s_half - 2.0 * l2 * s_mean * s_gap,
             d[1] - l1 * sa + 2.0 * l2 * c_mean * s_gap,
         ]
     }
@@ -497,13 +511,12 @@ impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A,
         std::array::from_fn(|r| motor[r] - q[r])
     }
 
-    fn evaluate(&self, t: f64, y: &SVector<f64, S>) -> Evaluation<NQ> {
+    /// The drive side at (t, y): the states, the gear springs and the torque law.
+    #[inline]
+    fn drive(&self, t: f64, y: &SVector<f64, S>) -> Drive<NQ> {
         let reference = self.profile.eval(t, self.piece);
         let (q, qd, motor, motor_rate) = self.states(&reference, y);
         let g = &self.gears;
-        let cfg = self.arm.configuration(&q);
-        let (mass, velocity_forces) = self.arm.mass_and_velocity_forces(&cfg, &qd);
-        let passive = velocity_forces + self.arm.link_forces(&q, &qd);
         let spring: [f64; 2] = std::array::from_fn(|r| {
             g.stiffness[r] * (motor[r] - q[r]) + g.damping[r] * (motor_rate[r] - qd[r])
         });
@@ -525,12 +538,42 @@ impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A,
                 },
             )
         };
+        Drive {
+            reference,
+            q,
+            qd,
+            motor,
+            motor_rate,
+            spring,
+            law_torque,
+        }
+    }
+
+    /// Joint r's torque where the drive alone gives it (every joint but a prescribed link,
+    /// whose torque follows from the solved accelerations): the motor torque of an elastic
+    /// joint, J_m theta_ref'' + tau_s under prescribed motors; the law's torque otherwise.
+    #[inline]
+    fn drive_torque(&self, d: &Drive<NQ>, r: usize) -> f64 {
+        if self.gears.elastic[r] && self.prescribed {
+            self.gears.motor_inertia[r] * d.reference.accel[r] + d.spring[r]
+        } else {
+            d.law_torque[r]
+        }
+    }
+
+    fn evaluate(&self, t: f64, y: &SVector<f64, S>) -> Evaluation<NQ> {
+        let d = self.drive(t, y);
+        let (reference, q, qd) = (&d.reference, &d.q, &d.qd);
+        let g = &self.gears;
+        let cfg = self.arm.configuration(q);
+        let (mass, velocity_forces) = self.arm.mass_and_velocity_forces(&cfg, qd);
+        let passive = velocity_forces + self.arm.link_forces(q, qd);
         let mut force = -passive;
         for r in 0..2 {
             if g.elastic[r] {
-                force[r] += spring[r];
+                force[r] += d.spring[r];
             } else if !self.link_prescribed(r) {
-                force[r] += law_torque[r];
+                force[r] += d.law_torque[r];
             }
         }
         // Prescribed link angles: their accelerations are known; the remaining rows are solved
@@ -554,32 +597,30 @@ impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A,
                 force[r] = reference.accel[r];
             }
         }
-        let accel = solve_spd(&matrix, &force);
+        let accel = solve_spd_ldlt(&matrix, &force);
         let mut motor_accel = [0.0; 2];
         let mut torque = [0.0; 2];
-        let mut dissipation = self.arm.link_damping_power(&qd);
+        let mut dissipation = self.arm.link_damping_power(qd);
         for r in 0..2 {
-            if g.elastic[r] {
-                let slip = motor_rate[r] - qd[r];
-                dissipation += g.damping[r] * slip * slip;
-                if self.prescribed {
-                    torque[r] = g.motor_inertia[r] * reference.accel[r] + spring[r];
-                } else {
-                    torque[r] = law_torque[r];
-                    motor_accel[r] = (law_torque[r] - spring[r]) / g.motor_inertia[r];
-                }
-            } else if self.link_prescribed(r) {
+            if self.link_prescribed(r) {
                 let row: f64 = (0..NQ).map(|k| mass[(r, k)] * accel[k]).sum();
                 torque[r] = row + passive[r];
             } else {
-                torque[r] = law_torque[r];
+                torque[r] = self.drive_torque(&d, r);
+            }
+            if g.elastic[r] {
+                let slip = d.motor_rate[r] - qd[r];
+                dissipation += g.damping[r] * slip * slip;
+                if !self.prescribed {
+                    motor_accel[r] = (d.law_torque[r] - d.spring[r]) / g.motor_inertia[r];
+                }
             }
         }
         Evaluation {
             accel,
             motor_accel,
             torque,
-            deflection_squared: self.commanded_deviation_squared(&cfg, &q, motor),
+            deflection_squared: self.commanded_deviation_squared(&cfg, q, d.motor),
             dissipation,
             tail: self.arm.tail(&cfg),
         }
@@ -657,9 +698,21 @@ impl<A: ArmMechanics<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
             self.worst_tail.set(self.worst_tail.get().max(tail));
             return (torque, g);
         }
-        let e = self.evaluate(t, y);
-        self.worst_tail.set(self.worst_tail.get().max(e.tail));
-        (e.torque, e.deflection_squared)
+        // A prescribed link's torque needs the accelerations; every other torque follows from
+        // the drive alone (the mid-step query then skips the mass matrix and the solve).
+        if (0..2).any(|r| self.link_prescribed(r)) {
+            let e = self.evaluate(t, y);
+            self.worst_tail.set(self.worst_tail.get().max(e.tail));
+            return (e.torque, e.deflection_squared);
+        }
+        let d = self.drive(t, y);
+        let cfg = self.arm.configuration(&d.q);
+        self.worst_tail
+            .set(self.worst_tail.get().max(self.arm.tail(&cfg)));
+        (
+            std::array::from_fn(|r| self.drive_torque(&d, r)),
+            self.commanded_deviation_squared(&cfg, &d.q, d.motor),
+        )
     }
 
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64> {
