@@ -116,13 +116,7 @@ fn panel(
                 .map(|(x, e)| Circle::new((*x, e.value), 3, color.filled())),
         )?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FONT, 12))
-        .background_style(WHITE.mix(0.85))
-        .border_style(super::plot::GREY)
-        .draw()?;
+    super::plot::legend(&mut chart, SeriesLabelPosition::UpperRight, 12)?;
     Ok(())
 }
 

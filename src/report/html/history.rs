@@ -5,7 +5,7 @@
 use plotters::prelude::*;
 use serde_json::Value;
 
-use super::plot::{self, palette, FONT, GREY, WIDTH};
+use super::plot::{self, palette, FONT, WIDTH};
 use super::{escape, outputs, Designs, Figure};
 use crate::report::history::History;
 
@@ -125,13 +125,7 @@ pub fn figure(report: &Value, designs: Result<&Designs, String>) -> Figure {
                     PathElement::new(vec![(x, y), (x + 14, y)], color.stroke_width(2))
                 });
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .label_font((FONT, 13))
-            .background_style(WHITE.mix(0.9))
-            .border_style(GREY)
-            .draw()?;
+        plot::legend(&mut chart, SeriesLabelPosition::LowerRight, 13)?;
         Ok(())
     });
     Figure {

@@ -131,13 +131,7 @@ pub fn first_total(report: &Value) -> Figure {
                         PathElement::new(vec![(x, y), (x + 14, y)], GREY.stroke_width(2))
                     });
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font((FONT, 14))
-                .background_style(WHITE.mix(0.9))
-                .border_style(GREY)
-                .draw()?;
+            plot::legend(&mut chart, SeriesLabelPosition::UpperRight, 14)?;
             Ok(())
         });
         body.push_str(&format!(

@@ -5,7 +5,7 @@
 use plotters::prelude::*;
 use serde_json::Value;
 
-use super::plot::{self, FONT, GREY, S1_COLOR, WIDTH};
+use super::plot::{self, FONT, S1_COLOR, WIDTH};
 use super::{escape, outputs, Figure};
 
 pub fn figure(report: &Value) -> Figure {
@@ -119,13 +119,7 @@ pub fn figure(report: &Value) -> Figure {
                 bins.iter()
                     .map(|b| Circle::new((b.0, b.1), 4, S1_COLOR.filled())),
             )?;
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::LowerRight)
-                .label_font((FONT, 13))
-                .background_style(WHITE.mix(0.9))
-                .border_style(GREY)
-                .draw()?;
+            plot::legend(&mut chart, SeriesLabelPosition::LowerRight, 13)?;
             Ok(())
         });
         body.push_str(&format!(

@@ -122,13 +122,7 @@ pub fn figure(report: &Value, designs: Option<&Designs>) -> Figure {
                             )))?;
                         }
                     }
-                    chart
-                        .configure_series_labels()
-                        .position(SeriesLabelPosition::UpperRight)
-                        .label_font((FONT, 13))
-                        .background_style(WHITE.mix(0.9))
-                        .border_style(GREY)
-                        .draw()?;
+                    plot::legend(&mut chart, SeriesLabelPosition::UpperRight, 13)?;
                 }};
             }
             let builder = || {

@@ -3,7 +3,7 @@
 
 use plotters::prelude::*;
 
-use super::plot::{self, FONT, GREY, S1_COLOR, ST_COLOR, WIDTH};
+use super::plot::{self, FONT, S1_COLOR, ST_COLOR, WIDTH};
 use super::{escape, Designs, Figure};
 
 /// Bins of equal count along R.
@@ -89,13 +89,7 @@ pub fn figure(designs: Result<&Designs, String>) -> Figure {
                 });
             chart.draw_series(pts.iter().map(|p| Circle::new(*p, 4, color.filled())))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::MiddleRight)
-            .label_font((FONT, 13))
-            .background_style(WHITE.mix(0.9))
-            .border_style(GREY)
-            .draw()?;
+        plot::legend(&mut chart, SeriesLabelPosition::MiddleRight, 13)?;
         Ok(())
     });
     Figure {
