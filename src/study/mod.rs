@@ -144,19 +144,20 @@ pub const ARM_OUTPUTS: [&str; 8] = [
 ];
 
 /// The flexible arm's outputs with elastic joints: [`ARM_OUTPUTS`] then the gear twists.
-pub const ARM_JOINT_OUTPUTS: [&str; 11] = [
-    "ve",
-    "md",
-    "residual",
-    "peak_torque1",
-    "peak_torque2",
-    "peak_stress1",
-    "peak_stress2",
-    "mass",
-    "joint_deflection1",
-    "joint_deflection2",
-    "joint_residual",
-];
+pub const ARM_JOINT_OUTPUTS: [&str; 11] = {
+    const GEAR: [&str; 3] = ["joint_deflection1", "joint_deflection2", "joint_residual"];
+    let mut all = [""; 11];
+    let mut i = 0;
+    while i < all.len() {
+        all[i] = if i < ARM_OUTPUTS.len() {
+            ARM_OUTPUTS[i]
+        } else {
+            GEAR[i - ARM_OUTPUTS.len()]
+        };
+        i += 1;
+    }
+    all
+};
 
 fn analytic_fields(dim: usize) -> Vec<String> {
     (1..=dim).map(|i| format!("x{i}")).collect()
