@@ -10,11 +10,15 @@ use super::integrals::Design;
 use super::integrate::OdeSystem;
 use super::params::{ArmParams, DriveKind};
 use super::profile::{JointMotion, Piece, Profile, Segment};
+use super::verlet::Layout;
 
 /// What the simulation loop needs from a drive's system besides its right-hand side.
 pub trait ArmSystem<const S: usize>: OdeSystem<S> {
     /// Index of the accumulated vibration energy ve in the state.
     const VE: usize;
+    /// Where the positions and their velocities are in the state ([`super::verlet::Layout`]);
+    /// the other entries (ve, the dissipated energy) are integrals of the state.
+    const LAYOUT: &'static Layout;
     /// Selects the formulas valid on a segment (the one-sided side at breakpoints).
     fn set_segment(&mut self, segment: &Segment);
     /// End-effector deviation d = p_ee - p_rigid(theta) at (t, y), m.
@@ -276,6 +280,7 @@ impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> ArmSystem
     for PrescribedArm<'_, N, NQ, NF, S>
 {
     const VE: usize = 2 * NF;
+    const LAYOUT: &'static Layout = &[(0, NF, NF)];
 
     fn set_segment(&mut self, segment: &Segment) {
         self.piece = segment.piece;
@@ -458,6 +463,7 @@ impl<const N: usize, const NQ: usize, const S: usize> OdeSystem<S> for ForcedArm
 
 impl<const N: usize, const NQ: usize, const S: usize> ArmSystem<S> for ForcedArm<'_, N, NQ, S> {
     const VE: usize = 2 * NQ;
+    const LAYOUT: &'static Layout = &[(0, NQ, NQ)];
 
     fn set_segment(&mut self, segment: &Segment) {
         self.piece = segment.piece;

@@ -55,6 +55,10 @@ pub struct Step<const S: usize> {
     pub y: SVector<f64, S>,
     /// f(t_old + h, y): the derivative at the step end.
     pub dy: SVector<f64, S>,
+    /// The state the method's last stage was evaluated at, whose by-products (torques) a
+    /// system keeps (`OdeSystem::rhs_at_step_end`): `y` for Dormand-Prince; for velocity Verlet
+    /// `y` with the predicted velocities, O(h^2) from `y` like the method's own error.
+    pub end_stage: SVector<f64, S>,
     coefficients: [SVector<f64, S>; 5],
 }
 
@@ -73,6 +77,29 @@ impl<const S: usize> Step<S> {
         let c = &self.coefficients;
         let theta1 = 1.0 - theta;
         c[0][i] + (c[1][i] + (c[2][i] + (c[3][i] + c[4][i] * theta1) * theta) * theta1) * theta
+    }
+
+    /// The cubic Hermite interpolant of y between (y0, d0) at theta = 0 and (y1, d1) at 1,
+    /// d the derivatives dy/dt, in the same nested form as Dormand-Prince's (r5 = 0).
+    pub(crate) fn hermite(
+        t_old: f64,
+        h: f64,
+        y0: SVector<f64, S>,
+        d0: &SVector<f64, S>,
+        y1: SVector<f64, S>,
+        d1: SVector<f64, S>,
+        end_stage: SVector<f64, S>,
+    ) -> Step<S> {
+        let ydiff = y1 - y0;
+        let bspl = d0 * h - ydiff;
+        Step {
+            t_old,
+            h,
+            y: y1,
+            end_stage,
+            coefficients: [y0, ydiff, bspl, ydiff - d1 * h - bspl, SVector::zeros()],
+            dy: d1,
+        }
     }
 
     /// Time at theta.
@@ -135,7 +162,7 @@ const SAFETY: f64 = 0.9;
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 10.0;
 
-fn error_norm<const S: usize>(
+pub(crate) fn error_norm<const S: usize>(
     error: &SVector<f64, S>,
     y0: &SVector<f64, S>,
     y1: &SVector<f64, S>,
@@ -151,7 +178,7 @@ fn error_norm<const S: usize>(
 }
 
 /// Hairer's starting step guess.
-fn initial_step<const S: usize, F: OdeSystem<S>>(
+pub(crate) fn initial_step<const S: usize, F: OdeSystem<S>>(
     system: &F,
     t0: f64,
     y0: &SVector<f64, S>,
@@ -288,6 +315,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
                 t_old: t,
                 h,
                 y: y_new,
+                end_stage: y_new,
                 dy: k7,
                 coefficients: [
                     y,

@@ -45,6 +45,7 @@ use super::integrals::Design;
 use super::integrate::OdeSystem;
 use super::params::{ArmParams, DriveKind, ParamError};
 use super::profile::{JointMotion, Piece, Profile, Segment};
+use super::verlet::Layout;
 
 /// The joints' gear settings; every entry absent means a rigid joint (the model as before).
 /// Absent entries are not serialised, so rigid-joint studies keep their definition (fingerprint).
@@ -669,6 +670,7 @@ impl<A: ArmMechanics<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
     for JointedArm<'_, A, NQ, S>
 {
     const VE: usize = motor_offset(NQ) + 4;
+    const LAYOUT: &'static Layout = &[(0, NQ, NQ), (motor_offset(NQ), motor_offset(NQ) + 2, 2)];
     const ELASTIC_JOINTS: bool = true;
 
     fn set_segment(&mut self, segment: &Segment) {

@@ -137,11 +137,14 @@ pub mod outputs;
 pub mod params;
 pub mod profile;
 pub mod simulation;
+pub mod verlet;
 
 pub use dynamics::ArmDynamics;
 pub use joint::JointParams;
 pub use outputs::ArmOutputs;
-pub use params::{ArmParams, Basis, DampingModel, DriveKind, Formulation, ParamError, ProfileKind};
+pub use params::{
+    ArmParams, Basis, DampingModel, DriveKind, Formulation, Integrator, ParamError, ProfileKind,
+};
 pub use simulation::{
     integrate_forced, integrate_forced_with_motors, simulate, simulate_trajectory,
     simulate_with_stats, ForcedMotion, SimError, SimStats, TrajectorySample,

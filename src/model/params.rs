@@ -44,6 +44,17 @@ pub enum Formulation {
     GeometricallyExact,
 }
 
+/// The time integrator of the equations of motion (`model::integrate`, `model::verlet`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Dormand-Prince 5(4), error control on every state component (`model::integrate`).
+    Dopri5,
+    /// Velocity Verlet with the Zienkiewicz-Xie position error estimate (`model::verlet`): one
+    /// right-hand side per step and twice Dormand-Prince's stability interval per evaluation.
+    VelocityVerlet,
+}
+
 /// Which shape functions span each link's deflection.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -102,6 +113,7 @@ pub struct ArmParams {
     pub yield_strength: f64,
     pub formulation: Formulation,
     pub basis: Basis,
+    pub integrator: Integrator,
     /// Hub-1 rotor inertia, kg m^2.
     pub hub1_inertia: f64,
     /// Motor-2 mass at joint 2, kg.
@@ -162,6 +174,7 @@ impl Default for ArmParams {
             yield_strength: DEFAULT_YIELD_STRENGTH,
             formulation: Formulation::AssumedModes,
             basis: Basis::JointLoads,
+            integrator: Integrator::Dopri5,
             hub1_inertia: 0.0,
             joint2_mass: 0.0,
             joint2_inertia: 0.0,
@@ -220,6 +233,7 @@ impl ArmParams {
         "drive",
         "formulation",
         "basis",
+        "integrator",
         "damping_model",
         "theta_end",
         "theta_start",
@@ -315,6 +329,14 @@ impl ArmParams {
                             "assumed_modes or geometrically_exact",
                         ))
                     }
+                };
+                Ok(())
+            }
+            "integrator" => {
+                self.integrator = match text {
+                    "dopri5" => Integrator::Dopri5,
+                    "velocity_verlet" => Integrator::VelocityVerlet,
+                    _ => return Err(out_of_range(name, text, "dopri5 or velocity_verlet")),
                 };
                 Ok(())
             }
@@ -543,12 +565,13 @@ impl ArmParams {
             .chain(self.joints.present().map(|(name, v)| format!("{name}={v}")))
             .collect();
         parts.push(format!(
-            "profile={} drive={} formulation={} basis={} damping_model={}",
+            "profile={} drive={} formulation={} basis={} damping_model={} integrator={}",
             text_name(&self.profile),
             text_name(&self.drive),
             text_name(&self.formulation),
             text_name(&self.basis),
-            text_name(&self.damping_model)
+            text_name(&self.damping_model),
+            text_name(&self.integrator)
         ));
         parts.join(" ")
     }

@@ -13,8 +13,9 @@ use super::integrals::Design;
 use super::integrate::{integrate, Failure, Stats, Step, Tolerances};
 use super::joint::{self, JointedArm};
 use super::outputs::{step_maximum, ArmOutputs};
-use super::params::{ArmParams, DriveKind, Formulation, ParamError};
+use super::params::{ArmParams, DriveKind, Formulation, Integrator, ParamError};
 use super::profile::{Piece, Profile, Segment};
+use super::verlet;
 
 /// Accepted + rejected steps allowed per segment before `SimError::StepLimit`.
 pub const MAX_STEPS_PER_SEGMENT: usize = 2_000_000;
@@ -680,7 +681,9 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
             next_sample += 1;
         }
         let observer = |step: &Step<S>| {
-            let (tau_new, g_new) = system.torque_and_deflection_squared(step.time(1.0), &step.y);
+            // The end stage's by-products (no second evaluation); |d|^2 is the same at `y`.
+            let (tau_new, g_new) =
+                system.torque_and_deflection_squared(step.time(1.0), &step.end_stage);
             let (tau_mid, g_mid) =
                 system.torque_and_deflection_squared(step.time(0.5), &step.interpolate(0.5));
             let g =
@@ -772,9 +775,14 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
                 next_sample += 1;
             }
         };
-        let (y_end, segment_stats) =
-            integrate(&*system, segment.start, segment.end, y, tol, observer)
-                .map_err(|f| SimError::from_failure(f, params))?;
+        let (t0, t1) = (segment.start, segment.end);
+        let (y_end, segment_stats) = match params.integrator {
+            Integrator::Dopri5 => integrate(&*system, t0, t1, y, tol, observer),
+            Integrator::VelocityVerlet => {
+                verlet::integrate(&*system, t0, t1, y, tol, A::LAYOUT, observer)
+            }
+        }
+        .map_err(|f| SimError::from_failure(f, params))?;
         stats.add(&segment_stats);
         y = y_end;
         g_end = g_old;

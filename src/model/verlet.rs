@@ -1,0 +1,164 @@
+//! Velocity Verlet (Stormer) for the arm's second-order systems (`integrator=velocity_verlet`),
+//! with Zienkiewicz and Xie's local error estimate of the positions, step-size control and cubic
+//! Hermite dense output; the same interface and observer as Dormand-Prince ([`super::integrate`]).
+//!
+//! # Why
+//! On the arm the explicit stepper's cost is set by stability at the highest elastic frequency,
+//! not by the accuracy the answer needs (issue 14): Dormand-Prince is stable for h w <= 3.3 with
+//! six right-hand sides per step (0.55 per evaluation), velocity Verlet for h w < 2 with one (2
+//! per evaluation). It is second order, so where accuracy binds it needs more steps than a
+//! fifth-order method; measured figures in the README (Performance).
+//!
+//! # Step (from y = [q, v, quadratures], a = a(t, q, v))
+//! ```text
+//! q1 = q + h v + h^2/2 a                 positions, O(h^3) locally
+//! v* = v + h a                           predicted velocity for the velocity-dependent forces
+//! a1 = a(t + h, q1, v*)                  the step's one evaluation (`rhs_at_step_end`)
+//! v1 = v + h/2 (a + a1)                  trapezoidal velocities and quadratures (ve)
+//! ```
+//! The accelerations depend on the velocities (damping, Coriolis) only through v*, whose error
+//! O(h^2) enters v1 times h/2: the method stays second order. a1 is the next step's a (first
+//! same as last): one evaluation per step.
+//!
+//! # Error control
+//! The local position error is h^3/6 q''' ~ h^2/6 (a1 - a) (O. C. Zienkiewicz, Y. M. Xie, A
+//! simple error estimator and adaptive time stepping procedure for dynamic analysis, Earthquake
+//! Eng. Struct. Dyn. 20 (1991) 871-887), measured per position component against atol + rtol |q|
+//! as in Dormand-Prince; a step is accepted when the RMS norm is <= 1, and the next step is
+//! h (0.9 / err)^(1/3), within [0.2, 5] h (no growth right after a rejection). Velocities and
+//! quadratures are not in the norm: they follow from the controlled positions.
+//!
+//! An unstable step cannot pass silently: a mode with h w > 2 grows by a factor > 1 per step, and
+//! its a1 - a is then of the order of w^2 |q|, so the estimate is (h w)^2/6 |q| > 0.67 |q|: above
+//! any accepted rtol (at most 0.1) as soon as the mode's amplitude exceeds atol. The step is
+//! rejected and h shrinks (tests/model_integrator.rs provokes it with a stiffness that jumps
+//! 1000-fold under a long step). A mode below atol may grow until it reaches atol, which is the
+//! tolerance's own promise.
+
+use nalgebra::SVector;
+
+use super::integrate::{error_norm, initial_step, Failure, OdeSystem, Stats, Step, Tolerances};
+
+/// Which state components are positions and where their velocities are: blocks of (position
+/// start, velocity start, length). All other components are quadratures (integrals of the state,
+/// trapezoidal rule, outside the error control).
+pub type Layout = [(usize, usize, usize)];
+
+const SAFETY: f64 = 0.9;
+const FAC_MIN: f64 = 0.2;
+const FAC_MAX: f64 = 5.0;
+/// Non-finite steps in a row (each shrinking h tenfold) before the run is failed.
+const NON_FINITE_LIMIT: usize = 30;
+
+/// Integrates from (t0, y0) to t_end, calling `observer` after every accepted step. Returns
+/// y(t_end) and the step counters.
+pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
+    system: &F,
+    t0: f64,
+    t_end: f64,
+    y0: SVector<f64, S>,
+    tol: &Tolerances<S>,
+    layout: &Layout,
+    mut observer: O,
+) -> Result<(SVector<f64, S>, Stats), Failure> {
+    let span = t_end - t0;
+    let mut stats = Stats::default();
+    // The error norm sees the positions only.
+    let mut position_tol = *tol;
+    let mut is_position = [false; S];
+    for &(p, _, n) in layout {
+        is_position[p..p + n].iter_mut().for_each(|x| *x = true);
+    }
+    for (i, position) in is_position.iter().enumerate() {
+        if !position {
+            position_tol.atol[i] = f64::INFINITY;
+        }
+    }
+    let mut y = y0;
+    let mut t = t0;
+    let mut f = SVector::<f64, S>::zeros();
+    system.rhs(t, &y, &mut f);
+    if !f.iter().all(|v| v.is_finite()) {
+        return Err(Failure::NonFinite { t });
+    }
+    let mut h = initial_step(system, t, &y, &f, span, tol);
+    stats.evaluations += 2;
+    // dy/dt at the step start for the dense output: f, with the corrected velocities as the
+    // positions' derivatives (f holds the predicted ones).
+    let mut d = f;
+    let mut f_new = SVector::<f64, S>::zeros();
+    let mut error = SVector::<f64, S>::zeros();
+    let mut non_finite_in_a_row = 0;
+    let mut rejected_last = false;
+    let mut last = false;
+    while !last {
+        if stats.accepted + stats.rejected >= tol.max_steps {
+            return Err(Failure::StepLimit {
+                t,
+                steps: stats.accepted + stats.rejected,
+            });
+        }
+        if 0.1 * h.abs() <= f64::EPSILON * t.abs().max(span) {
+            if non_finite_in_a_row > 0 {
+                return Err(Failure::NonFinite { t });
+            }
+            return Err(Failure::StepSizeUnderflow { t, h });
+        }
+        if t + 1.01 * h >= t_end {
+            h = t_end - t;
+            last = true;
+        }
+        let t_new = if last { t_end } else { t + h };
+        // Predictor: positions to O(h^3), velocities v + h a, quadratures Euler.
+        let mut y_stage = y + f * h;
+        for &(p, v, n) in layout {
+            for k in 0..n {
+                y_stage[p + k] = y[p + k] + h * y[v + k] + 0.5 * h * h * f[v + k];
+            }
+        }
+        system.rhs_at_step_end(t_new, &y_stage, &mut f_new);
+        stats.evaluations += 1;
+        // Corrector: trapezoidal velocities and quadratures; the positions stay.
+        let mut y_new = y + (f + f_new) * (0.5 * h);
+        let mut d_new = f_new;
+        for &(p, v, n) in layout {
+            for k in 0..n {
+                y_new[p + k] = y_stage[p + k];
+                d_new[p + k] = y_new[v + k];
+                error[p + k] = h * h / 6.0 * (f_new[v + k] - f[v + k]);
+            }
+        }
+        let err = error_norm(&error, &y, &y_new, &position_tol);
+        if !err.is_finite() || !y_new.iter().all(|v| v.is_finite()) {
+            // Too large a step can overflow; shrink hard, and give up only if it persists.
+            non_finite_in_a_row += 1;
+            if non_finite_in_a_row >= NON_FINITE_LIMIT {
+                return Err(Failure::NonFinite { t });
+            }
+            h *= 0.1;
+            last = false;
+            rejected_last = true;
+            stats.rejected += 1;
+            continue;
+        }
+        non_finite_in_a_row = 0;
+        let fac = (SAFETY * err.max(1e-12).powf(-1.0 / 3.0)).clamp(FAC_MIN, FAC_MAX);
+        if err <= 1.0 {
+            stats.accepted += 1;
+            observer(&Step::hermite(t, h, y, &d, y_new, d_new, y_stage));
+            y = y_new;
+            f = f_new;
+            d = d_new;
+            t = t_new;
+            let fac = if rejected_last { fac.min(1.0) } else { fac };
+            rejected_last = false;
+            h = (h * fac).min(span);
+        } else {
+            rejected_last = true;
+            last = false;
+            stats.rejected += 1;
+            h *= fac.min(1.0);
+        }
+    }
+    Ok((y, stats))
+}
