@@ -1,11 +1,11 @@
 //! Speed of the model: one right-hand side, full simulations (both formulations), and the
 //! hand-written Dopri5 against ode_solvers 0.6's Dopri5 on the same problem.
 //!
-//! Run: cargo bench --bench model (side by side: `-- rhs_prescribed`, `-- simulate/`)
+//! Run: cargo bench --bench model (side by side: `-- rhs_`, `-- simulate/`)
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use flexsa::model::drive::PrescribedArm;
-use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm, ExactPrescribed};
+use flexsa::model::drive::{ForcedArm, PrescribedArm, TorqueLaw};
+use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm, ExactForced, ExactPrescribed};
 use flexsa::model::integrals::Design;
 use flexsa::model::integrate::{integrate, OdeSystem, Tolerances};
 use flexsa::model::profile::Profile;
@@ -43,37 +43,98 @@ fn exact(mut p: ArmParams) -> ArmParams {
 
 type Mid = PrescribedArm<'static, 2, 6, 4, 9>;
 
+/// One right-hand side of each formulation (2 functions per link, 8 nodes per link in the
+/// geometrically exact one) on the mid design and the stiff corner, prescribed drive (what the
+/// studies integrate) and pd drive (full forward dynamics), at a deflected state: elastic
+/// coordinates of 2.5% of the link length, rates as in a manoeuvre.
+/// `cargo bench --bench model -- rhs_`
 fn rhs(c: &mut Criterion) {
-    let p = mid(1e-6);
-    let design: &'static Design<2> = Box::leak(Box::new(Design::<2>::new(&p)));
-    let profile = Profile::new(&p);
-    let mut system: Mid = PrescribedArm::new(design, profile);
-    let (segments, _) = profile.segments();
-    flexsa::model::drive::ArmSystem::set_segment(&mut system, &segments[0]);
-    let y = SVector::<f64, 9>::from_column_slice(&[
-        0.02, -0.001, 0.01, 0.0002, 0.1, 0.01, -0.05, 0.001, 0.0,
-    ]);
-    let mut dy = SVector::<f64, 9>::zeros();
-    c.bench_function("rhs_prescribed_2modes", |b| {
-        b.iter(|| {
-            system.rhs(black_box(0.3), black_box(&y), &mut dy);
-            black_box(&dy);
-        })
-    });
-    // The same state in the geometrically exact formulation (8 nodes per link).
     const K: usize = nodes_per_link(2);
-    let arm: &'static ExactArm<2, 6, K> = Box::leak(Box::new(ExactArm::new(&p)));
-    let mut exact: ExactPrescribed<'static, 2, 6, 4, K, 9> = ExactPrescribed::new(arm, profile);
-    flexsa::model::drive::ArmSystem::set_segment(&mut exact, &segments[0]);
-    c.bench_function("rhs_prescribed_2modes_geometrically_exact", |b| {
-        b.iter(|| {
-            exact.rhs(black_box(0.3), black_box(&y), &mut dy);
-            black_box(&dy);
-        })
-    });
+    let mut prescribed = c.benchmark_group("rhs_prescribed_2modes");
+    for (name, p) in [("mid", mid(1e-6)), ("stiff", stiff(1e-6))] {
+        let scale = p.length1 / 0.8;
+        let y = SVector::<f64, 9>::from_column_slice(&[
+            0.02 * scale,
+            -0.001 * scale,
+            0.01 * scale,
+            0.0002 * scale,
+            0.1 * scale,
+            0.01 * scale,
+            -0.05 * scale,
+            0.001 * scale,
+            0.0,
+        ]);
+        let mut dy = SVector::<f64, 9>::zeros();
+        let design: &'static Design<2> = Box::leak(Box::new(Design::<2>::new(&p)));
+        let profile = Profile::new(&p);
+        let (segments, _) = profile.segments();
+        let mut modal: Mid = PrescribedArm::new(design, profile);
+        flexsa::model::drive::ArmSystem::set_segment(&mut modal, &segments[0]);
+        prescribed.bench_function(format!("{name}_assumed_modes"), |b| {
+            b.iter(|| {
+                modal.rhs(black_box(0.3), black_box(&y), &mut dy);
+                black_box(&dy);
+            })
+        });
+        let arm: &'static ExactArm<2, 6, K> = Box::leak(Box::new(ExactArm::new(&p)));
+        let mut exact: ExactPrescribed<'static, 2, 6, 4, K, 9> = ExactPrescribed::new(arm, profile);
+        flexsa::model::drive::ArmSystem::set_segment(&mut exact, &segments[0]);
+        prescribed.bench_function(format!("{name}_geometrically_exact"), |b| {
+            b.iter(|| {
+                exact.rhs(black_box(0.3), black_box(&y), &mut dy);
+                black_box(&dy);
+            })
+        });
+    }
+    prescribed.finish();
+    let mut forced = c.benchmark_group("rhs_pd_2modes");
+    for (name, p) in [("mid", mid(1e-6)), ("stiff", stiff(1e-6))] {
+        let scale = p.length1 / 0.8;
+        // Q = [theta1, theta2, q_f], Q' likewise, ve, dissipated energy.
+        let y = SVector::<f64, 14>::from_column_slice(&[
+            0.3,
+            0.9,
+            0.02 * scale,
+            -0.001 * scale,
+            0.01 * scale,
+            0.0002 * scale,
+            1.2,
+            -0.8,
+            0.1 * scale,
+            0.01 * scale,
+            -0.05 * scale,
+            0.001 * scale,
+            0.0,
+            0.0,
+        ]);
+        let mut dy = SVector::<f64, 14>::zeros();
+        let design: &'static Design<2> = Box::leak(Box::new(Design::<2>::new(&p)));
+        let profile = Profile::new(&p);
+        let (segments, _) = profile.segments();
+        let law = TorqueLaw::new(&p);
+        let mut modal: ForcedArm<'static, 2, 6, 14> = ForcedArm::new(design, profile, law);
+        flexsa::model::drive::ArmSystem::set_segment(&mut modal, &segments[0]);
+        forced.bench_function(format!("{name}_assumed_modes"), |b| {
+            b.iter(|| {
+                modal.rhs(black_box(0.3), black_box(&y), &mut dy);
+                black_box(&dy);
+            })
+        });
+        let arm: &'static ExactArm<2, 6, K> = Box::leak(Box::new(ExactArm::new(&p)));
+        let mut exact: ExactForced<'static, 2, 6, K, 14> = ExactForced::new(arm, profile, law);
+        flexsa::model::drive::ArmSystem::set_segment(&mut exact, &segments[0]);
+        forced.bench_function(format!("{name}_geometrically_exact"), |b| {
+            b.iter(|| {
+                exact.rhs(black_box(0.3), black_box(&y), &mut dy);
+                black_box(&dy);
+            })
+        });
+    }
+    forced.finish();
 }
 
-/// The 4x4 SPD solve of the elastic rows (2 modes): hand-written Cholesky vs nalgebra's.
+/// The 4x4 SPD solve of the elastic rows (2 modes): the hand-written LDL^T vs nalgebra's
+/// Cholesky.
 fn cholesky(c: &mut Criterion) {
     let p = mid(1e-6);
     let design = Design::<2>::new(&p);

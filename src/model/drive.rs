@@ -40,61 +40,16 @@ pub trait ArmSystem<const S: usize>: OdeSystem<S> {
     }
 }
 
-/// Solves the symmetric positive-definite system a x = b by Cholesky on the stack; NaN if a is
-/// not positive definite. Hand-written because nalgebra's generic Cholesky + solve took a quarter
-/// of the right-hand side at these sizes (benches/model.rs: cholesky_solve_4x4, both measured).
+/// Solves the symmetric positive-definite system a x = b by a = L D L^T (L unit lower) on the
+/// stack; NaN if a is not positive definite. The one SPD solver of the model (every drive, both
+/// formulations, elastic joints). Hand-written because nalgebra's generic Cholesky + solve took a
+/// quarter of the right-hand side at these sizes (benches/model.rs: `cholesky_solve_4x4`); LDL^T
+/// rather than Cholesky because the latter's chain of square roots and divisions was a tenth of
+/// the geometrically exact prescribed drive (perf, issue 14) and half the jointed 6x6 solve: no
+/// square roots and one reciprocal per pivot, the substitutions multiply by 1/D.
 #[inline]
 #[allow(clippy::needless_range_loop)] // index form mirrors the textbook recurrences
 pub fn solve_spd<const D: usize>(a: &SMatrix<f64, D, D>, b: &SVector<f64, D>) -> SVector<f64, D> {
-    let mut l = [[0.0f64; D]; D];
-    for j in 0..D {
-        let mut diagonal = a[(j, j)];
-        for k in 0..j {
-            diagonal -= l[j][k] * l[j][k];
-        }
-        if diagonal.is_nan() || diagonal <= 0.0 {
-            return SVector::from_element(f64::NAN);
-        }
-        let pivot = diagonal.sqrt();
-        l[j][j] = pivot;
-        let inverse = 1.0 / pivot;
-        for i in j + 1..D {
-            let mut sum = a[(i, j)];
-            for k in 0..j {
-                sum -= l[i][k] * l[j][k];
-            }
-            l[i][j] = sum * inverse;
-        }
-    }
-    let mut x = [0.0f64; D];
-    for i in 0..D {
-        let mut sum = b[i];
-        for k in 0..i {
-            sum -= l[i][k] * x[k];
-        }
-        x[i] = sum / l[i][i];
-    }
-    for i in (0..D).rev() {
-        let mut sum = x[i];
-        for k in i + 1..D {
-            sum -= l[k][i] * x[k];
-        }
-        x[i] = sum / l[i][i];
-    }
-    SVector::from(x)
-}
-
-/// Solves the symmetric positive-definite system a x = b by a = L D L^T (L unit lower) on the
-/// stack; NaN if a is not positive definite. No square roots and one division per column, the
-/// substitutions multiply by 1/D: the jointed system's 6x6 solve was half its run time as
-/// Cholesky (`solve_spd`), a chain of sqrt and division latencies (perf, benches/model.rs
-/// `joints`). The rigid-joint systems keep `solve_spd`, so their results stay bit-identical.
-#[inline]
-#[allow(clippy::needless_range_loop)] // index form mirrors the textbook recurrences
-pub fn solve_spd_ldlt<const D: usize>(
-    a: &SMatrix<f64, D, D>,
-    b: &SVector<f64, D>,
-) -> SVector<f64, D> {
     // l[i][k] (k < i) holds L_ik D_k until column k is done, then L_ik.
     let mut l = [[0.0f64; D]; D];
     let mut inverse_pivot = [0.0f64; D];
@@ -138,7 +93,7 @@ pub fn solve_spd_ldlt<const D: usize>(
     SVector::from(x)
 }
 
-/// nalgebra's Cholesky solve, kept for the benchmark that justifies `solve_spd`.
+/// nalgebra's Cholesky solve, kept for the benchmark that justifies `solve_spd` (and its test).
 pub fn solve_spd_nalgebra<const D: usize>(
     a: &SMatrix<f64, D, D>,
     b: &SVector<f64, D>,
@@ -502,7 +457,7 @@ mod tests {
     /// 6x6 with a spread of scales like the jointed mass matrix (B B^T + diag, entries fixed),
     /// and NaN for a matrix that is not positive definite.
     #[test]
-    fn ldlt_solve_matches_nalgebra_cholesky() {
+    fn spd_solve_matches_nalgebra_cholesky() {
         let b_factor = SMatrix::<f64, 6, 6>::from_fn(|i, j| {
             ((i * 7 + j * 3) % 11) as f64 / 11.0 - 0.4 + if i == j { 1.5 } else { 0.0 }
         });
@@ -513,7 +468,7 @@ mod tests {
             + SMatrix::<f64, 6, 6>::identity() * 1e-9;
         let b = SVector::<f64, 6>::from_column_slice(&[0.1, -0.2, 0.3, 0.05, -1e-3, 2e-4]);
         let reference = solve_spd_nalgebra(&a, &b);
-        let x = solve_spd_ldlt(&a, &b);
+        let x = solve_spd(&a, &b);
         // Both are backward stable: agreement to a few ulps of the condition number.
         let residual = (a * x - b).amax();
         assert!(residual < 1e-13 * b.amax(), "residual {residual}");
@@ -523,6 +478,6 @@ mod tests {
         );
         let mut indefinite = a;
         indefinite[(3, 3)] = -1.0;
-        assert!(solve_spd_ldlt(&indefinite, &b).iter().all(|v| v.is_nan()));
+        assert!(solve_spd(&indefinite, &b).iter().all(|v| v.is_nan()));
     }
 }

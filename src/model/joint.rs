@@ -38,7 +38,7 @@ use nalgebra::{SMatrix, SVector};
 use serde::ser::SerializeMap;
 use serde::{Serialize, Serializer};
 
-use super::drive::{solve_spd_ldlt, ArmSystem, TorqueLaw};
+use super::drive::{solve_spd, ArmSystem, TorqueLaw};
 use super::dynamics::Configuration as ModalConfiguration;
 use super::geometrically_exact::assembly::{Configuration as ExactConfiguration, ExactArm};
 use super::integrals::Design;
@@ -561,7 +561,9 @@ impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A,
         }
     }
 
-    fn evaluate(&self, t: f64, y: &SVector<f64, S>) -> Evaluation<NQ> {
+    /// One evaluation at (t, y); the quadrature tail `with_tail` (step ends and output samples,
+    /// not the integrator's inner stages).
+    fn evaluate(&self, t: f64, y: &SVector<f64, S>, with_tail: bool) -> Evaluation<NQ> {
         let d = self.drive(t, y);
         let (reference, q, qd) = (&d.reference, &d.q, &d.qd);
         let g = &self.gears;
@@ -597,7 +599,7 @@ impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A,
                 force[r] = reference.accel[r];
             }
         }
-        let accel = solve_spd_ldlt(&matrix, &force);
+        let accel = solve_spd(&matrix, &force);
         let mut motor_accel = [0.0; 2];
         let mut torque = [0.0; 2];
         let mut dissipation = self.arm.link_damping_power(qd);
@@ -622,7 +624,7 @@ impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A,
             torque,
             deflection_squared: self.commanded_deviation_squared(&cfg, q, d.motor),
             dissipation,
-            tail: self.arm.tail(&cfg),
+            tail: if with_tail { self.arm.tail(&cfg) } else { 0.0 },
         }
     }
 
@@ -652,13 +654,13 @@ impl<A: ArmMechanics<NQ>, const NQ: usize, const S: usize> OdeSystem<S>
 {
     #[inline]
     fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
-        let e = self.evaluate(t, y);
+        let e = self.evaluate(t, y, false);
         self.write(&e, y, dy);
     }
 
     #[inline]
     fn rhs_at_step_end(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
-        let e = self.evaluate(t, y);
+        let e = self.evaluate(t, y, true);
         self.write(&e, y, dy);
         self.latest
             .set((t, *y, e.torque, e.deflection_squared, e.tail));
@@ -701,7 +703,7 @@ impl<A: ArmMechanics<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
         // A prescribed link's torque needs the accelerations; every other torque follows from
         // the drive alone (the mid-step query then skips the mass matrix and the solve).
         if (0..2).any(|r| self.link_prescribed(r)) {
-            let e = self.evaluate(t, y);
+            let e = self.evaluate(t, y, true);
             self.worst_tail.set(self.worst_tail.get().max(e.tail));
             return (e.torque, e.deflection_squared);
         }

@@ -45,7 +45,7 @@ use nalgebra::{SMatrix, SVector};
 
 use super::super::integrals::Design;
 use super::super::params::ArmParams;
-use super::kinematics::LinkRule;
+use super::kinematics::{unit_tangents, LinkRule};
 
 /// Rigid-arm inertia sums (kg m^2) for the feed-forward of the PD drive: the W blocks summed
 /// over their nodes, which are int m x^2 type moments of the straight links.
@@ -103,16 +103,6 @@ pub struct Configuration<const K: usize> {
     joint: [f64; 2],
     /// Tip position relative to joint 2, link 1's root frame, m.
     outer: [f64; 2],
-}
-
-/// cos(x) - 1 from (cos x, sin x) without cancellation near x = 0.
-#[inline]
-fn cos_minus_one(c: f64, s: f64) -> f64 {
-    if c > 0.0 {
-        -s * s / (1.0 + c)
-    } else {
-        c - 1.0
-    }
 }
 
 #[inline]
@@ -275,12 +265,11 @@ impl<const N: usize, const NQ: usize, const K: usize> ExactArm<N, NQ, K> {
         let mut local = [[0.0; 2]; 2];
         for i in 0..2 {
             let weights = &self.rule[i].weights;
+            let cos_minus_one;
+            (cos[i], sin[i], cos_minus_one) = unit_tangents(&angle[i]);
             for k in 0..K {
-                let (s, c) = angle[i][k].sin_cos();
-                cos[i][k] = c;
-                sin[i][k] = s;
-                local[i][0] += weights[k] * cos_minus_one(c, s);
-                local[i][1] += weights[k] * s;
+                local[i][0] += weights[k] * cos_minus_one[k];
+                local[i][1] += weights[k] * sin[i][k];
             }
         }
         // Link 2's tangents turned by theta2 into link 1's root frame.

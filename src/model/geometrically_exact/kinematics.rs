@@ -12,6 +12,87 @@
 // unrolls and vectorises).
 #![allow(clippy::needless_range_loop)]
 
+/// Unit tangents (cos psi_k, sin psi_k) of the node angles, rad, and cos psi_k - 1 without
+/// cancellation near psi_k = 0 (for the deviation from the straight link): the right-hand side's one
+/// transcendental. libm's `sin_cos` per node was a sixth of the geometrically exact prescribed
+/// drive (perf, issue 14): a call per node that the compiler can neither inline nor vectorise.
+/// Here the node loop is branch-free, so the K nodes go through the vector units together:
+/// reduction by pi/2 (Cody-Waite, two-part pi/2, exact n from the 1.5 2^52 shift) and FreeBSD
+/// msun's minimax kernels __kernel_sin / __kernel_cos on |y| <= pi/4 (error < 1 ulp, the
+/// coefficients of the `libm` crate's `k_sin` / `k_cos`), the quadrant applied by bit selects.
+/// Absolute error below 1 ulp of 1 plus 2e-21 |psi| / (pi/2) (the dropped third part of pi/2),
+/// so the tangents agree with `sin_cos` to rounding at any curl; angles beyond 1e3 rad (links
+/// wound 150 times) and non-finite ones take `sin_cos` itself. cos psi - 1 is the kernel's own
+/// -y^2/2 + y^4 r(y^2) in the first quadrant (no division, unlike -sin^2 / (1 + cos)); elsewhere
+/// |cos psi - 1| > 0.29 and the subtraction is exact to rounding.
+#[inline]
+pub fn unit_tangents<const K: usize>(angle: &[f64; K]) -> ([f64; K], [f64; K], [f64; K]) {
+    // 2/pi, the shift 1.5 2^52 that rounds to an integer, and pi/2 = PIO2_1 + PIO2_1T with
+    // PIO2_1 of 33 bits (n PIO2_1 exact for |n| < 2^20).
+    const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-1;
+    const TO_INT: f64 = 1.5 / f64::EPSILON;
+    const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
+    const PIO2_1T: f64 = 6.077_100_506_506_192_249_32e-11;
+    const S1: f64 = -1.666_666_666_666_663_243_48e-1;
+    const S2: f64 = 8.333_333_333_322_489_461_24e-3;
+    const S3: f64 = -1.984_126_982_985_794_931_34e-4;
+    const S4: f64 = 2.755_731_370_707_006_767_89e-6;
+    const S5: f64 = -2.505_076_025_340_686_341_95e-8;
+    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+    const C1: f64 = 4.166_666_666_666_660_190_37e-2;
+    const C2: f64 = -1.388_888_888_887_410_957_49e-3;
+    const C3: f64 = 2.480_158_728_947_672_941_78e-5;
+    const C4: f64 = -2.755_731_435_139_066_330_35e-7;
+    const C5: f64 = 2.087_572_321_298_174_827_90e-9;
+    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+    const LIMIT: f64 = 1e3;
+    let mut cos = [0.0; K];
+    let mut sin = [0.0; K];
+    let mut cos_minus_one = [0.0; K];
+    let mut wide = false;
+    for k in 0..K {
+        let x = angle[k];
+        let shifted = x * INV_PIO2 + TO_INT;
+        // The low bits of the shifted mantissa are n mod 4 (two's complement for n < 0).
+        let quadrant = shifted.to_bits();
+        let n = shifted - TO_INT;
+        let y = (x - n * PIO2_1) - n * PIO2_1T;
+        let z = y * y;
+        let w = z * z;
+        let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+        let s = y + z * y * (S1 + z * r);
+        let rc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+        let half = 0.5 * z;
+        let one_minus_half = 1.0 - half;
+        let c = one_minus_half + (((1.0 - one_minus_half) - half) + z * rc);
+        // Quadrant n: (sin, cos) = (s, c), (c, -s), (-s, -c), (-c, s).
+        let swap = 0u64.wrapping_sub(quadrant & 1);
+        let (sb, cb) = (s.to_bits(), c.to_bits());
+        sin[k] = f64::from_bits(((sb & !swap) | (cb & swap)) ^ ((quadrant & 2) << 62));
+        cos[k] =
+            f64::from_bits(((cb & !swap) | (sb & swap)) ^ ((quadrant.wrapping_add(1) & 2) << 62));
+        cos_minus_one[k] = if quadrant & 3 == 0 {
+            -half + z * rc
+        } else {
+            cos[k] - 1.0
+        };
+        wide |= !(x.abs() <= LIMIT);
+    }
+    if wide {
+        for k in 0..K {
+            if !(angle[k].abs() <= LIMIT) {
+                (sin[k], cos[k]) = angle[k].sin_cos();
+                cos_minus_one[k] = if cos[k] > 0.0 {
+                    -sin[k] * sin[k] / (1.0 + cos[k])
+                } else {
+                    cos[k] - 1.0
+                };
+            }
+        }
+    }
+    (cos, sin, cos_minus_one)
+}
+
 /// Gauss-Legendre nodes (ascending) and weights on [-1, 1], by Newton on the Legendre recurrence.
 pub fn gauss_legendre<const K: usize>() -> ([f64; K], [f64; K]) {
     let mut nodes = [0.0; K];
@@ -190,5 +271,70 @@ impl<const K: usize> LinkRule<K> {
             r[1] += row[k] * sn;
         }
         r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `unit_tangents` against libm's `sin_cos` (an independent implementation): both are within
+    /// 1 ulp of the true values (< 1 ulp of 1 = 2.2e-16 in absolute terms), so they differ by at
+    /// most 2 ulp of 1 over several turns of curl, both signs, the quadrant boundaries k pi/4
+    /// and tiny angles; beyond the reduction's range and for non-finite angles they are equal.
+    #[test]
+    fn unit_tangents_match_sin_cos_to_rounding() {
+        let mut angles = Vec::new();
+        for i in -40_000..=40_000 {
+            angles.push(i as f64 * 1.2345e-3);
+        }
+        for k in -64..=64 {
+            let x = k as f64 * std::f64::consts::FRAC_PI_4;
+            angles.extend([x, x.next_up(), x.next_down()]);
+        }
+        angles.extend([0.0, -0.0, 1e-300, -3e-9, 999.9, -999.9]);
+        let mut worst: f64 = 0.0;
+        let mut worst_relative: f64 = 0.0;
+        for chunk in angles.chunks(8) {
+            let mut a = [0.0; 8];
+            a[..chunk.len()].copy_from_slice(chunk);
+            let (c, s, cm1) = unit_tangents(&a);
+            for k in 0..8 {
+                let (sr, cr) = a[k].sin_cos();
+                worst = worst.max((s[k] - sr).abs()).max((c[k] - cr).abs());
+                // cos - 1 relative to its size (it is O(psi^2) near 0): -2 sin^2(psi/2), with
+                // sin(psi/2) from libm, is free of cancellation.
+                let half = (0.5 * a[k]).sin();
+                let reference = -2.0 * half * half;
+                if reference != 0.0 {
+                    worst_relative =
+                        worst_relative.max((cm1[k] - reference).abs() / reference.abs());
+                }
+            }
+        }
+        assert!(worst <= 2.0 * f64::EPSILON, "largest difference {worst:e}");
+        // A few roundings on each side (the kernel's polynomial; sin, the square and the
+        // product of the reference).
+        assert!(
+            worst_relative <= 8.0 * f64::EPSILON,
+            "largest relative difference of cos - 1 {worst_relative:e}"
+        );
+        let special = [
+            1e3 + 1.0,
+            -5e7,
+            f64::INFINITY,
+            f64::NAN,
+            3.0,
+            0.5,
+            -0.5,
+            2.0,
+        ];
+        let (c, s, _) = unit_tangents(&special);
+        for k in 0..3 {
+            let (sr, cr) = special[k].sin_cos();
+            assert!(s[k] == sr || (s[k].is_nan() && sr.is_nan()));
+            assert!(c[k] == cr || (c[k].is_nan() && cr.is_nan()));
+        }
+        assert!(s[3].is_nan() && c[3].is_nan());
     }
 }

@@ -50,6 +50,7 @@ struct Evaluation<const NQ: usize, const NF: usize> {
     velocity_forces: SVector<f64, NQ>,
     elastic_accel: SVector<f64, NF>,
     deflection_squared: f64,
+    /// Quadrature tail; only for the states the outputs come from (`with_tail`), 0 otherwise.
     tail: f64,
 }
 
@@ -96,9 +97,10 @@ impl<'a, const N: usize, const NQ: usize, const NF: usize, const K: usize, const
         (q, qd)
     }
 
-    /// Solves M_ff q_f'' = -(M_fr theta'' + h_f + K q_f + D q_f') at (t, y).
+    /// Solves M_ff q_f'' = -(M_fr theta'' + h_f + K q_f + D q_f') at (t, y); the quadrature
+    /// tail `with_tail` (step ends and output samples, not the integrator's inner stages).
     #[inline]
-    fn evaluate(&self, t: f64, y: &SVector<f64, S>) -> Evaluation<NQ, NF> {
+    fn evaluate(&self, t: f64, y: &SVector<f64, S>, with_tail: bool) -> Evaluation<NQ, NF> {
         let motion = self.profile.eval(t, self.piece);
         let (q, qd) = Self::generalised(&motion, y);
         let cfg = self.arm.configuration(&q);
@@ -115,7 +117,11 @@ impl<'a, const N: usize, const NQ: usize, const NF: usize, const K: usize, const
         Evaluation {
             elastic_accel: solve_spd(&m_ff, &rhs),
             deflection_squared: self.arm.deflection_squared(&cfg),
-            tail: self.arm.resolution(&cfg),
+            tail: if with_tail {
+                self.arm.resolution(&cfg)
+            } else {
+                0.0
+            },
             motion,
             mass,
             velocity_forces,
@@ -151,12 +157,12 @@ impl<const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: 
 {
     #[inline]
     fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
-        Self::write(&self.evaluate(t, y), y, dy);
+        Self::write(&self.evaluate(t, y, false), y, dy);
     }
 
     #[inline]
     fn rhs_at_step_end(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
-        let e = self.evaluate(t, y);
+        let e = self.evaluate(t, y, true);
         Self::write(&e, y, dy);
         self.latest.set(StepEnd {
             t,
@@ -198,7 +204,7 @@ impl<const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: 
             self.worst_tail.set(self.worst_tail.get().max(latest.tail));
             return (latest.torque, latest.deflection_squared);
         }
-        let e = self.evaluate(t, y);
+        let e = self.evaluate(t, y, true);
         self.worst_tail.set(self.worst_tail.get().max(e.tail));
         (Self::joint_torques(&e), e.deflection_squared)
     }
