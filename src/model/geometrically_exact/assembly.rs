@@ -15,7 +15,7 @@
 //! which is Kane's sum_i mu_i J_i^T J_i and sum_i mu_i J_i^T a_v,i with J_i = sum_l C_il
 //! e_perp(psi_l) p_l^T and a_v,i = -sum_l C_il e(psi_l) psi_l'^2 (collected by node pairs: every
 //! product of two cumulative sums becomes one W). W is constant per design, so a right-hand side
-//! costs one sin_cos per node plus the sums below.
+//! costs one sine and cosine per node ([`unit_tangents`], the nodes vectorised) plus the sums below.
 //!
 //! # Factored sums
 //! With cos(psi_k - psi_l) = c_k c_l + s_k s_l and sin(psi_k - psi_l) = s_k c_l - c_k s_l every
@@ -26,9 +26,10 @@
 //! W_12 = w1 column^T (all of link 2 and the payload see joint 2 at sum_k w1_k e_k): its sums
 //! separate into O(K (N + 1)) products. This is the structure of the Jacobians: every column of
 //! link 2 except its own q_2j is the joint's Jacobian plus a multiple of the perpendicular of
-//! r2(s) - r2(0). Measured (2 modes, 8 nodes, `rhs_prescribed_2modes_geometrically_exact`):
-//! about 4.3k instructions for M and h, 2.4k for the configuration (16 sin_cos), 6.9k for the
-//! whole prescribed right-hand side against 1.0k for the assumed-modes one.
+//! r2(s) - r2(0). Measured before issue 14 (2 modes, 8 nodes, prescribed drive): about 4.3k
+//! instructions for M and h, 2.4k for the configuration (16 libm sin_cos), 6.9k for the whole
+//! prescribed right-hand side against 1.0k for the assumed-modes one; since issue 14 M and h are
+//! about 60% of the prescribed simulation's profile, the tangents 12%, the 4x4 solve 4%.
 //!
 //! # Reduced gradients
 //! In the coordinates u = [theta1, beta2, q_1j, q_2j] with beta2 = theta1 + theta2 +
@@ -90,7 +91,7 @@ pub struct ExactArm<const N: usize, const NQ: usize, const K: usize> {
     rigid: RigidInertia,
 }
 
-/// The configuration-dependent quantities of Q (one sin_cos per node).
+/// The configuration-dependent quantities of Q (one sine and cosine per node).
 #[derive(Clone, Copy, Debug)]
 pub struct Configuration<const K: usize> {
     /// Unit tangents (cos, sin) at link i's nodes in link 1's root frame (the inertial frame

@@ -32,7 +32,8 @@
 //! velocity part). Discretisation and assembly: [`assembly`] (each link a K-node Gauss-Legendre
 //! panel with its cumulative-integration matrix, [`kinematics`]); the discrete system is itself
 //! an exact Lagrangian system of point masses, so energy is conserved to integrator accuracy at
-//! any node count. Cost per right-hand side: one sin_cos per node and O(K^2 (N + 2)) multiply-adds
+//! any node count. Cost per right-hand side: one sine and cosine per node
+//! ([`kinematics::unit_tangents`]) and O(K^2 (N + 2)) multiply-adds
 //! per link for the two diagonal link blocks (factored, W_ii = L L^T), O(K N) for the rank-one
 //! link-1/link-2 coupling.
 //!
