@@ -23,8 +23,9 @@
 /// Absolute error below 1 ulp of 1 plus 2e-21 |psi| / (pi/2) (the dropped third part of pi/2),
 /// so the tangents agree with `sin_cos` to rounding at any curl; angles beyond 1e3 rad (links
 /// wound 150 times) and non-finite ones take `sin_cos` itself. cos psi - 1 is the kernel's own
-/// -y^2/2 + y^4 r(y^2) in the first quadrant (no division, unlike -sin^2 / (1 + cos)); elsewhere
-/// |cos psi - 1| > 0.29 and the subtraction is exact to rounding.
+/// -y^2/2 + y^4 r(y^2) for n = 0 mod 4 (no division, unlike -sin^2 / (1 + cos); relative accuracy
+/// of a few ulp on |psi| <= pi/4); elsewhere |cos psi - 1| > 0.29 and the subtraction is exact
+/// to rounding.
 #[inline]
 pub fn unit_tangents<const K: usize>(angle: &[f64; K]) -> ([f64; K], [f64; K], [f64; K]) {
     // 2/pi, the shift 1.5 2^52 that rounds to an integer, and pi/2 = PIO2_1 + PIO2_1T with
@@ -295,6 +296,7 @@ mod tests {
         angles.extend([0.0, -0.0, 1e-300, -3e-9, 999.9, -999.9]);
         let mut worst: f64 = 0.0;
         let mut worst_relative: f64 = 0.0;
+        let mut worst_cos_minus_one: f64 = 0.0;
         for chunk in angles.chunks(8) {
             let mut a = [0.0; 8];
             a[..chunk.len()].copy_from_slice(chunk);
@@ -302,17 +304,29 @@ mod tests {
             for k in 0..8 {
                 let (sr, cr) = a[k].sin_cos();
                 worst = worst.max((s[k] - sr).abs()).max((c[k] - cr).abs());
-                // cos - 1 relative to its size (it is O(psi^2) near 0): -2 sin^2(psi/2), with
-                // sin(psi/2) from libm, is free of cancellation.
-                let half = (0.5 * a[k]).sin();
-                let reference = -2.0 * half * half;
-                if reference != 0.0 {
-                    worst_relative =
-                        worst_relative.max((cm1[k] - reference).abs() / reference.abs());
+                // cos - 1 on |psi| <= pi/4 (a nearly straight link, where it is O(psi^2)):
+                // relative to its size, against -2 sin^2(psi/2) (libm; free of cancellation).
+                // Elsewhere in absolute terms against libm's cos - 1: both cosines within 1 ulp
+                // of 1 and one rounding of a difference of size <= 2 on each side, <= 4 eps
+                // (near psi = 2 pi k, k != 0, the relative error is that of the reduced
+                // argument: an absolute 1e-30).
+                if a[k].abs() <= std::f64::consts::FRAC_PI_4 {
+                    let half = (0.5 * a[k]).sin();
+                    let reference = -2.0 * half * half;
+                    if reference != 0.0 {
+                        worst_relative =
+                            worst_relative.max((cm1[k] - reference).abs() / reference.abs());
+                    }
+                } else {
+                    worst_cos_minus_one = worst_cos_minus_one.max((cm1[k] - (cr - 1.0)).abs());
                 }
             }
         }
         assert!(worst <= 2.0 * f64::EPSILON, "largest difference {worst:e}");
+        assert!(
+            worst_cos_minus_one <= 4.0 * f64::EPSILON,
+            "largest difference of cos - 1 {worst_cos_minus_one:e}"
+        );
         // A few roundings on each side (the kernel's polynomial; sin, the square and the
         // product of the reference).
         assert!(
