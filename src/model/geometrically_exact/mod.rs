@@ -112,8 +112,9 @@
 //!   48-node reference; unresolvable curls and non-finite states as failed designs; the strain
 //!   energy of the basis shapes.
 //! - `tests/model_alloc.rs`: no heap allocation in `simulate` for all three drives.
-//! - `benches/model.rs`: `rhs_prescribed_2modes_geometrically_exact` and `simulate/*` (mid,
-//!   stiff, floppy designs, both formulations).
+//! - `benches/model.rs`: `rhs_prescribed_2modes/*` and `rhs_pd_2modes/*` (one right-hand side,
+//!   mid and stiff designs, both formulations) and `simulate/*` (mid, stiff, floppy designs, both
+//!   formulations).
 
 pub mod assembly;
 pub mod kinematics;
