@@ -24,4 +24,7 @@ pub mod units;
 /// batch turns a design into outputs) changes any output for any design**: it is part of the
 /// store's fingerprint ([`store::Fingerprint`]), so stores made by an older model are refused
 /// instead of mixing old and new numbers in one report.
-pub const MODEL_VERSION: u32 = 1;
+///
+/// 2: issue 14 (one LDL^T solver for every drive, the node tangents' own sin/cos kernels:
+/// rounding-level changes; the `integrator` setting).
+pub const MODEL_VERSION: u32 = 2;

@@ -673,6 +673,10 @@ fn cmd_validate(plan: &RunPlan) -> Result<(), Failure> {
     for w in design.warnings() {
         line(format!("warning: {w}"));
     }
+    if let Some(check) = flexsa::study::tolerance::check(study) {
+        let warning = if check.holds() { "" } else { "warning: " };
+        line(format!("{warning}{}", check.describe()));
+    }
     let t = pipeline::estimate_time(study, &design, plan.threads)?;
     line(format!(
         "estimated time: {:.1} s on {} threads ({:.3} ms per evaluation over {} trials)",

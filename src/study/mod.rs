@@ -17,6 +17,7 @@
 //! the report records.
 
 mod json;
+pub mod tolerance;
 
 use std::path::Path;
 

@@ -1,0 +1,257 @@
+//! The integration-tolerance rule (issue 14): a study's `rtol` and `integrator` are good enough
+//! when they move no index, ratio or trade-off finding by more than 1 % of its interval's
+//! half-width against the same study at Dormand-Prince rtol 1e-8.
+//!
+//! # The measurements behind it
+//! Each shipped study's drive, each report compared with the same study at Dormand-Prince rtol
+//! 1e-8 by `examples/report_shift.rs` (the largest |shift| / half-width over every interval
+//! estimate of the outputs, ratio, trade-offs and convergence sections); geometrically exact
+//! formulation, azzini, 1000 resamples. The full table is [`MEASURED`]; its sources, commands
+//! and timings are in the README ("Integration tolerance"). On the prescribed drive with rigid
+//! joints (korayem2013, N = 1024):
+//!
+//! | integrator | rtol | largest shift / half-width |
+//! |---|---|---|
+//! | dopri5 | 1e-3 | 8.5e-6 |
+//! | dopri5 | 1e-2 | 1.1e-4 |
+//! | velocity_verlet | 1e-3 | 3.3e-3 |
+//! | velocity_verlet | 1e-2 | 6.7e-3 |
+//!
+//! # The rule
+//! The shift is a bias of each design's outputs, so it does not shrink with N while the
+//! half-widths shrink as 1/sqrt(N): the predicted shift at N base samples is the measured one
+//! times sqrt(N / N_measured). Between two measured tolerances it is interpolated in log-log; at
+//! a tighter tolerance than the tightest measured, the tightest's (errors do not grow as the
+//! tolerance tightens); a looser tolerance than the loosest measured, and a drive or integrator
+//! never measured, are not covered. `flexsa validate` prints the prediction for the study's
+//! largest N (`base_samples`, or `max_base_samples` when sampling sequentially) and the N up to
+//! which it holds, and warns when the rule does not hold or does not cover the study.
+
+use crate::model::{ArmParams, DriveKind, Integrator};
+
+use super::{ModelSpec, Study};
+
+/// The rule's bound: largest shift of any finding, as a fraction of its interval half-width.
+pub const MAX_SHIFT: f64 = 1e-2;
+
+/// The kinds of arm the measurements distinguish: the drive, and whether joints are elastic.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ArmKind {
+    Prescribed,
+    PrescribedElasticJoints,
+    Pd,
+    Torque,
+    /// A full-dynamics drive with elastic joints: no shipped study, never measured.
+    ForcedElasticJoints,
+}
+
+impl ArmKind {
+    pub fn of(params: &ArmParams) -> ArmKind {
+        match (params.drive, params.joints.is_elastic()) {
+            (DriveKind::Prescribed, false) => ArmKind::Prescribed,
+            (DriveKind::Prescribed, true) => ArmKind::PrescribedElasticJoints,
+            (DriveKind::Pd, false) => ArmKind::Pd,
+            (DriveKind::Torque, false) => ArmKind::Torque,
+            (_, true) => ArmKind::ForcedElasticJoints,
+        }
+    }
+
+    fn describe(self) -> &'static str {
+        match self {
+            ArmKind::Prescribed => "the prescribed drive",
+            ArmKind::PrescribedElasticJoints => "the prescribed drive with elastic joints",
+            ArmKind::Pd => "the pd drive",
+            ArmKind::Torque => "the torque drive",
+            ArmKind::ForcedElasticJoints => "a full-dynamics drive with elastic joints",
+        }
+    }
+}
+
+/// One measurement: on `kind` at N = `base_samples`, `integrator` at `rtol` moved the findings
+/// by at most `shift` of their half-widths against Dormand-Prince at rtol 1e-8.
+#[derive(Clone, Copy, Debug)]
+pub struct Measurement {
+    pub kind: ArmKind,
+    pub integrator: Integrator,
+    pub rtol: f64,
+    pub base_samples: usize,
+    pub shift: f64,
+}
+
+const fn m(
+    kind: ArmKind,
+    integrator: Integrator,
+    rtol: f64,
+    base_samples: usize,
+    shift: f64,
+) -> Measurement {
+    Measurement {
+        kind,
+        integrator,
+        rtol,
+        base_samples,
+        shift,
+    }
+}
+
+/// Every measurement, ascending rtol per (kind, integrator). Sources: the README ("Integration
+/// tolerance"). Velocity Verlet fails the rule on the drives whose links whip (torque: 0.39 at
+/// N = 128) or twist their gears (elastic joints: 1.6e-2 at N = 128), and on pd 19 of 128 base
+/// rows failed (step limit), so it is measured, and fit, for the prescribed rigid arm only. The
+/// torque drive is sensitive even to Dormand-Prince at 1e-3 (2.9e-2 at N = 128).
+pub const MEASURED: &[Measurement] = &[
+    m(ArmKind::Prescribed, Integrator::Dopri5, 1e-3, 1024, 8.5e-6),
+    m(ArmKind::Prescribed, Integrator::Dopri5, 1e-2, 1024, 1.1e-4),
+    m(
+        ArmKind::Prescribed,
+        Integrator::VelocityVerlet,
+        1e-3,
+        1024,
+        3.3e-3,
+    ),
+    m(
+        ArmKind::Prescribed,
+        Integrator::VelocityVerlet,
+        1e-2,
+        1024,
+        6.7e-3,
+    ),
+    m(
+        ArmKind::PrescribedElasticJoints,
+        Integrator::Dopri5,
+        1e-3,
+        128,
+        1.6e-4,
+    ),
+    m(
+        ArmKind::PrescribedElasticJoints,
+        Integrator::VelocityVerlet,
+        1e-3,
+        128,
+        1.6e-2,
+    ),
+    m(ArmKind::Torque, Integrator::Dopri5, 1e-3, 128, 2.9e-2),
+    m(ArmKind::Torque, Integrator::VelocityVerlet, 1e-3, 128, 0.39),
+];
+
+/// What the rule says about one study.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ToleranceCheck {
+    pub kind: ArmKind,
+    pub integrator: Integrator,
+    pub rtol: f64,
+    /// The study's largest N.
+    pub base_samples: usize,
+    /// Predicted largest shift / half-width at that N; None when no measurement covers the
+    /// study's kind, integrator and tolerance.
+    pub predicted_shift: Option<f64>,
+    /// Largest N for which the prediction stays within [`MAX_SHIFT`].
+    pub max_base_samples: Option<usize>,
+}
+
+impl ToleranceCheck {
+    pub fn holds(&self) -> bool {
+        self.predicted_shift.is_some_and(|s| s <= MAX_SHIFT)
+    }
+
+    /// One line for `validate`.
+    pub fn describe(&self) -> String {
+        let name = crate::model::params::text_name(&self.integrator);
+        match (self.predicted_shift, self.max_base_samples) {
+            (Some(shift), Some(max_n)) => format!(
+                "integration tolerance: {name} at rtol {:e} moves the findings by an estimated {shift:.1e} of their half-widths at N = {} (rule: at most {MAX_SHIFT:e}; holds up to N = {max_n})",
+                self.rtol, self.base_samples
+            ),
+            _ => format!(
+                "integration tolerance: {name} at rtol {:e} on {} is not covered by a measurement (src/study/tolerance.rs); compare a run with one at dopri5 rtol 1e-8 (examples/report_shift.rs)",
+                self.rtol,
+                self.kind.describe()
+            ),
+        }
+    }
+}
+
+/// The measurement-based prediction for `kind`, `integrator` and `rtol`, as (shift, N it was
+/// measured at); None if not covered.
+pub fn prediction(kind: ArmKind, integrator: Integrator, rtol: f64) -> Option<(f64, usize)> {
+    let points: Vec<&Measurement> = MEASURED
+        .iter()
+        .filter(|m| m.kind == kind && m.integrator == integrator)
+        .collect();
+    let first = points.first()?;
+    if rtol <= first.rtol {
+        return Some((first.shift, first.base_samples));
+    }
+    for pair in points.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        if rtol == b.rtol {
+            return Some((b.shift, b.base_samples));
+        }
+        if rtol < b.rtol {
+            // Log-log in rtol, each end scaled to the larger of the two measured N.
+            let n = a.base_samples.max(b.base_samples);
+            let at = |p: &Measurement| (p.shift * (n as f64 / p.base_samples as f64).sqrt()).ln();
+            let x = (rtol.ln() - a.rtol.ln()) / (b.rtol.ln() - a.rtol.ln());
+            return Some(((at(a) + x * (at(b) - at(a))).exp(), n));
+        }
+    }
+    None
+}
+
+/// The rule applied to an arm study; None for the analytic models.
+pub fn check(study: &Study) -> Option<ToleranceCheck> {
+    let ModelSpec::FlexibleArm { fixed } = &study.model else {
+        return None;
+    };
+    let params: &ArmParams = fixed;
+    let kind = ArmKind::of(params);
+    let base_samples = study
+        .sequential
+        .as_ref()
+        .map_or(study.sampling.base_samples, |s| s.max_base_samples);
+    let measured = prediction(kind, params.integrator, params.rtol);
+    let predicted_shift = measured.map(|(s, n)| s * (base_samples as f64 / n as f64).sqrt());
+    let max_base_samples =
+        measured.map(|(s, n)| ((MAX_SHIFT / s).powi(2) * n as f64).floor() as usize);
+    Some(ToleranceCheck {
+        kind,
+        integrator: params.integrator,
+        rtol: params.rtol,
+        base_samples,
+        predicted_shift,
+        max_base_samples,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Truth: the table itself at its points, and the log-log interpolation between them (the
+    /// geometric mean at the geometric-mean tolerance).
+    #[test]
+    fn interpolation_passes_through_the_measurements() {
+        for p in MEASURED {
+            assert_eq!(
+                prediction(p.kind, p.integrator, p.rtol),
+                Some((p.shift, p.base_samples))
+            );
+        }
+        let (vv, rtol) = (Integrator::VelocityVerlet, 1e-3f64.sqrt() * 1e-2f64.sqrt());
+        let (mid, n) = prediction(ArmKind::Prescribed, vv, rtol).unwrap();
+        assert!((mid - (3.3e-3f64 * 6.7e-3).sqrt()).abs() < 1e-12 && n == 1024);
+        assert_eq!(
+            prediction(ArmKind::Prescribed, Integrator::Dopri5, 1e-6),
+            Some((8.5e-6, 1024)),
+            "tighter than measured: the tightest measured"
+        );
+        assert_eq!(
+            prediction(ArmKind::Prescribed, Integrator::Dopri5, 0.05),
+            None
+        );
+        assert_eq!(
+            prediction(ArmKind::ForcedElasticJoints, Integrator::Dopri5, 1e-6),
+            None
+        );
+    }
+}
