@@ -33,8 +33,9 @@
 //!
 //! # Bootstrap
 //! Designs (or clusters of designs, [`ratio_analysis_clustered`]) are resampled with replacement
-//! from one seeded RNG stream, serially: the result depends only on the inputs and the seed, never
-//! on the thread count. Bin membership is fixed from the full sample (each design keeps its bin in
+//! from one seeded RNG stream, drawn serially in resample order; the resamples are then evaluated in
+//! parallel ([`resample`]), each exactly as a serial loop would, so the result depends only on the
+//! inputs and the seed, never on the thread count. Bin membership is fixed from the full sample (each design keeps its bin in
 //! every resample) so that the interval is a statement about the reported bins and the location is
 //! comparable across resamples; recomputing edges per resample would move the bins under the
 //! reader and mix partition noise into the location. Each resample is evaluated from per-design
@@ -45,8 +46,8 @@
 //! not (row j of A, B and every AB_i share coordinates); pass the base-row index as the cluster of
 //! each design to [`ratio_analysis_clustered`], or the intervals come out too narrow.
 
-use rand::rngs::StdRng;
-use rand::{Rng, SeedableRng};
+mod resample;
+
 use serde::Serialize;
 
 /// Multiply R in 1/m² by this to get R in 1/cm² (1 1/cm² = 1e4 1/m²).
@@ -262,6 +263,12 @@ pub enum RatioError {
     ConstantRatio { output: String, value: f64 },
     #[error("ratio analysis of '{output}': the output is {value} for every used design; rank correlation and explained share are undefined")]
     ConstantOutput { output: String, value: f64 },
+    #[error("ratio analysis of '{output}': {designs} designs in {clusters} clusters could make a bootstrap resample of more than 2^31 designs; use fewer or smaller clusters")]
+    TooManyDesigns {
+        output: String,
+        designs: usize,
+        clusters: usize,
+    },
 }
 
 /// Ratio analysis of one output `y` against the design ratio `r_per_m2` (1/m², one value per
@@ -393,59 +400,34 @@ fn analyse(
     let (sides_of_median, sides_of_mean) = (Sides::new(&prep, bm), Sides::new(&prep, bn));
     let full_sides_median = sides_of_median.trends(&prep, &ones, &mut scratch);
     let full_sides_mean = sides_of_mean.trends(&prep, &ones, &mut scratch);
-    let (full_eta2, full_eps2) = weighted_correlation_ratio(&prep, &ones, &mut scratch);
+    let (full_eta2, full_eps2) = weighted_correlation_ratio(
+        &prep,
+        |i| ones[i],
+        &mut scratch.bin_weight,
+        &mut scratch.bin_sum,
+    );
 
-    // Serial on purpose: each resample costs O(n); 1000 resamples of 14 336 designs took ~2 s on
-    // the loaded 2-core dev machine, small beside the simulations, and one RNG stream makes the
-    // result independent of threads without per-resample seeding.
-    let mut rng = StdRng::seed_from_u64(opts.seed);
-    let mut counts = vec![0u32; n];
-    let mut win_median = Vec::with_capacity(opts.bootstrap);
-    let mut win_mean = Vec::with_capacity(opts.bootstrap);
-    let mut rho = Vec::with_capacity(opts.bootstrap);
-    let mut eta2 = Vec::with_capacity(opts.bootstrap);
-    let mut eps2 = Vec::with_capacity(opts.bootstrap);
-    let mut sides_median = Vec::with_capacity(opts.bootstrap);
-    let mut sides_mean = Vec::with_capacity(opts.bootstrap);
-    let n_clusters = prep.clusters();
-    for _ in 0..opts.bootstrap {
-        counts.fill(0);
-        for _ in 0..n_clusters {
-            let c = rng.random_range(0..n_clusters);
-            for &i in &prep.cluster_members[prep.cluster_start[c]..prep.cluster_start[c + 1]] {
-                counts[i] += 1;
-            }
-        }
-        if let Some((b, _)) = bin_argmin(&prep, &counts, Statistic::Median) {
-            win_median.push(b as f64);
-        }
-        if let Some((b, _)) = bin_argmin(&prep, &counts, Statistic::Mean) {
-            win_mean.push(b as f64);
-        }
-        let sm = sides_of_median.trends(&prep, &counts, &mut scratch);
-        sides_mean.push(if bn == bm {
-            sm
-        } else {
-            sides_of_mean.trends(&prep, &counts, &mut scratch)
-        });
-        sides_median.push(sm);
-        let r = weighted_spearman(&prep, &prep.by_x, &prep.by_y, &counts, &mut scratch);
-        if r.is_finite() {
-            rho.push(r);
-        }
-        let (e, a) = weighted_correlation_ratio(&prep, &counts, &mut scratch);
-        if e.is_finite() {
-            eta2.push(e);
-            eps2.push(a);
-        }
-    }
+    let orders = resample::Orders::new(&prep, [bm, bn]).ok_or(RatioError::TooManyDesigns {
+        output: output.to_string(),
+        designs: n,
+        clusters: prep.clusters(),
+    })?;
+    let replicates = orders.replicates(opts.bootstrap, opts.seed);
+    let win_median = replicates.iter().filter_map(|r| r.win[0]);
+    let win_mean = replicates.iter().filter_map(|r| r.win[1]);
+    let sides_median: Vec<[f64; 2]> = replicates.iter().map(|r| r.sides[0]).collect();
+    let sides_mean: Vec<[f64; 2]> = replicates.iter().map(|r| r.sides[1]).collect();
+    let rho = replicates.iter().map(|r| r.rho).filter(|v| v.is_finite());
+    let explained = replicates.iter().filter(|r| r.eta2.is_finite());
+    let eta2 = explained.clone().map(|r| r.eta2).collect();
+    let eps2 = explained.map(|r| r.eps2).collect();
 
     let alpha = 1.0 - opts.confidence;
     let optimum_median = optimum(
         &prep,
         &bins,
         (Statistic::Median, bm, vm),
-        win_median,
+        win_median.map(|b| b as f64).collect(),
         side_intervals(full_sides_median, &sides_median, alpha),
         alpha,
     );
@@ -453,11 +435,11 @@ fn analyse(
         &prep,
         &bins,
         (Statistic::Mean, bn, vn),
-        win_mean,
+        win_mean.map(|b| b as f64).collect(),
         side_intervals(full_sides_mean, &sides_mean, alpha),
         alpha,
     );
-    let spearman = interval(full_rho, rho, alpha);
+    let spearman = interval(full_rho, rho.collect(), alpha);
     let explained_share = interval(full_eta2, eta2, alpha);
     let explained_share_adjusted = bias_shifted_interval(full_eps2, eps2, alpha);
     let sampled_r_cm2 = [
@@ -773,27 +755,27 @@ fn weighted_spearman(
 
 /// Correlation ratio eta² = SS_between / SS_total over the bins, and its bias-corrected form
 /// epsilon² = 1 - (SS_within / (n - k)) / (SS_total / (n - 1)), k the number of occupied bins,
-/// under multiplicities. NaN when the output has no spread.
+/// under the multiplicity `count(i)` of each design i, summed in design order; `w` and `s` (one
+/// per bin) are left holding each bin's total multiplicity and weighted output sum. NaN when the
+/// output has no spread.
 fn weighted_correlation_ratio(
     prep: &Prepared,
-    counts: &[u32],
-    scratch: &mut Scratch,
+    count: impl Fn(usize) -> u32,
+    w: &mut [f64],
+    s: &mut [f64],
 ) -> (f64, f64) {
     let bins = prep.bins();
-    let (w, s) = (&mut scratch.bin_weight, &mut scratch.bin_sum);
     w.fill(0.0);
     s.fill(0.0);
-    for (i, &c) in counts.iter().enumerate() {
-        let b = prep.bin_of[i];
+    for i in 0..prep.y.len() {
+        let (b, c) = (prep.bin_of[i], count(i));
         w[b] += f64::from(c);
         s[b] += f64::from(c) * prep.y[i];
     }
     let total: f64 = w.iter().sum();
     let grand = s.iter().sum::<f64>() / total;
-    let ss_total: f64 = counts
-        .iter()
-        .zip(&prep.y)
-        .map(|(&c, &y)| f64::from(c) * (y - grand).powi(2))
+    let ss_total: f64 = (0..prep.y.len())
+        .map(|i| f64::from(count(i)) * (prep.y[i] - grand).powi(2))
         .sum();
     let mut ss_between = 0.0;
     let mut occupied = 0.0;
@@ -982,7 +964,8 @@ mod tests {
     //! The O(n) multiplicity forms used by the bootstrap against the textbook definitions applied
     //! to the explicitly expanded resample (each design repeated `count` times).
     use super::*;
-    use rand::Rng;
+    use rand::rngs::StdRng;
+    use rand::{Rng, SeedableRng};
 
     /// Type-7 quantile by its definition on an explicit sorted list (Hyndman & Fan 1996, def. 7).
     fn textbook_quantile(mut v: Vec<f64>, p: f64) -> f64 {
@@ -1091,10 +1074,113 @@ mod tests {
                 let q = weighted_quantile(prep.members(b), &prep.y, &counts, 0.3).unwrap();
                 assert!((q - textbook_quantile(vals.clone(), 0.3)).abs() < 1e-12);
             }
-            let (eta2, eps2) = weighted_correlation_ratio(&prep, &counts, &mut scratch);
+            let (eta2, eps2) = weighted_correlation_ratio(
+                &prep,
+                |i| counts[i],
+                &mut scratch.bin_weight,
+                &mut scratch.bin_sum,
+            );
             assert!((eta2 - (1.0 - ssw / sst)).abs() < 1e-12);
             let want_eps2 = 1.0 - (ssw / (n - occupied)) / (sst / (n - 1.0));
             assert!((eps2 - want_eps2).abs() < 1e-12);
+        }
+    }
+
+    /// The bootstrap loop as it was before it ran in parallel (main 43e55c3): one stream, each
+    /// resample's cluster draws made in turn and turned into per-design counts, the statistics
+    /// from the per-design multiplicity forms above.
+    fn serial_replicates(
+        prep: &Prepared,
+        [bm, bn]: [usize; 2],
+        bootstrap: usize,
+        seed: u64,
+    ) -> Vec<resample::Replicate> {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut scratch = Scratch::new(prep);
+        let (sides_of_median, sides_of_mean) = (Sides::new(prep, bm), Sides::new(prep, bn));
+        let mut counts = vec![0u32; prep.x.len()];
+        let k = prep.clusters();
+        (0..bootstrap)
+            .map(|_| {
+                counts.fill(0);
+                for _ in 0..k {
+                    let c = rng.random_range(0..k);
+                    for &i in
+                        &prep.cluster_members[prep.cluster_start[c]..prep.cluster_start[c + 1]]
+                    {
+                        counts[i] += 1;
+                    }
+                }
+                let sm = sides_of_median.trends(prep, &counts, &mut scratch);
+                let sn = if bn == bm {
+                    sm
+                } else {
+                    sides_of_mean.trends(prep, &counts, &mut scratch)
+                };
+                let (eta2, eps2) = weighted_correlation_ratio(
+                    prep,
+                    |i| counts[i],
+                    &mut scratch.bin_weight,
+                    &mut scratch.bin_sum,
+                );
+                resample::Replicate {
+                    win: [Statistic::Median, Statistic::Mean]
+                        .map(|s| bin_argmin(prep, &counts, s).map(|(b, _)| b)),
+                    sides: [sm, sn],
+                    rho: weighted_spearman(prep, &prep.by_x, &prep.by_y, &counts, &mut scratch),
+                    eta2,
+                    eps2,
+                }
+            })
+            .collect()
+    }
+
+    /// Truth: the serial loop above (the code before issue 14). The parallel kernel makes the
+    /// same draws in the same order and the same floating-point operations per resample, so
+    /// every replicate is equal to the last bit, on 1, 2 and 3 threads and in one chunk or many;
+    /// with and without
+    /// clusters, ties in R and y, and optima at an edge and inside.
+    #[test]
+    fn parallel_replicates_equal_the_serial_loop_bit_for_bit() {
+        let bits = |v: &[resample::Replicate]| -> Vec<String> {
+            let f = |x: f64| if x.is_nan() { u64::MAX } else { x.to_bits() };
+            v.iter()
+                .map(|r| {
+                    format!(
+                        "{:?} {:x} {:x} {:x} {:x} {:x} {:x} {:x}",
+                        r.win,
+                        f(r.sides[0][0]),
+                        f(r.sides[0][1]),
+                        f(r.sides[1][0]),
+                        f(r.sides[1][1]),
+                        f(r.rho),
+                        f(r.eta2),
+                        f(r.eps2)
+                    )
+                })
+                .collect()
+        };
+        let (r, y) = sample(240, 5);
+        // Off the grid, so that sums round (ties stay ties).
+        let y: Vec<f64> = y.iter().map(|v| 0.1 * v + 0.0137 * v * v).collect();
+        let used: Vec<usize> = (0..r.len()).collect();
+        let labels: Vec<usize> = (0..r.len()).map(|i| (i * 7) % 50).collect();
+        for clusters in [None, Some(&labels[..])] {
+            let prep = prepare(&r, &y, &used, clusters, 6);
+            for optima in [[0, 5], [2, 2], [3, 1], [5, 0]] {
+                let want = bits(&serial_replicates(&prep, optima, 150, 17));
+                let orders = resample::Orders::new(&prep, optima).unwrap();
+                // One chunk, and chunks of 7 resamples (the last one short).
+                for (threads, chunk) in [(1, usize::MAX), (2, usize::MAX), (3, 7 * prep.clusters())]
+                {
+                    let pool = rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads)
+                        .build()
+                        .unwrap();
+                    let got = pool.install(|| orders.replicates_in_chunks(150, 17, chunk));
+                    assert_eq!(bits(&got), want, "optima {optima:?}, {threads} threads");
+                }
+            }
         }
     }
 
