@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+use rayon::prelude::*;
 use serde_json::{Map, Value};
 
 use crate::analysis::convergence::prefixes;
@@ -652,7 +653,7 @@ fn analyse(
     evaluator: &StudyEvaluator,
     batch: &BatchOutcome,
     stop: &AtomicBool,
-    interrupted: &dyn Fn() -> RunError,
+    interrupted: &(dyn Fn() -> RunError + Sync),
 ) -> Result<Report, RunError> {
     let check_stop = || {
         if stop.load(Ordering::Relaxed) {
@@ -667,44 +668,60 @@ fn analyse(
     let dim = layout.dim;
     let rows = independent_rows(design);
 
+    // The outputs are analysed in parallel and assembled (and their first error taken) in output
+    // order, so the report is the same on any thread count.
+    let analysed = study
+        .outputs
+        .par_iter()
+        .enumerate()
+        .map(|(k, spec)| -> Result<_, RunError> {
+            check_stop()?;
+            let raw = batch
+                .column(&spec.name)
+                .expect("the batch evaluates every model output");
+            let y = on_scale(raw, spec.scale);
+            let analyze = |l: &Layout, y: &[f64]| analyze_named(l, y, &study.analysis, &names);
+            let indices: SobolIndices =
+                analyze(&layout, &y).map_err(|error| RunError::Analysis {
+                    output: spec.name.clone(),
+                    error,
+                })?;
+            // The convergence's last level is the full design: the indices just computed.
+            let levels = prefixes(&layout, &y, &|l: &Layout, y: &[f64]| {
+                if l.base_samples == layout.base_samples {
+                    Ok(indices.clone())
+                } else {
+                    analyze(l, y)
+                }
+            });
+            let levels = report::convergence::output_levels(&levels, &names);
+            let rank: Vec<f64> = (0..dim)
+                .map(|i| {
+                    let (xs, ys): (Vec<f64>, Vec<f64>) = rows
+                        .iter()
+                        .filter(|r| y[**r].is_finite())
+                        .map(|r| (design.point(*r)[i], y[*r]))
+                        .unzip();
+                    spearman(&xs, &ys)
+                })
+                .collect();
+            let section = serde_json::to_value(OutputSection::new(study, k, &indices, &rank))
+                .expect("output section serialises");
+            let flagged = (0..n)
+                .filter(|r| batch.flags[*r].outside_small_deflection && y[*r].is_finite())
+                .count();
+            Ok((section, levels, flagged, y))
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .collect::<Result<Vec<_>, _>>()?;
     let mut outputs = Map::new();
     let mut scaled_columns = Vec::new();
     let mut flags_by_output = Map::new();
     let mut convergence = Map::new();
-    for (k, spec) in study.outputs.iter().enumerate() {
-        check_stop()?;
-        let raw = batch
-            .column(&spec.name)
-            .expect("the batch evaluates every model output");
-        let y = on_scale(raw, spec.scale);
-        // One analysis for the indices and for the convergence of their prefixes.
-        let analyze = |l: &Layout, y: &[f64]| analyze_named(l, y, &study.analysis, &names);
-        let indices: SobolIndices = analyze(&layout, &y).map_err(|error| RunError::Analysis {
-            output: spec.name.clone(),
-            error,
-        })?;
-        convergence.insert(
-            spec.name.clone(),
-            report::convergence::output_levels(&prefixes(&layout, &y, &analyze), &names),
-        );
-        let rank: Vec<f64> = (0..dim)
-            .map(|i| {
-                let (xs, ys): (Vec<f64>, Vec<f64>) = rows
-                    .iter()
-                    .filter(|r| y[**r].is_finite())
-                    .map(|r| (design.point(*r)[i], y[*r]))
-                    .unzip();
-                spearman(&xs, &ys)
-            })
-            .collect();
-        outputs.insert(
-            spec.name.clone(),
-            serde_json::to_value(OutputSection::new(study, k, &indices, &rank))
-                .expect("output section serialises"),
-        );
-        let flagged = (0..n)
-            .filter(|r| batch.flags[*r].outside_small_deflection && y[*r].is_finite())
-            .count();
+    for (spec, (section, levels, flagged, y)) in study.outputs.iter().zip(analysed) {
+        outputs.insert(spec.name.clone(), section);
+        convergence.insert(spec.name.clone(), levels);
         flags_by_output.insert(spec.name.clone(), Value::from(flagged));
         scaled_columns.push(y);
     }
@@ -738,7 +755,7 @@ fn analyse(
         };
         let analyses = study
             .outputs
-            .iter()
+            .par_iter()
             .zip(&scaled_columns)
             .map(|(spec, y)| {
                 let y: Vec<f64> = valid.iter().map(|k| y[*k]).collect();
@@ -749,6 +766,8 @@ fn analyse(
                     }
                 })
             })
+            .collect::<Vec<_>>()
+            .into_iter()
             .collect::<Result<Vec<_>, _>>()?;
         Some(RatioSection::new(&r, analyses))
     } else {
@@ -826,6 +845,7 @@ struct DesignDimensions {
 
 fn design_dimensions(design: &SaltelliDesign, evaluator: &StudyEvaluator) -> Vec<DesignDimensions> {
     (0..design.layout().evaluations())
+        .into_par_iter()
         .map(|k| match evaluator.arm_params(design.point(k)) {
             Some(Ok(p)) => {
                 let mut dims = [f64::NAN; 6];
@@ -868,9 +888,9 @@ fn tradeoffs_section(
         m.insert("value".into(), Value::from(y));
         Value::Object(m)
     };
-    study
+    let sections = study
         .outputs
-        .iter()
+        .par_iter()
         .map(|spec| {
             let y = batch.column(&spec.name).expect("evaluated output");
             let fail = |e: TradeoffError| RunError::Runtime(format!("{}: {e}", spec.name));
@@ -894,5 +914,7 @@ fn tradeoffs_section(
                 serde_json::json!({ "unit": spec.unit, "pareto_front": front, "mass_budgets": best }),
             ))
         })
-        .collect()
+        .collect::<Vec<Result<_, RunError>>>();
+    // In output order (the first error too), so the report does not depend on the threads.
+    sections.into_iter().collect()
 }

@@ -112,13 +112,14 @@ fn small_arm_study(extra_factor: &str, base_samples: usize) -> Study {
 
 const T2_UNIFORM: &str = r#"{ "name": "T2", "min": 0.1, "max": 0.4, "unit": "cm" }"#;
 
-/// Reproducibility (brief): the same study and seed give the same report on 1 and 2 threads.
+/// Reproducibility (brief): the same study and seed give the same report on 1, 2 and 3 threads
+/// (the outputs, their ratio analyses and trade-offs are analysed in parallel).
 #[test]
-fn arm_report_is_identical_on_one_and_two_threads() {
+fn arm_report_is_identical_on_one_two_and_three_threads() {
     let study = small_arm_study(T2_UNIFORM, 16);
     let one = report_json(&study, 1);
-    let two = report_json(&study, 2);
-    assert_eq!(one, two);
+    assert_eq!(one, report_json(&study, 2));
+    assert_eq!(one, report_json(&study, 3));
     assert_eq!(one["sampling"]["evaluations"], 16 * 14);
     // The sections the arm model adds are present and refer to every factor.
     assert!(one["ratio"]["outputs"]["ve"].is_object());

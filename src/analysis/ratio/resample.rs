@@ -280,17 +280,19 @@ impl<'a> Orders<'a> {
         let mut before = [0u64; SETS];
         let mut q = 0;
         while q < n {
-            let mut end = q + 1;
-            while self.y_tie_next[end - 1] {
-                end += 1;
-            }
-            let mut group = [0u64; SETS];
-            for k in q..end {
-                let w = u64::from(cc[self.y_cluster[k] as usize]);
-                for set in sets_of(self.y_label[k]) {
-                    group[set] += w;
+            if !self.y_tie_next[q] {
+                // No tie (the common case): the design is its own group.
+                let w = u64::from(cc[self.y_cluster[q] as usize]);
+                let sets = sets_of(self.y_label[q]);
+                ranks[q] = sets.map(|j| (2 * before[j] + w + 1) as u32);
+                for j in sets {
+                    before[j] += w;
                 }
+                q += 1;
+                continue;
             }
+            let end = group_end(&self.y_tie_next, q);
+            let group = self.group_totals(&self.y_cluster, &self.y_label, q..end, cc);
             for k in q..end {
                 let sets = sets_of(self.y_label[k]);
                 ranks[k] = sets.map(|j| (2 * before[j] + group[j] + 1) as u32);
@@ -303,6 +305,24 @@ impl<'a> Orders<'a> {
         before
     }
 
+    /// Total multiplicity of each rank set over the positions `range` of an order.
+    fn group_totals(
+        &self,
+        cluster: &[u32],
+        label: &[u8],
+        range: std::ops::Range<usize>,
+        cc: &[u32],
+    ) -> [u64; SETS] {
+        let mut group = [0u64; SETS];
+        for k in range {
+            let w = u64::from(cc[cluster[k] as usize]);
+            for set in sets_of(label[k]) {
+                group[set] += w;
+            }
+        }
+        group
+    }
+
     /// Spearman's rho in each rank set, as [`super::weighted_spearman`] computes it (average
     /// ranks of R and y, sums in R order), from the y ranks and the sets' totals.
     fn spearman_sums(&self, cc: &[u32], y_ranks: &[[u32; 3]], totals: &[u64; SETS]) -> [f64; SETS] {
@@ -310,33 +330,38 @@ impl<'a> Orders<'a> {
         let mean = totals.map(|t| (t as f64 + 1.0) / 2.0);
         let mut sums = [[0.0f64; 3]; SETS];
         let mut before = [0u64; SETS];
+        // Adds one present design with its R-rank group `group` to its three sets.
+        let mut add = |k: usize, c: u32, before: &[u64; SETS], group: &dyn Fn(usize) -> u64| {
+            let w = f64::from(c);
+            let ry = y_ranks[self.x_ypos[k] as usize];
+            for (slot, set) in sets_of(self.x_label[k]).into_iter().enumerate() {
+                let rx = before[set] as f64 + (group(set) as f64 + 1.0) / 2.0;
+                let (dx, dy) = (rx - mean[set], f64::from(ry[slot]) / 2.0 - mean[set]);
+                let s = &mut sums[set];
+                s[0] += w * dx * dy;
+                s[1] += w * dx * dx;
+                s[2] += w * dy * dy;
+            }
+        };
         let mut p = 0;
         while p < n {
-            let mut end = p + 1;
-            while self.x_tie_next[end - 1] {
-                end += 1;
-            }
-            let mut group = [0u64; SETS];
-            for k in p..end {
-                let w = u64::from(cc[self.x_cluster[k] as usize]);
-                for set in sets_of(self.x_label[k]) {
-                    group[set] += w;
+            if !self.x_tie_next[p] {
+                let c = cc[self.x_cluster[p] as usize];
+                if c > 0 {
+                    add(p, c, &before, &|_| u64::from(c));
+                    for j in sets_of(self.x_label[p]) {
+                        before[j] += u64::from(c);
+                    }
                 }
+                p += 1;
+                continue;
             }
+            let end = group_end(&self.x_tie_next, p);
+            let group = self.group_totals(&self.x_cluster, &self.x_label, p..end, cc);
             for k in p..end {
                 let c = cc[self.x_cluster[k] as usize];
-                if c == 0 {
-                    continue;
-                }
-                let w = f64::from(c);
-                let ry = y_ranks[self.x_ypos[k] as usize];
-                for (slot, set) in sets_of(self.x_label[k]).into_iter().enumerate() {
-                    let rx = before[set] as f64 + (group[set] as f64 + 1.0) / 2.0;
-                    let (dx, dy) = (rx - mean[set], f64::from(ry[slot]) / 2.0 - mean[set]);
-                    let s = &mut sums[set];
-                    s[0] += w * dx * dy;
-                    s[1] += w * dx * dx;
-                    s[2] += w * dy * dy;
+                if c > 0 {
+                    add(k, c, &before, &|j| group[j]);
                 }
             }
             for j in 0..SETS {
@@ -346,4 +371,13 @@ impl<'a> Orders<'a> {
         }
         sums.map(|[sxy, sxx, syy]| sxy / (sxx * syy).sqrt())
     }
+}
+
+/// End of the tie group that starts at `start` (`tie_next[k]`: position k + 1 ties with k).
+fn group_end(tie_next: &[bool], start: usize) -> usize {
+    let mut end = start + 1;
+    while tie_next[end - 1] {
+        end += 1;
+    }
+    end
 }
