@@ -13,7 +13,8 @@
 //! table of `clusters` counts (256 KiB at 65 536 clusters, cache-resident) and every pass reads
 //! the designs' cluster ids, labels and values in the order it visits them, copied once into
 //! that order: the bins' members by output (median, mean), the designs by output (ranks of y),
-//! by R (ranks of R, and the Spearman sums, the only pass with a gather) and by index
+//! by R (ranks of R, and the Spearman sums; the y pass scatters its ranks to the designs' R
+//! positions, so this pass streams them) and by index
 //! (correlation ratio, which [`super::weighted_correlation_ratio`] does in that order). Ranks of
 //! y are kept as twice the rank in a u32 (exact: ranks are half-integers).
 
@@ -49,15 +50,15 @@ pub(super) struct Orders<'a> {
     /// Cluster of each design, by index.
     cluster: Vec<u32>,
     /// By y (the order of `prep.by_y`): cluster, packed side labels, whether the next design has
-    /// the same y (a tie).
+    /// the same y (a tie), and the design's position in the R order (where its y ranks go).
     y_cluster: Vec<u32>,
     y_label: Vec<u8>,
     y_tie_next: Vec<bool>,
-    /// By R (`prep.by_x`): the same, and the design's position in the y order.
+    y_xpos: Vec<u32>,
+    /// By R (`prep.by_x`): the same, without the position.
     x_cluster: Vec<u32>,
     x_label: Vec<u8>,
     x_tie_next: Vec<bool>,
-    x_ypos: Vec<u32>,
     /// By bin, members by y (`prep.bin_members`): cluster and output.
     m_cluster: Vec<u32>,
     m_y: Vec<f64>,
@@ -66,7 +67,8 @@ pub(super) struct Orders<'a> {
 /// Buffers of one worker, reused across its resamples.
 struct Scratch {
     draws_per_cluster: Vec<u32>,
-    /// Twice the average rank of y over all designs, the median optimum's side, the mean's.
+    /// Twice the average rank of y over all designs, the median optimum's side, the mean's, by
+    /// R position (scattered by the y pass so that the R pass streams them).
     y_ranks: Vec<[u32; 3]>,
     bin_weight: Vec<f64>,
     bin_sum: Vec<f64>,
@@ -111,9 +113,9 @@ impl<'a> Orders<'a> {
                 .map(|k| k + 1 < n && values[order[k]] == values[order[k + 1]])
                 .collect()
         };
-        let mut ypos = vec![0u32; n];
-        for (q, &i) in prep.by_y.iter().enumerate() {
-            ypos[i] = q as u32;
+        let mut xpos = vec![0u32; n];
+        for (p, &i) in prep.by_x.iter().enumerate() {
+            xpos[i] = p as u32;
         }
         Some(Orders {
             prep,
@@ -121,10 +123,10 @@ impl<'a> Orders<'a> {
             y_cluster: prep.by_y.iter().map(|&i| cluster[i]).collect(),
             y_label: prep.by_y.iter().map(|&i| label(i)).collect(),
             y_tie_next: tie_next(&prep.by_y, &prep.y),
+            y_xpos: prep.by_y.iter().map(|&i| xpos[i]).collect(),
             x_cluster: prep.by_x.iter().map(|&i| cluster[i]).collect(),
             x_label: prep.by_x.iter().map(|&i| label(i)).collect(),
             x_tie_next: tie_next(&prep.by_x, &prep.x),
-            x_ypos: prep.by_x.iter().map(|&i| ypos[i]).collect(),
             m_cluster: prep.bin_members.iter().map(|&i| cluster[i]).collect(),
             m_y: prep.bin_members.iter().map(|&i| prep.y[i]).collect(),
             cluster,
@@ -273,8 +275,9 @@ impl<'a> Orders<'a> {
         best.map(|b| b.map(|(bin, _)| bin))
     }
 
-    /// Twice the average rank of each design's y in each of its three rank sets, by y position;
-    /// returns the total multiplicity of every set.
+    /// Twice the average rank of each design's y in each of its three rank sets, stored at the
+    /// design's R position (absent designs are skipped: no pass reads their ranks); returns the
+    /// total multiplicity of every set.
     fn y_ranks(&self, cc: &[u32], ranks: &mut [[u32; 3]]) -> [u64; SETS] {
         let n = ranks.len();
         let mut before = [0u64; SETS];
@@ -283,10 +286,12 @@ impl<'a> Orders<'a> {
             if !self.y_tie_next[q] {
                 // No tie (the common case): the design is its own group.
                 let w = u64::from(cc[self.y_cluster[q] as usize]);
-                let sets = sets_of(self.y_label[q]);
-                ranks[q] = sets.map(|j| (2 * before[j] + w + 1) as u32);
-                for j in sets {
-                    before[j] += w;
+                if w > 0 {
+                    let sets = sets_of(self.y_label[q]);
+                    ranks[self.y_xpos[q] as usize] = sets.map(|j| (2 * before[j] + w + 1) as u32);
+                    for j in sets {
+                        before[j] += w;
+                    }
                 }
                 q += 1;
                 continue;
@@ -295,7 +300,8 @@ impl<'a> Orders<'a> {
             let group = self.group_totals(&self.y_cluster, &self.y_label, q..end, cc);
             for k in q..end {
                 let sets = sets_of(self.y_label[k]);
-                ranks[k] = sets.map(|j| (2 * before[j] + group[j] + 1) as u32);
+                ranks[self.y_xpos[k] as usize] =
+                    sets.map(|j| (2 * before[j] + group[j] + 1) as u32);
             }
             for j in 0..SETS {
                 before[j] += group[j];
@@ -333,7 +339,7 @@ impl<'a> Orders<'a> {
         // Adds one present design with its R-rank group `group` to its three sets.
         let mut add = |k: usize, c: u32, before: &[u64; SETS], group: &dyn Fn(usize) -> u64| {
             let w = f64::from(c);
-            let ry = y_ranks[self.x_ypos[k] as usize];
+            let ry = y_ranks[k];
             for (slot, set) in sets_of(self.x_label[k]).into_iter().enumerate() {
                 let rx = before[set] as f64 + (group(set) as f64 + 1.0) / 2.0;
                 let (dx, dy) = (rx - mean[set], f64::from(ry[slot]) / 2.0 - mean[set]);
