@@ -355,10 +355,15 @@ fn merge_refuses_what_is_not_the_same_study_or_not_a_store() {
         std::fs::copy(dir.join(s0), dir.join(to)).unwrap();
         dir.join(to)
     };
+    // A store of the model version before this one.
+    let this_version = format!("\"model_version\":{}", flexsa::MODEL_VERSION);
+    let older_version = format!("\"model_version\":{}", flexsa::MODEL_VERSION - 1);
     sql(
         &copy("model0.sqlite"),
-        "UPDATE meta SET value = replace(value, '\"model_version\":1', '\"model_version\":0') WHERE key = 'fingerprint_parts';
-         UPDATE meta SET value = 'older' WHERE key = 'fingerprint';",
+        &format!(
+            "UPDATE meta SET value = replace(value, '{this_version}', '{older_version}') WHERE key = 'fingerprint_parts';
+         UPDATE meta SET value = 'older' WHERE key = 'fingerprint';"
+        ),
     );
     sql(
         &copy("version.sqlite"),

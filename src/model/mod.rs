@@ -61,17 +61,24 @@
 //! fraction a, cycloidal or quintic), then a settle time Ts ([`profile`]). Drives ([`drive`]):
 //! prescribed (ideal servo; only the elastic rows are integrated, torques from the joint rows),
 //! pd (full dynamics, rigid inverse-dynamics feed-forward + PD), torque (open-loop bang-bang).
-//! Integration: Dormand-Prince 5(4) with dense output ([`integrate`]), restarted at every
-//! breakpoint where the acceleration may jump. Error control per component: elastic coordinates
+//! Integration (`integrator=`): Dormand-Prince 5(4) with dense output ([`integrate`], the
+//! default) or velocity Verlet with a local position-error estimate ([`verlet`]: one evaluation
+//! per step and twice the stability interval per evaluation, second order), restarted at every
+//! breakpoint where the acceleration may jump; which tolerance a study needs is the rule of
+//! `study::tolerance`. Error control per component: elastic coordinates
 //! atol (m) + rtol |q|, their rates atol w_ij (m/s, w_ij the link's clamped frequencies in its
 //! basis), joint angles atol/(L1+L2) (rad), ve atol (L1+L2)(T+Ts). The stepper is explicit: on
 //! stiff designs its step is bounded by stability at the highest frequency of the elastic system,
 //! not by accuracy. Stiff corner (0.2 m, 4 mm, 7 cm): joint-locked highest frequency 6330 rad/s
 //! with 2 joint-loads functions per link against 5400 rad/s with 2 clamped-free modes, and
 //! 7440-7840 accepted steps for any rtol from 1e-3 to 1e-8 (clamped-free 6550-7110), about 1.3x
-//! the stability minimum 3 s x w_max / 3.3 = 5750 (Dormand-Prince: h w_max <= 3.3). An integrator
-//! whose stability does not depend on w_max (implicit, Rosenbrock, or exponential for the linear
-//! elastic part) would remove that cost.
+//! the stability minimum 3 s x w_max / 3.3 = 5750 (Dormand-Prince: h w_max <= 3.3). Velocity
+//! Verlet ([`verlet`]) is stable to h w_max < 2 with one evaluation per step: 13,912 evaluations
+//! on the stiff corner at rtol 1e-3 against Dormand-Prince's 52,232 (its floor 3 s x w_max / 2 =
+//! 9,495). An integrator whose stability does not depend on w_max (implicit, Rosenbrock, or
+//! exponential for the linear elastic part) would remove that cost; the stiffness ratio within a
+//! link is only about 6 (its second to first frequency), so such a method would still have to
+//! resolve the first mode's ringing at these tolerances.
 //!
 //! # Outputs (SI)
 //! ve = int_0^(T+Ts) |d|^2 dt (m^2 s, an extra state); md = max |d| over [0, T+Ts] and residual =

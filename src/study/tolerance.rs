@@ -98,7 +98,8 @@ const fn m(
 /// tolerance"). Velocity Verlet fails the rule on the drives whose links whip (torque: 0.39 at
 /// N = 128) or twist their gears (elastic joints: 1.6e-2 at N = 128), and on pd 19 of 128 base
 /// rows failed (step limit), so it is measured, and fit, for the prescribed rigid arm only. The
-/// torque drive is sensitive even to Dormand-Prince at 1e-3 (2.9e-2 at N = 128).
+/// torque drive is sensitive to the tolerance even with Dormand-Prince (2.9e-2 at rtol 1e-3 and
+/// 8.2e-3 at 1e-6, both at N = 128): at its study's N = 1024 the rule asks for a tighter rtol.
 pub const MEASURED: &[Measurement] = &[
     m(ArmKind::Prescribed, Integrator::Dopri5, 1e-3, 1024, 8.5e-6),
     m(ArmKind::Prescribed, Integrator::Dopri5, 1e-2, 1024, 1.1e-4),
@@ -130,6 +131,8 @@ pub const MEASURED: &[Measurement] = &[
         128,
         1.6e-2,
     ),
+    m(ArmKind::Pd, Integrator::Dopri5, 1e-3, 128, 8.6e-8),
+    m(ArmKind::Torque, Integrator::Dopri5, 1e-6, 128, 8.2e-3),
     m(ArmKind::Torque, Integrator::Dopri5, 1e-3, 128, 2.9e-2),
     m(ArmKind::Torque, Integrator::VelocityVerlet, 1e-3, 128, 0.39),
 ];
