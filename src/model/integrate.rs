@@ -177,6 +177,30 @@ pub(crate) fn error_norm<const S: usize>(
     (sum / S as f64).sqrt()
 }
 
+/// The checks before every attempted step, shared by the integrators: the step budget, and a
+/// step size shrunk to round-off of t (towards a point past which the right-hand side is not
+/// finite, when the last rejection was for a non-finite state).
+pub(crate) fn step_guard<const S: usize>(
+    stats: &Stats,
+    tol: &Tolerances<S>,
+    t: f64,
+    h: f64,
+    span: f64,
+    after_non_finite: bool,
+) -> Result<(), Failure> {
+    let steps = stats.accepted + stats.rejected;
+    if steps >= tol.max_steps {
+        return Err(Failure::StepLimit { t, steps });
+    }
+    if 0.1 * h.abs() <= f64::EPSILON * t.abs().max(span) {
+        if after_non_finite {
+            return Err(Failure::NonFinite { t });
+        }
+        return Err(Failure::StepSizeUnderflow { t, h });
+    }
+    Ok(())
+}
+
 /// Hairer's starting step guess.
 pub(crate) fn initial_step<const S: usize, F: OdeSystem<S>>(
     system: &F,
@@ -252,19 +276,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
     let mut last_rejection_non_finite = false;
     let mut last = false;
     while !last {
-        if stats.accepted + stats.rejected >= tol.max_steps {
-            return Err(Failure::StepLimit {
-                t,
-                steps: stats.accepted + stats.rejected,
-            });
-        }
-        if 0.1 * h.abs() <= f64::EPSILON * t.abs().max(span) {
-            // Shrinking towards a point past which the right-hand side is not finite.
-            if last_rejection_non_finite {
-                return Err(Failure::NonFinite { t });
-            }
-            return Err(Failure::StepSizeUnderflow { t, h });
-        }
+        step_guard(&stats, tol, t, h, span, last_rejection_non_finite)?;
         if t + 1.01 * h >= t_end {
             h = t_end - t;
             last = true;

@@ -37,7 +37,9 @@
 
 use nalgebra::SVector;
 
-use super::integrate::{error_norm, initial_step, Failure, OdeSystem, Stats, Step, Tolerances};
+use super::integrate::{
+    error_norm, initial_step, step_guard, Failure, OdeSystem, Stats, Step, Tolerances,
+};
 
 /// Which state components are positions and where their velocities are: blocks of (position
 /// start, velocity start, length). All other components are quadratures (integrals of the state,
@@ -92,18 +94,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
     let mut rejected_last = false;
     let mut last = false;
     while !last {
-        if stats.accepted + stats.rejected >= tol.max_steps {
-            return Err(Failure::StepLimit {
-                t,
-                steps: stats.accepted + stats.rejected,
-            });
-        }
-        if 0.1 * h.abs() <= f64::EPSILON * t.abs().max(span) {
-            if non_finite_in_a_row > 0 {
-                return Err(Failure::NonFinite { t });
-            }
-            return Err(Failure::StepSizeUnderflow { t, h });
-        }
+        step_guard(&stats, tol, t, h, span, non_finite_in_a_row > 0)?;
         if t + 1.01 * h >= t_end {
             h = t_end - t;
             last = true;
