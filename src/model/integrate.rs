@@ -201,8 +201,28 @@ pub(crate) fn step_guard<const S: usize>(
     Ok(())
 }
 
+/// The derivative at the start and the first step size (two evaluations), shared by the
+/// integrators; a non-finite start fails at once.
+pub(crate) fn start<const S: usize, F: OdeSystem<S>>(
+    system: &F,
+    t: f64,
+    y: &SVector<f64, S>,
+    span: f64,
+    tol: &Tolerances<S>,
+    stats: &mut Stats,
+) -> Result<(SVector<f64, S>, f64), Failure> {
+    let mut f = SVector::<f64, S>::zeros();
+    system.rhs(t, y, &mut f);
+    if !f.iter().all(|v| v.is_finite()) {
+        return Err(Failure::NonFinite { t });
+    }
+    let h = initial_step(system, t, y, &f, span, tol);
+    stats.evaluations += 2;
+    Ok((f, h))
+}
+
 /// Hairer's starting step guess.
-pub(crate) fn initial_step<const S: usize, F: OdeSystem<S>>(
+fn initial_step<const S: usize, F: OdeSystem<S>>(
     system: &F,
     t0: f64,
     y0: &SVector<f64, S>,
@@ -255,13 +275,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
     let mut stats = Stats::default();
     let mut y = y0;
     let mut t = t0;
-    let mut k1 = SVector::<f64, S>::zeros();
-    system.rhs(t, &y, &mut k1);
-    if !k1.iter().all(|v| v.is_finite()) {
-        return Err(Failure::NonFinite { t });
-    }
-    let mut h = initial_step(system, t, &y, &k1, span, tol);
-    stats.evaluations += 2;
+    let (mut k1, mut h) = start(system, t, &y, span, tol, &mut stats)?;
     let (mut k2, mut k3, mut k4, mut k5, mut k6, mut k7) = (
         SVector::<f64, S>::zeros(),
         SVector::<f64, S>::zeros(),

@@ -38,7 +38,7 @@
 use nalgebra::SVector;
 
 use super::integrate::{
-    error_norm, initial_step, step_guard, Failure, OdeSystem, Stats, Step, Tolerances,
+    error_norm, start, step_guard, Failure, OdeSystem, Stats, Step, Tolerances,
 };
 
 /// Which state components are positions and where their velocities are: blocks of (position
@@ -78,13 +78,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
     }
     let mut y = y0;
     let mut t = t0;
-    let mut f = SVector::<f64, S>::zeros();
-    system.rhs(t, &y, &mut f);
-    if !f.iter().all(|v| v.is_finite()) {
-        return Err(Failure::NonFinite { t });
-    }
-    let mut h = initial_step(system, t, &y, &f, span, tol);
-    stats.evaluations += 2;
+    let (mut f, mut h) = start(system, t, &y, span, tol, &mut stats)?;
     // dy/dt at the step start for the dense output: f, with the corrected velocities as the
     // positions' derivatives (f holds the predicted ones).
     let mut d = f;
