@@ -27,4 +27,6 @@ pub mod units;
 ///
 /// 2: issue 14 (one LDL^T solver for every drive, the node tangents' own sin/cos kernels:
 /// rounding-level changes; the `integrator` setting).
-pub const MODEL_VERSION: u32 = 2;
+/// 3: issue 14 (velocity Verlet's PI step-size controller: new steps, so new outputs, for every
+/// `integrator=velocity_verlet` run).
+pub const MODEL_VERSION: u32 = 3;

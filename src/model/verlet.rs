@@ -24,9 +24,18 @@
 //! The local position error is h^3/6 q''' ~ h^2/6 (a1 - a) (O. C. Zienkiewicz, Y. M. Xie, A
 //! simple error estimator and adaptive time stepping procedure for dynamic analysis, Earthquake
 //! Eng. Struct. Dyn. 20 (1991) 871-887), measured per position component against atol + rtol |q|
-//! as in Dormand-Prince; a step is accepted when the RMS norm is <= 1, and the next step is
-//! h (0.9 / err)^(1/3), within [0.2, 5] h (no growth right after a rejection). Velocities and
-//! quadratures are not in the norm: they follow from the controlled positions.
+//! as in Dormand-Prince; a step is accepted when the RMS norm is <= 1. Velocities and quadratures
+//! are not in the norm: they follow from the controlled positions.
+//!
+//! The next step is Gustafsson's PI controller for an error of order h^3 (K. Gustafsson, Control
+//! theoretic techniques for stepsize selection in explicit Runge-Kutta methods, ACM TOMS 17 (1991)
+//! 533-554; Hairer and Wanner, Solving ODEs II, IV.2): h 0.9 err^(-0.7/3) err_prev^(0.4/3), within
+//! [0.2, 5] h (no growth right after a rejection), err_prev the last accepted step's error. Where
+//! the step is bound by stability (the stiff corner), the plain controller h (0.9 / err)^(1/3)
+//! oscillates about the stability limit and rejects every few steps; the PI term damps that
+//! oscillation. Measured over every 32nd korayem2013 design at rtol 1e-3 (README, Integrators):
+//! rejections 185k -> 46k, right-hand sides per design 1723 -> 1677, and a smaller error against
+//! Dormand-Prince at rtol 1e-8 (ve mean 2.0e-4 -> 1.45e-4).
 //!
 //! An unstable step cannot pass silently: a mode with h w > 2 grows by a factor > 1 per step, and
 //! its a1 - a is then of the order of w^2 |q|, so the estimate is (h w)^2/6 |q| > 0.67 |q|: above
@@ -47,6 +56,13 @@ use super::integrate::{
 pub type Layout = [(usize, usize, usize)];
 
 const SAFETY: f64 = 0.9;
+/// PI exponents of the error of this step and of the last accepted one (0.7/k and 0.4/k for a
+/// local error of order k = 3).
+const PI_THIS: f64 = 0.7 / 3.0;
+const PI_LAST: f64 = 0.4 / 3.0;
+/// Floor of the last accepted error in the PI term (as Hairer's 1e-4 in DOPRI5), so that a step
+/// with a vanishing error does not throttle the next one.
+const ERR_LAST_MIN: f64 = 1e-4;
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 5.0;
 /// Non-finite steps in a row (each shrinking h tenfold) before the run is failed.
@@ -86,6 +102,8 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
     let mut error = SVector::<f64, S>::zeros();
     let mut non_finite_in_a_row = 0;
     let mut rejected_last = false;
+    // err_last^PI_LAST of the last accepted step (err_last = 1 before the first).
+    let mut last_term = 1.0f64;
     let mut last = false;
     while !last {
         step_guard(&stats, tol, t, h, span, non_finite_in_a_row > 0)?;
@@ -127,8 +145,9 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
             continue;
         }
         non_finite_in_a_row = 0;
-        let fac = (SAFETY * err.max(1e-12).powf(-1.0 / 3.0)).clamp(FAC_MIN, FAC_MAX);
+        let fac = (SAFETY * err.max(1e-12).powf(-PI_THIS) * last_term).clamp(FAC_MIN, FAC_MAX);
         if err <= 1.0 {
+            last_term = err.max(ERR_LAST_MIN).powf(PI_LAST);
             stats.accepted += 1;
             observer(&Step::hermite(t, h, y, &d, y_new, d_new, y_stage));
             y = y_new;

@@ -14,8 +14,10 @@
 //! |---|---|---|
 //! | dopri5 | 1e-3 | 8.5e-6 |
 //! | dopri5 | 1e-2 | 1.1e-4 |
-//! | velocity_verlet | 1e-3 | 3.3e-3 |
-//! | velocity_verlet | 1e-2 | 6.7e-3 |
+//! | velocity_verlet | 1e-3 | 2.45e-3 |
+//! | velocity_verlet | 1.5e-3 | 3.07e-3 |
+//! | velocity_verlet | 2e-3 | 3.19e-3 |
+//! | velocity_verlet | 3e-3 | 3.74e-3 |
 //!
 //! # The rule
 //! The shift is a bias of each design's outputs, so it does not shrink with N while the
@@ -95,11 +97,12 @@ const fn m(
 }
 
 /// Every measurement, ascending rtol per (kind, integrator). Sources: the README ("Integration
-/// tolerance"). Velocity Verlet fails the rule on the drives whose links whip (torque: 0.39 at
-/// N = 128) or twist their gears (elastic joints: 1.6e-2 at N = 128), and on pd 19 of 128 base
-/// rows failed (step limit), so it is measured, and fit, for the prescribed rigid arm only. The
-/// torque drive is sensitive to the tolerance even with Dormand-Prince (2.9e-2 at rtol 1e-3 and
-/// 8.2e-3 at 1e-6, both at N = 128): at its study's N = 1024 the rule asks for a tighter rtol.
+/// tolerance"). Velocity Verlet (with its PI step-size controller, model version 3) fails the
+/// rule on the torque drive, whose links whip (0.208 at N = 128); with elastic joints it holds
+/// only to N = 679 (4.34e-3 at N = 128); on pd 19 of 128 base rows failed (step limit, measured
+/// with model version 2's controller). The torque drive is sensitive to the tolerance even with
+/// Dormand-Prince (2.9e-2 at rtol 1e-3, 8.2e-3 at 1e-6, 1.67e-3 at 1e-7, all at N = 128): its
+/// study ships rtol 1e-7, which holds to N = 4589.
 pub const MEASURED: &[Measurement] = &[
     m(ArmKind::Prescribed, Integrator::Dopri5, 1e-3, 1024, 8.5e-6),
     m(ArmKind::Prescribed, Integrator::Dopri5, 1e-2, 1024, 1.1e-4),
@@ -108,14 +111,28 @@ pub const MEASURED: &[Measurement] = &[
         Integrator::VelocityVerlet,
         1e-3,
         1024,
-        3.3e-3,
+        2.45e-3,
     ),
     m(
         ArmKind::Prescribed,
         Integrator::VelocityVerlet,
-        1e-2,
+        1.5e-3,
         1024,
-        6.7e-3,
+        3.07e-3,
+    ),
+    m(
+        ArmKind::Prescribed,
+        Integrator::VelocityVerlet,
+        2e-3,
+        1024,
+        3.19e-3,
+    ),
+    m(
+        ArmKind::Prescribed,
+        Integrator::VelocityVerlet,
+        3e-3,
+        1024,
+        3.74e-3,
     ),
     m(
         ArmKind::PrescribedElasticJoints,
@@ -129,12 +146,19 @@ pub const MEASURED: &[Measurement] = &[
         Integrator::VelocityVerlet,
         1e-3,
         128,
-        1.6e-2,
+        4.34e-3,
     ),
     m(ArmKind::Pd, Integrator::Dopri5, 1e-3, 128, 8.6e-8),
+    m(ArmKind::Torque, Integrator::Dopri5, 1e-7, 128, 1.67e-3),
     m(ArmKind::Torque, Integrator::Dopri5, 1e-6, 128, 8.2e-3),
     m(ArmKind::Torque, Integrator::Dopri5, 1e-3, 128, 2.9e-2),
-    m(ArmKind::Torque, Integrator::VelocityVerlet, 1e-3, 128, 0.39),
+    m(
+        ArmKind::Torque,
+        Integrator::VelocityVerlet,
+        1e-3,
+        128,
+        0.208,
+    ),
 ];
 
 /// What the rule says about one study.
@@ -240,9 +264,9 @@ mod tests {
                 Some((p.shift, p.base_samples))
             );
         }
-        let (vv, rtol) = (Integrator::VelocityVerlet, 1e-3f64.sqrt() * 1e-2f64.sqrt());
+        let (vv, rtol) = (Integrator::VelocityVerlet, 2e-3f64.sqrt() * 3e-3f64.sqrt());
         let (mid, n) = prediction(ArmKind::Prescribed, vv, rtol).unwrap();
-        assert!((mid - (3.3e-3f64 * 6.7e-3).sqrt()).abs() < 1e-12 && n == 1024);
+        assert!((mid - (3.19e-3f64 * 3.74e-3).sqrt()).abs() < 1e-12 && n == 1024);
         assert_eq!(
             prediction(ArmKind::Prescribed, Integrator::Dopri5, 1e-6),
             Some((8.5e-6, 1024)),

@@ -26,8 +26,32 @@
 /// -y^2/2 + y^4 r(y^2) for n = 0 mod 4 (no division, unlike -sin^2 / (1 + cos); relative accuracy
 /// of a few ulp on |psi| <= pi/4); elsewhere |cos psi - 1| > 0.29 and the subtraction is exact
 /// to rounding.
+///
+/// The kernel's 64-bit integer selects have no SSE2 vector form, so on x86-64 CPUs with AVX2
+/// the same kernel runs compiled for AVX2 (std's runtime detection; the operations and their
+/// order are the same, and Rust never contracts a * b + c into an FMA, so the results are
+/// identical bit for bit, `avx2_kernel_is_the_portable_kernel_bit_for_bit`). Measured (README,
+/// Performance): the tangents took 2.4x fewer cycles, the whole korayem2013 simulation 12 %.
 #[inline]
 pub fn unit_tangents<const K: usize>(angle: &[f64; K]) -> ([f64; K], [f64; K], [f64; K]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (detected just above).
+        return unsafe { unit_tangents_avx2(angle) };
+    }
+    unit_tangents_portable(angle)
+}
+
+/// [`unit_tangents`] compiled for AVX2; call only where the CPU has it.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn unit_tangents_avx2<const K: usize>(angle: &[f64; K]) -> ([f64; K], [f64; K], [f64; K]) {
+    unit_tangents_portable(angle)
+}
+
+/// [`unit_tangents`] for the target's baseline vector units (SSE2 on x86-64).
+#[inline(always)]
+fn unit_tangents_portable<const K: usize>(angle: &[f64; K]) -> ([f64; K], [f64; K], [f64; K]) {
     // 2/pi, the shift 1.5 2^52 that rounds to an integer, and pi/2 = PIO2_1 + PIO2_1T with
     // PIO2_1 of 33 bits (n PIO2_1 exact for |n| < 2^20).
     const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-1;
@@ -283,6 +307,40 @@ mod tests {
     /// 1 ulp of the true values (< 1 ulp of 1 = 2.2e-16 in absolute terms), so they differ by at
     /// most 2 ulp of 1 over several turns of curl, both signs, the quadrant boundaries k pi/4
     /// and tiny angles; beyond the reduction's range and for non-finite angles they are equal.
+    /// The AVX2 build of the kernel against the portable one (the truth: the same operations
+    /// compiled for SSE2): equal bit for bit, signs of zero and NaN payloads included, over
+    /// several turns of curl, the quadrant boundaries, tiny, huge and non-finite angles, so that
+    /// a report does not depend on the CPU it was computed on. Skipped (says so) without AVX2.
+    #[test]
+    fn avx2_kernel_is_the_portable_kernel_bit_for_bit() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if !std::is_x86_feature_detected!("avx2") {
+                eprintln!("no AVX2 on this CPU: only the portable kernel runs, nothing to compare");
+                return;
+            }
+            let mut angles: Vec<f64> = (-50_000..=50_000).map(|i| i as f64 * 7.77e-4).collect();
+            for k in -64..=64 {
+                let x = k as f64 * std::f64::consts::FRAC_PI_4;
+                angles.extend([x, x.next_up(), x.next_down()]);
+            }
+            angles.extend([0.0, -0.0, 1e-300, -3e-9, 999.9, 1e3 + 1.0, -5e7, 1e300]);
+            angles.extend([f64::INFINITY, f64::NEG_INFINITY, f64::NAN]);
+            let bits =
+                |t: ([f64; 8], [f64; 8], [f64; 8])| [t.0, t.1, t.2].map(|v| v.map(f64::to_bits));
+            let mut compared = 0;
+            for chunk in angles.chunks(8) {
+                let mut a = [0.0; 8];
+                a[..chunk.len()].copy_from_slice(chunk);
+                // SAFETY: AVX2 was detected above.
+                let wide = unsafe { unit_tangents_avx2(&a) };
+                assert_eq!(bits(wide), bits(unit_tangents_portable(&a)), "angles {a:?}");
+                compared += chunk.len();
+            }
+            assert_eq!(compared, angles.len());
+        }
+    }
+
     #[test]
     fn unit_tangents_match_sin_cos_to_rounding() {
         let mut angles = Vec::new();
