@@ -53,7 +53,9 @@ pub struct Step<const S: usize> {
     pub h: f64,
     /// y at the step end.
     pub y: SVector<f64, S>,
-    /// f(t_old + h, y): the derivative at the step end.
+    /// The derivative at the step end: f(t_old + h, y) for Dormand-Prince; for velocity Verlet
+    /// the step's velocities and the accelerations of its one evaluation (at the predicted
+    /// velocities, `end_stage`).
     pub dy: SVector<f64, S>,
     /// The state the method's last stage was evaluated at, whose by-products (torques) a
     /// system keeps (`OdeSystem::rhs_at_step_end`): `y` for Dormand-Prince; for velocity Verlet
@@ -157,6 +159,9 @@ const D7: f64 = 69997945.0 / 29380423.0;
 
 // Hairer's PI controller constants.
 const BETA: f64 = 0.04;
+/// Non-finite steps in a row (each shrinking h tenfold) before a run is failed (both
+/// integrators).
+pub(super) const NON_FINITE_LIMIT: usize = 30;
 const EXPO1: f64 = 0.2 - BETA * 0.75;
 const SAFETY: f64 = 0.9;
 const FAC_MIN: f64 = 0.2;
@@ -315,7 +320,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
             // Too large a step can overflow; shrink hard, and give up only if it persists.
             non_finite_in_a_row += 1;
             last_rejection_non_finite = true;
-            if non_finite_in_a_row >= 30 {
+            if non_finite_in_a_row >= NON_FINITE_LIMIT {
                 return Err(Failure::NonFinite { t });
             }
             h *= 0.1;

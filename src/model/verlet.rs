@@ -47,7 +47,7 @@
 use nalgebra::SVector;
 
 use super::integrate::{
-    error_norm, start, step_guard, Failure, OdeSystem, Stats, Step, Tolerances,
+    error_norm, start, step_guard, Failure, OdeSystem, Stats, Step, Tolerances, NON_FINITE_LIMIT,
 };
 
 /// Which state components are positions and where their velocities are: blocks of (position
@@ -65,8 +65,6 @@ const PI_LAST: f64 = 0.4 / 3.0;
 const ERR_LAST_MIN: f64 = 1e-4;
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 5.0;
-/// Non-finite steps in a row (each shrinking h tenfold) before the run is failed.
-const NON_FINITE_LIMIT: usize = 30;
 
 /// Integrates from (t0, y0) to t_end, calling `observer` after every accepted step. Returns
 /// y(t_end) and the step counters.
