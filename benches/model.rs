@@ -1,7 +1,8 @@
 //! Speed of the model: one right-hand side, full simulations (both formulations), and the
 //! hand-written Dopri5 against ode_solvers 0.6's Dopri5 on the same problem.
 //!
-//! Run: cargo bench --bench model (side by side: `-- rhs_`, `-- simulate/`)
+//! Run: cargo bench --bench model (side by side: `-- rhs_`, `-- simulate/`; the shipped
+//! korayem2013 fidelity: `-- shipped`)
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use flexsa::model::drive::{ForcedArm, PrescribedArm, TorqueLaw};
@@ -38,6 +39,13 @@ fn floppy(rtol: f64) -> ArmParams {
 
 fn exact(mut p: ArmParams) -> ArmParams {
     p.set("formulation", "geometrically_exact").unwrap();
+    p
+}
+
+/// korayem2013's integrator on the geometrically exact formulation.
+fn shipped(p: ArmParams) -> ArmParams {
+    let mut p = exact(p);
+    p.set("integrator", "velocity_verlet").unwrap();
     p
 }
 
@@ -183,6 +191,10 @@ fn simulations(c: &mut Criterion) {
         ("stiff_geometrically_exact", exact(stiff(1e-6))),
         ("floppy_joint_loads", floppy(1e-6)),
         ("floppy_geometrically_exact", exact(floppy(1e-6))),
+        // The shipped korayem2013 fidelity: velocity Verlet at rtol 2e-3.
+        ("mid_geometrically_exact_shipped", shipped(mid(2e-3))),
+        ("stiff_geometrically_exact_shipped", shipped(stiff(2e-3))),
+        ("floppy_geometrically_exact_shipped", shipped(floppy(2e-3))),
     ] {
         let (outputs, stats) = simulate_with_stats(&p).unwrap();
         eprintln!(
