@@ -764,33 +764,62 @@ fn weighted_correlation_ratio(
     w: &mut [f64],
     s: &mut [f64],
 ) -> (f64, f64) {
-    let bins = prep.bins();
-    w.fill(0.0);
-    s.fill(0.0);
+    let [ratio] = weighted_correlation_ratio_lanes(
+        prep,
+        |i| [f64::from(count(i))],
+        w.as_chunks_mut().0,
+        s.as_chunks_mut().0,
+    );
+    ratio
+}
+
+/// [`weighted_correlation_ratio`] of `L` resamples at once (lanes), lane l under the
+/// multiplicities `count(i)[l]` (given as f64): each lane makes the same floating-point
+/// operations in the same order as the one-resample form, so its numbers are the same.
+fn weighted_correlation_ratio_lanes<const L: usize>(
+    prep: &Prepared,
+    count: impl Fn(usize) -> [f64; L],
+    w: &mut [[f64; L]],
+    s: &mut [[f64; L]],
+) -> [(f64, f64); L] {
+    w.fill([0.0; L]);
+    s.fill([0.0; L]);
     for i in 0..prep.y.len() {
-        let (b, c) = (prep.bin_of[i], count(i));
-        w[b] += f64::from(c);
-        s[b] += f64::from(c) * prep.y[i];
-    }
-    let total: f64 = w.iter().sum();
-    let grand = s.iter().sum::<f64>() / total;
-    let ss_total: f64 = (0..prep.y.len())
-        .map(|i| f64::from(count(i)) * (prep.y[i] - grand).powi(2))
-        .sum();
-    let mut ss_between = 0.0;
-    let mut occupied = 0.0;
-    for b in 0..bins {
-        if w[b] > 0.0 {
-            ss_between += w[b] * (s[b] / w[b] - grand).powi(2);
-            occupied += 1.0;
+        let (c, y) = (count(i), prep.y[i]);
+        let (wb, sb) = (&mut w[prep.bin_of[i]], &mut s[prep.bin_of[i]]);
+        for l in 0..L {
+            wb[l] += c[l];
+            sb[l] += c[l] * y;
         }
     }
-    if ss_total <= 0.0 {
-        return (f64::NAN, f64::NAN);
+    let total: [f64; L] = std::array::from_fn(|l| w.iter().map(|wb| wb[l]).sum());
+    let grand: [f64; L] = std::array::from_fn(|l| s.iter().map(|sb| sb[l]).sum::<f64>() / total[l]);
+    // A running sum from +0.0: the terms are never -0.0 (c >= 0 times a square), so this is
+    // the value of `Iterator::sum` whatever the sign of its starting zero.
+    let mut ss_total = [0.0f64; L];
+    for i in 0..prep.y.len() {
+        let (c, y) = (count(i), prep.y[i]);
+        for l in 0..L {
+            let d = y - grand[l];
+            ss_total[l] += c[l] * (d * d);
+        }
     }
-    let eta2 = ss_between / ss_total;
-    let eps2 = 1.0 - (1.0 - eta2) * (total - 1.0) / (total - occupied);
-    (eta2, eps2)
+    std::array::from_fn(|l| {
+        let mut ss_between = 0.0;
+        let mut occupied = 0.0;
+        for (wb, sb) in w.iter().zip(s.iter()) {
+            if wb[l] > 0.0 {
+                ss_between += wb[l] * (sb[l] / wb[l] - grand[l]).powi(2);
+                occupied += 1.0;
+            }
+        }
+        if ss_total[l] <= 0.0 {
+            return (f64::NAN, f64::NAN);
+        }
+        let eta2 = ss_between / ss_total[l];
+        let eps2 = 1.0 - (1.0 - eta2) * (total[l] - 1.0) / (total[l] - occupied);
+        (eta2, eps2)
+    })
 }
 
 /// Percentile interval of the bootstrap replicates around the full-sample value.
@@ -1137,9 +1166,11 @@ mod tests {
 
     /// Truth: the serial loop above (the code before issue 14). The parallel kernel makes the
     /// same draws in the same order and the same floating-point operations per resample, so
-    /// every replicate is equal to the last bit, on 1, 2 and 3 threads and in one chunk or many;
-    /// with and without
-    /// clusters, ties in R and y, and optima at an edge and inside.
+    /// every replicate is equal to the last bit, on 1, 2 and 3 threads, in one chunk or many
+    /// (whole lane groups, a group and a short one, fewer resamples than a group, one resample),
+    /// for a bootstrap that is and one that is not a multiple of the lanes; with and without
+    /// clusters, with clusters that leave whole bins empty, ties in R and y, and optima at an
+    /// edge and inside.
     #[test]
     fn parallel_replicates_equal_the_serial_loop_bit_for_bit() {
         let bits = |v: &[resample::Replicate]| -> Vec<String> {
@@ -1165,23 +1196,50 @@ mod tests {
         let y: Vec<f64> = y.iter().map(|v| 0.1 * v + 0.0137 * v * v).collect();
         let used: Vec<usize> = (0..r.len()).collect();
         let labels: Vec<usize> = (0..r.len()).map(|i| (i * 7) % 50).collect();
-        for clusters in [None, Some(&labels[..])] {
+        // One cluster per bin: a resample of 6 draws from 6 clusters misses at least one (all
+        // but 6!/6^6 = 1.5 % of resamples), which leaves its bin empty.
+        let by_bin = prepare(&r, &y, &used, None, 6).bin_of;
+        let lanes = resample::LANES;
+        for clusters in [None, Some(&labels[..]), Some(&by_bin[..])] {
             let prep = prepare(&r, &y, &used, clusters, 6);
+            if clusters == Some(&by_bin[..]) {
+                assert_eq!(prep.clusters(), 6);
+            }
             for optima in [[0, 5], [2, 2], [3, 1], [5, 0]] {
-                let want = bits(&serial_replicates(&prep, optima, 150, 17));
-                let orders = resample::Orders::new(&prep, optima).unwrap();
-                // One chunk, and chunks of 7 resamples (the last one short).
-                for (threads, chunk) in [(1, usize::MAX), (2, usize::MAX), (3, 7 * prep.clusters())]
-                {
-                    let pool = rayon::ThreadPoolBuilder::new()
-                        .num_threads(threads)
-                        .build()
-                        .unwrap();
-                    let got = pool.install(|| orders.replicates_in_chunks(150, 17, chunk));
-                    assert_eq!(bits(&got), want, "optima {optima:?}, {threads} threads");
+                for bootstrap in [150, 2 * lanes] {
+                    assert!(150 % lanes != 0);
+                    let want = bits(&serial_replicates(&prep, optima, bootstrap, 17));
+                    let orders = resample::Orders::new(&prep, optima).unwrap();
+                    for threads in 1..=3 {
+                        let pool = rayon::ThreadPoolBuilder::new()
+                            .num_threads(threads)
+                            .build()
+                            .unwrap();
+                        for resamples in [usize::MAX, lanes + 5, 7, 1] {
+                            let chunk = resamples.saturating_mul(prep.clusters());
+                            let got =
+                                pool.install(|| orders.replicates_in_chunks(bootstrap, 17, chunk));
+                            assert_eq!(
+                                bits(&got),
+                                want,
+                                "optima {optima:?}, {bootstrap} resamples, {threads} threads, \
+                                 chunks of {resamples}"
+                            );
+                        }
+                    }
                 }
             }
         }
+        // The bin-per-cluster case did leave bins empty.
+        let mut rng = StdRng::seed_from_u64(17);
+        let full = (0..150)
+            .filter(|_| {
+                let mut drawn = [false; 6];
+                (0..6).for_each(|_| drawn[rng.random_range(0..6)] = true);
+                drawn.iter().all(|&d| d)
+            })
+            .count();
+        assert!(full < 10, "{full} of 150 resamples fill every bin");
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! The bootstrap of the ratio analysis at scale: every resample's statistics from the cluster
-//! draws, in parallel over resamples and with the same numbers as the per-design forms of
-//! [`super`] (same draws, same order of floating-point operations), whatever the thread count.
+//! draws, in parallel over groups of resamples and with the same numbers as the per-design forms
+//! of [`super`] (same draws, same order of floating-point operations), whatever the thread count.
 //!
 //! # Draws
 //! One seeded stream, drawn serially in resample order: resample r takes the r-th block of
@@ -8,15 +8,27 @@
 //! while the previous chunk is evaluated, and a chunk holds at most [`CHUNK_DRAWS`] draws, so
 //! memory stays bounded (8 MiB of draws in flight at N = 65536, not 917 504 x 1000 indices).
 //!
+//! # Lanes
+//! [`LANES`] resamples are evaluated together, one per lane: each pass over the designs reads a
+//! design's data and its cluster's counts (stored interleaved, one `[u32; LANES]` per cluster)
+//! once for all lanes, and updates every lane's accumulators with the operations, in the order,
+//! that the resample alone would make; the lane loops are fixed-size array loops, which the
+//! compiler vectorises. Alone, a resample's pass is one serial chain through memory (a running
+//! sum at a data-dependent index per design); the lanes share that chain's latency. A design
+//! absent from a lane's resample (count 0) is computed there too, with weight 0: counts add 0, and
+//! the Spearman sums add 0·finite = ±0 to sums that start at +0.0 (so are never -0.0), which
+//! changes none of them, exactly as skipping the design. Chunks hold whole groups of lanes where
+//! they hold one; a short group (the last of a bootstrap that is not a multiple of [`LANES`], or a
+//! chunk of fewer resamples) is padded with empty lanes whose results are dropped.
+//!
 //! # Layout
-//! A resample's multiplicity of design i is the draw count of its cluster, so a resample is one
-//! table of `clusters` counts (256 KiB at 65 536 clusters, cache-resident) and every pass reads
-//! the designs' cluster ids, labels and values in the order it visits them, copied once into
-//! that order: the bins' members by output (median, mean), the designs by output (ranks of y),
-//! by R (ranks of R, and the Spearman sums; the y pass scatters its ranks to the designs' R
-//! positions, so this pass streams them) and by index
-//! (correlation ratio, which [`super::weighted_correlation_ratio`] does in that order). Ranks of
-//! y are kept as twice the rank in a u32 (exact: ranks are half-integers).
+//! Every pass reads the designs' cluster ids, labels and values in the order it visits them,
+//! copied once into that order: the bins' members by output (median, mean), the designs by output
+//! (ranks of y), by R (ranks of R, and the Spearman sums; the y pass scatters its ranks to the
+//! designs' R positions, so this pass streams them) and by index (correlation ratio, which
+//! [`super::weighted_correlation_ratio_lanes`] does in that order). Ranks of y are kept as twice
+//! the rank in a u32 (exact: ranks are half-integers); by [`Orders::new`]'s guard, a resample
+//! holds fewer than 2^31 designs, so twice a rank fits a u32 and counts fit an i32.
 
 use std::sync::Mutex;
 
@@ -24,10 +36,16 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 
-use super::{weighted_correlation_ratio, Prepared};
+use super::{weighted_correlation_ratio_lanes, Prepared};
 
 /// Most cluster draws (4 bytes each) held per chunk of resamples.
 const CHUNK_DRAWS: usize = 1 << 21;
+
+/// Resamples evaluated together, one per lane, by each pass over the designs.
+pub(super) const LANES: usize = 8;
+
+/// One value per lane.
+type Lanes<T> = [T; LANES];
 
 /// What one bootstrap resample gives.
 #[derive(Clone, Copy, Debug)]
@@ -64,14 +82,15 @@ pub(super) struct Orders<'a> {
     m_y: Vec<f64>,
 }
 
-/// Buffers of one worker, reused across its resamples.
+/// Buffers of one worker, reused across its groups of resamples.
 struct Scratch {
-    draws_per_cluster: Vec<u32>,
-    /// Twice the average rank of y over all designs, the median optimum's side, the mean's, by
-    /// R position (scattered by the y pass so that the R pass streams them).
-    y_ranks: Vec<[u32; 3]>,
-    bin_weight: Vec<f64>,
-    bin_sum: Vec<f64>,
+    /// Draw count of each cluster in each lane's resample.
+    draws_per_cluster: Vec<Lanes<u32>>,
+    /// Twice the average rank of y over all designs, the median optimum's side, the mean's, per
+    /// lane, by R position (scattered by the y pass so that the R pass streams them).
+    y_ranks: Vec<[Lanes<u32>; 3]>,
+    bin_weight: Vec<Lanes<f64>>,
+    bin_sum: Vec<Lanes<f64>>,
 }
 
 /// Rank sets: all designs (0), then below / in / above the median optimum's bin (1-3) and the
@@ -86,6 +105,12 @@ fn side_label(bin: usize, optimum: usize) -> u8 {
 /// The three rank sets a design with packed label `label` belongs to.
 fn sets_of(label: u8) -> [usize; 3] {
     [0, 1 + usize::from(label & 3), 4 + usize::from(label >> 2)]
+}
+
+/// A count, or twice a rank deviation (as two's complement), as f64 through i32, which SSE2
+/// converts two at a time; exact, as both are below 2^31 in magnitude ([`Orders::new`]).
+fn real(count: u32) -> f64 {
+    f64::from(count as i32)
 }
 
 impl<'a> Orders<'a> {
@@ -136,10 +161,10 @@ impl<'a> Orders<'a> {
     fn scratch(&self) -> Scratch {
         let bins = self.prep.bins();
         Scratch {
-            draws_per_cluster: vec![0; self.prep.clusters()],
-            y_ranks: vec![[0; 3]; self.prep.x.len()],
-            bin_weight: vec![0.0; bins],
-            bin_sum: vec![0.0; bins],
+            draws_per_cluster: vec![[0; LANES]; self.prep.clusters()],
+            y_ranks: vec![[[0; LANES]; 3]; self.prep.x.len()],
+            bin_weight: vec![[0.0; LANES]; bins],
+            bin_sum: vec![[0.0; LANES]; bins],
         }
     }
 
@@ -149,7 +174,8 @@ impl<'a> Orders<'a> {
         self.replicates_in_chunks(bootstrap, seed, CHUNK_DRAWS)
     }
 
-    /// As [`Orders::replicates`], holding at most `chunk_draws` draws (at least one resample's).
+    /// As [`Orders::replicates`], holding at most `chunk_draws` draws (at least one resample's;
+    /// whole lane groups where it holds one).
     pub(super) fn replicates_in_chunks(
         &self,
         bootstrap: usize,
@@ -158,6 +184,11 @@ impl<'a> Orders<'a> {
     ) -> Vec<Replicate> {
         let clusters = self.prep.clusters();
         let per_chunk = (chunk_draws / clusters).clamp(1, bootstrap.max(1));
+        let per_chunk = if per_chunk >= LANES {
+            per_chunk / LANES * LANES
+        } else {
+            per_chunk
+        };
         let draw = |rng: &mut StdRng, resamples: usize, buf: &mut Vec<u32>| {
             buf.clear();
             buf.extend((0..resamples * clusters).map(|_| rng.random_range(0..clusters) as u32));
@@ -166,10 +197,10 @@ impl<'a> Orders<'a> {
         let scratch: Vec<Mutex<Option<Scratch>>> = (0..rayon::current_num_threads())
             .map(|_| Mutex::new(None))
             .collect();
-        let evaluate = |draws: &[u32]| -> Replicate {
+        let evaluate = |draws: &[u32]| -> Lanes<Replicate> {
             let slot = rayon::current_thread_index().unwrap_or(0) % scratch.len();
             let mut guard = scratch[slot].lock().unwrap_or_else(|e| e.into_inner());
-            self.resample(draws, guard.get_or_insert_with(|| self.scratch()))
+            self.resample_group(draws, guard.get_or_insert_with(|| self.scratch()))
         };
 
         let mut rng = StdRng::seed_from_u64(seed);
@@ -177,33 +208,38 @@ impl<'a> Orders<'a> {
         draw(&mut rng, per_chunk.min(bootstrap), &mut current);
         let mut out = Vec::with_capacity(bootstrap);
         while !current.is_empty() {
-            let after = per_chunk.min(bootstrap - out.len() - current.len() / clusters);
+            let resamples = current.len() / clusters;
+            let after = per_chunk.min(bootstrap - out.len() - resamples);
             let (_, done) = rayon::join(
                 || draw(&mut rng, after, &mut next),
                 || {
                     current
-                        .par_chunks(clusters)
+                        .par_chunks(clusters * LANES)
                         .map(evaluate)
                         .collect::<Vec<_>>()
                 },
             );
-            out.extend(done);
+            // The chunk's last group may be short: its padding lanes are dropped.
+            out.extend(done.into_iter().flatten().take(resamples));
             std::mem::swap(&mut current, &mut next);
         }
         out
     }
 
-    /// One resample from its cluster draws.
-    fn resample(&self, draws: &[u32], s: &mut Scratch) -> Replicate {
+    /// Up to [`LANES`] resamples from their cluster draws (`clusters` draws each, in lane
+    /// order); lanes without draws are padding (their replicates are meaningless).
+    fn resample_group(&self, draws: &[u32], s: &mut Scratch) -> Lanes<Replicate> {
         let cc = &mut s.draws_per_cluster;
-        cc.fill(0);
-        for &c in draws {
-            cc[c as usize] += 1;
+        cc.fill([0; LANES]);
+        for (lane, draws) in draws.chunks(self.prep.clusters()).enumerate() {
+            for &c in draws {
+                cc[c as usize][lane] += 1;
+            }
         }
         let cc = &*cc;
-        let (eta2, eps2) = weighted_correlation_ratio(
+        let explained = weighted_correlation_ratio_lanes(
             self.prep,
-            |i| cc[self.cluster[i] as usize],
+            |i| cc[self.cluster[i] as usize].map(real),
             &mut s.bin_weight,
             &mut s.bin_sum,
         );
@@ -217,80 +253,91 @@ impl<'a> Orders<'a> {
                 if opt == last { f64::NAN } else { above },
             ]
         };
-        Replicate {
-            win,
+        std::array::from_fn(|l| Replicate {
+            win: win[l],
             sides: [
-                side(self.optima[0], rho[1], rho[3]),
-                side(self.optima[1], rho[4], rho[6]),
+                side(self.optima[0], rho[1][l], rho[3][l]),
+                side(self.optima[1], rho[4][l], rho[6][l]),
             ],
-            rho: rho[0],
-            eta2,
-            eps2,
-        }
+            rho: rho[0][l],
+            eta2: explained[l].0,
+            eps2: explained[l].1,
+        })
     }
 
-    /// The bins of the lowest median and lowest mean, as [`super::bin_argmin`] finds them, in
-    /// one pass over the bins' members; `bin_weight` holds each bin's total multiplicity.
-    fn bin_optima(&self, cc: &[u32], bin_weight: &[f64]) -> [Option<usize>; 2] {
-        let mut best: [Option<(usize, f64)>; 2] = [None, None];
-        for (b, &weight) in bin_weight.iter().enumerate() {
-            let range = self.prep.bin_start[b]..self.prep.bin_start[b + 1];
-            let total = weight as u64;
+    /// Each lane's bins of the lowest median and lowest mean, as [`super::bin_argmin`] finds
+    /// them, in one pass over the bins' members; `bin_weight` holds each bin's total multiplicity.
+    fn bin_optima(
+        &self,
+        cc: &[Lanes<u32>],
+        bin_weight: &[Lanes<f64>],
+    ) -> Lanes<[Option<usize>; 2]> {
+        let mut best: Lanes<[Option<(usize, f64)>; 2]> = [[None; 2]; LANES];
+        for (b, weight) in bin_weight.iter().enumerate() {
+            let start = self.prep.bin_start[b];
+            let range = start..self.prep.bin_start[b + 1];
+            // Counts as i32 (exact, below 2^31), which SSE2 compares.
+            let total = weight.map(|w| w as i32);
             // Type-7 median positions, as in super::weighted_quantile.
-            let h = total.saturating_sub(1) as f64 * 0.5;
-            let lo = h.floor() as u64;
-            let frac = h - lo as f64;
-            let (mut at_lo, mut at_hi) = (None, None);
-            let (mut seen, mut w, mut sum) = (0u64, 0u64, 0.0);
+            let h = total.map(|t| t.saturating_sub(1).max(0) as f64 * 0.5);
+            let lo = h.map(|h| h.floor() as i32);
+            // weighted_quantile takes its lower (upper) order statistic from the first member
+            // after which more than lo draws are seen (more than lo + 1, or all): seen only grows,
+            // so that member's offset is the number of members after which the test fails. The
+            // test only changes where seen does (a member drawn), as there, except before the
+            // first member when the bin is empty, which has no median.
+            let (mut before_lo, mut before_hi) = ([0i32; LANES], [0i32; LANES]);
+            let mut seen = [0i32; LANES];
+            let mut sum = [0.0f64; LANES];
             for (&c, &y) in self.m_cluster[range.clone()].iter().zip(&self.m_y[range]) {
-                let c = cc[c as usize];
-                w += u64::from(c);
-                sum += f64::from(c) * y;
-                if c == 0 {
-                    continue;
-                }
-                seen += u64::from(c);
-                if at_lo.is_none() && lo < seen {
-                    at_lo = Some(y);
-                }
-                if at_hi.is_none() && (lo + 1 < seen || seen == total) {
-                    at_hi = Some(y);
+                let c = &cc[c as usize];
+                for l in 0..LANES {
+                    seen[l] += c[l] as i32;
+                    sum[l] += real(c[l]) * y;
+                    before_lo[l] += i32::from(seen[l] <= lo[l]);
+                    before_hi[l] += i32::from(!(lo[l] + 1 < seen[l] || seen[l] == total[l]));
                 }
             }
-            let median = match (at_lo, at_hi) {
-                (Some(a), Some(b)) if total > 0 => {
-                    Some(if frac == 0.0 { a } else { a + frac * (b - a) })
-                }
-                _ => None,
-            };
-            let mean = (w > 0).then(|| sum / w as f64);
-            for (k, value) in [median, mean].into_iter().enumerate() {
-                if let Some(v) = value {
-                    if best[k].is_none_or(|(_, bv)| v < bv) {
-                        best[k] = Some((b, v));
+            for l in 0..LANES {
+                let at = |offset: i32| self.m_y[start + offset as usize];
+                let median = (total[l] > 0).then(|| {
+                    let (a, b) = (at(before_lo[l]), at(before_hi[l]));
+                    let frac = h[l] - lo[l] as f64;
+                    if frac == 0.0 {
+                        a
+                    } else {
+                        a + frac * (b - a)
+                    }
+                });
+                let mean = (seen[l] > 0).then(|| sum[l] / seen[l] as f64);
+                for (k, value) in [median, mean].into_iter().enumerate() {
+                    if let Some(v) = value {
+                        if best[l][k].is_none_or(|(_, bv)| v < bv) {
+                            best[l][k] = Some((b, v));
+                        }
                     }
                 }
             }
         }
-        best.map(|b| b.map(|(bin, _)| bin))
+        best.map(|lane| lane.map(|b| b.map(|(bin, _)| bin)))
     }
 
-    /// Twice the average rank of each design's y in each of its three rank sets, stored at the
-    /// design's R position (absent designs are skipped: no pass reads their ranks); returns the
-    /// total multiplicity of every set.
-    fn y_ranks(&self, cc: &[u32], ranks: &mut [[u32; 3]]) -> [u64; SETS] {
+    /// Twice the average rank of each design's y in each of its three rank sets, per lane, stored
+    /// at the design's R position; returns the total multiplicity of every set. A lane where the
+    /// design is absent gets a rank that no sum weighs (its weight there is 0).
+    fn y_ranks(&self, cc: &[Lanes<u32>], ranks: &mut [[Lanes<u32>; 3]]) -> [Lanes<u32>; SETS] {
         let n = ranks.len();
-        let mut before = [0u64; SETS];
+        let mut before = [[0u32; LANES]; SETS];
         let mut q = 0;
         while q < n {
             if !self.y_tie_next[q] {
                 // No tie (the common case): the design is its own group.
-                let w = u64::from(cc[self.y_cluster[q] as usize]);
-                if w > 0 {
-                    let sets = sets_of(self.y_label[q]);
-                    ranks[self.y_xpos[q] as usize] = sets.map(|j| (2 * before[j] + w + 1) as u32);
-                    for j in sets {
-                        before[j] += w;
+                let w = &cc[self.y_cluster[q] as usize];
+                let rank = &mut ranks[self.y_xpos[q] as usize];
+                for (slot, set) in sets_of(self.y_label[q]).into_iter().enumerate() {
+                    for l in 0..LANES {
+                        rank[slot][l] = 2 * before[set][l] + w[l] + 1;
+                        before[set][l] += w[l];
                     }
                 }
                 q += 1;
@@ -299,64 +346,86 @@ impl<'a> Orders<'a> {
             let end = group_end(&self.y_tie_next, q);
             let group = self.group_totals(&self.y_cluster, &self.y_label, q..end, cc);
             for k in q..end {
-                let sets = sets_of(self.y_label[k]);
-                ranks[self.y_xpos[k] as usize] =
-                    sets.map(|j| (2 * before[j] + group[j] + 1) as u32);
+                let rank = &mut ranks[self.y_xpos[k] as usize];
+                for (slot, set) in sets_of(self.y_label[k]).into_iter().enumerate() {
+                    for l in 0..LANES {
+                        rank[slot][l] = 2 * before[set][l] + group[set][l] + 1;
+                    }
+                }
             }
-            for j in 0..SETS {
-                before[j] += group[j];
+            for (b, g) in before.iter_mut().zip(&group) {
+                for l in 0..LANES {
+                    b[l] += g[l];
+                }
             }
             q = end;
         }
         before
     }
 
-    /// Total multiplicity of each rank set over the positions `range` of an order.
+    /// Total multiplicity of each rank set, per lane, over the positions `range` of an order.
     fn group_totals(
         &self,
         cluster: &[u32],
         label: &[u8],
         range: std::ops::Range<usize>,
-        cc: &[u32],
-    ) -> [u64; SETS] {
-        let mut group = [0u64; SETS];
+        cc: &[Lanes<u32>],
+    ) -> [Lanes<u32>; SETS] {
+        let mut group = [[0u32; LANES]; SETS];
         for k in range {
-            let w = u64::from(cc[cluster[k] as usize]);
+            let w = &cc[cluster[k] as usize];
             for set in sets_of(label[k]) {
-                group[set] += w;
+                for l in 0..LANES {
+                    group[set][l] += w[l];
+                }
             }
         }
         group
     }
 
-    /// Spearman's rho in each rank set, as [`super::weighted_spearman`] computes it (average
-    /// ranks of R and y, sums in R order), from the y ranks and the sets' totals.
-    fn spearman_sums(&self, cc: &[u32], y_ranks: &[[u32; 3]], totals: &[u64; SETS]) -> [f64; SETS] {
+    /// Spearman's rho in each rank set, per lane, as [`super::weighted_spearman`] computes it
+    /// (average ranks of R and y, sums in R order), from the y ranks and the sets' totals.
+    ///
+    /// Twice a rank and twice the mean rank (t + 1)/2 are integers below 2^32, so the deviations
+    /// rank - mean are exact half-integers computed in integers and halved, the same doubles as
+    /// `rank - mean` in f64; the products and sums are then the same operations in the same
+    /// order. A lane where the design is absent adds w·dx·dy = 0·finite = ±0 to a sum that
+    /// started at +0.0 (and so is never -0.0): no change, as when the design is skipped.
+    fn spearman_sums(
+        &self,
+        cc: &[Lanes<u32>],
+        y_ranks: &[[Lanes<u32>; 3]],
+        totals: &[Lanes<u32>; SETS],
+    ) -> [Lanes<f64>; SETS] {
         let n = y_ranks.len();
-        let mean = totals.map(|t| (t as f64 + 1.0) / 2.0);
-        let mut sums = [[0.0f64; 3]; SETS];
-        let mut before = [0u64; SETS];
-        // Adds one present design with its R-rank group `group` to its three sets.
-        let mut add = |k: usize, c: u32, before: &[u64; SETS], group: &dyn Fn(usize) -> u64| {
-            let w = f64::from(c);
-            let ry = y_ranks[k];
-            for (slot, set) in sets_of(self.x_label[k]).into_iter().enumerate() {
-                let rx = before[set] as f64 + (group(set) as f64 + 1.0) / 2.0;
-                let (dx, dy) = (rx - mean[set], f64::from(ry[slot]) / 2.0 - mean[set]);
-                let s = &mut sums[set];
-                s[0] += w * dx * dy;
-                s[1] += w * dx * dx;
-                s[2] += w * dy * dy;
-            }
-        };
+        let mut sums = [[[0.0f64; LANES]; 3]; SETS];
+        let mut before = [[0u32; LANES]; SETS];
+        // Adds design k with weights c to its three sets, its R-rank group's totals in `group`
+        // (by slot).
+        let mut add =
+            |k: usize, c: &Lanes<u32>, before: &[Lanes<u32>; SETS], group: [&Lanes<u32>; 3]| {
+                let w = c.map(real);
+                let ry = &y_ranks[k];
+                for (slot, set) in sets_of(self.x_label[k]).into_iter().enumerate() {
+                    let (t, g, s) = (&totals[set], group[slot], &mut sums[set]);
+                    for l in 0..LANES {
+                        // 2 rx - 2 mean = 2 before + g + 1 - (t + 1); 2 ry - 2 mean likewise.
+                        let dx = real((2 * before[set][l] + g[l]).wrapping_sub(t[l])) * 0.5;
+                        let dy = real(ry[slot][l].wrapping_sub(t[l] + 1)) * 0.5;
+                        s[0][l] += w[l] * dx * dy;
+                        s[1][l] += w[l] * dx * dx;
+                        s[2][l] += w[l] * dy * dy;
+                    }
+                }
+            };
         let mut p = 0;
         while p < n {
             if !self.x_tie_next[p] {
-                let c = cc[self.x_cluster[p] as usize];
-                if c > 0 {
-                    add(p, c, &before, &|_| u64::from(c));
-                    for j in sets_of(self.x_label[p]) {
-                        before[j] += u64::from(c);
+                let c = &cc[self.x_cluster[p] as usize];
+                add(p, c, &before, [c; 3]);
+                for set in sets_of(self.x_label[p]) {
+                    for l in 0..LANES {
+                        before[set][l] += c[l];
                     }
                 }
                 p += 1;
@@ -365,17 +434,18 @@ impl<'a> Orders<'a> {
             let end = group_end(&self.x_tie_next, p);
             let group = self.group_totals(&self.x_cluster, &self.x_label, p..end, cc);
             for k in p..end {
-                let c = cc[self.x_cluster[k] as usize];
-                if c > 0 {
-                    add(k, c, &before, &|j| group[j]);
-                }
+                let sets = sets_of(self.x_label[k]);
+                let c = &cc[self.x_cluster[k] as usize];
+                add(k, c, &before, sets.map(|set| &group[set]));
             }
-            for j in 0..SETS {
-                before[j] += group[j];
+            for (b, g) in before.iter_mut().zip(&group) {
+                for l in 0..LANES {
+                    b[l] += g[l];
+                }
             }
             p = end;
         }
-        sums.map(|[sxy, sxx, syy]| sxy / (sxx * syy).sqrt())
+        sums.map(|[sxy, sxx, syy]| std::array::from_fn(|l| sxy[l] / (sxx[l] * syy[l]).sqrt()))
     }
 }
 
