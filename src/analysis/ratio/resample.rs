@@ -335,10 +335,7 @@ impl<'a> Orders<'a> {
                 let w = &cc[self.y_cluster[q] as usize];
                 let rank = &mut ranks[self.y_xpos[q] as usize];
                 for (slot, set) in sets_of(self.y_label[q]).into_iter().enumerate() {
-                    for l in 0..LANES {
-                        rank[slot][l] = 2 * before[set][l] + w[l] + 1;
-                        before[set][l] += w[l];
-                    }
+                    rank_and_count(&mut before[set], w, &mut rank[slot]);
                 }
                 q += 1;
                 continue;
@@ -348,15 +345,12 @@ impl<'a> Orders<'a> {
             for k in q..end {
                 let rank = &mut ranks[self.y_xpos[k] as usize];
                 for (slot, set) in sets_of(self.y_label[k]).into_iter().enumerate() {
-                    for l in 0..LANES {
-                        rank[slot][l] = 2 * before[set][l] + group[set][l] + 1;
-                    }
+                    // On a copy: the group moves `before` once, below.
+                    rank_and_count(&mut before[set].clone(), &group[set], &mut rank[slot]);
                 }
             }
             for (b, g) in before.iter_mut().zip(&group) {
-                for l in 0..LANES {
-                    b[l] += g[l];
-                }
+                add_counts(b, g);
             }
             q = end;
         }
@@ -375,9 +369,7 @@ impl<'a> Orders<'a> {
         for k in range {
             let w = &cc[cluster[k] as usize];
             for set in sets_of(label[k]) {
-                for l in 0..LANES {
-                    group[set][l] += w[l];
-                }
+                add_counts(&mut group[set], w);
             }
         }
         group
@@ -405,17 +397,16 @@ impl<'a> Orders<'a> {
         let mut add =
             |k: usize, c: &Lanes<u32>, before: &[Lanes<u32>; SETS], group: [&Lanes<u32>; 3]| {
                 let w = c.map(real);
-                let ry = &y_ranks[k];
                 for (slot, set) in sets_of(self.x_label[k]).into_iter().enumerate() {
-                    let (t, g, s) = (&totals[set], group[slot], &mut sums[set]);
-                    for l in 0..LANES {
-                        // 2 rx - 2 mean = 2 before + g + 1 - (t + 1); 2 ry - 2 mean likewise.
-                        let dx = real((2 * before[set][l] + g[l]).wrapping_sub(t[l])) * 0.5;
-                        let dy = real(ry[slot][l].wrapping_sub(t[l] + 1)) * 0.5;
-                        s[0][l] += w[l] * dx * dy;
-                        s[1][l] += w[l] * dx * dx;
-                        s[2][l] += w[l] * dy * dy;
-                    }
+                    let ry = &y_ranks[k][slot];
+                    add_products(
+                        &mut sums[set],
+                        &w,
+                        &before[set],
+                        group[slot],
+                        &totals[set],
+                        ry,
+                    );
                 }
             };
         let mut p = 0;
@@ -424,9 +415,7 @@ impl<'a> Orders<'a> {
                 let c = &cc[self.x_cluster[p] as usize];
                 add(p, c, &before, [c; 3]);
                 for set in sets_of(self.x_label[p]) {
-                    for l in 0..LANES {
-                        before[set][l] += c[l];
-                    }
+                    add_counts(&mut before[set], c);
                 }
                 p += 1;
                 continue;
@@ -435,17 +424,65 @@ impl<'a> Orders<'a> {
             let group = self.group_totals(&self.x_cluster, &self.x_label, p..end, cc);
             for k in p..end {
                 let sets = sets_of(self.x_label[k]);
-                let c = &cc[self.x_cluster[k] as usize];
-                add(k, c, &before, sets.map(|set| &group[set]));
+                add(
+                    k,
+                    &cc[self.x_cluster[k] as usize],
+                    &before,
+                    sets.map(|set| &group[set]),
+                );
             }
             for (b, g) in before.iter_mut().zip(&group) {
-                for l in 0..LANES {
-                    b[l] += g[l];
-                }
+                add_counts(b, g);
             }
             p = end;
         }
         sums.map(|[sxy, sxx, syy]| std::array::from_fn(|l| sxy[l] / (sxx[l] * syy[l]).sqrt()))
+    }
+}
+
+// Lane kernels: one step of a pass for all lanes. They stay out of line: inlined into a pass,
+// whose steps update several data-dependent rows of one table per design, LLVM leaves them
+// scalar; alone, each is a few SSE2 instructions per two or four lanes.
+
+/// Twice the average rank, `rank` = 2 `before` + `group` + 1, of a design whose tie group has
+/// total `group` after `before` draws; then `before` += `group`.
+#[inline(never)]
+fn rank_and_count(before: &mut Lanes<u32>, group: &Lanes<u32>, rank: &mut Lanes<u32>) {
+    let b = *before;
+    for l in 0..LANES {
+        rank[l] = 2 * b[l] + group[l] + 1;
+        before[l] = b[l] + group[l];
+    }
+}
+
+/// `to` += `counts`.
+#[inline(never)]
+fn add_counts(to: &mut Lanes<u32>, counts: &Lanes<u32>) {
+    for l in 0..LANES {
+        to[l] += counts[l];
+    }
+}
+
+/// Adds weight `w` times dx·dy, dx², dy² to the sums `s` of a rank set with total `total`, for a
+/// design after `before` draws in a tie group of total `group` in R, with twice its y rank `ry`.
+/// 2 rx - 2 mean = 2 before + group + 1 - (total + 1) and 2 ry - 2 mean are exact in integers
+/// (wrapping, read as two's complement), so dx and dy are the doubles of `rx - mean` and
+/// `ry / 2 - mean` in [`super::weighted_spearman`].
+#[inline(never)]
+fn add_products(
+    s: &mut [Lanes<f64>; 3],
+    w: &Lanes<f64>,
+    before: &Lanes<u32>,
+    group: &Lanes<u32>,
+    total: &Lanes<u32>,
+    ry: &Lanes<u32>,
+) {
+    for l in 0..LANES {
+        let dx = real((2 * before[l] + group[l]).wrapping_sub(total[l])) * 0.5;
+        let dy = real(ry[l].wrapping_sub(total[l] + 1)) * 0.5;
+        s[0][l] += w[l] * dx * dy;
+        s[1][l] += w[l] * dx * dx;
+        s[2][l] += w[l] * dy * dy;
     }
 }
 
