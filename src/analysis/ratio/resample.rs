@@ -286,18 +286,13 @@ impl<'a> Orders<'a> {
             // so that member's offset is the number of members after which the test fails. The
             // test only changes where seen does (a member drawn), as there, except before the
             // first member when the bin is empty, which has no median.
-            let (mut before_lo, mut before_hi) = ([0i32; LANES], [0i32; LANES]);
-            let mut seen = [0i32; LANES];
-            let mut sum = [0.0f64; LANES];
-            for (&c, &y) in self.m_cluster[range.clone()].iter().zip(&self.m_y[range]) {
-                let c = &cc[c as usize];
-                for l in 0..LANES {
-                    seen[l] += c[l] as i32;
-                    sum[l] += real(c[l]) * y;
-                    before_lo[l] += i32::from(seen[l] <= lo[l]);
-                    before_hi[l] += i32::from(!(lo[l] + 1 < seen[l] || seen[l] == total[l]));
-                }
-            }
+            let (seen, sum, before_lo, before_hi) = bin_members(
+                cc,
+                &self.m_cluster[range.clone()],
+                &self.m_y[range],
+                &lo,
+                &total,
+            );
             for l in 0..LANES {
                 let at = |offset: i32| self.m_y[start + offset as usize];
                 let median = (total[l] > 0).then(|| {
@@ -378,11 +373,11 @@ impl<'a> Orders<'a> {
     /// Spearman's rho in each rank set, per lane, as [`super::weighted_spearman`] computes it
     /// (average ranks of R and y, sums in R order), from the y ranks and the sets' totals.
     ///
-    /// Twice a rank and twice the mean rank (t + 1)/2 are integers below 2^32, so the deviations
-    /// rank - mean are exact half-integers computed in integers and halved, the same doubles as
-    /// `rank - mean` in f64; the products and sums are then the same operations in the same
-    /// order. A lane where the design is absent adds w·dx·dy = 0·finite = ±0 to a sum that
-    /// started at +0.0 (and so is never -0.0): no change, as when the design is skipped.
+    /// The deviations from the mean rank are exact half-integers, so they are computed in
+    /// integers, and each sum is twice the one there ([`add_products`]), halved at the end
+    /// (exact): the same doubles, from the same roundings in the same order. A lane where the
+    /// design is absent adds 0·finite = ±0 to a sum that started at +0.0 (and so is never
+    /// -0.0): no change, as when the design is skipped.
     fn spearman_sums(
         &self,
         cc: &[Lanes<u32>],
@@ -396,12 +391,12 @@ impl<'a> Orders<'a> {
         // (by slot).
         let mut add =
             |k: usize, c: &Lanes<u32>, before: &[Lanes<u32>; SETS], group: [&Lanes<u32>; 3]| {
-                let w = c.map(real);
+                let half_w = c.map(|c| real(c) * 0.5);
                 for (slot, set) in sets_of(self.x_label[k]).into_iter().enumerate() {
                     let ry = &y_ranks[k][slot];
                     add_products(
                         &mut sums[set],
-                        &w,
+                        &half_w,
                         &before[set],
                         group[slot],
                         &totals[set],
@@ -436,7 +431,13 @@ impl<'a> Orders<'a> {
             }
             p = end;
         }
-        sums.map(|[sxy, sxx, syy]| std::array::from_fn(|l| sxy[l] / (sxx[l] * syy[l]).sqrt()))
+        // add_products' sums are doubled: halve them (exact).
+        sums.map(|[sxy, sxx, syy]| {
+            std::array::from_fn(|l| {
+                let (sxy, sxx, syy) = (sxy[l] * 0.5, sxx[l] * 0.5, syy[l] * 0.5);
+                sxy / (sxx * syy).sqrt()
+            })
+        })
     }
 }
 
@@ -455,6 +456,32 @@ fn rank_and_count(before: &mut Lanes<u32>, group: &Lanes<u32>, rank: &mut Lanes<
     }
 }
 
+/// One bin's members by y (clusters and outputs): per lane, the draws seen and the weighted
+/// sum of y, and the number of members after which at most `lo` draws are seen (at most
+/// `lo` + 1 and not all of `total`); see [`Orders::bin_optima`].
+#[inline(never)]
+fn bin_members(
+    cc: &[Lanes<u32>],
+    clusters: &[u32],
+    ys: &[f64],
+    lo: &Lanes<i32>,
+    total: &Lanes<i32>,
+) -> (Lanes<i32>, Lanes<f64>, Lanes<i32>, Lanes<i32>) {
+    let (mut before_lo, mut before_hi) = ([0i32; LANES], [0i32; LANES]);
+    let mut seen = [0i32; LANES];
+    let mut sum = [0.0f64; LANES];
+    for (&c, &y) in clusters.iter().zip(ys) {
+        let c = &cc[c as usize];
+        for l in 0..LANES {
+            seen[l] += c[l] as i32;
+            sum[l] += real(c[l]) * y;
+            before_lo[l] += i32::from(seen[l] <= lo[l]);
+            before_hi[l] += i32::from(!(lo[l] + 1 < seen[l] || seen[l] == total[l]));
+        }
+    }
+    (seen, sum, before_lo, before_hi)
+}
+
 /// `to` += `counts`.
 #[inline(never)]
 fn add_counts(to: &mut Lanes<u32>, counts: &Lanes<u32>) {
@@ -463,26 +490,30 @@ fn add_counts(to: &mut Lanes<u32>, counts: &Lanes<u32>) {
     }
 }
 
-/// Adds weight `w` times dx·dy, dx², dy² to the sums `s` of a rank set with total `total`, for a
-/// design after `before` draws in a tie group of total `group` in R, with twice its y rank `ry`.
-/// 2 rx - 2 mean = 2 before + group + 1 - (total + 1) and 2 ry - 2 mean are exact in integers
-/// (wrapping, read as two's complement), so dx and dy are the doubles of `rx - mean` and
-/// `ry / 2 - mean` in [`super::weighted_spearman`].
+/// Adds twice weight·dx·dy, weight·dx², weight·dy² to the sums `s` of a rank set with total
+/// `total`, for a design of half weight `half_w` after `before` draws in a tie group of total
+/// `group` in R, with twice its y rank `ry`.
+///
+/// 2 dx = 2 before + group + 1 - (total + 1) and 2 dy are exact in integers (wrapping, read as
+/// two's complement), and (weight / 2)·(2 dx) is weight·dx rounded once, as in
+/// [`super::weighted_spearman`]; multiplying that by 2 dy (2 dx) instead of dy (dx) doubles the
+/// product exactly, so each sum is exactly twice the one there, term by term and partial sum by
+/// partial sum (scaling by 2 commutes with rounding; no term comes near overflow or underflow).
 #[inline(never)]
 fn add_products(
     s: &mut [Lanes<f64>; 3],
-    w: &Lanes<f64>,
+    half_w: &Lanes<f64>,
     before: &Lanes<u32>,
     group: &Lanes<u32>,
     total: &Lanes<u32>,
     ry: &Lanes<u32>,
 ) {
     for l in 0..LANES {
-        let dx = real((2 * before[l] + group[l]).wrapping_sub(total[l])) * 0.5;
-        let dy = real(ry[l].wrapping_sub(total[l] + 1)) * 0.5;
-        s[0][l] += w[l] * dx * dy;
-        s[1][l] += w[l] * dx * dx;
-        s[2][l] += w[l] * dy * dy;
+        let dx2 = real((2 * before[l] + group[l]).wrapping_sub(total[l]));
+        let dy2 = real(ry[l].wrapping_sub(total[l] + 1));
+        s[0][l] += half_w[l] * dx2 * dy2;
+        s[1][l] += half_w[l] * dx2 * dx2;
+        s[2][l] += half_w[l] * dy2 * dy2;
     }
 }
 
