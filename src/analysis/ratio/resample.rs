@@ -325,6 +325,9 @@ impl<'a> Orders<'a> {
         let mut before = [[0u32; LANES]; SETS];
         let mut q = 0;
         while q < n {
+            if let Some(&ahead) = self.y_xpos.get(q + PREFETCH_AHEAD) {
+                prefetch(&ranks[ahead as usize]);
+            }
             if !self.y_tie_next[q] {
                 // No tie (the common case): the design is its own group.
                 let w = &cc[self.y_cluster[q] as usize];
@@ -480,6 +483,28 @@ fn bin_members(
         }
     }
     (seen, sum, before_lo, before_hi)
+}
+
+/// How many designs ahead the y pass asks for the cache lines of the ranks it will scatter.
+const PREFETCH_AHEAD: usize = 16;
+
+/// Asks the cache for the lines of `record` before it is written: the y pass scatters its ranks
+/// to random places of a table larger than the L2 cache, and without the hint every design's
+/// stores wait for their lines in turn (x86-64 only; elsewhere nothing).
+#[inline(always)]
+fn prefetch<T>(record: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = (record as *const T).cast::<i8>();
+        let size = std::mem::size_of::<T>();
+        // SAFETY: a prefetch only hints the cache; it reads nothing and cannot fault. The two
+        // addresses lie within `record` (the first and last byte).
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>(p);
+            _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(size - 1));
+        }
+    }
 }
 
 /// `to` += `counts`.
