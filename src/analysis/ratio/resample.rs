@@ -158,6 +158,27 @@ impl<'a> Orders<'a> {
         })
     }
 
+    /// The (slot, rank set) pairs of a design with packed label `label` that the passes
+    /// compute: all three, or the first two when both optima are one bin (the mean's sets are
+    /// then the median's, [`Orders::share_sides`]).
+    fn slots(&self, label: u8) -> impl Iterator<Item = (usize, usize)> {
+        let slots = if self.optima[0] == self.optima[1] {
+            2
+        } else {
+            3
+        };
+        sets_of(label).into_iter().enumerate().take(slots)
+    }
+
+    /// When both optima are one bin, the mean optimum's rank sets (4-6) hold the same designs
+    /// as the median's (1-3), so their totals and sums are the same numbers, from the same
+    /// operations: copied instead of computed again.
+    fn share_sides<T: Copy>(&self, per_set: &mut [T; SETS]) {
+        if self.optima[0] == self.optima[1] {
+            per_set.copy_within(1..4, 4);
+        }
+    }
+
     fn scratch(&self) -> Scratch {
         let bins = self.prep.bins();
         Scratch {
@@ -332,7 +353,7 @@ impl<'a> Orders<'a> {
                 // No tie (the common case): the design is its own group.
                 let w = &cc[self.y_cluster[q] as usize];
                 let rank = &mut ranks[self.y_xpos[q] as usize];
-                for (slot, set) in sets_of(self.y_label[q]).into_iter().enumerate() {
+                for (slot, set) in self.slots(self.y_label[q]) {
                     rank_and_count(&mut before[set], w, &mut rank[slot]);
                 }
                 q += 1;
@@ -342,7 +363,7 @@ impl<'a> Orders<'a> {
             let group = self.group_totals(&self.y_cluster, &self.y_label, q..end, cc);
             for k in q..end {
                 let rank = &mut ranks[self.y_xpos[k] as usize];
-                for (slot, set) in sets_of(self.y_label[k]).into_iter().enumerate() {
+                for (slot, set) in self.slots(self.y_label[k]) {
                     // On a copy: the group moves `before` once, below.
                     rank_and_count(&mut before[set].clone(), &group[set], &mut rank[slot]);
                 }
@@ -352,6 +373,7 @@ impl<'a> Orders<'a> {
             }
             q = end;
         }
+        self.share_sides(&mut before);
         before
     }
 
@@ -395,7 +417,7 @@ impl<'a> Orders<'a> {
         let mut add =
             |k: usize, c: &Lanes<u32>, before: &[Lanes<u32>; SETS], group: [&Lanes<u32>; 3]| {
                 let half_w = c.map(|c| real(c) * 0.5);
-                for (slot, set) in sets_of(self.x_label[k]).into_iter().enumerate() {
+                for (slot, set) in self.slots(self.x_label[k]) {
                     let ry = &y_ranks[k][slot];
                     add_products(
                         &mut sums[set],
@@ -412,7 +434,7 @@ impl<'a> Orders<'a> {
             if !self.x_tie_next[p] {
                 let c = &cc[self.x_cluster[p] as usize];
                 add(p, c, &before, [c; 3]);
-                for set in sets_of(self.x_label[p]) {
+                for (_, set) in self.slots(self.x_label[p]) {
                     add_counts(&mut before[set], c);
                 }
                 p += 1;
@@ -434,6 +456,7 @@ impl<'a> Orders<'a> {
             }
             p = end;
         }
+        self.share_sides(&mut sums);
         // add_products' sums are doubled: halve them (exact).
         sums.map(|[sxy, sxx, syy]| {
             std::array::from_fn(|l| {
