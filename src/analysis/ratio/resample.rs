@@ -12,8 +12,9 @@
 //! [`LANES`] resamples are evaluated together, one per lane: each pass over the designs reads a
 //! design's data and its cluster's counts (stored interleaved, one `[u32; LANES]` per cluster)
 //! once for all lanes, and updates every lane's accumulators with the operations, in the order,
-//! that the resample alone would make; the lane loops are fixed-size array loops, which the
-//! compiler vectorises. Alone, a resample's pass is one serial chain through memory (a running
+//! that the resample alone would make; the lane loops are fixed-size array loops in small
+//! out-of-line steps ([`add_products`], [`rank_and_count`], [`bin_members`], [`add_counts`]),
+//! where the compiler vectorises them (SSE2; inlined into a pass it leaves them scalar). Alone, a resample's pass is one serial chain through memory (a running
 //! sum at a data-dependent index per design); the lanes share that chain's latency. A design
 //! absent from a lane's resample (count 0) is computed there too, with weight 0: counts add 0, and
 //! the Spearman sums add 0·finite = ±0 to sums that start at +0.0 (so are never -0.0), which
@@ -25,10 +26,12 @@
 //! Every pass reads the designs' cluster ids, labels and values in the order it visits them,
 //! copied once into that order: the bins' members by output (median, mean), the designs by output
 //! (ranks of y), by R (ranks of R, and the Spearman sums; the y pass scatters its ranks to the
-//! designs' R positions, so this pass streams them) and by index (correlation ratio, which
+//! designs' R positions, prefetched a few designs ahead, so this pass streams them) and by index (correlation ratio, which
 //! [`super::weighted_correlation_ratio_lanes`] does in that order). Ranks of y are kept as twice
 //! the rank in a u32 (exact: ranks are half-integers); by [`Orders::new`]'s guard, a resample
-//! holds fewer than 2^31 designs, so twice a rank fits a u32 and counts fit an i32.
+//! holds fewer than 2^31 designs, so twice a rank fits a u32 and counts fit an i32. When both
+//! optima are one bin, the mean's rank sets are the median's and are computed once
+//! ([`Orders::share_sides`]).
 
 use std::sync::Mutex;
 
