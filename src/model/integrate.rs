@@ -159,9 +159,6 @@ const D7: f64 = 69997945.0 / 29380423.0;
 
 // Hairer's PI controller constants.
 const BETA: f64 = 0.04;
-/// Non-finite steps in a row (each shrinking h tenfold) before a run is failed (both
-/// integrators).
-pub(super) const NON_FINITE_LIMIT: usize = 30;
 const EXPO1: f64 = 0.2 - BETA * 0.75;
 const SAFETY: f64 = 0.9;
 const FAC_MIN: f64 = 0.2;
@@ -180,6 +177,27 @@ pub(crate) fn error_norm<const S: usize>(
         sum += r * r;
     }
     (sum / S as f64).sqrt()
+}
+
+/// Non-finite steps in a row (each shrinking h tenfold) before a run is failed.
+const NON_FINITE_LIMIT: usize = 30;
+
+/// A step whose error or state is not finite (too large a step can overflow), shared by the
+/// integrators: counts it as rejected and returns the step to retry, a tenth of `h`; fails the
+/// run when it is the `NON_FINITE_LIMIT`-th in a row (`in_a_row`, reset by the caller after a
+/// finite step).
+pub(crate) fn retry_non_finite(
+    in_a_row: &mut usize,
+    t: f64,
+    h: f64,
+    stats: &mut Stats,
+) -> Result<f64, Failure> {
+    *in_a_row += 1;
+    if *in_a_row >= NON_FINITE_LIMIT {
+        return Err(Failure::NonFinite { t });
+    }
+    stats.rejected += 1;
+    Ok(h * 0.1)
 }
 
 /// The checks before every attempted step, shared by the integrators: the step budget, and a
@@ -317,16 +335,10 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
         let error = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
         let err = error_norm(&error, &y, &y_new, tol);
         if !err.is_finite() {
-            // Too large a step can overflow; shrink hard, and give up only if it persists.
-            non_finite_in_a_row += 1;
             last_rejection_non_finite = true;
-            if non_finite_in_a_row >= NON_FINITE_LIMIT {
-                return Err(Failure::NonFinite { t });
-            }
-            h *= 0.1;
+            h = retry_non_finite(&mut non_finite_in_a_row, t, h, &mut stats)?;
             last = false;
             rejected_last = true;
-            stats.rejected += 1;
             continue;
         }
         non_finite_in_a_row = 0;

@@ -47,7 +47,7 @@
 use nalgebra::SVector;
 
 use super::integrate::{
-    error_norm, start, step_guard, Failure, OdeSystem, Stats, Step, Tolerances, NON_FINITE_LIMIT,
+    error_norm, retry_non_finite, start, step_guard, Failure, OdeSystem, Stats, Step, Tolerances,
 };
 
 /// Which state components are positions and where their velocities are: blocks of (position
@@ -131,15 +131,9 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
         }
         let err = error_norm(&error, &y, &y_new, &position_tol);
         if !err.is_finite() || !y_new.iter().all(|v| v.is_finite()) {
-            // Too large a step can overflow; shrink hard, and give up only if it persists.
-            non_finite_in_a_row += 1;
-            if non_finite_in_a_row >= NON_FINITE_LIMIT {
-                return Err(Failure::NonFinite { t });
-            }
-            h *= 0.1;
+            h = retry_non_finite(&mut non_finite_in_a_row, t, h, &mut stats)?;
             last = false;
             rejected_last = true;
-            stats.rejected += 1;
             continue;
         }
         non_finite_in_a_row = 0;
