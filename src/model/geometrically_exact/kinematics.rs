@@ -31,7 +31,7 @@
 /// the same kernel runs compiled for AVX2 (std's runtime detection; the operations and their
 /// order are the same, and Rust never contracts a * b + c into an FMA, so the results are
 /// identical bit for bit, `avx2_kernel_is_the_portable_kernel_bit_for_bit`). Measured (README,
-/// Performance): the tangents took 2.4x fewer cycles, the whole korayem2013 simulation 12 %.
+/// Performance): a geometrically exact right-hand side 13 % faster (mid design, 509 -> 437 ns).
 #[inline]
 pub fn unit_tangents<const K: usize>(angle: &[f64; K]) -> ([f64; K], [f64; K], [f64; K]) {
     #[cfg(target_arch = "x86_64")]
@@ -303,10 +303,6 @@ impl<const K: usize> LinkRule<K> {
 mod tests {
     use super::*;
 
-    /// `unit_tangents` against libm's `sin_cos` (an independent implementation): both are within
-    /// 1 ulp of the true values (< 1 ulp of 1 = 2.2e-16 in absolute terms), so they differ by at
-    /// most 2 ulp of 1 over several turns of curl, both signs, the quadrant boundaries k pi/4
-    /// and tiny angles; beyond the reduction's range and for non-finite angles they are equal.
     /// The AVX2 build of the kernel against the portable one (the truth: the same operations
     /// compiled for SSE2): equal bit for bit, signs of zero and NaN payloads included, over
     /// several turns of curl, the quadrant boundaries, tiny, huge and non-finite angles, so that
@@ -341,6 +337,10 @@ mod tests {
         }
     }
 
+    /// `unit_tangents` against libm's `sin_cos` (an independent implementation): both are within
+    /// 1 ulp of the true values (< 1 ulp of 1 = 2.2e-16 in absolute terms), so they differ by at
+    /// most 2 ulp of 1 over several turns of curl, both signs, the quadrant boundaries k pi/4
+    /// and tiny angles; beyond the reduction's range and for non-finite angles they are equal.
     #[test]
     fn unit_tangents_match_sin_cos_to_rounding() {
         let mut angles = Vec::new();
