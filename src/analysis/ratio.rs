@@ -725,8 +725,9 @@ fn weighted_ranks(sorted: &[usize], values: &[f64], counts: &[u32], ranks: &mut 
 }
 
 /// Spearman's rho (Pearson correlation of average ranks) of x and y under multiplicities, over
-/// the designs listed in `by_x` (sorted by x) and `by_y` (the same designs sorted by y); NaN when
-/// either has no spread.
+/// the designs listed in `by_x` (sorted by x) and `by_y` (the same designs sorted by y), the sums
+/// taken in y order (the order of the bootstrap's y pass, [`resample`]); NaN when either has no
+/// spread.
 fn weighted_spearman(
     prep: &Prepared,
     by_x: &[usize],
@@ -740,7 +741,7 @@ fn weighted_spearman(
     let total: f64 = by_x.iter().map(|&i| f64::from(counts[i])).sum();
     let mean = (total + 1.0) / 2.0;
     let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for &i in by_x {
+    for &i in by_y {
         if counts[i] == 0 {
             continue;
         }
@@ -775,7 +776,10 @@ fn weighted_correlation_ratio(
 
 /// [`weighted_correlation_ratio`] of `L` resamples at once (lanes), lane l under the
 /// multiplicities `count(i)[l]` (given as f64): each lane makes the same floating-point
-/// operations in the same order as the one-resample form, so its numbers are the same.
+/// operations in the same order as the one-resample form, so its numbers are the same. Always
+/// inlined, so that it is compiled for the vector unit of its caller (`resample`'s lane
+/// kernels).
+#[inline(always)]
 fn weighted_correlation_ratio_lanes<const L: usize>(
     prep: &Prepared,
     count: impl Fn(usize) -> [f64; L],
@@ -1117,7 +1121,8 @@ mod tests {
 
     /// The bootstrap loop as it was before it ran in parallel (main 43e55c3): one stream, each
     /// resample's cluster draws made in turn and turned into per-design counts, the statistics
-    /// from the per-design multiplicity forms above.
+    /// from the per-design multiplicity forms above (since the y pass, Spearman's sums in y
+    /// order; 43e55c3 took them in R order, which differs in the last bits).
     fn serial_replicates(
         prep: &Prepared,
         [bm, bn]: [usize; 2],
@@ -1200,6 +1205,9 @@ mod tests {
         // but 6!/6^6 = 1.5 % of resamples), which leaves its bin empty.
         let by_bin = prepare(&r, &y, &used, None, 6).bin_of;
         let lanes = resample::LANES;
+        // Designs whose R-tie group crosses a side's edge (their side deviation is computed
+        // apart, resample::Orders::straddler_deviation): the coarse R grid makes many.
+        let mut straddlers = 0;
         for clusters in [None, Some(&labels[..]), Some(&by_bin[..])] {
             let prep = prepare(&r, &y, &used, clusters, 6);
             if clusters == Some(&by_bin[..]) {
@@ -1210,6 +1218,7 @@ mod tests {
                     assert!(150 % lanes != 0);
                     let want = bits(&serial_replicates(&prep, optima, bootstrap, 17));
                     let orders = resample::Orders::new(&prep, optima).unwrap();
+                    straddlers += orders.straddlers();
                     for threads in 1..=3 {
                         let pool = rayon::ThreadPoolBuilder::new()
                             .num_threads(threads)
@@ -1230,6 +1239,7 @@ mod tests {
                 }
             }
         }
+        assert!(straddlers > 100, "{straddlers} straddlers");
         // The bin-per-cluster case did leave bins empty.
         let mut rng = StdRng::seed_from_u64(17);
         let full = (0..150)

@@ -13,8 +13,10 @@
 //! design's data and its cluster's counts (stored interleaved, one `[u32; LANES]` per cluster)
 //! once for all lanes, and updates every lane's accumulators with the operations, in the order,
 //! that the resample alone would make; the lane loops are fixed-size array loops in small
-//! out-of-line steps ([`add_products`], [`rank_and_count`], [`bin_members`], [`add_counts`]),
-//! where the compiler vectorises them (SSE2; inlined into a pass it leaves them scalar). Alone, a resample's pass is one serial chain through memory (a running
+//! out-of-line steps ([`add_products`], [`deviation_and_count`], [`bin_members`],
+//! [`add_counts`], [`correlation_ratio`]), where the compiler vectorises them (inlined into a
+//! pass it leaves them scalar), each built for SSE2 and for AVX2 and run as the CPU allows
+//! (`lane_kernel!`). Alone, a resample's pass is one serial chain through memory (a running
 //! sum at a data-dependent index per design); the lanes share that chain's latency. A design
 //! absent from a lane's resample (count 0) is computed there too, with weight 0: counts add 0, and
 //! the Spearman sums add 0·finite = ±0 to sums that start at +0.0 (so are never -0.0), which
@@ -24,14 +26,23 @@
 //!
 //! # Layout
 //! Every pass reads the designs' cluster ids, labels and values in the order it visits them,
-//! copied once into that order: the bins' members by output (median, mean), the designs by output
-//! (ranks of y), by R (ranks of R, and the Spearman sums; the y pass scatters its ranks to the
-//! designs' R positions, prefetched a few designs ahead, so this pass streams them) and by index (correlation ratio, which
-//! [`super::weighted_correlation_ratio_lanes`] does in that order). Ranks of y are kept as twice
-//! the rank in a u32 (exact: ranks are half-integers); by [`Orders::new`]'s guard, a resample
-//! holds fewer than 2^31 designs, so twice a rank fits a u32 and counts fit an i32. When both
-//! optima are one bin, the mean's rank sets are the median's and are computed once
-//! ([`Orders::share_sides`]).
+//! copied once into that order: by index (correlation ratio, which
+//! [`super::weighted_correlation_ratio_lanes`] does in that order), the bins' members by output
+//! (median, mean), the designs by R (the R pass: each design's deviation from the mean rank of R
+//! over all designs, written in R order) and by output (the y pass: the ranks of y and the
+//! Spearman sums, which [`super::weighted_spearman`] also takes in y order; it reads each
+//! design's R deviation at the design's R position, prefetched a few designs ahead).
+//!
+//! Deviations from the mean rank are kept doubled in a u32 read as two's complement (exact: ranks
+//! are half-integers); by [`Orders::new`]'s guard, a resample holds fewer than 2^31 designs, so
+//! they fit, and so do counts as i32. Only the deviations over all designs are stored: a side
+//! (the bins below or above an optimum's bin) is a run of consecutive R positions, so within it
+//! a design's R rank is its rank over all designs less the draws before the side, and its doubled
+//! deviation is the stored one plus a constant of the side and lane ([`side_shift`]), exactly in
+//! integers. The one exception is a design whose R-tie group crosses a side's edge (the bins split
+//! tied R values by input order): its tie group within the side is smaller, so its deviation there
+//! is computed from the group ([`Orders::straddler_deviation`]). When both optima are one bin, the
+//! mean's sides are the median's and are computed once ([`Orders::share_sides`]).
 
 use std::sync::Mutex;
 
@@ -70,13 +81,16 @@ pub(super) struct Orders<'a> {
     optima: [usize; 2],
     /// Cluster of each design, by index.
     cluster: Vec<u32>,
-    /// By y (the order of `prep.by_y`): cluster, packed side labels, whether the next design has
-    /// the same y (a tie), and the design's position in the R order (where its y ranks go).
+    /// By y (the order of `prep.by_y`): cluster, packed side labels (with [`STRADDLES`]),
+    /// whether the next design has the same y (a tie), and the design's position in the R order
+    /// (where its R deviation is).
     y_cluster: Vec<u32>,
     y_label: Vec<u8>,
     y_tie_next: Vec<bool>,
     y_xpos: Vec<u32>,
-    /// By R (`prep.by_x`): the same, without the position.
+    /// The R-order positions of the R-tie group of each design marked [`STRADDLES`], in y order.
+    y_straddler_group: Vec<std::ops::Range<usize>>,
+    /// By R (`prep.by_x`): cluster, packed side labels and ties.
     x_cluster: Vec<u32>,
     x_label: Vec<u8>,
     x_tie_next: Vec<bool>,
@@ -89,12 +103,16 @@ pub(super) struct Orders<'a> {
 struct Scratch {
     /// Draw count of each cluster in each lane's resample.
     draws_per_cluster: Vec<Lanes<u32>>,
-    /// Twice the average rank of y over all designs, the median optimum's side, the mean's, per
-    /// lane, by R position (scattered by the y pass so that the R pass streams them).
-    y_ranks: Vec<[Lanes<u32>; 3]>,
+    /// Twice the deviation of each design's average rank of R over all designs from their mean
+    /// rank, per lane, by R position.
+    r_deviation: Vec<Lanes<u32>>,
     bin_weight: Vec<Lanes<f64>>,
     bin_sum: Vec<Lanes<f64>>,
 }
+
+/// Label bit of a design whose R-tie group holds designs of more than one label: its tie group
+/// within a side is not its whole group.
+const STRADDLES: u8 = 1 << 4;
 
 /// Rank sets: all designs (0), then below / in / above the median optimum's bin (1-3) and the
 /// mean optimum's bin (4-6).
@@ -107,7 +125,16 @@ fn side_label(bin: usize, optimum: usize) -> u8 {
 
 /// The three rank sets a design with packed label `label` belongs to.
 fn sets_of(label: u8) -> [usize; 3] {
-    [0, 1 + usize::from(label & 3), 4 + usize::from(label >> 2)]
+    [
+        0,
+        1 + usize::from(label & 3),
+        4 + usize::from((label >> 2) & 3),
+    ]
+}
+
+/// Whether rank set `set` is the bin of an optimum itself (2 and 5), which no statistic uses.
+fn is_optimum_bin(set: usize) -> bool {
+    set == 2 || set == 5
 }
 
 /// A count, or twice a rank deviation (as two's complement), as f64 through i32, which SSE2
@@ -145,32 +172,63 @@ impl<'a> Orders<'a> {
         for (p, &i) in prep.by_x.iter().enumerate() {
             xpos[i] = p as u32;
         }
+        let x_tie_next = tie_next(&prep.by_x, &prep.x);
+        // The R-tie group of each design (by R position), and whether it mixes labels.
+        let mut x_group = vec![0..0; n];
+        let mut straddles = vec![false; n];
+        let mut p = 0;
+        while p < n {
+            let end = group_end(&x_tie_next, p);
+            let first = label(prep.by_x[p]);
+            let mixed = prep.by_x[p..end].iter().any(|&i| label(i) != first);
+            for k in p..end {
+                x_group[k] = p..end;
+                straddles[k] = mixed;
+            }
+            p = end;
+        }
+        let y_xpos: Vec<u32> = prep.by_y.iter().map(|&i| xpos[i]).collect();
+        let y_straddler_group = y_xpos
+            .iter()
+            .filter(|&&p| straddles[p as usize])
+            .map(|&p| x_group[p as usize].clone())
+            .collect();
         Some(Orders {
             prep,
             optima,
             y_cluster: prep.by_y.iter().map(|&i| cluster[i]).collect(),
-            y_label: prep.by_y.iter().map(|&i| label(i)).collect(),
+            y_label: y_xpos
+                .iter()
+                .map(|&p| {
+                    label(prep.by_x[p as usize]) | STRADDLES * u8::from(straddles[p as usize])
+                })
+                .collect(),
             y_tie_next: tie_next(&prep.by_y, &prep.y),
-            y_xpos: prep.by_y.iter().map(|&i| xpos[i]).collect(),
+            y_xpos,
+            y_straddler_group,
             x_cluster: prep.by_x.iter().map(|&i| cluster[i]).collect(),
             x_label: prep.by_x.iter().map(|&i| label(i)).collect(),
-            x_tie_next: tie_next(&prep.by_x, &prep.x),
+            x_tie_next,
             m_cluster: prep.bin_members.iter().map(|&i| cluster[i]).collect(),
             m_y: prep.bin_members.iter().map(|&i| prep.y[i]).collect(),
             cluster,
         })
     }
 
-    /// The (slot, rank set) pairs of a design with packed label `label` that the passes
-    /// compute: all three, or the first two when both optima are one bin (the mean's sets are
-    /// then the median's, [`Orders::share_sides`]).
-    fn slots(&self, label: u8) -> impl Iterator<Item = (usize, usize)> {
-        let slots = if self.optima[0] == self.optima[1] {
+    /// The rank sets of a design with packed label `label` that the y pass computes: all
+    /// designs and the median optimum's side, then the mean optimum's unless both optima are one
+    /// bin (the mean's sets are then the median's, [`Orders::share_sides`]); an optimum's own
+    /// bin is left out (no statistic uses it).
+    fn sets(&self, label: u8) -> impl Iterator<Item = usize> {
+        let sets = if self.optima[0] == self.optima[1] {
             2
         } else {
             3
         };
-        sets_of(label).into_iter().enumerate().take(slots)
+        sets_of(label)
+            .into_iter()
+            .take(sets)
+            .filter(|&set| !is_optimum_bin(set))
     }
 
     /// When both optima are one bin, the mean optimum's rank sets (4-6) hold the same designs
@@ -182,11 +240,17 @@ impl<'a> Orders<'a> {
         }
     }
 
+    /// How many designs' R-tie groups cross an edge of one of their sides.
+    #[cfg(test)]
+    pub(super) fn straddlers(&self) -> usize {
+        self.y_straddler_group.len()
+    }
+
     fn scratch(&self) -> Scratch {
         let bins = self.prep.bins();
         Scratch {
             draws_per_cluster: vec![[0; LANES]; self.prep.clusters()],
-            y_ranks: vec![[[0; LANES]; 3]; self.prep.x.len()],
+            r_deviation: vec![[0; LANES]; self.prep.x.len()],
             bin_weight: vec![[0.0; LANES]; bins],
             bin_sum: vec![[0.0; LANES]; bins],
         }
@@ -261,15 +325,17 @@ impl<'a> Orders<'a> {
             }
         }
         let cc = &*cc;
-        let explained = weighted_correlation_ratio_lanes(
+        let explained = correlation_ratio(
             self.prep,
-            |i| cc[self.cluster[i] as usize].map(real),
+            &self.cluster,
+            cc,
             &mut s.bin_weight,
             &mut s.bin_sum,
         );
         let win = self.bin_optima(cc, &s.bin_weight);
-        let totals = self.y_ranks(cc, &mut s.y_ranks);
-        let rho = self.spearman_sums(cc, &s.y_ranks, &totals);
+        let totals = self.set_totals(&s.bin_weight);
+        self.r_deviations(cc, &totals[0], &mut s.r_deviation);
+        let rho = self.spearman_sums(cc, &s.r_deviation, &totals);
         let last = self.prep.bins() - 1;
         let side = |opt: usize, below: f64, above: f64| {
             [
@@ -341,23 +407,152 @@ impl<'a> Orders<'a> {
         best.map(|lane| lane.map(|b| b.map(|(bin, _)| bin)))
     }
 
-    /// Twice the average rank of each design's y in each of its three rank sets, per lane, stored
-    /// at the design's R position; returns the total multiplicity of every set. A lane where the
-    /// design is absent gets a rank that no sum weighs (its weight there is 0).
-    fn y_ranks(&self, cc: &[Lanes<u32>], ranks: &mut [[Lanes<u32>; 3]]) -> [Lanes<u32>; SETS] {
-        let n = ranks.len();
+    /// Total multiplicity of every rank set, per lane, from each bin's total (`bin_weight`, whole
+    /// numbers below 2^31): the sets are runs of bins.
+    fn set_totals(&self, bin_weight: &[Lanes<f64>]) -> [Lanes<u32>; SETS] {
+        let mut totals = [[0u32; LANES]; SETS];
+        for (b, weight) in bin_weight.iter().enumerate() {
+            let w = weight.map(|w| w as u32);
+            let label = side_label(b, self.optima[0]) | side_label(b, self.optima[1]) << 2;
+            for set in sets_of(label) {
+                add_counts(&mut totals[set], &w);
+            }
+        }
+        totals
+    }
+
+    /// The R pass: twice each design's deviation from the mean rank of R over all designs
+    /// (total multiplicity `total`), per lane, by R position. A lane where the design is absent
+    /// gets a deviation that no sum weighs (its weight there is 0).
+    fn r_deviations(&self, cc: &[Lanes<u32>], total: &Lanes<u32>, deviation: &mut [Lanes<u32>]) {
+        let n = deviation.len();
+        let mut before = [0u32; LANES];
+        let mut p = 0;
+        while p < n {
+            if let Some(&ahead) = self.x_cluster.get(p + PREFETCH_AHEAD) {
+                prefetch(&cc[ahead as usize]);
+            }
+            if !self.x_tie_next[p] {
+                // No tie (the common case): the design is its own group.
+                let w = &cc[self.x_cluster[p] as usize];
+                deviation_and_count(&mut before, w, total, &mut deviation[p]);
+                p += 1;
+                continue;
+            }
+            let end = group_end(&self.x_tie_next, p);
+            let mut group = [0u32; LANES];
+            for k in p..end {
+                add_counts(&mut group, &cc[self.x_cluster[k] as usize]);
+            }
+            for dev in &mut deviation[p..end] {
+                // On a copy: the group moves `before` once, below.
+                deviation_and_count(&mut before.clone(), &group, total, dev);
+            }
+            add_counts(&mut before, &group);
+            p = end;
+        }
+    }
+
+    /// Twice the R deviation within rank set `set` (a side, total multiplicity `totals[set]`) of
+    /// a design whose R-tie group (R positions `group`) crosses the side's edge, from its doubled
+    /// deviation over all designs `all` (see the module's Layout). Its rank within the side is
+    /// the draws of the side before its group, plus the half the part of its group in the side.
+    fn straddler_deviation(
+        &self,
+        set: usize,
+        group: std::ops::Range<usize>,
+        all: &Lanes<u32>,
+        cc: &[Lanes<u32>],
+        totals: &[Lanes<u32>; SETS],
+    ) -> Lanes<u32> {
+        let (mut whole, mut in_set) = ([0u32; LANES], [0u32; LANES]);
+        let mut starts_in_set = false;
+        for k in group.clone() {
+            let w = &cc[self.x_cluster[k] as usize];
+            add_counts(&mut whole, w);
+            if sets_of(self.x_label[k]).contains(&set) {
+                add_counts(&mut in_set, w);
+                starts_in_set |= k == group.start;
+            }
+        }
+        // Draws before the group over all designs: `all` = 2 before + whole - total.
+        let before = std::array::from_fn::<u32, LANES, _>(|l| {
+            all[l].wrapping_sub(whole[l]).wrapping_add(totals[0][l]) / 2
+        });
+        // A side below an optimum starts at R position 0; one above it follows everything else.
+        let above = set == 3 || set == 6;
+        std::array::from_fn(|l| {
+            let before_side = if above {
+                totals[0][l].wrapping_sub(totals[set][l])
+            } else {
+                0
+            };
+            let before_in_side = if starts_in_set {
+                before[l].wrapping_sub(before_side)
+            } else {
+                0
+            };
+            (2 * before_in_side + in_set[l]).wrapping_sub(totals[set][l])
+        })
+    }
+
+    /// The y pass: Spearman's rho in each rank set, per lane, as [`super::weighted_spearman`]
+    /// computes it (average ranks of R and y, sums in y order), from the R deviations over all
+    /// designs and the sets' totals.
+    ///
+    /// The deviations from the mean rank are exact half-integers, so they are computed in
+    /// integers, and each sum is twice the one there ([`add_products`]), halved at the end
+    /// (exact): the same doubles, from the same roundings in the same order. A lane where the
+    /// design is absent adds 0·finite = ±0 to a sum that started at +0.0 (and so is never
+    /// -0.0): no change, as when the design is skipped.
+    fn spearman_sums(
+        &self,
+        cc: &[Lanes<u32>],
+        r_deviation: &[Lanes<u32>],
+        totals: &[Lanes<u32>; SETS],
+    ) -> [Lanes<f64>; SETS] {
+        let n = r_deviation.len();
+        let shift: [Lanes<u32>; SETS] = std::array::from_fn(|set| side_shift(set, totals));
+        let mut sums = [[[0.0f64; LANES]; 3]; SETS];
         let mut before = [[0u32; LANES]; SETS];
+        let mut straddlers = self.y_straddler_group.iter();
+        // Adds the design at y position k, with weights c, to its sets; its y-tie group's totals
+        // are `group` (by set), or c when it has no tie.
+        let mut add = |k: usize,
+                       c: &Lanes<u32>,
+                       before: &[Lanes<u32>; SETS],
+                       group: Option<&[Lanes<u32>; SETS]>| {
+            let label = self.y_label[k];
+            let all = &r_deviation[self.y_xpos[k] as usize];
+            let straddler = (label & STRADDLES != 0).then(|| {
+                straddlers
+                    .next()
+                    .expect("Orders::new lists a group for every straddler")
+            });
+            for set in self.sets(label) {
+                let group = group.map_or(c, |g| &g[set]);
+                let (b, t) = (&before[set], &totals[set]);
+                match straddler {
+                    Some(g) if set != 0 => {
+                        let dx2 = self.straddler_deviation(set, g.clone(), all, cc, totals);
+                        add_products(&mut sums[set], c, &dx2, &[0; LANES], b, group, t);
+                    }
+                    _ => add_products(&mut sums[set], c, all, &shift[set], b, group, t),
+                }
+            }
+        };
         let mut q = 0;
         while q < n {
             if let Some(&ahead) = self.y_xpos.get(q + PREFETCH_AHEAD) {
-                prefetch(&ranks[ahead as usize]);
+                prefetch(&r_deviation[ahead as usize]);
+                prefetch(&cc[self.y_cluster[q + PREFETCH_AHEAD] as usize]);
             }
             if !self.y_tie_next[q] {
                 // No tie (the common case): the design is its own group.
-                let w = &cc[self.y_cluster[q] as usize];
-                let rank = &mut ranks[self.y_xpos[q] as usize];
-                for (slot, set) in self.slots(self.y_label[q]) {
-                    rank_and_count(&mut before[set], w, &mut rank[slot]);
+                let c = &cc[self.y_cluster[q] as usize];
+                add(q, c, &before, None);
+                for set in self.sets(self.y_label[q]) {
+                    add_counts(&mut before[set], c);
                 }
                 q += 1;
                 continue;
@@ -365,19 +560,21 @@ impl<'a> Orders<'a> {
             let end = group_end(&self.y_tie_next, q);
             let group = self.group_totals(&self.y_cluster, &self.y_label, q..end, cc);
             for k in q..end {
-                let rank = &mut ranks[self.y_xpos[k] as usize];
-                for (slot, set) in self.slots(self.y_label[k]) {
-                    // On a copy: the group moves `before` once, below.
-                    rank_and_count(&mut before[set].clone(), &group[set], &mut rank[slot]);
-                }
+                add(k, &cc[self.y_cluster[k] as usize], &before, Some(&group));
             }
             for (b, g) in before.iter_mut().zip(&group) {
                 add_counts(b, g);
             }
             q = end;
         }
-        self.share_sides(&mut before);
-        before
+        self.share_sides(&mut sums);
+        // add_products' sums are doubled: halve them (exact).
+        sums.map(|[sxy, sxx, syy]| {
+            std::array::from_fn(|l| {
+                let (sxy, sxx, syy) = (sxy[l] * 0.5, sxx[l] * 0.5, syy[l] * 0.5);
+                sxy / (sxx * syy).sqrt()
+            })
+        })
     }
 
     /// Total multiplicity of each rank set, per lane, over the positions `range` of an order.
@@ -397,126 +594,111 @@ impl<'a> Orders<'a> {
         }
         group
     }
+}
 
-    /// Spearman's rho in each rank set, per lane, as [`super::weighted_spearman`] computes it
-    /// (average ranks of R and y, sums in R order), from the y ranks and the sets' totals.
-    ///
-    /// The deviations from the mean rank are exact half-integers, so they are computed in
-    /// integers, and each sum is twice the one there ([`add_products`]), halved at the end
-    /// (exact): the same doubles, from the same roundings in the same order. A lane where the
-    /// design is absent adds 0·finite = ±0 to a sum that started at +0.0 (and so is never
-    /// -0.0): no change, as when the design is skipped.
-    fn spearman_sums(
-        &self,
-        cc: &[Lanes<u32>],
-        y_ranks: &[[Lanes<u32>; 3]],
-        totals: &[Lanes<u32>; SETS],
-    ) -> [Lanes<f64>; SETS] {
-        let n = y_ranks.len();
-        let mut sums = [[[0.0f64; LANES]; 3]; SETS];
-        let mut before = [[0u32; LANES]; SETS];
-        // Adds design k with weights c to its three sets, its R-rank group's totals in `group`
-        // (by slot).
-        let mut add =
-            |k: usize, c: &Lanes<u32>, before: &[Lanes<u32>; SETS], group: [&Lanes<u32>; 3]| {
-                let half_w = c.map(|c| real(c) * 0.5);
-                for (slot, set) in self.slots(self.x_label[k]) {
-                    let ry = &y_ranks[k][slot];
-                    add_products(
-                        &mut sums[set],
-                        &half_w,
-                        &before[set],
-                        group[slot],
-                        &totals[set],
-                        ry,
-                    );
-                }
-            };
-        let mut p = 0;
-        while p < n {
-            if !self.x_tie_next[p] {
-                let c = &cc[self.x_cluster[p] as usize];
-                add(p, c, &before, [c; 3]);
-                for (_, set) in self.slots(self.x_label[p]) {
-                    add_counts(&mut before[set], c);
-                }
-                p += 1;
-                continue;
-            }
-            let end = group_end(&self.x_tie_next, p);
-            let group = self.group_totals(&self.x_cluster, &self.x_label, p..end, cc);
-            for k in p..end {
-                let sets = sets_of(self.x_label[k]);
-                add(
-                    k,
-                    &cc[self.x_cluster[k] as usize],
-                    &before,
-                    sets.map(|set| &group[set]),
-                );
-            }
-            for (b, g) in before.iter_mut().zip(&group) {
-                add_counts(b, g);
-            }
-            p = end;
-        }
-        self.share_sides(&mut sums);
-        // add_products' sums are doubled: halve them (exact).
-        sums.map(|[sxy, sxx, syy]| {
-            std::array::from_fn(|l| {
-                let (sxy, sxx, syy) = (sxy[l] * 0.5, sxx[l] * 0.5, syy[l] * 0.5);
-                sxy / (sxx * syy).sqrt()
-            })
-        })
-    }
+/// What a design's doubled R deviation over all designs gains within rank set `set`, per lane,
+/// unless its R-tie group crosses the set's edge: 0 for all designs; for the side below an
+/// optimum (R positions from 0), its rank is the same and the mean rank (total + 1) / 2 is lower,
+/// so total - side total; for the side above (after the other designs, before_side of them), the
+/// rank is before_side lower and the mean rank (before_side + side total) / 2 lower, so
+/// total - side total - 2 before_side = side total - total.
+fn side_shift(set: usize, totals: &[Lanes<u32>; SETS]) -> Lanes<u32> {
+    std::array::from_fn(|l| match set {
+        1 | 4 => totals[0][l].wrapping_sub(totals[set][l]),
+        3 | 6 => totals[set][l].wrapping_sub(totals[0][l]),
+        _ => 0,
+    })
 }
 
 // Lane kernels: one step of a pass for all lanes. They stay out of line: inlined into a pass,
 // whose steps update several data-dependent rows of one table per design, LLVM leaves them
-// scalar; alone, each is a few SSE2 instructions per two or four lanes.
+// scalar; alone, each is a few vector instructions per two (SSE2) or four (AVX2) lanes.
 
-/// Twice the average rank, `rank` = 2 `before` + `group` + 1, of a design whose tie group has
-/// total `group` after `before` draws; then `before` += `group`.
-#[inline(never)]
-fn rank_and_count(before: &mut Lanes<u32>, group: &Lanes<u32>, rank: &mut Lanes<u32>) {
-    let b = *before;
-    for l in 0..LANES {
-        rank[l] = 2 * b[l] + group[l] + 1;
-        before[l] = b[l] + group[l];
-    }
+/// Defines the lane kernel `$name` from one body, compiled twice: `$base` for the target's
+/// baseline vector unit (SSE2 on x86-64) and, on x86-64, `$wide` for AVX2; `$name` runs `$wide`
+/// where the CPU has AVX2 (std's runtime detection, cached after the first call), as
+/// `kinematics::unit_tangents` does. The operations and their order are the same, and Rust never
+/// contracts a * b + c into an FMA, so the results are the same bits
+/// (`tests::avx2_kernels_are_the_baseline_kernels_bit_for_bit`).
+macro_rules! lane_kernel {
+    ($(#[$doc:meta])* fn $name:ident / $base:ident / $wide:ident
+     ($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
+        $(#[$doc])*
+        #[inline(always)]
+        fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (detected just above).
+                return unsafe { $wide($($arg),*) };
+            }
+            $base($($arg),*)
+        }
+
+        #[inline(never)]
+        fn $base($($arg: $ty),*) $(-> $ret)? $body
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        #[inline(never)]
+        fn $wide($($arg: $ty),*) $(-> $ret)? $body
+    };
 }
 
-/// One bin's members by y (clusters and outputs): per lane, the draws seen and the weighted
-/// sum of y, and the number of members after which at most `lo` draws are seen (at most
-/// `lo` + 1 and not all of `total`); see [`Orders::bin_optima`].
-#[inline(never)]
-fn bin_members(
-    cc: &[Lanes<u32>],
-    clusters: &[u32],
-    ys: &[f64],
-    lo: &Lanes<i32>,
-    total: &Lanes<i32>,
-) -> (Lanes<i32>, Lanes<f64>, Lanes<i32>, Lanes<i32>) {
-    let (mut before_lo, mut before_hi) = ([0i32; LANES], [0i32; LANES]);
-    let mut seen = [0i32; LANES];
-    let mut sum = [0.0f64; LANES];
-    for (&c, &y) in clusters.iter().zip(ys) {
-        let c = &cc[c as usize];
+lane_kernel! {
+    /// Twice the deviation from the mean rank, `deviation` = 2 `before` + `group` - `total`
+    /// (two's complement), of a design whose tie group has total `group` after `before` draws of
+    /// a set of total `total`; then `before` += `group`.
+    fn deviation_and_count / deviation_and_count_base / deviation_and_count_avx2(
+        before: &mut Lanes<u32>,
+        group: &Lanes<u32>,
+        total: &Lanes<u32>,
+        deviation: &mut Lanes<u32>,
+    ) {
+        let b = *before;
         for l in 0..LANES {
-            seen[l] += c[l] as i32;
-            sum[l] += real(c[l]) * y;
-            before_lo[l] += i32::from(seen[l] <= lo[l]);
-            before_hi[l] += i32::from(!(lo[l] + 1 < seen[l] || seen[l] == total[l]));
+            deviation[l] = (2 * b[l] + group[l]).wrapping_sub(total[l]);
+            before[l] = b[l] + group[l];
         }
     }
-    (seen, sum, before_lo, before_hi)
 }
 
-/// How many designs ahead the y pass asks for the cache lines of the ranks it will scatter.
+lane_kernel! {
+    /// One bin's members by y (clusters and outputs): per lane, the draws seen and the weighted
+    /// sum of y, and the number of members after which at most `lo` draws are seen (at most
+    /// `lo` + 1 and not all of `total`); see [`Orders::bin_optima`].
+    fn bin_members / bin_members_base / bin_members_avx2(
+        cc: &[Lanes<u32>],
+        clusters: &[u32],
+        ys: &[f64],
+        lo: &Lanes<i32>,
+        total: &Lanes<i32>,
+    ) -> (Lanes<i32>, Lanes<f64>, Lanes<i32>, Lanes<i32>) {
+        let (mut before_lo, mut before_hi) = ([0i32; LANES], [0i32; LANES]);
+        let mut seen = [0i32; LANES];
+        let mut sum = [0.0f64; LANES];
+        for (k, (&c, &y)) in clusters.iter().zip(ys).enumerate() {
+            if let Some(&ahead) = clusters.get(k + PREFETCH_AHEAD) {
+                prefetch(&cc[ahead as usize]);
+            }
+            let c = &cc[c as usize];
+            for l in 0..LANES {
+                seen[l] += c[l] as i32;
+                sum[l] += real(c[l]) * y;
+                before_lo[l] += i32::from(seen[l] <= lo[l]);
+                before_hi[l] += i32::from(!(lo[l] + 1 < seen[l] || seen[l] == total[l]));
+            }
+        }
+        (seen, sum, before_lo, before_hi)
+    }
+}
+
+/// How many designs ahead a pass asks for the cache lines it will read at random places.
 const PREFETCH_AHEAD: usize = 16;
 
-/// Asks the cache for the lines of `record` before it is written: the y pass scatters its ranks
-/// to random places of a table larger than the L2 cache, and without the hint every design's
-/// stores wait for their lines in turn (x86-64 only; elsewhere nothing).
+/// Asks the cache for the lines of `record` before they are read: the passes read each design's
+/// cluster counts, and the y pass its R deviation, at random places of tables that can be larger
+/// than the L2 cache, and without the hint every design waits for its lines in turn (x86-64 only;
+/// elsewhere nothing).
 #[inline(always)]
 fn prefetch<T>(record: &T) {
     #[cfg(target_arch = "x86_64")]
@@ -533,38 +715,57 @@ fn prefetch<T>(record: &T) {
     }
 }
 
-/// `to` += `counts`.
-#[inline(never)]
-fn add_counts(to: &mut Lanes<u32>, counts: &Lanes<u32>) {
-    for l in 0..LANES {
-        to[l] += counts[l];
+lane_kernel! {
+    /// Each lane's correlation ratio, [`super::weighted_correlation_ratio_lanes`] under the
+    /// draws `cc` of each design's cluster (`cluster`, by index), which it leaves in `w`, `s`.
+    fn correlation_ratio / correlation_ratio_base / correlation_ratio_avx2(
+        prep: &Prepared,
+        cluster: &[u32],
+        cc: &[Lanes<u32>],
+        w: &mut [Lanes<f64>],
+        s: &mut [Lanes<f64>],
+    ) -> Lanes<(f64, f64)> {
+        weighted_correlation_ratio_lanes(prep, |i| cc[cluster[i] as usize].map(real), w, s)
     }
 }
 
-/// Adds twice weight·dx·dy, weight·dx², weight·dy² to the sums `s` of a rank set with total
-/// `total`, for a design of half weight `half_w` after `before` draws in a tie group of total
-/// `group` in R, with twice its y rank `ry`.
-///
-/// 2 dx = 2 before + group + 1 - (total + 1) and 2 dy are exact in integers (wrapping, read as
-/// two's complement), and (weight / 2)·(2 dx) is weight·dx rounded once, as in
-/// [`super::weighted_spearman`]; multiplying that by 2 dy (2 dx) instead of dy (dx) doubles the
-/// product exactly, so each sum is exactly twice the one there, term by term and partial sum by
-/// partial sum (scaling by 2 commutes with rounding; no term comes near overflow or underflow).
-#[inline(never)]
-fn add_products(
-    s: &mut [Lanes<f64>; 3],
-    half_w: &Lanes<f64>,
-    before: &Lanes<u32>,
-    group: &Lanes<u32>,
-    total: &Lanes<u32>,
-    ry: &Lanes<u32>,
-) {
-    for l in 0..LANES {
-        let dx2 = real((2 * before[l] + group[l]).wrapping_sub(total[l]));
-        let dy2 = real(ry[l].wrapping_sub(total[l] + 1));
-        s[0][l] += half_w[l] * dx2 * dy2;
-        s[1][l] += half_w[l] * dx2 * dx2;
-        s[2][l] += half_w[l] * dy2 * dy2;
+lane_kernel! {
+    /// `to` += `counts`.
+    fn add_counts / add_counts_base / add_counts_avx2(to: &mut Lanes<u32>, counts: &Lanes<u32>) {
+        for l in 0..LANES {
+            to[l] += counts[l];
+        }
+    }
+}
+
+lane_kernel! {
+    /// Adds twice weight·dx·dy, weight·dx², weight·dy² to the sums `s` of a rank set with total
+    /// `total`, for a design drawn `weight` times, twice its R deviation `dx2` + `shift`, after
+    /// `before` draws in a y-tie group of total `group`.
+    ///
+    /// 2 dy = 2 before + group + 1 - (total + 1) and 2 dx are exact in integers (wrapping, read
+    /// as two's complement), and (weight / 2)·(2 dx) is weight·dx rounded once, as in
+    /// [`super::weighted_spearman`]; multiplying that by 2 dy (2 dx) instead of dy (dx) doubles
+    /// the product exactly, so each sum is exactly twice the one there, term by term and partial
+    /// sum by partial sum (scaling by 2 commutes with rounding; no term comes near overflow or
+    /// underflow).
+    fn add_products / add_products_base / add_products_avx2(
+        s: &mut [Lanes<f64>; 3],
+        weight: &Lanes<u32>,
+        dx2: &Lanes<u32>,
+        shift: &Lanes<u32>,
+        before: &Lanes<u32>,
+        group: &Lanes<u32>,
+        total: &Lanes<u32>,
+    ) {
+        for l in 0..LANES {
+            let half_w = real(weight[l]) * 0.5;
+            let dx2 = real(dx2[l].wrapping_add(shift[l]));
+            let dy2 = real((2 * before[l] + group[l]).wrapping_sub(total[l]));
+            s[0][l] += half_w * dx2 * dy2;
+            s[1][l] += half_w * dx2 * dx2;
+            s[2][l] += half_w * dy2 * dy2;
+        }
     }
 }
 
@@ -575,4 +776,91 @@ fn group_end(tie_next: &[bool], start: usize) -> usize {
         end += 1;
     }
     end
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Truth: the baseline build of each lane kernel. The AVX2 build runs the same operations in
+    /// the same order, so on random inputs (counts up to 5, deviations of either sign, outputs
+    /// spread over six decades) every result must be the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_kernels_are_the_baseline_kernels_bit_for_bit() {
+        if !std::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 on this CPU: only the baseline kernels run, nothing to compare");
+            return;
+        }
+        let mut rng = StdRng::seed_from_u64(3);
+        let lanes_u32 = |rng: &mut StdRng, hi: u32| -> Lanes<u32> {
+            std::array::from_fn(|_| rng.random_range(0..hi))
+        };
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for _ in 0..200 {
+            let (before, group) = (lanes_u32(&mut rng, 1000), lanes_u32(&mut rng, 6));
+            let (total, weight) = (lanes_u32(&mut rng, 3000), lanes_u32(&mut rng, 6));
+            let (dx2, shift) = (lanes_u32(&mut rng, u32::MAX), lanes_u32(&mut rng, u32::MAX));
+            let dx2 = dx2.map(|d| (d as i32 / 2000) as u32);
+            let shift = shift.map(|d| (d as i32 / 2000) as u32);
+            let start = [[0.5f64; LANES]; 3];
+            let (mut base, mut wide) = (start, start);
+            add_products_base(&mut base, &weight, &dx2, &shift, &before, &group, &total);
+            // SAFETY: the CPU has AVX2 (checked above).
+            unsafe { add_products_avx2(&mut wide, &weight, &dx2, &shift, &before, &group, &total) };
+            assert_eq!(bits(base.as_flattened()), bits(wide.as_flattened()));
+
+            let (mut b1, mut b2) = (before, before);
+            let (mut d1, mut d2) = ([0; LANES], [0; LANES]);
+            deviation_and_count_base(&mut b1, &group, &total, &mut d1);
+            // SAFETY: as above.
+            unsafe { deviation_and_count_avx2(&mut b2, &group, &total, &mut d2) };
+            assert_eq!((b1, d1), (b2, d2));
+            add_counts_base(&mut b1, &group);
+            // SAFETY: as above.
+            unsafe { add_counts_avx2(&mut b2, &group) };
+            assert_eq!(b1, b2);
+        }
+        // bin_members and correlation_ratio over 300 designs in 40 clusters and 6 bins.
+        let n = 300;
+        let r: Vec<f64> = (0..n)
+            .map(|_| 10f64.powf(rng.random_range(4.0..9.0)))
+            .collect();
+        let y: Vec<f64> = (0..n)
+            .map(|_| 10f64.powf(rng.random_range(-3.0..3.0)))
+            .collect();
+        let labels: Vec<usize> = (0..n).map(|i| i % 40).collect();
+        let used: Vec<usize> = (0..n).collect();
+        let prep = super::super::prepare(&r, &y, &used, Some(&labels), 6);
+        let orders = Orders::new(&prep, [2, 4]).expect("small");
+        for _ in 0..20 {
+            let cc: Vec<Lanes<u32>> = (0..prep.clusters())
+                .map(|_| lanes_u32(&mut rng, 4))
+                .collect();
+            let (members, ys) = (&orders.m_cluster[..], &orders.m_y[..]);
+            let total: Lanes<i32> =
+                std::array::from_fn(|l| members.iter().map(|&c| cc[c as usize][l] as i32).sum());
+            let lo = total.map(|t| t / 2);
+            let base = bin_members_base(&cc, members, ys, &lo, &total);
+            // SAFETY: as above.
+            let wide = unsafe { bin_members_avx2(&cc, members, ys, &lo, &total) };
+            assert_eq!(
+                (base.0, bits(&base.1), base.2, base.3),
+                (wide.0, bits(&wide.1), wide.2, wide.3)
+            );
+
+            let bins = prep.bins();
+            let (mut w1, mut s1) = (vec![[0.0; LANES]; bins], vec![[0.0; LANES]; bins]);
+            let (mut w2, mut s2) = (w1.clone(), s1.clone());
+            let base = correlation_ratio_base(&prep, &orders.cluster, &cc, &mut w1, &mut s1);
+            // SAFETY: as above.
+            let wide =
+                unsafe { correlation_ratio_avx2(&prep, &orders.cluster, &cc, &mut w2, &mut s2) };
+            let flat =
+                |v: Lanes<(f64, f64)>| v.iter().flat_map(|&(a, b)| [a, b]).collect::<Vec<_>>();
+            assert_eq!(bits(&flat(base)), bits(&flat(wide)));
+            assert_eq!(bits(w1.as_flattened()), bits(w2.as_flattened()));
+            assert_eq!(bits(s1.as_flattened()), bits(s2.as_flattened()));
+        }
+    }
 }
