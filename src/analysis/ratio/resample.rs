@@ -517,10 +517,11 @@ impl<'a> Orders<'a> {
         let mut before = [[0u32; LANES]; SETS];
         let mut straddlers = self.y_straddler_group.iter();
         // Adds the design at y position k, with weights c, to its sets; its y-tie group's totals
-        // are `group` (by set), or c when it has no tie.
+        // are `group` (by set), or c when it has no tie, and then it moves `before` (a tie group
+        // moves it once, after its last design).
         let mut add = |k: usize,
                        c: &Lanes<u32>,
-                       before: &[Lanes<u32>; SETS],
+                       before: &mut [Lanes<u32>; SETS],
                        group: Option<&[Lanes<u32>; SETS]>| {
             let label = self.y_label[k];
             let all = &r_deviation[self.y_xpos[k] as usize];
@@ -530,14 +531,21 @@ impl<'a> Orders<'a> {
                     .expect("Orders::new lists a group for every straddler")
             });
             for set in self.sets(label) {
-                let group = group.map_or(c, |g| &g[set]);
-                let (b, t) = (&before[set], &totals[set]);
-                match straddler {
-                    Some(g) if set != 0 => {
-                        let dx2 = self.straddler_deviation(set, g.clone(), all, cc, totals);
-                        add_products(&mut sums[set], c, &dx2, &[0; LANES], b, group, t);
+                let mut copy;
+                let (b, g) = match group {
+                    None => (&mut before[set], c),
+                    Some(group) => {
+                        copy = before[set];
+                        (&mut copy, &group[set])
                     }
-                    _ => add_products(&mut sums[set], c, all, &shift[set], b, group, t),
+                };
+                let t = &totals[set];
+                match straddler {
+                    Some(group) if set != 0 => {
+                        let dx2 = self.straddler_deviation(set, group.clone(), all, cc, totals);
+                        add_products(&mut sums[set], c, &dx2, &[0; LANES], b, g, t);
+                    }
+                    _ => add_products(&mut sums[set], c, all, &shift[set], b, g, t),
                 }
             }
         };
@@ -549,18 +557,19 @@ impl<'a> Orders<'a> {
             }
             if !self.y_tie_next[q] {
                 // No tie (the common case): the design is its own group.
-                let c = &cc[self.y_cluster[q] as usize];
-                add(q, c, &before, None);
-                for set in self.sets(self.y_label[q]) {
-                    add_counts(&mut before[set], c);
-                }
+                add(q, &cc[self.y_cluster[q] as usize], &mut before, None);
                 q += 1;
                 continue;
             }
             let end = group_end(&self.y_tie_next, q);
             let group = self.group_totals(&self.y_cluster, &self.y_label, q..end, cc);
             for k in q..end {
-                add(k, &cc[self.y_cluster[k] as usize], &before, Some(&group));
+                add(
+                    k,
+                    &cc[self.y_cluster[k] as usize],
+                    &mut before,
+                    Some(&group),
+                );
             }
             for (b, g) in before.iter_mut().zip(&group) {
                 add_counts(b, g);
@@ -741,7 +750,7 @@ lane_kernel! {
 lane_kernel! {
     /// Adds twice weight·dx·dy, weight·dx², weight·dy² to the sums `s` of a rank set with total
     /// `total`, for a design drawn `weight` times, twice its R deviation `dx2` + `shift`, after
-    /// `before` draws in a y-tie group of total `group`.
+    /// `before` draws in a y-tie group of total `group`; then `before` += `group`.
     ///
     /// 2 dy = 2 before + group + 1 - (total + 1) and 2 dx are exact in integers (wrapping, read
     /// as two's complement), and (weight / 2)·(2 dx) is weight·dx rounded once, as in
@@ -754,7 +763,7 @@ lane_kernel! {
         weight: &Lanes<u32>,
         dx2: &Lanes<u32>,
         shift: &Lanes<u32>,
-        before: &Lanes<u32>,
+        before: &mut Lanes<u32>,
         group: &Lanes<u32>,
         total: &Lanes<u32>,
     ) {
@@ -762,6 +771,7 @@ lane_kernel! {
             let half_w = real(weight[l]) * 0.5;
             let dx2 = real(dx2[l].wrapping_add(shift[l]));
             let dy2 = real((2 * before[l] + group[l]).wrapping_sub(total[l]));
+            before[l] += group[l];
             s[0][l] += half_w * dx2 * dy2;
             s[1][l] += half_w * dx2 * dx2;
             s[2][l] += half_w * dy2 * dy2;
@@ -805,10 +815,12 @@ mod tests {
             let shift = shift.map(|d| (d as i32 / 2000) as u32);
             let start = [[0.5f64; LANES]; 3];
             let (mut base, mut wide) = (start, start);
-            add_products_base(&mut base, &weight, &dx2, &shift, &before, &group, &total);
+            let (mut b1, mut b2) = (before, before);
+            add_products_base(&mut base, &weight, &dx2, &shift, &mut b1, &group, &total);
             // SAFETY: the CPU has AVX2 (checked above).
-            unsafe { add_products_avx2(&mut wide, &weight, &dx2, &shift, &before, &group, &total) };
+            unsafe { add_products_avx2(&mut wide, &weight, &dx2, &shift, &mut b2, &group, &total) };
             assert_eq!(bits(base.as_flattened()), bits(wide.as_flattened()));
+            assert_eq!(b1, b2);
 
             let (mut b1, mut b2) = (before, before);
             let (mut d1, mut d2) = ([0; LANES], [0; LANES]);
