@@ -455,8 +455,8 @@ impl<'a> Orders<'a> {
 
     /// Twice the R deviation within rank set `set` (a side, total multiplicity `totals[set]`) of
     /// a design whose R-tie group (R positions `group`) crosses the side's edge, from its doubled
-    /// deviation over all designs `all` (see the module's Layout). Its rank within the side is
-    /// the draws of the side before its group, plus the half the part of its group in the side.
+    /// deviation over all designs `all` (see the module's Layout): twice the side's draws before
+    /// the group's part in the side, plus that part's draws, less the side's total.
     fn straddler_deviation(
         &self,
         set: usize,
