@@ -1,7 +1,8 @@
 //! Times the analysis alone (the `analysis` bench's workload, issue 14) once per size, and
 //! prints a hash of the report's analyses so that two builds can be checked bit for bit:
 //! `cargo run --release --example analysis_time -- 8192 65536`.
-//! The report's `run` block (timings, revision) and timestamps are left out of the hash.
+//! The report's `run` and `provenance` blocks (timings, revision, command line) and timestamps
+//! are left out of the hash.
 
 use std::hash::{Hash, Hasher};
 use std::sync::atomic::AtomicBool;
@@ -42,11 +43,13 @@ fn main() {
     }
 }
 
-/// Removes what differs from run to run: the `run` block and every timestamp.
+/// Removes what differs from run to run and build to build: the `run` and `provenance` blocks
+/// and every timestamp.
 fn strip(value: &mut serde_json::Value) {
     match value {
         serde_json::Value::Object(map) => {
             map.remove("run");
+            map.remove("provenance");
             map.remove("timestamp");
             map.values_mut().for_each(strip);
         }

@@ -132,9 +132,10 @@ fn sets_of(label: u8) -> [usize; 3] {
     ]
 }
 
-/// Whether rank set `set` is the bin of an optimum itself (2 and 5), which no statistic uses.
-fn is_optimum_bin(set: usize) -> bool {
-    set == 2 || set == 5
+/// Where rank set `set` lies against its optimum's bin, as [`side_label`] gives it (0 below,
+/// 1 the bin itself, 2 above); None for set 0, all designs.
+fn side_of(set: usize) -> Option<u8> {
+    (set > 0).then(|| ((set - 1) % 3) as u8)
 }
 
 /// A count, or twice a rank deviation (as two's complement), as f64 through i32, which SSE2
@@ -228,7 +229,8 @@ impl<'a> Orders<'a> {
         sets_of(label)
             .into_iter()
             .take(sets)
-            .filter(|&set| !is_optimum_bin(set))
+            // An optimum's own bin: no statistic uses it.
+            .filter(|&set| side_of(set) != Some(1))
     }
 
     /// When both optima are one bin, the mean optimum's rank sets (4-6) hold the same designs
@@ -480,7 +482,7 @@ impl<'a> Orders<'a> {
             all[l].wrapping_sub(whole[l]).wrapping_add(totals[0][l]) / 2
         });
         // A side below an optimum starts at R position 0; one above it follows everything else.
-        let above = set == 3 || set == 6;
+        let above = side_of(set) == Some(2);
         std::array::from_fn(|l| {
             let before_side = if above {
                 totals[0][l].wrapping_sub(totals[set][l])
@@ -562,7 +564,7 @@ impl<'a> Orders<'a> {
                 continue;
             }
             let end = group_end(&self.y_tie_next, q);
-            let group = self.group_totals(&self.y_cluster, &self.y_label, q..end, cc);
+            let group = self.y_group_totals(q..end, cc);
             for k in q..end {
                 add(
                     k,
@@ -586,18 +588,16 @@ impl<'a> Orders<'a> {
         })
     }
 
-    /// Total multiplicity of each rank set, per lane, over the positions `range` of an order.
-    fn group_totals(
+    /// Total multiplicity of each rank set, per lane, over the y positions `range`.
+    fn y_group_totals(
         &self,
-        cluster: &[u32],
-        label: &[u8],
         range: std::ops::Range<usize>,
         cc: &[Lanes<u32>],
     ) -> [Lanes<u32>; SETS] {
         let mut group = [[0u32; LANES]; SETS];
         for k in range {
-            let w = &cc[cluster[k] as usize];
-            for set in sets_of(label[k]) {
+            let w = &cc[self.y_cluster[k] as usize];
+            for set in sets_of(self.y_label[k]) {
                 add_counts(&mut group[set], w);
             }
         }
@@ -612,9 +612,9 @@ impl<'a> Orders<'a> {
 /// rank is before_side lower and the mean rank (before_side + side total) / 2 lower, so
 /// total - side total - 2 before_side = side total - total.
 fn side_shift(set: usize, totals: &[Lanes<u32>; SETS]) -> Lanes<u32> {
-    std::array::from_fn(|l| match set {
-        1 | 4 => totals[0][l].wrapping_sub(totals[set][l]),
-        3 | 6 => totals[set][l].wrapping_sub(totals[0][l]),
+    std::array::from_fn(|l| match side_of(set) {
+        Some(0) => totals[0][l].wrapping_sub(totals[set][l]),
+        Some(2) => totals[set][l].wrapping_sub(totals[0][l]),
         _ => 0,
     })
 }
