@@ -684,8 +684,9 @@ fn bin_argmin(prep: &Prepared, counts: &[u32], stat: Statistic) -> Option<(usize
 
 /// Buffers reused across resamples, so the bootstrap loop does not allocate.
 struct Scratch {
-    rank_x: Vec<f64>,
-    rank_y: Vec<f64>,
+    /// Twice each design's rank deviation in R and in y ([`doubled_rank_deviations`]).
+    deviation_x: Vec<i64>,
+    deviation_y: Vec<i64>,
     bin_weight: Vec<f64>,
     bin_sum: Vec<f64>,
 }
@@ -694,30 +695,41 @@ impl Scratch {
     fn new(prep: &Prepared) -> Self {
         let (n, bins) = (prep.x.len(), prep.bins());
         Scratch {
-            rank_x: vec![0.0; n],
-            rank_y: vec![0.0; n],
+            deviation_x: vec![0; n],
+            deviation_y: vec![0; n],
             bin_weight: vec![0.0; bins],
             bin_sum: vec![0.0; bins],
         }
     }
 }
 
-/// Average ranks (1-based) of the designs present under `counts`, in the order `sorted`, with ties
-/// (equal values) sharing their mean rank; absent designs get 0.
-fn weighted_ranks(sorted: &[usize], values: &[f64], counts: &[u32], ranks: &mut [f64]) {
-    let mut before = 0u64;
+/// Twice the deviation of each present design's average rank (1-based, ties sharing their mean
+/// rank) from the mean rank (total + 1) / 2, in the order `sorted`, under `counts` of total
+/// `total`: 2 before + group - total, where `before` designs precede its tie group of `group`;
+/// exact in integers (ranks are half-integers). Absent designs get 0.
+fn doubled_rank_deviations(
+    sorted: &[usize],
+    values: &[f64],
+    counts: &[u32],
+    total: i64,
+    deviations: &mut [i64],
+) {
+    let mut before = 0i64;
     let mut k = 0;
     while k < sorted.len() {
         let v = values[sorted[k]];
         let mut end = k;
-        let mut group = 0u64;
+        let mut group = 0i64;
         while end < sorted.len() && values[sorted[end]] == v {
-            group += u64::from(counts[sorted[end]]);
+            group += i64::from(counts[sorted[end]]);
             end += 1;
         }
-        let rank = before as f64 + (group as f64 + 1.0) / 2.0;
         for &i in &sorted[k..end] {
-            ranks[i] = if counts[i] > 0 { rank } else { 0.0 };
+            deviations[i] = if counts[i] > 0 {
+                2 * before + group - total
+            } else {
+                0
+            };
         }
         before += group;
         k = end;
@@ -725,9 +737,10 @@ fn weighted_ranks(sorted: &[usize], values: &[f64], counts: &[u32], ranks: &mut 
 }
 
 /// Spearman's rho (Pearson correlation of average ranks) of x and y under multiplicities, over
-/// the designs listed in `by_x` (sorted by x) and `by_y` (the same designs sorted by y), the sums
-/// taken in y order (the order of the bootstrap's y pass, [`resample`]); NaN when either has no
-/// spread.
+/// the designs listed in `by_x` (sorted by x) and `by_y` (the same designs sorted by y); NaN when
+/// either has no spread. The three sums of products of the doubled rank deviations are exact
+/// integers (i128), so they do not depend on the order of summation, and the bootstrap
+/// ([`resample`]) computes the same ones by other means; [`spearman_from_sums`] rounds them.
 fn weighted_spearman(
     prep: &Prepared,
     by_x: &[usize],
@@ -735,23 +748,26 @@ fn weighted_spearman(
     counts: &[u32],
     scratch: &mut Scratch,
 ) -> f64 {
-    let (rx, ry) = (&mut scratch.rank_x, &mut scratch.rank_y);
-    weighted_ranks(by_x, &prep.x, counts, rx);
-    weighted_ranks(by_y, &prep.y, counts, ry);
-    let total: f64 = by_x.iter().map(|&i| f64::from(counts[i])).sum();
-    let mean = (total + 1.0) / 2.0;
-    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    let (dx, dy) = (&mut scratch.deviation_x, &mut scratch.deviation_y);
+    let total: i64 = by_x.iter().map(|&i| i64::from(counts[i])).sum();
+    doubled_rank_deviations(by_x, &prep.x, counts, total, dx);
+    doubled_rank_deviations(by_y, &prep.y, counts, total, dy);
+    let (mut sxy, mut sxx, mut syy) = (0i128, 0i128, 0i128);
     for &i in by_y {
-        if counts[i] == 0 {
-            continue;
-        }
-        let w = f64::from(counts[i]);
-        let (dx, dy) = (rx[i] - mean, ry[i] - mean);
+        let (w, dx, dy) = (i128::from(counts[i]), i128::from(dx[i]), i128::from(dy[i]));
         sxy += w * dx * dy;
         sxx += w * dx * dx;
         syy += w * dy * dy;
     }
-    sxy / (sxx * syy).sqrt()
+    spearman_from_sums(sxy, sxx, syy)
+}
+
+/// Spearman's rho from the exact sums of weight times products of doubled rank deviations, each
+/// rounded once to f64. Where the sums are below 2^53 this is the value that the same sums in
+/// f64 of the plain (halved) deviations give: those are exact there, and the halvings are
+/// powers of two that cancel exactly.
+fn spearman_from_sums(sxy: i128, sxx: i128, syy: i128) -> f64 {
+    sxy as f64 / (sxx as f64 * syy as f64).sqrt()
 }
 
 /// Correlation ratio eta² = SS_between / SS_total over the bins, and its bias-corrected form
@@ -1121,8 +1137,8 @@ mod tests {
 
     /// The bootstrap loop as it was before it ran in parallel (main 43e55c3): one stream, each
     /// resample's cluster draws made in turn and turned into per-design counts, the statistics
-    /// from the per-design multiplicity forms above (since the y pass, Spearman's sums in y
-    /// order; 43e55c3 took them in R order, which differs in the last bits).
+    /// from the per-design multiplicity forms above (Spearman's sums since exact in integers;
+    /// 43e55c3 took them in f64, which differs in the last bits where those sums pass 2^53).
     fn serial_replicates(
         prep: &Prepared,
         [bm, bn]: [usize; 2],
@@ -1170,8 +1186,10 @@ mod tests {
     }
 
     /// Truth: the serial loop above (the code before issue 14). The parallel kernel makes the
-    /// same draws in the same order and the same floating-point operations per resample, so
-    /// every replicate is equal to the last bit, on 1, 2 and 3 threads, in one chunk or many
+    /// same draws in the same order, the same floating-point operations per resample and the
+    /// same exact Spearman sums by other means (closed forms, f64 blocks moved into integers, or
+    /// the reference forms themselves, each path forced below), so every replicate is equal to
+    /// the last bit, on 1, 2 and 3 threads, in one chunk or many
     /// (whole lane groups, a group and a short one, fewer resamples than a group, one resample),
     /// for a bootstrap that is and one that is not a multiple of the lanes; with and without
     /// clusters, with clusters that leave whole bins empty, ties in R and y, and optima at an
@@ -1217,23 +1235,29 @@ mod tests {
                 for bootstrap in [150, 2 * lanes] {
                     assert!(150 % lanes != 0);
                     let want = bits(&serial_replicates(&prep, optima, bootstrap, 17));
-                    let orders = resample::Orders::new(&prep, optima).unwrap();
-                    straddlers += orders.straddlers();
-                    for threads in 1..=3 {
-                        let pool = rayon::ThreadPoolBuilder::new()
-                            .num_threads(threads)
-                            .build()
-                            .unwrap();
-                        for resamples in [usize::MAX, lanes + 5, 7, 1] {
-                            let chunk = resamples.saturating_mul(prep.clusters());
-                            let got =
-                                pool.install(|| orders.replicates_in_chunks(bootstrap, 17, chunk));
-                            assert_eq!(
-                                bits(&got),
-                                want,
-                                "optima {optima:?}, {bootstrap} resamples, {threads} threads, \
-                                 chunks of {resamples}"
-                            );
+                    straddlers += resample::Orders::new(&prep, optima).unwrap().straddlers();
+                    // The y pass' f64 sums moved into integers as usual (once at this size),
+                    // every 3 designs, and every group sent to the reference forms.
+                    for cap in [usize::MAX, 3, 0] {
+                        let orders = resample::Orders::new(&prep, optima)
+                            .unwrap()
+                            .with_flush_cap(cap);
+                        for threads in 1..=3 {
+                            let pool = rayon::ThreadPoolBuilder::new()
+                                .num_threads(threads)
+                                .build()
+                                .unwrap();
+                            for resamples in [usize::MAX, lanes + 5, 7, 1] {
+                                let chunk = resamples.saturating_mul(prep.clusters());
+                                let got = pool
+                                    .install(|| orders.replicates_in_chunks(bootstrap, 17, chunk));
+                                assert_eq!(
+                                    bits(&got),
+                                    want,
+                                    "optima {optima:?}, {bootstrap} resamples, {threads} threads, \
+                                 chunks of {resamples}, flush cap {cap}"
+                                );
+                            }
                         }
                     }
                 }

@@ -13,16 +13,26 @@
 //! design's data and its cluster's counts (stored interleaved, one `[u32; LANES]` per cluster)
 //! once for all lanes, and updates every lane's accumulators with the operations, in the order,
 //! that the resample alone would make; the lane loops are fixed-size array loops in small
-//! out-of-line steps ([`add_products`], [`deviation_and_count`], [`bin_members`],
-//! [`add_counts`], [`correlation_ratio`]), where the compiler vectorises them (inlined into a
-//! pass it leaves them scalar), each built for SSE2 and for AVX2 and run as the CPU allows
+//! out-of-line steps ([`add_design`], [`deviation_and_count`], [`bin_members`], [`add_counts`],
+//! [`single_cubes`], [`correlation_ratio`], ...), where the compiler vectorises them (inlined
+//! into a pass it leaves them scalar), each built for SSE2 and for AVX2 and run as the CPU allows
 //! (`lane_kernel!`). Alone, a resample's pass is one serial chain through memory (a running
 //! sum at a data-dependent index per design); the lanes share that chain's latency. A design
 //! absent from a lane's resample (count 0) is computed there too, with weight 0: counts add 0, and
-//! the Spearman sums add 0·finite = ±0 to sums that start at +0.0 (so are never -0.0), which
-//! changes none of them, exactly as skipping the design. Chunks hold whole groups of lanes where
-//! they hold one; a short group (the last of a bootstrap that is not a multiple of [`LANES`], or a
-//! chunk of fewer resamples) is padded with empty lanes whose results are dropped.
+//! the Spearman sums add exact zeros, which changes none of them, exactly as skipping the design.
+//! Chunks hold whole groups of lanes where they hold one; a short group (the last of a bootstrap
+//! that is not a multiple of [`LANES`], or a chunk of fewer resamples) is padded with empty lanes
+//! whose results are dropped.
+//!
+//! # Spearman's sums, exact
+//! Spearman's rho comes from three sums of weight times products of doubled rank deviations, all
+//! integers: [`super::weighted_spearman`] sums them in i128, and the y pass here gets the same
+//! integers another way ([`Orders::spearman_sums`]): the two sums of squares in closed form from
+//! the cubes of the tie groups' multiplicities, the cross sum from one product per design and set
+//! in f64, exact because every term is an integer bounded below 2^53 / k, moved into i128 every k
+//! designs ([`Orders::flush_interval`]; a group of resamples beyond the bound takes the reference
+//! forms). Exact sums do not depend on their order, so the result is the same on any vector unit
+//! and in any order of designs.
 //!
 //! # Layout
 //! Every pass reads the designs' cluster ids, labels and values in the order it visits them,
@@ -30,8 +40,8 @@
 //! [`super::weighted_correlation_ratio_lanes`] does in that order), the bins' members by output
 //! (median, mean), the designs by R (the R pass: each design's deviation from the mean rank of R
 //! over all designs, written in R order) and by output (the y pass: the ranks of y and the
-//! Spearman sums, which [`super::weighted_spearman`] also takes in y order; it reads each
-//! design's R deviation at the design's R position, prefetched a few designs ahead).
+//! Spearman sums; it reads each design's R deviation at the design's R position, prefetched a few
+//! designs ahead).
 //!
 //! Deviations from the mean rank are kept doubled in a u32 read as two's complement (exact: ranks
 //! are half-integers); by [`Orders::new`]'s guard, a resample holds fewer than 2^31 designs, so
@@ -97,6 +107,18 @@ pub(super) struct Orders<'a> {
     /// By bin, members by y (`prep.bin_members`): cluster and output.
     m_cluster: Vec<u32>,
     m_y: Vec<f64>,
+    /// Per cluster, how many of its designs are alone in their R-tie group (`x_singles`) and in
+    /// their y-tie group (`y_singles`), per rank set: their groups' cubes come per cluster
+    /// ([`single_cubes`]).
+    x_singles: Vec<[u16; SLOTS]>,
+    y_singles: Vec<[u16; SLOTS]>,
+    /// Designs in the largest R-tie group and the largest y-tie group.
+    largest_tie: usize,
+    /// Most designs the y pass adds between moves of its f64 sums into integers (tests lower
+    /// it; 0 sends every group to [`Orders::spearman_by_reference`]).
+    flush_cap: usize,
+    /// Each optimum's sides for the reference forms, made on first use.
+    sides: std::sync::OnceLock<[super::Sides; 2]>,
 }
 
 /// Buffers of one worker, reused across its groups of resamples.
@@ -108,6 +130,9 @@ struct Scratch {
     r_deviation: Vec<Lanes<u32>>,
     bin_weight: Vec<Lanes<f64>>,
     bin_sum: Vec<Lanes<f64>>,
+    /// Per-design counts of one lane and the reference's buffers, for
+    /// [`Orders::spearman_by_reference`] (made on first use).
+    reference: Option<(Vec<u32>, super::Scratch)>,
 }
 
 /// Label bit of a design whose R-tie group holds designs of more than one label: its tie group
@@ -117,6 +142,11 @@ const STRADDLES: u8 = 1 << 4;
 /// Rank sets: all designs (0), then below / in / above the median optimum's bin (1-3) and the
 /// mean optimum's bin (4-6).
 const SETS: usize = 7;
+
+/// Rank sets and a sink ([`SINK`]): the y pass adds a design to three slots, the sink standing in
+/// for a set that it does not compute, so that its step has no branch.
+const SLOTS: usize = SETS + 1;
+const SINK: usize = SETS;
 
 /// 0, 1, 2 for a bin below, at or above `optimum`.
 fn side_label(bin: usize, optimum: usize) -> u8 {
@@ -188,6 +218,26 @@ impl<'a> Orders<'a> {
             }
             p = end;
         }
+        let y_tie_next = tie_next(&prep.by_y, &prep.y);
+        // Designs alone in their tie group, per cluster and rank set; the largest group.
+        let mut largest_tie = 1;
+        let mut singles = |order: &[usize], tie_next: &[bool]| {
+            let mut counts = vec![[0u16; SLOTS]; prep.clusters()];
+            let mut p = 0;
+            while p < n {
+                let end = group_end(tie_next, p);
+                largest_tie = largest_tie.max(end - p);
+                if end == p + 1 {
+                    for set in sets_of(label(order[p])) {
+                        counts[cluster[order[p]] as usize][set] += 1;
+                    }
+                }
+                p = end;
+            }
+            counts
+        };
+        let x_singles = singles(&prep.by_x, &x_tie_next);
+        let y_singles = singles(&prep.by_y, &y_tie_next);
         let y_xpos: Vec<u32> = prep.by_y.iter().map(|&i| xpos[i]).collect();
         let y_straddler_group = y_xpos
             .iter()
@@ -204,7 +254,7 @@ impl<'a> Orders<'a> {
                     label(prep.by_x[p as usize]) | STRADDLES * u8::from(straddles[p as usize])
                 })
                 .collect(),
-            y_tie_next: tie_next(&prep.by_y, &prep.y),
+            y_tie_next,
             y_xpos,
             y_straddler_group,
             x_cluster: prep.by_x.iter().map(|&i| cluster[i]).collect(),
@@ -213,24 +263,27 @@ impl<'a> Orders<'a> {
             m_cluster: prep.bin_members.iter().map(|&i| cluster[i]).collect(),
             m_y: prep.bin_members.iter().map(|&i| prep.y[i]).collect(),
             cluster,
+            x_singles,
+            y_singles,
+            largest_tie,
+            flush_cap: usize::MAX,
+            sides: std::sync::OnceLock::new(),
         })
     }
 
-    /// The rank sets of a design with packed label `label` that the y pass computes: all
-    /// designs and the median optimum's side, then the mean optimum's unless both optima are one
-    /// bin (the mean's sets are then the median's, [`Orders::share_sides`]); an optimum's own
-    /// bin is left out (no statistic uses it).
-    fn sets(&self, label: u8) -> impl Iterator<Item = usize> {
-        let sets = if self.optima[0] == self.optima[1] {
-            2
+    /// The slots of a design with packed label `label` in the y pass: all designs and the median
+    /// optimum's side, then the mean optimum's unless both optima are one bin (the mean's sets
+    /// are then the median's, [`Orders::share_sides`]); an optimum's own bin (which no statistic
+    /// uses) and a set not computed are the sink.
+    fn y_sets(&self, label: u8) -> [usize; 3] {
+        let [all, median, mean] = sets_of(label);
+        let side = |set: usize| if side_of(set) == Some(1) { SINK } else { set };
+        let mean = if self.optima[0] == self.optima[1] {
+            SINK
         } else {
-            3
+            side(mean)
         };
-        sets_of(label)
-            .into_iter()
-            .take(sets)
-            // An optimum's own bin: no statistic uses it.
-            .filter(|&set| side_of(set) != Some(1))
+        [all, side(median), mean]
     }
 
     /// When both optima are one bin, the mean optimum's rank sets (4-6) hold the same designs
@@ -255,7 +308,16 @@ impl<'a> Orders<'a> {
             r_deviation: vec![[0; LANES]; self.prep.x.len()],
             bin_weight: vec![[0.0; LANES]; bins],
             bin_sum: vec![[0.0; LANES]; bins],
+            reference: None,
         }
+    }
+
+    /// Lowers the y pass' flush interval to at most `cap` designs; 0 sends every group of
+    /// resamples to the reference forms. For tests of those paths.
+    #[cfg(test)]
+    pub(super) fn with_flush_cap(mut self, cap: usize) -> Self {
+        self.flush_cap = cap;
+        self
     }
 
     /// The statistics of `bootstrap` resamples drawn from one stream seeded with `seed`, in
@@ -321,9 +383,13 @@ impl<'a> Orders<'a> {
     fn resample_group(&self, draws: &[u32], s: &mut Scratch) -> Lanes<Replicate> {
         let cc = &mut s.draws_per_cluster;
         cc.fill([0; LANES]);
+        // The most draws of one cluster, for the y pass' exactness bound.
+        let mut most = 0;
         for (lane, draws) in draws.chunks(self.prep.clusters()).enumerate() {
             for &c in draws {
-                cc[c as usize][lane] += 1;
+                let count = &mut cc[c as usize][lane];
+                *count += 1;
+                most = most.max(*count);
             }
         }
         let cc = &*cc;
@@ -336,8 +402,13 @@ impl<'a> Orders<'a> {
         );
         let win = self.bin_optima(cc, &s.bin_weight);
         let totals = self.set_totals(&s.bin_weight);
-        self.r_deviations(cc, &totals[0], &mut s.r_deviation);
-        let rho = self.spearman_sums(cc, &s.r_deviation, &totals);
+        let rho = match self.flush_interval(most, &totals[0]) {
+            Some(interval) => {
+                let cubes = self.r_deviations(cc, &totals[0], &mut s.r_deviation);
+                self.spearman_sums(cc, &s.r_deviation, &totals, &cubes, interval)
+            }
+            None => self.spearman_by_reference(cc, &mut s.reference),
+        };
         let last = self.prep.bins() - 1;
         let side = |opt: usize, below: f64, above: f64| {
             [
@@ -425,8 +496,19 @@ impl<'a> Orders<'a> {
 
     /// The R pass: twice each design's deviation from the mean rank of R over all designs
     /// (total multiplicity `total`), per lane, by R position. A lane where the design is absent
-    /// gets a deviation that no sum weighs (its weight there is 0).
-    fn r_deviations(&self, cc: &[Lanes<u32>], total: &Lanes<u32>, deviation: &mut [Lanes<u32>]) {
+    /// gets a deviation that no sum weighs (its weight there is 0). Returns, per rank set and
+    /// lane, the sum of the cubes of the multiplicities of its R-tie groups (a group within a set
+    /// being its designs in that set): the cubes of single designs' groups from the clusters
+    /// ([`single_cubes`]), the others' here, exact in f64 under [`Orders::flush_interval`]'s
+    /// bound.
+    fn r_deviations(
+        &self,
+        cc: &[Lanes<u32>],
+        total: &Lanes<u32>,
+        deviation: &mut [Lanes<u32>],
+    ) -> [Lanes<f64>; SLOTS] {
+        let mut cubes = [[0.0; LANES]; SLOTS];
+        single_cubes(cc, &self.x_singles, &mut cubes);
         let n = deviation.len();
         let mut before = [0u32; LANES];
         let mut p = 0;
@@ -442,17 +524,25 @@ impl<'a> Orders<'a> {
                 continue;
             }
             let end = group_end(&self.x_tie_next, p);
-            let mut group = [0u32; LANES];
+            // The group's multiplicity within each set (set 0: all of it).
+            let mut group = [[0u32; LANES]; SETS];
             for k in p..end {
-                add_counts(&mut group, &cc[self.x_cluster[k] as usize]);
+                let w = &cc[self.x_cluster[k] as usize];
+                for set in sets_of(self.x_label[k]) {
+                    add_counts(&mut group[set], w);
+                }
             }
             for dev in &mut deviation[p..end] {
                 // On a copy: the group moves `before` once, below.
-                deviation_and_count(&mut before.clone(), &group, total, dev);
+                deviation_and_count(&mut before.clone(), &group[0], total, dev);
             }
-            add_counts(&mut before, &group);
+            add_counts(&mut before, &group[0]);
+            for (cube, g) in cubes.iter_mut().zip(&group) {
+                add_cubes(cube, g);
+            }
             p = end;
         }
+        cubes
     }
 
     /// Twice the R deviation within rank set `set` (a side, total multiplicity `totals[set]`) of
@@ -498,57 +588,73 @@ impl<'a> Orders<'a> {
         })
     }
 
-    /// The y pass: Spearman's rho in each rank set, per lane, as [`super::weighted_spearman`]
-    /// computes it (average ranks of R and y, sums in y order), from the R deviations over all
-    /// designs and the sets' totals.
+    /// The y pass: Spearman's rho in each rank set, per lane, from the same exact integer sums
+    /// as [`super::weighted_spearman`] (so the same rho), given the R deviations over all
+    /// designs, the sets' totals and their R-tie cubes (`cubes_x`, [`Orders::r_deviations`]).
     ///
-    /// The deviations from the mean rank are exact half-integers, so they are computed in
-    /// integers, and each sum is twice the one there ([`add_products`]), halved at the end
-    /// (exact): the same doubles, from the same roundings in the same order. A lane where the
-    /// design is absent adds 0·finite = ±0 to a sum that started at +0.0 (and so is never
-    /// -0.0): no change, as when the design is skipped.
+    /// Per set S of total T, with doubled rank deviations dx and dy (integers):
+    /// - Σ w dx² = (T³ - Σ G³) / 3 over S's R-tie groups G (multiplicities), since the doubled
+    ///   deviations of T ranks square to (T³ - T) / 3 and a tie group of G removes (G³ - G) / 3;
+    ///   Σ w dy² likewise over its y-tie groups, whose cubes this pass sums.
+    /// - Σ w dx dy: within a side, dx is the deviation over all designs plus the side's
+    ///   [`side_shift`] (a design whose R-tie group crosses the side's edge adds the difference
+    ///   apart, [`Orders::straddler_deviation`]), and Σ w dy = 0 over S, so the shift drops out:
+    ///   the sum is Σ w dx_all dy plus the crossing designs' corrections. Each design adds
+    ///   w·dx_all (one product for its three sets) times its dy in each set ([`add_design`]).
+    ///
+    /// Every term is an integer below 2^53 / `interval`, so f64 sums of up to `interval` designs
+    /// are exact; they are moved into i128 sums every `interval` designs. A lane where the design
+    /// is absent adds 0.
     fn spearman_sums(
         &self,
         cc: &[Lanes<u32>],
         r_deviation: &[Lanes<u32>],
-        totals: &[Lanes<u32>; SETS],
+        set_totals: &[Lanes<u32>; SETS],
+        cubes_x: &[Lanes<f64>; SLOTS],
+        interval: usize,
     ) -> [Lanes<f64>; SETS] {
         let n = r_deviation.len();
-        let shift: [Lanes<u32>; SETS] = std::array::from_fn(|set| side_shift(set, totals));
-        let mut sums = [[[0.0f64; LANES]; 3]; SETS];
-        let mut before = [[0u32; LANES]; SETS];
+        let mut totals = [[0u32; LANES]; SLOTS];
+        totals[..SETS].copy_from_slice(set_totals);
+        let shift: [Lanes<u32>; SETS] = std::array::from_fn(|set| side_shift(set, set_totals));
+        let mut cubes_y = [[0.0; LANES]; SLOTS];
+        single_cubes(cc, &self.y_singles, &mut cubes_y);
+        let mut sums = [[0.0f64; LANES]; SLOTS];
+        let mut exact = [[0i128; LANES]; SETS];
+        let mut before = [[0u32; LANES]; SLOTS];
+        let mut since = 0;
         let mut straddlers = self.y_straddler_group.iter();
-        // Adds the design at y position k, with weights c, to its sets; its y-tie group's totals
-        // are `group` (by set), or c when it has no tie, and then it moves `before` (a tie group
-        // moves it once, after its last design).
+        // Adds the design at y position k, drawn c times, to its slots; `group` holds its y-tie
+        // group's multiplicity per slot when it has a tie (then `before` moves after the group).
         let mut add = |k: usize,
                        c: &Lanes<u32>,
-                       before: &mut [Lanes<u32>; SETS],
-                       group: Option<&[Lanes<u32>; SETS]>| {
+                       before: &mut [Lanes<u32>; SLOTS],
+                       group: Option<&[Lanes<u32>; SLOTS]>| {
+            if since == interval {
+                flush(&mut sums, &mut exact);
+                since = 0;
+            }
+            since += 1;
             let label = self.y_label[k];
             let all = &r_deviation[self.y_xpos[k] as usize];
-            let straddler = (label & STRADDLES != 0).then(|| {
-                straddlers
+            let sets = self.y_sets(label);
+            if label & STRADDLES != 0 {
+                let rgroup = straddlers
                     .next()
-                    .expect("Orders::new lists a group for every straddler")
-            });
-            for set in self.sets(label) {
-                let mut copy;
-                let (b, g) = match group {
-                    None => (&mut before[set], c),
-                    Some(group) => {
-                        copy = before[set];
-                        (&mut copy, &group[set])
+                    .expect("Orders::new lists a group for every straddler");
+                for &set in sets[1..].iter().filter(|&&set| set != SINK) {
+                    let dx2 = self.straddler_deviation(set, rgroup.clone(), all, cc, set_totals);
+                    for l in 0..LANES {
+                        let delta = dx2[l].wrapping_sub(all[l]).wrapping_sub(shift[set][l]);
+                        let g = group.map_or(c[l], |g| g[set][l]);
+                        let dy2 = (2 * before[set][l] + g).wrapping_sub(totals[set][l]);
+                        sums[set][l] += real(c[l]) * real(delta) * real(dy2);
                     }
-                };
-                let t = &totals[set];
-                match straddler {
-                    Some(group) if set != 0 => {
-                        let dx2 = self.straddler_deviation(set, group.clone(), all, cc, totals);
-                        add_products(&mut sums[set], c, &dx2, &[0; LANES], b, g, t);
-                    }
-                    _ => add_products(&mut sums[set], c, all, &shift[set], b, g, t),
                 }
+            }
+            match group {
+                None => add_design(&mut sums, before, &sets, c, all, &totals),
+                Some(group) => add_tied_design(&mut sums, before, &sets, c, all, &totals, group),
             }
         };
         let mut q = 0;
@@ -573,19 +679,69 @@ impl<'a> Orders<'a> {
                     Some(&group),
                 );
             }
-            for (b, g) in before.iter_mut().zip(&group) {
+            for ((b, g), cube) in before.iter_mut().zip(&group).zip(&mut cubes_y) {
                 add_counts(b, g);
+                add_cubes(cube, g);
             }
             q = end;
         }
-        self.share_sides(&mut sums);
-        // add_products' sums are doubled: halve them (exact).
-        sums.map(|[sxy, sxx, syy]| {
+        flush(&mut sums, &mut exact);
+        self.share_sides(&mut exact);
+        std::array::from_fn(|set| {
             std::array::from_fn(|l| {
-                let (sxy, sxx, syy) = (sxy[l] * 0.5, sxx[l] * 0.5, syy[l] * 0.5);
-                sxy / (sxx * syy).sqrt()
+                let t = i128::from(totals[set][l]);
+                let squares = |cubes: f64| (t * t * t - cubes as i128) / 3;
+                let (sxx, syy) = (squares(cubes_x[set][l]), squares(cubes_y[set][l]));
+                super::spearman_from_sums(exact[set][l], sxx, syy)
             })
         })
+    }
+
+    /// How many designs the y pass may add to its f64 sums before it moves them into integers:
+    /// every term is an integer of magnitude at most 4 w T² per set and design (w the most draws
+    /// of one cluster, `most`; T the largest total: |w dx| <= w T, |dy| <= T, and a crossing
+    /// design's correction is at most 3 w T²), and the tie cubes sum to at most (w L)² T (L the
+    /// largest tie group), so below 2^52 (half of f64's exact range, so that the rounding of this
+    /// bound cannot matter) every sum is exact. None where not even one design's terms are
+    /// bounded so (never for a realistic study below 2^20 base rows; those groups take the
+    /// reference forms).
+    fn flush_interval(&self, most: u32, total: &Lanes<u32>) -> Option<usize> {
+        let t = f64::from(total.iter().copied().max().unwrap_or(0));
+        let w = f64::from(most);
+        let exact = 2f64.powi(52);
+        let term = (4.0 * w * t * t).max(1.0);
+        let cubes = (w * self.largest_tie as f64).powi(2) * t;
+        let interval = (exact / term).floor().min(self.flush_cap as f64);
+        (cubes <= exact && interval >= 1.0).then_some(interval as usize)
+    }
+
+    /// Spearman's rho of every lane and rank set from the reference forms
+    /// ([`super::weighted_spearman`] on each lane's per-design counts): the same numbers, for
+    /// groups of resamples beyond [`Orders::flush_interval`]'s bound. `reference` holds its
+    /// buffers.
+    fn spearman_by_reference(
+        &self,
+        cc: &[Lanes<u32>],
+        reference: &mut Option<(Vec<u32>, super::Scratch)>,
+    ) -> [Lanes<f64>; SETS] {
+        let prep = self.prep;
+        let (counts, scratch) =
+            reference.get_or_insert_with(|| (vec![0; prep.x.len()], super::Scratch::new(prep)));
+        let sides = self
+            .sides
+            .get_or_init(|| self.optima.map(|optimum| super::Sides::new(prep, optimum)));
+        let mut rho = [[f64::NAN; LANES]; SETS];
+        for l in 0..LANES {
+            for (count, &c) in counts.iter_mut().zip(&self.cluster) {
+                *count = cc[c as usize][l];
+            }
+            rho[0][l] = super::weighted_spearman(prep, &prep.by_x, &prep.by_y, counts, scratch);
+            for (k, side) in sides.iter().enumerate() {
+                let [below, above] = side.trends(prep, counts, scratch);
+                (rho[1 + 3 * k][l], rho[3 + 3 * k][l]) = (below, above);
+            }
+        }
+        rho
     }
 
     /// Total multiplicity of each rank set, per lane, over the y positions `range`.
@@ -593,8 +749,8 @@ impl<'a> Orders<'a> {
         &self,
         range: std::ops::Range<usize>,
         cc: &[Lanes<u32>],
-    ) -> [Lanes<u32>; SETS] {
-        let mut group = [[0u32; LANES]; SETS];
+    ) -> [Lanes<u32>; SLOTS] {
+        let mut group = [[0u32; LANES]; SLOTS];
         for k in range {
             let w = &cc[self.y_cluster[k] as usize];
             for set in sets_of(self.y_label[k]) {
@@ -748,35 +904,95 @@ lane_kernel! {
 }
 
 lane_kernel! {
-    /// Adds twice weight·dx·dy, weight·dx², weight·dy² to the sums `s` of a rank set with total
-    /// `total`, for a design drawn `weight` times, twice its R deviation `dx2` + `shift`, after
-    /// `before` draws in a y-tie group of total `group`; then `before` += `group`.
-    ///
-    /// 2 dy = 2 before + group + 1 - (total + 1) and 2 dx are exact in integers (wrapping, read
-    /// as two's complement), and (weight / 2)·(2 dx) is weight·dx rounded once, as in
-    /// [`super::weighted_spearman`]; multiplying that by 2 dy (2 dx) instead of dy (dx) doubles
-    /// the product exactly, so each sum is exactly twice the one there, term by term and partial
-    /// sum by partial sum (scaling by 2 commutes with rounding; no term comes near overflow or
-    /// underflow).
-    fn add_products / add_products_base / add_products_avx2(
-        s: &mut [Lanes<f64>; 3],
+    /// Adds weight·dx·dy to the sums of the slots `sets` of a design drawn `weight` times and
+    /// alone in its y-tie group, dx being twice its R deviation over all designs `dx2` and dy
+    /// twice its y deviation in each set, 2 before + weight - total; then each set's `before`
+    /// += weight. Every product is an exact integer ([`Orders::flush_interval`]), so the sums are
+    /// the same whatever the vector unit.
+    fn add_design / add_design_base / add_design_avx2(
+        sums: &mut [Lanes<f64>; SLOTS],
+        before: &mut [Lanes<u32>; SLOTS],
+        sets: &[usize; 3],
         weight: &Lanes<u32>,
         dx2: &Lanes<u32>,
-        shift: &Lanes<u32>,
-        before: &mut Lanes<u32>,
-        group: &Lanes<u32>,
-        total: &Lanes<u32>,
+        totals: &[Lanes<u32>; SLOTS],
     ) {
-        for l in 0..LANES {
-            let half_w = real(weight[l]) * 0.5;
-            let dx2 = real(dx2[l].wrapping_add(shift[l]));
-            let dy2 = real((2 * before[l] + group[l]).wrapping_sub(total[l]));
-            before[l] += group[l];
-            s[0][l] += half_w * dx2 * dy2;
-            s[1][l] += half_w * dx2 * dx2;
-            s[2][l] += half_w * dy2 * dy2;
+        let wx: Lanes<f64> = std::array::from_fn(|l| real(weight[l]) * real(dx2[l]));
+        for &set in sets {
+            let (b, t, s) = (&mut before[set], &totals[set], &mut sums[set]);
+            for l in 0..LANES {
+                let dy2 = (2 * b[l] + weight[l]).wrapping_sub(t[l]);
+                b[l] += weight[l];
+                s[l] += wx[l] * real(dy2);
+            }
         }
     }
+}
+
+lane_kernel! {
+    /// As [`add_design`] for a design of a y-tie group whose multiplicity in each slot is `group`
+    /// (its dy is then 2 before + group - total); `before` moves after the group, not here.
+    fn add_tied_design / add_tied_design_base / add_tied_design_avx2(
+        sums: &mut [Lanes<f64>; SLOTS],
+        before: &[Lanes<u32>; SLOTS],
+        sets: &[usize; 3],
+        weight: &Lanes<u32>,
+        dx2: &Lanes<u32>,
+        totals: &[Lanes<u32>; SLOTS],
+        group: &[Lanes<u32>; SLOTS],
+    ) {
+        let wx: Lanes<f64> = std::array::from_fn(|l| real(weight[l]) * real(dx2[l]));
+        for &set in sets {
+            let (b, g, t, s) = (&before[set], &group[set], &totals[set], &mut sums[set]);
+            for l in 0..LANES {
+                let dy2 = (2 * b[l] + g[l]).wrapping_sub(t[l]);
+                s[l] += wx[l] * real(dy2);
+            }
+        }
+    }
+}
+
+lane_kernel! {
+    /// `cubes` += `group`³, in f64 (exact under [`Orders::flush_interval`]'s bound).
+    fn add_cubes / add_cubes_base / add_cubes_avx2(cubes: &mut Lanes<f64>, group: &Lanes<u32>) {
+        for l in 0..LANES {
+            let g = real(group[l]);
+            cubes[l] += g * g * g;
+        }
+    }
+}
+
+lane_kernel! {
+    /// Adds to each rank set's `cubes` the cubes of the multiplicities of the designs alone in
+    /// their tie group, from each cluster's draws `cc` and its count of such designs per set
+    /// (`singles`): Σ over clusters of draws³ · count.
+    fn single_cubes / single_cubes_base / single_cubes_avx2(
+        cc: &[Lanes<u32>],
+        singles: &[[u16; SLOTS]],
+        cubes: &mut [Lanes<f64>; SLOTS],
+    ) {
+        for (w, n) in cc.iter().zip(singles) {
+            let w3: Lanes<f64> = std::array::from_fn(|l| real(w[l]) * real(w[l]) * real(w[l]));
+            for set in 0..SETS {
+                let n = f64::from(n[set]);
+                for l in 0..LANES {
+                    cubes[set][l] += w3[l] * n;
+                }
+            }
+        }
+    }
+}
+
+/// Moves the y pass' f64 sums (exact integers) into the i128 sums and zeroes them; the sink's
+/// are dropped.
+fn flush(sums: &mut [Lanes<f64>; SLOTS], exact: &mut [Lanes<i128>; SETS]) {
+    for (sum, exact) in sums.iter_mut().zip(exact) {
+        for (s, e) in sum.iter_mut().zip(exact) {
+            *e += *s as i128;
+            *s = 0.0;
+        }
+    }
+    sums[SINK] = [0.0; LANES];
 }
 
 /// End of the tie group that starts at `start` (`tie_next[k]`: position k + 1 ties with k).
@@ -807,20 +1023,33 @@ mod tests {
             std::array::from_fn(|_| rng.random_range(0..hi))
         };
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let slots_u32 = |rng: &mut StdRng, hi: u32| -> [Lanes<u32>; SLOTS] {
+            std::array::from_fn(|_| lanes_u32(rng, hi))
+        };
         for _ in 0..200 {
             let (before, group) = (lanes_u32(&mut rng, 1000), lanes_u32(&mut rng, 6));
             let (total, weight) = (lanes_u32(&mut rng, 3000), lanes_u32(&mut rng, 6));
-            let (dx2, shift) = (lanes_u32(&mut rng, u32::MAX), lanes_u32(&mut rng, u32::MAX));
-            let dx2 = dx2.map(|d| (d as i32 / 2000) as u32);
-            let shift = shift.map(|d| (d as i32 / 2000) as u32);
-            let start = [[0.5f64; LANES]; 3];
+            let dx2 = lanes_u32(&mut rng, u32::MAX).map(|d| (d as i32 / 2000) as u32);
+            let sets = [0, rng.random_range(1..SLOTS), rng.random_range(1..SLOTS)];
+            let (befores, totals) = (slots_u32(&mut rng, 1000), slots_u32(&mut rng, 3000));
+            let groups = slots_u32(&mut rng, 6);
+            let start = [[0.5f64; LANES]; SLOTS];
             let (mut base, mut wide) = (start, start);
-            let (mut b1, mut b2) = (before, before);
-            add_products_base(&mut base, &weight, &dx2, &shift, &mut b1, &group, &total);
+            let (mut b1, mut b2) = (befores, befores);
+            add_design_base(&mut base, &mut b1, &sets, &weight, &dx2, &totals);
             // SAFETY: the CPU has AVX2 (checked above).
-            unsafe { add_products_avx2(&mut wide, &weight, &dx2, &shift, &mut b2, &group, &total) };
+            unsafe { add_design_avx2(&mut wide, &mut b2, &sets, &weight, &dx2, &totals) };
             assert_eq!(bits(base.as_flattened()), bits(wide.as_flattened()));
             assert_eq!(b1, b2);
+            add_tied_design_base(&mut base, &b1, &sets, &weight, &dx2, &totals, &groups);
+            // SAFETY: as above.
+            unsafe { add_tied_design_avx2(&mut wide, &b2, &sets, &weight, &dx2, &totals, &groups) };
+            assert_eq!(bits(base.as_flattened()), bits(wide.as_flattened()));
+            let (mut c1, mut c2) = (start[0], start[0]);
+            add_cubes_base(&mut c1, &group);
+            // SAFETY: as above.
+            unsafe { add_cubes_avx2(&mut c2, &group) };
+            assert_eq!(bits(&c1), bits(&c2));
 
             let (mut b1, mut b2) = (before, before);
             let (mut d1, mut d2) = ([0; LANES], [0; LANES]);
@@ -849,6 +1078,11 @@ mod tests {
             let cc: Vec<Lanes<u32>> = (0..prep.clusters())
                 .map(|_| lanes_u32(&mut rng, 4))
                 .collect();
+            let (mut c1, mut c2) = ([[0.25; LANES]; SLOTS], [[0.25; LANES]; SLOTS]);
+            single_cubes_base(&cc, &orders.x_singles, &mut c1);
+            // SAFETY: as above.
+            unsafe { single_cubes_avx2(&cc, &orders.x_singles, &mut c2) };
+            assert_eq!(bits(c1.as_flattened()), bits(c2.as_flattened()));
             let (members, ys) = (&orders.m_cluster[..], &orders.m_y[..]);
             let total: Lanes<i32> =
                 std::array::from_fn(|l| members.iter().map(|&c| cc[c as usize][l] as i32).sum());
