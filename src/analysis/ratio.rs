@@ -337,6 +337,9 @@ struct Prepared {
     cluster_start: Vec<usize>,
     /// log10 R edges of the bins (bins + 1 values).
     edges: Vec<f64>,
+    /// Mean output over the used designs, and each design's squared deviation from it.
+    y_centre: f64,
+    centred_square: Vec<f64>,
 }
 
 impl Prepared {
@@ -561,9 +564,13 @@ fn prepare(
         None => ((0..n).collect(), (0..=n).collect()),
         Some(ids) => group_clusters(used.iter().map(|&i| ids[i])),
     };
+    let y_centre = y.iter().sum::<f64>() / n as f64;
+    let centred_square = y.iter().map(|v| (v - y_centre) * (v - y_centre)).collect();
     Prepared {
         x,
         y,
+        y_centre,
+        centred_square,
         bin_of,
         by_x,
         by_y,
@@ -772,74 +779,62 @@ fn spearman_from_sums(sxy: i128, sxx: i128, syy: i128) -> f64 {
 
 /// Correlation ratio eta² = SS_between / SS_total over the bins, and its bias-corrected form
 /// epsilon² = 1 - (SS_within / (n - k)) / (SS_total / (n - 1)), k the number of occupied bins,
-/// under the multiplicity `count(i)` of each design i, summed in design order; `w` and `s` (one
-/// per bin) are left holding each bin's total multiplicity and weighted output sum. NaN when the
-/// output has no spread.
+/// under the multiplicity `count(i)` of each design i, in one pass over the bins' members in
+/// order (the order of the bootstrap's pass, [`resample`]); `w` and `s` (one per bin) are left
+/// holding each bin's total multiplicity and weighted output sum. NaN when the output has no
+/// spread.
 fn weighted_correlation_ratio(
     prep: &Prepared,
     count: impl Fn(usize) -> u32,
     w: &mut [f64],
     s: &mut [f64],
 ) -> (f64, f64) {
-    let [ratio] = weighted_correlation_ratio_lanes(
-        prep,
-        |i| [f64::from(count(i))],
-        w.as_chunks_mut().0,
-        s.as_chunks_mut().0,
-    );
-    ratio
+    // From +0.0: the terms are never -0.0 (c >= 0 times a square).
+    let mut squares = 0.0;
+    for b in 0..prep.bins() {
+        let (mut wb, mut sb) = (0.0, 0.0);
+        for &i in prep.members(b) {
+            let c = f64::from(count(i));
+            wb += c;
+            sb += c * prep.y[i];
+            squares += c * prep.centred_square[i];
+        }
+        (w[b], s[b]) = (wb, sb);
+    }
+    correlation_ratio_from_bins(
+        w.iter().copied().zip(s.iter().copied()),
+        squares,
+        prep.y_centre,
+    )
 }
 
-/// [`weighted_correlation_ratio`] of `L` resamples at once (lanes), lane l under the
-/// multiplicities `count(i)[l]` (given as f64): each lane makes the same floating-point
-/// operations in the same order as the one-resample form, so its numbers are the same. Always
-/// inlined, so that it is compiled for the vector unit of its caller (`resample`'s lane
-/// kernels).
-#[inline(always)]
-fn weighted_correlation_ratio_lanes<const L: usize>(
-    prep: &Prepared,
-    count: impl Fn(usize) -> [f64; L],
-    w: &mut [[f64; L]],
-    s: &mut [[f64; L]],
-) -> [(f64, f64); L] {
-    w.fill([0.0; L]);
-    s.fill([0.0; L]);
-    for i in 0..prep.y.len() {
-        let (c, y) = (count(i), prep.y[i]);
-        let (wb, sb) = (&mut w[prep.bin_of[i]], &mut s[prep.bin_of[i]]);
-        for l in 0..L {
-            wb[l] += c[l];
-            sb[l] += c[l] * y;
+/// eta² and epsilon² from each bin's total multiplicity and weighted output sum (in bin order)
+/// and the weighted sum of squared deviations of the output from `centre`, `squares`:
+/// SS_total = squares - total·(grand mean - centre)², the sum of squares about the grand mean
+/// exactly in real arithmetic; with `centre` the full sample's mean, the correction is of the
+/// order of one design's share, so nothing cancels.
+fn correlation_ratio_from_bins(
+    bins: impl Iterator<Item = (f64, f64)> + Clone,
+    squares: f64,
+    centre: f64,
+) -> (f64, f64) {
+    let total: f64 = bins.clone().map(|(w, _)| w).sum();
+    let grand = bins.clone().map(|(_, s)| s).sum::<f64>() / total;
+    let ss_total = squares - total * (grand - centre) * (grand - centre);
+    let mut ss_between = 0.0;
+    let mut occupied = 0.0;
+    for (w, s) in bins {
+        if w > 0.0 {
+            ss_between += w * (s / w - grand).powi(2);
+            occupied += 1.0;
         }
     }
-    let total: [f64; L] = std::array::from_fn(|l| w.iter().map(|wb| wb[l]).sum());
-    let grand: [f64; L] = std::array::from_fn(|l| s.iter().map(|sb| sb[l]).sum::<f64>() / total[l]);
-    // A running sum from +0.0: the terms are never -0.0 (c >= 0 times a square), so this is
-    // the value of `Iterator::sum` whatever the sign of its starting zero.
-    let mut ss_total = [0.0f64; L];
-    for i in 0..prep.y.len() {
-        let (c, y) = (count(i), prep.y[i]);
-        for l in 0..L {
-            let d = y - grand[l];
-            ss_total[l] += c[l] * (d * d);
-        }
+    if ss_total <= 0.0 {
+        return (f64::NAN, f64::NAN);
     }
-    std::array::from_fn(|l| {
-        let mut ss_between = 0.0;
-        let mut occupied = 0.0;
-        for (wb, sb) in w.iter().zip(s.iter()) {
-            if wb[l] > 0.0 {
-                ss_between += wb[l] * (sb[l] / wb[l] - grand[l]).powi(2);
-                occupied += 1.0;
-            }
-        }
-        if ss_total[l] <= 0.0 {
-            return (f64::NAN, f64::NAN);
-        }
-        let eta2 = ss_between / ss_total[l];
-        let eps2 = 1.0 - (1.0 - eta2) * (total[l] - 1.0) / (total[l] - occupied);
-        (eta2, eps2)
-    })
+    let eta2 = ss_between / ss_total;
+    let eps2 = 1.0 - (1.0 - eta2) * (total - 1.0) / (total - occupied);
+    (eta2, eps2)
 }
 
 /// Percentile interval of the bootstrap replicates around the full-sample value.

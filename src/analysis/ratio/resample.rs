@@ -14,7 +14,7 @@
 //! once for all lanes, and updates every lane's accumulators with the operations, in the order,
 //! that the resample alone would make; the lane loops are fixed-size array loops in small
 //! out-of-line steps ([`add_design`], [`deviation_and_count`], [`bin_members`], [`add_counts`],
-//! [`single_cubes`], [`correlation_ratio`], ...), where the compiler vectorises them (inlined
+//! [`single_cubes`], [`draws_total`], ...), where the compiler vectorises them (inlined
 //! into a pass it leaves them scalar), each built for SSE2 and for AVX2 and run as the CPU allows
 //! (`lane_kernel!`). Alone, a resample's pass is one serial chain through memory (a running
 //! sum at a data-dependent index per design); the lanes share that chain's latency. A design
@@ -36,12 +36,12 @@
 //!
 //! # Layout
 //! Every pass reads the designs' cluster ids, labels and values in the order it visits them,
-//! copied once into that order: by index (correlation ratio, which
-//! [`super::weighted_correlation_ratio_lanes`] does in that order), the bins' members by output
-//! (median, mean), the designs by R (the R pass: each design's deviation from the mean rank of R
-//! over all designs, written in R order) and by output (the y pass: the ranks of y and the
-//! Spearman sums; it reads each design's R deviation at the design's R position, prefetched a few
-//! designs ahead).
+//! copied once into that order: the designs by R (the R pass: each design's deviation from the
+//! mean rank of R over all designs, written in R order, and each bin's total, as a bin is a run of
+//! R positions), the bins' members by output (medians, means and the correlation ratio, which
+//! [`super::weighted_correlation_ratio`] also sums in that order) and the designs by output (the
+//! y pass: the ranks of y and the Spearman sums; it reads each design's R deviation at the
+//! design's R position, prefetched a few designs ahead).
 //!
 //! Deviations from the mean rank are kept doubled in a u32 read as two's complement (exact: ranks
 //! are half-integers); by [`Orders::new`]'s guard, a resample holds fewer than 2^31 designs, so
@@ -60,7 +60,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 
-use super::{weighted_correlation_ratio_lanes, Prepared};
+use super::{correlation_ratio_from_bins, Prepared};
 
 /// Most cluster draws (4 bytes each) held per chunk of resamples.
 const CHUNK_DRAWS: usize = 1 << 21;
@@ -107,6 +107,9 @@ pub(super) struct Orders<'a> {
     /// By bin, members by y (`prep.bin_members`): cluster and output.
     m_cluster: Vec<u32>,
     m_y: Vec<f64>,
+    m_centred_square: Vec<f64>,
+    /// Used designs in each cluster.
+    cluster_size: Vec<u32>,
     /// Per cluster, how many of its designs are alone in their R-tie group (`x_singles`) and in
     /// their y-tie group (`y_singles`), per rank set: their groups' cubes come per cluster
     /// ([`single_cubes`]).
@@ -128,7 +131,8 @@ struct Scratch {
     /// Twice the deviation of each design's average rank of R over all designs from their mean
     /// rank, per lane, by R position.
     r_deviation: Vec<Lanes<u32>>,
-    bin_weight: Vec<Lanes<f64>>,
+    /// Each bin's total multiplicity (from the R pass) and weighted output sum.
+    bin_weight: Vec<Lanes<u32>>,
     bin_sum: Vec<Lanes<f64>>,
     /// Per-design counts of one lane and the reference's buffers, for
     /// [`Orders::spearman_by_reference`] (made on first use).
@@ -262,6 +266,14 @@ impl<'a> Orders<'a> {
             x_tie_next,
             m_cluster: prep.bin_members.iter().map(|&i| cluster[i]).collect(),
             m_y: prep.bin_members.iter().map(|&i| prep.y[i]).collect(),
+            m_centred_square: prep
+                .bin_members
+                .iter()
+                .map(|&i| prep.centred_square[i])
+                .collect(),
+            cluster_size: (0..prep.clusters())
+                .map(|c| (prep.cluster_start[c + 1] - prep.cluster_start[c]) as u32)
+                .collect(),
             cluster,
             x_singles,
             y_singles,
@@ -306,7 +318,7 @@ impl<'a> Orders<'a> {
         Scratch {
             draws_per_cluster: vec![[0; LANES]; self.prep.clusters()],
             r_deviation: vec![[0; LANES]; self.prep.x.len()],
-            bin_weight: vec![[0.0; LANES]; bins],
+            bin_weight: vec![[0; LANES]; bins],
             bin_sum: vec![[0.0; LANES]; bins],
             reference: None,
         }
@@ -393,20 +405,15 @@ impl<'a> Orders<'a> {
             }
         }
         let cc = &*cc;
-        let explained = correlation_ratio(
-            self.prep,
-            &self.cluster,
-            cc,
-            &mut s.bin_weight,
-            &mut s.bin_sum,
-        );
-        let win = self.bin_optima(cc, &s.bin_weight);
+        let mut total = [0; LANES];
+        draws_total(cc, &self.cluster_size, &mut total);
+        // The R pass also gives the bins' totals (each bin is a run of R positions), which the
+        // bins' pass needs first (the medians' positions).
+        let cubes = self.r_deviations(cc, &total, &mut s.r_deviation, &mut s.bin_weight);
+        let (win, explained) = self.bin_statistics(cc, &s.bin_weight, &mut s.bin_sum);
         let totals = self.set_totals(&s.bin_weight);
-        let rho = match self.flush_interval(most, &totals[0]) {
-            Some(interval) => {
-                let cubes = self.r_deviations(cc, &totals[0], &mut s.r_deviation);
-                self.spearman_sums(cc, &s.r_deviation, &totals, &cubes, interval)
-            }
+        let rho = match self.flush_interval(most, &total) {
+            Some(interval) => self.spearman_sums(cc, &s.r_deviation, &totals, &cubes, interval),
             None => self.spearman_by_reference(cc, &mut s.reference),
         };
         let last = self.prep.bins() - 1;
@@ -429,13 +436,18 @@ impl<'a> Orders<'a> {
     }
 
     /// Each lane's bins of the lowest median and lowest mean, as [`super::bin_argmin`] finds
-    /// them, in one pass over the bins' members; `bin_weight` holds each bin's total multiplicity.
-    fn bin_optima(
+    /// them, and its correlation ratio, as [`super::weighted_correlation_ratio`] computes it, in
+    /// one pass over the bins' members; `bin_weight` holds each bin's total multiplicity, and
+    /// `bin_sum` is left holding its weighted output sum.
+    #[allow(clippy::type_complexity)]
+    fn bin_statistics(
         &self,
         cc: &[Lanes<u32>],
-        bin_weight: &[Lanes<f64>],
-    ) -> Lanes<[Option<usize>; 2]> {
+        bin_weight: &[Lanes<u32>],
+        bin_sum: &mut [Lanes<f64>],
+    ) -> (Lanes<[Option<usize>; 2]>, Lanes<(f64, f64)>) {
         let mut best: Lanes<[Option<(usize, f64)>; 2]> = [[None; 2]; LANES];
+        let mut squares = [0.0; LANES];
         for (b, weight) in bin_weight.iter().enumerate() {
             let start = self.prep.bin_start[b];
             let range = start..self.prep.bin_start[b + 1];
@@ -452,10 +464,13 @@ impl<'a> Orders<'a> {
             let (seen, sum, before_lo, before_hi) = bin_members(
                 cc,
                 &self.m_cluster[range.clone()],
-                &self.m_y[range],
+                &self.m_y[range.clone()],
+                &self.m_centred_square[range],
                 &lo,
                 &total,
+                &mut squares,
             );
+            bin_sum[b] = sum;
             for l in 0..LANES {
                 let at = |offset: i32| self.m_y[start + offset as usize];
                 let median = (total[l] > 0).then(|| {
@@ -477,18 +492,23 @@ impl<'a> Orders<'a> {
                 }
             }
         }
-        best.map(|lane| lane.map(|b| b.map(|(bin, _)| bin)))
+        let win = best.map(|lane| lane.map(|b| b.map(|(bin, _)| bin)));
+        let explained = std::array::from_fn(|l| {
+            let bins = bin_weight.iter().zip(&*bin_sum);
+            let bins = bins.map(|(w, s)| (real(w[l]), s[l]));
+            correlation_ratio_from_bins(bins, squares[l], self.prep.y_centre)
+        });
+        (win, explained)
     }
 
-    /// Total multiplicity of every rank set, per lane, from each bin's total (`bin_weight`, whole
-    /// numbers below 2^31): the sets are runs of bins.
-    fn set_totals(&self, bin_weight: &[Lanes<f64>]) -> [Lanes<u32>; SETS] {
+    /// Total multiplicity of every rank set, per lane, from each bin's total (`bin_weight`): the
+    /// sets are runs of bins.
+    fn set_totals(&self, bin_weight: &[Lanes<u32>]) -> [Lanes<u32>; SETS] {
         let mut totals = [[0u32; LANES]; SETS];
-        for (b, weight) in bin_weight.iter().enumerate() {
-            let w = weight.map(|w| w as u32);
+        for (b, w) in bin_weight.iter().enumerate() {
             let label = side_label(b, self.optima[0]) | side_label(b, self.optima[1]) << 2;
             for set in sets_of(label) {
-                add_counts(&mut totals[set], &w);
+                add_counts(&mut totals[set], w);
             }
         }
         totals
@@ -500,22 +520,36 @@ impl<'a> Orders<'a> {
     /// lane, the sum of the cubes of the multiplicities of its R-tie groups (a group within a set
     /// being its designs in that set): the cubes of single designs' groups from the clusters
     /// ([`single_cubes`]), the others' here, exact in f64 under [`Orders::flush_interval`]'s
-    /// bound.
+    /// bound. Each bin's total multiplicity goes to `bin_weight`: bin b holds R positions
+    /// `bin_start[b]..bin_start[b + 1]`, so its total is the difference of the draws before its
+    /// two ends (an end can fall inside a tie group, which the bins split by input order).
     fn r_deviations(
         &self,
         cc: &[Lanes<u32>],
         total: &Lanes<u32>,
         deviation: &mut [Lanes<u32>],
+        bin_weight: &mut [Lanes<u32>],
     ) -> [Lanes<f64>; SLOTS] {
         let mut cubes = [[0.0; LANES]; SLOTS];
         single_cubes(cc, &self.x_singles, &mut cubes);
         let n = deviation.len();
+        let ends = &self.prep.bin_start;
+        // The next bin end and the draws before the last one.
+        let (mut end_of, mut at_last_end) = (0, [0u32; LANES]);
+        let mut bin_end = |position: usize, draws_before: &Lanes<u32>| {
+            while end_of + 1 < ends.len() && ends[end_of + 1] == position {
+                bin_weight[end_of] = std::array::from_fn(|l| draws_before[l] - at_last_end[l]);
+                at_last_end = *draws_before;
+                end_of += 1;
+            }
+        };
         let mut before = [0u32; LANES];
         let mut p = 0;
         while p < n {
             if let Some(&ahead) = self.x_cluster.get(p + PREFETCH_AHEAD) {
                 prefetch(&cc[ahead as usize]);
             }
+            bin_end(p, &before);
             if !self.x_tie_next[p] {
                 // No tie (the common case): the design is its own group.
                 let w = &cc[self.x_cluster[p] as usize];
@@ -527,6 +561,9 @@ impl<'a> Orders<'a> {
             // The group's multiplicity within each set (set 0: all of it).
             let mut group = [[0u32; LANES]; SETS];
             for k in p..end {
+                if k > p {
+                    bin_end(k, &std::array::from_fn(|l| before[l] + group[0][l]));
+                }
                 let w = &cc[self.x_cluster[k] as usize];
                 for set in sets_of(self.x_label[k]) {
                     add_counts(&mut group[set], w);
@@ -542,6 +579,7 @@ impl<'a> Orders<'a> {
             }
             p = end;
         }
+        bin_end(n, &before);
         cubes
     }
 
@@ -828,20 +866,23 @@ lane_kernel! {
 }
 
 lane_kernel! {
-    /// One bin's members by y (clusters and outputs): per lane, the draws seen and the weighted
-    /// sum of y, and the number of members after which at most `lo` draws are seen (at most
-    /// `lo` + 1 and not all of `total`); see [`Orders::bin_optima`].
+    /// One bin's members by y (clusters, outputs and squared deviations from the centre): per
+    /// lane, the draws seen and the weighted sum of y, and the number of members after which at
+    /// most `lo` draws are seen (at most `lo` + 1 and not all of `total`); see
+    /// [`Orders::bin_statistics`]. Adds the weighted squared deviations to `squares`.
     fn bin_members / bin_members_base / bin_members_avx2(
         cc: &[Lanes<u32>],
         clusters: &[u32],
         ys: &[f64],
+        centred_squares: &[f64],
         lo: &Lanes<i32>,
         total: &Lanes<i32>,
+        squares: &mut Lanes<f64>,
     ) -> (Lanes<i32>, Lanes<f64>, Lanes<i32>, Lanes<i32>) {
         let (mut before_lo, mut before_hi) = ([0i32; LANES], [0i32; LANES]);
         let mut seen = [0i32; LANES];
         let mut sum = [0.0f64; LANES];
-        for (k, (&c, &y)) in clusters.iter().zip(ys).enumerate() {
+        for (k, ((&c, &y), &d2)) in clusters.iter().zip(ys).zip(centred_squares).enumerate() {
             if let Some(&ahead) = clusters.get(k + PREFETCH_AHEAD) {
                 prefetch(&cc[ahead as usize]);
             }
@@ -849,6 +890,7 @@ lane_kernel! {
             for l in 0..LANES {
                 seen[l] += c[l] as i32;
                 sum[l] += real(c[l]) * y;
+                squares[l] += real(c[l]) * d2;
                 before_lo[l] += i32::from(seen[l] <= lo[l]);
                 before_hi[l] += i32::from(!(lo[l] + 1 < seen[l] || seen[l] == total[l]));
             }
@@ -881,16 +923,17 @@ fn prefetch<T>(record: &T) {
 }
 
 lane_kernel! {
-    /// Each lane's correlation ratio, [`super::weighted_correlation_ratio_lanes`] under the
-    /// draws `cc` of each design's cluster (`cluster`, by index), which it leaves in `w`, `s`.
-    fn correlation_ratio / correlation_ratio_base / correlation_ratio_avx2(
-        prep: &Prepared,
-        cluster: &[u32],
+    /// Each lane's total multiplicity, `total` += Σ over clusters of draws · used designs.
+    fn draws_total / draws_total_base / draws_total_avx2(
         cc: &[Lanes<u32>],
-        w: &mut [Lanes<f64>],
-        s: &mut [Lanes<f64>],
-    ) -> Lanes<(f64, f64)> {
-        weighted_correlation_ratio_lanes(prep, |i| cc[cluster[i] as usize].map(real), w, s)
+        cluster_size: &[u32],
+        total: &mut Lanes<u32>,
+    ) {
+        for (w, &size) in cc.iter().zip(cluster_size) {
+            for l in 0..LANES {
+                total[l] += w[l] * size;
+            }
+        }
     }
 }
 
@@ -1062,7 +1105,7 @@ mod tests {
             unsafe { add_counts_avx2(&mut b2, &group) };
             assert_eq!(b1, b2);
         }
-        // bin_members and correlation_ratio over 300 designs in 40 clusters and 6 bins.
+        // bin_members, single_cubes and draws_total over 300 designs in 40 clusters and 6 bins.
         let n = 300;
         let r: Vec<f64> = (0..n)
             .map(|_| 10f64.powf(rng.random_range(4.0..9.0)))
@@ -1087,26 +1130,21 @@ mod tests {
             let total: Lanes<i32> =
                 std::array::from_fn(|l| members.iter().map(|&c| cc[c as usize][l] as i32).sum());
             let lo = total.map(|t| t / 2);
-            let base = bin_members_base(&cc, members, ys, &lo, &total);
+            let d2 = &orders.m_centred_square[..];
+            let (mut q1, mut q2) = ([0.125; LANES], [0.125; LANES]);
+            let base = bin_members_base(&cc, members, ys, d2, &lo, &total, &mut q1);
             // SAFETY: as above.
-            let wide = unsafe { bin_members_avx2(&cc, members, ys, &lo, &total) };
+            let wide = unsafe { bin_members_avx2(&cc, members, ys, d2, &lo, &total, &mut q2) };
             assert_eq!(
-                (base.0, bits(&base.1), base.2, base.3),
-                (wide.0, bits(&wide.1), wide.2, wide.3)
+                (base.0, bits(&base.1), base.2, base.3, bits(&q1)),
+                (wide.0, bits(&wide.1), wide.2, wide.3, bits(&q2))
             );
 
-            let bins = prep.bins();
-            let (mut w1, mut s1) = (vec![[0.0; LANES]; bins], vec![[0.0; LANES]; bins]);
-            let (mut w2, mut s2) = (w1.clone(), s1.clone());
-            let base = correlation_ratio_base(&prep, &orders.cluster, &cc, &mut w1, &mut s1);
+            let (mut t1, mut t2) = ([3; LANES], [3; LANES]);
+            draws_total_base(&cc, &orders.cluster_size, &mut t1);
             // SAFETY: as above.
-            let wide =
-                unsafe { correlation_ratio_avx2(&prep, &orders.cluster, &cc, &mut w2, &mut s2) };
-            let flat =
-                |v: Lanes<(f64, f64)>| v.iter().flat_map(|&(a, b)| [a, b]).collect::<Vec<_>>();
-            assert_eq!(bits(&flat(base)), bits(&flat(wide)));
-            assert_eq!(bits(w1.as_flattened()), bits(w2.as_flattened()));
-            assert_eq!(bits(s1.as_flattened()), bits(s2.as_flattened()));
+            unsafe { draws_total_avx2(&cc, &orders.cluster_size, &mut t2) };
+            assert_eq!(t1, t2);
         }
     }
 }
