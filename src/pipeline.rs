@@ -20,7 +20,7 @@ use crate::analysis::ratio::{
     design_ratio, ratio_analysis_clustered, RatioOptions, MIN_BOOTSTRAP, MIN_DESIGNS_PER_BIN,
 };
 use crate::analysis::tradeoffs::{best_under_budgets, mass_budgets, pareto_front, TradeoffError};
-use crate::analysis::{analyze_named, AnalysisError, SobolIndices};
+use crate::analysis::{analyze_each, AnalysisError, SobolIndices};
 use crate::batch::{
     evaluate_from, BatchOutcome, Checkpoint, DesignFlags, DesignStatus, Evaluator, Failure,
     FailureKind, Observer, Observers, StudyEvaluator,
@@ -668,32 +668,53 @@ fn analyse(
     let dim = layout.dim;
     let rows = independent_rows(design);
 
-    // The outputs are analysed in parallel and assembled (and their first error taken) in output
-    // order, so the report is the same on any thread count.
-    let analysed = study
+    check_stop()?;
+    // Every output's Sobol indices and their convergence in one analysis per prefix (outputs with
+    // the same failed rows share its bootstrap), the first error in output order.
+    let scaled_columns: Vec<Vec<f64>> = study
         .outputs
-        .par_iter()
-        .enumerate()
-        .map(|(k, spec)| -> Result<_, RunError> {
-            check_stop()?;
+        .iter()
+        .map(|spec| {
             let raw = batch
                 .column(&spec.name)
                 .expect("the batch evaluates every model output");
-            let y = on_scale(raw, spec.scale);
-            let analyze = |l: &Layout, y: &[f64]| analyze_named(l, y, &study.analysis, &names);
-            let indices: SobolIndices =
-                analyze(&layout, &y).map_err(|error| RunError::Analysis {
-                    output: spec.name.clone(),
-                    error,
-                })?;
-            // The convergence's last level is the full design: the indices just computed.
-            let levels = prefixes(&layout, &y, &|l: &Layout, y: &[f64]| {
-                if l.base_samples == layout.base_samples {
-                    Ok(indices.clone())
-                } else {
-                    analyze(l, y)
-                }
-            });
+            on_scale(raw, spec.scale)
+        })
+        .collect();
+    let columns: Vec<&[f64]> = scaled_columns.iter().map(Vec::as_slice).collect();
+    let analyze = |l: &Layout, ys: &[&[f64]]| {
+        analyze_each(l, ys, &study.analysis, &names)
+            .unwrap_or_else(|error| ys.iter().map(|_| Err(error.clone())).collect())
+    };
+    let indices: Vec<SobolIndices> = study
+        .outputs
+        .iter()
+        .zip(analyze(&layout, &columns))
+        .map(|(spec, indices)| {
+            indices.map_err(|error| RunError::Analysis {
+                output: spec.name.clone(),
+                error,
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    check_stop()?;
+    // The convergence's last level is the full design: the indices just computed.
+    let levels = prefixes(&layout, &columns, &|l: &Layout, ys: &[&[f64]]| {
+        if l.base_samples == layout.base_samples {
+            indices.iter().map(|i| Ok(i.clone())).collect()
+        } else {
+            analyze(l, ys)
+        }
+    });
+    // The rest of each output's section in parallel, assembled in output order, so the report
+    // is the same on any thread count.
+    let analysed: Vec<_> = study
+        .outputs
+        .par_iter()
+        .enumerate()
+        .zip(levels)
+        .map(|((k, spec), levels)| {
+            let y = &scaled_columns[k];
             let levels = report::convergence::output_levels(&levels, &names);
             let rank: Vec<f64> = (0..dim)
                 .map(|i| {
@@ -705,25 +726,21 @@ fn analyse(
                     spearman(&xs, &ys)
                 })
                 .collect();
-            let section = serde_json::to_value(OutputSection::new(study, k, &indices, &rank))
+            let section = serde_json::to_value(OutputSection::new(study, k, &indices[k], &rank))
                 .expect("output section serialises");
             let flagged = (0..n)
                 .filter(|r| batch.flags[*r].outside_small_deflection && y[*r].is_finite())
                 .count();
-            Ok((section, levels, flagged, y))
+            (spec, section, levels, flagged)
         })
-        .collect::<Vec<_>>()
-        .into_iter()
-        .collect::<Result<Vec<_>, _>>()?;
+        .collect();
     let mut outputs = Map::new();
-    let mut scaled_columns = Vec::new();
     let mut flags_by_output = Map::new();
     let mut convergence = Map::new();
-    for (spec, (section, levels, flagged, y)) in study.outputs.iter().zip(analysed) {
+    for (spec, section, levels, flagged) in analysed {
         outputs.insert(spec.name.clone(), section);
         convergence.insert(spec.name.clone(), levels);
         flags_by_output.insert(spec.name.clone(), Value::from(flagged));
-        scaled_columns.push(y);
     }
 
     let flagged_total = batch

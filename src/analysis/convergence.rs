@@ -39,29 +39,32 @@ pub fn prefix<'a>(layout: &Layout, y: &'a [f64], n: usize) -> &'a [f64] {
     &y[..n * layout.rows_per_base()]
 }
 
-/// Analyses the prefixes of N/8, N/4, N/2 and N base rows of `y` with `analyze`, smallest
-/// first; prefixes of fewer than [`MIN_BASE_SAMPLES`] rows (and repeats, for a small N) are
-/// left out.
-pub fn prefixes(
-    layout: &Layout,
-    y: &[f64],
-    analyze: &dyn Fn(&Layout, &[f64]) -> Result<SobolIndices, AnalysisError>,
-) -> Vec<Level> {
+/// The analysis of every output of a prefix: one result per output, in order.
+pub type AnalyzeEach<'a> =
+    dyn Fn(&Layout, &[&[f64]]) -> Vec<Result<SobolIndices, AnalysisError>> + 'a;
+
+/// Analyses the prefixes of N/8, N/4, N/2 and N base rows of every output in `ys` with
+/// `analyze`, smallest first, all outputs of a prefix in one call (so that they can share its
+/// bootstrap); prefixes of fewer than [`MIN_BASE_SAMPLES`] rows (and repeats, for a small N) are
+/// left out. Returns each output's levels.
+pub fn prefixes(layout: &Layout, ys: &[&[f64]], analyze: &AnalyzeEach) -> Vec<Vec<Level>> {
     let mut sizes: Vec<usize> = DIVISORS
         .iter()
         .map(|d| layout.base_samples / d)
         .filter(|n| *n >= MIN_BASE_SAMPLES.min(layout.base_samples))
         .collect();
     sizes.dedup();
-    sizes
-        .into_iter()
-        .map(|n| {
-            let l = prefix_layout(layout, n);
-            Level {
+    let mut levels: Vec<Vec<Level>> = ys.iter().map(|_| Vec::new()).collect();
+    for n in sizes {
+        let l = prefix_layout(layout, n);
+        let columns: Vec<&[f64]> = ys.iter().map(|y| prefix(layout, y, n)).collect();
+        for (output, indices) in levels.iter_mut().zip(analyze(&l, &columns)) {
+            output.push(Level {
                 base_samples: n,
                 evaluations: l.evaluations(),
-                indices: analyze(&l, prefix(layout, y, n)),
-            }
-        })
-        .collect()
+                indices,
+            });
+        }
+    }
+    levels
 }

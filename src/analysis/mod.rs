@@ -9,6 +9,6 @@ pub mod sobol;
 pub mod tradeoffs;
 
 pub use self::sobol::{
-    analyze, analyze_many, analyze_named, AnalysisError, Checks, Estimate, Estimator, SobolIndices,
-    SobolOptions,
+    analyze, analyze_each, analyze_many, analyze_named, AnalysisError, Checks, Estimate, Estimator,
+    SobolIndices, SobolOptions,
 };

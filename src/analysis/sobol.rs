@@ -83,7 +83,7 @@ pub struct Checks {
 }
 
 /// Why outputs could not be analysed.
-#[derive(Debug, thiserror::Error)]
+#[derive(Clone, Debug, thiserror::Error)]
 pub enum AnalysisError {
     #[error("invalid layout: {0}")]
     InvalidLayout(String),
@@ -251,19 +251,31 @@ pub fn analyze_named(
     opts: &SobolOptions,
     names: &[&str],
 ) -> Result<SobolIndices, AnalysisError> {
+    analyze_each(layout, &[outputs], opts, names)?.remove(0)
+}
+
+/// As [`analyze_named`] for several outputs of the same design, each with its own result:
+/// outputs with the same failed rows share one bootstrap (same resampled rows, as each would draw
+/// alone), so the resamples' counts are drawn once for all of them, and the result of each is the
+/// one [`analyze_named`] gives it. The outer error is an invalid option, common to all.
+pub fn analyze_each(
+    layout: &Layout,
+    outputs: &[&[f64]],
+    opts: &SobolOptions,
+    names: &[&str],
+) -> Result<Vec<Result<SobolIndices, AnalysisError>>, AnalysisError> {
     check_options(layout, opts)?;
     let seed = opts.seed;
     let counts = move |r: usize, w: &mut [f64]| bootstrap::seeded_counts(seed, r, w);
     Ok(estimate(
         layout,
-        &[outputs],
+        outputs,
         opts.bootstrap,
         opts.confidence,
         opts.estimator,
         &counts,
         names,
-    )?
-    .remove(0))
+    ))
 }
 
 /// Sobol indices of several outputs of the same design. Outputs with the same failed rows share
@@ -275,18 +287,9 @@ pub fn analyze_many(
     outputs: &[&[f64]],
     opts: &SobolOptions,
 ) -> Result<Vec<SobolIndices>, AnalysisError> {
-    check_options(layout, opts)?;
-    let seed = opts.seed;
-    let counts = move |r: usize, w: &mut [f64]| bootstrap::seeded_counts(seed, r, w);
-    estimate(
-        layout,
-        outputs,
-        opts.bootstrap,
-        opts.confidence,
-        opts.estimator,
-        &counts,
-        &[],
-    )
+    analyze_each(layout, outputs, opts, &[])?
+        .into_iter()
+        .collect()
 }
 
 /// As [`analyze`] with SALib's estimator, but with the bootstrap resamples given:
@@ -341,8 +344,8 @@ pub fn analyze_with_resamples(
         Estimator::Salib,
         &counts,
         &[],
-    )?
-    .remove(0))
+    )
+    .remove(0)?)
 }
 
 fn estimate(
@@ -353,13 +356,13 @@ fn estimate(
     estimator: Estimator,
     counts: &(dyn Fn(usize, &mut [f64]) + Sync),
     names: &[&str],
-) -> Result<Vec<SobolIndices>, AnalysisError> {
+) -> Vec<Result<SobolIndices, AnalysisError>> {
     let formulas = estimator.formulas();
-    let prepared: Vec<Prepared> = outputs
+    let prepared: Vec<Result<Prepared, AnalysisError>> = outputs
         .iter()
         .enumerate()
         .map(|(o, y)| prepare(layout, y, o, formulas))
-        .collect::<Result<_, _>>()?;
+        .collect();
     let (d, so) = (layout.dim, layout.second_order);
     let k = formulas.term_count(d, so);
     let m = 2 * d + if so { d * (d - 1) / 2 } else { 0 };
@@ -369,19 +372,21 @@ fn estimate(
 
     // Replicates of every index, per output: replicates[o][r * m + q].
     let mut replicates: Vec<Vec<f64>> = vec![Vec::new(); prepared.len()];
-    let mut grouped = vec![false; prepared.len()];
+    // An output that cannot be analysed takes no part.
+    let mut grouped: Vec<bool> = prepared.iter().map(Result::is_err).collect();
+    let ok = |p: usize| prepared[p].as_ref().expect("not grouped: prepared");
     for o in 0..prepared.len() {
         if grouped[o] {
             continue;
         }
         let group: Vec<usize> = (o..prepared.len())
-            .filter(|&p| prepared[p].used == prepared[o].used)
+            .filter(|&p| !grouped[p] && ok(p).used == ok(o).used)
             .collect();
-        let rows = prepared[o].used.len();
+        let rows = ok(o).used.len();
         let mut data = Vec::with_capacity(k * group.len() * rows);
         for r in 0..rows {
             for &p in &group {
-                data.extend_from_slice(&prepared[p].terms[r * k..(r + 1) * k]);
+                data.extend_from_slice(&ok(p).terms[r * k..(r + 1) * k]);
             }
         }
         for &p in &group {
@@ -400,10 +405,11 @@ fn estimate(
         }
     }
 
-    let results = prepared
-        .iter()
+    prepared
+        .into_iter()
         .zip(&replicates)
         .map(|(p, reps)| {
+            let p = p?;
             let rows = p.used.len();
             let mut sums = vec![0.0; k];
             for col in p.terms.chunks_exact(k) {
@@ -413,10 +419,9 @@ fn estimate(
             }
             let mut point = vec![0.0; m];
             formulas.indices(&sums, rows as f64, d, so, &mut point);
-            diagnostics::assemble(
+            Ok(diagnostics::assemble(
                 layout, p.mean, p.std, rows, &point, reps, confidence, z, names,
-            )
+            ))
         })
-        .collect();
-    Ok(results)
+        .collect()
 }
