@@ -553,9 +553,9 @@ pub fn analyze_external(
             let stress = (column("peak_stress1"), column("peak_stress2"));
             small_deflection_assessed = md.is_some();
             yield_assessed = stress.0.is_some() && stress.1.is_some();
-            for (k, f) in flags.iter_mut().enumerate() {
+            flags.par_iter_mut().enumerate().for_each(|(k, f)| {
                 let Some(Ok(p)) = evaluator.arm_params(design.point(k)) else {
-                    continue;
+                    return;
                 };
                 if let Some(md) = md {
                     f.outside_small_deflection = md[k] > 0.05 * (p.length1 + p.length2);
@@ -563,7 +563,7 @@ pub fn analyze_external(
                 if let (Some(s1), Some(s2)) = stress {
                     f.above_yield = s1[k] > p.yield_strength || s2[k] > p.yield_strength;
                 }
-            }
+            });
         }
         // A design with a missing (NaN or infinite) study output failed somewhere else.
         let failures: Vec<Failure> = (0..n)
