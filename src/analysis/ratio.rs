@@ -526,11 +526,14 @@ fn prepare(
         .map(|&i| (r_per_m2[i] * PER_M2_TO_PER_CM2).log10())
         .collect();
     let y: Vec<f64> = used.iter().map(|&i| y_all[i]).collect();
-    // Values are finite here, so total_cmp orders them as numbers (ties keep input order).
-    let mut by_x: Vec<usize> = (0..n).collect();
-    by_x.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
-    let mut by_y: Vec<usize> = (0..n).collect();
-    by_y.sort_by(|&a, &b| y[a].total_cmp(&y[b]));
+    // Values are finite here, so total_cmp orders them as numbers; ties keep input order (the
+    // index breaks them, so the faster unstable sort gives the stable order).
+    let sorted = |v: &[f64]| {
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_unstable_by(|&a, &b| v[a].total_cmp(&v[b]).then(a.cmp(&b)));
+        order
+    };
+    let (by_x, by_y) = (sorted(&x), sorted(&y));
 
     // Equal-count bins: bin b holds sorted positions [b·n/bins, (b+1)·n/bins); sizes differ by at
     // most one. Tied R values at a boundary are split by input order.

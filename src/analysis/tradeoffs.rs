@@ -40,7 +40,7 @@ fn sorted_usable(mass: &[f64], y: &[f64]) -> Vec<usize> {
         .collect();
     // Finite values, so partial_cmp always answers; it treats -0.0 and 0.0 as equal, as dominance does.
     let cmp = |a: f64, b: f64| a.partial_cmp(&b).unwrap_or(Ordering::Equal);
-    idx.sort_by(|&a, &b| cmp(mass[a], mass[b]).then(cmp(y[a], y[b])).then(a.cmp(&b)));
+    idx.sort_unstable_by(|&a, &b| cmp(mass[a], mass[b]).then(cmp(y[a], y[b])).then(a.cmp(&b)));
     idx
 }
 

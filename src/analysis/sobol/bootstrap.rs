@@ -22,8 +22,24 @@ pub(crate) fn seeded_counts(seed: u64, index: usize, w: &mut [f64]) {
     key[16..].copy_from_slice(b"flexsa bootstrap");
     let mut rng = rand::rngs::StdRng::from_seed(key);
     let n = w.len();
-    for _ in 0..n {
-        w[rng.random_range(0..n)] += 1.0;
+    // Counted in u32 (half the bytes of f64, so more of the table stays in cache) from batches
+    // of draws (so the increments do not wait on the generator), then added: the same whole
+    // numbers as adding 1.0 per draw.
+    let mut counts = vec![0u32; n];
+    let mut batch = [0usize; 64];
+    let mut left = n;
+    while left > 0 {
+        let batch = &mut batch[..left.min(64)];
+        for b in batch.iter_mut() {
+            *b = rng.random_range(0..n);
+        }
+        for &i in batch.iter() {
+            counts[i] += 1;
+        }
+        left -= batch.len();
+    }
+    for (w, c) in w.iter_mut().zip(counts) {
+        *w += f64::from(c);
     }
 }
 
