@@ -526,12 +526,15 @@ fn prepare(
         .map(|&i| (r_per_m2[i] * PER_M2_TO_PER_CM2).log10())
         .collect();
     let y: Vec<f64> = used.iter().map(|&i| y_all[i]).collect();
-    // Values are finite here, so total_cmp orders them as numbers; ties keep input order (the
-    // index breaks them, so the faster unstable sort gives the stable order).
+    // Values are finite here, so total_cmp orders them as numbers; ties keep input order.
     let sorted = |v: &[f64]| {
-        let mut order: Vec<usize> = (0..n).collect();
-        order.sort_unstable_by(|&a, &b| v[a].total_cmp(&v[b]).then(a.cmp(&b)));
-        order
+        let mut keyed: Vec<(i64, usize)> = v
+            .iter()
+            .map(|&v| super::total_order_key(v))
+            .zip(0..)
+            .collect();
+        keyed.sort_unstable();
+        keyed.into_iter().map(|(_, i)| i).collect::<Vec<usize>>()
     };
     let (by_x, by_y) = (sorted(&x), sorted(&y));
 
@@ -610,9 +613,9 @@ fn bin_summary(prep: &Prepared, b: usize) -> RatioBin {
     let members = prep.members(b);
     let ones = vec![1u32; prep.x.len()];
     let q = |p| weighted_quantile(members, &prep.y, &ones, p).unwrap_or(f64::NAN);
-    let mut xs: Vec<usize> = members.to_vec();
-    xs.sort_by(|&a, &c| prep.x[a].total_cmp(&prep.x[c]));
-    let centre = weighted_quantile(&xs, &prep.x, &ones, 0.5).unwrap_or(f64::NAN);
+    // The bin's members by R: its run of R positions.
+    let xs = &prep.by_x[prep.bin_start[b]..prep.bin_start[b + 1]];
+    let centre = weighted_quantile(xs, &prep.x, &ones, 0.5).unwrap_or(f64::NAN);
     let mean = members.iter().map(|&i| prep.y[i]).sum::<f64>() / members.len() as f64;
     let (lo, hi) = (prep.edges[b], prep.edges[b + 1]);
     RatioBin {

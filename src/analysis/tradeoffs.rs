@@ -11,7 +11,7 @@
 //!   the front; orders and ties are broken by mass, then output, then index, so results are
 //!   deterministic.
 
-use std::cmp::Ordering;
+use super::total_order_key;
 
 /// Why a trade-off could not be computed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -35,13 +35,15 @@ fn check(mass: &[f64], y: &[f64]) -> Result<(), TradeoffError> {
 
 /// Indices of the usable designs (finite mass and output) sorted by mass, then output, then index.
 fn sorted_usable(mass: &[f64], y: &[f64]) -> Vec<usize> {
-    let mut idx: Vec<usize> = (0..mass.len())
+    // Finite values, ordered as numbers with -0.0 equal to 0.0 (as dominance treats them: adding
+    // 0.0 turns -0.0 into 0.0), as keys contiguous in memory.
+    let key = |v: f64| total_order_key(v + 0.0);
+    let mut keyed: Vec<(i64, i64, usize)> = (0..mass.len())
         .filter(|&i| mass[i].is_finite() && y[i].is_finite())
+        .map(|i| (key(mass[i]), key(y[i]), i))
         .collect();
-    // Finite values, so partial_cmp always answers; it treats -0.0 and 0.0 as equal, as dominance does.
-    let cmp = |a: f64, b: f64| a.partial_cmp(&b).unwrap_or(Ordering::Equal);
-    idx.sort_unstable_by(|&a, &b| cmp(mass[a], mass[b]).then(cmp(y[a], y[b])).then(a.cmp(&b)));
-    idx
+    keyed.sort_unstable();
+    keyed.into_iter().map(|(_, _, i)| i).collect()
 }
 
 /// The non-dominated designs minimising both `mass` (kg) and `y`, as indices sorted by mass
