@@ -113,8 +113,8 @@ pub(super) struct Orders<'a> {
     /// Per cluster, how many of its designs are alone in their R-tie group (`x_singles`) and in
     /// their y-tie group (`y_singles`), per rank set: their groups' cubes come per cluster
     /// ([`single_cubes`]).
-    x_singles: Vec<[u16; SLOTS]>,
-    y_singles: Vec<[u16; SLOTS]>,
+    x_singles: Vec<[u32; SLOTS]>,
+    y_singles: Vec<[u32; SLOTS]>,
     /// Designs in the largest R-tie group and the largest y-tie group.
     largest_tie: usize,
     /// Most designs the y pass adds between moves of its f64 sums into integers (tests lower
@@ -226,7 +226,7 @@ impl<'a> Orders<'a> {
         // Designs alone in their tie group, per cluster and rank set; the largest group.
         let mut largest_tie = 1;
         let mut singles = |order: &[usize], tie_next: &[bool]| {
-            let mut counts = vec![[0u16; SLOTS]; prep.clusters()];
+            let mut counts = vec![[0u32; SLOTS]; prep.clusters()];
             let mut p = 0;
             while p < n {
                 let end = group_end(tie_next, p);
@@ -736,18 +736,25 @@ impl<'a> Orders<'a> {
     }
 
     /// How many designs the y pass may add to its f64 sums before it moves them into integers:
-    /// every term is an integer of magnitude at most 4 w T² per set and design (w the most draws
-    /// of one cluster, `most`; T the largest total: |w dx| <= w T, |dy| <= T, and a crossing
-    /// design's correction is at most 3 w T²), and the tie cubes sum to at most (w L)² T (L the
-    /// largest tie group), so below 2^52 (half of f64's exact range, so that the rounding of this
-    /// bound cannot matter) every sum is exact. None where not even one design's terms are
-    /// bounded so (never for a realistic study below 2^20 base rows; those groups take the
-    /// reference forms).
+    /// every term is an integer of magnitude at most w T² per set and design (w the most draws of
+    /// one cluster, `most`; T the largest total: |w dx| <= w T, |dy| <= T), 4 w T² where designs
+    /// cross a side's edge (their correction is at most 3 w T²), and the tie cubes sum to at most
+    /// (w L)² T (L the largest tie group), so below 2^52 (half of f64's exact range, so that the
+    /// rounding of this bound cannot matter) every sum is exact. None where not even one design's
+    /// terms are bounded so: T above 2^26 / sqrt(w) (1.9e7 designs for w = 12, the most a
+    /// cluster is drawn in a resample of a million; about 1.4 million base rows of a D = 6
+    /// second-order study; half that with edge-crossing designs). Those groups take the
+    /// reference forms: exact, but one lane at a time.
     fn flush_interval(&self, most: u32, total: &Lanes<u32>) -> Option<usize> {
         let t = f64::from(total.iter().copied().max().unwrap_or(0));
         let w = f64::from(most);
         let exact = 2f64.powi(52);
-        let term = (4.0 * w * t * t).max(1.0);
+        let per_term = if self.y_straddler_group.is_empty() {
+            1.0
+        } else {
+            4.0
+        };
+        let term = (per_term * w * t * t).max(1.0);
         let cubes = (w * self.largest_tie as f64).powi(2) * t;
         let interval = (exact / term).floor().min(self.flush_cap as f64);
         (cubes <= exact && interval >= 1.0).then_some(interval as usize)
@@ -963,9 +970,10 @@ lane_kernel! {
         let wx: Lanes<f64> = std::array::from_fn(|l| real(weight[l]) * real(dx2[l]));
         for &set in sets {
             let (b, t, s) = (&mut before[set], &totals[set], &mut sums[set]);
+            // Wrapping: the sink's `before` (never read) can pass 2^31; the sets' stay below it.
             for l in 0..LANES {
-                let dy2 = (2 * b[l] + weight[l]).wrapping_sub(t[l]);
-                b[l] += weight[l];
+                let dy2 = b[l].wrapping_mul(2).wrapping_add(weight[l]).wrapping_sub(t[l]);
+                b[l] = b[l].wrapping_add(weight[l]);
                 s[l] += wx[l] * real(dy2);
             }
         }
@@ -988,7 +996,7 @@ lane_kernel! {
         for &set in sets {
             let (b, g, t, s) = (&before[set], &group[set], &totals[set], &mut sums[set]);
             for l in 0..LANES {
-                let dy2 = (2 * b[l] + g[l]).wrapping_sub(t[l]);
+                let dy2 = b[l].wrapping_mul(2).wrapping_add(g[l]).wrapping_sub(t[l]);
                 s[l] += wx[l] * real(dy2);
             }
         }
@@ -1011,7 +1019,7 @@ lane_kernel! {
     /// (`singles`): Σ over clusters of draws³ · count.
     fn single_cubes / single_cubes_base / single_cubes_avx2(
         cc: &[Lanes<u32>],
-        singles: &[[u16; SLOTS]],
+        singles: &[[u32; SLOTS]],
         cubes: &mut [Lanes<f64>; SLOTS],
     ) {
         for (w, n) in cc.iter().zip(singles) {
