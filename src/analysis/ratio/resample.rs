@@ -147,8 +147,9 @@ const STRADDLES: u8 = 1 << 4;
 /// mean optimum's bin (4-6).
 const SETS: usize = 7;
 
-/// Rank sets and a sink ([`SINK`]): the y pass adds a design to three slots, the sink standing in
-/// for a set that it does not compute, so that its step has no branch.
+/// Rank sets and a sink ([`SINK`]): the y pass adds a design to two or three slots
+/// ([`Orders::y_slots`]), the sink standing in for an optimum's own bin (which no statistic
+/// uses), so that its step has no branch.
 const SLOTS: usize = SETS + 1;
 const SINK: usize = SETS;
 
@@ -285,17 +286,22 @@ impl<'a> Orders<'a> {
 
     /// The slots of a design with packed label `label` in the y pass: all designs and the median
     /// optimum's side, then the mean optimum's unless both optima are one bin (the mean's sets
-    /// are then the median's, [`Orders::share_sides`]); an optimum's own bin (which no statistic
-    /// uses) and a set not computed are the sink.
+    /// are then the median's, [`Orders::share_sides`], and only the first two slots are used:
+    /// [`Orders::y_slots`]); an optimum's own bin (which no statistic uses) is the sink.
     fn y_sets(&self, label: u8) -> [usize; 3] {
         let [all, median, mean] = sets_of(label);
         let side = |set: usize| if side_of(set) == Some(1) { SINK } else { set };
-        let mean = if self.optima[0] == self.optima[1] {
-            SINK
+        [all, side(median), side(mean)]
+    }
+
+    /// How many of [`Orders::y_sets`]' slots the y pass computes: 2 when both optima are one bin
+    /// (as in every study of the README), else 3.
+    fn y_slots(&self) -> usize {
+        if self.optima[0] == self.optima[1] {
+            2
         } else {
-            side(mean)
-        };
-        [all, side(median), mean]
+            3
+        }
     }
 
     /// When both optima are one bin, the mean optimum's rank sets (4-6) hold the same designs
@@ -638,7 +644,7 @@ impl<'a> Orders<'a> {
     ///   [`side_shift`] (a design whose R-tie group crosses the side's edge adds the difference
     ///   apart, [`Orders::straddler_deviation`]), and Σ w dy = 0 over S, so the shift drops out:
     ///   the sum is Σ w dx_all dy plus the crossing designs' corrections. Each design adds
-    ///   w·dx_all (one product for its three sets) times its dy in each set ([`add_design`]).
+    ///   w·dx_all (one product for all its sets) times its dy in each set ([`add_design`]).
     ///
     /// Every term is an integer below 2^53 / `interval`, so f64 sums of up to `interval` designs
     /// are exact; they are moved into i128 sums every `interval` designs. A lane where the design
@@ -661,6 +667,7 @@ impl<'a> Orders<'a> {
         let mut exact = [[0i128; LANES]; SETS];
         let mut before = [[0u32; LANES]; SLOTS];
         let mut since = 0;
+        let slots = self.y_slots();
         let mut straddlers = self.y_straddler_group.iter();
         // Adds the design at y position k, drawn c times, to its slots; `group` holds its y-tie
         // group's multiplicity per slot when it has a tie (then `before` moves after the group).
@@ -675,7 +682,7 @@ impl<'a> Orders<'a> {
             since += 1;
             let label = self.y_label[k];
             let all = &r_deviation[self.y_xpos[k] as usize];
-            let sets = self.y_sets(label);
+            let sets = &self.y_sets(label)[..slots];
             if label & STRADDLES != 0 {
                 let rgroup = straddlers
                     .next()
@@ -691,8 +698,8 @@ impl<'a> Orders<'a> {
                 }
             }
             match group {
-                None => add_design(&mut sums, before, &sets, c, all, &totals),
-                Some(group) => add_tied_design(&mut sums, before, &sets, c, all, &totals, group),
+                None => add_design(&mut sums, before, sets, c, all, &totals),
+                Some(group) => add_tied_design(&mut sums, before, sets, c, all, &totals, group),
             }
         };
         let mut q = 0;
@@ -962,7 +969,7 @@ lane_kernel! {
     fn add_design / add_design_base / add_design_avx2(
         sums: &mut [Lanes<f64>; SLOTS],
         before: &mut [Lanes<u32>; SLOTS],
-        sets: &[usize; 3],
+        sets: &[usize],
         weight: &Lanes<u32>,
         dx2: &Lanes<u32>,
         totals: &[Lanes<u32>; SLOTS],
@@ -986,7 +993,7 @@ lane_kernel! {
     fn add_tied_design / add_tied_design_base / add_tied_design_avx2(
         sums: &mut [Lanes<f64>; SLOTS],
         before: &[Lanes<u32>; SLOTS],
-        sets: &[usize; 3],
+        sets: &[usize],
         weight: &Lanes<u32>,
         dx2: &Lanes<u32>,
         totals: &[Lanes<u32>; SLOTS],
