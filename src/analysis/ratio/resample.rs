@@ -646,8 +646,9 @@ impl<'a> Orders<'a> {
     ///   the sum is Σ w dx_all dy plus the crossing designs' corrections. Each design adds
     ///   w·dx_all (one product for all its sets) times its dy in each set ([`add_design`]).
     ///
-    /// Every term is an integer below 2^53 / `interval`, so f64 sums of up to `interval` designs
-    /// are exact; they are moved into i128 sums every `interval` designs. A lane where the design
+    /// Every design adds integers of at most 2^52 / `interval` to each set's sum
+    /// ([`Orders::flush_interval`]), so f64 sums of up to `interval` designs are exact; they are
+    /// moved into i128 sums every `interval` designs. A lane where the design
     /// is absent adds 0.
     fn spearman_sums(
         &self,
