@@ -5,8 +5,9 @@
 //! # Draws
 //! One seeded stream, drawn serially in resample order: resample r takes the r-th block of
 //! `clusters` draws, exactly as a serial loop would. The draws of a chunk of resamples are made
-//! while the previous chunk is evaluated, and a chunk holds at most [`CHUNK_DRAWS`] draws, so
-//! memory stays bounded (8 MiB of draws in flight at N = 65536, not 917 504 x 1000 indices).
+//! while the previous chunk is evaluated, and a chunk holds at most [`CHUNK_DRAWS`] draws, or
+//! two groups of lanes per worker where that is more, so memory stays bounded (8 MiB of draws
+//! in flight at N = 65536, not 917 504 x 1000 indices) and every worker has groups to take.
 //!
 //! # Lanes
 //! [`LANES`] resamples are evaluated together, one per lane: each pass over the designs reads a
@@ -62,14 +63,29 @@ use rayon::prelude::*;
 
 use super::{correlation_ratio_from_bins, Prepared};
 
-/// Most cluster draws (4 bytes each) held per chunk of resamples.
+/// Most cluster draws (4 bytes each) held per chunk of resamples, unless two groups of lanes per
+/// worker take more ([`Orders::replicates`]).
 const CHUNK_DRAWS: usize = 1 << 21;
 
 /// Resamples evaluated together, one per lane, by each pass over the designs.
-pub(super) const LANES: usize = 8;
+pub(super) const LANES: usize = 16;
 
 /// One value per lane.
 type Lanes<T> = [T; LANES];
+
+/// One u32 per lane (a cluster's draw counts, a design's R deviations) on a cache-line
+/// boundary: the passes read these rows at random places, and a row that straddled two lines
+/// would cost two fills.
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+struct LaneRow(Lanes<u32>);
+
+impl std::ops::Deref for LaneRow {
+    type Target = Lanes<u32>;
+    fn deref(&self) -> &Lanes<u32> {
+        &self.0
+    }
+}
 
 /// What one bootstrap resample gives.
 #[derive(Clone, Copy, Debug)]
@@ -127,10 +143,10 @@ pub(super) struct Orders<'a> {
 /// Buffers of one worker, reused across its groups of resamples.
 struct Scratch {
     /// Draw count of each cluster in each lane's resample.
-    draws_per_cluster: Vec<Lanes<u32>>,
+    draws_per_cluster: Vec<LaneRow>,
     /// Twice the deviation of each design's average rank of R over all designs from their mean
     /// rank, per lane, by R position.
-    r_deviation: Vec<Lanes<u32>>,
+    r_deviation: Vec<LaneRow>,
     /// Each bin's total multiplicity (from the R pass) and weighted output sum.
     bin_weight: Vec<Lanes<u32>>,
     bin_sum: Vec<Lanes<f64>>,
@@ -313,6 +329,17 @@ impl<'a> Orders<'a> {
         }
     }
 
+    /// The rank sets whose rho a replicate reports (all designs and the sides, not an optimum's
+    /// own bin), less the mean optimum's when they are the median's ([`Orders::share_sides`]):
+    /// the only sets whose tie cubes the passes need per cluster ([`single_cubes`]).
+    fn used_sets(&self) -> &'static [usize] {
+        if self.optima[0] == self.optima[1] {
+            &[0, 1, 3]
+        } else {
+            &[0, 1, 3, 4, 6]
+        }
+    }
+
     /// How many designs' R-tie groups cross an edge of one of their sides.
     #[cfg(test)]
     pub(super) fn straddlers(&self) -> usize {
@@ -322,8 +349,8 @@ impl<'a> Orders<'a> {
     fn scratch(&self) -> Scratch {
         let bins = self.prep.bins();
         Scratch {
-            draws_per_cluster: vec![[0; LANES]; self.prep.clusters()],
-            r_deviation: vec![[0; LANES]; self.prep.x.len()],
+            draws_per_cluster: vec![LaneRow([0; LANES]); self.prep.clusters()],
+            r_deviation: vec![LaneRow([0; LANES]); self.prep.x.len()],
             bin_weight: vec![[0; LANES]; bins],
             bin_sum: vec![[0.0; LANES]; bins],
             reference: None,
@@ -341,7 +368,10 @@ impl<'a> Orders<'a> {
     /// The statistics of `bootstrap` resamples drawn from one stream seeded with `seed`, in
     /// resample order; the same on any thread count.
     pub(super) fn replicates(&self, bootstrap: usize, seed: u64) -> Vec<Replicate> {
-        self.replicates_in_chunks(bootstrap, seed, CHUNK_DRAWS)
+        // Two groups per worker at least: with one, a worker that also draws the next chunk
+        // finishes its group late and the others wait.
+        let groups = 2 * rayon::current_num_threads() * LANES * self.prep.clusters();
+        self.replicates_in_chunks(bootstrap, seed, CHUNK_DRAWS.max(groups))
     }
 
     /// As [`Orders::replicates`], holding at most `chunk_draws` draws (at least one resample's;
@@ -400,12 +430,12 @@ impl<'a> Orders<'a> {
     /// order); lanes without draws are padding (their replicates are meaningless).
     fn resample_group(&self, draws: &[u32], s: &mut Scratch) -> Lanes<Replicate> {
         let cc = &mut s.draws_per_cluster;
-        cc.fill([0; LANES]);
+        cc.fill(LaneRow([0; LANES]));
         // The most draws of one cluster, for the y pass' exactness bound.
         let mut most = 0;
         for (lane, draws) in draws.chunks(self.prep.clusters()).enumerate() {
             for &c in draws {
-                let count = &mut cc[c as usize][lane];
+                let count = &mut cc[c as usize].0[lane];
                 *count += 1;
                 most = most.max(*count);
             }
@@ -448,7 +478,7 @@ impl<'a> Orders<'a> {
     #[allow(clippy::type_complexity)]
     fn bin_statistics(
         &self,
-        cc: &[Lanes<u32>],
+        cc: &[LaneRow],
         bin_weight: &[Lanes<u32>],
         bin_sum: &mut [Lanes<f64>],
     ) -> (Lanes<[Option<usize>; 2]>, Lanes<(f64, f64)>) {
@@ -531,13 +561,13 @@ impl<'a> Orders<'a> {
     /// two ends (an end can fall inside a tie group, which the bins split by input order).
     fn r_deviations(
         &self,
-        cc: &[Lanes<u32>],
+        cc: &[LaneRow],
         total: &Lanes<u32>,
-        deviation: &mut [Lanes<u32>],
+        deviation: &mut [LaneRow],
         bin_weight: &mut [Lanes<u32>],
     ) -> [Lanes<f64>; SLOTS] {
         let mut cubes = [[0.0; LANES]; SLOTS];
-        single_cubes(cc, &self.x_singles, &mut cubes);
+        single_cubes(cc, &self.x_singles, self.used_sets(), &mut cubes);
         let n = deviation.len();
         let ends = &self.prep.bin_start;
         // The next bin end and the draws before the last one.
@@ -559,7 +589,7 @@ impl<'a> Orders<'a> {
             if !self.x_tie_next[p] {
                 // No tie (the common case): the design is its own group.
                 let w = &cc[self.x_cluster[p] as usize];
-                deviation_and_count(&mut before, w, total, &mut deviation[p]);
+                deviation_and_count(&mut before, w, total, &mut deviation[p].0);
                 p += 1;
                 continue;
             }
@@ -577,7 +607,7 @@ impl<'a> Orders<'a> {
             }
             for dev in &mut deviation[p..end] {
                 // On a copy: the group moves `before` once, below.
-                deviation_and_count(&mut before.clone(), &group[0], total, dev);
+                deviation_and_count(&mut before.clone(), &group[0], total, &mut dev.0);
             }
             add_counts(&mut before, &group[0]);
             for (cube, g) in cubes.iter_mut().zip(&group) {
@@ -598,7 +628,7 @@ impl<'a> Orders<'a> {
         set: usize,
         group: std::ops::Range<usize>,
         all: &Lanes<u32>,
-        cc: &[Lanes<u32>],
+        cc: &[LaneRow],
         totals: &[Lanes<u32>; SETS],
     ) -> Lanes<u32> {
         let (mut whole, mut in_set) = ([0u32; LANES], [0u32; LANES]);
@@ -652,8 +682,8 @@ impl<'a> Orders<'a> {
     /// is absent adds 0.
     fn spearman_sums(
         &self,
-        cc: &[Lanes<u32>],
-        r_deviation: &[Lanes<u32>],
+        cc: &[LaneRow],
+        r_deviation: &[LaneRow],
         set_totals: &[Lanes<u32>; SETS],
         cubes_x: &[Lanes<f64>; SLOTS],
         interval: usize,
@@ -663,7 +693,7 @@ impl<'a> Orders<'a> {
         totals[..SETS].copy_from_slice(set_totals);
         let shift: [Lanes<u32>; SETS] = std::array::from_fn(|set| side_shift(set, set_totals));
         let mut cubes_y = [[0.0; LANES]; SLOTS];
-        single_cubes(cc, &self.y_singles, &mut cubes_y);
+        single_cubes(cc, &self.y_singles, self.used_sets(), &mut cubes_y);
         let mut sums = [[0.0f64; LANES]; SLOTS];
         let mut exact = [[0i128; LANES]; SETS];
         let mut before = [[0u32; LANES]; SLOTS];
@@ -682,7 +712,7 @@ impl<'a> Orders<'a> {
             }
             since += 1;
             let label = self.y_label[k];
-            let all = &r_deviation[self.y_xpos[k] as usize];
+            let all = &r_deviation[self.y_xpos[k] as usize].0;
             let sets = &self.y_sets(label)[..slots];
             if label & STRADDLES != 0 {
                 let rgroup = straddlers
@@ -732,15 +762,17 @@ impl<'a> Orders<'a> {
             q = end;
         }
         flush(&mut sums, &mut exact);
-        self.share_sides(&mut exact);
-        std::array::from_fn(|set| {
-            std::array::from_fn(|l| {
+        let mut rho = [[f64::NAN; LANES]; SETS];
+        for &set in self.used_sets() {
+            rho[set] = std::array::from_fn(|l| {
                 let t = i128::from(totals[set][l]);
                 let squares = |cubes: f64| (t * t * t - cubes as i128) / 3;
                 let (sxx, syy) = (squares(cubes_x[set][l]), squares(cubes_y[set][l]));
                 super::spearman_from_sums(exact[set][l], sxx, syy)
-            })
-        })
+            });
+        }
+        self.share_sides(&mut rho);
+        rho
     }
 
     /// How many designs the y pass may add to its f64 sums before it moves them into integers:
@@ -774,7 +806,7 @@ impl<'a> Orders<'a> {
     /// buffers.
     fn spearman_by_reference(
         &self,
-        cc: &[Lanes<u32>],
+        cc: &[LaneRow],
         reference: &mut Option<(Vec<u32>, super::Scratch)>,
     ) -> [Lanes<f64>; SETS] {
         let prep = self.prep;
@@ -798,11 +830,7 @@ impl<'a> Orders<'a> {
     }
 
     /// Total multiplicity of each rank set, per lane, over the y positions `range`.
-    fn y_group_totals(
-        &self,
-        range: std::ops::Range<usize>,
-        cc: &[Lanes<u32>],
-    ) -> [Lanes<u32>; SLOTS] {
+    fn y_group_totals(&self, range: std::ops::Range<usize>, cc: &[LaneRow]) -> [Lanes<u32>; SLOTS] {
         let mut group = [[0u32; LANES]; SLOTS];
         for k in range {
             let w = &cc[self.y_cluster[k] as usize];
@@ -830,35 +858,84 @@ fn side_shift(set: usize, totals: &[Lanes<u32>; SETS]) -> Lanes<u32> {
 
 // Lane kernels: one step of a pass for all lanes. They stay out of line: inlined into a pass,
 // whose steps update several data-dependent rows of one table per design, LLVM leaves them
-// scalar; alone, each is a few vector instructions per two (SSE2) or four (AVX2) lanes.
+// scalar; alone, each is a few vector instructions per two (SSE2), four (AVX2) or eight
+// (AVX-512) lanes.
 
-/// Defines the lane kernel `$name` from one body, compiled twice: `$base` for the target's
-/// baseline vector unit (SSE2 on x86-64) and, on x86-64, `$wide` for AVX2; `$name` runs `$wide`
-/// where the CPU has AVX2 (std's runtime detection, cached after the first call), as
-/// `kinematics::unit_tangents` does. The operations and their order are the same, and Rust never
-/// contracts a * b + c into an FMA, so the results are the same bits
-/// (`tests::avx2_kernels_are_the_baseline_kernels_bit_for_bit`).
+/// The vector unit the lane kernels run on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum VectorUnit {
+    /// The target's baseline (SSE2 on x86-64).
+    Baseline,
+    Avx2,
+    Avx512,
+}
+
+impl VectorUnit {
+    /// The widest unit this CPU has (std's runtime detection, cached after the first call).
+    fn detected() -> VectorUnit {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                return VectorUnit::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                return VectorUnit::Avx2;
+            }
+        }
+        VectorUnit::Baseline
+    }
+
+    /// The unit the kernels run on now: the detected one, or in tests one the test forces
+    /// (among the detected one and narrower ones).
+    #[inline(always)]
+    fn current() -> VectorUnit {
+        #[cfg(test)]
+        if let Some(unit) = tests::FORCED_UNIT.with(|u| u.get()) {
+            return unit;
+        }
+        VectorUnit::detected()
+    }
+}
+
+/// Defines the lane kernel `$name` from one body, compiled three times, in the module of the
+/// same name: `base` for the target's baseline vector unit and, on x86-64, `avx2` and `avx512`
+/// for AVX2 and AVX-512F; `$name` runs the build of [`VectorUnit::current`], as
+/// `kinematics::unit_tangents` picks its AVX2 build. The operations and their order are the
+/// same, and Rust never contracts a * b + c into an FMA, so the results are the same bits
+/// (`tests::wide_kernels_are_the_baseline_kernels_bit_for_bit`).
 macro_rules! lane_kernel {
-    ($(#[$doc:meta])* fn $name:ident / $base:ident / $wide:ident
-     ($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
+    ($(#[$doc:meta])* fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
         $(#[$doc])*
         #[inline(always)]
         fn $name($($arg: $ty),*) $(-> $ret)? {
             #[cfg(target_arch = "x86_64")]
-            if std::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU has AVX2 (detected just above).
-                return unsafe { $wide($($arg),*) };
+            match VectorUnit::current() {
+                // SAFETY: the CPU has AVX-512F (VectorUnit::current never names a unit it lacks).
+                VectorUnit::Avx512 => return unsafe { $name::avx512($($arg),*) },
+                // SAFETY: likewise, AVX2.
+                VectorUnit::Avx2 => return unsafe { $name::avx2($($arg),*) },
+                VectorUnit::Baseline => {}
             }
-            $base($($arg),*)
+            $name::base($($arg),*)
         }
 
-        #[inline(never)]
-        fn $base($($arg: $ty),*) $(-> $ret)? $body
+        mod $name {
+            #[allow(unused_imports)]
+            use super::*;
 
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
-        #[inline(never)]
-        fn $wide($($arg: $ty),*) $(-> $ret)? $body
+            #[inline(never)]
+            pub(super) fn base($($arg: $ty),*) $(-> $ret)? $body
+
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            #[inline(never)]
+            pub(super) fn avx2($($arg: $ty),*) $(-> $ret)? $body
+
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx512f")]
+            #[inline(never)]
+            pub(super) fn avx512($($arg: $ty),*) $(-> $ret)? $body
+        }
     };
 }
 
@@ -866,7 +943,7 @@ lane_kernel! {
     /// Twice the deviation from the mean rank, `deviation` = 2 `before` + `group` - `total`
     /// (two's complement), of a design whose tie group has total `group` after `before` draws of
     /// a set of total `total`; then `before` += `group`.
-    fn deviation_and_count / deviation_and_count_base / deviation_and_count_avx2(
+    fn deviation_and_count(
         before: &mut Lanes<u32>,
         group: &Lanes<u32>,
         total: &Lanes<u32>,
@@ -885,8 +962,8 @@ lane_kernel! {
     /// lane, the draws seen and the weighted sum of y, and the number of members after which at
     /// most `lo` draws are seen (at most `lo` + 1 and not all of `total`); see
     /// [`Orders::bin_statistics`]. Adds the weighted squared deviations to `squares`.
-    fn bin_members / bin_members_base / bin_members_avx2(
-        cc: &[Lanes<u32>],
+    fn bin_members(
+        cc: &[LaneRow],
         clusters: &[u32],
         ys: &[f64],
         centred_squares: &[f64],
@@ -939,8 +1016,8 @@ fn prefetch<T>(record: &T) {
 
 lane_kernel! {
     /// Each lane's total multiplicity, `total` += Σ over clusters of draws · used designs.
-    fn draws_total / draws_total_base / draws_total_avx2(
-        cc: &[Lanes<u32>],
+    fn draws_total(
+        cc: &[LaneRow],
         cluster_size: &[u32],
         total: &mut Lanes<u32>,
     ) {
@@ -954,7 +1031,7 @@ lane_kernel! {
 
 lane_kernel! {
     /// `to` += `counts`.
-    fn add_counts / add_counts_base / add_counts_avx2(to: &mut Lanes<u32>, counts: &Lanes<u32>) {
+    fn add_counts(to: &mut Lanes<u32>, counts: &Lanes<u32>) {
         for l in 0..LANES {
             to[l] += counts[l];
         }
@@ -967,7 +1044,7 @@ lane_kernel! {
     /// twice its y deviation in each set, 2 before + weight - total; then each set's `before`
     /// += weight. Every product is an exact integer ([`Orders::flush_interval`]), so the sums are
     /// the same whatever the vector unit.
-    fn add_design / add_design_base / add_design_avx2(
+    fn add_design(
         sums: &mut [Lanes<f64>; SLOTS],
         before: &mut [Lanes<u32>; SLOTS],
         sets: &[usize],
@@ -991,7 +1068,7 @@ lane_kernel! {
 lane_kernel! {
     /// As [`add_design`] for a design of a y-tie group whose multiplicity in each slot is `group`
     /// (its dy is then 2 before + group - total); `before` moves after the group, not here.
-    fn add_tied_design / add_tied_design_base / add_tied_design_avx2(
+    fn add_tied_design(
         sums: &mut [Lanes<f64>; SLOTS],
         before: &[Lanes<u32>; SLOTS],
         sets: &[usize],
@@ -1013,7 +1090,7 @@ lane_kernel! {
 
 lane_kernel! {
     /// `cubes` += `group`³, in f64 (exact under [`Orders::flush_interval`]'s bound).
-    fn add_cubes / add_cubes_base / add_cubes_avx2(cubes: &mut Lanes<f64>, group: &Lanes<u32>) {
+    fn add_cubes(cubes: &mut Lanes<f64>, group: &Lanes<u32>) {
         for l in 0..LANES {
             let g = real(group[l]);
             cubes[l] += g * g * g;
@@ -1022,17 +1099,18 @@ lane_kernel! {
 }
 
 lane_kernel! {
-    /// Adds to each rank set's `cubes` the cubes of the multiplicities of the designs alone in
-    /// their tie group, from each cluster's draws `cc` and its count of such designs per set
-    /// (`singles`): Σ over clusters of draws³ · count.
-    fn single_cubes / single_cubes_base / single_cubes_avx2(
-        cc: &[Lanes<u32>],
+    /// Adds to the `cubes` of each rank set in `sets` the cubes of the multiplicities of the
+    /// designs alone in their tie group, from each cluster's draws `cc` and its count of such
+    /// designs per set (`singles`): Σ over clusters of draws³ · count.
+    fn single_cubes(
+        cc: &[LaneRow],
         singles: &[[u32; SLOTS]],
+        sets: &[usize],
         cubes: &mut [Lanes<f64>; SLOTS],
     ) {
         for (w, n) in cc.iter().zip(singles) {
             let w3: Lanes<f64> = std::array::from_fn(|l| real(w[l]) * real(w[l]) * real(w[l]));
-            for set in 0..SETS {
+            for &set in sets {
                 let n = f64::from(n[set]);
                 for l in 0..LANES {
                     cubes[set][l] += w3[l] * n;
@@ -1065,23 +1143,26 @@ fn group_end(tie_next: &[bool], start: usize) -> usize {
 
 #[cfg(test)]
 mod tests {
+    use std::cell::Cell;
+
     use super::*;
 
-    /// Truth: the baseline build of each lane kernel. The AVX2 build runs the same operations in
-    /// the same order, so on random inputs (counts up to 5, deviations of either sign, outputs
-    /// spread over six decades) every result must be the same bits.
-    #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn avx2_kernels_are_the_baseline_kernels_bit_for_bit() {
-        if !std::is_x86_feature_detected!("avx2") {
-            eprintln!("no AVX2 on this CPU: only the baseline kernels run, nothing to compare");
-            return;
-        }
+    thread_local! {
+        /// The vector unit [`VectorUnit::current`] names in this test thread, when set; only
+        /// ever one the CPU has (the test below checks before it sets one).
+        pub(super) static FORCED_UNIT: Cell<Option<VectorUnit>> = const { Cell::new(None) };
+    }
+
+    /// Every lane kernel, through its dispatch, on seeded random inputs (counts up to 5,
+    /// deviations of either sign, outputs spread over six decades): the bits of every result.
+    fn kernel_results() -> Vec<u64> {
+        let mut out = Vec::new();
         let mut rng = StdRng::seed_from_u64(3);
         let lanes_u32 = |rng: &mut StdRng, hi: u32| -> Lanes<u32> {
             std::array::from_fn(|_| rng.random_range(0..hi))
         };
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let ints = |v: &[u32]| v.iter().map(|&x| u64::from(x)).collect::<Vec<_>>();
         let slots_u32 = |rng: &mut StdRng, hi: u32| -> [Lanes<u32>; SLOTS] {
             std::array::from_fn(|_| lanes_u32(rng, hi))
         };
@@ -1090,36 +1171,24 @@ mod tests {
             let (total, weight) = (lanes_u32(&mut rng, 3000), lanes_u32(&mut rng, 6));
             let dx2 = lanes_u32(&mut rng, u32::MAX).map(|d| (d as i32 / 2000) as u32);
             let sets = [0, rng.random_range(1..SLOTS), rng.random_range(1..SLOTS)];
-            let (befores, totals) = (slots_u32(&mut rng, 1000), slots_u32(&mut rng, 3000));
+            let (mut befores, totals) = (slots_u32(&mut rng, 1000), slots_u32(&mut rng, 3000));
             let groups = slots_u32(&mut rng, 6);
-            let start = [[0.5f64; LANES]; SLOTS];
-            let (mut base, mut wide) = (start, start);
-            let (mut b1, mut b2) = (befores, befores);
-            add_design_base(&mut base, &mut b1, &sets, &weight, &dx2, &totals);
-            // SAFETY: the CPU has AVX2 (checked above).
-            unsafe { add_design_avx2(&mut wide, &mut b2, &sets, &weight, &dx2, &totals) };
-            assert_eq!(bits(base.as_flattened()), bits(wide.as_flattened()));
-            assert_eq!(b1, b2);
-            add_tied_design_base(&mut base, &b1, &sets, &weight, &dx2, &totals, &groups);
-            // SAFETY: as above.
-            unsafe { add_tied_design_avx2(&mut wide, &b2, &sets, &weight, &dx2, &totals, &groups) };
-            assert_eq!(bits(base.as_flattened()), bits(wide.as_flattened()));
-            let (mut c1, mut c2) = (start[0], start[0]);
-            add_cubes_base(&mut c1, &group);
-            // SAFETY: as above.
-            unsafe { add_cubes_avx2(&mut c2, &group) };
-            assert_eq!(bits(&c1), bits(&c2));
+            let mut sums = [[0.5f64; LANES]; SLOTS];
+            add_design(&mut sums, &mut befores, &sets, &weight, &dx2, &totals);
+            out.extend(bits(sums.as_flattened()));
+            out.extend(ints(befores.as_flattened()));
+            add_tied_design(&mut sums, &befores, &sets, &weight, &dx2, &totals, &groups);
+            out.extend(bits(sums.as_flattened()));
+            let mut cubes = [0.5f64; LANES];
+            add_cubes(&mut cubes, &group);
+            out.extend(bits(&cubes));
 
-            let (mut b1, mut b2) = (before, before);
-            let (mut d1, mut d2) = ([0; LANES], [0; LANES]);
-            deviation_and_count_base(&mut b1, &group, &total, &mut d1);
-            // SAFETY: as above.
-            unsafe { deviation_and_count_avx2(&mut b2, &group, &total, &mut d2) };
-            assert_eq!((b1, d1), (b2, d2));
-            add_counts_base(&mut b1, &group);
-            // SAFETY: as above.
-            unsafe { add_counts_avx2(&mut b2, &group) };
-            assert_eq!(b1, b2);
+            let (mut before, mut deviation) = (before, [0; LANES]);
+            deviation_and_count(&mut before, &group, &total, &mut deviation);
+            out.extend(ints(&before));
+            out.extend(ints(&deviation));
+            add_counts(&mut before, &group);
+            out.extend(ints(&before));
         }
         // bin_members, single_cubes and draws_total over 300 designs in 40 clusters and 6 bins.
         let n = 300;
@@ -1134,33 +1203,64 @@ mod tests {
         let prep = super::super::prepare(&r, &y, &used, Some(&labels), 6);
         let orders = Orders::new(&prep, [2, 4]).expect("small");
         for _ in 0..20 {
-            let cc: Vec<Lanes<u32>> = (0..prep.clusters())
-                .map(|_| lanes_u32(&mut rng, 4))
+            let cc: Vec<LaneRow> = (0..prep.clusters())
+                .map(|_| LaneRow(lanes_u32(&mut rng, 4)))
                 .collect();
-            let (mut c1, mut c2) = ([[0.25; LANES]; SLOTS], [[0.25; LANES]; SLOTS]);
-            single_cubes_base(&cc, &orders.x_singles, &mut c1);
-            // SAFETY: as above.
-            unsafe { single_cubes_avx2(&cc, &orders.x_singles, &mut c2) };
-            assert_eq!(bits(c1.as_flattened()), bits(c2.as_flattened()));
+            let mut cubes = [[0.25; LANES]; SLOTS];
+            single_cubes(&cc, &orders.x_singles, &[0, 2, 3, 6], &mut cubes);
+            out.extend(bits(cubes.as_flattened()));
             let (members, ys) = (&orders.m_cluster[..], &orders.m_y[..]);
             let total: Lanes<i32> =
                 std::array::from_fn(|l| members.iter().map(|&c| cc[c as usize][l] as i32).sum());
             let lo = total.map(|t| t / 2);
             let d2 = &orders.m_centred_square[..];
-            let (mut q1, mut q2) = ([0.125; LANES], [0.125; LANES]);
-            let base = bin_members_base(&cc, members, ys, d2, &lo, &total, &mut q1);
-            // SAFETY: as above.
-            let wide = unsafe { bin_members_avx2(&cc, members, ys, d2, &lo, &total, &mut q2) };
-            assert_eq!(
-                (base.0, bits(&base.1), base.2, base.3, bits(&q1)),
-                (wide.0, bits(&wide.1), wide.2, wide.3, bits(&q2))
-            );
+            let mut squares = [0.125; LANES];
+            let (seen, sum, before_lo, before_hi) =
+                bin_members(&cc, members, ys, d2, &lo, &total, &mut squares);
+            for counts in [seen, before_lo, before_hi] {
+                out.extend(counts.map(|c| c as u64));
+            }
+            out.extend(bits(&sum));
+            out.extend(bits(&squares));
+            let mut total = [3; LANES];
+            draws_total(&cc, &orders.cluster_size, &mut total);
+            out.extend(ints(&total));
+        }
+        out
+    }
 
-            let (mut t1, mut t2) = ([3; LANES], [3; LANES]);
-            draws_total_base(&cc, &orders.cluster_size, &mut t1);
-            // SAFETY: as above.
-            unsafe { draws_total_avx2(&cc, &orders.cluster_size, &mut t2) };
-            assert_eq!(t1, t2);
+    /// Truth: the baseline build of each lane kernel. The AVX2 and AVX-512 builds run the same
+    /// operations in the same order, so every result must be the same bits
+    /// ([`kernel_results`], each build forced in turn where the CPU has it).
+    #[test]
+    fn wide_kernels_are_the_baseline_kernels_bit_for_bit() {
+        let mut wider = Vec::new();
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                wider.push(VectorUnit::Avx2);
+            }
+            if std::is_x86_feature_detected!("avx512f") {
+                wider.push(VectorUnit::Avx512);
+            }
+        }
+        let run = |unit: VectorUnit| {
+            FORCED_UNIT.with(|u| u.set(Some(unit)));
+            let results = kernel_results();
+            FORCED_UNIT.with(|u| u.set(None));
+            results
+        };
+        let want = run(VectorUnit::Baseline);
+        assert!(
+            want.len() > 10_000,
+            "every kernel ran ({} results)",
+            want.len()
+        );
+        if wider.is_empty() {
+            eprintln!("only the baseline kernels exist on this CPU: nothing to compare");
+        }
+        for unit in wider {
+            assert_eq!(run(unit), want, "{unit:?} against the baseline");
         }
     }
 }
