@@ -895,6 +895,39 @@ impl Sides {
 }
 
 /// Percentile intervals of the two side trends; None for a side without bins.
+/// One bootstrap resample's statistics from its per-design multiplicities `counts`, by the
+/// per-design forms (the truth the parallel passes of [`resample`] reproduce bit for bit, and
+/// their fallback where a resample's draws do not fit their tables); `sides` are the sides of
+/// the full-sample median and mean optima (bins `optima`).
+fn replicate_by_reference(
+    prep: &Prepared,
+    optima: [usize; 2],
+    sides: &[Sides; 2],
+    counts: &[u32],
+    scratch: &mut Scratch,
+) -> resample::Replicate {
+    let of_median = sides[0].trends(prep, counts, scratch);
+    let of_mean = if optima[1] == optima[0] {
+        of_median
+    } else {
+        sides[1].trends(prep, counts, scratch)
+    };
+    let (eta2, eps2) = weighted_correlation_ratio(
+        prep,
+        |i| counts[i],
+        &mut scratch.bin_weight,
+        &mut scratch.bin_sum,
+    );
+    resample::Replicate {
+        win: [Statistic::Median, Statistic::Mean]
+            .map(|s| bin_argmin(prep, counts, s).map(|(b, _)| b)),
+        sides: [of_median, of_mean],
+        rho: weighted_spearman(prep, &prep.by_x, &prep.by_y, counts, scratch),
+        eta2,
+        eps2,
+    }
+}
+
 fn side_intervals(full: [f64; 2], replicates: &[[f64; 2]], alpha: f64) -> [Option<Interval>; 2] {
     [0, 1].map(|k| {
         full[k].is_finite().then(|| {
@@ -1148,7 +1181,7 @@ mod tests {
     ) -> Vec<resample::Replicate> {
         let mut rng = StdRng::seed_from_u64(seed);
         let mut scratch = Scratch::new(prep);
-        let (sides_of_median, sides_of_mean) = (Sides::new(prep, bm), Sides::new(prep, bn));
+        let sides = [Sides::new(prep, bm), Sides::new(prep, bn)];
         let mut counts = vec![0u32; prep.x.len()];
         let k = prep.clusters();
         (0..bootstrap)
@@ -1162,26 +1195,7 @@ mod tests {
                         counts[i] += 1;
                     }
                 }
-                let sm = sides_of_median.trends(prep, &counts, &mut scratch);
-                let sn = if bn == bm {
-                    sm
-                } else {
-                    sides_of_mean.trends(prep, &counts, &mut scratch)
-                };
-                let (eta2, eps2) = weighted_correlation_ratio(
-                    prep,
-                    |i| counts[i],
-                    &mut scratch.bin_weight,
-                    &mut scratch.bin_sum,
-                );
-                resample::Replicate {
-                    win: [Statistic::Median, Statistic::Mean]
-                        .map(|s| bin_argmin(prep, &counts, s).map(|(b, _)| b)),
-                    sides: [sm, sn],
-                    rho: weighted_spearman(prep, &prep.by_x, &prep.by_y, &counts, &mut scratch),
-                    eta2,
-                    eps2,
-                }
+                replicate_by_reference(prep, [bm, bn], &sides, &counts, &mut scratch)
             })
             .collect()
     }
@@ -1238,11 +1252,22 @@ mod tests {
                     let want = bits(&serial_replicates(&prep, optima, bootstrap, 17));
                     straddlers += resample::Orders::new(&prep, optima).unwrap().straddlers();
                     // The y pass' f64 sums moved into integers as usual (once at this size),
-                    // every 3 designs, and every group sent to the reference forms.
-                    for cap in [usize::MAX, 3, 0] {
+                    // every 3 designs, and every group sent to the reference Spearman forms;
+                    // then the groups with a cluster drawn more than 5 times (some, counted
+                    // below) and every group sent to the whole reference forms, as a count
+                    // beyond a byte would be.
+                    let caps = [
+                        (usize::MAX, u8::MAX),
+                        (3, u8::MAX),
+                        (0, u8::MAX),
+                        (3, 5),
+                        (3, 0),
+                    ];
+                    for (cap, count_cap) in caps {
                         let orders = resample::Orders::new(&prep, optima)
                             .unwrap()
-                            .with_flush_cap(cap);
+                            .with_flush_cap(cap)
+                            .with_count_cap(count_cap);
                         for threads in 1..=3 {
                             let pool = rayon::ThreadPoolBuilder::new()
                                 .num_threads(threads)
@@ -1256,7 +1281,7 @@ mod tests {
                                     bits(&got),
                                     want,
                                     "optima {optima:?}, {bootstrap} resamples, {threads} threads, \
-                                 chunks of {resamples}, flush cap {cap}"
+                                 chunks of {resamples}, flush cap {cap}, count cap {count_cap}"
                                 );
                             }
                         }
@@ -1265,6 +1290,22 @@ mod tests {
             }
         }
         assert!(straddlers > 100, "{straddlers} straddlers");
+        // Count cap 5 sent some groups of the one-cluster-per-design case to the whole reference
+        // forms and left others (unchunked: groups of `lanes` consecutive resamples).
+        let mut rng = StdRng::seed_from_u64(17);
+        let beyond: Vec<bool> = (0..150)
+            .map(|_| {
+                let mut counts = vec![0u32; r.len()];
+                (0..r.len()).for_each(|_| counts[rng.random_range(0..r.len())] += 1);
+                counts.iter().any(|&c| c > 5)
+            })
+            .collect();
+        let groups = beyond.chunks(lanes).map(|g| g.iter().any(|&b| b));
+        let sent = groups.clone().filter(|&b| b).count();
+        assert!(
+            0 < sent && sent < groups.count(),
+            "{sent} groups beyond the cap"
+        );
         // The bin-per-cluster case did leave bins empty.
         let mut rng = StdRng::seed_from_u64(17);
         let full = (0..150)

@@ -11,13 +11,15 @@
 //!
 //! # Lanes
 //! [`LANES`] resamples are evaluated together, one per lane: each pass over the designs reads a
-//! design's data and its cluster's counts (stored interleaved, one `[u32; LANES]` per cluster)
-//! once for all lanes, and updates every lane's accumulators with the operations, in the order,
-//! that the resample alone would make; the lane loops are fixed-size array loops in small
-//! out-of-line steps ([`add_design`], [`deviation_and_count`], [`bin_members`], [`add_counts`],
-//! [`single_cubes`], [`draws_total`], ...), where the compiler vectorises them (inlined
-//! into a pass it leaves them scalar), each built for SSE2 and for AVX2 and run as the CPU allows
-//! (`lane_kernel!`). Alone, a resample's pass is one serial chain through memory (a running
+//! design's data and its cluster's counts (stored interleaved, one byte per lane and cluster,
+//! [`DrawRow`]) once for all lanes, and updates every lane's accumulators with the operations,
+//! in the order, that the resample alone would make; the lane loops are fixed-size array loops
+//! in small out-of-line steps ([`add_design`], [`deviation_and_draws`], [`bin_members`],
+//! [`add_counts`], [`single_cubes`], [`draws_total`], ...), where the compiler vectorises them
+//! (inlined into a pass it leaves them scalar), each built for SSE2, AVX2 and AVX-512F and run
+//! as the CPU allows (`lane_kernel!`). Sixteen lanes fill a cache line with a design's R
+//! deviations and an AVX-512 register with its u32 lanes: each random read of a table serves
+//! sixteen resamples. Alone, a resample's pass is one serial chain through memory (a running
 //! sum at a data-dependent index per design); the lanes share that chain's latency. A design
 //! absent from a lane's resample (count 0) is computed there too, with weight 0: counts add 0, and
 //! the Spearman sums add exact zeros, which changes none of them, exactly as skipping the design.
@@ -73,16 +75,23 @@ pub(super) const LANES: usize = 16;
 /// One value per lane.
 type Lanes<T> = [T; LANES];
 
-/// One u32 per lane (a cluster's draw counts, a design's R deviations) on a cache-line
-/// boundary: the passes read these rows at random places, and a row that straddled two lines
-/// would cost two fills.
+/// A design's R deviations, one per lane, on a cache-line boundary: the y pass reads these rows
+/// at random places, and a row that straddled two lines would cost two fills.
 #[derive(Clone, Copy)]
 #[repr(C, align(64))]
 struct LaneRow(Lanes<u32>);
 
-impl std::ops::Deref for LaneRow {
-    type Target = Lanes<u32>;
-    fn deref(&self) -> &Lanes<u32> {
+/// A cluster's draw count in each lane's resample, a byte each (a resample whose counts do not
+/// fit takes the reference forms, [`Orders::by_reference`]): at N = 65536 the table of all
+/// clusters is 1 MiB, which stays in the L2 cache that the passes' random reads of it hit.
+/// Aligned so that a row never straddles two cache lines.
+#[derive(Clone, Copy)]
+#[repr(C, align(16))]
+struct DrawRow(Lanes<u8>);
+
+impl std::ops::Deref for DrawRow {
+    type Target = Lanes<u8>;
+    fn deref(&self) -> &Lanes<u8> {
         &self.0
     }
 }
@@ -136,6 +145,9 @@ pub(super) struct Orders<'a> {
     /// Most designs the y pass adds between moves of its f64 sums into integers (tests lower
     /// it; 0 sends every group to [`Orders::spearman_by_reference`]).
     flush_cap: usize,
+    /// Most draws of one cluster a resample may have for the passes' byte counts: 255, or lower
+    /// in tests, to send groups to [`Orders::by_reference`].
+    count_cap: u8,
     /// Each optimum's sides for the reference forms, made on first use.
     sides: std::sync::OnceLock<[super::Sides; 2]>,
 }
@@ -143,7 +155,7 @@ pub(super) struct Orders<'a> {
 /// Buffers of one worker, reused across its groups of resamples.
 struct Scratch {
     /// Draw count of each cluster in each lane's resample.
-    draws_per_cluster: Vec<LaneRow>,
+    draws_per_cluster: Vec<DrawRow>,
     /// Twice the deviation of each design's average rank of R over all designs from their mean
     /// rank, per lane, by R position.
     r_deviation: Vec<LaneRow>,
@@ -151,7 +163,7 @@ struct Scratch {
     bin_weight: Vec<Lanes<u32>>,
     bin_sum: Vec<Lanes<f64>>,
     /// Per-design counts of one lane and the reference's buffers, for
-    /// [`Orders::spearman_by_reference`] (made on first use).
+    /// [`Orders::spearman_by_reference`] and [`Orders::by_reference`] (made on first use).
     reference: Option<(Vec<u32>, super::Scratch)>,
 }
 
@@ -296,6 +308,7 @@ impl<'a> Orders<'a> {
             y_singles,
             largest_tie,
             flush_cap: usize::MAX,
+            count_cap: u8::MAX,
             sides: std::sync::OnceLock::new(),
         })
     }
@@ -349,7 +362,7 @@ impl<'a> Orders<'a> {
     fn scratch(&self) -> Scratch {
         let bins = self.prep.bins();
         Scratch {
-            draws_per_cluster: vec![LaneRow([0; LANES]); self.prep.clusters()],
+            draws_per_cluster: vec![DrawRow([0; LANES]); self.prep.clusters()],
             r_deviation: vec![LaneRow([0; LANES]); self.prep.x.len()],
             bin_weight: vec![[0; LANES]; bins],
             bin_sum: vec![[0.0; LANES]; bins],
@@ -362,6 +375,14 @@ impl<'a> Orders<'a> {
     #[cfg(test)]
     pub(super) fn with_flush_cap(mut self, cap: usize) -> Self {
         self.flush_cap = cap;
+        self
+    }
+
+    /// Sends every group of resamples whose counts pass `cap` (of one cluster) to the reference
+    /// forms. For tests of that path.
+    #[cfg(test)]
+    pub(super) fn with_count_cap(mut self, cap: u8) -> Self {
+        self.count_cap = cap;
         self
     }
 
@@ -430,16 +451,26 @@ impl<'a> Orders<'a> {
     /// order); lanes without draws are padding (their replicates are meaningless).
     fn resample_group(&self, draws: &[u32], s: &mut Scratch) -> Lanes<Replicate> {
         let cc = &mut s.draws_per_cluster;
-        cc.fill(LaneRow([0; LANES]));
-        // The most draws of one cluster, for the y pass' exactness bound.
-        let mut most = 0;
+        cc.fill(DrawRow([0; LANES]));
+        // The most draws of one cluster (for the y pass' exactness bound), and whether a count
+        // passed 255.
+        let (mut most, mut overflowed) = (0, false);
         for (lane, draws) in draws.chunks(self.prep.clusters()).enumerate() {
-            for &c in draws {
+            for (k, &c) in draws.iter().enumerate() {
+                if let Some(&ahead) = draws.get(k + PREFETCH_AHEAD) {
+                    prefetch(&cc[ahead as usize]);
+                }
                 let count = &mut cc[c as usize].0[lane];
-                *count += 1;
-                most = most.max(*count);
+                let (next, over) = count.overflowing_add(1);
+                *count = next;
+                overflowed |= over;
+                most = most.max(next);
             }
         }
+        if overflowed || most > self.count_cap {
+            return self.by_reference(draws, &mut s.reference);
+        }
+        let most = u32::from(most);
         let cc = &*cc;
         let mut total = [0; LANES];
         draws_total(cc, &self.cluster_size, &mut total);
@@ -478,7 +509,7 @@ impl<'a> Orders<'a> {
     #[allow(clippy::type_complexity)]
     fn bin_statistics(
         &self,
-        cc: &[LaneRow],
+        cc: &[DrawRow],
         bin_weight: &[Lanes<u32>],
         bin_sum: &mut [Lanes<f64>],
     ) -> (Lanes<[Option<usize>; 2]>, Lanes<(f64, f64)>) {
@@ -561,7 +592,7 @@ impl<'a> Orders<'a> {
     /// two ends (an end can fall inside a tie group, which the bins split by input order).
     fn r_deviations(
         &self,
-        cc: &[LaneRow],
+        cc: &[DrawRow],
         total: &Lanes<u32>,
         deviation: &mut [LaneRow],
         bin_weight: &mut [Lanes<u32>],
@@ -589,7 +620,7 @@ impl<'a> Orders<'a> {
             if !self.x_tie_next[p] {
                 // No tie (the common case): the design is its own group.
                 let w = &cc[self.x_cluster[p] as usize];
-                deviation_and_count(&mut before, w, total, &mut deviation[p].0);
+                deviation_and_draws(&mut before, w, total, &mut deviation[p].0);
                 p += 1;
                 continue;
             }
@@ -602,7 +633,7 @@ impl<'a> Orders<'a> {
                 }
                 let w = &cc[self.x_cluster[k] as usize];
                 for set in sets_of(self.x_label[k]) {
-                    add_counts(&mut group[set], w);
+                    add_draws(&mut group[set], w);
                 }
             }
             for dev in &mut deviation[p..end] {
@@ -628,16 +659,16 @@ impl<'a> Orders<'a> {
         set: usize,
         group: std::ops::Range<usize>,
         all: &Lanes<u32>,
-        cc: &[LaneRow],
+        cc: &[DrawRow],
         totals: &[Lanes<u32>; SETS],
     ) -> Lanes<u32> {
         let (mut whole, mut in_set) = ([0u32; LANES], [0u32; LANES]);
         let mut starts_in_set = false;
         for k in group.clone() {
             let w = &cc[self.x_cluster[k] as usize];
-            add_counts(&mut whole, w);
+            add_draws(&mut whole, w);
             if sets_of(self.x_label[k]).contains(&set) {
-                add_counts(&mut in_set, w);
+                add_draws(&mut in_set, w);
                 starts_in_set |= k == group.start;
             }
         }
@@ -682,7 +713,7 @@ impl<'a> Orders<'a> {
     /// is absent adds 0.
     fn spearman_sums(
         &self,
-        cc: &[LaneRow],
+        cc: &[DrawRow],
         r_deviation: &[LaneRow],
         set_totals: &[Lanes<u32>; SETS],
         cubes_x: &[Lanes<f64>; SLOTS],
@@ -703,7 +734,7 @@ impl<'a> Orders<'a> {
         // Adds the design at y position k, drawn c times, to its slots; `group` holds its y-tie
         // group's multiplicity per slot when it has a tie (then `before` moves after the group).
         let mut add = |k: usize,
-                       c: &Lanes<u32>,
+                       c: &Lanes<u8>,
                        before: &mut [Lanes<u32>; SLOTS],
                        group: Option<&[Lanes<u32>; SLOTS]>| {
             if since == interval {
@@ -722,9 +753,9 @@ impl<'a> Orders<'a> {
                     let dx2 = self.straddler_deviation(set, rgroup.clone(), all, cc, set_totals);
                     for l in 0..LANES {
                         let delta = dx2[l].wrapping_sub(all[l]).wrapping_sub(shift[set][l]);
-                        let g = group.map_or(c[l], |g| g[set][l]);
+                        let g = group.map_or(u32::from(c[l]), |g| g[set][l]);
                         let dy2 = (2 * before[set][l] + g).wrapping_sub(totals[set][l]);
-                        sums[set][l] += real(c[l]) * real(delta) * real(dy2);
+                        sums[set][l] += f64::from(c[l]) * real(delta) * real(dy2);
                     }
                 }
             }
@@ -800,13 +831,47 @@ impl<'a> Orders<'a> {
         (cubes <= exact && interval >= 1.0).then_some(interval as usize)
     }
 
+    /// Every lane's statistics from the reference forms ([`super::replicate_by_reference`] on
+    /// each lane's per-design counts, from its draws `draws`): the same numbers, for groups whose
+    /// counts do not fit a byte (a cluster drawn more than 255 times, which takes more than 255
+    /// clusters and then has a chance below 1e-500 per resample). Lanes without draws (padding)
+    /// repeat the first.
+    fn by_reference(
+        &self,
+        draws: &[u32],
+        reference: &mut Option<(Vec<u32>, super::Scratch)>,
+    ) -> Lanes<Replicate> {
+        let prep = self.prep;
+        let (counts, scratch) =
+            reference.get_or_insert_with(|| (vec![0; prep.x.len()], super::Scratch::new(prep)));
+        let sides = self
+            .sides
+            .get_or_init(|| self.optima.map(|optimum| super::Sides::new(prep, optimum)));
+        let replicates: Vec<Replicate> = draws
+            .chunks(prep.clusters())
+            .map(|lane| {
+                counts.fill(0);
+                for &c in lane {
+                    let c = c as usize;
+                    for &i in
+                        &prep.cluster_members[prep.cluster_start[c]..prep.cluster_start[c + 1]]
+                    {
+                        counts[i] += 1;
+                    }
+                }
+                super::replicate_by_reference(prep, self.optima, sides, counts, scratch)
+            })
+            .collect();
+        std::array::from_fn(|l| replicates.get(l).copied().unwrap_or(replicates[0]))
+    }
+
     /// Spearman's rho of every lane and rank set from the reference forms
     /// ([`super::weighted_spearman`] on each lane's per-design counts): the same numbers, for
     /// groups of resamples beyond [`Orders::flush_interval`]'s bound. `reference` holds its
     /// buffers.
     fn spearman_by_reference(
         &self,
-        cc: &[LaneRow],
+        cc: &[DrawRow],
         reference: &mut Option<(Vec<u32>, super::Scratch)>,
     ) -> [Lanes<f64>; SETS] {
         let prep = self.prep;
@@ -818,7 +883,7 @@ impl<'a> Orders<'a> {
         let mut rho = [[f64::NAN; LANES]; SETS];
         for l in 0..LANES {
             for (count, &c) in counts.iter_mut().zip(&self.cluster) {
-                *count = cc[c as usize][l];
+                *count = u32::from(cc[c as usize][l]);
             }
             rho[0][l] = super::weighted_spearman(prep, &prep.by_x, &prep.by_y, counts, scratch);
             for (k, side) in sides.iter().enumerate() {
@@ -830,12 +895,12 @@ impl<'a> Orders<'a> {
     }
 
     /// Total multiplicity of each rank set, per lane, over the y positions `range`.
-    fn y_group_totals(&self, range: std::ops::Range<usize>, cc: &[LaneRow]) -> [Lanes<u32>; SLOTS] {
+    fn y_group_totals(&self, range: std::ops::Range<usize>, cc: &[DrawRow]) -> [Lanes<u32>; SLOTS] {
         let mut group = [[0u32; LANES]; SLOTS];
         for k in range {
             let w = &cc[self.y_cluster[k] as usize];
             for set in sets_of(self.y_label[k]) {
-                add_counts(&mut group[set], w);
+                add_draws(&mut group[set], w);
             }
         }
         group
@@ -958,12 +1023,29 @@ lane_kernel! {
 }
 
 lane_kernel! {
+    /// As [`deviation_and_count`] for a design alone in its tie group, drawn `draws` times.
+    fn deviation_and_draws(
+        before: &mut Lanes<u32>,
+        draws: &Lanes<u8>,
+        total: &Lanes<u32>,
+        deviation: &mut Lanes<u32>,
+    ) {
+        let b = *before;
+        for l in 0..LANES {
+            let w = u32::from(draws[l]);
+            deviation[l] = (2 * b[l] + w).wrapping_sub(total[l]);
+            before[l] = b[l] + w;
+        }
+    }
+}
+
+lane_kernel! {
     /// One bin's members by y (clusters, outputs and squared deviations from the centre): per
     /// lane, the draws seen and the weighted sum of y, and the number of members after which at
     /// most `lo` draws are seen (at most `lo` + 1 and not all of `total`); see
     /// [`Orders::bin_statistics`]. Adds the weighted squared deviations to `squares`.
     fn bin_members(
-        cc: &[LaneRow],
+        cc: &[DrawRow],
         clusters: &[u32],
         ys: &[f64],
         centred_squares: &[f64],
@@ -980,9 +1062,9 @@ lane_kernel! {
             }
             let c = &cc[c as usize];
             for l in 0..LANES {
-                seen[l] += c[l] as i32;
-                sum[l] += real(c[l]) * y;
-                squares[l] += real(c[l]) * d2;
+                seen[l] += i32::from(c[l]);
+                sum[l] += f64::from(c[l]) * y;
+                squares[l] += f64::from(c[l]) * d2;
                 before_lo[l] += i32::from(seen[l] <= lo[l]);
                 before_hi[l] += i32::from(!(lo[l] + 1 < seen[l] || seen[l] == total[l]));
             }
@@ -994,22 +1076,25 @@ lane_kernel! {
 /// How many designs ahead a pass asks for the cache lines it will read at random places.
 const PREFETCH_AHEAD: usize = 16;
 
-/// Asks the cache for the lines of `record` before they are read: the passes read each design's
+/// Asks the cache for the lines of `row` before they are read: the passes read each design's
 /// cluster counts, and the y pass its R deviation, at random places of tables that can be larger
 /// than the L2 cache, and without the hint every design waits for its lines in turn (x86-64 only;
-/// elsewhere nothing).
+/// elsewhere nothing). Rows ([`LaneRow`], [`DrawRow`]) are aligned so that none straddles a
+/// cache line it does not fill, so one hint per 64 bytes covers one.
 #[inline(always)]
-fn prefetch<T>(record: &T) {
+fn prefetch<T>(row: &T) {
+    const {
+        let (size, align) = (std::mem::size_of::<T>(), std::mem::align_of::<T>());
+        assert!(align >= 64 || (size <= align && 64 % align == 0));
+    }
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        let p = (record as *const T).cast::<i8>();
-        let size = std::mem::size_of::<T>();
-        // SAFETY: a prefetch only hints the cache; it reads nothing and cannot fault. The two
-        // addresses lie within `record` (the first and last byte).
-        unsafe {
-            _mm_prefetch::<_MM_HINT_T0>(p);
-            _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(size - 1));
+        let p = (row as *const T).cast::<i8>();
+        for offset in (0..std::mem::size_of::<T>()).step_by(64) {
+            // SAFETY: a prefetch only hints the cache; it reads nothing and cannot fault. The
+            // address lies within `row`.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(offset)) };
         }
     }
 }
@@ -1017,13 +1102,13 @@ fn prefetch<T>(record: &T) {
 lane_kernel! {
     /// Each lane's total multiplicity, `total` += Σ over clusters of draws · used designs.
     fn draws_total(
-        cc: &[LaneRow],
+        cc: &[DrawRow],
         cluster_size: &[u32],
         total: &mut Lanes<u32>,
     ) {
         for (w, &size) in cc.iter().zip(cluster_size) {
             for l in 0..LANES {
-                total[l] += w[l] * size;
+                total[l] += u32::from(w[l]) * size;
             }
         }
     }
@@ -1039,6 +1124,15 @@ lane_kernel! {
 }
 
 lane_kernel! {
+    /// `to` += `draws` (one cluster's draw counts).
+    fn add_draws(to: &mut Lanes<u32>, draws: &Lanes<u8>) {
+        for l in 0..LANES {
+            to[l] += u32::from(draws[l]);
+        }
+    }
+}
+
+lane_kernel! {
     /// Adds weight·dx·dy to the sums of the slots `sets` of a design drawn `weight` times and
     /// alone in its y-tie group, dx being twice its R deviation over all designs `dx2` and dy
     /// twice its y deviation in each set, 2 before + weight - total; then each set's `before`
@@ -1048,17 +1142,18 @@ lane_kernel! {
         sums: &mut [Lanes<f64>; SLOTS],
         before: &mut [Lanes<u32>; SLOTS],
         sets: &[usize],
-        weight: &Lanes<u32>,
+        weight: &Lanes<u8>,
         dx2: &Lanes<u32>,
         totals: &[Lanes<u32>; SLOTS],
     ) {
-        let wx: Lanes<f64> = std::array::from_fn(|l| real(weight[l]) * real(dx2[l]));
+        let wx: Lanes<f64> = std::array::from_fn(|l| f64::from(weight[l]) * real(dx2[l]));
         for &set in sets {
             let (b, t, s) = (&mut before[set], &totals[set], &mut sums[set]);
             // Wrapping: the sink's `before` (never read) can pass 2^31; the sets' stay below it.
             for l in 0..LANES {
-                let dy2 = b[l].wrapping_mul(2).wrapping_add(weight[l]).wrapping_sub(t[l]);
-                b[l] = b[l].wrapping_add(weight[l]);
+                let w = u32::from(weight[l]);
+                let dy2 = b[l].wrapping_mul(2).wrapping_add(w).wrapping_sub(t[l]);
+                b[l] = b[l].wrapping_add(w);
                 s[l] += wx[l] * real(dy2);
             }
         }
@@ -1072,12 +1167,12 @@ lane_kernel! {
         sums: &mut [Lanes<f64>; SLOTS],
         before: &[Lanes<u32>; SLOTS],
         sets: &[usize],
-        weight: &Lanes<u32>,
+        weight: &Lanes<u8>,
         dx2: &Lanes<u32>,
         totals: &[Lanes<u32>; SLOTS],
         group: &[Lanes<u32>; SLOTS],
     ) {
-        let wx: Lanes<f64> = std::array::from_fn(|l| real(weight[l]) * real(dx2[l]));
+        let wx: Lanes<f64> = std::array::from_fn(|l| f64::from(weight[l]) * real(dx2[l]));
         for &set in sets {
             let (b, g, t, s) = (&before[set], &group[set], &totals[set], &mut sums[set]);
             for l in 0..LANES {
@@ -1103,13 +1198,16 @@ lane_kernel! {
     /// designs alone in their tie group, from each cluster's draws `cc` and its count of such
     /// designs per set (`singles`): Σ over clusters of draws³ · count.
     fn single_cubes(
-        cc: &[LaneRow],
+        cc: &[DrawRow],
         singles: &[[u32; SLOTS]],
         sets: &[usize],
         cubes: &mut [Lanes<f64>; SLOTS],
     ) {
         for (w, n) in cc.iter().zip(singles) {
-            let w3: Lanes<f64> = std::array::from_fn(|l| real(w[l]) * real(w[l]) * real(w[l]));
+            let w3: Lanes<f64> = std::array::from_fn(|l| {
+                let w = f64::from(w[l]);
+                w * w * w
+            });
             for &set in sets {
                 let n = f64::from(n[set]);
                 for l in 0..LANES {
@@ -1166,9 +1264,12 @@ mod tests {
         let slots_u32 = |rng: &mut StdRng, hi: u32| -> [Lanes<u32>; SLOTS] {
             std::array::from_fn(|_| lanes_u32(rng, hi))
         };
+        let lanes_u8 = |rng: &mut StdRng, hi: u8| -> Lanes<u8> {
+            std::array::from_fn(|_| rng.random_range(0..hi))
+        };
         for _ in 0..200 {
             let (before, group) = (lanes_u32(&mut rng, 1000), lanes_u32(&mut rng, 6));
-            let (total, weight) = (lanes_u32(&mut rng, 3000), lanes_u32(&mut rng, 6));
+            let (total, weight) = (lanes_u32(&mut rng, 3000), lanes_u8(&mut rng, 6));
             let dx2 = lanes_u32(&mut rng, u32::MAX).map(|d| (d as i32 / 2000) as u32);
             let sets = [0, rng.random_range(1..SLOTS), rng.random_range(1..SLOTS)];
             let (mut befores, totals) = (slots_u32(&mut rng, 1000), slots_u32(&mut rng, 3000));
@@ -1187,7 +1288,12 @@ mod tests {
             deviation_and_count(&mut before, &group, &total, &mut deviation);
             out.extend(ints(&before));
             out.extend(ints(&deviation));
+            deviation_and_draws(&mut before, &weight, &total, &mut deviation);
+            out.extend(ints(&before));
+            out.extend(ints(&deviation));
             add_counts(&mut before, &group);
+            out.extend(ints(&before));
+            add_draws(&mut before, &weight);
             out.extend(ints(&before));
         }
         // bin_members, single_cubes and draws_total over 300 designs in 40 clusters and 6 bins.
@@ -1203,8 +1309,8 @@ mod tests {
         let prep = super::super::prepare(&r, &y, &used, Some(&labels), 6);
         let orders = Orders::new(&prep, [2, 4]).expect("small");
         for _ in 0..20 {
-            let cc: Vec<LaneRow> = (0..prep.clusters())
-                .map(|_| LaneRow(lanes_u32(&mut rng, 4)))
+            let cc: Vec<DrawRow> = (0..prep.clusters())
+                .map(|_| DrawRow(lanes_u8(&mut rng, 4)))
                 .collect();
             let mut cubes = [[0.25; LANES]; SLOTS];
             single_cubes(&cc, &orders.x_singles, &[0, 2, 3, 6], &mut cubes);
