@@ -14,8 +14,8 @@
 //! design's data and its cluster's counts (stored interleaved, one byte per lane and cluster,
 //! [`DrawRow`]) once for all lanes, and updates every lane's accumulators with the operations,
 //! in the order, that the resample alone would make; the lane loops are fixed-size array loops
-//! in small out-of-line steps ([`add_design`], [`deviation_and_draws`], [`bin_members`],
-//! [`add_counts`], [`single_cubes`], [`draws_total`], ...), where the compiler vectorises them
+//! in small out-of-line steps ([`add_design()`], [`deviation_and_draws()`], [`bin_members()`],
+//! [`add_counts()`], [`single_cubes()`], [`draws_total()`], ...), where the compiler vectorises them
 //! (inlined into a pass it leaves them scalar), each built for SSE2, AVX2 and AVX-512F and run
 //! as the CPU allows (`lane_kernel!`). Sixteen lanes fill a cache line with a design's R
 //! deviations and an AVX-512 register with its u32 lanes: each random read of a table serves
@@ -137,7 +137,7 @@ pub(super) struct Orders<'a> {
     cluster_size: Vec<u32>,
     /// Per cluster, how many of its designs are alone in their R-tie group (`x_singles`) and in
     /// their y-tie group (`y_singles`), per rank set: their groups' cubes come per cluster
-    /// ([`single_cubes`]).
+    /// ([`single_cubes()`]).
     x_singles: Vec<[u32; SLOTS]>,
     y_singles: Vec<[u32; SLOTS]>,
     /// Designs in the largest R-tie group and the largest y-tie group.
@@ -344,7 +344,7 @@ impl<'a> Orders<'a> {
 
     /// The rank sets whose rho a replicate reports (all designs and the sides, not an optimum's
     /// own bin), less the mean optimum's when they are the median's ([`Orders::share_sides`]):
-    /// the only sets whose tie cubes the passes need per cluster ([`single_cubes`]).
+    /// the only sets whose tie cubes the passes need per cluster ([`single_cubes()`]).
     fn used_sets(&self) -> &'static [usize] {
         if self.optima[0] == self.optima[1] {
             &[0, 1, 3]
@@ -586,7 +586,7 @@ impl<'a> Orders<'a> {
     /// gets a deviation that no sum weighs (its weight there is 0). Returns, per rank set and
     /// lane, the sum of the cubes of the multiplicities of its R-tie groups (a group within a set
     /// being its designs in that set): the cubes of single designs' groups from the clusters
-    /// ([`single_cubes`]), the others' here, exact in f64 under [`Orders::flush_interval`]'s
+    /// ([`single_cubes()`]), the others' here, exact in f64 under [`Orders::flush_interval`]'s
     /// bound. Each bin's total multiplicity goes to `bin_weight`: bin b holds R positions
     /// `bin_start[b]..bin_start[b + 1]`, so its total is the difference of the draws before its
     /// two ends (an end can fall inside a tie group, which the bins split by input order).
@@ -705,7 +705,7 @@ impl<'a> Orders<'a> {
     ///   [`side_shift`] (a design whose R-tie group crosses the side's edge adds the difference
     ///   apart, [`Orders::straddler_deviation`]), and Σ w dy = 0 over S, so the shift drops out:
     ///   the sum is Σ w dx_all dy plus the crossing designs' corrections. Each design adds
-    ///   w·dx_all (one product for all its sets) times its dy in each set ([`add_design`]).
+    ///   w·dx_all (one product for all its sets) times its dy in each set ([`add_design()`]).
     ///
     /// Every design adds integers of at most 2^52 / `interval` to each set's sum
     /// ([`Orders::flush_interval`]), so f64 sums of up to `interval` designs are exact; they are
@@ -1023,7 +1023,7 @@ lane_kernel! {
 }
 
 lane_kernel! {
-    /// As [`deviation_and_count`] for a design alone in its tie group, drawn `draws` times.
+    /// As [`deviation_and_count()`] for a design alone in its tie group, drawn `draws` times.
     fn deviation_and_draws(
         before: &mut Lanes<u32>,
         draws: &Lanes<u8>,
@@ -1161,7 +1161,7 @@ lane_kernel! {
 }
 
 lane_kernel! {
-    /// As [`add_design`] for a design of a y-tie group whose multiplicity in each slot is `group`
+    /// As [`add_design()`] for a design of a y-tie group whose multiplicity in each slot is `group`
     /// (its dy is then 2 before + group - total); `before` moves after the group, not here.
     fn add_tied_design(
         sums: &mut [Lanes<f64>; SLOTS],
