@@ -90,6 +90,10 @@ pub trait Evaluator: Sync {
 /// The evaluator of a study's model, with its fixed settings and factor-to-field map.
 pub struct StudyEvaluator {
     model: ModelSpec,
+    /// For the arm: whether its fixed settings pass `ArmParams::validate` (checked once; a
+    /// design then only needs the checks between fields, as `set_value` checks each factor;
+    /// fixed settings that fail, possible only in a study built in code, get the full check).
+    fixed_valid: bool,
     fields: Vec<String>,
     /// For analytic models: the position of each factor's x_i.
     positions: Vec<usize>,
@@ -106,8 +110,13 @@ impl StudyEvaluator {
                     .map_or(0, |i| i - 1)
             })
             .collect();
+        let fixed_valid = match &study.model {
+            ModelSpec::FlexibleArm { fixed } => fixed.validate().is_ok(),
+            _ => true,
+        };
         StudyEvaluator {
             model: study.model.clone(),
+            fixed_valid,
             fields,
             positions,
         }
@@ -124,7 +133,12 @@ impl StudyEvaluator {
                 return Some(Err(e.to_string()));
             }
         }
-        Some(params.validate().map(|_| params).map_err(|e| e.to_string()))
+        let checked = if self.fixed_valid {
+            params.validate_relations()
+        } else {
+            params.validate()
+        };
+        Some(checked.map(|_| params).map_err(|e| e.to_string()))
     }
 
     fn analytic(&self, x: &[f64]) -> f64 {
@@ -203,5 +217,78 @@ impl Evaluator for StudyEvaluator {
                 DesignStatus::failed(kind, e.to_string())
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Truth: `ArmParams::validate`, the full check, on the fixed settings with the design's
+    /// factors set. `arm_params` checks the fixed settings once and then only the conditions
+    /// between fields (`set_value` checks each factor): the same verdicts and messages, for
+    /// valid designs, a factor out of its field's range (negative T1, a fractional number of
+    /// shapes) and a design that breaks a condition between fields (one shape per link with
+    /// the joint-load basis, which needs two), and for fixed settings that are themselves
+    /// invalid (a study built in code, never validated), where a factor can mend the field.
+    #[test]
+    fn arm_params_gives_the_full_validation_verdicts() {
+        let study = Study::parse(
+            r#"{"name": "t", "model": {"type": "flexible_arm", "fixed": {"basis": "joint_loads"}},
+                "factors": [
+                  {"name": "L1", "distribution": "uniform", "min": 0.2, "max": 1.4},
+                  {"name": "T1", "distribution": "uniform", "min": 0.001, "max": 0.004},
+                  {"name": "modes", "distribution": "uniform", "min": 2, "max": 3}],
+                "sampling": {"base_samples": 4, "seed": 1},
+                "outputs": [{"name": "md"}]}"#,
+        )
+        .expect("a valid study");
+        let designs = [
+            [0.5, 0.002, 2.0],
+            [1.3, 0.0035, 3.0],
+            [0.5, -0.002, 2.0],
+            [0.5, 0.002, 2.5],
+            [0.5, 0.002, 1.0],
+        ];
+        let full = |study: &Study, x: &[f64]| {
+            let ModelSpec::FlexibleArm { fixed } = &study.model else {
+                unreachable!()
+            };
+            let mut p = (**fixed).clone();
+            for (f, v) in study.factors.iter().zip(x) {
+                p.set_value(&f.field, *v).map_err(|e| e.to_string())?;
+            }
+            p.validate().map(|_| p).map_err(|e| e.to_string())
+        };
+        let (mut invalid_fixed, mut mended) = (study.clone(), study.clone());
+        if let ModelSpec::FlexibleArm { fixed } = &mut invalid_fixed.model {
+            fixed.density = -1.0;
+        }
+        if let ModelSpec::FlexibleArm { fixed } = &mut mended.model {
+            fixed.thickness1 = -1.0;
+        }
+        let mut verdicts = Vec::new();
+        for study in [&study, &invalid_fixed, &mended] {
+            let evaluator = StudyEvaluator::new(study);
+            for x in &designs {
+                let got = evaluator.arm_params(x).expect("an arm study");
+                let want = full(study, x);
+                assert_eq!(got.as_ref().err(), want.as_ref().err(), "design {x:?}");
+                assert_eq!(
+                    got.map(|p| p.summary()).ok(),
+                    want.map(|p| p.summary()).ok()
+                );
+                verdicts.push(evaluator.arm_params(x).unwrap().is_ok());
+            }
+        }
+        assert_eq!(
+            verdicts,
+            [
+                [true, true, false, false, false],
+                [false; 5],
+                [true, true, false, false, false]
+            ]
+            .concat()
+        );
     }
 }

@@ -527,6 +527,14 @@ impl ArmParams {
                 .expect("every numeric field has a getter");
             check_field(name, value)?;
         }
+        self.validate_relations()
+    }
+
+    /// The conditions of [`ArmParams::validate`] between fields, without its range check of
+    /// every field: enough for parameters that passed `validate` and were then changed only by
+    /// [`ArmParams::set_value`], which checks the field it sets (a sampled design, where the
+    /// range checks by field name of every field would cost more than the rest of the check).
+    pub fn validate_relations(&self) -> Result<(), ParamError> {
         if self.basis == Basis::JointLoads && self.modes < MIN_JOINT_LOADS_FUNCTIONS {
             return Err(out_of_range(
                 "modes",
