@@ -1241,8 +1241,18 @@ mod tests {
         // Designs whose R-tie group crosses a side's edge (their side deviation is computed
         // apart, resample::Orders::straddler_deviation): the coarse R grid makes many.
         let mut straddlers = 0;
-        for clusters in [None, Some(&labels[..]), Some(&by_bin[..])] {
-            let prep = prepare(&r, &y, &used, clusters, 6);
+        // Outputs with ties (every design in a y-tie group: the y pass' path for ties), then
+        // without (a part that makes every output distinct: the y pass' runs of designs alone in
+        // their y-tie group, with straddlers among them and between them).
+        let untied: Vec<f64> = (0..y.len())
+            .map(|i| y[i] + 1e-3 * ((i * 97) % 240) as f64 / 240.0)
+            .collect();
+        let mut single_straddlers = 0;
+        for (y, clusters) in [&y, &untied]
+            .into_iter()
+            .flat_map(|y| [None, Some(&labels[..]), Some(&by_bin[..])].map(|c| (y, c)))
+        {
+            let prep = prepare(&r, y, &used, clusters, 6);
             if clusters == Some(&by_bin[..]) {
                 assert_eq!(prep.clusters(), 6);
             }
@@ -1250,7 +1260,13 @@ mod tests {
                 for bootstrap in [150, 2 * lanes] {
                     assert!(150 % lanes != 0);
                     let want = bits(&serial_replicates(&prep, optima, bootstrap, 17));
-                    straddlers += resample::Orders::new(&prep, optima).unwrap().straddlers();
+                    let orders = resample::Orders::new(&prep, optima).unwrap();
+                    straddlers += orders.straddlers();
+                    if std::ptr::eq(y, &untied) {
+                        // Every break of the y pass' runs is then a straddler.
+                        assert_eq!(orders.breaks(), orders.straddlers());
+                        single_straddlers += orders.straddlers();
+                    }
                     // The y pass' f64 sums moved into integers as usual (once at this size),
                     // every 3 designs, and every group sent to the reference Spearman forms;
                     // then the groups with a cluster drawn more than 5 times (some, counted
@@ -1290,6 +1306,10 @@ mod tests {
             }
         }
         assert!(straddlers > 100, "{straddlers} straddlers");
+        assert!(
+            single_straddlers > 100,
+            "{single_straddlers} straddlers between runs"
+        );
         // Count cap 5 sent some groups of the one-cluster-per-design case to the whole reference
         // forms and left others (unchunked: groups of `lanes` consecutive resamples).
         let mut rng = StdRng::seed_from_u64(17);

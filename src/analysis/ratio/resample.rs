@@ -14,7 +14,7 @@
 //! design's data and its cluster's counts (stored interleaved, one byte per lane and cluster,
 //! [`DrawRow`]) once for all lanes, and updates every lane's accumulators with the operations,
 //! in the order, that the resample alone would make; the lane loops are fixed-size array loops
-//! in small out-of-line steps ([`add_design()`], [`deviation_and_draws()`], [`bin_members()`],
+//! in small out-of-line steps ([`add_design()`], [`deviation_run()`], [`bin_members()`],
 //! [`add_counts()`], [`single_cubes()`], [`draws_total()`], ...), where the compiler vectorises them
 //! (inlined into a pass it leaves them scalar), each built for SSE2, AVX2 and AVX-512F and run
 //! as the CPU allows (`lane_kernel!`). Sixteen lanes fill a cache line with a design's R
@@ -123,12 +123,17 @@ pub(super) struct Orders<'a> {
     y_label: Vec<u8>,
     y_tie_next: Vec<bool>,
     y_xpos: Vec<u32>,
+    /// The y positions of the designs in a y-tie group of more than one or marked
+    /// [`STRADDLES`], in order: the y pass takes the designs between them in runs.
+    y_breaks: Vec<u32>,
     /// The R-order positions of the R-tie group of each design marked [`STRADDLES`], in y order.
     y_straddler_group: Vec<std::ops::Range<usize>>,
     /// By R (`prep.by_x`): cluster, packed side labels and ties.
     x_cluster: Vec<u32>,
     x_label: Vec<u8>,
     x_tie_next: Vec<bool>,
+    /// R positions where a tie group starts, in order.
+    x_tie_starts: Vec<u32>,
     /// By bin, members by y (`prep.bin_members`): cluster and output.
     m_cluster: Vec<u32>,
     m_y: Vec<f64>,
@@ -287,11 +292,22 @@ impl<'a> Orders<'a> {
                     label(prep.by_x[p as usize]) | STRADDLES * u8::from(straddles[p as usize])
                 })
                 .collect(),
+            y_breaks: (0..n)
+                .filter(|&q| {
+                    let tied = y_tie_next[q] || (q > 0 && y_tie_next[q - 1]);
+                    tied || straddles[y_xpos[q] as usize]
+                })
+                .map(|q| q as u32)
+                .collect(),
             y_tie_next,
             y_xpos,
             y_straddler_group,
             x_cluster: prep.by_x.iter().map(|&i| cluster[i]).collect(),
             x_label: prep.by_x.iter().map(|&i| label(i)).collect(),
+            x_tie_starts: (0..n)
+                .filter(|&p| x_tie_next[p] && (p == 0 || !x_tie_next[p - 1]))
+                .map(|p| p as u32)
+                .collect(),
             x_tie_next,
             m_cluster: prep.bin_members.iter().map(|&i| cluster[i]).collect(),
             m_y: prep.bin_members.iter().map(|&i| prep.y[i]).collect(),
@@ -317,13 +333,8 @@ impl<'a> Orders<'a> {
     /// optimum's side, then the mean optimum's unless both optima are one bin (the mean's sets
     /// are then the median's, [`Orders::share_sides`], and only the first two slots are used:
     /// [`Orders::y_slots`]); an optimum's own bin (which no statistic uses) is the sink.
-    fn y_sets(&self, label: u8) -> [usize; 3] {
-        let [all, median, mean] = sets_of(label);
-        let side = |set: usize| if side_of(set) == Some(1) { SINK } else { set };
-        [all, side(median), side(mean)]
-    }
 
-    /// How many of [`Orders::y_sets`]' slots the y pass computes: 2 when both optima are one bin
+    /// How many of [`y_sets`]' slots the y pass computes: 2 when both optima are one bin
     /// (as in every study of the README), else 3.
     fn y_slots(&self) -> usize {
         if self.optima[0] == self.optima[1] {
@@ -351,6 +362,12 @@ impl<'a> Orders<'a> {
         } else {
             &[0, 1, 3, 4, 6]
         }
+    }
+
+    /// How many designs break the y pass' runs ([`Orders::spearman_sums`]).
+    #[cfg(test)]
+    pub(super) fn breaks(&self) -> usize {
+        self.y_breaks.len()
     }
 
     /// How many designs' R-tie groups cross an edge of one of their sides.
@@ -602,6 +619,7 @@ impl<'a> Orders<'a> {
         let n = deviation.len();
         let ends = &self.prep.bin_start;
         // The next bin end and the draws before the last one.
+        // Records the bins that end at `position`; returns the next bin end.
         let (mut end_of, mut at_last_end) = (0, [0u32; LANES]);
         let mut bin_end = |position: usize, draws_before: &Lanes<u32>| {
             while end_of + 1 < ends.len() && ends[end_of + 1] == position {
@@ -609,21 +627,22 @@ impl<'a> Orders<'a> {
                 at_last_end = *draws_before;
                 end_of += 1;
             }
+            ends.get(end_of + 1).copied().unwrap_or(n)
         };
+        let mut tie_starts = self.x_tie_starts.iter().map(|&p| p as usize).peekable();
         let mut before = [0u32; LANES];
         let mut p = 0;
         while p < n {
-            if let Some(&ahead) = self.x_cluster.get(p + PREFETCH_AHEAD) {
-                prefetch(&cc[ahead as usize]);
-            }
-            bin_end(p, &before);
-            if !self.x_tie_next[p] {
-                // No tie (the common case): the design is its own group.
-                let w = &cc[self.x_cluster[p] as usize];
-                deviation_and_draws(&mut before, w, total, &mut deviation[p].0);
-                p += 1;
+            let next_end = bin_end(p, &before);
+            // Designs alone in their tie group (the common case) up to the next tie or bin end.
+            let run_end = next_end.min(tie_starts.peek().copied().unwrap_or(n));
+            if run_end > p {
+                let clusters = &self.x_cluster[p..run_end];
+                deviation_run(cc, clusters, &mut before, total, &mut deviation[p..run_end]);
+                p = run_end;
                 continue;
             }
+            tie_starts.next();
             let end = group_end(&self.x_tie_next, p);
             // The group's multiplicity within each set (set 0: all of it).
             let mut group = [[0u32; LANES]; SETS];
@@ -725,10 +744,13 @@ impl<'a> Orders<'a> {
         let shift: [Lanes<u32>; SETS] = std::array::from_fn(|set| side_shift(set, set_totals));
         let mut cubes_y = [[0.0; LANES]; SLOTS];
         single_cubes(cc, &self.y_singles, self.used_sets(), &mut cubes_y);
-        let mut sums = [[0.0f64; LANES]; SLOTS];
-        let mut exact = [[0i128; LANES]; SETS];
+        let mut sums = YSums {
+            block: [[0.0f64; LANES]; SLOTS],
+            exact: [[0i128; LANES]; SETS],
+            room: interval,
+            interval,
+        };
         let mut before = [[0u32; LANES]; SLOTS];
-        let mut since = 0;
         let slots = self.y_slots();
         let mut straddlers = self.y_straddler_group.iter();
         // Adds the design at y position k, drawn c times, to its slots; `group` holds its y-tie
@@ -736,15 +758,13 @@ impl<'a> Orders<'a> {
         let mut add = |k: usize,
                        c: &Lanes<u8>,
                        before: &mut [Lanes<u32>; SLOTS],
-                       group: Option<&[Lanes<u32>; SLOTS]>| {
-            if since == interval {
-                flush(&mut sums, &mut exact);
-                since = 0;
-            }
-            since += 1;
+                       group: Option<&[Lanes<u32>; SLOTS]>,
+                       sums: &mut YSums| {
+            sums.take(1);
+            let sums = &mut sums.block;
             let label = self.y_label[k];
             let all = &r_deviation[self.y_xpos[k] as usize].0;
-            let sets = &self.y_sets(label)[..slots];
+            let sets = &y_sets(label)[..slots];
             if label & STRADDLES != 0 {
                 let rgroup = straddlers
                     .next()
@@ -760,31 +780,50 @@ impl<'a> Orders<'a> {
                 }
             }
             match group {
-                None => add_design(&mut sums, before, sets, c, all, &totals),
-                Some(group) => add_tied_design(&mut sums, before, sets, c, all, &totals, group),
+                None => add_design(sums, before, sets, c, all, &totals),
+                Some(group) => add_tied_design(sums, before, sets, c, all, &totals, group),
             }
         };
+        let mut breaks = self.y_breaks.iter().map(|&q| q as usize).peekable();
         let mut q = 0;
         while q < n {
-            if let Some(&ahead) = self.y_xpos.get(q + PREFETCH_AHEAD) {
-                prefetch(&r_deviation[ahead as usize]);
-                prefetch(&cc[self.y_cluster[q + PREFETCH_AHEAD] as usize]);
-            }
-            if !self.y_tie_next[q] {
-                // No tie (the common case): the design is its own group.
-                add(q, &cc[self.y_cluster[q] as usize], &mut before, None);
-                q += 1;
+            // Designs alone in their y-tie group and not straddling (the common case), up to the
+            // next that is not or the next flush.
+            let run_end = breaks.peek().copied().unwrap_or(n).min(q + sums.room());
+            if run_end > q {
+                sums.take(run_end - q);
+                add_run(
+                    &mut sums.block,
+                    &mut before,
+                    &totals,
+                    slots,
+                    cc,
+                    r_deviation,
+                    &self.y_cluster[q..run_end],
+                    &self.y_xpos[q..run_end],
+                    &self.y_label[q..run_end],
+                );
+                q = run_end;
                 continue;
             }
             let end = group_end(&self.y_tie_next, q);
+            breaks.nth(end - q - 1);
+            if end == q + 1 {
+                // A straddler alone in its y-tie group.
+                add(
+                    q,
+                    &cc[self.y_cluster[q] as usize],
+                    &mut before,
+                    None,
+                    &mut sums,
+                );
+                q += 1;
+                continue;
+            }
             let group = self.y_group_totals(q..end, cc);
             for k in q..end {
-                add(
-                    k,
-                    &cc[self.y_cluster[k] as usize],
-                    &mut before,
-                    Some(&group),
-                );
+                let c = &cc[self.y_cluster[k] as usize];
+                add(k, c, &mut before, Some(&group), &mut sums);
             }
             for ((b, g), cube) in before.iter_mut().zip(&group).zip(&mut cubes_y) {
                 add_counts(b, g);
@@ -792,7 +831,12 @@ impl<'a> Orders<'a> {
             }
             q = end;
         }
-        flush(&mut sums, &mut exact);
+        let YSums {
+            mut block,
+            mut exact,
+            ..
+        } = sums;
+        flush(&mut block, &mut exact);
         let mut rho = [[f64::NAN; LANES]; SETS];
         for &set in self.used_sets() {
             rho[set] = std::array::from_fn(|l| {
@@ -904,6 +948,47 @@ impl<'a> Orders<'a> {
             }
         }
         group
+    }
+}
+
+/// The slots of a design with packed label `label` in the y pass: all designs and the median
+/// optimum's side, then the mean optimum's unless both optima are one bin (the mean's sets are
+/// then the median's, [`Orders::share_sides`], and only the first two slots are used:
+/// [`Orders::y_slots`]); an optimum's own bin (which no statistic uses) is the sink.
+fn y_sets(label: u8) -> [usize; 3] {
+    let [all, median, mean] = sets_of(label);
+    let side = |set: usize| if side_of(set) == Some(1) { SINK } else { set };
+    [all, side(median), side(mean)]
+}
+
+/// The y pass' cross sums: f64 sums of at most `interval` designs' terms (exact integers,
+/// [`Orders::flush_interval`]), moved into the i128 sums `exact` before they would hold more.
+struct YSums {
+    block: [Lanes<f64>; SLOTS],
+    exact: [Lanes<i128>; SETS],
+    /// Designs the block may still take.
+    room: usize,
+    interval: usize,
+}
+
+impl YSums {
+    /// How many designs the block can take, after moving it into `exact` if it is full.
+    fn room(&mut self) -> usize {
+        if self.room == 0 {
+            flush(&mut self.block, &mut self.exact);
+            self.room = self.interval;
+        }
+        self.room
+    }
+
+    /// Makes room for `designs` designs' terms (at most [`YSums::room`]).
+    fn take(&mut self, designs: usize) {
+        let room = self.room();
+        assert!(
+            designs <= room,
+            "{designs} designs in a block with room for {room}"
+        );
+        self.room = room - designs;
     }
 }
 
@@ -1023,19 +1108,29 @@ lane_kernel! {
 }
 
 lane_kernel! {
-    /// As [`deviation_and_count()`] for a design alone in its tie group, drawn `draws` times.
-    fn deviation_and_draws(
+    /// [`deviation_and_count()`] for a run of designs, in R order, each alone in its tie group:
+    /// their clusters `clusters` (draw counts `cc`), deviations into `deviation`; `before` moves
+    /// past the run, held in registers within it.
+    fn deviation_run(
+        cc: &[DrawRow],
+        clusters: &[u32],
         before: &mut Lanes<u32>,
-        draws: &Lanes<u8>,
         total: &Lanes<u32>,
-        deviation: &mut Lanes<u32>,
+        deviation: &mut [LaneRow],
     ) {
-        let b = *before;
-        for l in 0..LANES {
-            let w = u32::from(draws[l]);
-            deviation[l] = (2 * b[l] + w).wrapping_sub(total[l]);
-            before[l] = b[l] + w;
+        let mut b = *before;
+        for (k, (&c, dev)) in clusters.iter().zip(deviation.iter_mut()).enumerate() {
+            if let Some(&ahead) = clusters.get(k + PREFETCH_AHEAD) {
+                prefetch(&cc[ahead as usize]);
+            }
+            let w = &cc[c as usize];
+            for l in 0..LANES {
+                let w = u32::from(w[l]);
+                dev.0[l] = (2 * b[l] + w).wrapping_sub(total[l]);
+                b[l] += w;
+            }
         }
+        *before = b;
     }
 }
 
@@ -1157,6 +1252,52 @@ lane_kernel! {
                 s[l] += wx[l] * real(dy2);
             }
         }
+    }
+}
+
+lane_kernel! {
+    /// [`add_design()`] for a run of designs in y order, each alone in its y-tie group and none
+    /// marked [`STRADDLES`]: their clusters (draw counts `cc`), R positions (R deviations
+    /// `r_deviation`) and labels; `slots` of each design's [`y_sets`]. The all-designs set,
+    /// which every design adds to, is held in registers within the run.
+    fn add_run(
+        sums: &mut [Lanes<f64>; SLOTS],
+        before: &mut [Lanes<u32>; SLOTS],
+        totals: &[Lanes<u32>; SLOTS],
+        slots: usize,
+        cc: &[DrawRow],
+        r_deviation: &[LaneRow],
+        clusters: &[u32],
+        xpos: &[u32],
+        labels: &[u8],
+    ) {
+        let (mut sum_all, mut before_all, total_all) = (sums[0], before[0], totals[0]);
+        for (k, ((&c, &x), &label)) in clusters.iter().zip(xpos).zip(labels).enumerate() {
+            if let (Some(&c_ahead), Some(&x_ahead)) =
+                (clusters.get(k + PREFETCH_AHEAD), xpos.get(k + PREFETCH_AHEAD))
+            {
+                prefetch(&r_deviation[x_ahead as usize]);
+                prefetch(&cc[c_ahead as usize]);
+            }
+            let (weight, dx2) = (&cc[c as usize], &r_deviation[x as usize].0);
+            let wx: Lanes<f64> = std::array::from_fn(|l| f64::from(weight[l]) * real(dx2[l]));
+            for l in 0..LANES {
+                let w = u32::from(weight[l]);
+                let dy2 = before_all[l].wrapping_mul(2).wrapping_add(w).wrapping_sub(total_all[l]);
+                before_all[l] = before_all[l].wrapping_add(w);
+                sum_all[l] += wx[l] * real(dy2);
+            }
+            for &set in &y_sets(label)[1..slots] {
+                let (b, t, s) = (&mut before[set], &totals[set], &mut sums[set]);
+                for l in 0..LANES {
+                    let w = u32::from(weight[l]);
+                    let dy2 = b[l].wrapping_mul(2).wrapping_add(w).wrapping_sub(t[l]);
+                    b[l] = b[l].wrapping_add(w);
+                    s[l] += wx[l] * real(dy2);
+                }
+            }
+        }
+        (sums[0], before[0]) = (sum_all, before_all);
     }
 }
 
@@ -1288,9 +1429,6 @@ mod tests {
             deviation_and_count(&mut before, &group, &total, &mut deviation);
             out.extend(ints(&before));
             out.extend(ints(&deviation));
-            deviation_and_draws(&mut before, &weight, &total, &mut deviation);
-            out.extend(ints(&before));
-            out.extend(ints(&deviation));
             add_counts(&mut before, &group);
             out.extend(ints(&before));
             add_draws(&mut before, &weight);
@@ -1331,6 +1469,35 @@ mod tests {
             let mut total = [3; LANES];
             draws_total(&cc, &orders.cluster_size, &mut total);
             out.extend(ints(&total));
+            let clusters: Vec<u32> = (0..n as u32).map(|i| i % 40).collect();
+            let mut deviation = vec![LaneRow([0; LANES]); n];
+            let mut before = lanes_u32(&mut rng, 1000);
+            deviation_run(&cc, &clusters, &mut before, &total, &mut deviation);
+            out.extend(ints(&before));
+            deviation.iter().for_each(|d| out.extend(ints(&d.0)));
+            // The y pass' runs: random R positions and labels (never STRADDLES), 2 and 3 slots.
+            let xpos: Vec<u32> = (0..n).map(|_| rng.random_range(0..n as u32)).collect();
+            let labels: Vec<u8> = (0..n)
+                .map(|_| rng.random_range(0..3) | rng.random_range(0..3) << 2)
+                .collect();
+            for slots in [2, 3] {
+                let mut sums = [[0.5f64; LANES]; SLOTS];
+                let mut befores = slots_u32(&mut rng, 1000);
+                let totals = slots_u32(&mut rng, 3000);
+                add_run(
+                    &mut sums,
+                    &mut befores,
+                    &totals,
+                    slots,
+                    &cc,
+                    &deviation,
+                    &clusters,
+                    &xpos,
+                    &labels,
+                );
+                out.extend(bits(sums.as_flattened()));
+                out.extend(ints(befores.as_flattened()));
+            }
         }
         out
     }
