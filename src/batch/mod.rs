@@ -163,10 +163,14 @@ pub fn evaluate_from(
     if reused > 0 {
         observer.advanced(reused);
     }
+    // One design per rayon job: rayon's default split leaves runs of thousands of designs
+    // that no idle worker can steal from, so the last run kept one core busy alone for about
+    // 4 % of a study (a job costs well under a microsecond against about 1.5 ms per design).
     values
         .par_chunks_mut(width)
         .zip(status.par_iter_mut())
         .enumerate()
+        .with_max_len(1)
         .for_each(|(k, (out, st))| {
             if !matches!(st, DesignStatus::Skipped) || stopped() {
                 return;
@@ -217,5 +221,73 @@ pub fn evaluate_from(
         reused,
         interrupted: completed < n,
         wall_s: start.elapsed().as_secs_f64(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::AtomicUsize;
+    use std::time::Duration;
+
+    /// Design 0 is slow: it waits (up to a deadline) until every other design is finished.
+    struct SlowFirst {
+        finished: AtomicUsize,
+        others: usize,
+        others_done_before_it: AtomicBool,
+    }
+
+    impl Evaluator for SlowFirst {
+        fn output_names(&self) -> &[&'static str] {
+            &["y"]
+        }
+        fn evaluate(&self, x: &[f64], out: &mut [f64]) -> DesignStatus {
+            if x[0] == 0.0 {
+                let deadline = Instant::now() + Duration::from_secs(20);
+                while self.finished.load(Ordering::SeqCst) < self.others {
+                    if Instant::now() > deadline {
+                        return DesignStatus::Ok {
+                            flags: DesignFlags::default(),
+                        };
+                    }
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                self.others_done_before_it.store(true, Ordering::SeqCst);
+            } else {
+                self.finished.fetch_add(1, Ordering::SeqCst);
+            }
+            out[0] = x[0];
+            DesignStatus::Ok {
+                flags: DesignFlags::default(),
+            }
+        }
+    }
+
+    /// Load balance, checked by construction rather than by timing: while one worker is held
+    /// by a slow design, the other worker must be able to take every other design of the
+    /// batch. Under rayon's default split the slow design's worker owns a run of about a
+    /// quarter of the batch that nobody can steal, so the others never all finish and the
+    /// slow design gives up at its deadline (this test then fails).
+    #[test]
+    fn a_slow_design_holds_up_no_other_design() {
+        let n = 256;
+        let points: Vec<f64> = (0..n).map(|k| k as f64).collect();
+        let evaluator = SlowFirst {
+            finished: AtomicUsize::new(0),
+            others: n - 1,
+            others_done_before_it: AtomicBool::new(false),
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .expect("a pool");
+        let stop = AtomicBool::new(false);
+        let out = pool.install(|| evaluate_all(&evaluator, &points, 1, &Silent, &stop));
+        assert_eq!(out.completed, n);
+        assert_eq!(out.columns[0], points, "outputs in design order");
+        assert!(
+            evaluator.others_done_before_it.load(Ordering::SeqCst),
+            "the other worker could not take the designs queued behind the slow one"
+        );
     }
 }
