@@ -645,10 +645,12 @@ fn cmd_validate(plan: &RunPlan) -> Result<(), Failure> {
         if layout.second_order { "on" } else { "off" },
         layout.evaluations()
     ));
-    let memory = pipeline::memory_estimate(study);
+    let workers = pipeline::workers(plan.threads);
+    let memory = pipeline::memory_estimate(study, workers);
     line(format!(
-        "memory: about {:.1} MB ({} bytes per evaluation)",
+        "memory: about {:.1} MB on {workers} thread{} ({} bytes per evaluation)",
         memory.bytes / 1e6,
+        if workers == 1 { "" } else { "s" },
         memory.per_evaluation
     ));
     line(format!("report: {}", plan.report.display()));

@@ -17,7 +17,8 @@ use serde_json::{Map, Value};
 use crate::analysis::convergence::prefixes;
 use crate::analysis::correlation::spearman;
 use crate::analysis::ratio::{
-    design_ratio, ratio_analysis_clustered, RatioOptions, MIN_BOOTSTRAP, MIN_DESIGNS_PER_BIN,
+    analysis_bytes, design_ratio, ratio_analysis_clustered, RatioOptions, MIN_BOOTSTRAP,
+    MIN_DESIGNS_PER_BIN,
 };
 use crate::analysis::tradeoffs::{best_under_budgets, mass_budgets, pareto_front, TradeoffError};
 use crate::analysis::{analyze_each, AnalysisError, SobolIndices};
@@ -121,27 +122,49 @@ pub fn design(study: &Study) -> Result<SaltelliDesign, RunError> {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MemoryEstimate {
     pub evaluations: usize,
-    /// Bytes per evaluation: the design row, the batch's outputs (twice: rows and columns),
-    /// each design's status, the analysed columns and, for the arm, its dimensions and ratio.
+    /// Bytes per evaluation: [`MemoryEstimate::bytes`] over the evaluations.
     pub per_evaluation: usize,
     pub bytes: f64,
 }
 
-/// The memory estimate of `study`.
-pub fn memory_estimate(study: &Study) -> MemoryEstimate {
+/// The worker threads a run on `threads` starts: that many, or rayon's default (the
+/// `RAYON_NUM_THREADS` variable, else one per core) as [`with_threads`] builds its pool.
+pub fn workers(threads: Option<usize>) -> usize {
+    threads.unwrap_or_else(rayon::current_num_threads)
+}
+
+/// The memory estimate of `study` on `threads` workers: per evaluation, the design row, the
+/// batch's outputs (twice: rows and columns), each design's status, the analysed columns and,
+/// for the arm, its dimensions, R and mass; for the ratio analysis, the outputs' analyses that
+/// run at once (one per worker, at most one per output), each with its bootstrap's buffers on
+/// every worker ([`analysis_bytes`]). `tests/memory_estimate.rs` holds it to the heap a run
+/// and an analysis really take.
+pub fn memory_estimate(study: &Study, threads: usize) -> MemoryEstimate {
     let d = study.dim();
     let w = study.model.output_names().len();
     let o = study.outputs.len();
+    let arm = matches!(study.model, ModelSpec::FlexibleArm { .. });
     let mut per = 8 * d + 16 * w + std::mem::size_of::<DesignStatus>() + 2 + 24 * o;
-    if matches!(study.model, ModelSpec::FlexibleArm { .. }) {
+    if arm {
         // Six dimensions, R and mass per design; the ratio analysis's copies.
         per += 64 + 24 + 8 * o;
     }
     let evaluations = study.evaluations();
+    let mut bytes = per as f64 * evaluations as f64;
+    if arm && study.report.ratio {
+        let at_once = o.min(threads).max(1);
+        let one = analysis_bytes(
+            evaluations,
+            study.sampling.base_samples,
+            study.analysis.bootstrap,
+            threads.max(1),
+        );
+        bytes += at_once as f64 * one as f64;
+    }
     MemoryEstimate {
         evaluations,
-        per_evaluation: per,
-        bytes: per as f64 * evaluations as f64,
+        per_evaluation: (bytes / evaluations.max(1) as f64).ceil() as usize,
+        bytes,
     }
 }
 
@@ -199,17 +222,14 @@ pub fn preflight(
             )));
         }
     }
-    check_memory(study, &memory_estimate(study), memory, "base_samples")?;
+    let workers = workers(threads);
+    let run_estimate = |s: &Study| memory_estimate(s, workers);
+    check_memory(study, &run_estimate, memory, "base_samples")?;
     // Sequential rounds grow to max_base_samples: the largest round must fit too.
     if let Some(q) = &study.sequential {
         let mut largest = study.clone();
         largest.sampling.base_samples = q.max_base_samples;
-        check_memory(
-            &largest,
-            &memory_estimate(&largest),
-            memory,
-            "max_base_samples",
-        )?;
+        check_memory(&largest, &run_estimate, memory, "max_base_samples")?;
     }
     Ok(())
 }
@@ -220,38 +240,48 @@ pub fn preflight_files(study: &Study, targets: &[Target]) -> Result<(), RunError
     for t in targets {
         check_writable(t.path, t.option, t.in_place)?;
     }
-    let per = 8 * study.dim();
-    let estimate = MemoryEstimate {
-        evaluations: study.evaluations(),
-        per_evaluation: per,
-        bytes: per as f64 * study.evaluations() as f64,
+    let design_only = |s: &Study| {
+        let per = 8 * s.dim();
+        MemoryEstimate {
+            evaluations: s.evaluations(),
+            per_evaluation: per,
+            bytes: per as f64 * s.evaluations() as f64,
+        }
     };
-    check_memory(study, &estimate, None, "base_samples")
+    check_memory(study, &design_only, None, "base_samples")
 }
 
 /// Refuses a study whose `estimate` exceeds the memory available (`memory`, or the machine's);
-/// the message names `sampling.<field>`, the setting that sized the run.
+/// the message names `sampling.<field>`, the setting that sized the run, and the largest power
+/// of two below it whose estimate fits.
 fn check_memory(
     study: &Study,
-    estimate: &MemoryEstimate,
+    estimate: &dyn Fn(&Study) -> MemoryEstimate,
     memory: Option<f64>,
     field: &str,
 ) -> Result<(), RunError> {
     let n = study.sampling.base_samples;
-    let evaluations = estimate.evaluations;
+    let needed = estimate(study);
     if let Some(available) = memory.or_else(available_memory) {
-        if estimate.bytes > available {
-            let per_base = estimate.per_evaluation as f64 * (evaluations / n) as f64;
-            let fits = (available / per_base).max(2.0) as usize;
-            let fits = if fits.is_power_of_two() {
-                fits
-            } else {
-                fits.next_power_of_two() / 2
-            };
+        if needed.bytes > available {
+            let mut smaller = study.clone();
+            let mut fits = (n / 2).max(2).next_power_of_two();
+            if fits >= n {
+                fits /= 2;
+            }
+            while fits > 2 {
+                smaller.sampling.base_samples = fits;
+                if estimate(&smaller).bytes <= available {
+                    break;
+                }
+                fits /= 2;
+            }
+            let fits = fits.max(2);
             return Err(RunError::Input(format!(
-                "sampling.{field} = {n}: the run needs about {} of memory ({evaluations} evaluations at about {} bytes each) but {} is available; use {field} = {fits} or less",
-                gb(estimate.bytes),
-                estimate.per_evaluation,
+                "sampling.{field} = {n}: the run needs about {} of memory ({} evaluations at about {} bytes each) but {} is available; use {field} = {fits} or less",
+                gb(needed.bytes),
+                needed.evaluations,
+                needed.per_evaluation,
                 gb(available)
             )));
         }

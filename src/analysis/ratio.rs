@@ -283,6 +283,21 @@ pub fn ratio_analysis(
     analyse(output, r_per_m2, y, None, opts)
 }
 
+/// Heap bytes per design of one output's ratio analysis apart from its bootstrap's workers:
+/// the prepared designs (eight vectors of 8 bytes per design), the bootstrap's copies in each
+/// pass' order (thirteen vectors, 52 bytes at most) with the R-tie groups of designs that cross
+/// a side's edge (16) and the temporaries that build them (21), both optima's sides (32) and
+/// the full-sample statistics' buffers (20). The peak a counting allocator measures is held to
+/// the estimate this gives in `tests/memory_estimate.rs`.
+const BYTES_PER_DESIGN: usize = 64 + 52 + 16 + 21 + 32 + 20;
+
+/// The most heap bytes [`ratio_analysis_clustered`] holds for `designs` designs in `clusters`
+/// clusters with `bootstrap` resamples on `threads` workers (before any analysis runs: for the
+/// memory estimate of a run).
+pub fn analysis_bytes(designs: usize, clusters: usize, bootstrap: usize, threads: usize) -> usize {
+    designs * BYTES_PER_DESIGN + resample::bootstrap_bytes(designs, clusters, bootstrap, threads)
+}
+
 /// As [`ratio_analysis`], but the bootstrap resamples whole clusters: designs with the same
 /// `clusters` value are drawn together (ids are arbitrary labels). Use the base-row index of a
 /// Saltelli design so that its correlated designs are not treated as independent.

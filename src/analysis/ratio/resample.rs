@@ -212,6 +212,42 @@ fn real(count: u32) -> f64 {
     f64::from(count as i32)
 }
 
+/// The most heap bytes one output's bootstrap holds beside [`Orders`] on `threads` workers, for
+/// `designs` designs in `clusters` clusters and `bootstrap` resamples: each worker's
+/// [`Scratch`] (a cache line of R deviations per design, a row of draw counts per cluster) and
+/// two chunks of draws (the one evaluated and the next, drawn meanwhile; as
+/// [`Orders::replicates`] sizes them).
+pub(super) fn bootstrap_bytes(
+    designs: usize,
+    clusters: usize,
+    bootstrap: usize,
+    threads: usize,
+) -> usize {
+    let scratch =
+        designs * std::mem::size_of::<LaneRow>() + clusters * std::mem::size_of::<DrawRow>();
+    let per_chunk = chunk_resamples(bootstrap, clusters, chunk_draws(threads, clusters));
+    let held = (2 * per_chunk).min(bootstrap) * clusters;
+    threads * scratch + held * std::mem::size_of::<u32>()
+}
+
+/// The draws a chunk of [`Orders::replicates`] may hold on `threads` workers: [`CHUNK_DRAWS`],
+/// or two groups of lanes per worker where that is more (with one, a worker that also draws
+/// the next chunk finishes its group late and the others wait).
+fn chunk_draws(threads: usize, clusters: usize) -> usize {
+    CHUNK_DRAWS.max(2 * threads * LANES * clusters)
+}
+
+/// Resamples per chunk of at most `chunk_draws` draws: at least one, whole lane groups where
+/// it holds one, at most `bootstrap`.
+fn chunk_resamples(bootstrap: usize, clusters: usize, chunk_draws: usize) -> usize {
+    let per_chunk = (chunk_draws / clusters.max(1)).clamp(1, bootstrap.max(1));
+    if per_chunk >= LANES {
+        per_chunk / LANES * LANES
+    } else {
+        per_chunk
+    }
+}
+
 impl<'a> Orders<'a> {
     /// `None` when a resample could hold so many designs that twice a rank overflows u32.
     pub(super) fn new(prep: &'a Prepared, optima: [usize; 2]) -> Option<Self> {
@@ -406,10 +442,8 @@ impl<'a> Orders<'a> {
     /// The statistics of `bootstrap` resamples drawn from one stream seeded with `seed`, in
     /// resample order; the same on any thread count.
     pub(super) fn replicates(&self, bootstrap: usize, seed: u64) -> Vec<Replicate> {
-        // Two groups per worker at least: with one, a worker that also draws the next chunk
-        // finishes its group late and the others wait.
-        let groups = 2 * rayon::current_num_threads() * LANES * self.prep.clusters();
-        self.replicates_in_chunks(bootstrap, seed, CHUNK_DRAWS.max(groups))
+        let chunk = chunk_draws(rayon::current_num_threads(), self.prep.clusters());
+        self.replicates_in_chunks(bootstrap, seed, chunk)
     }
 
     /// As [`Orders::replicates`], holding at most `chunk_draws` draws (at least one resample's;
@@ -421,12 +455,7 @@ impl<'a> Orders<'a> {
         chunk_draws: usize,
     ) -> Vec<Replicate> {
         let clusters = self.prep.clusters();
-        let per_chunk = (chunk_draws / clusters).clamp(1, bootstrap.max(1));
-        let per_chunk = if per_chunk >= LANES {
-            per_chunk / LANES * LANES
-        } else {
-            per_chunk
-        };
+        let per_chunk = chunk_resamples(bootstrap, clusters, chunk_draws);
         let draw = |rng: &mut StdRng, resamples: usize, buf: &mut Vec<u32>| {
             buf.clear();
             buf.extend((0..resamples * clusters).map(|_| rng.random_range(0..clusters) as u32));
