@@ -1272,15 +1272,31 @@ lane_kernel! {
     ) {
         let wx: Lanes<f64> = std::array::from_fn(|l| f64::from(weight[l]) * real(dx2[l]));
         for &set in sets {
-            let (b, t, s) = (&mut before[set], &totals[set], &mut sums[set]);
-            // Wrapping: the sink's `before` (never read) can pass 2^31; the sets' stay below it.
-            for l in 0..LANES {
-                let w = u32::from(weight[l]);
-                let dy2 = b[l].wrapping_mul(2).wrapping_add(w).wrapping_sub(t[l]);
-                b[l] = b[l].wrapping_add(w);
-                s[l] += wx[l] * real(dy2);
-            }
+            add_to_set(&mut sums[set], &mut before[set], &totals[set], weight, &wx);
         }
+    }
+}
+
+/// One design's step in one rank set, in every lane: its dy (twice its average rank's deviation
+/// in the set: 2 `before` + `weight` - `total`) times `wx` (its weight times its dx) added to
+/// `sum`, then `before` += `weight`. Inlined into each build of the kernels that call it.
+#[inline(always)]
+fn add_to_set(
+    sum: &mut Lanes<f64>,
+    before: &mut Lanes<u32>,
+    total: &Lanes<u32>,
+    weight: &Lanes<u8>,
+    wx: &Lanes<f64>,
+) {
+    // Wrapping: the sink's `before` (never read) can pass 2^31; the sets' stay below it.
+    for l in 0..LANES {
+        let w = u32::from(weight[l]);
+        let dy2 = before[l]
+            .wrapping_mul(2)
+            .wrapping_add(w)
+            .wrapping_sub(total[l]);
+        before[l] = before[l].wrapping_add(w);
+        sum[l] += wx[l] * real(dy2);
     }
 }
 
@@ -1310,20 +1326,9 @@ lane_kernel! {
             }
             let (weight, dx2) = (&cc[c as usize], &r_deviation[x as usize].0);
             let wx: Lanes<f64> = std::array::from_fn(|l| f64::from(weight[l]) * real(dx2[l]));
-            for l in 0..LANES {
-                let w = u32::from(weight[l]);
-                let dy2 = before_all[l].wrapping_mul(2).wrapping_add(w).wrapping_sub(total_all[l]);
-                before_all[l] = before_all[l].wrapping_add(w);
-                sum_all[l] += wx[l] * real(dy2);
-            }
+            add_to_set(&mut sum_all, &mut before_all, &total_all, weight, &wx);
             for &set in &y_sets(label)[1..slots] {
-                let (b, t, s) = (&mut before[set], &totals[set], &mut sums[set]);
-                for l in 0..LANES {
-                    let w = u32::from(weight[l]);
-                    let dy2 = b[l].wrapping_mul(2).wrapping_add(w).wrapping_sub(t[l]);
-                    b[l] = b[l].wrapping_add(w);
-                    s[l] += wx[l] * real(dy2);
-                }
+                add_to_set(&mut sums[set], &mut before[set], &totals[set], weight, &wx);
             }
         }
         (sums[0], before[0]) = (sum_all, before_all);
