@@ -904,6 +904,25 @@ impl<'a> Orders<'a> {
         (cubes <= exact && interval >= 1.0).then_some(interval as usize)
     }
 
+    /// The reference forms' buffers in `reference` (made on first use) and both optima's sides
+    /// (made once).
+    fn reference_parts<'s>(
+        &'s self,
+        reference: &'s mut Option<(Vec<u32>, super::Scratch)>,
+    ) -> (
+        &'s mut Vec<u32>,
+        &'s mut super::Scratch,
+        &'s [super::Sides; 2],
+    ) {
+        let prep = self.prep;
+        let (counts, scratch) =
+            reference.get_or_insert_with(|| (vec![0; prep.x.len()], super::Scratch::new(prep)));
+        let sides = self
+            .sides
+            .get_or_init(|| self.optima.map(|optimum| super::Sides::new(prep, optimum)));
+        (counts, scratch, sides)
+    }
+
     /// Every lane's statistics from the reference forms ([`super::replicate_by_reference`] on
     /// each lane's per-design counts, from its draws `draws`): the same numbers, for groups whose
     /// counts do not fit a byte (a cluster drawn more than 255 times, which takes more than 255
@@ -915,11 +934,7 @@ impl<'a> Orders<'a> {
         reference: &mut Option<(Vec<u32>, super::Scratch)>,
     ) -> Lanes<Replicate> {
         let prep = self.prep;
-        let (counts, scratch) =
-            reference.get_or_insert_with(|| (vec![0; prep.x.len()], super::Scratch::new(prep)));
-        let sides = self
-            .sides
-            .get_or_init(|| self.optima.map(|optimum| super::Sides::new(prep, optimum)));
+        let (counts, scratch, sides) = self.reference_parts(reference);
         let replicates: Vec<Replicate> = draws
             .chunks(prep.clusters())
             .map(|lane| {
@@ -948,11 +963,7 @@ impl<'a> Orders<'a> {
         reference: &mut Option<(Vec<u32>, super::Scratch)>,
     ) -> [Lanes<f64>; SETS] {
         let prep = self.prep;
-        let (counts, scratch) =
-            reference.get_or_insert_with(|| (vec![0; prep.x.len()], super::Scratch::new(prep)));
-        let sides = self
-            .sides
-            .get_or_init(|| self.optima.map(|optimum| super::Sides::new(prep, optimum)));
+        let (counts, scratch, sides) = self.reference_parts(reference);
         let mut rho = [[f64::NAN; LANES]; SETS];
         for l in 0..LANES {
             for (count, &c) in counts.iter_mut().zip(&self.cluster) {
