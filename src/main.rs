@@ -358,7 +358,8 @@ fn targets(plan: &RunPlan) -> Vec<Target<'_>> {
 
 fn cmd_run(plan: &RunPlan, html_path: Option<&Path>) -> Result<(), Failure> {
     let study = &plan.study;
-    pipeline::preflight(study, plan.threads, &targets(plan), None)?;
+    let analyses = plan.shard.is_none();
+    pipeline::preflight(study, plan.threads, &targets(plan), None, analyses)?;
     if let Some(p) = html_path {
         check_writable(p, "--html", false).map_err(|e| invalid(e.to_string()))?;
     }
@@ -581,7 +582,7 @@ fn cmd_analyze(
         },
         in_place: false,
     };
-    pipeline::preflight(&study, threads, &[target], None)?;
+    pipeline::preflight(&study, threads, &[target], None, true)?;
     let layout = pipeline::design(&study)?.layout();
     let file = std::fs::File::open(outputs).map_err(|e| {
         invalid(format!(
@@ -617,7 +618,7 @@ fn cmd_analyze(
 
 fn cmd_validate(plan: &RunPlan) -> Result<(), Failure> {
     let study = &plan.study;
-    pipeline::preflight(study, plan.threads, &targets(plan), None)?;
+    pipeline::preflight(study, plan.threads, &targets(plan), None, true)?;
     let design = pipeline::design(study)?;
     let mut s = String::new();
     let mut line = |text: String| {
@@ -646,7 +647,7 @@ fn cmd_validate(plan: &RunPlan) -> Result<(), Failure> {
         layout.evaluations()
     ));
     let workers = pipeline::workers(plan.threads);
-    let memory = pipeline::memory_estimate(study, workers);
+    let memory = pipeline::memory_estimate(study, Some(workers));
     line(format!(
         "memory: about {:.1} MB on {workers} thread{} ({} bytes per evaluation)",
         memory.bytes / 1e6,

@@ -133,13 +133,14 @@ pub fn workers(threads: Option<usize>) -> usize {
     threads.unwrap_or_else(rayon::current_num_threads)
 }
 
-/// The memory estimate of `study` on `threads` workers: per evaluation, the design row, the
-/// batch's outputs (twice: rows and columns), each design's status, the analysed columns and,
-/// for the arm, its dimensions, R and mass; for the ratio analysis, the outputs' analyses that
-/// run at once (one per worker, at most one per output), each with its bootstrap's buffers on
-/// every worker ([`analysis_bytes`]). `tests/memory_estimate.rs` holds it to the heap a run
-/// and an analysis really take.
-pub fn memory_estimate(study: &Study, threads: usize) -> MemoryEstimate {
+/// The memory estimate of `study`, analysed on `analysis_threads` workers (None for a command
+/// that only evaluates, a shard): per evaluation, the design row, the batch's outputs (twice:
+/// rows and columns), each design's status, the analysed columns and, for the arm, its
+/// dimensions, R and mass; for the ratio analysis, the outputs' analyses that run at once (one
+/// per worker, at most one per output), each with its bootstrap's buffers on every worker
+/// ([`analysis_bytes`]). `tests/memory_estimate.rs` holds it to the heap a run and an analysis
+/// really take.
+pub fn memory_estimate(study: &Study, analysis_threads: Option<usize>) -> MemoryEstimate {
     let d = study.dim();
     let w = study.model.output_names().len();
     let o = study.outputs.len();
@@ -151,7 +152,7 @@ pub fn memory_estimate(study: &Study, threads: usize) -> MemoryEstimate {
     }
     let evaluations = study.evaluations();
     let mut bytes = per as f64 * evaluations as f64;
-    if arm && study.report.ratio {
+    if let Some(threads) = analysis_threads.filter(|_| arm && study.report.ratio) {
         let at_once = o.min(threads).max(1);
         let one = analysis_bytes(
             evaluations,
@@ -193,12 +194,14 @@ pub struct Target<'a> {
 /// Everything that can be checked before the first simulation, in the order a user would fix
 /// it: the thread count, the files to write, settings the analysis would refuse for this
 /// design, and the memory the run needs against what the machine has (`memory` overrides the
-/// machine's, for tests). Every failure names the setting and what is allowed (exit code 2).
+/// machine's, for tests; `analyses`: whether the command analyses, false for a shard, which only
+/// evaluates). Every failure names the setting and what is allowed (exit code 2).
 pub fn preflight(
     study: &Study,
     threads: Option<usize>,
     targets: &[Target],
     memory: Option<f64>,
+    analyses: bool,
 ) -> Result<(), RunError> {
     check_threads(threads)?;
     for t in targets {
@@ -222,14 +225,21 @@ pub fn preflight(
             )));
         }
     }
-    let workers = workers(threads);
-    let run_estimate = |s: &Study| memory_estimate(s, workers);
-    check_memory(study, &run_estimate, memory, "base_samples")?;
+    let analysis_threads = analyses.then(|| workers(threads));
+    let run_estimate = |s: &Study| memory_estimate(s, analysis_threads);
+    let threads_matter = analysis_threads.is_some_and(|t| t > 1);
+    check_memory(study, &run_estimate, memory, "base_samples", threads_matter)?;
     // Sequential rounds grow to max_base_samples: the largest round must fit too.
     if let Some(q) = &study.sequential {
         let mut largest = study.clone();
         largest.sampling.base_samples = q.max_base_samples;
-        check_memory(&largest, &run_estimate, memory, "max_base_samples")?;
+        check_memory(
+            &largest,
+            &run_estimate,
+            memory,
+            "max_base_samples",
+            threads_matter,
+        )?;
     }
     Ok(())
 }
@@ -248,17 +258,19 @@ pub fn preflight_files(study: &Study, targets: &[Target]) -> Result<(), RunError
             bytes: per as f64 * s.evaluations() as f64,
         }
     };
-    check_memory(study, &design_only, None, "base_samples")
+    check_memory(study, &design_only, None, "base_samples", false)
 }
 
 /// Refuses a study whose `estimate` exceeds the memory available (`memory`, or the machine's);
 /// the message names `sampling.<field>`, the setting that sized the run, and the largest power
-/// of two below it whose estimate fits.
+/// of two below it whose estimate fits (and fewer threads, where `threads_matter`: the analysis
+/// holds buffers per worker).
 fn check_memory(
     study: &Study,
     estimate: &dyn Fn(&Study) -> MemoryEstimate,
     memory: Option<f64>,
     field: &str,
+    threads_matter: bool,
 ) -> Result<(), RunError> {
     let n = study.sampling.base_samples;
     let needed = estimate(study);
@@ -278,11 +290,16 @@ fn check_memory(
             }
             let fits = fits.max(2);
             return Err(RunError::Input(format!(
-                "sampling.{field} = {n}: the run needs about {} of memory ({} evaluations at about {} bytes each) but {} is available; use {field} = {fits} or less",
+                "sampling.{field} = {n}: the run needs about {} of memory ({} evaluations at about {} bytes each) but {} is available; use {field} = {fits} or less{}",
                 gb(needed.bytes),
                 needed.evaluations,
                 needed.per_evaluation,
-                gb(available)
+                gb(available),
+                if threads_matter {
+                    ", or fewer --threads (the ratio analysis holds buffers per thread)"
+                } else {
+                    ""
+                }
             )));
         }
     }

@@ -124,7 +124,7 @@ fn the_memory_estimate_covers_the_heap_of_an_analysis_and_a_run_on_any_thread_co
             check(
                 &format!("analysis, N = {base_samples}, {threads} threads"),
                 measured_peak(base_samples, threads),
-                pipeline::memory_estimate(&study, threads).bytes,
+                pipeline::memory_estimate(&study, Some(threads)).bytes,
             );
         }
     }
@@ -133,19 +133,24 @@ fn the_memory_estimate_covers_the_heap_of_an_analysis_and_a_run_on_any_thread_co
         check(
             &format!("run, N = 1024, {threads} threads"),
             measured_run_peak(&study, threads),
-            pipeline::memory_estimate(&study, threads).bytes,
+            pipeline::memory_estimate(&study, Some(threads)).bytes,
         );
     }
     // A study beyond the memory given is refused with the largest N whose estimate fits.
     let study = stand_in::study(16384);
-    let just_short = pipeline::memory_estimate(&study, 2).bytes - 1.0;
-    let refused = pipeline::preflight(&study, Some(2), &[], Some(just_short))
+    let just_short = pipeline::memory_estimate(&study, Some(2)).bytes - 1.0;
+    let refused = pipeline::preflight(&study, Some(2), &[], Some(just_short), true)
         .expect_err("the estimate exceeds the memory given");
     let message = refused.to_string();
     assert!(
         message.contains("sampling.base_samples = 16384")
-            && message.contains("use base_samples = 8192 or less"),
+            && message.contains("use base_samples = 8192 or less")
+            && message.contains("or fewer --threads"),
         "{message}"
     );
-    assert!(pipeline::preflight(&study, Some(2), &[], Some(just_short + 1.0)).is_ok());
+    assert!(pipeline::preflight(&study, Some(2), &[], Some(just_short + 1.0), true).is_ok());
+    // A shard only evaluates: the analysis' memory is not asked of it.
+    assert!(pipeline::preflight(&study, Some(2), &[], Some(just_short), false).is_ok());
+    let evaluation_only = pipeline::memory_estimate(&study, None).bytes;
+    assert!(pipeline::preflight(&study, Some(2), &[], Some(evaluation_only - 1.0), false).is_err());
 }
