@@ -276,19 +276,16 @@ fn check_memory(
     let needed = estimate(study);
     if let Some(available) = memory.or_else(available_memory) {
         if needed.bytes > available {
+            // The largest power of two below n (at least 2) whose estimate fits.
             let mut smaller = study.clone();
-            let mut fits = (n / 2).max(2).next_power_of_two();
-            if fits >= n {
+            let mut fits_at = |base_samples| {
+                smaller.sampling.base_samples = base_samples;
+                estimate(&smaller).bytes <= available
+            };
+            let mut fits = (n / 2).max(1).next_power_of_two().max(2);
+            while fits > 2 && !fits_at(fits) {
                 fits /= 2;
             }
-            while fits > 2 {
-                smaller.sampling.base_samples = fits;
-                if estimate(&smaller).bytes <= available {
-                    break;
-                }
-                fits /= 2;
-            }
-            let fits = fits.max(2);
             return Err(RunError::Input(format!(
                 "sampling.{field} = {n}: the run needs about {} of memory ({} evaluations at about {} bytes each) but {} is available; use {field} = {fits} or less{}",
                 gb(needed.bytes),

@@ -56,16 +56,15 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static COUNTING: Counting = Counting;
 
-/// The heap an analysis of `base_samples` takes on `threads` threads, from before its outputs
-/// exist (they are part of what a run holds) to the analysis' end: bytes at the peak.
-fn measured_peak(base_samples: usize, threads: usize) -> usize {
-    let study = stand_in::study(base_samples);
+/// The heap an analysis of `study` takes on `threads` threads, from before its outputs exist
+/// (they are part of what a run holds) to the analysis' end: bytes at the peak.
+fn measured_analysis_peak(study: &flexsa::study::Study, threads: usize) -> usize {
     let names = vec!["ve".to_string(), "md".to_string()];
     let before = LIVE.load(Ordering::SeqCst);
     PEAK.store(before, Ordering::SeqCst);
-    let columns = stand_in::stand_in(&study);
+    let columns = stand_in::stand_in(study);
     let stop = AtomicBool::new(false);
-    pipeline::analyze_external(&study, &names, columns, Some(threads), &stop, vec![])
+    pipeline::analyze_external(study, &names, columns, Some(threads), &stop, vec![])
         .expect("analyses");
     PEAK.load(Ordering::SeqCst) - before
 }
@@ -123,7 +122,7 @@ fn the_memory_estimate_covers_the_heap_of_an_analysis_and_a_run_on_any_thread_co
         for threads in [1, 2, 4] {
             check(
                 &format!("analysis, N = {base_samples}, {threads} threads"),
-                measured_peak(base_samples, threads),
+                measured_analysis_peak(&study, threads),
                 pipeline::memory_estimate(&study, Some(threads)).bytes,
             );
         }

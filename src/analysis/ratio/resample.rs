@@ -365,11 +365,6 @@ impl<'a> Orders<'a> {
         })
     }
 
-    /// The slots of a design with packed label `label` in the y pass: all designs and the median
-    /// optimum's side, then the mean optimum's unless both optima are one bin (the mean's sets
-    /// are then the median's, [`Orders::share_sides`], and only the first two slots are used:
-    /// [`Orders::y_slots`]); an optimum's own bin (which no statistic uses) is the sink.
-
     /// How many of [`y_sets`]' slots the y pass computes: 2 when both optima are one bin
     /// (as in every study of the README), else 3.
     fn y_slots(&self) -> usize {
@@ -647,8 +642,8 @@ impl<'a> Orders<'a> {
         single_cubes(cc, &self.x_singles, self.used_sets(), &mut cubes);
         let n = deviation.len();
         let ends = &self.prep.bin_start;
-        // The next bin end and the draws before the last one.
-        // Records the bins that end at `position`; returns the next bin end.
+        // The bins recorded so far and the draws before the last end; `bin_end` records the
+        // bins that end at `position` and returns the next bin end.
         let (mut end_of, mut at_last_end) = (0, [0u32; LANES]);
         let mut bin_end = |position: usize, draws_before: &Lanes<u32>| {
             while end_of + 1 < ends.len() && ends[end_of + 1] == position {
