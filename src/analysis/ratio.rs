@@ -1263,6 +1263,9 @@ mod tests {
             .map(|i| y[i] + 1e-3 * ((i * 97) % 240) as f64 / 240.0)
             .collect();
         let mut single_straddlers = 0;
+        // Groups of resamples evaluated with the offset cap 80, and those it sent to the
+        // reference forms.
+        let (mut offset_groups, mut offset_fallbacks) = (0, 0);
         for (y, clusters) in [&y, &untied]
             .into_iter()
             .flat_map(|y| [None, Some(&labels[..]), Some(&by_bin[..])].map(|c| (y, c)))
@@ -1286,19 +1289,27 @@ mod tests {
                     // every 3 designs, and every group sent to the reference Spearman forms;
                     // then the groups with a cluster drawn more than 5 times (some, counted
                     // below) and every group sent to the whole reference forms, as a count
-                    // beyond a byte would be.
+                    // beyond a byte would be. The R deviations in the shipped blocks (two at
+                    // this size), in blocks of 4 and 8 positions (runs and R-tie groups across
+                    // their edges), and with the groups whose offsets pass 80 (some, counted
+                    // below) or 0 (all) sent to the whole reference forms, as offsets beyond 16
+                    // bits would be.
+                    let (shipped, wide) = (resample::BLOCK_SHIFT, u32::from(u16::MAX));
                     let caps = [
-                        (usize::MAX, u8::MAX),
-                        (3, u8::MAX),
-                        (0, u8::MAX),
-                        (3, 5),
-                        (3, 0),
+                        (usize::MAX, u8::MAX, shipped, wide),
+                        (3, u8::MAX, 2, wide),
+                        (0, u8::MAX, 3, wide),
+                        (3, 5, shipped, wide),
+                        (3, 0, shipped, wide),
+                        (usize::MAX, u8::MAX, 2, 80),
+                        (usize::MAX, u8::MAX, shipped, 0),
                     ];
-                    for (cap, count_cap) in caps {
+                    for (cap, count_cap, block_shift, offset_cap) in caps {
                         let orders = resample::Orders::new(&prep, optima)
                             .unwrap()
                             .with_flush_cap(cap)
-                            .with_count_cap(count_cap);
+                            .with_count_cap(count_cap)
+                            .with_blocks(block_shift, offset_cap);
                         for threads in 1..=3 {
                             let pool = rayon::ThreadPoolBuilder::new()
                                 .num_threads(threads)
@@ -1312,9 +1323,19 @@ mod tests {
                                     bits(&got),
                                     want,
                                     "optima {optima:?}, {bootstrap} resamples, {threads} threads, \
-                                 chunks of {resamples}, flush cap {cap}, count cap {count_cap}"
+                                 chunks of {resamples}, flush cap {cap}, count cap {count_cap}, \
+                                 blocks of 2^{block_shift}, offset cap {offset_cap}"
                                 );
                             }
+                        }
+                        if offset_cap == 80 {
+                            // Chunks of fewer resamples than the lanes are a group each.
+                            let per_run = [usize::MAX, lanes + 5, 7, 1]
+                                .map(|r| bootstrap.div_ceil(r.min(lanes)))
+                                .iter()
+                                .sum::<usize>();
+                            offset_groups += 3 * per_run;
+                            offset_fallbacks += orders.offset_fallbacks();
                         }
                     }
                 }
@@ -1335,6 +1356,10 @@ mod tests {
                 counts.iter().any(|&c| c > 5)
             })
             .collect();
+        assert!(
+            0 < offset_fallbacks && offset_fallbacks < offset_groups,
+            "{offset_fallbacks} of {offset_groups} groups beyond the offset cap"
+        );
         let groups = beyond.chunks(lanes).map(|g| g.iter().any(|&b| b));
         let sent = groups.clone().filter(|&b| b).count();
         assert!(

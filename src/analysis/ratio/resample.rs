@@ -17,12 +17,13 @@
 //! in small out-of-line steps ([`add_design()`], [`deviation_run()`], [`bin_members()`],
 //! [`add_counts()`], [`single_cubes()`], [`draws_total()`], ...), where the compiler vectorises them
 //! (inlined into a pass it leaves them scalar), each built for SSE2, AVX2 and AVX-512F and run
-//! as the CPU allows (`lane_kernel!`). Sixteen lanes fill a cache line with a design's R
-//! deviations and an AVX-512 register with its u32 lanes: each random read of a table serves
-//! sixteen resamples. Alone, a resample's pass is one serial chain through memory (a running
-//! sum at a data-dependent index per design); the lanes share that chain's latency. A design
-//! absent from a lane's resample (count 0) is computed there too, with weight 0: counts add 0, and
-//! the Spearman sums add exact zeros, which changes none of them, exactly as skipping the design.
+//! as the CPU allows (`lane_kernel!`). Sixteen lanes fill half a cache line with a design's R
+//! deviations (u16 offsets, [`Deviations`]) and an AVX-512 register with its u32 lanes: each
+//! random read of a table serves sixteen resamples. Alone, a resample's pass is one serial chain
+//! through memory (a running sum at a data-dependent index per design); the lanes share that
+//! chain's latency. A design absent from a lane's resample (count 0) is computed there too, with
+//! weight 0: counts add 0, and the Spearman sums add exact zeros, which changes none of them,
+//! exactly as skipping the design.
 //! Chunks hold whole groups of lanes where they hold one; a short group (the last of a bootstrap
 //! that is not a multiple of [`LANES`], or a chunk of fewer resamples) is padded with empty lanes
 //! whose results are dropped.
@@ -44,7 +45,10 @@
 //! R positions), the bins' members by output (medians, means and the correlation ratio, which
 //! [`super::weighted_correlation_ratio`] also sums in that order) and the designs by output (the
 //! y pass: the ranks of y and the Spearman sums; it reads each design's R deviation at the
-//! design's R position, prefetched a few designs ahead).
+//! design's R position, prefetched a few designs ahead). The R deviations are stored as 16-bit
+//! offsets from the first of their block of 128 R positions ([`Deviations`]): the y pass' reads
+//! at random places come from a table of 32 bytes per design, which stays in a cache at twice the
+//! designs that a table of u32 rows would.
 //!
 //! Deviations from the mean rank are kept doubled in a u32 read as two's complement (exact: ranks
 //! are half-integers); by [`Orders::new`]'s guard, a resample holds fewer than 2^31 designs, so
@@ -75,11 +79,87 @@ pub(super) const LANES: usize = 16;
 /// One value per lane.
 type Lanes<T> = [T; LANES];
 
-/// A design's R deviations, one per lane, on a cache-line boundary: the y pass reads these rows
-/// at random places, and a row that straddled two lines would cost two fills.
+/// A block's first R deviation, one per lane, on a cache-line boundary ([`Deviations`]).
 #[derive(Clone, Copy)]
 #[repr(C, align(64))]
 struct LaneRow(Lanes<u32>);
+
+/// A design's R deviations as offsets from its block's first, one per lane, on a half-line
+/// boundary: the y pass reads these rows at random places, and a row that straddled two lines
+/// would cost two fills.
+#[derive(Clone, Copy)]
+#[repr(C, align(32))]
+struct OffsetRow(Lanes<u16>);
+
+/// R positions per block of [`Deviations`] (as a power of two): 128, so that the deviations of a
+/// block of designs alone in their R-tie groups span at most 2 · 128 · 255 = 65280, which 16
+/// bits hold whatever the draws.
+pub(super) const BLOCK_SHIFT: u32 = 7;
+
+/// Twice each design's R deviation over all designs, per lane, by R position (the R pass writes
+/// it, the y pass reads it at random places): as the deviation of the first position of each
+/// block of `1 << shift` positions (u32) and every position's offset from its block's (u16),
+/// half the bytes of whole u32 rows, so that twice the designs fit a cache. A deviation, 2
+/// before + group - total = before the design's tie group + after it - total, never falls
+/// along the R order, so the offsets are never negative; a group of resamples in which one does
+/// not fit 16 bits (an R-tie group of more than about 32 000 draws across a block's edge) takes
+/// the reference forms ([`Orders::by_reference`]).
+struct Deviations {
+    shift: u32,
+    base: Vec<LaneRow>,
+    offset: Vec<OffsetRow>,
+}
+
+impl Deviations {
+    fn new(designs: usize, shift: u32) -> Self {
+        Deviations {
+            shift,
+            base: vec![LaneRow([0; LANES]); (designs >> shift) + 1],
+            offset: vec![OffsetRow([0; LANES]); designs],
+        }
+    }
+
+    /// Heap bytes for `designs` designs in blocks of 2^[`BLOCK_SHIFT`].
+    fn bytes(designs: usize) -> usize {
+        ((designs >> BLOCK_SHIFT) + 1) * std::mem::size_of::<LaneRow>()
+            + designs * std::mem::size_of::<OffsetRow>()
+    }
+
+    fn len(&self) -> usize {
+        self.offset.len()
+    }
+
+    /// The doubled deviations at R position `p`.
+    #[inline(always)]
+    fn get(&self, p: usize) -> Lanes<u32> {
+        let (base, offset) = (&self.base[p >> self.shift].0, &self.offset[p].0);
+        std::array::from_fn(|l| base[l].wrapping_add(u32::from(offset[l])))
+    }
+
+    /// Stores `deviation` at R position `p` (positions are stored in increasing order), where
+    /// `block_first` holds its block's first deviation (set here at a block's first position);
+    /// `most` keeps the largest offset per lane (one above 65535 is stored truncated, and its
+    /// group must not use the table).
+    #[inline(always)]
+    fn store(
+        &mut self,
+        p: usize,
+        deviation: &Lanes<u32>,
+        block_first: &mut Lanes<u32>,
+        most: &mut Lanes<u32>,
+    ) {
+        if p & ((1 << self.shift) - 1) == 0 {
+            *block_first = *deviation;
+            self.base[p >> self.shift] = LaneRow(*deviation);
+        }
+        let row = &mut self.offset[p].0;
+        for l in 0..LANES {
+            let offset = deviation[l].wrapping_sub(block_first[l]);
+            most[l] = most[l].max(offset);
+            row[l] = offset as u16;
+        }
+    }
+}
 
 /// A cluster's draw count in each lane's resample, a byte each (a resample whose counts do not
 /// fit takes the reference forms, [`Orders::by_reference`]): at N = 65536 the table of all
@@ -153,6 +233,14 @@ pub(super) struct Orders<'a> {
     /// Most draws of one cluster a resample may have for the passes' byte counts: 255, or lower
     /// in tests, to send groups to [`Orders::by_reference`].
     count_cap: u8,
+    /// Positions per block of [`Deviations`] (a power of two, [`BLOCK_SHIFT`]; lower in tests)
+    /// and the largest offset a group may store in it: 65535, or lower in tests, to send groups
+    /// to [`Orders::by_reference`].
+    block_shift: u32,
+    offset_cap: u32,
+    /// Groups of resamples sent to the reference forms by `offset_cap`, for tests.
+    #[cfg(test)]
+    offset_fallbacks: std::sync::atomic::AtomicUsize,
     /// Each optimum's sides for the reference forms, made on first use.
     sides: std::sync::OnceLock<[super::Sides; 2]>,
 }
@@ -163,7 +251,7 @@ struct Scratch {
     draws_per_cluster: Vec<DrawRow>,
     /// Twice the deviation of each design's average rank of R over all designs from their mean
     /// rank, per lane, by R position.
-    r_deviation: Vec<LaneRow>,
+    r_deviation: Deviations,
     /// Each bin's total multiplicity (from the R pass) and weighted output sum.
     bin_weight: Vec<Lanes<u32>>,
     bin_sum: Vec<Lanes<f64>>,
@@ -214,7 +302,8 @@ fn real(count: u32) -> f64 {
 
 /// The most heap bytes one output's bootstrap holds beside [`Orders`] on `threads` workers, for
 /// `designs` designs in `clusters` clusters and `bootstrap` resamples: each worker's
-/// [`Scratch`] (a cache line of R deviations per design, a row of draw counts per cluster) and
+/// [`Scratch`] (half a cache line of R deviations per design and a line per block of them, a row
+/// of draw counts per cluster) and
 /// two chunks of draws (the one evaluated and the next, drawn meanwhile; as
 /// [`Orders::replicates`] sizes them).
 pub(super) fn bootstrap_bytes(
@@ -223,8 +312,7 @@ pub(super) fn bootstrap_bytes(
     bootstrap: usize,
     threads: usize,
 ) -> usize {
-    let scratch =
-        designs * std::mem::size_of::<LaneRow>() + clusters * std::mem::size_of::<DrawRow>();
+    let scratch = Deviations::bytes(designs) + clusters * std::mem::size_of::<DrawRow>();
     let per_chunk = chunk_resamples(bootstrap, clusters, chunk_draws(threads, clusters));
     let held = (2 * per_chunk).min(bootstrap) * clusters;
     threads * scratch + held * std::mem::size_of::<u32>()
@@ -361,6 +449,10 @@ impl<'a> Orders<'a> {
             largest_tie,
             flush_cap: usize::MAX,
             count_cap: u8::MAX,
+            block_shift: BLOCK_SHIFT,
+            offset_cap: u32::from(u16::MAX),
+            #[cfg(test)]
+            offset_fallbacks: std::sync::atomic::AtomicUsize::new(0),
             sides: std::sync::OnceLock::new(),
         })
     }
@@ -411,7 +503,7 @@ impl<'a> Orders<'a> {
         let bins = self.prep.bins();
         Scratch {
             draws_per_cluster: vec![DrawRow([0; LANES]); self.prep.clusters()],
-            r_deviation: vec![LaneRow([0; LANES]); self.prep.x.len()],
+            r_deviation: Deviations::new(self.prep.x.len(), self.block_shift),
             bin_weight: vec![[0; LANES]; bins],
             bin_sum: vec![[0.0; LANES]; bins],
             reference: None,
@@ -432,6 +524,23 @@ impl<'a> Orders<'a> {
     pub(super) fn with_count_cap(mut self, cap: u8) -> Self {
         self.count_cap = cap;
         self
+    }
+
+    /// Stores the R deviations in blocks of `1 << shift` positions and sends every group of
+    /// resamples with an offset above `cap` in them to the reference forms. For tests of block
+    /// edges and of that path.
+    #[cfg(test)]
+    pub(super) fn with_blocks(mut self, shift: u32, cap: u32) -> Self {
+        self.block_shift = shift;
+        self.offset_cap = cap;
+        self
+    }
+
+    /// How many groups of resamples the offset cap sent to the reference forms so far.
+    #[cfg(test)]
+    pub(super) fn offset_fallbacks(&self) -> usize {
+        self.offset_fallbacks
+            .load(std::sync::atomic::Ordering::Relaxed)
     }
 
     /// The statistics of `bootstrap` resamples drawn from one stream seeded with `seed`, in
@@ -517,7 +626,14 @@ impl<'a> Orders<'a> {
         draws_total(cc, &self.cluster_size, &mut total);
         // The R pass also gives the bins' totals (each bin is a run of R positions), which the
         // bins' pass needs first (the medians' positions).
-        let cubes = self.r_deviations(cc, &total, &mut s.r_deviation, &mut s.bin_weight);
+        let (cubes, largest_offset) =
+            self.r_deviations(cc, &total, &mut s.r_deviation, &mut s.bin_weight);
+        if largest_offset.iter().any(|&o| o > self.offset_cap) {
+            #[cfg(test)]
+            self.offset_fallbacks
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            return self.by_reference(draws, &mut s.reference);
+        }
         let (win, explained) = self.bin_statistics(cc, &s.bin_weight, &mut s.bin_sum);
         let totals = self.set_totals(&s.bin_weight);
         let rho = match self.flush_interval(most, &total) {
@@ -628,16 +744,18 @@ impl<'a> Orders<'a> {
     /// lane, the sum of the cubes of the multiplicities of its R-tie groups (a group within a set
     /// being its designs in that set): the cubes of single designs' groups from the clusters
     /// ([`single_cubes()`]), the others' here, exact in f64 under [`Orders::flush_interval`]'s
-    /// bound. Each bin's total multiplicity goes to `bin_weight`: bin b holds R positions
-    /// `bin_start[b]..bin_start[b + 1]`, so its total is the difference of the draws before its
-    /// two ends (an end can fall inside a tie group, which the bins split by input order).
+    /// bound; and per lane the largest offset stored in `deviation` (the table is only right
+    /// where it is at most 65535). Each bin's total multiplicity goes to `bin_weight`: bin b
+    /// holds R positions `bin_start[b]..bin_start[b + 1]`, so its total is the difference of
+    /// the draws before its two ends (an end can fall inside a tie group, which the bins split
+    /// by input order).
     fn r_deviations(
         &self,
         cc: &[DrawRow],
         total: &Lanes<u32>,
-        deviation: &mut [LaneRow],
+        deviation: &mut Deviations,
         bin_weight: &mut [Lanes<u32>],
-    ) -> [Lanes<f64>; SLOTS] {
+    ) -> ([Lanes<f64>; SLOTS], Lanes<u32>) {
         let mut cubes = [[0.0; LANES]; SLOTS];
         single_cubes(cc, &self.x_singles, self.used_sets(), &mut cubes);
         let n = deviation.len();
@@ -655,6 +773,7 @@ impl<'a> Orders<'a> {
         };
         let mut tie_starts = self.x_tie_starts.iter().map(|&p| p as usize).peekable();
         let mut before = [0u32; LANES];
+        let mut largest_offset = [0u32; LANES];
         let mut p = 0;
         while p < n {
             let next_end = bin_end(p, &before);
@@ -662,7 +781,15 @@ impl<'a> Orders<'a> {
             let run_end = next_end.min(tie_starts.peek().copied().unwrap_or(n));
             if run_end > p {
                 let clusters = &self.x_cluster[p..run_end];
-                deviation_run(cc, clusters, &mut before, total, &mut deviation[p..run_end]);
+                deviation_run(
+                    cc,
+                    clusters,
+                    p,
+                    &mut before,
+                    total,
+                    deviation,
+                    &mut largest_offset,
+                );
                 p = run_end;
                 continue;
             }
@@ -679,10 +806,10 @@ impl<'a> Orders<'a> {
                     add_draws(&mut group[set], w);
                 }
             }
-            for dev in &mut deviation[p..end] {
-                // On a copy: the group moves `before` once, below.
-                deviation_and_count(&mut before.clone(), &group[0], total, &mut dev.0);
-            }
+            // On a copy: the group moves `before` once, below.
+            let mut dev = [0; LANES];
+            deviation_and_count(&mut before.clone(), &group[0], total, &mut dev);
+            store_group(&dev, p, end, deviation, &mut largest_offset);
             add_counts(&mut before, &group[0]);
             for (cube, g) in cubes.iter_mut().zip(&group) {
                 add_cubes(cube, g);
@@ -690,7 +817,7 @@ impl<'a> Orders<'a> {
             p = end;
         }
         bin_end(n, &before);
-        cubes
+        (cubes, largest_offset)
     }
 
     /// Twice the R deviation within rank set `set` (a side, total multiplicity `totals[set]`) of
@@ -757,7 +884,7 @@ impl<'a> Orders<'a> {
     fn spearman_sums(
         &self,
         cc: &[DrawRow],
-        r_deviation: &[LaneRow],
+        r_deviation: &Deviations,
         set_totals: &[Lanes<u32>; SETS],
         cubes_x: &[Lanes<f64>; SLOTS],
         interval: usize,
@@ -787,7 +914,7 @@ impl<'a> Orders<'a> {
             sums.take(1);
             let sums = &mut sums.block;
             let label = self.y_label[k];
-            let all = &r_deviation[self.y_xpos[k] as usize].0;
+            let all = &r_deviation.get(self.y_xpos[k] as usize);
             let sets = &y_sets(label)[..slots];
             if label & STRADDLES != 0 {
                 let rgroup = straddlers
@@ -1143,29 +1270,52 @@ lane_kernel! {
 }
 
 lane_kernel! {
-    /// [`deviation_and_count()`] for a run of designs, in R order, each alone in its tie group:
-    /// their clusters `clusters` (draw counts `cc`), deviations into `deviation`; `before` moves
-    /// past the run, held in registers within it.
+    /// [`deviation_and_count()`] for a run of designs, in R order from position `start`, each
+    /// alone in its tie group: their clusters `clusters` (draw counts `cc`), deviations into
+    /// `deviation` ([`Deviations::store`], the largest offsets into `most`); `before` moves past
+    /// the run, held in registers within it.
     fn deviation_run(
         cc: &[DrawRow],
         clusters: &[u32],
+        start: usize,
         before: &mut Lanes<u32>,
         total: &Lanes<u32>,
-        deviation: &mut [LaneRow],
+        deviation: &mut Deviations,
+        most: &mut Lanes<u32>,
     ) {
-        let mut b = *before;
-        for (k, (&c, dev)) in clusters.iter().zip(deviation.iter_mut()).enumerate() {
+        let (mut b, mut largest) = (*before, *most);
+        let mut block_first = deviation.base[start >> deviation.shift].0;
+        for (k, &c) in clusters.iter().enumerate() {
             if let Some(&ahead) = clusters.get(k + PREFETCH_AHEAD) {
                 prefetch(&cc[ahead as usize]);
             }
             let w = &cc[c as usize];
-            for l in 0..LANES {
+            let dev: Lanes<u32> = std::array::from_fn(|l| {
                 let w = u32::from(w[l]);
-                dev.0[l] = (2 * b[l] + w).wrapping_sub(total[l]);
+                let d = (2 * b[l] + w).wrapping_sub(total[l]);
                 b[l] += w;
-            }
+                d
+            });
+            deviation.store(start + k, &dev, &mut block_first, &mut largest);
         }
-        *before = b;
+        (*before, *most) = (b, largest);
+    }
+}
+
+lane_kernel! {
+    /// Stores the deviation `dev` of an R-tie group (the same for each of its designs) at R
+    /// positions `start..end` ([`Deviations::store`], the largest offsets into `most`).
+    fn store_group(
+        dev: &Lanes<u32>,
+        start: usize,
+        end: usize,
+        deviation: &mut Deviations,
+        most: &mut Lanes<u32>,
+    ) {
+        let mut block_first = deviation.base[start >> deviation.shift].0;
+        for p in start..end {
+            deviation.store(p, dev, &mut block_first, most);
+        }
     }
 }
 
@@ -1209,8 +1359,8 @@ const PREFETCH_AHEAD: usize = 16;
 /// Asks the cache for the lines of `row` before they are read: the passes read each design's
 /// cluster counts, and the y pass its R deviation, at random places of tables that can be larger
 /// than the L2 cache, and without the hint every design waits for its lines in turn (x86-64 only;
-/// elsewhere nothing). Rows ([`LaneRow`], [`DrawRow`]) are aligned so that none straddles a
-/// cache line it does not fill, so one hint per 64 bytes covers one.
+/// elsewhere nothing). Rows ([`LaneRow`], [`OffsetRow`], [`DrawRow`]) are aligned so that none
+/// straddles a cache line it does not fill, so one hint per 64 bytes covers one.
 #[inline(always)]
 fn prefetch<T>(row: &T) {
     const {
@@ -1309,15 +1459,15 @@ fn add_to_set(
 lane_kernel! {
     /// [`add_design()`] for a run of designs in y order, each alone in its y-tie group and none
     /// marked [`STRADDLES`]: their clusters (draw counts `cc`), R positions (R deviations
-    /// `r_deviation`) and labels; `slots` of each design's [`y_sets`]. The all-designs set,
-    /// which every design adds to, is held in registers within the run.
+    /// `r_deviation`, [`Deviations::get`]) and labels; `slots` of each design's [`y_sets`]. The
+    /// all-designs set, which every design adds to, is held in registers within the run.
     fn add_run(
         sums: &mut [Lanes<f64>; SLOTS],
         before: &mut [Lanes<u32>; SLOTS],
         totals: &[Lanes<u32>; SLOTS],
         slots: usize,
         cc: &[DrawRow],
-        r_deviation: &[LaneRow],
+        r_deviation: &Deviations,
         clusters: &[u32],
         xpos: &[u32],
         labels: &[u8],
@@ -1327,10 +1477,11 @@ lane_kernel! {
             if let (Some(&c_ahead), Some(&x_ahead)) =
                 (clusters.get(k + PREFETCH_AHEAD), xpos.get(k + PREFETCH_AHEAD))
             {
-                prefetch(&r_deviation[x_ahead as usize]);
+                prefetch(&r_deviation.offset[x_ahead as usize]);
+                prefetch(&r_deviation.base[x_ahead as usize >> r_deviation.shift]);
                 prefetch(&cc[c_ahead as usize]);
             }
-            let (weight, dx2) = (&cc[c as usize], &r_deviation[x as usize].0);
+            let (weight, dx2) = (&cc[c as usize], &r_deviation.get(x as usize));
             let wx: Lanes<f64> = std::array::from_fn(|l| f64::from(weight[l]) * real(dx2[l]));
             add_to_set(&mut sum_all, &mut before_all, &total_all, weight, &wx);
             for &set in &y_sets(label)[1..slots] {
@@ -1510,11 +1661,33 @@ mod tests {
             draws_total(&cc, &orders.cluster_size, &mut total);
             out.extend(ints(&total));
             let clusters: Vec<u32> = (0..n as u32).map(|i| i % 40).collect();
-            let mut deviation = vec![LaneRow([0; LANES]); n];
-            let mut before = lanes_u32(&mut rng, 1000);
-            deviation_run(&cc, &clusters, &mut before, &total, &mut deviation);
+            // Blocks of 8 positions: runs and a tie group that start and end inside blocks.
+            let mut deviation = Deviations::new(n, 3);
+            let (mut before, mut most) = (lanes_u32(&mut rng, 1000), [0; LANES]);
+            let (a, b) = (37, 45);
+            deviation_run(
+                &cc,
+                &clusters[..a],
+                0,
+                &mut before,
+                &total,
+                &mut deviation,
+                &mut most,
+            );
+            let group = lanes_u32(&mut rng, 1000);
+            store_group(&group, a, b, &mut deviation, &mut most);
+            deviation_run(
+                &cc,
+                &clusters[b..],
+                b,
+                &mut before,
+                &total,
+                &mut deviation,
+                &mut most,
+            );
             out.extend(ints(&before));
-            deviation.iter().for_each(|d| out.extend(ints(&d.0)));
+            out.extend(ints(&most));
+            (0..n).for_each(|p| out.extend(ints(&deviation.get(p))));
             // The y pass' runs: random R positions and labels (never STRADDLES), 2 and 3 slots.
             let xpos: Vec<u32> = (0..n).map(|_| rng.random_range(0..n as u32)).collect();
             let labels: Vec<u8> = (0..n)
@@ -1540,6 +1713,52 @@ mod tests {
             }
         }
         out
+    }
+
+    /// Truth: the deviations themselves. Non-decreasing doubled deviations (from negative to
+    /// positive, as the R pass makes them) stored in blocks of 8 positions read back exactly;
+    /// the largest offset reported per lane is the largest rise within a block, so it passes
+    /// 65535 in the lane with a rise of 70 000 inside a block, and not in the lane with that rise
+    /// from one block to the next (whose offsets start again from its new first deviation).
+    #[test]
+    fn deviations_read_back_and_report_offsets_beyond_16_bits() {
+        let n = 100;
+        let mut rng = StdRng::seed_from_u64(5);
+        let mut deviation: Lanes<u32> = std::array::from_fn(|_| 0u32.wrapping_sub(20_000));
+        let mut want = Vec::new();
+        let mut rise = [0u32; LANES];
+        for p in 0..n {
+            for (l, d) in deviation.iter_mut().enumerate() {
+                let step = match (l, p) {
+                    (3, 43) | (5, 48) => 70_000,
+                    _ => rng.random_range(0..600),
+                };
+                *d = d.wrapping_add(step);
+                if p % 8 != 0 {
+                    rise[l] += step;
+                } else {
+                    rise[l] = 0;
+                }
+            }
+            want.push((deviation, rise));
+        }
+        let mut table = Deviations::new(n, 3);
+        let (mut first, mut most) = ([0; LANES], [0; LANES]);
+        for (p, (d, _)) in want.iter().enumerate() {
+            table.store(p, d, &mut first, &mut most);
+        }
+        // Every deviation but lane 3's after its rise, in that block (stored truncated).
+        for (p, (d, _)) in want.iter().enumerate() {
+            let got = table.get(p);
+            for l in (0..LANES).filter(|&l| l != 3 || !(43..48).contains(&p)) {
+                assert_eq!(got[l], d[l], "position {p}, lane {l}");
+            }
+        }
+        let largest: Lanes<u32> =
+            std::array::from_fn(|l| want.iter().map(|(_, r)| r[l]).max().unwrap());
+        assert_eq!(most, largest);
+        assert!(most[3] > 65_535 && most[5] <= 65_535, "{most:?}");
+        assert!(most.iter().filter(|&&m| m > 65_535).count() == 1);
     }
 
     /// Truth: the baseline build of each lane kernel. The AVX2 and AVX-512 builds run the same
