@@ -1551,11 +1551,12 @@ lane_kernel! {
 }
 
 /// Moves the y pass' f64 sums (exact integers) into the i128 sums and zeroes them; the sink's
-/// are dropped.
+/// are dropped. Through i64, which holds them exactly (they stay below 2^52,
+/// [`Orders::flush_interval`]) and converts in one instruction, where f64 to i128 is a call.
 fn flush(sums: &mut [Lanes<f64>; SLOTS], exact: &mut [Lanes<i128>; SETS]) {
     for (sum, exact) in sums.iter_mut().zip(exact) {
         for (s, e) in sum.iter_mut().zip(exact) {
-            *e += *s as i128;
+            *e += i128::from(*s as i64);
             *s = 0.0;
         }
     }
