@@ -17,7 +17,7 @@ use serde_json::{Map, Value};
 use crate::analysis::convergence::prefixes;
 use crate::analysis::correlation::spearman;
 use crate::analysis::ratio::{
-    analysis_bytes, design_ratio, ratio_analysis_clustered, RatioOptions, MIN_BOOTSTRAP,
+    analyses_bytes, design_ratio, ratio_analyses_clustered, RatioOptions, MIN_BOOTSTRAP,
     MIN_DESIGNS_PER_BIN,
 };
 use crate::analysis::tradeoffs::{best_under_budgets, mass_budgets, pareto_front, TradeoffError};
@@ -137,8 +137,8 @@ pub fn workers(threads: Option<usize>) -> usize {
 /// that only evaluates, a shard): per evaluation, the design row, the batch's outputs (twice:
 /// rows and columns), each design's status, the analysed columns and, for the arm, its
 /// dimensions, R and mass; for the ratio analysis, the outputs' analyses that run at once (one
-/// per worker, at most one per output), each with its bootstrap's buffers on every worker
-/// ([`analysis_bytes`]). `tests/memory_estimate.rs` holds it to the heap a run and an analysis
+/// per worker, at most one per output), each with its bootstrap's draws, and the workers'
+/// buffers that their bootstraps share ([`analyses_bytes`]). `tests/memory_estimate.rs` holds it to the heap a run and an analysis
 /// really take.
 pub fn memory_estimate(study: &Study, analysis_threads: Option<usize>) -> MemoryEstimate {
     let d = study.dim();
@@ -153,14 +153,13 @@ pub fn memory_estimate(study: &Study, analysis_threads: Option<usize>) -> Memory
     let evaluations = study.evaluations();
     let mut bytes = per as f64 * evaluations as f64;
     if let Some(threads) = analysis_threads.filter(|_| arm && study.report.ratio) {
-        let at_once = o.min(threads).max(1);
-        let one = analysis_bytes(
+        bytes += analyses_bytes(
             evaluations,
             study.sampling.base_samples,
             study.analysis.bootstrap,
-            threads.max(1),
-        );
-        bytes += at_once as f64 * one as f64;
+            threads,
+            o,
+        ) as f64;
     }
     MemoryEstimate {
         evaluations,
@@ -814,21 +813,25 @@ fn analyse(
             confidence: study.analysis.confidence,
             seed: study.analysis.seed,
         };
-        let analyses = study
+        let columns: Vec<Vec<f64>> = scaled_columns
+            .iter()
+            .map(|y| valid.iter().map(|k| y[*k]).collect())
+            .collect();
+        let outputs: Vec<(&str, &[f64])> = study
             .outputs
-            .par_iter()
-            .zip(&scaled_columns)
-            .map(|(spec, y)| {
-                let y: Vec<f64> = valid.iter().map(|k| y[*k]).collect();
-                ratio_analysis_clustered(&spec.name, &r, &y, &clusters, &opts).map_err(|e| {
-                    RunError::Ratio {
-                        output: spec.name.clone(),
-                        error: e.to_string(),
-                    }
+            .iter()
+            .zip(&columns)
+            .map(|(spec, y)| (spec.name.as_str(), y.as_slice()))
+            .collect();
+        let analyses = ratio_analyses_clustered(&outputs, &r, &clusters, &opts)
+            .into_iter()
+            .zip(&study.outputs)
+            .map(|(analysis, spec)| {
+                analysis.map_err(|e| RunError::Ratio {
+                    output: spec.name.clone(),
+                    error: e.to_string(),
                 })
             })
-            .collect::<Vec<_>>()
-            .into_iter()
             .collect::<Result<Vec<_>, _>>()?;
         Some(RatioSection::new(&r, analyses))
     } else {

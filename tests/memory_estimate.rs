@@ -90,10 +90,10 @@ fn measured_run_peak(study: &flexsa::study::Study, threads: usize) -> usize {
     PEAK.load(Ordering::SeqCst) - before
 }
 
-/// How far above the measured peak the estimate may be: the bootstrap's buffers are counted
-/// for every worker on every output analysed at once (the most there can be; which workers
-/// take part in both outputs' bootstraps depends on scheduling), and the batch's structures a
-/// run holds are counted in an analysis too.
+/// How far above the measured peak the estimate may be: the workers' buffers are counted for
+/// every worker and each output's analysis at its largest, all at once (the most there can be;
+/// when each worker makes its buffers and which parts of the outputs' analyses overlap depends
+/// on scheduling), and the batch's structures a run holds are counted in an analysis too.
 const SLACK: f64 = 1.5;
 
 fn check(what: &str, peak: usize, estimate: f64) {

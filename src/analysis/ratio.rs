@@ -48,6 +48,7 @@
 
 mod resample;
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// Multiply R in 1/m² by this to get R in 1/cm² (1 1/cm² = 1e4 1/m²).
@@ -280,7 +281,7 @@ pub fn ratio_analysis(
     y: &[f64],
     opts: &RatioOptions,
 ) -> Result<RatioAnalysis, RatioError> {
-    analyse(output, r_per_m2, y, None, opts)
+    analyse(output, r_per_m2, y, None, opts, &resample::Workers::new())
 }
 
 /// Heap bytes per design of one output's ratio analysis apart from its bootstrap's workers:
@@ -291,11 +292,22 @@ pub fn ratio_analysis(
 /// the estimate this gives in `tests/memory_estimate.rs`.
 const BYTES_PER_DESIGN: usize = 64 + 52 + 16 + 21 + 32 + 20;
 
-/// The most heap bytes [`ratio_analysis_clustered`] holds for `designs` designs in `clusters`
-/// clusters with `bootstrap` resamples on `threads` workers (before any analysis runs: for the
-/// memory estimate of a run).
-pub fn analysis_bytes(designs: usize, clusters: usize, bootstrap: usize, threads: usize) -> usize {
-    designs * BYTES_PER_DESIGN + resample::bootstrap_bytes(designs, clusters, bootstrap, threads)
+/// The most heap bytes [`ratio_analyses_clustered`] holds for `outputs` outputs of `designs`
+/// designs in `clusters` clusters with `bootstrap` resamples on `threads` workers (before any
+/// analysis runs: for the memory estimate of a run): each output analysed at once (one per
+/// worker, at most one per output) with its chunks of draws, and one set of the workers'
+/// buffers, which their bootstraps share.
+pub fn analyses_bytes(
+    designs: usize,
+    clusters: usize,
+    bootstrap: usize,
+    threads: usize,
+    outputs: usize,
+) -> usize {
+    let threads = threads.max(1);
+    let at_once = outputs.min(threads).max(1);
+    let one = designs * BYTES_PER_DESIGN + resample::draws_bytes(clusters, bootstrap, threads);
+    at_once * one + resample::workers_bytes(designs, clusters, threads)
 }
 
 /// As [`ratio_analysis`], but the bootstrap resamples whole clusters: designs with the same
@@ -308,14 +320,43 @@ pub fn ratio_analysis_clustered(
     clusters: &[usize],
     opts: &RatioOptions,
 ) -> Result<RatioAnalysis, RatioError> {
-    if clusters.len() != r_per_m2.len() {
-        return Err(RatioError::ClusterLengthMismatch {
-            output: output.to_string(),
-            r_len: r_per_m2.len(),
-            clusters_len: clusters.len(),
-        });
-    }
-    analyse(output, r_per_m2, y, Some(clusters), opts)
+    let mut one = ratio_analyses_clustered(&[(output, y)], r_per_m2, clusters, opts);
+    one.pop().expect("one analysis per output")
+}
+
+/// [`ratio_analysis_clustered`] of each of `outputs` (name and values, one per design) over the
+/// same designs: analysed in parallel, in output order, their bootstraps sharing one set of
+/// the workers' buffers (so that a pool of T workers holds T of them, not T per output).
+pub fn ratio_analyses_clustered(
+    outputs: &[(&str, &[f64])],
+    r_per_m2: &[f64],
+    clusters: &[usize],
+    opts: &RatioOptions,
+) -> Vec<Result<RatioAnalysis, RatioError>> {
+    analyses_on(outputs, r_per_m2, clusters, opts, &resample::Workers::new())
+}
+
+/// [`ratio_analyses_clustered`] on the workers whose buffers `workers` holds.
+fn analyses_on(
+    outputs: &[(&str, &[f64])],
+    r_per_m2: &[f64],
+    clusters: &[usize],
+    opts: &RatioOptions,
+    workers: &resample::Workers,
+) -> Vec<Result<RatioAnalysis, RatioError>> {
+    outputs
+        .par_iter()
+        .map(|&(output, y)| {
+            if clusters.len() != r_per_m2.len() {
+                return Err(RatioError::ClusterLengthMismatch {
+                    output: output.to_string(),
+                    r_len: r_per_m2.len(),
+                    clusters_len: clusters.len(),
+                });
+            }
+            analyse(output, r_per_m2, y, Some(clusters), opts, workers)
+        })
+        .collect()
 }
 
 /// Bin statistic minimised by an optimum.
@@ -377,6 +418,7 @@ fn analyse(
     y: &[f64],
     clusters: Option<&[usize]>,
     opts: &RatioOptions,
+    workers: &resample::Workers,
 ) -> Result<RatioAnalysis, RatioError> {
     validate(output, r_per_m2, y, opts)?;
     let used: Vec<usize> = (0..y.len()).filter(|&i| y[i].is_finite()).collect();
@@ -430,7 +472,7 @@ fn analyse(
         designs: n,
         clusters: prep.clusters(),
     })?;
-    let replicates = orders.replicates(opts.bootstrap, opts.seed);
+    let replicates = orders.replicates(opts.bootstrap, opts.seed, workers);
     let win_median = replicates.iter().filter_map(|r| r.win[0]);
     let win_mean = replicates.iter().filter_map(|r| r.win[1]);
     let sides_median: Vec<[f64; 2]> = replicates.iter().map(|r| r.sides[0]).collect();
@@ -1103,6 +1145,53 @@ mod tests {
         (r, y)
     }
 
+    /// Truth: each output analysed alone ([`ratio_analysis_clustered`], with buffers of its
+    /// own). Outputs analysed at once share the workers' buffers: the same analyses to the last
+    /// bit, for outputs whose used designs differ (one has failed designs, so the buffers are
+    /// fitted to each bootstrap in turn), and on a pool of 3 workers no more than 3 buffers for
+    /// 4 outputs (each output's own would make up to 12).
+    #[test]
+    fn outputs_analysed_at_once_share_the_workers_buffers() {
+        let (r, y) = sample(900, 11);
+        let clusters: Vec<usize> = (0..r.len()).map(|i| i / 3).collect();
+        let mut failed = y.clone();
+        for i in (0..failed.len()).step_by(7) {
+            failed[i] = f64::NAN;
+        }
+        let untied: Vec<f64> = (0..y.len()).map(|i| y[i] + 1e-4 * i as f64).collect();
+        let squared: Vec<f64> = untied.iter().map(|v| v * v).collect();
+        let outputs: Vec<(&str, &[f64])> = vec![
+            ("y", &y),
+            ("failed", &failed),
+            ("untied", &untied),
+            ("squared", &squared),
+        ];
+        let opts = RatioOptions {
+            bins: 6,
+            bootstrap: 200,
+            ..RatioOptions::default()
+        };
+        let json = |a: &RatioAnalysis| serde_json::to_string(a).expect("serialises");
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        let (together, made) = pool.install(|| {
+            let workers = resample::Workers::new();
+            let together = analyses_on(&outputs, &r, &clusters, &opts, &workers);
+            (together, workers.made())
+        });
+        assert!(
+            0 < made && made <= 3,
+            "{made} workers' buffers for a pool of 3"
+        );
+        for ((name, y), together) in outputs.iter().zip(together) {
+            let alone = pool.install(|| ratio_analysis_clustered(name, &r, y, &clusters, &opts));
+            let (alone, together) = (alone.expect("analyses"), together.expect("analyses"));
+            assert_eq!(json(&together), json(&alone), "{name}");
+        }
+    }
+
     #[test]
     fn type7_quantile_matches_r_values() {
         // R: quantile(c(1, 2, 3, 4), c(0.1, 0.5, 0.9), type = 7) gives 1.3, 2.5, 3.7.
@@ -1317,8 +1406,10 @@ mod tests {
                                 .unwrap();
                             for resamples in [usize::MAX, lanes + 5, 7, 1] {
                                 let chunk = resamples.saturating_mul(prep.clusters());
-                                let got = pool
-                                    .install(|| orders.replicates_in_chunks(bootstrap, 17, chunk));
+                                let got = pool.install(|| {
+                                    let workers = resample::Workers::new();
+                                    orders.replicates_in_chunks(bootstrap, 17, chunk, &workers)
+                                });
                                 assert_eq!(
                                     bits(&got),
                                     want,

@@ -260,6 +260,38 @@ struct Scratch {
     reference: Option<(Vec<u32>, super::Scratch)>,
 }
 
+/// The workers' buffers of one thread pool, shared by every bootstrap that runs on it (the
+/// outputs' analyses run at once; [`super::ratio_analyses_clustered`]): one [`Scratch`] per
+/// worker, taken by thread index, made on first use and fitted to each bootstrap's designs, so
+/// that the pool holds one set however many outputs it analyses at once. A worker holds its
+/// buffers only while it evaluates one group of resamples, which starts no other work, so it
+/// never waits for its own.
+pub(super) struct Workers {
+    slots: Vec<Mutex<Option<Scratch>>>,
+    /// Buffers made so far, for tests.
+    #[cfg(test)]
+    made: std::sync::atomic::AtomicUsize,
+}
+
+impl Workers {
+    /// One slot per worker of the current thread pool.
+    pub(super) fn new() -> Self {
+        Workers {
+            slots: (0..rayon::current_num_threads())
+                .map(|_| Mutex::new(None))
+                .collect(),
+            #[cfg(test)]
+            made: std::sync::atomic::AtomicUsize::new(0),
+        }
+    }
+
+    /// How many workers' buffers were made.
+    #[cfg(test)]
+    pub(super) fn made(&self) -> usize {
+        self.made.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
 /// Label bit of a design whose R-tie group holds designs of more than one label: its tie group
 /// within a side is not its whole group.
 const STRADDLES: u8 = 1 << 4;
@@ -300,22 +332,19 @@ fn real(count: u32) -> f64 {
     f64::from(count as i32)
 }
 
-/// The most heap bytes one output's bootstrap holds beside [`Orders`] on `threads` workers, for
-/// `designs` designs in `clusters` clusters and `bootstrap` resamples: each worker's
-/// [`Scratch`] (half a cache line of R deviations per design and a line per block of them, a row
-/// of draw counts per cluster) and
-/// two chunks of draws (the one evaluated and the next, drawn meanwhile; as
-/// [`Orders::replicates`] sizes them).
-pub(super) fn bootstrap_bytes(
-    designs: usize,
-    clusters: usize,
-    bootstrap: usize,
-    threads: usize,
-) -> usize {
-    let scratch = Deviations::bytes(designs) + clusters * std::mem::size_of::<DrawRow>();
+/// The heap bytes of the workers' buffers ([`Workers`]) on `threads` workers, for `designs`
+/// designs in `clusters` clusters: each worker's [`Scratch`] (half a cache line of R deviations
+/// per design and a line per block of them, a row of draw counts per cluster).
+pub(super) fn workers_bytes(designs: usize, clusters: usize, threads: usize) -> usize {
+    threads * (Deviations::bytes(designs) + clusters * std::mem::size_of::<DrawRow>())
+}
+
+/// The most heap bytes of draws one output's bootstrap holds on `threads` workers, for
+/// `clusters` clusters and `bootstrap` resamples: two chunks (the one evaluated and the next,
+/// drawn meanwhile; as [`Orders::replicates`] sizes them).
+pub(super) fn draws_bytes(clusters: usize, bootstrap: usize, threads: usize) -> usize {
     let per_chunk = chunk_resamples(bootstrap, clusters, chunk_draws(threads, clusters));
-    let held = (2 * per_chunk).min(bootstrap) * clusters;
-    threads * scratch + held * std::mem::size_of::<u32>()
+    (2 * per_chunk).min(bootstrap) * clusters * std::mem::size_of::<u32>()
 }
 
 /// The draws a chunk of [`Orders::replicates`] may hold on `threads` workers: [`CHUNK_DRAWS`],
@@ -510,6 +539,31 @@ impl<'a> Orders<'a> {
         }
     }
 
+    /// Fits a worker's buffers, made for another bootstrap of the pool, to this one's designs,
+    /// clusters and bins (an output's failed designs are not among its designs). Every pass
+    /// writes its buffers whole before it reads them, so only their sizes matter; the
+    /// reference forms' buffers, sized by the designs, are made again on first use.
+    fn fit(&self, s: &mut Scratch) {
+        let (n, bins, clusters) = (self.prep.x.len(), self.prep.bins(), self.prep.clusters());
+        let table = &mut s.r_deviation;
+        if table.len() == n
+            && table.shift == self.block_shift
+            && s.bin_weight.len() == bins
+            && s.draws_per_cluster.len() == clusters
+        {
+            return;
+        }
+        table.shift = self.block_shift;
+        table.offset.resize(n, OffsetRow([0; LANES]));
+        table
+            .base
+            .resize((n >> self.block_shift) + 1, LaneRow([0; LANES]));
+        s.draws_per_cluster.resize(clusters, DrawRow([0; LANES]));
+        s.bin_weight.resize(bins, [0; LANES]);
+        s.bin_sum.resize(bins, [0.0; LANES]);
+        s.reference = None;
+    }
+
     /// Lowers the y pass' flush interval to at most `cap` designs; 0 sends every group of
     /// resamples to the reference forms. For tests of those paths.
     #[cfg(test)]
@@ -544,10 +598,16 @@ impl<'a> Orders<'a> {
     }
 
     /// The statistics of `bootstrap` resamples drawn from one stream seeded with `seed`, in
-    /// resample order; the same on any thread count.
-    pub(super) fn replicates(&self, bootstrap: usize, seed: u64) -> Vec<Replicate> {
+    /// resample order, on the workers whose buffers `workers` holds; the same on any thread
+    /// count.
+    pub(super) fn replicates(
+        &self,
+        bootstrap: usize,
+        seed: u64,
+        workers: &Workers,
+    ) -> Vec<Replicate> {
         let chunk = chunk_draws(rayon::current_num_threads(), self.prep.clusters());
-        self.replicates_in_chunks(bootstrap, seed, chunk)
+        self.replicates_in_chunks(bootstrap, seed, chunk, workers)
     }
 
     /// As [`Orders::replicates`], holding at most `chunk_draws` draws (at least one resample's;
@@ -557,6 +617,7 @@ impl<'a> Orders<'a> {
         bootstrap: usize,
         seed: u64,
         chunk_draws: usize,
+        workers: &Workers,
     ) -> Vec<Replicate> {
         let clusters = self.prep.clusters();
         let per_chunk = chunk_resamples(bootstrap, clusters, chunk_draws);
@@ -564,14 +625,19 @@ impl<'a> Orders<'a> {
             buf.clear();
             buf.extend((0..resamples * clusters).map(|_| rng.random_range(0..clusters) as u32));
         };
-        // One scratch per worker of the pool that runs the resamples, taken by thread index.
-        let scratch: Vec<Mutex<Option<Scratch>>> = (0..rayon::current_num_threads())
-            .map(|_| Mutex::new(None))
-            .collect();
         let evaluate = |draws: &[u32]| -> Lanes<Replicate> {
-            let slot = rayon::current_thread_index().unwrap_or(0) % scratch.len();
-            let mut guard = scratch[slot].lock().unwrap_or_else(|e| e.into_inner());
-            self.resample_group(draws, guard.get_or_insert_with(|| self.scratch()))
+            let slots = &workers.slots;
+            let slot = rayon::current_thread_index().unwrap_or(0) % slots.len();
+            let mut guard = slots[slot].lock().unwrap_or_else(|e| e.into_inner());
+            let s = guard.get_or_insert_with(|| {
+                #[cfg(test)]
+                workers
+                    .made
+                    .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                self.scratch()
+            });
+            self.fit(s);
+            self.resample_group(draws, s)
         };
 
         let mut rng = StdRng::seed_from_u64(seed);
