@@ -112,16 +112,32 @@ struct Deviations {
 
 impl Deviations {
     fn new(designs: usize, shift: u32) -> Self {
-        Deviations {
+        let mut table = Deviations {
             shift,
-            base: vec![LaneRow([0; LANES]); (designs >> shift) + 1],
-            offset: vec![OffsetRow([0; LANES]); designs],
-        }
+            base: Vec::new(),
+            offset: Vec::new(),
+        };
+        table.resize(designs, shift);
+        table
+    }
+
+    /// Blocks of `1 << shift` positions that `designs` positions take (one to spare).
+    fn blocks(designs: usize, shift: u32) -> usize {
+        (designs >> shift) + 1
+    }
+
+    /// Resizes the table to `designs` positions in blocks of `1 << shift` (its contents are
+    /// written whole by every R pass).
+    fn resize(&mut self, designs: usize, shift: u32) {
+        self.shift = shift;
+        let blocks = Self::blocks(designs, shift);
+        self.base.resize(blocks, LaneRow([0; LANES]));
+        self.offset.resize(designs, OffsetRow([0; LANES]));
     }
 
     /// Heap bytes for `designs` designs in blocks of 2^[`BLOCK_SHIFT`].
     fn bytes(designs: usize) -> usize {
-        ((designs >> BLOCK_SHIFT) + 1) * std::mem::size_of::<LaneRow>()
+        Self::blocks(designs, BLOCK_SHIFT) * std::mem::size_of::<LaneRow>()
             + designs * std::mem::size_of::<OffsetRow>()
     }
 
@@ -553,11 +569,7 @@ impl<'a> Orders<'a> {
         {
             return;
         }
-        table.shift = self.block_shift;
-        table.offset.resize(n, OffsetRow([0; LANES]));
-        table
-            .base
-            .resize((n >> self.block_shift) + 1, LaneRow([0; LANES]));
+        table.resize(n, self.block_shift);
         s.draws_per_cluster.resize(clusters, DrawRow([0; LANES]));
         s.bin_weight.resize(bins, [0; LANES]);
         s.bin_sum.resize(bins, [0.0; LANES]);
