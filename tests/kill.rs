@@ -245,11 +245,16 @@ fn termination_signals_stop_cleanly_and_say_how_to_resume() {
 }
 
 /// A second signal does not wait for the simulations in flight (here the first one takes
-/// seconds: 5000 s of settling).
+/// seconds: 5000 s of settling ends at the step limit, 2 million steps, which take about 1.7 s
+/// per design in the geometrically exact formulation; with assumed modes, 0.45 s, the
+/// simulation in flight at the first signal sometimes ended within the 30 ms before the second,
+/// and the run stopped as after one signal).
 #[test]
 fn a_second_signal_aborts_at_once() {
     let dir = scratch("twice");
-    std::fs::write(dir.join("s.json"), arm_study("5000 s").to_string()).unwrap();
+    let mut study = arm_study("5000 s");
+    study["model"]["fixed"]["formulation"] = json!("geometrically_exact");
+    std::fs::write(dir.join("s.json"), study.to_string()).unwrap();
     let store = dir.join("killed.flexsa.sqlite");
     let mut child = start(&dir, &["run", "s.json", "-q", "--threads", "1"]);
     // The store is opened after the handlers are installed.
