@@ -138,8 +138,8 @@ pub fn workers(threads: Option<usize>) -> usize {
 /// rows and columns), each design's status, the analysed columns and, for the arm, its
 /// dimensions, R and mass; for the ratio analysis, the outputs' analyses that run at once (one
 /// per worker, at most one per output), each with its bootstrap's draws, and the workers'
-/// buffers that their bootstraps share ([`analyses_bytes`]). `tests/memory_estimate.rs` holds it to the heap a run and an analysis
-/// really take.
+/// buffers that their bootstraps share ([`analyses_bytes`]). `tests/memory_estimate.rs` holds
+/// it to the heap a run and an analysis really take.
 pub fn memory_estimate(study: &Study, analysis_threads: Option<usize>) -> MemoryEstimate {
     let d = study.dim();
     let w = study.model.output_names().len();
