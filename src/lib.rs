@@ -29,4 +29,5 @@ pub mod units;
 /// rounding-level changes; the `integrator` setting).
 /// 3: issue 14 (velocity Verlet's PI step-size controller: new steps, so new outputs, for every
 /// `integrator=velocity_verlet` run).
-pub const MODEL_VERSION: u32 = 3;
+/// 4: issue 25 (root stresses from the links' equilibrium, `Design::root_stress`).
+pub const MODEL_VERSION: u32 = 4;

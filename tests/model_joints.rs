@@ -333,10 +333,13 @@ fn stiff_gears_recover_the_rigid_joint_arm() {
 
 /// (c) under the pd drive: the motor's rotor with a rigid gear is a hub inertia (joint 1's
 /// rotor turns with theta1), so joint 1 elastic with J_m1 = 0.02 kg m^2 must tend to the
-/// rigid-joint arm with hub1_inertia = 0.02. Measured largest relative difference over the
-/// outputs: 2.6e-5 at k = 1e6, 5.4e-7 at 1e8 (peak_torque2; 285k steps: the motor mode
-/// sqrt(k/J_m) = 7e4 rad/s bounds the explicit step); bound 2e-6 at 1e8, and 1e6 over 20x
-/// farther.
+/// rigid-joint arm with hub1_inertia = 0.02. Measured largest relative difference over ve, md,
+/// residual and the peak torques: 2.6e-5 at k = 1e6, 5.4e-7 at 1e8 (peak_torque2; 285k steps:
+/// the motor mode sqrt(k/J_m) = 7e4 rad/s bounds the explicit step); bound 2e-6 at 1e8, and
+/// 1e6 over 20x farther. The root stresses come from the gear's torque k (theta_m - theta)
+/// (`Design::root_stress`), a twist of ~1e-8 rad read from two angles each integrated to rtol
+/// 1e-6 of ~1.6 rad, so they stop converging with k: measured 2.6e-5 at 1e6 and 1.7e-4 at 1e8
+/// (peak_stress1); bound 1e-3 at both.
 #[test]
 fn stiff_gear_under_pd_recovers_the_rigid_joint_arm_with_the_rotor_as_hub() {
     let rigid = simulate(&params(&[("drive", "pd"), ("hub1_inertia", "0.02")])).unwrap();
@@ -351,18 +354,26 @@ fn stiff_gear_under_pd_recovers_the_rigid_joint_arm_with_the_rotor_as_hub() {
             ("motor1_inertia", "0.02"),
         ]))
         .unwrap();
-        let worst = relative_differences(&out, &rigid)
+        let (stresses, states): (Vec<_>, Vec<_>) = relative_differences(&out, &rigid)
             .into_iter()
-            .fold(("", 0.0f64), |a, b| if b.1 > a.1 { b } else { a });
-        (worst, stats.accepted_steps)
+            .partition(|(name, _)| name.starts_with("peak_stress"));
+        let worst = |v: Vec<(&'static str, f64)>| {
+            v.into_iter()
+                .fold(("", 0.0f64), |a, b| if b.1 > a.1 { b } else { a })
+        };
+        (worst(states), worst(stresses), stats.accepted_steps)
     };
-    let (soft, soft_steps) = run(1e6);
-    let (stiff, stiff_steps) = run(1e8);
+    let (soft, soft_stress, soft_steps) = run(1e6);
+    let (stiff, stiff_stress, stiff_steps) = run(1e8);
     println!(
-        "k 1e6: worst {soft:?} ({soft_steps} steps); k 1e8: worst {stiff:?} ({stiff_steps} steps)"
+        "k 1e6: worst {soft:?}, {soft_stress:?} ({soft_steps} steps); k 1e8: worst {stiff:?}, {stiff_stress:?} ({stiff_steps} steps)"
     );
     assert!(stiff.1 < 2e-6, "{stiff:?}");
     assert!(soft.1 > 20.0 * stiff.1, "{soft:?} vs {stiff:?}");
+    assert!(
+        soft_stress.1 < 1e-3 && stiff_stress.1 < 1e-3,
+        "{soft_stress:?}, {stiff_stress:?}"
+    );
 }
 
 /// (d) Truth: under a constant acceleration alpha of the motor the link, once the gear's

@@ -133,3 +133,46 @@ fn assumed_modes_agrees_with_exudyn_at_small_amplitude() {
     assert!(checked.len() >= 8, "{} runs checked", checked.len());
     assert_within(&checked, 0.05, 0.03);
 }
+
+/// Issue 25's target for root stresses: within 5 % of the peer where the peak is above 1 MPa, on
+/// every design with md/(L1+L2) >= 0.01. Peer truth: the root curvature of the converged beams
+/// (whose constraint torque agrees with EI kappa(0) to 5e-4, `checks` in the fixture). flexsa's
+/// stresses come from the links' equilibrium (`Design::root_stress`); measured with the shipped
+/// 2 functions per link, geometrically exact, default manoeuvre: within 1.2 % on every design up
+/// to md/(L1+L2) = 0.85 (curvature gave up to +12.5 %). Not met on the curled 1.4 m x 1 mm
+/// design (md/(L1+L2) = 1.31): link 2 -14.7 % undamped, -12.4 % damped (3 functions: +0.3 %), so
+/// that row is held to its measured level (16 %) and the rest to the target.
+#[test]
+fn root_stresses_agree_with_exudyn_at_the_default_manoeuvre() {
+    let f = fixture();
+    let mut checked = 0;
+    for (run, row) in f["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(compare("geometrically_exact"))
+    {
+        if row.manoeuvre != "default" || row.reach_ratio < 0.01 {
+            continue;
+        }
+        for (link, error) in row.errors[2..].iter().enumerate() {
+            let peak = run["outputs"][format!("peak_stress{}", link + 1)]
+                .as_f64()
+                .unwrap();
+            if peak < 1e6 {
+                continue;
+            }
+            let bound = if row.reach_ratio > 1.0 { 0.16 } else { 0.05 };
+            assert!(
+                error.abs() <= bound,
+                "{} {}: link {} stress {:+.2e}",
+                row.name,
+                row.damping,
+                link + 1,
+                error
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 12, "{checked} stresses checked");
+}

@@ -1,6 +1,6 @@
 //! Root bending stress (issue 8, part 4): sigma_i = E (T_i/2) |curvature at link i's root|.
 
-use flexsa::model::{simulate, ArmParams};
+use flexsa::model::{simulate, simulate_trajectory, ArmParams};
 
 /// A joint-locked arm (theta2 held at 0) swung slowly: a cycloidal 9 deg turn of joint 1 in
 /// 40 s, so the loading (2 pi/40 = 0.16 rad/s) is far below the first natural frequency
@@ -45,34 +45,80 @@ fn quasi_static_case(formulation: &str, basis: &str, modes: usize) -> [f64; 2] {
     ]
 }
 
-/// The joint-load basis carries link 2's shear and moment into link 1, so link 1's root stress
-/// is right with 2 functions (measured -0.14 %); link 2 (no payload: clamped-free modes) converges
-/// as curvature does, more slowly than deflection (measured -1.9 %, -0.81 %, -0.42 %, -0.14 % with
-/// 2, 3, 4, 6 functions, both formulations alike to 1e-7). Clamped-free shapes cannot converge on
-/// link 1 (-12 %, +7.7 %, -5.5 % with 2, 3, 4: their curvature vanishes at link 1's tip, where
-/// link 2's moment acts).
+/// Root stresses come from each link's equilibrium (the joint torque less the hub rotor's
+/// inertia, `Design::root_stress`), which converges with the dynamics, not with the curvature of
+/// a truncated series: with 2 functions per link they are as right as with 6, and even the
+/// clamped-free shapes, whose curvature cannot carry link 2's moment at link 1's tip, give the
+/// static moment. Measured +7.4e-4 / +8.2e-4 (links 1 / 2) with 2 and 6 joint-load functions,
+/// +5.5e-4 / +6.0e-4 with 2 clamped-free ones, both formulations: the quasi-static
+/// approximation's own error at a 40 s turn (0.07 %, see above); bound 2e-3. (The curvature E (T/2) |phi''(0) q| gave -1.9 %
+/// on link 2 with 2 joint-load functions and -12 % on link 1 with 2 clamped-free ones.)
 #[test]
 fn root_stress_of_a_slowly_swung_locked_arm_matches_statics() {
     for formulation in ["assumed_modes", "geometrically_exact"] {
         let two = quasi_static_case(formulation, "joint_loads", 2);
         let six = quasi_static_case(formulation, "joint_loads", 6);
-        println!("{formulation} joint_loads: errors with 2 functions {two:?}, with 6 {six:?}");
-        assert!(
-            two[0].abs() < 0.005 && two[1].abs() < 0.025,
-            "{formulation}: {two:?}"
+        let clamped_free = quasi_static_case(formulation, "clamped_free", 2);
+        println!(
+            "{formulation}: errors with 2 joint-load functions {two:?}, with 6 {six:?}, with 2 clamped-free {clamped_free:?}"
         );
-        assert!(
-            six.iter().all(|e| e.abs() < 0.003),
-            "{formulation}: {six:?}"
-        );
-        assert!(
-            six[1].abs() < two[1].abs() / 4.0,
-            "{formulation}: {two:?} {six:?}"
-        );
+        for errors in [two, six, clamped_free] {
+            assert!(
+                errors.iter().all(|e| e.abs() < 2e-3),
+                "{formulation}: {errors:?}"
+            );
+        }
     }
-    for modes in [2, 3, 4] {
-        let clamped = quasi_static_case("assumed_modes", "clamped_free", modes);
-        println!("assumed_modes clamped_free {modes}: errors {clamped:?}");
-        assert!(clamped[0].abs() > 0.05, "{clamped:?}");
+}
+
+/// Truth: with a massless hub (hub1_inertia = 0) the applied torque has nothing to turn but the
+/// link, so link 1's root bending moment equals tau1 at every instant and its root stress is
+/// exactly 6 |tau1| / (W1 T1^2) (issue 25). The korayem2013-torque drive (bang-bang 0.95 / 0.25 N
+/// m, switching at 1 s) on three designs, both formulations, sampled every 10 ms over the run
+/// and at the peak. The curvature of 2 clamped-mass functions gave 1.6-4.9x this on random
+/// korayem2013 designs; measured now: equal to rounding (relative 1e-15); bound 1e-12.
+#[test]
+fn free_hub_root_stress_is_the_applied_torque_over_the_section_modulus() {
+    for formulation in ["assumed_modes", "geometrically_exact"] {
+        for (l, t, w) in [
+            ("0.8", "2.5mm", "5.5cm"),
+            ("0.3", "1.5mm", "4cm"),
+            ("1.2", "1.5mm", "5cm"),
+        ] {
+            let mut p = ArmParams::default();
+            for (name, value) in [
+                ("drive", "torque"),
+                ("torque1", "0.95"),
+                ("torque2", "0.25"),
+                ("torque_switch", "1"),
+                ("formulation", formulation),
+                ("L1", l),
+                ("T1", t),
+                ("W1", w),
+                ("L2", l),
+                ("T2", t),
+                ("W2", w),
+            ] {
+                p.set(name, value).unwrap();
+            }
+            let section_modulus = p.width1 * p.thickness1 * p.thickness1 / 6.0;
+            let times: Vec<f64> = (0..=300).map(|k| k as f64 * 0.01).collect();
+            let samples = simulate_trajectory(&p, &times).unwrap();
+            for s in &samples {
+                let exact = s.torque[0].abs() / section_modulus;
+                assert!(
+                    (s.root_stress[0] - exact).abs() <= 1e-12 * exact.max(1.0),
+                    "{formulation} L {l}: t {} stress {} against {exact}",
+                    s.t,
+                    s.root_stress[0]
+                );
+            }
+            let peak = simulate(&p).unwrap().peak_stress[0];
+            let exact = 0.95 / section_modulus;
+            assert!(
+                (peak / exact - 1.0).abs() < 1e-12,
+                "{formulation} L {l}: peak {peak} against {exact}"
+            );
+        }
     }
 }

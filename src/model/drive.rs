@@ -25,12 +25,10 @@ pub trait ArmSystem<const S: usize>: OdeSystem<S> {
     fn deflection(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2];
     /// |d|^2 at (t, y), m^2 (cheaper than `deflection`).
     fn deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64;
-    /// Joint torques (N m) and |d|^2 (m^2) at (t, y).
-    fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64);
+    /// Joint torques, root stresses and |d|^2 at (t, y): what the outputs take their maxima of.
+    fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation;
     /// Joint angles and elastic coordinates Q at (t, y).
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64>;
-    /// Bending stress at each link's root, E (T_i/2) |curvature(0)|, Pa, at (t, y).
-    fn root_stress(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2];
     /// Whether the system has elastic joints ([`super::joint`]): the segment loop then tracks
     /// `joint_deflection` (a constant, so rigid-joint systems compile without it).
     const ELASTIC_JOINTS: bool = false;
@@ -42,6 +40,33 @@ pub trait ArmSystem<const S: usize>: OdeSystem<S> {
     fn motor_angles(&self, _t: f64, _y: &SVector<f64, S>) -> Option<[f64; 2]> {
         None
     }
+}
+
+/// What the outputs read at one state of a drive's system.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Observation {
+    /// Joint torques, N m (the motor's at an elastic joint).
+    pub torque: [f64; 2],
+    /// Bending stress at each link's root, Pa, from the links' equilibrium
+    /// ([`Design::root_stress`]).
+    pub root_stress: [f64; 2],
+    /// |d|^2, m^2.
+    pub deflection_squared: f64,
+}
+
+/// Q'' of the prescribed drives: the profile's joint accelerations and the solved elastic ones.
+#[inline]
+pub fn prescribed_accel<const NQ: usize, const NF: usize>(
+    joint_accel: [f64; 2],
+    elastic_accel: &SVector<f64, NF>,
+) -> SVector<f64, NQ> {
+    SVector::from_fn(|k, _| {
+        if k < 2 {
+            joint_accel[k]
+        } else {
+            elastic_accel[k - 2]
+        }
+    })
 }
 
 /// Solves the symmetric positive-definite system a x = b by a = L D L^T (L unit lower) on the
@@ -113,9 +138,9 @@ pub struct PrescribedArm<'a, const N: usize, const NQ: usize, const NF: usize, c
     design: &'a Design<N>,
     profile: Profile,
     piece: Piece,
-    /// Torques and |d|^2 of the latest step-end stage (`rhs_at_step_end`): an accepted step's
-    /// outputs at its end point need no second evaluation.
-    latest: Cell<(f64, SVector<f64, S>, [f64; 2], f64)>,
+    /// What the latest step-end stage (`rhs_at_step_end`) observed: an accepted step's outputs
+    /// at its end point need no second evaluation.
+    latest: Cell<(f64, SVector<f64, S>, Observation)>,
 }
 
 impl<'a, const N: usize, const NQ: usize, const NF: usize, const S: usize>
@@ -127,7 +152,7 @@ impl<'a, const N: usize, const NQ: usize, const NF: usize, const S: usize>
             design,
             profile,
             piece: Piece::Accelerate,
-            latest: Cell::new((f64::NAN, SVector::zeros(), [0.0; 2], 0.0)),
+            latest: Cell::new((f64::NAN, SVector::zeros(), Observation::default())),
         }
     }
 
@@ -191,17 +216,19 @@ impl<const N: usize, const NQ: usize, const NF: usize, const S: usize>
         }
     }
 
-    /// Joint torques from the joint rows: tau = M_rr theta'' + M_rf q_f'' + h_r.
+    /// Joint torques from the joint rows, tau = M_rr theta'' + M_rf q_f'' + h_r, the root
+    /// stresses they imply and |d|^2.
     #[inline]
-    fn joint_torques(e: &Evaluation<NQ, NF>) -> [f64; 2] {
-        let mut tau = [e.velocity_forces[0], e.velocity_forces[1]];
-        for (r, tau_r) in tau.iter_mut().enumerate() {
-            *tau_r += e.mass[(r, 0)] * e.motion.accel[0] + e.mass[(r, 1)] * e.motion.accel[1];
-            for j in 0..NF {
-                *tau_r += e.mass[(r, 2 + j)] * e.elastic_accel[j];
-            }
+    fn observation(&self, e: &Evaluation<NQ, NF>) -> Observation {
+        let accel: SVector<f64, NQ> = prescribed_accel(e.motion.accel, &e.elastic_accel);
+        let torque = std::array::from_fn(|r| {
+            e.velocity_forces[r] + (0..NQ).map(|k| e.mass[(r, k)] * accel[k]).sum::<f64>()
+        });
+        Observation {
+            torque,
+            root_stress: self.design.root_stress(torque, &accel),
+            deflection_squared: e.deflection_squared,
         }
-        tau
     }
 }
 
@@ -226,8 +253,7 @@ impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> OdeSystem
             dy[NF + j] = e.elastic_accel[j];
         }
         dy[2 * NF] = e.deflection_squared;
-        self.latest
-            .set((t, *y, Self::joint_torques(&e), e.deflection_squared));
+        self.latest.set((t, *y, self.observation(&e)));
     }
 }
 
@@ -256,23 +282,17 @@ impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> ArmSystem
             .deflection_squared(&self.design.configuration(&q))
     }
 
-    fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64) {
-        let (latest_t, latest_y, tau, g) = self.latest.get();
+    fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation {
+        let (latest_t, latest_y, observation) = self.latest.get();
         if latest_t == t && latest_y == *y {
-            return (tau, g);
+            return observation;
         }
-        let e = self.evaluate(t, y);
-        (Self::joint_torques(&e), e.deflection_squared)
+        self.observation(&self.evaluate(t, y))
     }
 
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64> {
         let motion = self.profile.eval(t, self.piece);
         self.generalised(&motion, y).0.as_slice().to_vec()
-    }
-
-    #[inline]
-    fn root_stress(&self, _t: f64, y: &SVector<f64, S>) -> [f64; 2] {
-        self.design.root_stress(|k| y[k])
     }
 }
 
@@ -357,6 +377,16 @@ pub struct ForcedArm<'a, const N: usize, const NQ: usize, const S: usize> {
     piece: Piece,
     /// Bang-bang sign on the current segment (+1, -1 or 0).
     bang_sign: f64,
+    /// What the latest step-end stage observed (`rhs_at_step_end`).
+    latest: Cell<(f64, SVector<f64, S>, Observation)>,
+}
+
+/// Everything one evaluation of the full dynamics yields.
+struct ForcedEvaluation<const NQ: usize> {
+    accel: SVector<f64, NQ>,
+    torque: [f64; 2],
+    deflection_squared: f64,
+    damping_power: f64,
 }
 
 impl<'a, const N: usize, const NQ: usize, const S: usize> ForcedArm<'a, N, NQ, S> {
@@ -368,6 +398,7 @@ impl<'a, const N: usize, const NQ: usize, const S: usize> ForcedArm<'a, N, NQ, S
             law,
             piece: Piece::Accelerate,
             bang_sign: 1.0,
+            latest: Cell::new((f64::NAN, SVector::zeros(), Observation::default())),
         }
     }
 
@@ -395,24 +426,57 @@ impl<'a, const N: usize, const NQ: usize, const S: usize> ForcedArm<'a, N, NQ, S
     }
 }
 
-impl<const N: usize, const NQ: usize, const S: usize> OdeSystem<S> for ForcedArm<'_, N, NQ, S> {
+impl<const N: usize, const NQ: usize, const S: usize> ForcedArm<'_, N, NQ, S> {
+    /// M(Q) Q'' = tau - h - K Q - D Q' at (t, y).
     #[inline]
-    fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+    fn evaluate(&self, t: f64, y: &SVector<f64, S>) -> ForcedEvaluation<NQ> {
         let (q, qd) = Self::split(y);
         let cfg = self.design.configuration(&q);
         let m: SMatrix<f64, NQ, NQ> = self.design.mass_matrix_at(&cfg);
         let mut force =
             -(self.design.velocity_forces_at(&cfg, &qd) + self.design.elastic_forces(&q, &qd));
-        let tau = self.applied_torque(t, &q, &qd);
-        force[0] += tau[0];
-        force[1] += tau[1];
-        let accel = solve_spd(&m, &force);
-        for j in 0..NQ {
-            dy[j] = qd[j];
-            dy[NQ + j] = accel[j];
+        let torque = self.applied_torque(t, &q, &qd);
+        force[0] += torque[0];
+        force[1] += torque[1];
+        ForcedEvaluation {
+            accel: solve_spd(&m, &force),
+            torque,
+            deflection_squared: self.design.deflection_squared(&cfg),
+            damping_power: self.design.damping_power(&qd),
         }
-        dy[2 * NQ] = self.design.deflection_squared(&cfg);
-        dy[2 * NQ + 1] = self.design.damping_power(&qd);
+    }
+
+    #[inline]
+    fn write(e: &ForcedEvaluation<NQ>, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        for j in 0..NQ {
+            dy[j] = y[NQ + j];
+            dy[NQ + j] = e.accel[j];
+        }
+        dy[2 * NQ] = e.deflection_squared;
+        dy[2 * NQ + 1] = e.damping_power;
+    }
+
+    #[inline]
+    fn observation(&self, e: &ForcedEvaluation<NQ>) -> Observation {
+        Observation {
+            torque: e.torque,
+            root_stress: self.design.root_stress(e.torque, &e.accel),
+            deflection_squared: e.deflection_squared,
+        }
+    }
+}
+
+impl<const N: usize, const NQ: usize, const S: usize> OdeSystem<S> for ForcedArm<'_, N, NQ, S> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        Self::write(&self.evaluate(t, y), y, dy);
+    }
+
+    #[inline]
+    fn rhs_at_step_end(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        let e = self.evaluate(t, y);
+        Self::write(&e, y, dy);
+        self.latest.set((t, *y, self.observation(&e)));
     }
 }
 
@@ -437,21 +501,16 @@ impl<const N: usize, const NQ: usize, const S: usize> ArmSystem<S> for ForcedArm
             .deflection_squared(&self.design.configuration(&q))
     }
 
-    fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64) {
-        let (q, qd) = Self::split(y);
-        let g = self
-            .design
-            .deflection_squared(&self.design.configuration(&q));
-        (self.applied_torque(t, &q, &qd), g)
+    fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation {
+        let (latest_t, latest_y, observation) = self.latest.get();
+        if latest_t == t && latest_y == *y {
+            return observation;
+        }
+        self.observation(&self.evaluate(t, y))
     }
 
     fn coordinates(&self, _t: f64, y: &SVector<f64, S>) -> Vec<f64> {
         Self::split(y).0.as_slice().to_vec()
-    }
-
-    #[inline]
-    fn root_stress(&self, _t: f64, y: &SVector<f64, S>) -> [f64; 2] {
-        self.design.root_stress(|k| y[2 + k])
     }
 }
 

@@ -94,8 +94,8 @@ pub struct Design<const N: usize> {
     pub hub1_inertia: f64,
     pub joint2_inertia: f64,
     pub payload_inertia: f64,
-    /// Root bending stress per unit elastic coordinate, E (T_i/2) phi_ij''(0), Pa/m.
-    pub root_stress_per_q: [SVector<f64, N>; 2],
+    /// Section modulus of each link, Z_i = W_i T_i^2 / 6, m^3 (root stress = root moment / Z).
+    pub section_modulus: [f64; 2],
     /// EI_i int phi_j'' phi_k'' dx, N/m.
     pub stiffness: [SMatrix<f64, N, N>; 2],
     /// Damping matrix D_i of each link's coordinates, N s/m: `modal` (every clamped mode of the
@@ -245,7 +245,6 @@ impl<const N: usize> Design<N> {
         let mut stiffness = [SMatrix::<f64, N, N>::zeros(); 2];
         let mut damping = [SMatrix::<f64, N, N>::zeros(); 2];
         let mut frequency = [SVector::<f64, N>::zeros(); 2];
-        let mut root_stress_per_q = [SVector::<f64, N>::zeros(); 2];
         let all_shapes: [[ShapeFunction; N]; 2] =
             [shape_functions(params, 0), shape_functions(params, 1)];
         for (i, &(length, thickness, width)) in geometry.iter().enumerate() {
@@ -275,8 +274,6 @@ impl<const N: usize> Design<N> {
                 let tip = shapes[j].value(length);
                 tip_value[i][j] = tip;
                 tip_slope[i][j] = shapes[j].slope(length);
-                root_stress_per_q[i][j] =
-                    params.youngs_modulus * 0.5 * thickness * shapes[j].curvature(0.0);
                 l.phi_mass[j] += tip_mass * tip;
                 l.x_phi_mass[j] += tip_mass * length * tip;
             }
@@ -304,7 +301,8 @@ impl<const N: usize> Design<N> {
             hub1_inertia: params.hub1_inertia,
             joint2_inertia: params.joint2_inertia,
             payload_inertia: params.payload_inertia,
-            root_stress_per_q,
+            section_modulus: geometry
+                .map(|(_, thickness, width)| width * thickness * thickness / 6.0),
             stiffness,
             damping,
             frequency,
@@ -315,16 +313,27 @@ impl<const N: usize> Design<N> {
         design
     }
 
-    /// Root bending stresses [sigma_1, sigma_2], Pa, from the elastic coordinates
-    /// (`elastic(k)` = q_1k for k < N, q_2(k-N) after).
+    /// Root bending stresses [sigma_1, sigma_2], Pa, from each link's equilibrium ("force
+    /// summation"): the moment hub i passes into its link is the torque on the link side of joint
+    /// i, `link_torque` (N m), less what turns the hub's own rotor, M_1 = tau_1 - J_h1 theta1''
+    /// and M_2 = tau_2 - J_h2 a2'' (a2'' = sum_k c_k Q''_k, `base_rate`; `accel` = Q'', rad/s^2
+    /// and m/s^2), and sigma_i = |M_i| / Z_i. The joint rows are the arm's angular-momentum
+    /// balances about the joints, so this moment converges as fast as the dynamics do; the
+    /// curvature E (T/2) |sum_j phi_j''(0) q_j| converges as a second derivative of a truncated
+    /// series, slowly where the root is not clamped (tests/model_stress.rs, tests/model_peer.rs:
+    /// under a free hub's torque the curvature gave 1.6-4.9x the exact 6 |tau_1| / (W_1 T_1^2)).
     #[inline]
-    pub fn root_stress(&self, elastic: impl Fn(usize) -> f64) -> [f64; 2] {
-        std::array::from_fn(|i| {
-            let curvature_stress: f64 = (0..N)
-                .map(|j| self.root_stress_per_q[i][j] * elastic(i * N + j))
-                .sum();
-            curvature_stress.abs()
-        })
+    pub fn root_stress<const NQ: usize>(
+        &self,
+        link_torque: [f64; 2],
+        accel: &SVector<f64, NQ>,
+    ) -> [f64; 2] {
+        let base_accel: f64 = (0..2 + N).map(|k| self.base_rate[k] * accel[k]).sum();
+        let moment = [
+            link_torque[0] - self.hub1_inertia * accel[0],
+            link_torque[1] - self.joint2_inertia * base_accel,
+        ];
+        std::array::from_fn(|i| moment[i].abs() / self.section_modulus[i])
     }
 
     /// Fills `base_rate` and `mass_constant`: every term of M that does not depend on Q.

@@ -38,7 +38,7 @@ use nalgebra::{SMatrix, SVector};
 use serde::ser::SerializeMap;
 use serde::{Serialize, Serializer};
 
-use super::drive::{solve_spd, ArmSystem, TorqueLaw};
+use super::drive::{solve_spd, ArmSystem, Observation, TorqueLaw};
 use super::dynamics::Configuration as ModalConfiguration;
 use super::geometrically_exact::assembly::{Configuration as ExactConfiguration, ExactArm};
 use super::integrals::Design;
@@ -250,7 +250,9 @@ pub trait ArmMechanics<const NQ: usize> {
     fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64;
     /// p_ee - p_rigid(theta) in link 1's root frame, m.
     fn link1_frame_deflection(&self, cfg: &Self::Configuration) -> [f64; 2];
-    fn root_stress(&self, q: &SVector<f64, NQ>) -> [f64; 2];
+    /// Root stresses from the torques on the links' side of the joints and Q'', Pa
+    /// ([`Design::root_stress`]).
+    fn root_stress(&self, link_torque: [f64; 2], accel: &SVector<f64, NQ>) -> [f64; 2];
     /// Rigid-arm inverse dynamics along a joint motion, N m (the PD feed-forward).
     fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2];
     /// The discretisation's resolution measure (the geometrically exact quadrature tail).
@@ -286,8 +288,8 @@ impl<const N: usize, const NQ: usize> ArmMechanics<NQ> for Design<N> {
         self.deflection_in_link1_frame(cfg)
     }
     #[inline]
-    fn root_stress(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
-        Design::root_stress(self, |k| q[2 + k])
+    fn root_stress(&self, link_torque: [f64; 2], accel: &SVector<f64, NQ>) -> [f64; 2] {
+        Design::root_stress(self, link_torque, accel)
     }
     #[inline]
     fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2] {
@@ -322,8 +324,8 @@ impl<const N: usize, const NQ: usize, const K: usize> ArmMechanics<NQ> for Exact
         self.deflection_in_link1_frame(cfg)
     }
     #[inline]
-    fn root_stress(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
-        self.design.root_stress(|k| q[2 + k])
+    fn root_stress(&self, link_torque: [f64; 2], accel: &SVector<f64, NQ>) -> [f64; 2] {
+        self.design.root_stress(link_torque, accel)
     }
     #[inline]
     fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2] {
@@ -363,6 +365,8 @@ struct Evaluation<const NQ: usize> {
     motor_accel: [f64; 2],
     /// Motor torque at an elastic joint, joint torque at a rigid one, N m.
     torque: [f64; 2],
+    /// Bending stress at each link's root, Pa (from the torques on the links' side).
+    root_stress: [f64; 2],
     deflection_squared: f64,
     dissipation: f64,
     tail: f64,
@@ -390,8 +394,8 @@ pub struct JointedArm<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> 
     gears: Gears,
     piece: Piece,
     bang_sign: f64,
-    /// Torques, |d|^2 and tail of the latest step-end stage (`rhs_at_step_end`).
-    latest: Cell<(f64, SVector<f64, S>, [f64; 2], f64, f64)>,
+    /// Observation and tail of the latest step-end stage (`rhs_at_step_end`).
+    latest: Cell<(f64, SVector<f64, S>, Observation, f64)>,
     worst_tail: Cell<f64>,
 }
 
@@ -413,7 +417,7 @@ impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A,
             },
             piece: Piece::Accelerate,
             bang_sign: 1.0,
-            latest: Cell::new((f64::NAN, SVector::zeros(), [0.0; 2], 0.0, 0.0)),
+            latest: Cell::new((f64::NAN, SVector::zeros(), Observation::default(), 0.0)),
             worst_tail: Cell::new(0.0),
         }
     }
@@ -619,13 +623,26 @@ impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A,
                 }
             }
         }
+        // The link side of each joint: the gear spring at an elastic joint, the joint torque at
+        // a rigid one.
+        let link_torque =
+            std::array::from_fn(|r| if g.elastic[r] { d.spring[r] } else { torque[r] });
         Evaluation {
+            root_stress: self.arm.root_stress(link_torque, &accel),
             accel,
             motor_accel,
             torque,
             deflection_squared: self.commanded_deviation_squared(&cfg, q, d.motor),
             dissipation,
             tail: if with_tail { self.arm.tail(&cfg) } else { 0.0 },
+        }
+    }
+
+    fn observation(e: &Evaluation<NQ>) -> Observation {
+        Observation {
+            torque: e.torque,
+            root_stress: e.root_stress,
+            deflection_squared: e.deflection_squared,
         }
     }
 
@@ -663,8 +680,7 @@ impl<A: ArmMechanics<NQ>, const NQ: usize, const S: usize> OdeSystem<S>
     fn rhs_at_step_end(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
         let e = self.evaluate(t, y, true);
         self.write(&e, y, dy);
-        self.latest
-            .set((t, *y, e.torque, e.deflection_squared, e.tail));
+        self.latest.set((t, *y, Self::observation(&e), e.tail));
     }
 }
 
@@ -696,38 +712,20 @@ impl<A: ArmMechanics<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
         self.commanded_deviation_squared(&self.arm.configuration(&q), &q, motor)
     }
 
-    fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64) {
-        let (latest_t, latest_y, torque, g, tail) = self.latest.get();
+    fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation {
+        let (latest_t, latest_y, observation, tail) = self.latest.get();
         if latest_t == t && latest_y == *y {
             self.worst_tail.set(self.worst_tail.get().max(tail));
-            return (torque, g);
+            return observation;
         }
-        // A prescribed link's torque needs the accelerations; every other torque follows from
-        // the drive alone (the mid-step query then skips the mass matrix and the solve).
-        if (0..2).any(|r| self.link_prescribed(r)) {
-            let e = self.evaluate(t, y, true);
-            self.worst_tail.set(self.worst_tail.get().max(e.tail));
-            return (e.torque, e.deflection_squared);
-        }
-        let d = self.drive(t, y);
-        let cfg = self.arm.configuration(&d.q);
-        self.worst_tail
-            .set(self.worst_tail.get().max(self.arm.tail(&cfg)));
-        (
-            std::array::from_fn(|r| self.drive_torque(&d, r)),
-            self.commanded_deviation_squared(&cfg, &d.q, d.motor),
-        )
+        let e = self.evaluate(t, y, true);
+        self.worst_tail.set(self.worst_tail.get().max(e.tail));
+        Self::observation(&e)
     }
 
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64> {
         let reference = self.profile.eval(t, self.piece);
         self.states(&reference, y).0.as_slice().to_vec()
-    }
-
-    #[inline]
-    fn root_stress(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2] {
-        let reference = self.profile.eval(t, self.piece);
-        self.arm.root_stress(&self.states(&reference, y).0)
     }
 
     #[inline]

@@ -6,7 +6,7 @@ use std::cell::Cell;
 use nalgebra::SVector;
 use serde::Serialize;
 
-use super::drive::{ArmSystem, ForcedArm, PrescribedArm, TorqueLaw};
+use super::drive::{ArmSystem, ForcedArm, Observation, PrescribedArm, TorqueLaw};
 use super::dynamics::with_modes;
 use super::geometrically_exact::{self, ExactArm, ExactForced, ExactPrescribed};
 use super::integrals::Design;
@@ -654,11 +654,12 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         system.set_segment(segment);
         let in_residual = segment.start >= residual_start * (1.0 - 1e-12);
         // Right-sided values at the segment start.
-        let (tau0, mut g_old) = system.torque_and_deflection_squared(segment.start, &y);
-        let mut tau_old = tau0;
-        let mut stress_old = system.root_stress(segment.start, &y);
+        let start = system.observe(segment.start, &y);
+        let mut g_old = start.deflection_squared;
+        let mut tau_old = start.torque;
+        let mut stress_old = start.root_stress;
         for r in 0..2 {
-            peak_torque[r] = peak_torque[r].max(tau0[r].abs());
+            peak_torque[r] = peak_torque[r].max(tau_old[r].abs());
             peak_stress[r] = peak_stress[r].max(stress_old[r]);
         }
         md_squared = md_squared.max(g_old);
@@ -682,10 +683,9 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         }
         let observer = |step: &Step<S>| {
             // The end stage's by-products (no second evaluation); |d|^2 is the same at `y`.
-            let (tau_new, g_new) =
-                system.torque_and_deflection_squared(step.time(1.0), &step.end_stage);
-            let (tau_mid, g_mid) =
-                system.torque_and_deflection_squared(step.time(0.5), &step.interpolate(0.5));
+            let end = system.observe(step.time(1.0), &step.end_stage);
+            let mid = system.observe(step.time(0.5), &step.interpolate(0.5));
+            let (g_new, g_mid) = (end.deflection_squared, mid.deflection_squared);
             let g =
                 |theta: f64| system.deflection_squared(step.time(theta), &step.interpolate(theta));
             let running = if in_residual {
@@ -699,47 +699,38 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
                 residual_squared = residual_squared.max(step_max);
             }
             g_old = g_new;
-            // Torques: the same continuous search, one joint at a time; each refinement sample
-            // serves both joints.
-            let shared = Cell::new((f64::NAN, [0.0; 2]));
-            let tau_at = |theta: f64| -> [f64; 2] {
+            // Torques and root stresses: the same continuous search, one joint at a time; each
+            // refinement sample serves every search.
+            let shared = Cell::new((f64::NAN, Observation::default()));
+            let observe_at = |theta: f64| -> Observation {
                 let (cached_theta, cached) = shared.get();
                 if cached_theta == theta {
                     return cached;
                 }
-                let tau = system
-                    .torque_and_deflection_squared(step.time(theta), &step.interpolate(theta))
-                    .0;
-                shared.set((theta, tau));
-                tau
+                let observation = system.observe(step.time(theta), &step.interpolate(theta));
+                shared.set((theta, observation));
+                observation
             };
             for r in 0..2 {
                 let peak = step_maximum(
                     tau_old[r] * tau_old[r],
-                    tau_mid[r] * tau_mid[r],
-                    tau_new[r] * tau_new[r],
+                    mid.torque[r] * mid.torque[r],
+                    end.torque[r] * end.torque[r],
                     peak_torque[r] * peak_torque[r],
-                    |theta| tau_at(theta)[r].powi(2),
+                    |theta| observe_at(theta).torque[r].powi(2),
                 );
                 peak_torque[r] = peak_torque[r].max(peak.sqrt());
-            }
-            tau_old = tau_new;
-            // Root stresses: the same search (they depend on the state alone).
-            let stress_new = system.root_stress(step.time(1.0), &step.y);
-            let stress_mid = system.root_stress(step.time(0.5), &step.interpolate(0.5));
-            for r in 0..2 {
                 let peak = step_maximum(
                     stress_old[r] * stress_old[r],
-                    stress_mid[r] * stress_mid[r],
-                    stress_new[r] * stress_new[r],
+                    mid.root_stress[r] * mid.root_stress[r],
+                    end.root_stress[r] * end.root_stress[r],
                     peak_stress[r] * peak_stress[r],
-                    |theta| {
-                        system.root_stress(step.time(theta), &step.interpolate(theta))[r].powi(2)
-                    },
+                    |theta| observe_at(theta).root_stress[r].powi(2),
                 );
                 peak_stress[r] = peak_stress[r].max(peak.sqrt());
             }
-            stress_old = stress_new;
+            tau_old = end.torque;
+            stress_old = end.root_stress;
             // Gear twists: the same search.
             if A::ELASTIC_JOINTS {
                 let joint_new = system.joint_deflection(step.time(1.0), &step.y);
@@ -816,12 +807,13 @@ fn sample_at<const S: usize, A: ArmSystem<S>>(
     t: f64,
     y: &SVector<f64, S>,
 ) -> TrajectorySample {
+    let observation = system.observe(t, y);
     TrajectorySample {
         t,
         coordinates: system.coordinates(t, y),
         deflection: system.deflection(t, y),
-        torque: system.torque_and_deflection_squared(t, y).0,
-        root_stress: system.root_stress(t, y),
+        torque: observation.torque,
+        root_stress: observation.root_stress,
         motor_angle: system.motor_angles(t, y),
     }
 }

@@ -20,10 +20,14 @@ impl History {
     /// time included). `interval` must be finite and at least [`MIN_INTERVAL`].
     pub fn sample(params: &ArmParams, interval: f64) -> Result<History, SimError> {
         let end = params.duration + params.settle;
+        // k * interval can overshoot the end by rounding (1.5 + 0.8 s at 1 ms: sample 2300 is
+        // 2.3000000000000003 s): a sample within 1e-9 of the end is the end.
         let count = (end / interval + 1e-9).floor() as usize;
         let mut times: Vec<f64> = (0..=count).map(|k| k as f64 * interval).collect();
         if end - times[count] > 1e-9 * end {
             times.push(end);
+        } else {
+            times[count] = end;
         }
         Ok(History {
             modes: params.modes,
@@ -77,5 +81,44 @@ impl History {
             writeln!(out, "{}", text.join(","))?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Sample times for end times that are not multiples of the interval (truth: the grid
+    /// k * interval, then the end itself): the simulation accepts every time, the last sample is
+    /// the end exactly, and no sample leaves [0, end]. 1.5 + 0.8 s at 1 ms once overshot the end
+    /// by rounding (2.3000000000000003 s, refused as out of range).
+    #[test]
+    fn sample_times_end_at_the_end_for_any_interval() {
+        for (duration, settle, interval, expected_rows) in [
+            (1.5, 0.8, 1e-3, 2301),
+            (1.0, 0.35, 0.1, 15),
+            (0.7, 0.0, 0.3, 4),
+            (2.0, 1.0, 0.001, 3001),
+        ] {
+            let mut params = ArmParams::default();
+            params.duration = duration;
+            params.settle = settle;
+            let history = History::sample(&params, interval).unwrap();
+            let end = duration + settle;
+            let times: Vec<f64> = history.samples.iter().map(|s| s.t).collect();
+            assert_eq!(
+                times.len(),
+                expected_rows,
+                "{duration} + {settle} at {interval}"
+            );
+            assert_eq!(*times.last().unwrap(), end);
+            assert!(times.windows(2).all(|w| w[1] > w[0] && w[1] <= end));
+            for (k, t) in times[..times.len() - 1].iter().enumerate() {
+                assert!(
+                    (t - k as f64 * interval).abs() <= 1e-9 * end,
+                    "sample {k}: {t}"
+                );
+            }
+        }
     }
 }

@@ -9,7 +9,7 @@ use std::cell::Cell;
 
 use nalgebra::{SMatrix, SVector};
 
-use super::super::drive::{solve_spd, ArmSystem, TorqueLaw};
+use super::super::drive::{prescribed_accel, solve_spd, ArmSystem, Observation, TorqueLaw};
 use super::super::integrate::OdeSystem;
 use super::super::profile::{JointMotion, Piece, Profile, Segment};
 use super::super::verlet::Layout;
@@ -39,9 +39,19 @@ pub struct ExactPrescribed<
 struct StepEnd<const S: usize> {
     t: f64,
     y: SVector<f64, S>,
-    torque: [f64; 2],
-    deflection_squared: f64,
+    observation: Observation,
     tail: f64,
+}
+
+impl<const S: usize> StepEnd<S> {
+    fn none() -> Self {
+        StepEnd {
+            t: f64::NAN,
+            y: SVector::zeros(),
+            observation: Observation::default(),
+            tail: 0.0,
+        }
+    }
 }
 
 /// Everything one evaluation of the prescribed-drive dynamics yields.
@@ -64,13 +74,7 @@ impl<'a, const N: usize, const NQ: usize, const NF: usize, const K: usize, const
             arm,
             profile,
             piece: Piece::Accelerate,
-            latest: Cell::new(StepEnd {
-                t: f64::NAN,
-                y: SVector::zeros(),
-                torque: [0.0; 2],
-                deflection_squared: 0.0,
-                tail: 0.0,
-            }),
+            latest: Cell::new(StepEnd::none()),
             worst_tail: Cell::new(0.0),
         }
     }
@@ -129,18 +133,18 @@ impl<'a, const N: usize, const NQ: usize, const NF: usize, const K: usize, const
         }
     }
 
-    /// tau = M_rr theta'' + M_rf q_f'' + h_r.
+    /// tau = M_rr theta'' + M_rf q_f'' + h_r, the root stresses it implies and |d|^2.
     #[inline]
-    fn joint_torques(e: &Evaluation<NQ, NF>) -> [f64; 2] {
-        std::array::from_fn(|r| {
-            let mut tau = e.velocity_forces[r]
-                + e.mass[(r, 0)] * e.motion.accel[0]
-                + e.mass[(r, 1)] * e.motion.accel[1];
-            for j in 0..NF {
-                tau += e.mass[(r, 2 + j)] * e.elastic_accel[j];
-            }
-            tau
-        })
+    fn observation(&self, e: &Evaluation<NQ, NF>) -> Observation {
+        let accel: SVector<f64, NQ> = prescribed_accel(e.motion.accel, &e.elastic_accel);
+        let torque = std::array::from_fn(|r| {
+            e.velocity_forces[r] + (0..NQ).map(|k| e.mass[(r, k)] * accel[k]).sum::<f64>()
+        });
+        Observation {
+            torque,
+            root_stress: self.arm.design.root_stress(torque, &accel),
+            deflection_squared: e.deflection_squared,
+        }
     }
 
     #[inline]
@@ -168,8 +172,7 @@ impl<const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: 
         self.latest.set(StepEnd {
             t,
             y: *y,
-            torque: Self::joint_torques(&e),
-            deflection_squared: e.deflection_squared,
+            observation: self.observation(&e),
             tail: e.tail,
         });
     }
@@ -198,27 +201,22 @@ impl<const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: 
         self.arm.deflection_squared(&self.arm.configuration(&q))
     }
 
-    fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64) {
+    fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation {
         // Called for the states the outputs come from (accepted steps, their interior samples,
         // segment starts): the quadrature tail is tracked here.
         let latest = self.latest.get();
         if latest.t == t && latest.y == *y {
             self.worst_tail.set(self.worst_tail.get().max(latest.tail));
-            return (latest.torque, latest.deflection_squared);
+            return latest.observation;
         }
         let e = self.evaluate(t, y, true);
         self.worst_tail.set(self.worst_tail.get().max(e.tail));
-        (Self::joint_torques(&e), e.deflection_squared)
+        self.observation(&e)
     }
 
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64> {
         let motion = self.profile.eval(t, self.piece);
         Self::generalised(&motion, y).0.as_slice().to_vec()
-    }
-
-    #[inline]
-    fn root_stress(&self, _t: f64, y: &SVector<f64, S>) -> [f64; 2] {
-        self.arm.design.root_stress(|k| y[k])
     }
 }
 
@@ -231,6 +229,18 @@ pub struct ExactForced<'a, const N: usize, const NQ: usize, const K: usize, cons
     bang_sign: f64,
     /// Largest quadrature tail ([`ExactArm::resolution`]) over the accepted states seen.
     worst_tail: Cell<f64>,
+    /// By-products of the latest step-end stage (`rhs_at_step_end`).
+    latest: Cell<StepEnd<S>>,
+}
+
+/// Everything one evaluation of the full dynamics yields.
+struct ForcedEvaluation<const NQ: usize> {
+    accel: SVector<f64, NQ>,
+    torque: [f64; 2],
+    deflection_squared: f64,
+    damping_power: f64,
+    /// Quadrature tail; only `with_tail`, 0 otherwise.
+    tail: f64,
 }
 
 impl<'a, const N: usize, const NQ: usize, const K: usize, const S: usize>
@@ -245,6 +255,7 @@ impl<'a, const N: usize, const NQ: usize, const K: usize, const S: usize>
             piece: Piece::Accelerate,
             bang_sign: 1.0,
             worst_tail: Cell::new(0.0),
+            latest: Cell::new(StepEnd::none()),
         }
     }
 
@@ -278,25 +289,68 @@ impl<'a, const N: usize, const NQ: usize, const K: usize, const S: usize>
     }
 }
 
+impl<const N: usize, const NQ: usize, const K: usize, const S: usize> ExactForced<'_, N, NQ, K, S> {
+    /// M(Q) Q'' = tau - h - K Q - D Q' at (t, y); the quadrature tail `with_tail`.
+    #[inline]
+    fn evaluate(&self, t: f64, y: &SVector<f64, S>, with_tail: bool) -> ForcedEvaluation<NQ> {
+        let (q, qd) = Self::split(y);
+        let cfg = self.arm.configuration(&q);
+        let (m, h) = self.arm.mass_and_velocity_forces(&cfg, &qd);
+        let mut force = -(h + self.arm.design.elastic_forces(&q, &qd));
+        let torque = self.applied_torque(t, &q, &qd);
+        force[0] += torque[0];
+        force[1] += torque[1];
+        ForcedEvaluation {
+            accel: solve_spd(&m, &force),
+            torque,
+            deflection_squared: self.arm.deflection_squared(&cfg),
+            damping_power: self.arm.design.damping_power(&qd),
+            tail: if with_tail {
+                self.arm.resolution(&cfg)
+            } else {
+                0.0
+            },
+        }
+    }
+
+    #[inline]
+    fn write(e: &ForcedEvaluation<NQ>, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        for j in 0..NQ {
+            dy[j] = y[NQ + j];
+            dy[NQ + j] = e.accel[j];
+        }
+        dy[2 * NQ] = e.deflection_squared;
+        dy[2 * NQ + 1] = e.damping_power;
+    }
+
+    #[inline]
+    fn observation(&self, e: &ForcedEvaluation<NQ>) -> Observation {
+        Observation {
+            torque: e.torque,
+            root_stress: self.arm.design.root_stress(e.torque, &e.accel),
+            deflection_squared: e.deflection_squared,
+        }
+    }
+}
+
 impl<const N: usize, const NQ: usize, const K: usize, const S: usize> OdeSystem<S>
     for ExactForced<'_, N, NQ, K, S>
 {
     #[inline]
     fn rhs(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
-        let (q, qd) = Self::split(y);
-        let cfg = self.arm.configuration(&q);
-        let (m, h) = self.arm.mass_and_velocity_forces(&cfg, &qd);
-        let mut force = -(h + self.arm.design.elastic_forces(&q, &qd));
-        let tau = self.applied_torque(t, &q, &qd);
-        force[0] += tau[0];
-        force[1] += tau[1];
-        let accel = solve_spd(&m, &force);
-        for j in 0..NQ {
-            dy[j] = qd[j];
-            dy[NQ + j] = accel[j];
-        }
-        dy[2 * NQ] = self.arm.deflection_squared(&cfg);
-        dy[2 * NQ + 1] = self.arm.design.damping_power(&qd);
+        Self::write(&self.evaluate(t, y, false), y, dy);
+    }
+
+    #[inline]
+    fn rhs_at_step_end(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
+        let e = self.evaluate(t, y, true);
+        Self::write(&e, y, dy);
+        self.latest.set(StepEnd {
+            t,
+            y: *y,
+            observation: self.observation(&e),
+            tail: e.tail,
+        });
     }
 }
 
@@ -322,24 +376,19 @@ impl<const N: usize, const NQ: usize, const K: usize, const S: usize> ArmSystem<
         self.arm.deflection_squared(&self.arm.configuration(&q))
     }
 
-    fn torque_and_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> ([f64; 2], f64) {
-        let (q, qd) = Self::split(y);
-        let cfg = self.arm.configuration(&q);
+    fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation {
         // Called for the states the outputs come from: the quadrature tail is tracked here.
-        self.worst_tail
-            .set(self.worst_tail.get().max(self.arm.resolution(&cfg)));
-        (
-            self.applied_torque(t, &q, &qd),
-            self.arm.deflection_squared(&cfg),
-        )
+        let latest = self.latest.get();
+        if latest.t == t && latest.y == *y {
+            self.worst_tail.set(self.worst_tail.get().max(latest.tail));
+            return latest.observation;
+        }
+        let e = self.evaluate(t, y, true);
+        self.worst_tail.set(self.worst_tail.get().max(e.tail));
+        self.observation(&e)
     }
 
     fn coordinates(&self, _t: f64, y: &SVector<f64, S>) -> Vec<f64> {
         Self::split(y).0.as_slice().to_vec()
-    }
-
-    #[inline]
-    fn root_stress(&self, _t: f64, y: &SVector<f64, S>) -> [f64; 2] {
-        self.arm.design.root_stress(|k| y[2 + k])
     }
 }
