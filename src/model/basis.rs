@@ -63,7 +63,7 @@
 
 use super::integrals::integrate_over;
 use super::modes::{bisect, cantilever_root, ModeShape};
-use super::params::{ArmParams, Basis, DriveKind};
+use super::params::{ArmParams, Basis};
 
 /// Fewest functions per link `basis=joint_loads` accepts (a tip force and a tip moment).
 pub const MIN_JOINT_LOADS_FUNCTIONS: usize = 2;
@@ -116,13 +116,6 @@ pub enum ShapeFunction {
         scale: f64,
         tip: TipBody,
     },
-    /// A mode of the link with its hub as a torque or PD drive leaves it ([`hub_modes`]): the
-    /// part relative to the root's tangent, sum_j weight_j mode_j(x) over the link's
-    /// [`FINE_FUNCTIONS`] clamped-mass modes (weights include their scales).
-    HubMode {
-        modes: [ModeShape; FINE_FUNCTIONS],
-        weights: [f64; FINE_FUNCTIONS],
-    },
 }
 
 impl ShapeFunction {
@@ -132,9 +125,6 @@ impl ShapeFunction {
         match self {
             ShapeFunction::ClampedFree(mode) => mode.value(x),
             ShapeFunction::ClampedMass { mode, scale, .. } => scale * mode.value(x),
-            ShapeFunction::HubMode { modes, weights } => {
-                modes.iter().zip(weights).map(|(m, w)| w * m.value(x)).sum()
-            }
         }
     }
 
@@ -144,9 +134,6 @@ impl ShapeFunction {
         match self {
             ShapeFunction::ClampedFree(mode) => mode.slope(x),
             ShapeFunction::ClampedMass { mode, scale, .. } => scale * mode.slope(x),
-            ShapeFunction::HubMode { modes, weights } => {
-                modes.iter().zip(weights).map(|(m, w)| w * m.slope(x)).sum()
-            }
         }
     }
 
@@ -156,9 +143,6 @@ impl ShapeFunction {
         match self {
             ShapeFunction::ClampedFree(mode) => mode.curvature(x),
             ShapeFunction::ClampedMass { mode, scale, .. } => scale * mode.curvature(x),
-            ShapeFunction::HubMode { modes, weights } => {
-                modes.iter().zip(weights).map(|(m, w)| w * m.curvature(x)).sum()
-            }
         }
     }
 
@@ -168,33 +152,20 @@ impl ShapeFunction {
             ShapeFunction::ClampedFree(mode) | ShapeFunction::ClampedMass { mode, .. } => {
                 mode.length
             }
-            ShapeFunction::HubMode { modes, .. } => modes[0].length,
         }
     }
 
-    /// The root b = k L of the shape's frequency equation (dimensionless); NaN for a hub mode,
-    /// which has none of its own.
+    /// The root b = k L of the shape's frequency equation (dimensionless).
     pub fn root(&self) -> f64 {
         match self {
             ShapeFunction::ClampedFree(mode) | ShapeFunction::ClampedMass { mode, .. } => mode.beta,
-            ShapeFunction::HubMode { .. } => f64::NAN,
         }
     }
 }
 
 /// The N shape functions of link `link` (0 or 1) in the params' basis (params assumed valid).
 pub fn shape_functions<const N: usize>(params: &ArmParams, link: usize) -> [ShapeFunction; N] {
-    if params.basis == Basis::JointLoads {
-        if let Some(hold) = HubHold::of_link(params, link) {
-            return hub_modes(params, link, &hold);
-        }
-    }
-    clamped_shapes(params, link)
-}
-
-/// Link `link`'s length (m) and mass per length (kg/m).
-fn link_section(params: &ArmParams, link: usize) -> (f64, f64) {
-    if link == 0 {
+    let (length, mass_per_length) = if link == 0 {
         (
             params.length1,
             params.density * params.width1 * params.thickness1,
@@ -204,240 +175,13 @@ fn link_section(params: &ArmParams, link: usize) -> (f64, f64) {
             params.length2,
             params.density * params.width2 * params.thickness2,
         )
-    }
-}
-
-/// The clamped shapes of the basis: clamped-free modes, or the clamped-mass modes of the
-/// joint-load basis (clamped-free where the link carries nothing at its tip).
-fn clamped_shapes<const N: usize>(params: &ArmParams, link: usize) -> [ShapeFunction; N] {
-    let (length, mass_per_length) = link_section(params, link);
+    };
     let tip = TipBody::of_link(params, link);
     if params.basis == Basis::ClampedFree || tip.is_empty() {
         return std::array::from_fn(|j| ShapeFunction::ClampedFree(ModeShape::new(j + 1, length)));
     }
     let roots = clamped_mass_roots::<N>(&tip, mass_per_length, length);
     std::array::from_fn(|j| clamped_mass_mode(roots[j], &tip, mass_per_length, length))
-}
-
-/// Clamped-mass modes per link from which [`hub_modes`] are combined.
-pub const FINE_FUNCTIONS: usize = 8;
-
-/// How one joint holds the link side while the modes are computed: the drive holds the motor
-/// (`drive`: None, clamped by the prescribed drive's ideal servo; Some(kp), the PD loop's gain
-/// as a spring, N m/rad; Some(0), free under open-loop torques), and the motor holds the link
-/// through the gear (`gear`: None, rigid; Some((k, J_m)), a spring of k N m/rad to a rotor of
-/// J_m kg m^2, [`super::joint`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct JointHold {
-    pub drive: Option<f64>,
-    pub gear: Option<(f64, f64)>,
-}
-
-impl JointHold {
-    /// Joint `joint` (0 or 1) under the params' drive and gears.
-    pub fn of_joint(params: &ArmParams, joint: usize) -> JointHold {
-        let joints = &params.joints;
-        JointHold {
-            drive: match params.drive {
-                DriveKind::Prescribed => None,
-                DriveKind::Pd => Some(params.kp[joint]),
-                DriveKind::Torque => Some(0.0),
-            },
-            gear: joints.stiffness[joint]
-                .map(|k| (k, joints.motor_inertia[joint].unwrap_or(0.0))),
-        }
-    }
-
-    /// Clamped: a rigid gear on a prescribed motor.
-    pub fn is_clamped(&self) -> bool {
-        self.drive.is_none() && self.gear.is_none()
-    }
-}
-
-/// How link `link` is held at its root (joint `link`) and, for link 1, how the outboard body
-/// hangs on joint 2.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HubHold {
-    pub root: JointHold,
-    /// Rotor inertia turning with the link's root, kg m^2 (J_h1; J_h2 for link 2).
-    pub hub_inertia: f64,
-    /// Link 1 only: joint 2.
-    pub outboard: Option<JointHold>,
-}
-
-impl HubHold {
-    /// The hold of link `link`; None where everything is clamped (the prescribed drive with
-    /// rigid gears), whose modes are the clamped-mass modes themselves.
-    pub fn of_link(params: &ArmParams, link: usize) -> Option<HubHold> {
-        let root = JointHold::of_joint(params, link);
-        let outboard = (link == 0).then(|| JointHold::of_joint(params, 1));
-        if root.is_clamped() && outboard.is_none_or(|o| o.is_clamped()) {
-            return None;
-        }
-        Some(HubHold {
-            root,
-            hub_inertia: if link == 0 {
-                params.hub1_inertia
-            } else {
-                params.joint2_inertia
-            },
-            outboard: outboard.filter(|o| !o.is_clamped()),
-        })
-    }
-}
-
-/// The N lowest elastic modes of link `link` held as `hold` says, as shapes relative to the
-/// root's tangent (so each is clamped, phi(0) = phi'(0) = 0, as the coordinates need).
-///
-/// Why: under a torque or a PD drive the hub turns with the link, so the arm's modes are not
-/// those of a clamped link, and clamped shapes converge slowly to them (with 2 clamped-mass
-/// functions per link under free-hub torques, md +5 to +11 % and ve up to +13 % against the
-/// Exudyn peer, within 1.4 % with 6). A mode of the held link is (theta_k, w_k): a hub rotation
-/// and a deflection relative to the rotated root. Taking w_k as the shapes puts those modes in
-/// the span of [theta, q] exactly, as the clamped-mass modes do for a clamped hub (which they
-/// are in the limit of an infinite hub spring).
-///
-/// Computed by Rayleigh-Ritz on [theta, the link's FINE_FUNCTIONS clamped-mass modes, and for
-/// link 1 the outboard body's rotation phi], linear theory about the straight link: lateral
-/// position v(x) = x theta + sum_j Phi_j(x) q_j; kinetic energy 1/2 int m v'^2 dx + 1/2 J_h
-/// theta'^2 + the tip body (mass M, first and second moments S, J about the tip:
-/// 1/2 M y'^2 + S y' a' + 1/2 J a'^2 with y = v(L), a = phi on a spring joint or the tip's
-/// slope v'(L) on a locked one); potential 1/2 sum EI int Phi_j'' Phi_k'' q_j q_k + 1/2 k_h
-/// theta^2 + 1/2 k_o (phi - v'(L))^2. The generalised eigenproblem (K, M) is solved through
-/// M = L L^T; its zero modes (a free hub, a free outboard body) are skipped.
-pub fn hub_modes<const N: usize>(
-    params: &ArmParams,
-    link: usize,
-    hold: &HubHold,
-) -> [ShapeFunction; N] {
-    use nalgebra::{DMatrix, DVector};
-    const F: usize = FINE_FUNCTIONS;
-    let (length, mass_per_length) = link_section(params, link);
-    let (thickness, width) = if link == 0 {
-        (params.thickness1, params.width1)
-    } else {
-        (params.thickness2, params.width2)
-    };
-    let flexural_rigidity = params.youngs_modulus * width * thickness.powi(3) / 12.0;
-    let fine: [ShapeFunction; F] = clamped_shapes(params, link);
-    let modes: [ModeShape; F] = fine.map(|f| match f {
-        ShapeFunction::ClampedFree(mode) | ShapeFunction::ClampedMass { mode, .. } => mode,
-        ShapeFunction::HubMode { .. } => unreachable!("clamped shapes only"),
-    });
-    let scales: [f64; F] = fine.map(|f| match f {
-        ShapeFunction::ClampedMass { scale, .. } => scale,
-        _ => 1.0,
-    });
-    // Coordinates z = [theta (a held, not clamped, root), q_1..q_F, the root's motor (an
-    // elastic gear on a driven motor), phi (the outboard body's angle), its motor].
-    let root_turns = !hold.root.is_clamped();
-    let root_motor = root_turns && hold.root.drive.is_some() && hold.root.gear.is_some();
-    let outboard_motor = hold
-        .outboard
-        .is_some_and(|o| o.drive.is_some() && o.gear.is_some());
-    let q0 = usize::from(root_turns);
-    let mut n = q0 + F;
-    let mut next = || {
-        n += 1;
-        n - 1
-    };
-    let root_motor_index = root_motor.then(&mut next);
-    let phi_index = hold.outboard.map(|_| next());
-    let outboard_motor_index = outboard_motor.then(&mut next);
-    let unit = |i: usize| DVector::<f64>::from_fn(n, |k, _| if k == i { 1.0 } else { 0.0 });
-    let mut mass = DMatrix::<f64>::zeros(n, n);
-    let mut stiffness = DMatrix::<f64>::zeros(n, n);
-    for (x, w) in super::integrals::nodes_on(length) {
-        let mut g = DVector::<f64>::zeros(n);
-        let mut curvature = DVector::<f64>::zeros(n);
-        if root_turns {
-            g[0] = x;
-        }
-        for j in 0..F {
-            g[q0 + j] = fine[j].value(x);
-            curvature[q0 + j] = fine[j].curvature(x);
-        }
-        mass += (w * mass_per_length) * &g * g.transpose();
-        stiffness += (w * flexural_rigidity) * &curvature * curvature.transpose();
-    }
-    // The tip's deflection y and slope as linear forms in z.
-    let mut tip_value = DVector::<f64>::zeros(n);
-    let mut tip_slope = DVector::<f64>::zeros(n);
-    if root_turns {
-        tip_value[0] = length;
-        tip_slope[0] = 1.0;
-    }
-    for j in 0..F {
-        tip_value[q0 + j] = fine[j].value(length);
-        tip_slope[q0 + j] = fine[j].slope(length);
-    }
-    // One joint's springs: `link_angle` is the link side's angle relative to the carrier (a
-    // linear form in z); a driven motor (relative angle mu, inertia J_m) sits between gear and
-    // drive; otherwise the gear or the drive alone ties the link side to the carrier.
-    let mut joint = |hold: &JointHold, link_angle: DVector<f64>, motor: Option<usize>| {
-        let mut spring = |k: f64, form: &DVector<f64>| {
-            stiffness += k * form * form.transpose();
-        };
-        match (hold.gear, hold.drive, motor) {
-            (Some((k, inertia)), Some(kp), Some(m)) => {
-                spring(k, &(&link_angle - unit(m)));
-                spring(kp, &unit(m));
-                mass[(m, m)] += inertia;
-            }
-            (Some((k, _)), None, _) => spring(k, &link_angle),
-            (None, Some(kp), _) => spring(kp, &link_angle),
-            _ => {}
-        }
-    };
-    if root_turns {
-        joint(&hold.root, unit(0), root_motor_index);
-    }
-    let body = TipBody::of_link(params, link);
-    let turn = match (hold.outboard, phi_index) {
-        (Some(outboard), Some(phi)) => {
-            joint(&outboard, unit(phi) - &tip_slope, outboard_motor_index);
-            unit(phi)
-        }
-        _ => tip_slope.clone(),
-    };
-    mass += body.mass * &tip_value * tip_value.transpose()
-        + body.first_moment * (&tip_value * turn.transpose() + &turn * tip_value.transpose())
-        + body.second_moment * &turn * turn.transpose();
-    if root_turns {
-        mass[(0, 0)] += hold.hub_inertia;
-    }
-    // Zero modes: a joint whose motor turns freely (open-loop torques) lets its side rotate.
-    let rigid = usize::from(root_turns && hold.root.drive == Some(0.0))
-        + usize::from(hold.outboard.is_some_and(|o| o.drive == Some(0.0)));
-    let cholesky = mass
-        .cholesky()
-        .expect("the held link's mass matrix is positive definite");
-    let l_inverse = cholesky
-        .l()
-        .try_inverse()
-        .expect("a Cholesky factor is invertible");
-    let reduced = &l_inverse * &stiffness * l_inverse.transpose();
-    let reduced = (&reduced + reduced.transpose()) * 0.5;
-    let eigen = reduced.symmetric_eigen();
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| eigen.eigenvalues[a].total_cmp(&eigen.eigenvalues[b]));
-    std::array::from_fn(|k| {
-        if k == 0 && std::env::var("FLEXSA_HUB_STATIC").is_ok() {
-            return fine[0];
-        }
-        let k = if std::env::var("FLEXSA_HUB_STATIC").is_ok() { k - 1 } else { k };
-        let z = l_inverse.transpose() * eigen.eigenvectors.column(order[rigid + k]);
-        let mut weights: [f64; F] = std::array::from_fn(|j| z[q0 + j] * scales[j]);
-        let shape = ShapeFunction::HubMode { modes, weights };
-        // int w^2 dx = L like the clamped shapes, and w(L) >= 0 (a fixed sign: deterministic).
-        let norm = integrate_over(length, |x| shape.value(x).powi(2));
-        let sign = if shape.value(length) < 0.0 { -1.0 } else { 1.0 };
-        let scale = sign * (length / norm).sqrt();
-        for weight in &mut weights {
-            *weight *= scale;
-        }
-        ShapeFunction::HubMode { modes, weights }
-    })
 }
 
 /// Dimensionless tip body: mu = M/(m L), sigma = S/(m L^2), iota = J/(m L^3).

@@ -18,7 +18,7 @@ const PANELS: usize = 4;
 const NODES: usize = 12;
 
 /// Quadrature nodes (m) and weights on [0, length].
-pub(super) fn nodes_on(length: f64) -> impl Iterator<Item = (f64, f64)> {
+fn nodes_on(length: f64) -> impl Iterator<Item = (f64, f64)> {
     let panel = length / PANELS as f64;
     (0..PANELS).flat_map(move |p| {
         let centre = (p as f64 + 0.5) * panel;
