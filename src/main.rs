@@ -459,6 +459,11 @@ fn cmd_run(plan: &RunPlan, html_path: Option<&Path>) -> Result<(), Failure> {
         report.run.threads,
         plan.report.display()
     ));
+    if let Some(check) = &report.model_check {
+        for line in check.describe() {
+            note(&line);
+        }
+    }
     if let Some(path) = html_path {
         let json: serde_json::Value =
             serde_json::to_value(&report).expect("a report always serialises");
@@ -679,6 +684,11 @@ fn cmd_validate(plan: &RunPlan) -> Result<(), Failure> {
     if let Some(check) = flexsa::study::tolerance::check(study) {
         let warning = if check.holds() { "" } else { "warning: " };
         line(format!("{warning}{}", check.describe()));
+    }
+    if let Some(check) = pipeline::model_check_before_run(study, plan.threads)? {
+        for l in check.describe() {
+            line(l);
+        }
     }
     let t = pipeline::estimate_time(study, &design, plan.threads)?;
     line(format!(

@@ -23,8 +23,8 @@ use crate::analysis::ratio::{
 use crate::analysis::tradeoffs::{best_under_budgets, mass_budgets, pareto_front, TradeoffError};
 use crate::analysis::{analyze_each, AnalysisError, SobolIndices};
 use crate::batch::{
-    evaluate_from, BatchOutcome, Checkpoint, DesignFlags, DesignStatus, Evaluator, Failure,
-    FailureKind, Observer, Observers, StudyEvaluator,
+    evaluate_from, model_check, BatchOutcome, Checkpoint, DesignFlags, DesignStatus, Evaluator,
+    Failure, FailureKind, Observer, Observers, StudyEvaluator,
 };
 use crate::files::{check_writable, PathError};
 use crate::report::{
@@ -33,7 +33,7 @@ use crate::report::{
 };
 use crate::sampling::{saltelli, Block, Layout, SaltelliDesign, SamplingError};
 use crate::store::{Fingerprint, Store, StoreError};
-use crate::study::{ModelSpec, Scale, Study, StudyError, RATIO_FIELDS};
+use crate::study::{ModelCheckSpec, ModelSpec, Scale, Study, StudyError, RATIO_FIELDS};
 
 /// Why a study could not produce a report.
 #[derive(Debug, thiserror::Error)]
@@ -526,6 +526,7 @@ pub fn run_with(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
             None => "stopped during the analysis (no store: nothing is kept)".into(),
         });
         let mut report = analyse(study, &design, &evaluator, &batch, opts.stop, &interrupted)?;
+        report.model_check = model_check_of_batch(study, &design, &evaluator, &batch);
         drop(_at_once);
         report.run.evaluations_computed = batch.computed();
         report.run.evaluations_reused = batch.reused;
@@ -540,6 +541,71 @@ pub fn run_with(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
     report.run.evaluations_per_s = Some(report.run.evaluations_computed as f64 / wall_s);
     report.provenance = ProvenanceSection::new(&fingerprint, opts.command_line.clone());
     Ok(report)
+}
+
+/// The discretisation check of a run's report: the subsample's outputs from the batch against a
+/// refined rerun; None where the study has none (a model other than the arm, `designs` 0).
+pub fn model_check_of_batch(
+    study: &Study,
+    design: &SaltelliDesign,
+    evaluator: &StudyEvaluator,
+    batch: &BatchOutcome,
+) -> Option<model_check::ModelCheck> {
+    let spec = study.report.model_check.filter(|s| s.designs > 0)?;
+    let columns: Vec<&[f64]> = model_check::CHECKED_OUTPUTS
+        .iter()
+        .map(|name| batch.column(name).expect("arm outputs are columns"))
+        .collect();
+    let designs = model_check_designs(study, design, &spec);
+    let study_values = |k: usize, _: &[f64]| {
+        let v: [f64; model_check::CHECKED] = std::array::from_fn(|j| columns[j][k]);
+        v.iter().all(|x| x.is_finite()).then_some(v)
+    };
+    Some(model_check::check(
+        study,
+        &spec,
+        evaluator,
+        &designs,
+        &study_values,
+    ))
+}
+
+/// The check's designs: canonical indices with their points.
+fn model_check_designs(
+    study: &Study,
+    design: &SaltelliDesign,
+    spec: &ModelCheckSpec,
+) -> Vec<(usize, Vec<f64>)> {
+    let n = design.layout().evaluations();
+    model_check::subsample(study, n, spec.designs)
+        .into_iter()
+        .map(|k| (k, design.point(k).to_vec()))
+        .collect()
+}
+
+/// The same check before a run (`flexsa validate`): the subsample simulated at the study's
+/// setting and at the refined one.
+pub fn model_check_before_run(
+    study: &Study,
+    threads: Option<usize>,
+) -> Result<Option<model_check::ModelCheck>, RunError> {
+    let Some(spec) = study.report.model_check.filter(|s| s.designs > 0) else {
+        return Ok(None);
+    };
+    let (check, _) = with_threads(threads, || -> Result<_, RunError> {
+        let design = design(study)?;
+        let evaluator = StudyEvaluator::new(study);
+        let designs = model_check_designs(study, &design, &spec);
+        let study_values = |_: usize, point: &[f64]| model_check::simulated(&evaluator, point);
+        Ok(model_check::check(
+            study,
+            &spec,
+            &evaluator,
+            &designs,
+            &study_values,
+        ))
+    })?;
+    check.map(Some)
 }
 
 /// Analyses outputs computed elsewhere (`flexsa analyze`): `columns[j]` holds output
@@ -885,6 +951,7 @@ fn analyse(
         ratio,
         tradeoffs,
         convergence: Some(convergence),
+        model_check: None,
         run: RunSection::default(),
         provenance: ProvenanceSection::default(),
     })

@@ -107,6 +107,18 @@ fn arm_page_has_every_figure_offline_and_deterministic() {
         }
     }
     assert!(page.contains("id=\"findings\"") && page.contains("id=\"warnings\""));
+    // The discretisation check: one row per output of the report's section, its values shown.
+    let start = page
+        .find("<section id=\"model-check\">")
+        .expect("a model check section");
+    let section = &page[start..start + page[start..].find("</section>").unwrap()];
+    let outputs = report["model_check"]["outputs"].as_object().unwrap();
+    assert_eq!(section.matches("<tr><td>").count(), outputs.len());
+    let ve = 100.0 * outputs["ve"]["max_change"].as_f64().unwrap();
+    assert!(
+        section.contains(&format!("<tr><td>ve</td><td>{ve:.2} %</td>")),
+        "{section}"
+    );
     assert!(!page.contains("<script") && !page.contains("<link") && !page.contains("@import"));
     let refs = references(&page);
     assert!(

@@ -917,6 +917,8 @@ fn unresolvable_curl_is_a_failed_design() {
     p.set("drive", "torque").unwrap();
     p.set_value("torque1", 10.0).unwrap();
     p.set_value("torque2", 2.5).unwrap();
+    // 2 functions per link (the torque drive's default is 3, with which this curl is resolved).
+    p.set_value("modes", 2.0).unwrap();
     match simulate(&p) {
         Err(e @ SimError::Unresolved { nodes: 32, .. }) => {
             let text = e.to_string();

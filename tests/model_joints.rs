@@ -165,6 +165,8 @@ fn free_jointed(formulation: &str, link_zeta: &str, joint_damping: &str) -> ArmP
     params(&[
         ("formulation", formulation),
         ("drive", "torque"),
+        // The initial state below is for 2 functions per link (the torque drive's default is 3).
+        ("modes", "2"),
         ("torque1", "0"),
         ("torque2", "0"),
         ("zeta", link_zeta),

@@ -203,3 +203,37 @@ fn above_yield_counts_the_designs_whose_root_stress_exceeds_the_yield_strength()
     let fraction = r["flags"]["above_yield"]["fraction"].as_f64().unwrap();
     assert_eq!(fraction, above as f64 / n as f64);
 }
+
+/// The discretisation check (`report.model_check`, issue 25). Truth for its numbers: the
+/// design it names as the largest change of each output, simulated again here at the study's
+/// setting and at the refined one with `flexsa::model::simulate`, gives that change. The
+/// subsample is the seeded one (the same on every run); the section is in the report.
+#[test]
+fn model_check_reports_the_refined_change_of_a_seeded_subsample() {
+    let study = small_arm_study(T2_UNIFORM, 4);
+    let r = report_json(&study, 2);
+    let check = &r["model_check"];
+    assert_eq!(check["settings"]["designs"], 32);
+    assert_eq!(check["settings"]["modes"], 4);
+    assert_eq!(check["compared"], 32);
+    let evaluator = flexsa::batch::StudyEvaluator::new(&study);
+    let design = pipeline::design(&study).unwrap();
+    for (name, column) in [("ve", 0), ("md", 1), ("peak_stress2", 6)] {
+        let entry = &check["outputs"][name];
+        let k = entry["max_design"].as_u64().unwrap() as usize;
+        let params = evaluator.arm_params(design.point(k)).unwrap().unwrap();
+        let value = |p: &flexsa::model::ArmParams| {
+            let o = flexsa::model::simulate(p).unwrap();
+            o.columns()[column]
+        };
+        let mut fine = params.clone();
+        fine.modes = 4;
+        fine.rtol = params.rtol / 10.0;
+        let (coarse, fine) = (value(&params), value(&fine));
+        let change = ((coarse - fine) / fine).abs();
+        assert_eq!(entry["max_change"].as_f64().unwrap(), change, "{name}");
+        assert!(entry["median_change"].as_f64().unwrap() <= change);
+    }
+    // The same subsample and numbers on another run.
+    assert_eq!(check, &report_json(&study, 1)["model_check"]);
+}

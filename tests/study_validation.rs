@@ -181,3 +181,63 @@ fn units_are_converted_to_si() {
     assert_eq!(fixed.get_value("youngs_modulus"), Some(69e9));
     assert!((fixed.get_value("theta_end1").unwrap() - std::f64::consts::FRAC_PI_4).abs() < 1e-15);
 }
+
+/// `report.model_check` (issue 25): a subsample larger than the design, a threshold outside
+/// (0, 1), a refined setting that is not finer than the study's, unknown keys, and the check on a
+/// model other than the arm are refused, naming the field and what is allowed.
+#[test]
+fn model_check_settings_are_validated() {
+    let check = |body: &str| arm_study(L1, &format!(r#", "report": {{ "model_check": {body} }}"#));
+    // The design has 8 x (2 x 1 + 2) = 32 evaluations (second order by default).
+    let e = err(&check(r#"{ "designs": 33 }"#));
+    assert!(
+        e.contains("report.model_check.designs") && e.contains("33"),
+        "{e}"
+    );
+    for threshold in ["0", "1", "-0.1", "1.5"] {
+        let e = err(&check(&format!(r#"{{ "threshold": {threshold} }}"#)));
+        assert!(
+            e.contains("report.model_check.threshold") && e.contains("(0, 1)"),
+            "{threshold}: {e}"
+        );
+    }
+    // The default study: 2 functions per link, rtol 1e-6.
+    for body in [
+        r#"{ "modes": 2, "rtol": 1e-6 }"#,
+        r#"{ "modes": 4, "rtol": 1e-5 }"#,
+        r#"{ "modes": 1, "rtol": 1e-8 }"#,
+    ] {
+        let e = err(&check(body));
+        assert!(
+            e.contains("report.model_check") && e.contains("not finer"),
+            "{body}: {e}"
+        );
+    }
+    let e = err(&check(r#"{ "modes": 7 }"#));
+    assert!(e.contains("report.model_check.modes"), "{e}");
+    let e = err(&check(r#"{ "rtol": 0 }"#));
+    assert!(e.contains("report.model_check.rtol"), "{e}");
+    let e = err(&check(r#"{ "design": 4 }"#));
+    assert!(e.contains("design"), "{e}");
+    let e = err(
+        r#"{ "name": "t", "model": { "type": "ishigami" }, "factors": [
+              { "name": "x1", "min": -3.14159, "max": 3.14159 },
+              { "name": "x2", "min": -3.14159, "max": 3.14159 },
+              { "name": "x3", "min": -3.14159, "max": 3.14159 }],
+            "outputs": ["y"], "sampling": { "base_samples": 8, "seed": 1 },
+            "report": { "model_check": { "designs": 4 } } }"#,
+    );
+    assert!(
+        e.contains("report.model_check") && e.contains("flexible_arm"),
+        "{e}"
+    );
+    // Valid: the defaults, a finer rtol alone, more modes alone, 0 designs (off).
+    for body in [
+        "{}",
+        r#"{ "rtol": 1e-7 }"#,
+        r#"{ "modes": 3, "rtol": 1e-6 }"#,
+        r#"{ "designs": 0 }"#,
+    ] {
+        Study::parse(&check(body)).unwrap_or_else(|e| panic!("{body}: {e}"));
+    }
+}

@@ -189,16 +189,7 @@ impl Evaluator for StudyEvaluator {
                 ]) {
                     *slot = value.unwrap_or(f64::NAN);
                 }
-                rigid.copy_from_slice(&[
-                    o.ve,
-                    o.md,
-                    o.residual,
-                    o.peak_torque[0],
-                    o.peak_torque[1],
-                    o.peak_stress[0],
-                    o.peak_stress[1],
-                    o.mass,
-                ]);
+                rigid.copy_from_slice(&o.columns());
                 DesignStatus::Ok {
                     flags: DesignFlags {
                         outside_small_deflection: o.small_deflection_exceeded,

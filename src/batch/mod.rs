@@ -6,6 +6,7 @@
 //! Observers see every evaluated design ([`Observer::evaluated`]); the store's writer is one.
 
 mod evaluator;
+pub mod model_check;
 mod progress;
 
 use std::sync::atomic::{AtomicBool, Ordering};

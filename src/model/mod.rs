@@ -150,7 +150,8 @@ pub use dynamics::ArmDynamics;
 pub use joint::JointParams;
 pub use outputs::ArmOutputs;
 pub use params::{
-    ArmParams, Basis, DampingModel, DriveKind, Formulation, Integrator, ParamError, ProfileKind,
+    default_modes, ArmParams, Basis, DampingModel, DriveKind, Formulation, Integrator, ParamError,
+    ProfileKind,
 };
 pub use simulation::{
     integrate_forced, integrate_forced_with_motors, simulate, simulate_trajectory,

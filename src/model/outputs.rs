@@ -15,7 +15,8 @@ pub struct ArmOutputs {
     /// acceleration jumps.
     pub peak_torque: [f64; 2],
     /// [max sigma_1, max sigma_2], Pa: peak bending stress at each link's root over the run,
-    /// sigma_i = E (T_i / 2) |curvature at the root| (continuous-time maxima).
+    /// |root moment| / (W_i T_i^2 / 6) from the link's equilibrium (`Design::root_stress`;
+    /// continuous-time maxima).
     pub peak_stress: [f64; 2],
     /// Arm mass (links + lumped masses), kg.
     pub mass: f64,
@@ -31,6 +32,23 @@ pub struct ArmOutputs {
     pub joint_deflection2: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub joint_residual: Option<f64>,
+}
+
+impl ArmOutputs {
+    /// The rigid-joint outputs as columns: ve, md, residual, peak_torque1, peak_torque2,
+    /// peak_stress1, peak_stress2, mass (the order of `study::ARM_OUTPUTS`).
+    pub fn columns(&self) -> [f64; 8] {
+        [
+            self.ve,
+            self.md,
+            self.residual,
+            self.peak_torque[0],
+            self.peak_torque[1],
+            self.peak_stress[0],
+            self.peak_stress[1],
+            self.mass,
+        ]
+    }
 }
 
 /// Fraction of the running maximum above which a step's samples trigger a refined search.

@@ -80,6 +80,24 @@ pub enum DampingModel {
 
 /// One design of the two-link flexible arm plus its manoeuvre and integration settings. SI units
 /// throughout (m, kg, s, rad, N m). Serialised with the command-line names.
+/// Shape functions per link a drive gets unless `modes` is set, by measurement against the
+/// Exudyn peer (tests/fixtures/exudyn_drives_reference.json, damped cases, geometrically exact,
+/// joint-load basis; tests/model_peer.rs asserts it):
+/// - prescribed and pd: 2. Within 1.0 % on ve, 0.5 % on md of the peer on every prescribed
+///   design, and within 0.6 % on ve, md and 1.4 % on root stresses under pd (3 functions would
+///   cost 4-5x the right-hand sides there: pd is bound by the stability of its stiffest mode).
+/// - torque: 3. With 2, md is +7 to +13 % off on free-hub designs (the hub turns with the link,
+///   whose clamped shapes then converge slowly), final joint angles up to 11 % of their travel;
+///   with 3, ve within 0.1 %, md within 0.9 %, root stresses within 1.8 % and final angles within
+///   1 % of their travel, for 1.1-1.4x the right-hand sides (the torque drive is
+///   accuracy-bound at its rtol).
+pub fn default_modes(drive: DriveKind) -> usize {
+    match drive {
+        DriveKind::Torque => 3,
+        DriveKind::Prescribed | DriveKind::Pd => 2,
+    }
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct ArmParams {
     /// Link 1 length, m.
@@ -104,8 +122,12 @@ pub struct ArmParams {
     pub density: f64,
     /// Young's modulus, Pa.
     pub youngs_modulus: f64,
-    /// Shape functions per link: 2..=6 with `basis=joint_loads`, 1..=6 with `clamped_free`.
+    /// Shape functions per link: 2..=6 with `basis=joint_loads`, 1..=6 with `clamped_free`;
+    /// unless set, [`default_modes`] of the drive.
     pub modes: usize,
+    /// Whether `modes` was set (then a later `drive` leaves it as it is).
+    #[serde(skip)]
+    pub modes_given: bool,
     /// Damping ratio zeta (of every mode, or of the first under stiffness-proportional damping).
     pub zeta: f64,
     pub damping_model: DampingModel,
@@ -168,7 +190,8 @@ impl Default for ArmParams {
             density: 2700.0,
             youngs_modulus: 70e9,
             // The fewest joint-loads functions that meet issue 8's targets (see `model::basis`).
-            modes: 2,
+            modes: default_modes(DriveKind::Prescribed),
+            modes_given: false,
             zeta: 0.01,
             damping_model: DampingModel::Modal,
             yield_strength: DEFAULT_YIELD_STRENGTH,
@@ -316,6 +339,9 @@ impl ArmParams {
                     "torque" => DriveKind::Torque,
                     _ => return Err(out_of_range(name, text, "prescribed, pd or torque")),
                 };
+                if !self.modes_given {
+                    self.modes = default_modes(self.drive);
+                }
                 Ok(())
             }
             "formulation" => {
@@ -440,6 +466,7 @@ impl ArmParams {
             "youngs_modulus" => &mut self.youngs_modulus,
             "modes" => {
                 self.modes = value as usize;
+                self.modes_given = true;
                 return Ok(());
             }
             "zeta" => &mut self.zeta,

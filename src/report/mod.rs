@@ -31,6 +31,10 @@ pub struct Report {
     /// Per output, the indices at N/8, N/4, N/2 and N ([`convergence`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub convergence: Option<Map<String, Value>>,
+    /// The discretisation check (`report.model_check`, [`crate::batch::model_check`]); arm
+    /// studies run by `flexsa run` only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model_check: Option<crate::batch::model_check::ModelCheck>,
     pub run: RunSection,
     pub provenance: ProvenanceSection,
 }

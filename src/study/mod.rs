@@ -200,6 +200,93 @@ pub struct ReportSpec {
     pub tradeoffs: bool,
     /// How many failed designs the report lists in full (all are counted).
     pub failures_listed: usize,
+    /// The discretisation check of an arm report; None for other models.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model_check: Option<ModelCheckSpec>,
+}
+
+/// `report.model_check`: after the batch, a fixed seeded subsample of the designs is rerun at a
+/// refined setting and the report gives each output's largest and median relative change
+/// (`batch::model_check`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ModelCheckSpec {
+    /// Designs rerun; 0 turns the check off. Default 32 (or every evaluation of a smaller
+    /// study).
+    pub designs: usize,
+    /// Largest relative change of an output above which the report warns, in (0, 1). Default
+    /// 0.05.
+    pub threshold: f64,
+    /// Shape functions per link of the refined run. Default the study's + 2, at most
+    /// [`MAX_MODES`].
+    pub modes: usize,
+    /// Relative tolerance of the refined run. Default a tenth of the study's.
+    pub rtol: f64,
+}
+
+/// Most shape functions per link the model takes (`modes`).
+pub const MAX_MODES: usize = 6;
+
+const MODEL_CHECK_KEYS: &[&str] = &["designs", "threshold", "modes", "rtol"];
+
+/// Parses `report.model_check` for an arm study with fixed settings `fixed` whose design has
+/// `evaluations` evaluations; `varied(field)` says whether a factor samples that field (then the
+/// refined run takes the finer of the check's setting and the design's, and the "finer" rule is
+/// not checked against the fixed value).
+fn parse_model_check(
+    value: Option<&Value>,
+    fixed: &ArmParams,
+    evaluations: usize,
+    varied: &dyn Fn(&str) -> bool,
+) -> Result<ModelCheckSpec, StudyError> {
+    let obj = value
+        .map(|v| Obj::new(v, "report.model_check", MODEL_CHECK_KEYS))
+        .transpose()?;
+    let designs = match &obj {
+        Some(o) => o.usize_in("designs", 0, evaluations)?,
+        None => None,
+    }
+    .unwrap_or(32.min(evaluations));
+    let threshold = match &obj {
+        Some(o) => o.f64("threshold")?,
+        None => None,
+    }
+    .unwrap_or(0.05);
+    if !(threshold > 0.0 && threshold < 1.0) {
+        return Err(StudyError::new(format!(
+            "report.model_check.threshold: {threshold} is not allowed; give a relative change in (0, 1), e.g. 0.05"
+        )));
+    }
+    let modes = match &obj {
+        Some(o) => o.usize_in("modes", 1, MAX_MODES)?,
+        None => None,
+    }
+    .unwrap_or((fixed.modes + 2).min(MAX_MODES));
+    let rtol = match &obj {
+        Some(o) => o.f64("rtol")?,
+        None => None,
+    }
+    .unwrap_or(fixed.rtol / 10.0);
+    if !(rtol.is_finite() && rtol > 0.0) {
+        return Err(StudyError::new(format!(
+            "report.model_check.rtol: {rtol} is not allowed; give a positive relative tolerance below the study's rtol {}",
+            fixed.rtol
+        )));
+    }
+    let coarser_modes = !varied("modes") && modes < fixed.modes;
+    let coarser_rtol = !varied("rtol") && rtol > fixed.rtol;
+    let same = !varied("modes") && !varied("rtol") && modes == fixed.modes && rtol == fixed.rtol;
+    if coarser_modes || coarser_rtol || same {
+        return Err(StudyError::new(format!(
+            "report.model_check: modes {modes} and rtol {rtol} are not finer than the study's own (modes {}, rtol {}); the refined run needs at least as many modes and at most the rtol, and one of them finer",
+            fixed.modes, fixed.rtol
+        )));
+    }
+    Ok(ModelCheckSpec {
+        designs,
+        threshold,
+        modes,
+        rtol,
+    })
 }
 
 /// The six dimensions that make up the paper's design ratio, in the order of R's formula.
@@ -245,7 +332,14 @@ impl Study {
                 "analysis.dummy: a factor is already called \"{DUMMY_FACTOR}\"; rename it or remove analysis.dummy"
             )));
         }
-        let report = parse_report(top.get("report"), &model, &factors)?;
+        let per_base =
+            if sampling.second_order { 2 } else { 1 } * (factors.len() + usize::from(dummy)) + 2;
+        let report = parse_report(
+            top.get("report"),
+            &model,
+            &factors,
+            sampling.base_samples * per_base,
+        )?;
         let study = Study {
             name,
             description,
@@ -886,6 +980,7 @@ fn parse_report(
     value: Option<&Value>,
     model: &ModelSpec,
     factors: &[FactorSpec],
+    evaluations: usize,
 ) -> Result<ReportSpec, StudyError> {
     let is_arm = matches!(model, ModelSpec::FlexibleArm { .. });
     let has_ratio_factors = RATIO_FIELDS
@@ -895,7 +990,13 @@ fn parse_report(
         Some(v) => Some(Obj::new(
             v,
             "report",
-            &["ratio", "ratio_bins", "tradeoffs", "failures_listed"],
+            &[
+                "ratio",
+                "ratio_bins",
+                "tradeoffs",
+                "failures_listed",
+                "model_check",
+            ],
         )?),
         None => None,
     };
@@ -925,10 +1026,26 @@ fn parse_report(
         ),
         None => (20, 20),
     };
+    let check_value = obj.as_ref().and_then(|o| o.get("model_check"));
+    let model_check = match model {
+        ModelSpec::FlexibleArm { fixed } => Some(parse_model_check(
+            check_value,
+            fixed,
+            evaluations,
+            &|field| factors.iter().any(|f| f.field == field),
+        )?),
+        _ if check_value.is_some() => {
+            return Err(StudyError::new(
+                "report.model_check: the discretisation check needs the flexible_arm model",
+            ))
+        }
+        _ => None,
+    };
     Ok(ReportSpec {
         ratio,
         ratio_bins,
         tradeoffs,
         failures_listed,
+        model_check,
     })
 }

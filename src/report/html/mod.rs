@@ -133,6 +133,7 @@ pub fn render(report: &Value, designs: Result<&Designs, String>) -> String {
     page.push_str(&header(report));
     page.push_str(&findings(report));
     page.push_str(&warnings(report));
+    page.push_str(&model_check(report));
     for (i, (id, f)) in FIGURE_IDS.iter().zip(&figures).enumerate() {
         page.push_str(&format!(
             "<figure id=\"{id}\">\n<h2>Figure {}. {}</h2>\n{}\n",
@@ -372,6 +373,7 @@ fn warnings(report: &Value) -> String {
             .unwrap_or_default()
     };
     list.extend(strings(report.pointer("/sampling/warnings")));
+    list.extend(strings(report.pointer("/model_check/warnings")));
     for o in outputs(report) {
         list.extend(
             strings(o.section.pointer("/checks/warnings"))
@@ -397,6 +399,44 @@ fn warnings(report: &Value) -> String {
         s.push_str("</ul>\n");
     }
     s.push_str("</section>\n");
+    s
+}
+
+/// The discretisation check (`model_check`): one row per output; nothing without the section.
+fn model_check(report: &Value) -> String {
+    let Some(check) = report.get("model_check") else {
+        return String::new();
+    };
+    let setting = |key: &str| {
+        check
+            .pointer(&format!("/settings/{key}"))
+            .cloned()
+            .unwrap_or(Value::Null)
+    };
+    let mut s = format!(
+        "<section id=\"model-check\">\n<h2>Discretisation check</h2>\n<p>{} of the study's designs (a fixed seeded subsample; {} compared) were simulated again with {} shape functions per link at rtol {}. Relative change of each output against the study's own run (the study warns above {} %):</p>\n<table>\n<tr><th>output</th><th>largest change</th><th>median change</th></tr>\n",
+        setting("designs"),
+        check.get("compared").cloned().unwrap_or(Value::Null),
+        setting("modes"),
+        setting("rtol"),
+        setting("threshold").as_f64().map_or(f64::NAN, |t| 100.0 * t)
+    );
+    if let Some(outputs) = check.get("outputs").and_then(Value::as_object) {
+        for (name, v) in outputs {
+            let percent = |key: &str| {
+                v.get(key)
+                    .and_then(Value::as_f64)
+                    .map_or(f64::NAN, |x| 100.0 * x)
+            };
+            s.push_str(&format!(
+                "<tr><td>{}</td><td>{:.2} %</td><td>{:.2} %</td></tr>\n",
+                escape(name),
+                percent("max_change"),
+                percent("median_change")
+            ));
+        }
+    }
+    s.push_str("</table>\n</section>\n");
     s
 }
 
