@@ -2,7 +2,8 @@
 //! hand-written Dopri5 against ode_solvers 0.6's Dopri5 on the same problem.
 //!
 //! Run: cargo bench --bench model (side by side: `-- rhs_`, `-- simulate/`; the shipped
-//! korayem2013 fidelity: `-- shipped`)
+//! korayem2013 fidelity: `-- shipped`; each drive at its study's settings, default functions
+//! per link against 2: `-- drives/`)
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use flexsa::model::drive::{ForcedArm, PrescribedArm, TorqueLaw};
@@ -337,8 +338,43 @@ fn elastic_joints(c: &mut Criterion) {
     group.finish();
 }
 
+/// Each drive at the fixed settings of its shipped study (korayem2013, -torque, -pd), on the mid
+/// design and the stiff corner, with the drive's default number of functions per link
+/// (`params::default_modes`) against 2 (the default of every drive before the torque drive got
+/// 3): the cost of the defaults that the drives peer asked for. `cargo bench --bench model --
+/// drives/`
+fn drives(c: &mut Criterion) {
+    let mut group = c.benchmark_group("drives");
+    for study in ["korayem2013", "korayem2013-torque", "korayem2013-pd"] {
+        let path = format!("{}/studies/{study}.json", env!("CARGO_MANIFEST_DIR"));
+        let loaded = flexsa::study::Study::load(std::path::Path::new(&path)).expect("shipped study");
+        let flexsa::study::ModelSpec::FlexibleArm { fixed } = &loaded.model else {
+            unreachable!("the korayem2013 studies are arm studies")
+        };
+        for (name, length, thickness, width) in [("mid", 0.8, 0.0025, 0.055), ("stiff", 0.2, 0.004, 0.07)] {
+            let mut p = (**fixed).clone();
+            for link in ["1", "2"] {
+                p.set_value(&format!("L{link}"), length).unwrap();
+                p.set_value(&format!("T{link}"), thickness).unwrap();
+                p.set_value(&format!("W{link}"), width).unwrap();
+            }
+            let default = p.modes;
+            let mut two = p.clone();
+            two.set_value("modes", 2.0).unwrap();
+            let runs = if default == 2 { vec![(default, p)] } else { vec![(default, p), (2, two)] };
+            for (modes, p) in runs {
+                group.bench_function(format!("{study}/{name}_{modes}_functions"), |b| {
+                    b.iter(|| simulate(black_box(&p)).unwrap())
+                });
+            }
+        }
+    }
+    group.finish();
+}
+
 criterion_group!(
     benches,
+    drives,
     rhs,
     cholesky,
     simulations,
