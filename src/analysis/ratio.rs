@@ -264,11 +264,11 @@ pub enum RatioError {
     ConstantRatio { output: String, value: f64 },
     #[error("ratio analysis of '{output}': the output is {value} for every used design; rank correlation and explained share are undefined")]
     ConstantOutput { output: String, value: f64 },
-    #[error("ratio analysis of '{output}': {designs} designs in {clusters} clusters could make a bootstrap resample of more than 2^31 designs; use fewer or smaller clusters")]
-    TooManyDesigns {
+    #[error("ratio analysis of '{output}': {clusters} clusters; at most {max} are allowed")]
+    TooManyClusters {
         output: String,
-        designs: usize,
         clusters: usize,
+        max: usize,
     },
 }
 
@@ -285,12 +285,11 @@ pub fn ratio_analysis(
 }
 
 /// Heap bytes per design of one output's ratio analysis apart from its bootstrap's workers:
-/// the prepared designs (eight vectors of 8 bytes per design), the bootstrap's copies in each
-/// pass' order (thirteen vectors, 52 bytes at most) with the R-tie groups of designs that cross
-/// a side's edge (16) and the temporaries that build them (21), both optima's sides (32) and
-/// the full-sample statistics' buffers (20). The peak a counting allocator measures is held to
+/// the prepared designs (eight vectors of 8 bytes per design), both optima's sides (32), the
+/// full-sample statistics' buffers (20) and the bootstrap's copies in each pass' order
+/// ([`resample::ORDERS_BYTES_PER_DESIGN`]). The peak a counting allocator measures is held to
 /// the estimate this gives in `tests/memory_estimate.rs`.
-const BYTES_PER_DESIGN: usize = 64 + 52 + 16 + 21 + 32 + 20;
+const BYTES_PER_DESIGN: usize = 64 + 32 + 20 + resample::ORDERS_BYTES_PER_DESIGN;
 
 /// The most heap bytes [`ratio_analyses_clustered`] holds for `outputs` outputs of `designs`
 /// designs in `clusters` clusters with `bootstrap` resamples on `threads` workers (before any
@@ -448,6 +447,13 @@ fn analyse(
         });
     }
     let prep = prepare(r_per_m2, y, &used, clusters, opts.bins);
+    if prep.clusters() > resample::MAX_CLUSTERS {
+        return Err(RatioError::TooManyClusters {
+            output: output.to_string(),
+            clusters: prep.clusters(),
+            max: resample::MAX_CLUSTERS,
+        });
+    }
     let n = prep.x.len();
     let ones = vec![1u32; n];
 
@@ -457,9 +463,9 @@ fn analyse(
     let (bn, vn) = bin_argmin(&prep, &ones, Statistic::Mean).unwrap_or((0, f64::NAN));
     let mut scratch = Scratch::new(&prep);
     let full_rho = weighted_spearman(&prep, &prep.by_x, &prep.by_y, &ones, &mut scratch);
-    let (sides_of_median, sides_of_mean) = (Sides::new(&prep, bm), Sides::new(&prep, bn));
-    let full_sides_median = sides_of_median.trends(&prep, &ones, &mut scratch);
-    let full_sides_mean = sides_of_mean.trends(&prep, &ones, &mut scratch);
+    let sides = [Sides::new(&prep, bm), Sides::new(&prep, bn)];
+    let full_sides_median = sides[0].trends(&prep, &ones, &mut scratch);
+    let full_sides_mean = sides[1].trends(&prep, &ones, &mut scratch);
     let (full_eta2, full_eps2) = weighted_correlation_ratio(
         &prep,
         |i| ones[i],
@@ -467,12 +473,8 @@ fn analyse(
         &mut scratch.bin_sum,
     );
 
-    let orders = resample::Orders::new(&prep, [bm, bn]).ok_or(RatioError::TooManyDesigns {
-        output: output.to_string(),
-        designs: n,
-        clusters: prep.clusters(),
-    })?;
-    let replicates = orders.replicates(opts.bootstrap, opts.seed, workers);
+    let replicates =
+        resample::Orders::new(&prep, [bm, bn]).replicates(opts.bootstrap, opts.seed, workers);
     let win_median = replicates.iter().filter_map(|r| r.win[0]);
     let win_mean = replicates.iter().filter_map(|r| r.win[1]);
     let sides_median: Vec<[f64; 2]> = replicates.iter().map(|r| r.sides[0]).collect();
@@ -809,8 +811,8 @@ fn doubled_rank_deviations(
 /// Spearman's rho (Pearson correlation of average ranks) of x and y under multiplicities, over
 /// the designs listed in `by_x` (sorted by x) and `by_y` (the same designs sorted by y); NaN when
 /// either has no spread. The three sums of products of the doubled rank deviations are exact
-/// integers (i128), so they do not depend on the order of summation, and the bootstrap
-/// ([`resample`]) computes the same ones by other means; [`spearman_from_sums`] rounds them.
+/// integers (i128), so they do not depend on the order of summation; [`spearman_from_sums`]
+/// rounds them.
 fn weighted_spearman(
     prep: &Prepared,
     by_x: &[usize],
@@ -951,11 +953,10 @@ impl Sides {
     }
 }
 
-/// Percentile intervals of the two side trends; None for a side without bins.
 /// One bootstrap resample's statistics from its per-design multiplicities `counts`, by the
-/// per-design forms (the truth the parallel passes of [`resample`] reproduce bit for bit, and
-/// their fallback where a resample's draws do not fit their tables); `sides` are the sides of
+/// per-design forms (the truth [`resample`]'s passes are held to, bit for bit); `sides` are the sides of
 /// the full-sample median and mean optima (bins `optima`).
+#[cfg(test)]
 fn replicate_by_reference(
     prep: &Prepared,
     optima: [usize; 2],
@@ -985,6 +986,7 @@ fn replicate_by_reference(
     }
 }
 
+/// Percentile intervals of the two side trends; None for a side without bins.
 fn side_intervals(full: [f64; 2], replicates: &[[f64; 2]], alpha: f64) -> [Option<Interval>; 2] {
     [0, 1].map(|k| {
         full[k].is_finite().then(|| {
@@ -1273,10 +1275,9 @@ mod tests {
         }
     }
 
-    /// The bootstrap loop as it was before it ran in parallel (main 43e55c3): one stream, each
-    /// resample's cluster draws made in turn and turned into per-design counts, the statistics
-    /// from the per-design multiplicity forms above (Spearman's sums since exact in integers;
-    /// 43e55c3 took them in f64, which differs in the last bits where those sums pass 2^53).
+    /// The bootstrap as a serial loop: one stream, each resample's cluster draws made in turn
+    /// and turned into per-design counts, the statistics from the per-design multiplicity forms
+    /// above.
     fn serial_replicates(
         prep: &Prepared,
         [bm, bn]: [usize; 2],
@@ -1304,15 +1305,12 @@ mod tests {
             .collect()
     }
 
-    /// Truth: the serial loop above (the code before issue 14). The parallel kernel makes the
-    /// same draws in the same order, the same floating-point operations per resample and the
-    /// same exact Spearman sums by other means (closed forms, f64 blocks moved into integers, or
-    /// the reference forms themselves, each path forced below), so every replicate is equal to
-    /// the last bit, on 1, 2 and 3 threads, in one chunk or many
-    /// (whole lane groups, a group and a short one, fewer resamples than a group, one resample),
-    /// for a bootstrap that is and one that is not a multiple of the lanes; with and without
-    /// clusters, with clusters that leave whole bins empty, ties in R and y, and optima at an
-    /// edge and inside.
+    /// Truth: the serial loop above. The parallel bootstrap makes the same draws in the same
+    /// order and evaluates each resample alone in a worker's buffers (reused across resamples
+    /// and outputs), so every replicate is equal to the last bit, on 1, 2 and 3 threads, in one
+    /// chunk or many (several resamples, one resample per chunk); with and without clusters,
+    /// with clusters that leave whole bins empty, ties in R and y, and optima at an edge and
+    /// inside.
     #[test]
     fn parallel_replicates_equal_the_serial_loop_bit_for_bit() {
         let bits = |v: &[resample::Replicate]| -> Vec<String> {
@@ -1341,122 +1339,30 @@ mod tests {
         // One cluster per bin: a resample of 6 draws from 6 clusters misses at least one (all
         // but 6!/6^6 = 1.5 % of resamples), which leaves its bin empty.
         let by_bin = prepare(&r, &y, &used, None, 6).bin_of;
-        let lanes = resample::LANES;
-        // Designs whose R-tie group crosses a side's edge (their side deviation is computed
-        // apart, resample::Orders::straddler_deviation): the coarse R grid makes many.
-        let mut straddlers = 0;
-        // Outputs with ties (every design in a y-tie group: the y pass' path for ties), then
-        // without (a part that makes every output distinct: the y pass' runs of designs alone in
-        // their y-tie group, with straddlers among them and between them).
-        let untied: Vec<f64> = (0..y.len())
-            .map(|i| y[i] + 1e-3 * ((i * 97) % 240) as f64 / 240.0)
-            .collect();
-        let mut single_straddlers = 0;
-        // Groups of resamples evaluated with the offset cap 80, and those it sent to the
-        // reference forms.
-        let (mut offset_groups, mut offset_fallbacks) = (0, 0);
-        for (y, clusters) in [&y, &untied]
-            .into_iter()
-            .flat_map(|y| [None, Some(&labels[..]), Some(&by_bin[..])].map(|c| (y, c)))
-        {
-            let prep = prepare(&r, y, &used, clusters, 6);
-            if clusters == Some(&by_bin[..]) {
-                assert_eq!(prep.clusters(), 6);
-            }
+        for clusters in [None, Some(&labels[..]), Some(&by_bin[..])] {
+            let prep = prepare(&r, &y, &used, clusters, 6);
             for optima in [[0, 5], [2, 2], [3, 1], [5, 0]] {
-                for bootstrap in [150, 2 * lanes] {
-                    assert!(150 % lanes != 0);
-                    let want = bits(&serial_replicates(&prep, optima, bootstrap, 17));
-                    let orders = resample::Orders::new(&prep, optima).unwrap();
-                    straddlers += orders.straddlers();
-                    if std::ptr::eq(y, &untied) {
-                        // Every break of the y pass' runs is then a straddler.
-                        assert_eq!(orders.breaks(), orders.straddlers());
-                        single_straddlers += orders.straddlers();
-                    }
-                    // The y pass' f64 sums moved into integers as usual (once at this size),
-                    // every 3 designs, and every group sent to the reference Spearman forms;
-                    // then the groups with a cluster drawn more than 5 times (some, counted
-                    // below) and every group sent to the whole reference forms, as a count
-                    // beyond a byte would be. The R deviations in the shipped blocks (two at
-                    // this size), in blocks of 4 and 8 positions (runs and R-tie groups across
-                    // their edges), and with the groups whose offsets pass 80 (some, counted
-                    // below) or 0 (all) sent to the whole reference forms, as offsets beyond 16
-                    // bits would be.
-                    let (shipped, wide) = (resample::BLOCK_SHIFT, u32::from(u16::MAX));
-                    let caps = [
-                        (usize::MAX, u8::MAX, shipped, wide),
-                        (3, u8::MAX, 2, wide),
-                        (0, u8::MAX, 3, wide),
-                        (3, 5, shipped, wide),
-                        (3, 0, shipped, wide),
-                        (usize::MAX, u8::MAX, 2, 80),
-                        (usize::MAX, u8::MAX, shipped, 0),
-                    ];
-                    for (cap, count_cap, block_shift, offset_cap) in caps {
-                        let orders = resample::Orders::new(&prep, optima)
-                            .unwrap()
-                            .with_flush_cap(cap)
-                            .with_count_cap(count_cap)
-                            .with_blocks(block_shift, offset_cap);
-                        for threads in 1..=3 {
-                            let pool = rayon::ThreadPoolBuilder::new()
-                                .num_threads(threads)
-                                .build()
-                                .unwrap();
-                            for resamples in [usize::MAX, lanes + 5, 7, 1] {
-                                let chunk = resamples.saturating_mul(prep.clusters());
-                                let got = pool.install(|| {
-                                    let workers = resample::Workers::new();
-                                    orders.replicates_in_chunks(bootstrap, 17, chunk, &workers)
-                                });
-                                assert_eq!(
-                                    bits(&got),
-                                    want,
-                                    "optima {optima:?}, {bootstrap} resamples, {threads} threads, \
-                                 chunks of {resamples}, flush cap {cap}, count cap {count_cap}, \
-                                 blocks of 2^{block_shift}, offset cap {offset_cap}"
-                                );
-                            }
-                        }
-                        if offset_cap == 80 {
-                            // Chunks of fewer resamples than the lanes are a group each.
-                            let per_run = [usize::MAX, lanes + 5, 7, 1]
-                                .map(|r| bootstrap.div_ceil(r.min(lanes)))
-                                .iter()
-                                .sum::<usize>();
-                            offset_groups += 3 * per_run;
-                            offset_fallbacks += orders.offset_fallbacks();
-                        }
+                let bootstrap = 37;
+                let want = bits(&serial_replicates(&prep, optima, bootstrap, 17));
+                for threads in 1..=3 {
+                    let pool = rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads)
+                        .build()
+                        .unwrap();
+                    for resamples in [usize::MAX, 5, 1] {
+                        let chunk = resamples.saturating_mul(prep.clusters());
+                        let got = pool.install(|| {
+                            resample::tests::in_chunks(&prep, optima, bootstrap, 17, chunk)
+                        });
+                        assert_eq!(
+                            bits(&got),
+                            want,
+                            "optima {optima:?}, {threads} threads, chunks of {resamples}"
+                        );
                     }
                 }
             }
         }
-        assert!(straddlers > 100, "{straddlers} straddlers");
-        assert!(
-            single_straddlers > 100,
-            "{single_straddlers} straddlers between runs"
-        );
-        // Count cap 5 sent some groups of the one-cluster-per-design case to the whole reference
-        // forms and left others (unchunked: groups of `lanes` consecutive resamples).
-        let mut rng = StdRng::seed_from_u64(17);
-        let beyond: Vec<bool> = (0..150)
-            .map(|_| {
-                let mut counts = vec![0u32; r.len()];
-                (0..r.len()).for_each(|_| counts[rng.random_range(0..r.len())] += 1);
-                counts.iter().any(|&c| c > 5)
-            })
-            .collect();
-        assert!(
-            0 < offset_fallbacks && offset_fallbacks < offset_groups,
-            "{offset_fallbacks} of {offset_groups} groups beyond the offset cap"
-        );
-        let groups = beyond.chunks(lanes).map(|g| g.iter().any(|&b| b));
-        let sent = groups.clone().filter(|&b| b).count();
-        assert!(
-            0 < sent && sent < groups.count(),
-            "{sent} groups beyond the cap"
-        );
         // The bin-per-cluster case did leave bins empty.
         let mut rng = StdRng::seed_from_u64(17);
         let full = (0..150)
