@@ -36,7 +36,7 @@ fn main() {
         runs.push((integrator.clone(), args[i].parse().expect("rtol")));
         i += 1;
     }
-    let design = pipeline::design(&study).expect("design");
+    let design = study.design().expect("design");
     let evaluator = StudyEvaluator::new(&study);
     let picks: Vec<usize> = (0..design.layout().evaluations()).step_by(stride).collect();
     println!(

@@ -5,6 +5,22 @@
 //! every finished evaluation so that runs resume and extend, [`shard`] splits a study's
 //! evaluations across machines, [`files`] writes outputs safely, [`interrupt`] turns signals
 //! into a clean stop, and [`units`] converts what users write to SI.
+//!
+//! # Layers
+//! Each layer imports only from the layers below it (and a module from the modules of its own
+//! layer that it names here after itself); no two files import each other, directly or round
+//! a cycle:
+//! 1. the command line (`src/main.rs`, `src/cli/`);
+//! 2. orchestration: [`sequential`] and [`shard`] over [`pipeline`];
+//! 3. [`report`] (which reads a [`store`] for the HTML report's figures) and [`store`];
+//! 4. [`batch`] (a study's designs evaluated in parallel, the discretisation check);
+//! 5. [`study`] (the definition and its design);
+//! 6. [`model`], [`sampling`] and [`analysis`] (which reads the sampling's layout);
+//! 7. [`units`], [`files`], [`interrupt`], [`timestamp`].
+//!
+//! A value type lives in the lowest layer that uses it: the sequential settings in
+//! [`study::Sequential`], a sequential run's rounds in [`report::Round`], a shard in
+//! [`sampling::Shard`].
 
 pub mod analysis;
 pub mod batch;
@@ -18,6 +34,7 @@ pub mod sequential;
 pub mod shard;
 pub mod store;
 pub mod study;
+pub mod timestamp;
 pub mod units;
 
 /// Version of the model's numbers. **Bump it whenever a change to `src/model/` (or to how the

@@ -548,7 +548,7 @@ fn cmd_sample(study: &Path, output: &Path, order: RowOrder) -> Result<(), Failur
         in_place: false,
     };
     pipeline::preflight_files(&study, &[target])?;
-    let design = pipeline::design(&study)?;
+    let design = study.design().map_err(RunError::from)?;
     for w in design.warnings() {
         note(&format!("warning: {w}"));
     }
@@ -588,7 +588,7 @@ fn cmd_analyze(
         in_place: false,
     };
     pipeline::preflight(&study, threads, &[target], None, true)?;
-    let layout = pipeline::design(&study)?.layout();
+    let layout = study.design().map_err(RunError::from)?.layout();
     let file = std::fs::File::open(outputs).map_err(|e| {
         invalid(format!(
             "--outputs {}: cannot read it: {e}",
@@ -624,7 +624,7 @@ fn cmd_analyze(
 fn cmd_validate(plan: &RunPlan) -> Result<(), Failure> {
     let study = &plan.study;
     pipeline::preflight(study, plan.threads, &targets(plan), None, true)?;
-    let design = pipeline::design(study)?;
+    let design = study.design().map_err(RunError::from)?;
     let mut s = String::new();
     let mut line = |text: String| {
         s.push_str(&text);

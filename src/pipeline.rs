@@ -31,7 +31,7 @@ use crate::report::{
     self, CountSection, FailuresSection, FlagsSection, OutputSection, ProvenanceSection,
     RatioSection, Report, RunSection, SamplingSection, StudySection,
 };
-use crate::sampling::{saltelli, Block, Layout, SaltelliDesign, SamplingError};
+use crate::sampling::{Layout, SaltelliDesign, SamplingError};
 use crate::store::{Fingerprint, Store, StoreError};
 use crate::study::{ModelCheckSpec, ModelSpec, Scale, Study, StudyError, RATIO_FIELDS};
 
@@ -111,11 +111,6 @@ pub fn with_threads<T: Send>(
         .map_err(|e| RunError::Runtime(format!("cannot start worker threads: {e}")))?;
     let n = pool.current_num_threads();
     Ok((pool.install(job), n))
-}
-
-/// The study's Saltelli design.
-pub fn design(study: &Study) -> Result<SaltelliDesign, RunError> {
-    Ok(saltelli(&study.factor_space()?, &study.sampling)?)
 }
 
 /// The memory a run of a study needs, estimated before anything is allocated.
@@ -489,7 +484,7 @@ pub fn run_with(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
     let start = Instant::now();
     let fingerprint = Fingerprint::of(study);
     let (result, threads) = with_threads(opts.threads, || -> Result<Report, RunError> {
-        let design = design(study)?;
+        let design = study.design()?;
         let layout = design.layout();
         let evaluator = StudyEvaluator::new(study);
         let store = opts
@@ -593,7 +588,7 @@ pub fn model_check_before_run(
         return Ok(None);
     };
     let (check, _) = with_threads(threads, || -> Result<_, RunError> {
-        let design = design(study)?;
+        let design = study.design()?;
         let evaluator = StudyEvaluator::new(study);
         let designs = model_check_designs(study, &design, &spec);
         let study_values = |_: usize, point: &[f64]| model_check::simulated(&evaluator, point);
@@ -624,7 +619,7 @@ pub fn analyze_external(
 ) -> Result<Report, RunError> {
     let start = Instant::now();
     let (result, threads) = with_threads(threads, || -> Result<Report, RunError> {
-        let design = design(study)?;
+        let design = study.design()?;
         let evaluator = StudyEvaluator::new(study);
         let n = design.layout().evaluations();
         let column = |name: &str| names.iter().position(|n| n == name).map(|j| &columns[j]);
@@ -745,17 +740,6 @@ fn on_scale(raw: &[f64], scale: Scale) -> Vec<f64> {
     }
 }
 
-/// Rows holding independent samples (the A and B matrices), for rank correlations and the
-/// HTML report's scatter plots.
-pub fn independent_rows(design: &SaltelliDesign) -> Vec<usize> {
-    let layout = design.layout();
-    let per = layout.rows_per_base();
-    let (a, b) = (layout.offset(Block::A), layout.offset(Block::B));
-    (0..layout.base_samples)
-        .flat_map(|n| [n * per + a, n * per + b])
-        .collect()
-}
-
 fn analyse(
     study: &Study,
     design: &SaltelliDesign,
@@ -775,7 +759,7 @@ fn analyse(
     let n = layout.evaluations();
     let names = study.factor_names();
     let dim = layout.dim;
-    let rows = independent_rows(design);
+    let rows = design.independent_rows();
 
     check_stop()?;
     // Every output's Sobol indices and their convergence in one analysis per prefix (outputs with

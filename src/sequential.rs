@@ -15,66 +15,11 @@
 
 use std::time::Instant;
 
-use serde::Serialize;
-use serde_json::{Map, Value};
+use serde_json::Value;
 
 use crate::pipeline::{run_with, RunError, RunOptions, StoreTarget};
-use crate::report::Report;
+use crate::report::{Report, Round, Stop};
 use crate::study::{Study, DUMMY_FACTOR};
-
-/// The sequential settings of a study, checked by [`crate::study`].
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Sequential {
-    /// Largest half-width (the report's `half_width`) accepted for every index, in (0, 0.5].
-    pub target_half_width: f64,
-    /// Largest N: `base_samples` times a power of two.
-    pub max_base_samples: usize,
-    /// Wall-time budget in seconds, if any.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub max_wall_s: Option<f64>,
-}
-
-impl Sequential {
-    /// Adds the settings to a study file's `sampling` object.
-    pub(crate) fn write_definition(&self, sampling: &mut Map<String, Value>) {
-        sampling.insert("target_half_width".into(), self.target_half_width.into());
-        sampling.insert("max_base_samples".into(), self.max_base_samples.into());
-        if let Some(w) = self.max_wall_s {
-            sampling.insert("max_wall_s".into(), w.into());
-        }
-    }
-}
-
-/// One round of a sequential run.
-#[derive(Clone, Debug, Serialize)]
-pub struct Round {
-    pub base_samples: usize,
-    pub evaluations: usize,
-    /// Evaluations this round computed (the rest came from the store).
-    pub evaluations_computed: usize,
-    /// Widest half-width among the indices not yet resolved (0 when all are).
-    pub widest_half_width: f64,
-    /// Which index that is, e.g. `ve: ST of W1`.
-    pub widest_index: Option<String>,
-    /// Indices still wider than the target after this round.
-    pub too_wide: usize,
-    pub wall_s: f64,
-    /// Of `wall_s`, the time outside the simulations (store, analysis, report): the cost of a
-    /// round beyond its new evaluations.
-    pub overhead_s: f64,
-}
-
-/// Why a sequential run stopped.
-#[derive(Clone, Debug, Serialize)]
-pub struct Stop {
-    /// `target_reached`, `max_base_samples` or `max_wall_s`.
-    pub reason: &'static str,
-    pub message: String,
-    /// Indices whose half-width is still above the target, widest first.
-    pub too_wide: Vec<String>,
-    /// Indices left unresolved on purpose: their whole interval lies below the noise floor.
-    pub below_noise_floor: Vec<String>,
-}
 
 /// The noise floor of one output and order: the target half-width, raised to the dummy
 /// factor's upper bound for that order when `analysis.dummy` is set. An index whose whole

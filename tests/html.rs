@@ -181,7 +181,7 @@ fn convergence_entries_are_the_analysis_of_the_prefixes() {
 
     // Direct analysis of each prefix with the study's options.
     let study = ishigami(256);
-    let design = pipeline::design(&study).unwrap();
+    let design = study.design().unwrap();
     let layout = design.layout();
     let y: Vec<f64> = (0..layout.evaluations())
         .map(|k| {

@@ -1,6 +1,6 @@
 //! Mode shapes, modal integrals, profiles and thread safety against closed forms.
 
-use flexsa::model::integrals::integrate_over;
+use flexsa::model::quadrature::integrate_over;
 use flexsa::model::modes::{cantilever_root, ModeShape};
 use flexsa::model::params::ProfileKind;
 use flexsa::model::profile::Profile;

@@ -150,7 +150,7 @@ fn arm_report_is_identical_on_one_two_and_three_threads() {
 fn invalid_sampled_designs_are_counted_not_fatal() {
     let t2 = r#"{ "name": "T2", "distribution": "normal", "mean": 0.2, "sd": 0.1, "unit": "cm" }"#;
     let study = small_arm_study(t2, 64);
-    let design = pipeline::design(&study).unwrap();
+    let design = study.design().unwrap();
     let negative = (0..design.layout().evaluations())
         .filter(|k| design.point(*k)[4] <= 0.0)
         .count();
@@ -187,7 +187,7 @@ fn above_yield_counts_the_designs_whose_root_stress_exceeds_the_yield_strength()
     )
     .expect("a valid study");
     let r = report_json(&study, 2);
-    let design = pipeline::design(&study).unwrap();
+    let design = study.design().unwrap();
     let evaluator = flexsa::batch::StudyEvaluator::new(&study);
     let (mut above, mut outside) = (0, 0);
     for k in 0..design.layout().evaluations() {
@@ -217,7 +217,7 @@ fn model_check_reports_the_refined_change_of_a_seeded_subsample() {
     assert_eq!(check["settings"]["modes"], 4);
     assert_eq!(check["compared"], 32);
     let evaluator = flexsa::batch::StudyEvaluator::new(&study);
-    let design = pipeline::design(&study).unwrap();
+    let design = study.design().unwrap();
     for (name, column) in [("ve", 0), ("md", 1), ("peak_stress2", 6)] {
         let entry = &check["outputs"][name];
         let k = entry["max_design"].as_u64().unwrap() as usize;

@@ -1295,9 +1295,9 @@ fn the_report_says_where_it_comes_from_and_embeds_a_valid_study() {
     let again: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("again.json")).unwrap()).unwrap();
     assert_eq!(again["run"]["evaluations_reused"], 64);
-    assert_eq!(flexsa::report::format_utc(0), "1970-01-01T00:00:00Z");
+    assert_eq!(flexsa::timestamp::format_utc(0), "1970-01-01T00:00:00Z");
     assert_eq!(
-        flexsa::report::format_utc(951_827_696),
+        flexsa::timestamp::format_utc(951_827_696),
         "2000-02-29T12:34:56Z"
     );
 }

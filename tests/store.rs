@@ -259,8 +259,8 @@ fn the_embedded_definition_is_a_valid_study_of_the_same_designs() {
         assert_eq!(again.definition(), definition);
         assert_eq!(Fingerprint::of(&again), Fingerprint::of(&study));
         let (d1, d2) = (
-            pipeline::design(&study).unwrap(),
-            pipeline::design(&again).unwrap(),
+            study.design().unwrap(),
+            again.design().unwrap(),
         );
         assert_eq!(d1.points(), d2.points());
     }
@@ -269,7 +269,7 @@ fn the_embedded_definition_is_a_valid_study_of_the_same_designs() {
 #[test]
 fn stored_rows_round_trip_bit_for_bit_with_failures_and_flags() {
     let (study, text) = ishigami(4, "");
-    let design = pipeline::design(&study).unwrap();
+    let design = study.design().unwrap();
     let dir = scratch("roundtrip");
     let path = dir.join("s.sqlite");
     let mut store = Store::open(&path).unwrap();
@@ -534,7 +534,7 @@ fn the_store_is_committed_while_the_batch_runs() {
         }
     }
     let (study, text) = ishigami(64, "");
-    let design = pipeline::design(&study).unwrap();
+    let design = study.design().unwrap();
     let dir = scratch("live");
     let path = dir.join("s.sqlite");
     let mut store = Store::open(&path).unwrap();

@@ -18,7 +18,7 @@ pub fn study(base_samples: usize) -> Study {
 
 /// ve and md of the stand-in for every design of the study, in canonical order.
 pub fn stand_in(study: &Study) -> Vec<Vec<f64>> {
-    let design = pipeline::design(study).expect("design");
+    let design = study.design().expect("design");
     let (mut ve, mut md) = (Vec::new(), Vec::new());
     for k in 0..design.layout().evaluations() {
         // L, T, W in cm as the study gives them.

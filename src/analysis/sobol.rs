@@ -12,6 +12,7 @@ mod azzini;
 mod bootstrap;
 mod diagnostics;
 mod estimator;
+mod formulas;
 mod jansen;
 mod salib;
 
@@ -128,7 +129,7 @@ fn prepare(
     layout: &Layout,
     y: &[f64],
     output: usize,
-    formulas: &dyn estimator::Formulas,
+    formulas: &dyn formulas::Formulas,
 ) -> Result<Prepared, AnalysisError> {
     let (d, rpb, n) = (layout.dim, layout.rows_per_base(), layout.base_samples);
     if y.len() != layout.evaluations() {

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use flexsa::files::safe_file_stem;
-use flexsa::shard::{Shard, ShardSpec};
+use flexsa::sampling::{Shard, ShardSpec};
 use flexsa::study::{Study, DEFAULT_STUDY};
 
 /// What `run` (or `validate`) will do, resolved from the command line.

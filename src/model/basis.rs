@@ -61,12 +61,10 @@
 //!
 //! At least 2 functions per link: a tip force and a tip moment are two independent loads.
 
-use super::integrals::integrate_over;
+use super::quadrature::integrate_over;
 use super::modes::{bisect, cantilever_root, ModeShape};
 use super::params::{ArmParams, Basis};
 
-/// Fewest functions per link `basis=joint_loads` accepts (a tip force and a tip moment).
-pub const MIN_JOINT_LOADS_FUNCTIONS: usize = 2;
 
 /// A rigid body at a link's tip, about the tip: mass (kg), first moment (kg m) and second moment
 /// (kg m^2) along the link's axis.

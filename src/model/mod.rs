@@ -143,11 +143,12 @@ pub mod modes;
 pub mod outputs;
 pub mod params;
 pub mod profile;
+pub mod quadrature;
 pub mod simulation;
 pub mod verlet;
 
 pub use dynamics::ArmDynamics;
-pub use joint::JointParams;
+pub use params::JointParams;
 pub use outputs::ArmOutputs;
 pub use params::{
     default_modes, ArmParams, Basis, DampingModel, DriveKind, Formulation, Integrator, ParamError,

@@ -1,9 +1,11 @@
 //! Design and manoeuvre parameters of one arm, with parsing and validation.
 
-use serde::Serialize;
+use serde::ser::SerializeMap;
+use serde::{Serialize, Serializer};
 
-use super::basis::MIN_JOINT_LOADS_FUNCTIONS;
-use super::joint::JointParams;
+/// Fewest functions per link `basis=joint_loads` accepts (a tip force and a tip moment).
+pub const MIN_JOINT_LOADS_FUNCTIONS: usize = 2;
+
 use crate::units::{parse_quantity, Quantity};
 
 /// Joint-motion profile of the rest-to-rest manoeuvre.
@@ -742,4 +744,191 @@ pub fn parameter_help() -> String {
         s.push_str(&format!("  {name:<16} {unit:<10} default {value}\n"));
     }
     s
+}
+
+/// The joints' gear settings; every entry absent means a rigid joint (the model as before).
+/// Absent entries are not serialised, so rigid-joint studies keep their definition (fingerprint).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointParams {
+    /// `joint{i}_stiffness`, N m/rad (> 0).
+    pub stiffness: [Option<f64>; 2],
+    /// `joint{i}_damping`, N m s/rad (>= 0; absent: 0).
+    pub damping: [Option<f64>; 2],
+    /// `motor{i}_inertia`, rotor inertia reflected to the link side, kg m^2 (>= 0; absent: 0;
+    /// > 0 needed under the pd and torque drives).
+    pub motor_inertia: [Option<f64>; 2],
+}
+
+impl JointParams {
+    /// The field names, SI: joint{i}_stiffness (N m/rad), joint{i}_damping (N m s/rad),
+    /// motor{i}_inertia (kg m^2).
+    pub const FIELDS: &'static [&'static str] = &[
+        "joint1_stiffness",
+        "joint2_stiffness",
+        "joint1_damping",
+        "joint2_damping",
+        "motor1_inertia",
+        "motor2_inertia",
+    ];
+
+    /// Whether any joint is elastic (has a stiffness).
+    pub fn is_elastic(&self) -> bool {
+        self.stiffness.iter().any(Option::is_some)
+    }
+
+    /// The joint (0 or 1) a joint field belongs to.
+    pub fn joint_of(name: &str) -> Option<usize> {
+        let index = Self::FIELDS.iter().position(|f| *f == name)?;
+        Some(index % 2)
+    }
+
+    /// A name shaped like a joint field but for a joint the arm does not have (joint3_stiffness,
+    /// motor0_inertia): the error that says so.
+    pub fn absent_joint(name: &str) -> Option<ParamError> {
+        let (prefix, rest, suffix) = if let Some(rest) = name.strip_prefix("joint") {
+            let (digits, suffix) = rest.split_at(rest.find('_')?);
+            ("joint", digits, suffix)
+        } else {
+            let rest = name.strip_prefix("motor")?;
+            let (digits, suffix) = rest.split_at(rest.find('_')?);
+            ("motor", digits, suffix)
+        };
+        let known = Self::FIELDS
+            .iter()
+            .any(|f| f.starts_with(prefix) && f.ends_with(suffix));
+        if rest.is_empty() || !rest.bytes().all(|b| b.is_ascii_digit()) || !known {
+            return None;
+        }
+        if rest == "1" || rest == "2" {
+            return None;
+        }
+        Some(ParamError::OutOfRange {
+            field: name.to_string(),
+            value: format!("joint {rest}"),
+            allowed: format!(
+                "the arm has two joints: {prefix}1{suffix} or {prefix}2{suffix} (joint 1 at the \
+                 hub, joint 2 between the links)"
+            ),
+        })
+    }
+
+    fn slot(&mut self, name: &str) -> Option<&mut Option<f64>> {
+        let index = Self::FIELDS.iter().position(|f| *f == name)?;
+        let joint = index % 2;
+        Some(match index / 2 {
+            0 => &mut self.stiffness[joint],
+            1 => &mut self.damping[joint],
+            _ => &mut self.motor_inertia[joint],
+        })
+    }
+
+    /// The value of a joint field: None for a name that is not one, Some(None) when absent.
+    pub fn get(&self, name: &str) -> Option<Option<f64>> {
+        let index = Self::FIELDS.iter().position(|f| *f == name)?;
+        let joint = index % 2;
+        Some(match index / 2 {
+            0 => self.stiffness[joint],
+            1 => self.damping[joint],
+            _ => self.motor_inertia[joint],
+        })
+    }
+
+    /// Sets a joint field (SI), checking its own range; None for a name that is not one.
+    pub fn set_value(&mut self, name: &str, value: f64) -> Option<Result<(), ParamError>> {
+        let checked = check(name, value);
+        let slot = self.slot(name)?;
+        Some(checked.map(|_| *slot = Some(value)))
+    }
+
+    /// The fields that are present, in `FIELDS` order.
+    pub fn present(&self) -> impl Iterator<Item = (&'static str, f64)> + '_ {
+        Self::FIELDS
+            .iter()
+            .filter_map(|name| self.get(name).flatten().map(|v| (*name, v)))
+    }
+
+    /// Range checks (fields are public) and the cross-field conditions.
+    pub fn validate(&self, drive: DriveKind) -> Result<(), ParamError> {
+        for (name, value) in self.present() {
+            check(name, value)?;
+        }
+        for i in 0..2 {
+            if self.stiffness[i].is_none() {
+                for (name, given) in [
+                    (Self::FIELDS[2 + i], self.damping[i]),
+                    (Self::FIELDS[4 + i], self.motor_inertia[i]),
+                ] {
+                    if let Some(v) = given {
+                        return Err(ParamError::OutOfRange {
+                            field: name.to_string(),
+                            value: v.to_string(),
+                            allowed: format!(
+                                "only with joint{}_stiffness: without a stiffness joint {} is \
+                                 rigid and has no gear",
+                                i + 1,
+                                i + 1
+                            ),
+                        });
+                    }
+                }
+            } else if drive != DriveKind::Prescribed && self.motor_inertia[i].unwrap_or(0.0) <= 0.0
+            {
+                return Err(ParamError::OutOfRange {
+                    field: Self::FIELDS[4 + i].to_string(),
+                    value: self.motor_inertia[i].unwrap_or(0.0).to_string(),
+                    allowed: format!(
+                        "an inertia > 0 in kg m^2 with an elastic joint {} under the pd or torque \
+                         drive (the motor equation J_m theta_m'' = tau_m - tau_spring is singular \
+                         at J_m = 0)",
+                        i + 1
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// What a joint field allows, in words.
+    pub fn allowed(name: &str) -> &'static str {
+        match Self::joint_field_kind(name) {
+            0 => "a stiffness > 0 in N m/rad (absent: a rigid joint)",
+            1 => "a damping >= 0 in N m s/rad",
+            _ => "an inertia >= 0 in kg m^2",
+        }
+    }
+
+    fn joint_field_kind(name: &str) -> usize {
+        Self::FIELDS
+            .iter()
+            .position(|f| *f == name)
+            .map_or(2, |i| i / 2)
+    }
+}
+
+fn check(name: &str, value: f64) -> Result<(), ParamError> {
+    let ok = value.is_finite()
+        && match JointParams::joint_field_kind(name) {
+            0 => value > 0.0,
+            _ => value >= 0.0,
+        };
+    if ok {
+        Ok(())
+    } else {
+        Err(ParamError::OutOfRange {
+            field: name.to_string(),
+            value: value.to_string(),
+            allowed: JointParams::allowed(name).to_string(),
+        })
+    }
+}
+
+impl Serialize for JointParams {
+    /// Only the fields given (flattened into the arm's parameters).
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut map = serializer.serialize_map(None)?;
+        for (name, value) in self.present() {
+            map.serialize_entry(name, &value)?;
+        }
+        map.end()
+    }
 }

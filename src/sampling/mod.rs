@@ -13,6 +13,7 @@ mod error;
 mod factors;
 mod monte_carlo;
 mod saltelli;
+mod shard;
 mod sobol_seq;
 
 pub use self::csv::read_outputs_csv;
@@ -21,4 +22,5 @@ pub use self::factors::{Distribution, Factor, FactorSpace};
 pub use self::saltelli::{
     saltelli, Block, Layout, RowOrder, SaltelliDesign, SaltelliOptions, SamplerKind,
 };
+pub use self::shard::{Shard, ShardError, ShardSpec};
 pub use self::sobol_seq::SobolPoints;

@@ -160,6 +160,17 @@ impl SaltelliDesign {
         self.layout
     }
 
+    /// Rows holding independent samples (the A and B matrices), for rank correlations and the
+    /// HTML report's scatter plots.
+    pub fn independent_rows(&self) -> Vec<usize> {
+        let layout = self.layout;
+        let per = layout.rows_per_base();
+        let (a, b) = (layout.offset(Block::A), layout.offset(Block::B));
+        (0..layout.base_samples)
+            .flat_map(|n| [n * per + a, n * per + b])
+            .collect()
+    }
+
     /// Physical factor values of evaluation `k` (canonical order); panics if `k >= evaluations()`,
     /// like slice indexing.
     pub fn point(&self, k: usize) -> &[f64] {

@@ -16,19 +16,12 @@ use std::path::{Path, PathBuf};
 use rusqlite::params;
 
 use super::status::{design_index, Coverage, MissingRange};
-use super::{block_from_code, block_name, to_bytes, Fingerprint, Store, StoreError, StoredShard};
+use super::{
+    block_from_code, block_name, to_bytes, Fingerprint, MergedFrom, Store, StoreError,
+};
 use crate::files::{check_writable, parent_dir, FileLock, LockError};
 use crate::sampling::{saltelli, Layout};
 use crate::study::Study;
-
-/// One input of a merged store, as its `meta.merged_from` lists it.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct MergedFrom {
-    pub file: String,
-    /// `None` for a store of a whole run.
-    pub shard: Option<StoredShard>,
-    pub evaluations: usize,
-}
 
 /// What a merge did.
 #[derive(Clone, Debug)]

@@ -74,7 +74,7 @@ use rusqlite::{params, Connection, OpenFlags, OptionalExtension};
 
 use crate::batch::{Checkpoint, DesignFlags, DesignStatus, FailureKind, Observer};
 use crate::sampling::{Block, Layout, SaltelliDesign};
-use crate::shard::Shard;
+use crate::sampling::Shard;
 pub use fingerprint::Fingerprint;
 
 /// Rows the writer commits at once at most.
@@ -183,6 +183,15 @@ fn from_bytes(bytes: &[u8]) -> Vec<f64> {
         .chunks_exact(8)
         .map(|c| f64::from_le_bytes(c.try_into().expect("chunks of 8 bytes")))
         .collect()
+}
+
+/// One input of a merged store, as its `meta.merged_from` lists it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MergedFrom {
+    pub file: String,
+    /// `None` for a store of a whole run.
+    pub shard: Option<StoredShard>,
+    pub evaluations: usize,
 }
 
 /// The shard a shard store holds (`meta.shard`).
@@ -473,7 +482,7 @@ impl Store {
         self.set_meta("output_names", &names(output_names))?;
         if stored.is_none() || fresh {
             self.set_meta("flexsa_version", env!("CARGO_PKG_VERSION"))?;
-            self.set_meta("created_at", &crate::report::timestamp_utc())?;
+            self.set_meta("created_at", &crate::timestamp::timestamp_utc())?;
         }
         Ok(Bound {
             new: stored.is_none(),

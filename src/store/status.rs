@@ -272,7 +272,7 @@ pub fn status(path: &Path) -> Result<StoreStatus, StoreError> {
     };
     let mut shards: Vec<StoredShard> = shard.into_iter().collect();
     if let Some(merged) = store.meta("merged_from")? {
-        let from: Vec<super::merge::MergedFrom> =
+        let from: Vec<super::MergedFrom> =
             serde_json::from_str(&merged).map_err(|e| StoreError::NotAStore {
                 path: name.clone(),
                 detail: format!("its merged_from entry is not valid ({e})"),

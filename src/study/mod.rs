@@ -17,7 +17,10 @@
 //! the report records.
 
 mod json;
+mod sequential;
 pub mod tolerance;
+
+pub use sequential::Sequential;
 
 use std::path::Path;
 
@@ -27,7 +30,6 @@ use serde_json::{Map, Value};
 use crate::analysis::{Estimator, SobolOptions};
 use crate::model::{ArmParams, JointParams};
 use crate::sampling::{Distribution, Factor, FactorSpace, SaltelliOptions, SamplerKind};
-use crate::sequential::Sequential;
 use crate::units::Quantity;
 use json::{display_path, Obj};
 
@@ -355,6 +357,12 @@ impl Study {
         // The sampler's own checks (duplicate names, bad ranges) run now, not mid-study.
         study.factor_space()?;
         Ok(study)
+    }
+
+    /// The study's Saltelli design (its sample matrix, rows in the store's order).
+    pub fn design(&self) -> Result<crate::sampling::SaltelliDesign, StudyError> {
+        crate::sampling::saltelli(&self.factor_space()?, &self.sampling)
+            .map_err(|e| StudyError::new(format!("sampling: {e}")))
     }
 
     /// The factor space the sampler draws from: the study's factors, then the dummy factor

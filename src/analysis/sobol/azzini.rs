@@ -17,7 +17,7 @@
 //!   `S^c_jk = 2 sum (f_ABk - f_ABj)(f_BAj - f_BAk) / sum [(f_ABj - f_BAj)^2 + (f_ABk - f_BAk)^2]`,
 //!   `S_jk = S^c_jk - S_j - S_k`.
 
-use super::estimator::{pairs, Formulas};
+use super::formulas::{pairs, Formulas};
 
 pub(crate) struct Azzini;
 

@@ -1,7 +1,7 @@
 //! Bootstrap over base rows, as one matrix product.
 //!
 //! Every estimator is a ratio of sums over base rows of per-row terms (see
-//! [`super::estimator::Formulas`]). A bootstrap
+//! [`super::formulas::Formulas`]). A bootstrap
 //! resample that draws `n` rows with replacement is a vector of row multiplicities `w`, and its
 //! sums are `Q w`, with `Q` the (terms x rows) matrix. A block of resamples is therefore one
 //! dense product `Q W`, which runs at GEMM speed instead of gathering rows at random.

@@ -35,6 +35,7 @@
 //! | linear c=[1,1.5,2,3,5,0.5] | 6 | 1024 | 4.94e-7 | 0.24 (0.28, 0.28, 0.08) | 8.18 | 1.000 / 1.000 / 1.000 |
 //! | linear c=[1,1.5,2,3,5,0.5] | 6 | 4096 | 7.92e-9 | 0.07 (0.11, 0.34, 0.04) | 1.08 | 1.000 / 1.000 / 1.000 |
 
+use super::formulas::Formulas;
 use serde::Serialize;
 
 /// Which estimator an analysis uses (`analysis.estimator` in a study).
@@ -101,19 +102,3 @@ impl Estimator {
     }
 }
 
-/// One estimator as ratios of sums of per-row terms.
-pub(crate) trait Formulas: Sync {
-    /// Number of per-row terms for `d` factors.
-    fn term_count(&self, d: usize, second_order: bool) -> usize;
-    /// Terms of one base row from its standardised outputs `z` in canonical order
-    /// (A, AB_1..AB_D, [BA_1..BA_D], B).
-    fn terms(&self, z: &[f64], d: usize, second_order: bool, out: &mut [f64]);
-    /// Indices from the sums `s` of the terms over `n` rows (or weights summing to `n`):
-    /// `[S_1..S_D, ST_1..ST_D, S_jk (j < k)]`.
-    fn indices(&self, s: &[f64], n: f64, d: usize, second_order: bool, out: &mut [f64]);
-}
-
-/// Pairs `(j, k)`, `j < k`, in lexicographic order, the order of the S2 terms and indices.
-pub(crate) fn pairs(d: usize) -> impl Iterator<Item = (usize, usize)> {
-    (0..d).flat_map(move |j| (j + 1..d).map(move |k| (j, k)))
-}

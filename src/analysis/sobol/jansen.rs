@@ -13,7 +13,7 @@
 //! `E[(f(u) - f(v))^2] = 2 (V - V^c_s)` for points `u, v` that share exactly the coordinates `s`
 //! (Jansen 1999; Saltelli et al. 2010, table 2, formulas (f) and (b)).
 
-use super::estimator::{pairs, Formulas};
+use super::formulas::{pairs, Formulas};
 
 pub(crate) struct Jansen;
 

@@ -6,7 +6,7 @@
 //!
 //! each divided by `V`, the population variance of the concatenated A and B outputs.
 
-use super::estimator::Formulas;
+use super::formulas::Formulas;
 
 pub(crate) struct Salib;
 
@@ -51,7 +51,7 @@ impl Formulas for Salib {
             out[d + i] = 0.5 * (s[5 + d + i] / n) / variance;
         }
         if second_order {
-            for (p, (j, k)) in super::estimator::pairs(d).enumerate() {
+            for (p, (j, k)) in super::formulas::pairs(d).enumerate() {
                 let v_jk = (s[5 + 2 * d + p] / n - mean_ab) / variance;
                 out[2 * d + p] = v_jk - out[j] - out[k];
             }

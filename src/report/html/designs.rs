@@ -34,7 +34,7 @@ impl Designs {
             .ok_or("the report has no study.definition")?;
         let study = Study::parse(&definition.to_string())
             .map_err(|e| format!("the report's study definition does not load: {e}"))?;
-        let design = crate::pipeline::design(&study).map_err(|e| e.to_string())?;
+        let design = study.design().map_err(|e| e.to_string())?;
         let store = Store::open_read_only(store).map_err(|e| e.to_string())?;
         store
             .check(&Fingerprint::of(&study))
@@ -90,7 +90,7 @@ impl Designs {
 
     /// The rows of the A and B matrices (independent samples), canonical order.
     pub fn independent_rows(&self) -> Vec<usize> {
-        crate::pipeline::independent_rows(&self.design)
+        self.design.independent_rows()
     }
 
     /// Whether the study's model is the flexible arm (not an analytic test function).
