@@ -154,6 +154,6 @@ pub fn figure(report: &Value) -> Figure {
     Figure {
         title: title.into(),
         body,
-        caption: escape("Each line is one factor's index computed on the first N/8, N/4, N/2 and N base samples of the same design (no new simulation), with its confidence interval as a band (the axis is cut at -0.5 and 1.5). Lines that are flat and bands that shrink by about 1/sqrt(2) per doubling mean N was enough to rank the factors; lines still moving at N mean it was not."),
+        caption: escape("Each line is one factor's index computed on the first N/8, N/4, N/2 and N base samples of the same design (no new simulation), with its confidence interval as a band (the axis spans 0 to 1 and the intervals, at most -0.5 to 1.5: a wider band is cut at the axis). Lines that are flat and bands that shrink by about 1/sqrt(2) per doubling mean N was enough to rank the factors; lines still moving at N mean it was not."),
     }
 }

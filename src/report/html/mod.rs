@@ -269,6 +269,10 @@ fn header(report: &Value) -> String {
     h
 }
 
+/// Total-order index below which a resolved effect is reported as too small to matter (1 % of
+/// the output's variance).
+const SMALL_EFFECT: f64 = 0.01;
+
 /// Key findings in sentences, from the report's indices and summaries.
 fn findings(report: &Value) -> String {
     let names = factor_names(report);
@@ -297,15 +301,18 @@ fn findings(report: &Value) -> String {
                 )
             })
             .collect();
-        let negligible: Vec<&str> = order
-            .iter()
-            .filter(|&&i| {
-                st[i]
-                    .map(|e| e.low <= 0.0 || e.value < 0.01)
-                    .unwrap_or(false)
-            })
-            .map(|&i| names[i].as_str())
-            .collect();
+        // Two different statements: an interval that reaches 0 cannot tell the effect from none
+        // at this N; an interval above 0 with ST below 1 % is a resolved effect too small to
+        // matter for design.
+        let pick = |test: fn(&plot::Est) -> bool| -> Vec<&str> {
+            order
+                .iter()
+                .filter(|&&i| st[i].as_ref().is_some_and(test))
+                .map(|&i| names[i].as_str())
+                .collect()
+        };
+        let unresolved = pick(|e| e.low <= 0.0);
+        let small = pick(|e| e.low > 0.0 && e.value < SMALL_EFFECT);
         let sum_s1: f64 = s1.iter().flatten().map(|e| e.value).sum();
         let mut text = format!(
             "{} ({} scale): the largest total effects are {}; first-order effects add up to {:.0} % of the variance, so interactions carry about {:.0} %.",
@@ -315,10 +322,17 @@ fn findings(report: &Value) -> String {
             100.0 * sum_s1,
             (100.0 * (1.0 - sum_s1)).max(0.0)
         );
-        if !negligible.is_empty() {
+        if !unresolved.is_empty() {
             text.push_str(&format!(
-                " Indistinguishable from no effect: {}.",
-                negligible.join(", ")
+                " Not distinguishable from no effect at this N (the ST interval reaches 0): {}.",
+                unresolved.join(", ")
+            ));
+        }
+        if !small.is_empty() {
+            text.push_str(&format!(
+                " Resolved but below {:.0} % of the variance (ST < {SMALL_EFFECT}, interval above 0): {}.",
+                100.0 * SMALL_EFFECT,
+                small.join(", ")
             ));
         }
         items.push(escape(&text));
@@ -484,4 +498,38 @@ pub fn render_with_store(report: &Value, store: Option<&std::path::Path>) -> Str
 /// The default HTML path of a report: `x.report.json` -> `x.report.html` (beside it).
 pub fn default_path(report: &std::path::Path) -> std::path::PathBuf {
     report.with_extension("html")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Truth: the intervals themselves. A factor whose ST interval reaches 0 is called not
+    /// distinguishable from no effect; one whose interval lies above 0 with ST below 1 % is
+    /// called resolved but small, never "no effect"; a large one is neither.
+    #[test]
+    fn findings_tell_unresolved_effects_from_small_ones() {
+        let est = |value: f64, low: f64, high: f64| {
+            serde_json::json!({"value": value, "ci_low": low, "ci_high": high, "half_width": (high - low) / 2.0})
+        };
+        let report = serde_json::json!({
+            "factors": ["big", "small", "unresolved"],
+            "outputs": {"y": {
+                "scale": "linear",
+                "first_order": {"big": est(0.9, 0.85, 0.95), "small": est(0.004, 0.002, 0.006), "unresolved": est(0.001, -0.002, 0.004)},
+                "total_order": {"big": est(0.95, 0.9, 1.0), "small": est(0.005, 0.003, 0.007), "unresolved": est(0.002, -0.001, 0.005)},
+            }},
+        });
+        let text = findings(&report);
+        let sentence = |start: &str| {
+            let i = text.find(start).unwrap_or_else(|| panic!("no {start:?} in {text}"));
+            let rest = &text[i..];
+            rest[..rest.find(". ").or_else(|| rest.find(".<")).unwrap()].to_string()
+        };
+        let unresolved = sentence("Not distinguishable from no effect");
+        let small = sentence("Resolved but below 1 %");
+        assert!(unresolved.contains("unresolved") && !unresolved.contains("small"), "{text}");
+        assert!(small.contains("small") && !small.contains("unresolved"), "{text}");
+        assert!(!unresolved.contains("big") && !small.contains("big"), "{text}");
+    }
 }

@@ -96,9 +96,22 @@ pub fn figure(designs: Result<&Designs, String>) -> Figure {
         title: title.into(),
         body: format!("<div class=\"panel\" id=\"fig-7-validity\">\n{svg}</div>\n"),
         caption: escape(&format!(
-            "The evaluated designs are split into {} bins of equal count (about {} each) along R; each point is the share of a bin's designs whose maximum deflection md exceeds 5 % of L1 + L2 (the linear, small-deflection model is then outside its stated range) or whose peak root stress exceeds the yield strength. Conclusions drawn where a share is high rest on designs the model does not describe well.",
+            "The evaluated designs are split into {} bins of equal count (about {} each) along R; each point is the share of a bin's designs whose maximum deflection md exceeds 5 % of L1 + L2 or whose peak root stress exceeds the yield strength. {}",
             s.len(),
-            s[0].3
+            s[0].3,
+            large_deflection_reading(designs)
         )),
+    }
+}
+
+/// What a large deflection means for this report's model: the geometrically exact formulation
+/// describes it (it is checked against an independent peer there, docs/verification.md); the
+/// assumed-modes formulation is linear and outside its stated range beyond 5 % of L1 + L2.
+fn large_deflection_reading(designs: &Designs) -> &'static str {
+    use crate::model::Formulation;
+    use crate::study::ModelSpec;
+    match &designs.study.model {
+        ModelSpec::FlexibleArm { fixed } if fixed.formulation == Formulation::GeometricallyExact => "This study's geometrically exact model holds at large deflection (it agrees with an independent beam model there), so a high deflection share marks floppy designs, not a model outside its range; a high yield share marks designs that would not survive the manoeuvre.",
+        _ => "This study's assumed-modes model is linear: where the deflection share is high its numbers are outside the model's stated range (rerun with formulation geometrically_exact); a high yield share marks designs that would not survive the manoeuvre.",
     }
 }
