@@ -57,20 +57,99 @@ pub struct PathError {
     pub reason: String,
 }
 
-/// Checks that `path` can be (re)written by [`write_atomic`] or opened as a store: its
-/// directory exists and a file can be created in it (one is created and removed), and the
-/// path is not a directory. `existing_rw` also checks that an existing file opens for reading
-/// and writing (the store is updated in place).
+/// The output path that means standard output: `-o -` of `flexsa sample` and `flexsa export`
+/// (the commands whose output is one stream); elsewhere it is refused.
+pub fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
+/// Writes an output to standard output for `-` ([`is_stdout`]), else atomically
+/// ([`write_atomic`]).
+pub fn write_output(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+) -> io::Result<()> {
+    if is_stdout(path) {
+        let mut out = BufWriter::new(io::stdout().lock());
+        write(&mut out)?;
+        return out.flush();
+    }
+    write_atomic(path, write)
+}
+
+/// The file a write to `path` replaces: `path` itself, or, where `path` is a symbolic link
+/// (to a file that exists or not), the file the chain of links names; the links are kept and
+/// the file they name is replaced. None when the links loop (more than 40).
+pub fn write_target(path: &Path) -> Option<PathBuf> {
+    let mut target = path.to_path_buf();
+    for _ in 0..40 {
+        match std::fs::symlink_metadata(&target) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let link = std::fs::read_link(&target).ok()?;
+                target = parent_dir(&target).join(link);
+            }
+            _ => return Some(target),
+        }
+    }
+    None
+}
+
+/// What an existing path is, when flexsa may not replace it: everything but a regular file.
+fn special_kind(meta: &std::fs::Metadata) -> Option<&'static str> {
+    let kind = meta.file_type();
+    if kind.is_file() {
+        return None;
+    }
+    if kind.is_dir() {
+        return Some("a directory");
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if kind.is_fifo() {
+            return Some("a FIFO (named pipe)");
+        }
+        if kind.is_socket() {
+            return Some("a socket");
+        }
+        if kind.is_block_device() || kind.is_char_device() {
+            return Some("a device");
+        }
+    }
+    Some("not a regular file")
+}
+
+/// Checks that `path` can be (re)written by [`write_atomic`] or opened as a store: a missing
+/// file or a regular file, or a symbolic link to one (the file it names is replaced, the link
+/// kept); never a directory, device, FIFO or socket, which flexsa refuses to replace. Its
+/// directory must exist and take a new file (one is created and removed). `existing_rw` also
+/// checks that an existing file opens for reading and writing (the store is updated in place).
 pub fn check_writable(path: &Path, option: &str, existing_rw: bool) -> Result<(), PathError> {
     let fail = |reason: String| PathError {
         option: option.to_string(),
         path: path.display().to_string(),
         reason,
     };
-    if path.is_dir() {
-        return Err(fail("is a directory; give a file path".into()));
+    if is_stdout(path) {
+        return Err(fail(
+            "standard output takes one stream: only `flexsa sample` and `flexsa export` write to it; give a file path".into(),
+        ));
     }
-    let dir = parent_dir(path);
+    let target = write_target(path)
+        .ok_or_else(|| fail("is a loop of symbolic links; give a file path".into()))?;
+    if let Ok(meta) = std::fs::metadata(&target) {
+        if let Some(kind) = special_kind(&meta) {
+            let named = if target == path {
+                String::new()
+            } else {
+                format!(" (the symbolic link names {})", target.display())
+            };
+            return Err(fail(format!(
+                "is {kind}{named}; flexsa writes only regular files and replaces nothing else: give a file path"
+            )));
+        }
+    }
+    let dir = parent_dir(&target);
     if !dir.exists() {
         return Err(fail(format!(
             "the directory {} does not exist; create it first",
@@ -84,11 +163,11 @@ pub fn check_writable(path: &Path, option: &str, existing_rw: bool) -> Result<()
         .prefix(".flexsa-check-")
         .tempfile_in(dir)
         .map_err(|e| fail(format!("cannot create a file in {}: {e}", dir.display())))?;
-    if existing_rw && path.exists() {
+    if existing_rw && target.exists() {
         OpenOptions::new()
             .read(true)
             .write(true)
-            .open(path)
+            .open(&target)
             .map_err(|e| fail(format!("cannot open it for reading and writing: {e}")))?;
     }
     Ok(())
@@ -97,11 +176,17 @@ pub fn check_writable(path: &Path, option: &str, existing_rw: bool) -> Result<()
 /// Writes `path` atomically: `write` fills a temporary file in the same directory, which is
 /// flushed, fsynced and renamed over `path` (the directory is fsynced after). On any error the
 /// temporary file is removed and `path` is untouched. A new file gets mode 0644, a replaced
-/// one keeps its mode.
+/// one keeps its mode. A symbolic link is followed ([`write_target`]): the file it names is
+/// replaced and the link kept. Anything but a regular file is refused, not replaced.
 pub fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
 ) -> io::Result<()> {
+    let refused = |why: String| io::Error::new(io::ErrorKind::InvalidInput, why);
+    let path = &write_target(path).ok_or_else(|| refused(format!("{}: a loop of symbolic links", path.display())))?;
+    if let Some(kind) = std::fs::metadata(path).ok().as_ref().and_then(special_kind) {
+        return Err(refused(format!("{} is {kind}; flexsa replaces only regular files", path.display())));
+    }
     let dir = parent_dir(path);
     let mut tmp = tempfile::Builder::new()
         .prefix(".flexsa-tmp-")

@@ -15,7 +15,8 @@ use clap::{Parser, Subcommand, ValueEnum};
 use cli::plan::{PlanError, RunArgs, RunPlan};
 use flexsa::batch::{Observer, ProgressBarObserver, Silent};
 use flexsa::files::{
-    check_writable, safe_file_stem, write_atomic, write_string_atomic, FileLock, LockError,
+    check_writable, is_stdout, safe_file_stem, write_atomic, write_output, write_string_atomic,
+    FileLock, LockError,
 };
 use flexsa::interrupt;
 use flexsa::model::{simulate_with_stats, ArmOutputs, ArmParams, SimStats};
@@ -100,7 +101,7 @@ enum Command {
     Sample {
         /// Study definition (JSON).
         study: PathBuf,
-        /// CSV path for the design.
+        /// CSV path for the design (`-`: standard output).
         #[arg(short, long)]
         output: PathBuf,
         /// Row order: salib (per base row: A, AB_1..AB_D, [BA_1..BA_D], B) or blocks.
@@ -167,7 +168,7 @@ enum Command {
     Export {
         /// The evaluation store (<study>.flexsa.sqlite).
         store: PathBuf,
-        /// CSV path [default: <store name>.evaluations.csv in the working directory].
+        /// CSV path (`-`: standard output) [default: <store name>.evaluations.csv in the working directory].
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
@@ -547,12 +548,13 @@ fn cmd_sample(study: &Path, output: &Path, order: RowOrder) -> Result<(), Failur
         option: "-o",
         in_place: false,
     };
-    pipeline::preflight_files(&study, &[target])?;
+    let targets = if is_stdout(output) { &[][..] } else { &[target][..] };
+    pipeline::preflight_files(&study, targets)?;
     let design = study.design().map_err(RunError::from)?;
     for w in design.warnings() {
         note(&format!("warning: {w}"));
     }
-    write_atomic(output, |w| {
+    write_output(output, |w| {
         design.write_csv(w, &study.factor_names(), order)
     })
     .map_err(|e| runtime(format!("cannot write {}: {e}", output.display())))?;
@@ -789,9 +791,11 @@ fn cmd_export(store_path: &Path, output: Option<PathBuf>) -> Result<(), Failure>
     } else {
         "CSV (default from the store name)"
     };
-    check_writable(&path, option, false).map_err(|e| invalid(e.to_string()))?;
+    if !is_stdout(&path) {
+        check_writable(&path, option, false).map_err(|e| invalid(e.to_string()))?;
+    }
     let mut summary = None;
-    write_atomic(&path, |w| match store.export_csv(w) {
+    write_output(&path, |w| match store.export_csv(w) {
         Ok(s) => {
             summary = Some(s);
             Ok(())
