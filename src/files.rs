@@ -57,6 +57,54 @@ pub struct PathError {
     pub reason: String,
 }
 
+/// Most bytes read from a study file (16 MiB; the shipped ones are about 2 KiB).
+pub const MAX_STUDY_BYTES: u64 = 16 << 20;
+
+/// Most bytes read from a JSON report (256 MiB; a report of N = 65536 is a few MiB).
+pub const MAX_REPORT_BYTES: u64 = 256 << 20;
+
+/// Most bytes per row read from an outputs CSV (`flexsa analyze --outputs`, one row per
+/// design and a header): 4 KiB, room for some 200 outputs in full precision.
+pub const MAX_OUTPUTS_CSV_ROW_BYTES: u64 = 4 << 10;
+
+/// An input opened for reading at most `limit` bytes: a read past the limit fails with an error
+/// that names it (so `/dev/zero` or an endless FIFO ends at the limit, not in memory); a
+/// directory is refused at once.
+pub fn open_limited(path: &Path, limit: u64) -> io::Result<impl Read> {
+    if path.is_dir() {
+        return Err(io::Error::new(io::ErrorKind::InvalidInput, "is a directory, not a file"));
+    }
+    let file = File::open(path)?;
+    Ok(Limited { inner: file.take(limit + 1), limit, read: 0 })
+}
+
+/// [`open_limited`] read whole as UTF-8 text.
+pub fn read_limited(path: &Path, limit: u64) -> io::Result<String> {
+    let mut text = String::new();
+    open_limited(path, limit)?.read_to_string(&mut text)?;
+    Ok(text)
+}
+
+struct Limited<R> {
+    inner: R,
+    limit: u64,
+    read: u64,
+}
+
+impl<R: Read> Read for Limited<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.read += n as u64;
+        if self.read > self.limit {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!("larger than {} bytes, the most flexsa reads for this input", self.limit),
+            ));
+        }
+        Ok(n)
+    }
+}
+
 /// The output path that means standard output: `-o -` of `flexsa sample` and `flexsa export`
 /// (the commands whose output is one stream); elsewhere it is refused.
 pub fn is_stdout(path: &Path) -> bool {

@@ -15,8 +15,8 @@ use clap::{Parser, Subcommand, ValueEnum};
 use cli::plan::{PlanError, RunArgs, RunPlan};
 use flexsa::batch::{Observer, ProgressBarObserver, Silent};
 use flexsa::files::{
-    check_writable, is_stdout, safe_file_stem, write_atomic, write_output, write_string_atomic,
-    FileLock, LockError,
+    check_writable, is_stdout, open_limited, read_limited, safe_file_stem, write_atomic,
+    write_output, write_string_atomic, FileLock, LockError, MAX_OUTPUTS_CSV_ROW_BYTES, MAX_REPORT_BYTES,
 };
 use flexsa::interrupt;
 use flexsa::model::{simulate_with_stats, ArmOutputs, ArmParams, SimStats};
@@ -497,7 +497,7 @@ fn write_html(
 }
 
 fn cmd_html(report: &Path, output: Option<PathBuf>, store: Option<PathBuf>) -> Result<(), Failure> {
-    let text = std::fs::read_to_string(report)
+    let text = read_limited(report, MAX_REPORT_BYTES)
         .map_err(|e| invalid(format!("cannot read the report {}: {e}", report.display())))?;
     let json: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| invalid(format!("{}: not a JSON report: {e}", report.display())))?;
@@ -591,7 +591,8 @@ fn cmd_analyze(
     };
     pipeline::preflight(&study, threads, &[target], None, true)?;
     let layout = study.design().map_err(RunError::from)?.layout();
-    let file = std::fs::File::open(outputs).map_err(|e| {
+    let rows = layout.evaluations() as u64 + 1;
+    let file = open_limited(outputs, rows * MAX_OUTPUTS_CSV_ROW_BYTES).map_err(|e| {
         invalid(format!(
             "--outputs {}: cannot read it: {e}",
             outputs.display()
@@ -751,7 +752,7 @@ fn cmd_simulate(sets: &[String], history: Option<&Path>, history_dt: f64) -> Res
 fn cmd_compare(paths: &[PathBuf]) -> Result<(), Failure> {
     let mut reports = Vec::new();
     for p in paths {
-        let text = std::fs::read_to_string(p)
+        let text = read_limited(p, MAX_REPORT_BYTES)
             .map_err(|e| invalid(format!("cannot read {}: {e}", p.display())))?;
         let report: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| invalid(format!("{}: not a JSON report: {e}", p.display())))?;

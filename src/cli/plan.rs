@@ -52,7 +52,8 @@ impl RunPlan {
         let (study, study_text) = match args.study {
             Some(p) => {
                 let study = Study::load(p).map_err(|e| PlanError(e.to_string()))?;
-                let text = std::fs::read_to_string(p).unwrap_or_default();
+                let text = flexsa::files::read_limited(p, flexsa::files::MAX_STUDY_BYTES)
+                    .unwrap_or_default();
                 (study, text)
             }
             None => (

@@ -308,7 +308,7 @@ const TOP_KEYS: &[&str] = &[
 impl Study {
     /// Reads and validates a study file.
     pub fn load(path: &Path) -> Result<Study, StudyError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let text = crate::files::read_limited(path, crate::files::MAX_STUDY_BYTES).map_err(|e| {
             StudyError::new(format!("cannot read study file {}: {e}", path.display()))
         })?;
         Study::parse(&text).map_err(|e| StudyError::new(format!("{}: {e}", path.display())))
