@@ -265,11 +265,11 @@ fn history_csv_samples_the_run_the_outputs_come_from() {
         .all(|r| (r[3].hypot(r[4]) - r[5]).abs() <= 1e-15 + 1e-12 * r[5]));
 }
 
-/// A diverging design (ten full turns of each joint in 2 s) is a failed simulation: exit 1 with
-/// the reason and the design, no panic, nothing on stdout.
+/// A diverging design (two full turns of each joint in 10 ms, the largest angle accepted) is a
+/// failed simulation: exit 1 with the reason and the design, no panic, nothing on stdout.
 #[test]
 fn a_diverging_design_fails_cleanly() {
-    let o = flexsa(&["simulate", "--set", "theta_end=3600,3600"]);
+    let o = flexsa(&["simulate", "--set", "theta_end=720,720", "--set", "duration=0.01"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(

@@ -26,7 +26,12 @@ fn non_positive_lengths_thicknesses_widths_are_rejected() {
             let msg = rejected(name, value);
             assert!(msg.contains(&format!("`{name}`")), "{msg}");
             assert!(msg.contains(value), "{msg}");
-            assert!(msg.contains("positive length"), "{msg}");
+            let kind = match &name[..1] {
+                "L" => "a length from",
+                "T" => "a thickness from",
+                _ => "a width from",
+            };
+            assert!(msg.contains(kind), "{msg}");
         }
     }
 }
@@ -283,4 +288,43 @@ fn bad_joint_settings_are_rejected_naming_the_field() {
         assert!(v[key].as_f64().unwrap() > 0.0, "{key}");
     }
     assert_eq!(v["params"]["joint1_stiffness"].as_f64(), Some(20.0));
+}
+
+/// Truth: the stated physical ranges (`params::RANGES`, quoted in each message). A value just
+/// past a bound is refused naming the field, the value and the range; the bound itself (where
+/// it is allowed) is accepted. And a link too light for its tip body (more than
+/// `params::MAX_TIP_RATIO` times its mass) is refused by the full check, naming its thickness,
+/// where the joint-loads basis could not be built.
+#[test]
+fn every_field_is_held_to_its_physical_range() {
+    use flexsa::model::ArmParams;
+    for (name, inside, outside, words) in [
+        ("L1", 1e-3, 100.5, "from 1 mm to 100 m"),
+        ("T2", 1e-6, 0.9e-6, "from 1 um to 1 m"),
+        ("W1", 10.0, 10.5, "from 1 um to 10 m"),
+        ("density", 1e5, 0.5, "from 1 to 1e5 kg/m^3"),
+        ("youngs_modulus", 1e13, 2e13, "from 1 kPa to 10 TPa"),
+        ("duration", 1e3, 1001.0, "up to 1000 s"),
+        ("settle", 0.0, 1001.0, "from 0 to 1000 s"),
+        ("theta_end1", 12.5, 12.6, "from -720 to 720 deg"),
+        ("theta_start2", -12.5, -12.6, "from -720 to 720 deg"),
+        ("torque1", -1e6, 1.5e6, "from -1e6 to 1e6 N m"),
+        ("payload_mass", 1e6, -1.0, "from 0 to 1e6 kg"),
+        ("modes", 6.0, 2.5, "an integer from 1 to 6"),
+    ] {
+        let mut p = ArmParams::default();
+        p.set_value(name, inside)
+            .unwrap_or_else(|e| panic!("{name} = {inside}: {e}"));
+        let e = p.set_value(name, outside).expect_err(name).to_string();
+        assert!(
+            e.contains(&format!("parameter `{name}`")) && e.contains(&outside.to_string()) && e.contains(words),
+            "{name}: {e}"
+        );
+    }
+    let mut p = ArmParams::default();
+    for (name, v) in [("T1", 1e-6), ("W1", 1e-6)] {
+        p.set_value(name, v).unwrap();
+    }
+    let e = p.validate().expect_err("a link of 1 um x 1 um under link 2").to_string();
+    assert!(e.contains("parameter `T1`") && e.contains("tip body is at most 1e8"), "{e}");
 }

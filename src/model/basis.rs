@@ -63,44 +63,7 @@
 
 use super::quadrature::integrate_over;
 use super::modes::{bisect, cantilever_root, ModeShape};
-use super::params::{ArmParams, Basis};
-
-
-/// A rigid body at a link's tip, about the tip: mass (kg), first moment (kg m) and second moment
-/// (kg m^2) along the link's axis.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TipBody {
-    pub mass: f64,
-    pub first_moment: f64,
-    pub second_moment: f64,
-}
-
-impl TipBody {
-    /// What link `link` (0 or 1) carries at its tip: link 0, link 2 as a straight rigid rod with
-    /// the joint-2 motor and the payload; link 1, the payload.
-    pub fn of_link(params: &ArmParams, link: usize) -> TipBody {
-        let (m_p, j_p) = (params.payload_mass, params.payload_inertia);
-        if link == 0 {
-            let l2 = params.length2;
-            let m2 = params.density * params.width2 * params.thickness2;
-            TipBody {
-                mass: m2 * l2 + m_p + params.joint2_mass,
-                first_moment: m2 * l2 * l2 / 2.0 + m_p * l2,
-                second_moment: m2 * l2.powi(3) / 3.0 + m_p * l2 * l2 + params.joint2_inertia + j_p,
-            }
-        } else {
-            TipBody {
-                mass: m_p,
-                first_moment: 0.0,
-                second_moment: j_p,
-            }
-        }
-    }
-
-    fn is_empty(&self) -> bool {
-        self.mass == 0.0 && self.first_moment == 0.0 && self.second_moment == 0.0
-    }
-}
+use super::params::{ArmParams, Basis, TipBody};
 
 /// One shape function of a link: dimensionless value, slope (1/m) and curvature (1/m^2) at x (m).
 #[derive(Clone, Copy, Debug)]
@@ -182,16 +145,6 @@ pub fn shape_functions<const N: usize>(params: &ArmParams, link: usize) -> [Shap
     std::array::from_fn(|j| clamped_mass_mode(roots[j], &tip, mass_per_length, length))
 }
 
-/// Dimensionless tip body: mu = M/(m L), sigma = S/(m L^2), iota = J/(m L^3).
-fn dimensionless(tip: &TipBody, mass_per_length: f64, length: f64) -> (f64, f64, f64) {
-    let link_mass = mass_per_length * length;
-    (
-        tip.mass / link_mass,
-        tip.first_moment / (link_mass * length),
-        tip.second_moment / (link_mass * length * length),
-    )
-}
-
 /// The frequency equation of the clamped link with a tip body (module docs), divided by 2 cosh b.
 pub fn clamped_mass_equation(b: f64, mu: f64, sigma: f64, iota: f64) -> f64 {
     let b2 = b * b;
@@ -213,7 +166,7 @@ fn clamped_mass_roots<const N: usize>(
     mass_per_length: f64,
     length: f64,
 ) -> [f64; N] {
-    let (mu, sigma, iota) = dimensionless(tip, mass_per_length, length);
+    let (mu, sigma, iota) = tip.dimensionless(mass_per_length, length);
     let f = |b: f64| clamped_mass_equation(b, mu, sigma, iota);
     let end = cantilever_root(N) + 0.05;
     let mut roots = [0.0; N];
@@ -242,7 +195,7 @@ fn clamped_mass_roots<const N: usize>(
 /// s from whichever tip condition is better conditioned and 1 - s computed without cancellation
 /// (all terms divided by cosh b; 1 - tanh b = 2/(e^(2b) + 1)).
 fn clamped_mass_mode(b: f64, tip: &TipBody, mass_per_length: f64, length: f64) -> ShapeFunction {
-    let (mu, sigma, iota) = dimensionless(tip, mass_per_length, length);
+    let (mu, sigma, iota) = tip.dimensionless(mass_per_length, length);
     let (b2, b3) = (b * b, b * b * b);
     let (sin, cos) = b.sin_cos();
     let cosh = b.cosh();
@@ -279,6 +232,33 @@ fn clamped_mass_mode(b: f64, tip: &TipBody, mass_per_length: f64, length: f64) -
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Truth: the frequency equation's sign changes (a root lies where it changes sign). Up to
+    /// the largest tip body validation accepts (`params::MAX_TIP_RATIO` in mass and rotary
+    /// inertia, with the first moment at its largest, sigma^2 = mu iota), the scan finds the six
+    /// lowest roots, increasing, each a sign change of the equation.
+    #[test]
+    fn clamped_mass_roots_are_found_up_to_the_largest_tip_body_accepted() {
+        use super::super::params::MAX_TIP_RATIO;
+        let (m, length) = (0.4, 0.8);
+        for mu in [1e-6, 1.0, 1e4, MAX_TIP_RATIO] {
+            for iota in [0.0, 1e-6, 1.0, 1e4, MAX_TIP_RATIO] {
+                let tip = TipBody {
+                    mass: mu * m * length,
+                    first_moment: (mu * iota).sqrt() * m * length * length * 0.999,
+                    second_moment: iota * m * length.powi(3),
+                };
+                let roots = clamped_mass_roots::<6>(&tip, m, length);
+                let (mu, sigma, iota) = tip.dimensionless(m, length);
+                for (k, &b) in roots.iter().enumerate() {
+                    assert!(b > 0.0 && (k == 0 || b > roots[k - 1]), "{mu} {iota}: {roots:?}");
+                    let f = |x: f64| clamped_mass_equation(x, mu, sigma, iota);
+                    let h = 1e-9 * b.max(1e-3);
+                    assert!((f(b - h) > 0.0) != (f(b + h) > 0.0) || f(b) == 0.0, "{mu} {iota}: {b}");
+                }
+            }
+        }
+    }
 
     /// Truth: with a tip point mass only the equation is the textbook
     /// 1 + cos b cosh b + mu b (cos b sinh b - sin b cosh b) = 0 (Blevins, Table 8-8), and with no

@@ -576,6 +576,30 @@ impl ArmParams {
             ));
         }
         self.joints.validate(self.drive)?;
+        if self.basis == Basis::JointLoads {
+            for link in 0..2 {
+                let (length, mass_per_length) = if link == 0 {
+                    (self.length1, self.density * self.width1 * self.thickness1)
+                } else {
+                    (self.length2, self.density * self.width2 * self.thickness2)
+                };
+                let (mu, _, iota) = TipBody::of_link(self, link).dimensionless(mass_per_length, length);
+                if mu.max(iota) > MAX_TIP_RATIO {
+                    let field = if link == 0 { "T1" } else { "T2" };
+                    return Err(out_of_range(
+                        field,
+                        &(if link == 0 { self.thickness1 } else { self.thickness2 }).to_string(),
+                        &format!(
+                            "a link {} whose tip body is at most {MAX_TIP_RATIO:e} times its own mass (and rotary \
+                             inertia); here {:.3e}: a heavier link (L, T, W, density), a lighter \
+                             tip body, or basis=clamped_free",
+                            link + 1,
+                            mu.max(iota)
+                        ),
+                    ));
+                }
+            }
+        }
         // The manoeuvre must fit in the simulated span (all breakpoints positive and ordered).
         if !(self.duration + self.settle).is_finite() {
             return Err(out_of_range(
@@ -642,53 +666,73 @@ fn parse_number(field: &str, text: &str, allowed: &str) -> Result<f64, ParamErro
 }
 
 /// What each numeric field allows, in words (used in messages).
+/// The physical range of each numeric field: (names, lowest, whether the lowest is allowed,
+/// highest, whether integer, what is allowed in words). The one statement of every range:
+/// [`check_field`] tests it and its messages quote it. The bounds are wide of any arm the model
+/// is meant for (a link of 1 mm to 100 m, a section of 1 um to 1 m, a manoeuvre of up to
+/// 1000 s), so that what passes can be simulated.
+const RANGES: &[(&[&str], f64, bool, f64, bool, &str)] = &[
+    (&["L1", "L2"], 1e-3, true, 100.0, false, "a length from 1 mm to 100 m"),
+    (&["T1", "T2"], 1e-6, true, 1.0, false, "a thickness from 1 um to 1 m"),
+    (&["W1", "W2"], 1e-6, true, 10.0, false, "a width from 1 um to 10 m"),
+    (&["density"], 1.0, true, 1e5, false, "a density from 1 to 1e5 kg/m^3"),
+    (&["youngs_modulus"], 1e3, true, 1e13, false, "a modulus from 1 kPa to 10 TPa, in Pa"),
+    (&["yield_strength"], 0.0, false, 1e12, false, "a positive stress up to 1e12 Pa (e.g. 270MPa)"),
+    (&["modes"], 1.0, true, 6.0, true, "an integer from 1 to 6"),
+    (&["zeta"], 0.0, true, 10.0, false, "a damping ratio from 0 to 10"),
+    (
+        &["hub1_inertia", "joint2_inertia", "payload_inertia"],
+        0.0,
+        true,
+        1e6,
+        false,
+        "an inertia from 0 to 1e6 kg m^2",
+    ),
+    (&["joint2_mass", "payload_mass"], 0.0, true, 1e6, false, "a mass from 0 to 1e6 kg"),
+    (&["duration", "torque_switch"], 0.0, false, 1e3, false, "a positive time up to 1000 s"),
+    (&["settle"], 0.0, true, 1e3, false, "a time from 0 to 1000 s"),
+    (&["accel_fraction"], 0.0, false, 0.5, false, "a fraction 0 < a <= 0.5"),
+    (&["rtol"], 1e-13, true, 0.1, false, "a relative tolerance from 1e-13 to 0.1"),
+    (&["atol"], 0.0, false, 1e-3, false, "a positive absolute tolerance in m, at most 1e-3"),
+    (&["kp1", "kp2"], 0.0, true, 1e9, false, "a gain from 0 to 1e9 N m/rad"),
+    (&["kd1", "kd2"], 0.0, true, 1e9, false, "a gain from 0 to 1e9 N m s/rad"),
+    (&["torque1", "torque2"], -1e6, true, 1e6, false, "a torque from -1e6 to 1e6 N m"),
+    (
+        &["theta_end1", "theta_end2", "theta_start1", "theta_start2"],
+        -4.0 * std::f64::consts::PI,
+        true,
+        4.0 * std::f64::consts::PI,
+        false,
+        "an angle from -720 to 720 deg (two turns either way)",
+    ),
+];
+
+/// The range of a numeric field ([`RANGES`]).
+fn range_of(name: &str) -> Option<&'static (&'static [&'static str], f64, bool, f64, bool, &'static str)> {
+    RANGES.iter().find(|r| r.0.contains(&name))
+}
+
 fn allowed_for(name: &str) -> &'static str {
-    match name {
-        _ if JointParams::FIELDS.contains(&name) => JointParams::allowed(name),
-        "L1" | "T1" | "W1" | "L2" | "T2" | "W2" => "a positive length in m",
-        "density" => "a positive density in kg/m^3",
-        "youngs_modulus" => "a positive modulus in Pa",
-        "yield_strength" => "a positive stress in Pa (e.g. 270MPa)",
-        "modes" => "an integer from 1 to 6",
-        "zeta" => "a damping ratio from 0 to 10",
-        "hub1_inertia" | "joint2_inertia" | "payload_inertia" => "an inertia >= 0 in kg m^2",
-        "joint2_mass" | "payload_mass" => "a mass >= 0 in kg",
-        "duration" | "torque_switch" => "a positive time in s",
-        "settle" => "a time >= 0 in s",
-        "accel_fraction" => "a fraction 0 < a <= 0.5",
-        "rtol" => "a relative tolerance from 1e-13 to 0.1",
-        "atol" => "a positive absolute tolerance in m, at most 1e-3",
-        "kp1" | "kp2" => "a gain >= 0 in N m/rad",
-        "kd1" | "kd2" => "a gain >= 0 in N m s/rad",
-        "torque1" | "torque2" => "a finite torque in N m",
-        _ => "a finite angle in rad",
+    if JointParams::FIELDS.contains(&name) {
+        return JointParams::allowed(name);
     }
+    range_of(name).map_or("a finite number", |r| r.5)
 }
 
 fn check_field(name: &str, value: f64) -> Result<(), ParamError> {
+    let Some(&(_, lo, lo_allowed, hi, integer, words)) = range_of(name) else {
+        return Err(ParamError::UnknownField {
+            name: name.to_string(),
+        });
+    };
     let ok = value.is_finite()
-        && match name {
-            "L1" | "T1" | "W1" | "L2" | "T2" | "W2" | "density" | "youngs_modulus"
-            | "yield_strength" | "duration" | "torque_switch" => value > 0.0,
-            "modes" => value.fract() == 0.0 && (1.0..=6.0).contains(&value),
-            "zeta" => (0.0..=10.0).contains(&value),
-            "accel_fraction" => value > 0.0 && value <= 0.5,
-            "rtol" => (1e-13..=0.1).contains(&value),
-            "atol" => value > 0.0 && value <= 1e-3,
-            "hub1_inertia" | "joint2_mass" | "joint2_inertia" | "payload_mass"
-            | "payload_inertia" | "settle" | "kp1" | "kp2" | "kd1" | "kd2" => value >= 0.0,
-            "torque1" | "torque2" | "theta_end1" | "theta_end2" | "theta_start1"
-            | "theta_start2" => true,
-            _ => {
-                return Err(ParamError::UnknownField {
-                    name: name.to_string(),
-                })
-            }
-        };
+        && (value > lo || (lo_allowed && value == lo))
+        && value <= hi
+        && (!integer || value.fract() == 0.0);
     if ok {
         Ok(())
     } else {
-        Err(out_of_range(name, &value.to_string(), allowed_for(name)))
+        Err(out_of_range(name, &value.to_string(), words))
     }
 }
 
@@ -932,3 +976,57 @@ impl Serialize for JointParams {
         map.end()
     }
 }
+
+/// A rigid body at a link's tip, about the tip: mass (kg), first moment (kg m) and second moment
+/// (kg m^2) along the link's axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TipBody {
+    pub mass: f64,
+    pub first_moment: f64,
+    pub second_moment: f64,
+}
+
+impl TipBody {
+    /// What link `link` (0 or 1) carries at its tip: link 0, link 2 as a straight rigid rod with
+    /// the joint-2 motor and the payload; link 1, the payload.
+    pub fn of_link(params: &ArmParams, link: usize) -> TipBody {
+        let (m_p, j_p) = (params.payload_mass, params.payload_inertia);
+        if link == 0 {
+            let l2 = params.length2;
+            let m2 = params.density * params.width2 * params.thickness2;
+            TipBody {
+                mass: m2 * l2 + m_p + params.joint2_mass,
+                first_moment: m2 * l2 * l2 / 2.0 + m_p * l2,
+                second_moment: m2 * l2.powi(3) / 3.0 + m_p * l2 * l2 + params.joint2_inertia + j_p,
+            }
+        } else {
+            TipBody {
+                mass: m_p,
+                first_moment: 0.0,
+                second_moment: j_p,
+            }
+        }
+    }
+
+    pub(super) fn is_empty(&self) -> bool {
+        self.mass == 0.0 && self.first_moment == 0.0 && self.second_moment == 0.0
+    }
+
+    /// Dimensionless tip body of a link of `mass_per_length` (kg/m) and `length` (m):
+    /// mu = M/(m L), sigma = S/(m L^2), iota = J/(m L^3).
+    pub fn dimensionless(&self, mass_per_length: f64, length: f64) -> (f64, f64, f64) {
+        let link_mass = mass_per_length * length;
+        (
+            self.mass / link_mass,
+            self.first_moment / (link_mass * length),
+            self.second_moment / (link_mass * length * length),
+        )
+    }
+}
+
+/// Largest tip body, as mu = M/(m L) and iota = J/(m L^3), for which the joint-loads basis is
+/// built: the clamped-mass roots are found by a scan from 0, and the first root falls as
+/// (3/mu)^(1/4) (0.074 at 1e8, where the scan's step is 0.02); beyond, a link is a massless
+/// spring under its tip body, which the clamped-free basis describes.
+pub const MAX_TIP_RATIO: f64 = 1e8;
+
