@@ -241,3 +241,23 @@ fn model_check_settings_are_validated() {
         Study::parse(&check(body)).unwrap_or_else(|e| panic!("{body}: {e}"));
     }
 }
+
+/// Truth: the study as written. A factor on a field that model.fixed also sets (directly, or
+/// as one angle of the theta_end pair) is refused naming the factor, the field and the fixed
+/// key; the same factor without the fixed setting is valid.
+#[test]
+fn a_factor_that_model_fixed_also_sets_is_refused() {
+    let l1 = r#"{ "name": "L1", "min": 20, "max": 140, "unit": "cm" }"#;
+    let with = |fixed: &str, factor: &str| {
+        format!(
+            r#"{{ "name": "c", "model": {{ "type": "flexible_arm", "fixed": {{ {fixed} }} }},
+                "factors": [{factor}], "outputs": ["ve"], "sampling": {{ "base_samples": 8 }} }}"#
+        )
+    };
+    let e = err(&with(r#""L1": "50 cm""#, l1));
+    assert!(e.contains("factors[0] (\"L1\") varies `L1`") && e.contains("model.fixed.L1"), "{e}");
+    let angle = r#"{ "name": "a", "field": "theta_end2", "min": 0, "max": 1 }"#;
+    let e = err(&with(r#""theta_end": "90,90""#, angle));
+    assert!(e.contains("`theta_end2`") && e.contains("model.fixed.theta_end"), "{e}");
+    Study::parse(&with(r#""density": "2700 kg/m^3""#, l1)).expect("no collision");
+}

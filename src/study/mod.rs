@@ -326,6 +326,7 @@ impl Study {
         let description = top.str("description")?.map(str::to_string);
         let model = parse_model(top.require("model")?)?;
         let factors = parse_factors(top.require("factors")?, &model)?;
+        check_fixed_collisions(&value, &factors)?;
         let outputs = parse_outputs(top.require("outputs")?, &model)?;
         let (sampling, sequential) = parse_sampling(top.require("sampling")?)?;
         let (analysis, dummy) = parse_analysis(top.get("analysis"), &sampling)?;
@@ -621,6 +622,28 @@ const FACTOR_KEYS: &[&str] = &[
     "mode",
     "unit",
 ];
+
+/// Refuses a factor whose field `model.fixed` also sets (directly, or as one angle of a
+/// `theta_end` / `theta_start` pair): one of the two settings would be silently lost.
+fn check_fixed_collisions(study: &Value, factors: &[FactorSpec]) -> Result<(), StudyError> {
+    let Some(fixed) = study.pointer("/model/fixed").and_then(Value::as_object) else {
+        return Ok(());
+    };
+    for (i, f) in factors.iter().enumerate() {
+        let pair = f.field.strip_suffix(['1', '2']).filter(|p| p.starts_with("theta_"));
+        let key = [Some(f.field.as_str()), pair]
+            .into_iter()
+            .flatten()
+            .find(|k| fixed.contains_key(*k));
+        if let Some(key) = key {
+            return Err(StudyError::new(format!(
+                "factors[{i}] (\"{}\") varies `{}`, which model.fixed.{key} also sets: remove one of the two (a field is either fixed or a factor)",
+                f.name, f.field
+            )));
+        }
+    }
+    Ok(())
+}
 
 fn parse_factors(value: &Value, model: &ModelSpec) -> Result<Vec<FactorSpec>, StudyError> {
     let items = value
