@@ -10,7 +10,6 @@ use std::time::Instant;
 
 use flexsa::batch::StudyEvaluator;
 use flexsa::model::simulate_with_stats;
-use flexsa::pipeline;
 use flexsa::study::Study;
 
 struct Row {

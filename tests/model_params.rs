@@ -300,12 +300,12 @@ fn every_field_is_held_to_its_physical_range() {
     use flexsa::model::ArmParams;
     for (name, inside, outside, words) in [
         ("L1", 1e-3, 100.5, "from 1 mm to 100 m"),
-        ("T2", 1e-6, 0.9e-6, "from 1 um to 1 m"),
-        ("W1", 10.0, 10.5, "from 1 um to 10 m"),
+        ("T2", 1e-12, 0.9e-12, "from 1e-12 m to 1 m"),
+        ("W1", 10.0, 10.5, "from 1e-12 m to 10 m"),
         ("density", 1e5, 0.5, "from 1 to 1e5 kg/m^3"),
-        ("youngs_modulus", 1e13, 2e13, "from 1 kPa to 10 TPa"),
-        ("duration", 1e3, 1001.0, "up to 1000 s"),
-        ("settle", 0.0, 1001.0, "from 0 to 1000 s"),
+        ("youngs_modulus", 1e18, 2e18, "from 1 kPa to 1e18 Pa"),
+        ("duration", 1e4, 10001.0, "up to 10000 s"),
+        ("settle", 0.0, 10001.0, "from 0 to 10000 s"),
         ("theta_end1", 12.5, 12.6, "from -720 to 720 deg"),
         ("theta_start2", -12.5, -12.6, "from -720 to 720 deg"),
         ("torque1", -1e6, 1.5e6, "from -1e6 to 1e6 N m"),

@@ -252,17 +252,19 @@ fn zero_settle_residual_is_the_end_deflection() {
     );
 }
 
-/// A design whose integration diverges (ten turns of each joint in 2 s) is an error value the
-/// batch records as a failed design, never a panic and never a non-finite output (issue 8).
+/// A design whose integration diverges (two turns of each joint in 10 ms, the largest angle
+/// the parameters accept) is an error value the batch records as a failed design, never a
+/// panic and never a non-finite output (issue 8).
 #[test]
 fn a_diverging_design_is_an_error_not_a_panic() {
     let mut p = ArmParams::default();
-    p.set("theta_end", "3600,3600").unwrap();
+    p.set("theta_end", "720,720").unwrap();
+    p.set_value("duration", 0.01).unwrap();
     let result = std::panic::catch_unwind(|| simulate(&p));
     let outcome = result.expect("no panic");
     assert!(outcome.is_err(), "{outcome:?}");
     let study = flexsa::study::Study::parse(
-        r#"{ "name": "diverging", "model": { "type": "flexible_arm", "fixed": { "theta_end": "3600,3600" } },
+        r#"{ "name": "diverging", "model": { "type": "flexible_arm", "fixed": { "theta_end": "720,720", "duration": "10 ms" } },
              "factors": [ { "name": "L1", "min": 70, "max": 90, "unit": "cm" } ],
              "outputs": ["md"], "sampling": { "base_samples": 4 } }"#,
     )

@@ -831,9 +831,9 @@ fn cases() -> Vec<Case> {
         ),
         cli_case(
             "a diverging design is a failure, not a panic",
-            &["simulate", "--set", "theta_end=3600,3600"],
+            &["simulate", "--set", "theta_end=720,720", "--set", "duration=0.01"],
             1,
-            "non-finite state",
+            "integration failed",
         ),
         cli_case("compare nothing", &["compare"], 2, "REPORTS"),
         cli_case(

@@ -242,11 +242,18 @@ fn model_check_settings_are_validated() {
     }
 }
 
-/// Truth: the study as written. A factor on a field that model.fixed also sets (directly, or
-/// as one angle of the theta_end pair) is refused naming the factor, the field and the fixed
-/// key; the same factor without the fixed setting is valid.
+/// Truth: the study file as written. A factor on a field that the file's model.fixed also
+/// sets (directly, or as one angle of the theta_end pair) is refused naming the factor, the
+/// field and the fixed key; the same factor without the fixed setting is valid, and a report's
+/// resolved definition (every field listed, factors included) still parses.
 #[test]
 fn a_factor_that_model_fixed_also_sets_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let load = |text: String| {
+        let path = dir.path().join("s.json");
+        std::fs::write(&path, text).unwrap();
+        Study::load(&path)
+    };
     let l1 = r#"{ "name": "L1", "min": 20, "max": 140, "unit": "cm" }"#;
     let with = |fixed: &str, factor: &str| {
         format!(
@@ -254,10 +261,11 @@ fn a_factor_that_model_fixed_also_sets_is_refused() {
                 "factors": [{factor}], "outputs": ["ve"], "sampling": {{ "base_samples": 8 }} }}"#
         )
     };
-    let e = err(&with(r#""L1": "50 cm""#, l1));
+    let e = load(with(r#""L1": "50 cm""#, l1)).expect_err("a collision").to_string();
     assert!(e.contains("factors[0] (\"L1\") varies `L1`") && e.contains("model.fixed.L1"), "{e}");
     let angle = r#"{ "name": "a", "field": "theta_end2", "min": 0, "max": 1 }"#;
-    let e = err(&with(r#""theta_end": "90,90""#, angle));
+    let e = load(with(r#""theta_end": "90,90""#, angle)).expect_err("a collision").to_string();
     assert!(e.contains("`theta_end2`") && e.contains("model.fixed.theta_end"), "{e}");
-    Study::parse(&with(r#""density": "2700 kg/m^3""#, l1)).expect("no collision");
+    let study = load(with(r#""density": "2700 kg/m^3""#, l1)).expect("no collision");
+    Study::parse(&study.definition().to_string()).expect("the resolved definition parses");
 }

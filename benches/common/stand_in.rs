@@ -5,7 +5,6 @@
 //! length with an interaction; they are smooth, positive and skewed like the real outputs, and
 //! the analysis' cost does not depend on their values.
 
-use flexsa::pipeline;
 use flexsa::study::Study;
 
 /// The shipped korayem2013 study at `base_samples`.

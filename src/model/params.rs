@@ -669,14 +669,16 @@ fn parse_number(field: &str, text: &str, allowed: &str) -> Result<f64, ParamErro
 /// The physical range of each numeric field: (names, lowest, whether the lowest is allowed,
 /// highest, whether integer, what is allowed in words). The one statement of every range:
 /// [`check_field`] tests it and its messages quote it. The bounds are wide of any arm the model
-/// is meant for (a link of 1 mm to 100 m, a section of 1 um to 1 m, a manoeuvre of up to
-/// 1000 s), so that what passes can be simulated.
+/// is meant for (a link of 1 mm to 100 m, a manoeuvre of up to 10000 s), so that what passes
+/// can be simulated; sections go down to 1e-12 m, where a link is massless to the model (tests
+/// use such a link to isolate the other), and a link too light for its tip body is refused by
+/// its own rule ([`ArmParams::validate_relations`]).
 const RANGES: &[(&[&str], f64, bool, f64, bool, &str)] = &[
     (&["L1", "L2"], 1e-3, true, 100.0, false, "a length from 1 mm to 100 m"),
-    (&["T1", "T2"], 1e-6, true, 1.0, false, "a thickness from 1 um to 1 m"),
-    (&["W1", "W2"], 1e-6, true, 10.0, false, "a width from 1 um to 10 m"),
+    (&["T1", "T2"], 1e-12, true, 1.0, false, "a thickness from 1e-12 m to 1 m"),
+    (&["W1", "W2"], 1e-12, true, 10.0, false, "a width from 1e-12 m to 10 m"),
     (&["density"], 1.0, true, 1e5, false, "a density from 1 to 1e5 kg/m^3"),
-    (&["youngs_modulus"], 1e3, true, 1e13, false, "a modulus from 1 kPa to 10 TPa, in Pa"),
+    (&["youngs_modulus"], 1e3, true, 1e18, false, "a modulus from 1 kPa to 1e18 Pa (far above any material: the rigid limit)"),
     (&["yield_strength"], 0.0, false, 1e12, false, "a positive stress up to 1e12 Pa (e.g. 270MPa)"),
     (&["modes"], 1.0, true, 6.0, true, "an integer from 1 to 6"),
     (&["zeta"], 0.0, true, 10.0, false, "a damping ratio from 0 to 10"),
@@ -689,8 +691,8 @@ const RANGES: &[(&[&str], f64, bool, f64, bool, &str)] = &[
         "an inertia from 0 to 1e6 kg m^2",
     ),
     (&["joint2_mass", "payload_mass"], 0.0, true, 1e6, false, "a mass from 0 to 1e6 kg"),
-    (&["duration", "torque_switch"], 0.0, false, 1e3, false, "a positive time up to 1000 s"),
-    (&["settle"], 0.0, true, 1e3, false, "a time from 0 to 1000 s"),
+    (&["duration", "torque_switch"], 0.0, false, 1e4, false, "a positive time up to 10000 s"),
+    (&["settle"], 0.0, true, 1e4, false, "a time from 0 to 10000 s"),
     (&["accel_fraction"], 0.0, false, 0.5, false, "a fraction 0 < a <= 0.5"),
     (&["rtol"], 1e-13, true, 0.1, false, "a relative tolerance from 1e-13 to 0.1"),
     (&["atol"], 0.0, false, 1e-3, false, "a positive absolute tolerance in m, at most 1e-3"),

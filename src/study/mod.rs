@@ -311,7 +311,14 @@ impl Study {
         let text = crate::files::read_limited(path, crate::files::MAX_STUDY_BYTES).map_err(|e| {
             StudyError::new(format!("cannot read study file {}: {e}", path.display()))
         })?;
-        Study::parse(&text).map_err(|e| StudyError::new(format!("{}: {e}", path.display())))
+        let study =
+            Study::parse(&text).map_err(|e| StudyError::new(format!("{}: {e}", path.display())))?;
+        // A study file as written (a report's resolved definition lists every field, factors
+        // included, and is parsed without this rule).
+        let value: Value = serde_json::from_str(&text).expect("parsed above");
+        check_fixed_collisions(&value, &study.factors)
+            .map_err(|e| StudyError::new(format!("{}: {e}", path.display())))?;
+        Ok(study)
     }
 
     /// Parses and validates a study from JSON text.
@@ -326,7 +333,6 @@ impl Study {
         let description = top.str("description")?.map(str::to_string);
         let model = parse_model(top.require("model")?)?;
         let factors = parse_factors(top.require("factors")?, &model)?;
-        check_fixed_collisions(&value, &factors)?;
         let outputs = parse_outputs(top.require("outputs")?, &model)?;
         let (sampling, sequential) = parse_sampling(top.require("sampling")?)?;
         let (analysis, dummy) = parse_analysis(top.get("analysis"), &sampling)?;
@@ -623,8 +629,8 @@ const FACTOR_KEYS: &[&str] = &[
     "unit",
 ];
 
-/// Refuses a factor whose field `model.fixed` also sets (directly, or as one angle of a
-/// `theta_end` / `theta_start` pair): one of the two settings would be silently lost.
+/// Refuses a factor whose field a study file's `model.fixed` also sets (directly, or as one
+/// angle of a `theta_end` / `theta_start` pair): the fixed setting would be silently unused.
 fn check_fixed_collisions(study: &Value, factors: &[FactorSpec]) -> Result<(), StudyError> {
     let Some(fixed) = study.pointer("/model/fixed").and_then(Value::as_object) else {
         return Ok(());
