@@ -347,11 +347,14 @@ fn drives(c: &mut Criterion) {
     let mut group = c.benchmark_group("drives");
     for study in ["korayem2013", "korayem2013-torque", "korayem2013-pd"] {
         let path = format!("{}/studies/{study}.json", env!("CARGO_MANIFEST_DIR"));
-        let loaded = flexsa::study::Study::load(std::path::Path::new(&path)).expect("shipped study");
+        let loaded =
+            flexsa::study::Study::load(std::path::Path::new(&path)).expect("shipped study");
         let flexsa::study::ModelSpec::FlexibleArm { fixed } = &loaded.model else {
             unreachable!("the korayem2013 studies are arm studies")
         };
-        for (name, length, thickness, width) in [("mid", 0.8, 0.0025, 0.055), ("stiff", 0.2, 0.004, 0.07)] {
+        for (name, length, thickness, width) in
+            [("mid", 0.8, 0.0025, 0.055), ("stiff", 0.2, 0.004, 0.07)]
+        {
             let mut p = (**fixed).clone();
             for link in ["1", "2"] {
                 p.set_value(&format!("L{link}"), length).unwrap();
@@ -361,7 +364,11 @@ fn drives(c: &mut Criterion) {
             let default = p.modes;
             let mut two = p.clone();
             two.set_value("modes", 2.0).unwrap();
-            let runs = if default == 2 { vec![(default, p)] } else { vec![(default, p), (2, two)] };
+            let runs = if default == 2 {
+                vec![(default, p)]
+            } else {
+                vec![(default, p), (2, two)]
+            };
             for (modes, p) in runs {
                 group.bench_function(format!("{study}/{name}_{modes}_functions"), |b| {
                     b.iter(|| simulate(black_box(&p)).unwrap())

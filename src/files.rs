@@ -72,10 +72,17 @@ pub const MAX_OUTPUTS_CSV_ROW_BYTES: u64 = 4 << 10;
 /// directory is refused at once.
 pub fn open_limited(path: &Path, limit: u64) -> io::Result<impl Read> {
     if path.is_dir() {
-        return Err(io::Error::new(io::ErrorKind::InvalidInput, "is a directory, not a file"));
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            "is a directory, not a file",
+        ));
     }
     let file = File::open(path)?;
-    Ok(Limited { inner: file.take(limit + 1), limit, read: 0 })
+    Ok(Limited {
+        inner: file.take(limit + 1),
+        limit,
+        read: 0,
+    })
 }
 
 /// [`open_limited`] read whole as UTF-8 text.
@@ -98,7 +105,10 @@ impl<R: Read> Read for Limited<R> {
         if self.read > self.limit {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidData,
-                format!("larger than {} bytes, the most flexsa reads for this input", self.limit),
+                format!(
+                    "larger than {} bytes, the most flexsa reads for this input",
+                    self.limit
+                ),
             ));
         }
         Ok(n)
@@ -231,9 +241,13 @@ pub fn write_atomic(
     write: impl FnOnce(&mut dyn Write) -> io::Result<()>,
 ) -> io::Result<()> {
     let refused = |why: String| io::Error::new(io::ErrorKind::InvalidInput, why);
-    let path = &write_target(path).ok_or_else(|| refused(format!("{}: a loop of symbolic links", path.display())))?;
+    let path = &write_target(path)
+        .ok_or_else(|| refused(format!("{}: a loop of symbolic links", path.display())))?;
     if let Some(kind) = std::fs::metadata(path).ok().as_ref().and_then(special_kind) {
-        return Err(refused(format!("{} is {kind}; flexsa replaces only regular files", path.display())));
+        return Err(refused(format!(
+            "{} is {kind}; flexsa replaces only regular files",
+            path.display()
+        )));
     }
     let dir = parent_dir(path);
     let mut tmp = tempfile::Builder::new()

@@ -16,7 +16,8 @@ use cli::plan::{PlanError, RunArgs, RunPlan};
 use flexsa::batch::{Observer, ProgressBarObserver, Silent};
 use flexsa::files::{
     check_writable, is_stdout, open_limited, read_limited, safe_file_stem, write_atomic,
-    write_output, write_string_atomic, FileLock, LockError, MAX_OUTPUTS_CSV_ROW_BYTES, MAX_REPORT_BYTES,
+    write_output, write_string_atomic, FileLock, LockError, MAX_OUTPUTS_CSV_ROW_BYTES,
+    MAX_REPORT_BYTES,
 };
 use flexsa::interrupt;
 use flexsa::model::{simulate_with_stats, ArmOutputs, ArmParams, SimStats};
@@ -548,7 +549,11 @@ fn cmd_sample(study: &Path, output: &Path, order: RowOrder) -> Result<(), Failur
         option: "-o",
         in_place: false,
     };
-    let targets = if is_stdout(output) { &[][..] } else { &[target][..] };
+    let targets = if is_stdout(output) {
+        &[][..]
+    } else {
+        &[target][..]
+    };
     pipeline::preflight_files(&study, targets)?;
     let design = study.design().map_err(RunError::from)?;
     for w in design.warnings() {

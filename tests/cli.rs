@@ -269,7 +269,13 @@ fn history_csv_samples_the_run_the_outputs_come_from() {
 /// failed simulation: exit 1 with the reason and the design, no panic, nothing on stdout.
 #[test]
 fn a_diverging_design_fails_cleanly() {
-    let o = flexsa(&["simulate", "--set", "theta_end=720,720", "--set", "duration=0.01"]);
+    let o = flexsa(&[
+        "simulate",
+        "--set",
+        "theta_end=720,720",
+        "--set",
+        "duration=0.01",
+    ]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(

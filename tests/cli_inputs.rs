@@ -25,8 +25,15 @@ fn flexsa_within(args: &[&str], deadline: Duration) -> (Option<i32>, String) {
         std::thread::sleep(Duration::from_millis(20));
     }
     let out = child.wait_with_output().unwrap();
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "{args:?} left files");
-    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "{args:?} left files"
+    );
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 /// Truth: the limits' definitions. Each command that reads a study, a report or an outputs
@@ -45,10 +52,16 @@ fn endless_inputs_end_at_their_limit() {
         (vec!["sample", "/dev/zero", "-o", "d.csv"], &study),
         (vec!["compare", "/dev/zero"], &report),
         (vec!["html", "/dev/zero", "-o", "h.html"], &report),
-        (vec!["analyze", &quick, "--outputs", "/dev/zero", "-o", "a.json"], &outputs),
+        (
+            vec!["analyze", &quick, "--outputs", "/dev/zero", "-o", "a.json"],
+            &outputs,
+        ),
     ] {
         let (code, err) = flexsa_within(&args, Duration::from_secs(60));
         assert_eq!(code, Some(2), "{args:?}: {err}");
-        assert!(err.contains("/dev/zero") && err.contains(want.as_str()), "{args:?}: {err}");
+        assert!(
+            err.contains("/dev/zero") && err.contains(want.as_str()),
+            "{args:?}: {err}"
+        );
     }
 }

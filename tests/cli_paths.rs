@@ -47,11 +47,26 @@ fn special_files_are_refused_and_left_as_they_were() {
     let names = special_files(dir.path());
     let study = study();
     for name in &names {
-        let kind = if *name == "adir" { "a directory" } else if *name == "fifo" { "a FIFO" } else { "a device" };
+        let kind = if *name == "adir" {
+            "a directory"
+        } else if *name == "fifo" {
+            "a FIFO"
+        } else {
+            "a device"
+        };
         for args in [
             vec!["sample", &study, "-o", name],
             vec!["run", &study, "-q", "--no-store", "-o", name],
-            vec!["run", &study, "-q", "--no-store", "-o", "r.json", "--html", name],
+            vec![
+                "run",
+                &study,
+                "-q",
+                "--no-store",
+                "-o",
+                "r.json",
+                "--html",
+                name,
+            ],
             vec!["run", &study, "-q", "--store", name],
             vec!["validate", &study, "--store", name],
         ] {
@@ -64,7 +79,9 @@ fn special_files_are_refused_and_left_as_they_were() {
                 "{args:?}: {err}"
             );
         }
-        let kind_now = std::fs::symlink_metadata(dir.path().join(name)).unwrap().file_type();
+        let kind_now = std::fs::symlink_metadata(dir.path().join(name))
+            .unwrap()
+            .file_type();
         match *name {
             "fifo" => assert!(kind_now.is_fifo()),
             "adir" => assert!(kind_now.is_dir()),
@@ -100,7 +117,10 @@ fn symbolic_links_are_followed_and_kept() {
         let meta = std::fs::symlink_metadata(d.join(link)).unwrap();
         assert!(meta.file_type().is_symlink(), "{link} is still a link");
         let text = std::fs::read_to_string(d.join(target)).unwrap();
-        assert!(text.starts_with("L1,T1,W1,L2,T2,W2"), "{target}: {text:.40}");
+        assert!(
+            text.starts_with("L1,T1,W1,L2,T2,W2"),
+            "{target}: {text:.40}"
+        );
     }
     let o = flexsa(d, &["sample", &study, "-o", "loop-a"]);
     assert_eq!(o.status.code(), Some(2));
@@ -121,7 +141,11 @@ fn a_dash_is_standard_output_where_one_stream_is_written() {
     let o = flexsa(dir.path(), &["sample", &study, "-o", "-"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(String::from_utf8_lossy(&o.stdout), file);
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "no file made");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "no file made"
+    );
     let o = flexsa(dir.path(), &["run", &study, "-q", "--no-store", "-o", "-"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("-o -: standard output takes one stream"));

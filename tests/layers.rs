@@ -23,7 +23,11 @@ fn sources(dir: &Path, root: &Path, out: &mut BTreeMap<String, String>) {
         if path.is_dir() {
             sources(&path, root, out);
         } else if path.extension().is_some_and(|e| e == "rs") {
-            let relative = path.strip_prefix(root).unwrap().to_string_lossy().into_owned();
+            let relative = path
+                .strip_prefix(root)
+                .unwrap()
+                .to_string_lossy()
+                .into_owned();
             let text = std::fs::read_to_string(&path).unwrap();
             out.insert(module_of(&relative), text);
         }
@@ -33,7 +37,10 @@ fn sources(dir: &Path, root: &Path, out: &mut BTreeMap<String, String>) {
 /// The code of a file without its line comments and its unit-test module.
 fn code(text: &str) -> String {
     let text = text.split("#[cfg(test)]\nmod tests").next().unwrap();
-    let text = text.split("#[cfg(test)]\npub(super) mod tests").next().unwrap();
+    let text = text
+        .split("#[cfg(test)]\npub(super) mod tests")
+        .next()
+        .unwrap();
     text.lines()
         .map(|l| l.split("//").next().unwrap())
         .collect::<Vec<_>>()
@@ -51,7 +58,11 @@ fn paths_after(code: &str, prefix: &str) -> Vec<String> {
         let rest = &code[i + prefix.len()..];
         if let Some(group) = rest.strip_prefix('{') {
             let group = &group[..group.find('}').unwrap_or(group.len())];
-            out.extend(group.split(',').map(|p| p.trim().split(' ').next().unwrap().to_string()));
+            out.extend(
+                group
+                    .split(',')
+                    .map(|p| p.trim().split(' ').next().unwrap().to_string()),
+            );
         } else {
             out.push(rest[..rest.find(|c| !ident(c)).unwrap_or(rest.len())].to_string());
         }
@@ -81,7 +92,11 @@ fn no_file_imports_a_file_that_imports_it_back() {
             deps.extend(resolve(&p));
         }
         for p in paths_after(&code, "super::") {
-            let full = if parent.is_empty() { p } else { format!("{parent}::{p}") };
+            let full = if parent.is_empty() {
+                p
+            } else {
+                format!("{parent}::{p}")
+            };
             deps.extend(resolve(&full));
         }
         deps.remove(module);
@@ -133,7 +148,15 @@ fn no_file_imports_a_file_that_imports_it_back() {
     }
     // The reading finds imports at all: the pipeline imports the study, the store, the report.
     for dep in ["study", "store", "report"] {
-        assert!(edges["pipeline"].contains(dep), "pipeline -> {dep}: {:?}", edges["pipeline"]);
+        assert!(
+            edges["pipeline"].contains(dep),
+            "pipeline -> {dep}: {:?}",
+            edges["pipeline"]
+        );
     }
-    assert!(walk.cycles.is_empty(), "import cycles between files: {:?}", walk.cycles);
+    assert!(
+        walk.cycles.is_empty(),
+        "import cycles between files: {:?}",
+        walk.cycles
+    );
 }

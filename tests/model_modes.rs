@@ -1,9 +1,9 @@
 //! Mode shapes, modal integrals, profiles and thread safety against closed forms.
 
-use flexsa::model::quadrature::integrate_over;
 use flexsa::model::modes::{cantilever_root, ModeShape};
 use flexsa::model::params::ProfileKind;
 use flexsa::model::profile::Profile;
+use flexsa::model::quadrature::integrate_over;
 use flexsa::model::{simulate, ArmParams};
 use rayon::prelude::*;
 

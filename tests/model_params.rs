@@ -317,7 +317,9 @@ fn every_field_is_held_to_its_physical_range() {
             .unwrap_or_else(|e| panic!("{name} = {inside}: {e}"));
         let e = p.set_value(name, outside).expect_err(name).to_string();
         assert!(
-            e.contains(&format!("parameter `{name}`")) && e.contains(&outside.to_string()) && e.contains(words),
+            e.contains(&format!("parameter `{name}`"))
+                && e.contains(&outside.to_string())
+                && e.contains(words),
             "{name}: {e}"
         );
     }
@@ -325,6 +327,12 @@ fn every_field_is_held_to_its_physical_range() {
     for (name, v) in [("T1", 1e-6), ("W1", 1e-6)] {
         p.set_value(name, v).unwrap();
     }
-    let e = p.validate().expect_err("a link of 1 um x 1 um under link 2").to_string();
-    assert!(e.contains("parameter `T1`") && e.contains("tip body is at most 1e8"), "{e}");
+    let e = p
+        .validate()
+        .expect_err("a link of 1 um x 1 um under link 2")
+        .to_string();
+    assert!(
+        e.contains("parameter `T1`") && e.contains("tip body is at most 1e8"),
+        "{e}"
+    );
 }

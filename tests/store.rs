@@ -258,10 +258,7 @@ fn the_embedded_definition_is_a_valid_study_of_the_same_designs() {
         let again = Study::parse(&definition.to_string()).expect("the definition is valid");
         assert_eq!(again.definition(), definition);
         assert_eq!(Fingerprint::of(&again), Fingerprint::of(&study));
-        let (d1, d2) = (
-            study.design().unwrap(),
-            again.design().unwrap(),
-        );
+        let (d1, d2) = (study.design().unwrap(), again.design().unwrap());
         assert_eq!(d1.points(), d2.points());
     }
 }

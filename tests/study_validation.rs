@@ -261,11 +261,21 @@ fn a_factor_that_model_fixed_also_sets_is_refused() {
                 "factors": [{factor}], "outputs": ["ve"], "sampling": {{ "base_samples": 8 }} }}"#
         )
     };
-    let e = load(with(r#""L1": "50 cm""#, l1)).expect_err("a collision").to_string();
-    assert!(e.contains("factors[0] (\"L1\") varies `L1`") && e.contains("model.fixed.L1"), "{e}");
+    let e = load(with(r#""L1": "50 cm""#, l1))
+        .expect_err("a collision")
+        .to_string();
+    assert!(
+        e.contains("factors[0] (\"L1\") varies `L1`") && e.contains("model.fixed.L1"),
+        "{e}"
+    );
     let angle = r#"{ "name": "a", "field": "theta_end2", "min": 0, "max": 1 }"#;
-    let e = load(with(r#""theta_end": "90,90""#, angle)).expect_err("a collision").to_string();
-    assert!(e.contains("`theta_end2`") && e.contains("model.fixed.theta_end"), "{e}");
+    let e = load(with(r#""theta_end": "90,90""#, angle))
+        .expect_err("a collision")
+        .to_string();
+    assert!(
+        e.contains("`theta_end2`") && e.contains("model.fixed.theta_end"),
+        "{e}"
+    );
     let study = load(with(r#""density": "2700 kg/m^3""#, l1)).expect("no collision");
     Study::parse(&study.definition().to_string()).expect("the resolved definition parses");
 }

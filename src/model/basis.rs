@@ -61,9 +61,9 @@
 //!
 //! At least 2 functions per link: a tip force and a tip moment are two independent loads.
 
-use super::quadrature::integrate_over;
 use super::modes::{bisect, cantilever_root, ModeShape};
 use super::params::{ArmParams, Basis, TipBody};
+use super::quadrature::integrate_over;
 
 /// One shape function of a link: dimensionless value, slope (1/m) and curvature (1/m^2) at x (m).
 #[derive(Clone, Copy, Debug)]
@@ -251,10 +251,16 @@ mod tests {
                 let roots = clamped_mass_roots::<6>(&tip, m, length);
                 let (mu, sigma, iota) = tip.dimensionless(m, length);
                 for (k, &b) in roots.iter().enumerate() {
-                    assert!(b > 0.0 && (k == 0 || b > roots[k - 1]), "{mu} {iota}: {roots:?}");
+                    assert!(
+                        b > 0.0 && (k == 0 || b > roots[k - 1]),
+                        "{mu} {iota}: {roots:?}"
+                    );
                     let f = |x: f64| clamped_mass_equation(x, mu, sigma, iota);
                     let h = 1e-9 * b.max(1e-3);
-                    assert!((f(b - h) > 0.0) != (f(b + h) > 0.0) || f(b) == 0.0, "{mu} {iota}: {b}");
+                    assert!(
+                        (f(b - h) > 0.0) != (f(b + h) > 0.0) || f(b) == 0.0,
+                        "{mu} {iota}: {b}"
+                    );
                 }
             }
         }

@@ -148,8 +148,8 @@ pub mod simulation;
 pub mod verlet;
 
 pub use dynamics::ArmDynamics;
-pub use params::JointParams;
 pub use outputs::ArmOutputs;
+pub use params::JointParams;
 pub use params::{
     default_modes, ArmParams, Basis, DampingModel, DriveKind, Formulation, Integrator, ParamError,
     ProfileKind,

@@ -583,7 +583,8 @@ impl ArmParams {
                 } else {
                     (self.length2, self.density * self.width2 * self.thickness2)
                 };
-                let (mu, _, iota) = TipBody::of_link(self, link).dimensionless(mass_per_length, length);
+                let (mu, _, iota) =
+                    TipBody::of_link(self, link).dimensionless(mass_per_length, length);
                 if mu.max(iota) > MAX_TIP_RATIO {
                     let field = if link == 0 { "T1" } else { "T2" };
                     return Err(out_of_range(
@@ -674,14 +675,63 @@ fn parse_number(field: &str, text: &str, allowed: &str) -> Result<f64, ParamErro
 /// use such a link to isolate the other), and a link too light for its tip body is refused by
 /// its own rule ([`ArmParams::validate_relations`]).
 const RANGES: &[(&[&str], f64, bool, f64, bool, &str)] = &[
-    (&["L1", "L2"], 1e-3, true, 100.0, false, "a length from 1 mm to 100 m"),
-    (&["T1", "T2"], 1e-12, true, 1.0, false, "a thickness from 1e-12 m to 1 m"),
-    (&["W1", "W2"], 1e-12, true, 10.0, false, "a width from 1e-12 m to 10 m"),
-    (&["density"], 1.0, true, 1e5, false, "a density from 1 to 1e5 kg/m^3"),
-    (&["youngs_modulus"], 1e3, true, 1e18, false, "a modulus from 1 kPa to 1e18 Pa (far above any material: the rigid limit)"),
-    (&["yield_strength"], 0.0, false, 1e12, false, "a positive stress up to 1e12 Pa (e.g. 270MPa)"),
+    (
+        &["L1", "L2"],
+        1e-3,
+        true,
+        100.0,
+        false,
+        "a length from 1 mm to 100 m",
+    ),
+    (
+        &["T1", "T2"],
+        1e-12,
+        true,
+        1.0,
+        false,
+        "a thickness from 1e-12 m to 1 m",
+    ),
+    (
+        &["W1", "W2"],
+        1e-12,
+        true,
+        10.0,
+        false,
+        "a width from 1e-12 m to 10 m",
+    ),
+    (
+        &["density"],
+        1.0,
+        true,
+        1e5,
+        false,
+        "a density from 1 to 1e5 kg/m^3",
+    ),
+    (
+        &["youngs_modulus"],
+        1e3,
+        true,
+        1e18,
+        false,
+        "a modulus from 1 kPa to 1e18 Pa (far above any material: the rigid limit)",
+    ),
+    (
+        &["yield_strength"],
+        0.0,
+        false,
+        1e12,
+        false,
+        "a positive stress up to 1e12 Pa (e.g. 270MPa)",
+    ),
     (&["modes"], 1.0, true, 6.0, true, "an integer from 1 to 6"),
-    (&["zeta"], 0.0, true, 10.0, false, "a damping ratio from 0 to 10"),
+    (
+        &["zeta"],
+        0.0,
+        true,
+        10.0,
+        false,
+        "a damping ratio from 0 to 10",
+    ),
     (
         &["hub1_inertia", "joint2_inertia", "payload_inertia"],
         0.0,
@@ -690,15 +740,78 @@ const RANGES: &[(&[&str], f64, bool, f64, bool, &str)] = &[
         false,
         "an inertia from 0 to 1e6 kg m^2",
     ),
-    (&["joint2_mass", "payload_mass"], 0.0, true, 1e6, false, "a mass from 0 to 1e6 kg"),
-    (&["duration", "torque_switch"], 0.0, false, 1e4, false, "a positive time up to 10000 s"),
-    (&["settle"], 0.0, true, 1e4, false, "a time from 0 to 10000 s"),
-    (&["accel_fraction"], 0.0, false, 0.5, false, "a fraction 0 < a <= 0.5"),
-    (&["rtol"], 1e-13, true, 0.1, false, "a relative tolerance from 1e-13 to 0.1"),
-    (&["atol"], 0.0, false, 1e-3, false, "a positive absolute tolerance in m, at most 1e-3"),
-    (&["kp1", "kp2"], 0.0, true, 1e9, false, "a gain from 0 to 1e9 N m/rad"),
-    (&["kd1", "kd2"], 0.0, true, 1e9, false, "a gain from 0 to 1e9 N m s/rad"),
-    (&["torque1", "torque2"], -1e6, true, 1e6, false, "a torque from -1e6 to 1e6 N m"),
+    (
+        &["joint2_mass", "payload_mass"],
+        0.0,
+        true,
+        1e6,
+        false,
+        "a mass from 0 to 1e6 kg",
+    ),
+    (
+        &["duration", "torque_switch"],
+        0.0,
+        false,
+        1e4,
+        false,
+        "a positive time up to 10000 s",
+    ),
+    (
+        &["settle"],
+        0.0,
+        true,
+        1e4,
+        false,
+        "a time from 0 to 10000 s",
+    ),
+    (
+        &["accel_fraction"],
+        0.0,
+        false,
+        0.5,
+        false,
+        "a fraction 0 < a <= 0.5",
+    ),
+    (
+        &["rtol"],
+        1e-13,
+        true,
+        0.1,
+        false,
+        "a relative tolerance from 1e-13 to 0.1",
+    ),
+    (
+        &["atol"],
+        0.0,
+        false,
+        1e-3,
+        false,
+        "a positive absolute tolerance in m, at most 1e-3",
+    ),
+    (
+        &["kp1", "kp2"],
+        0.0,
+        true,
+        1e9,
+        false,
+        "a gain from 0 to 1e9 N m/rad",
+    ),
+    (
+        &["kd1", "kd2"],
+        0.0,
+        true,
+        1e9,
+        false,
+        "a gain from 0 to 1e9 N m s/rad",
+    ),
+    (
+        &["torque1", "torque2"],
+        -1e6,
+        true,
+        1e6,
+        false,
+        "a torque from -1e6 to 1e6 N m",
+    ),
     (
         &["theta_end1", "theta_end2", "theta_start1", "theta_start2"],
         -4.0 * std::f64::consts::PI,
@@ -710,7 +823,9 @@ const RANGES: &[(&[&str], f64, bool, f64, bool, &str)] = &[
 ];
 
 /// The range of a numeric field ([`RANGES`]).
-fn range_of(name: &str) -> Option<&'static (&'static [&'static str], f64, bool, f64, bool, &'static str)> {
+fn range_of(
+    name: &str,
+) -> Option<&'static (&'static [&'static str], f64, bool, f64, bool, &'static str)> {
     RANGES.iter().find(|r| r.0.contains(&name))
 }
 
@@ -1031,4 +1146,3 @@ impl TipBody {
 /// (3/mu)^(1/4) (0.074 at 1e8, where the scan's step is 0.02); beyond, a link is a massless
 /// spring under its tip body, which the clamped-free basis describes.
 pub const MAX_TIP_RATIO: f64 = 1e8;
-

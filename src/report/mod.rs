@@ -197,7 +197,6 @@ impl ProvenanceSection {
     }
 }
 
-
 /// The {value, ci_low, ci_high, half_width} record of one index.
 pub fn estimate_value(e: &Estimate) -> Value {
     serde_json::json!({

@@ -16,9 +16,7 @@ use std::path::{Path, PathBuf};
 use rusqlite::params;
 
 use super::status::{design_index, Coverage, MissingRange};
-use super::{
-    block_from_code, block_name, to_bytes, Fingerprint, MergedFrom, Store, StoreError,
-};
+use super::{block_from_code, block_name, to_bytes, Fingerprint, MergedFrom, Store, StoreError};
 use crate::files::{check_writable, parent_dir, FileLock, LockError};
 use crate::sampling::{saltelli, Layout};
 use crate::study::Study;

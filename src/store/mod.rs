@@ -73,8 +73,8 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use rusqlite::{params, Connection, OpenFlags, OptionalExtension};
 
 use crate::batch::{Checkpoint, DesignFlags, DesignStatus, FailureKind, Observer};
-use crate::sampling::{Block, Layout, SaltelliDesign};
 use crate::sampling::Shard;
+use crate::sampling::{Block, Layout, SaltelliDesign};
 pub use fingerprint::Fingerprint;
 
 /// Rows the writer commits at once at most.

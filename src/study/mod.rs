@@ -308,9 +308,10 @@ const TOP_KEYS: &[&str] = &[
 impl Study {
     /// Reads and validates a study file.
     pub fn load(path: &Path) -> Result<Study, StudyError> {
-        let text = crate::files::read_limited(path, crate::files::MAX_STUDY_BYTES).map_err(|e| {
-            StudyError::new(format!("cannot read study file {}: {e}", path.display()))
-        })?;
+        let text =
+            crate::files::read_limited(path, crate::files::MAX_STUDY_BYTES).map_err(|e| {
+                StudyError::new(format!("cannot read study file {}: {e}", path.display()))
+            })?;
         let study =
             Study::parse(&text).map_err(|e| StudyError::new(format!("{}: {e}", path.display())))?;
         // A study file as written (a report's resolved definition lists every field, factors
@@ -636,7 +637,10 @@ fn check_fixed_collisions(study: &Value, factors: &[FactorSpec]) -> Result<(), S
         return Ok(());
     };
     for (i, f) in factors.iter().enumerate() {
-        let pair = f.field.strip_suffix(['1', '2']).filter(|p| p.starts_with("theta_"));
+        let pair = f
+            .field
+            .strip_suffix(['1', '2'])
+            .filter(|p| p.starts_with("theta_"));
         let key = [Some(f.field.as_str()), pair]
             .into_iter()
             .flatten()

@@ -228,7 +228,9 @@ impl RankSet {
         let marked = |order: &[usize], values: &[f64]| -> Vec<u32> {
             (0..order.len())
                 .map(|k| {
-                    let tied = order.get(k + 1).is_some_and(|&j| values[j] == values[order[k]]);
+                    let tied = order
+                        .get(k + 1)
+                        .is_some_and(|&j| values[j] == values[order[k]]);
                     cluster[order[k]] | if tied { TIED } else { 0 }
                 })
                 .collect()
@@ -461,7 +463,12 @@ impl Orders<'_> {
     /// The statistics of `bootstrap` resamples drawn from one stream seeded with `seed`, in
     /// resample order, on the workers whose buffers `workers` holds; the same on any thread
     /// count.
-    pub(super) fn replicates(&self, bootstrap: usize, seed: u64, workers: &Workers) -> Vec<Replicate> {
+    pub(super) fn replicates(
+        &self,
+        bootstrap: usize,
+        seed: u64,
+        workers: &Workers,
+    ) -> Vec<Replicate> {
         let chunk = chunk_draws(rayon::current_num_threads(), self.prep.clusters());
         self.replicates_in_chunks(bootstrap, seed, chunk, workers)
     }
@@ -555,8 +562,9 @@ pub(super) mod tests {
         let orders = Orders::new(&prep, [2, 0]);
         let mut work = Work::default();
         for _ in 0..20 {
-            let per_cluster: Vec<u32> =
-                (0..prep.clusters()).map(|_| rng.random_range(0..4)).collect();
+            let per_cluster: Vec<u32> = (0..prep.clusters())
+                .map(|_| rng.random_range(0..4))
+                .collect();
             let total = (0..n)
                 .map(|i| i64::from(per_cluster[clusters[i]]))
                 .sum::<i64>();
@@ -577,6 +585,11 @@ pub(super) mod tests {
         seed: u64,
         chunk_draws: usize,
     ) -> Vec<Replicate> {
-        Orders::new(prep, optima).replicates_in_chunks(bootstrap, seed, chunk_draws, &Workers::new())
+        Orders::new(prep, optima).replicates_in_chunks(
+            bootstrap,
+            seed,
+            chunk_draws,
+            &Workers::new(),
+        )
     }
 }

@@ -509,9 +509,7 @@ mod tests {
     /// called resolved but small, never "no effect"; a large one is neither.
     #[test]
     fn findings_tell_unresolved_effects_from_small_ones() {
-        let est = |value: f64, low: f64, high: f64| {
-            serde_json::json!({"value": value, "ci_low": low, "ci_high": high, "half_width": (high - low) / 2.0})
-        };
+        let est = |value: f64, low: f64, high: f64| serde_json::json!({"value": value, "ci_low": low, "ci_high": high, "half_width": (high - low) / 2.0});
         let report = serde_json::json!({
             "factors": ["big", "small", "unresolved"],
             "outputs": {"y": {
@@ -522,14 +520,25 @@ mod tests {
         });
         let text = findings(&report);
         let sentence = |start: &str| {
-            let i = text.find(start).unwrap_or_else(|| panic!("no {start:?} in {text}"));
+            let i = text
+                .find(start)
+                .unwrap_or_else(|| panic!("no {start:?} in {text}"));
             let rest = &text[i..];
             rest[..rest.find(". ").or_else(|| rest.find(".<")).unwrap()].to_string()
         };
         let unresolved = sentence("Not distinguishable from no effect");
         let small = sentence("Resolved but below 1 %");
-        assert!(unresolved.contains("unresolved") && !unresolved.contains("small"), "{text}");
-        assert!(small.contains("small") && !small.contains("unresolved"), "{text}");
-        assert!(!unresolved.contains("big") && !small.contains("big"), "{text}");
+        assert!(
+            unresolved.contains("unresolved") && !unresolved.contains("small"),
+            "{text}"
+        );
+        assert!(
+            small.contains("small") && !small.contains("unresolved"),
+            "{text}"
+        );
+        assert!(
+            !unresolved.contains("big") && !small.contains("big"),
+            "{text}"
+        );
     }
 }
