@@ -128,8 +128,8 @@ enum Command {
     },
     /// Check a study and the files a run would write; print the plan and a time estimate.
     Validate {
-        /// Study definition (JSON).
-        study: PathBuf,
+        /// Study definition (JSON); without it the embedded korayem2013 study, as `run` takes it.
+        study: Option<PathBuf>,
         #[command(flatten)]
         files: RunFiles,
     },
@@ -293,7 +293,7 @@ fn main() -> ExitCode {
             threads,
         } => cmd_analyze(&study, &outputs, output, order.into(), threads),
         Command::Validate { study, files } => {
-            plan(Some(&study), files, true, None).and_then(|p| cmd_validate(&p))
+            plan(study.as_deref(), files, true, None).and_then(|p| cmd_validate(&p))
         }
         Command::Simulate {
             set,
@@ -642,7 +642,7 @@ fn cmd_validate(plan: &RunPlan) -> Result<(), Failure> {
     line(format!("factors ({}):", study.factors.len()));
     for f in &study.factors {
         line(format!(
-            "  {:<14} -> {:<14} {:?} ({})",
+            "  {:<14} -> {:<14} {} ({})",
             f.name, f.field, f.distribution, f.unit
         ));
     }

@@ -349,3 +349,25 @@ fn bad_settings_exit_2_naming_the_field() {
     // Nothing was left behind by the refused history writes.
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
 }
+
+/// Truth: `run`'s default study. `flexsa validate` without a study validates the embedded
+/// korayem2013 study, as `flexsa run` without one runs it, and its plan names the factors'
+/// distributions in the study file's words, not as Rust debug text.
+#[test]
+fn validate_without_a_study_validates_the_embedded_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_flexsa"))
+        .current_dir(dir.path())
+        .arg("validate")
+        .output()
+        .expect("the binary runs");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("study \"korayem2013\" is valid"), "{text}");
+    assert!(text.contains("14336 evaluations"), "{text}");
+    assert!(
+        text.contains("L1             -> L1             uniform 0.2 to 1.4"),
+        "{text}"
+    );
+    assert!(!text.contains("{ min:"), "{text}");
+}

@@ -136,6 +136,28 @@ fn positive(name: &str, field: &str, v: f64) -> Result<(), SamplingError> {
     Ok(())
 }
 
+/// A distribution as a study file names it, values in SI: `uniform 0.2 to 1.4`.
+impl std::fmt::Display for Distribution {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Distribution::Uniform { min, max } => write!(f, "uniform {min} to {max}"),
+            Distribution::Normal { mean, sd } => write!(f, "normal, mean {mean}, sd {sd}"),
+            Distribution::LogNormal { mu, sigma } => {
+                write!(f, "lognormal, ln-mean {mu}, ln-sd {sigma}")
+            }
+            Distribution::Triangular { min, mode, max } => {
+                write!(f, "triangular {min} to {max}, mode {mode}")
+            }
+            Distribution::TruncatedNormal { mean, sd, min, max } => {
+                write!(
+                    f,
+                    "truncated normal, mean {mean}, sd {sd}, on {min} to {max}"
+                )
+            }
+        }
+    }
+}
+
 impl Distribution {
     fn quantile(&self, name: &str) -> Result<Quantile, SamplingError> {
         let err = |e: &dyn std::fmt::Display| invalid(name, format!("rejected by statrs: {e}"));
