@@ -126,17 +126,7 @@ impl ShapeFunction {
 
 /// The N shape functions of link `link` (0 or 1) in the params' basis (params assumed valid).
 pub fn shape_functions<const N: usize>(params: &ArmParams, link: usize) -> [ShapeFunction; N] {
-    let (length, mass_per_length) = if link == 0 {
-        (
-            params.length1,
-            params.density * params.width1 * params.thickness1,
-        )
-    } else {
-        (
-            params.length2,
-            params.density * params.width2 * params.thickness2,
-        )
-    };
+    let (length, mass_per_length) = params.link_length_and_mass_per_length(link);
     let tip = TipBody::of_link(params, link);
     if params.basis == Basis::ClampedFree || tip.is_empty() {
         return std::array::from_fn(|j| ShapeFunction::ClampedFree(ModeShape::new(j + 1, length)));

@@ -578,11 +578,7 @@ impl ArmParams {
         self.joints.validate(self.drive)?;
         if self.basis == Basis::JointLoads {
             for link in 0..2 {
-                let (length, mass_per_length) = if link == 0 {
-                    (self.length1, self.density * self.width1 * self.thickness1)
-                } else {
-                    (self.length2, self.density * self.width2 * self.thickness2)
-                };
+                let (length, mass_per_length) = self.link_length_and_mass_per_length(link);
                 let (mu, _, iota) =
                     TipBody::of_link(self, link).dimensionless(mass_per_length, length);
                 if mu.max(iota) > MAX_TIP_RATIO {
@@ -610,6 +606,15 @@ impl ArmParams {
             ));
         }
         Ok(())
+    }
+
+    /// Link `link`'s (0 or 1) length (m) and mass per length rho W T (kg/m).
+    pub fn link_length_and_mass_per_length(&self, link: usize) -> (f64, f64) {
+        if link == 0 {
+            (self.length1, self.density * self.width1 * self.thickness1)
+        } else {
+            (self.length2, self.density * self.width2 * self.thickness2)
+        }
     }
 
     /// Mass of the arm, kg: both links plus the lumped masses (motor 2 and payload).
