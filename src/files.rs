@@ -308,12 +308,39 @@ pub enum LockError {
 
 /// An exclusive advisory lock (`flock`) on `.<file name>.lock` beside a target file, held
 /// until dropped (or the process ends, however it ends). The lock file holds the holder's
-/// pid and is left in place: removing it while others may open it would let two processes
-/// hold "the" lock at once.
+/// pid. It is removed when the lock is dropped, while still held; so that two processes
+/// never hold "the" lock at once through two files, [`FileLock::acquire`] keeps a lock only
+/// once the path still names the file it locked (one removed in between is opened again).
+/// A process killed while holding it leaves the file, unlocked, for the next run to take.
 #[derive(Debug)]
 pub struct FileLock {
-    _file: File,
+    file: File,
     path: PathBuf,
+}
+
+impl Drop for FileLock {
+    fn drop(&mut self) {
+        // Removed before the descriptor (and with it the lock) is closed: see the type's docs.
+        if names_file(&self.path, &self.file) == Some(true) {
+            let _ = std::fs::remove_file(&self.path);
+        }
+    }
+}
+
+/// Whether `path` names the open `file` (not one made after it was removed); `None` where
+/// the platform has no inode numbers to tell (the lock file is then never removed).
+#[cfg(unix)]
+fn names_file(path: &Path, file: &File) -> Option<bool> {
+    use std::os::unix::fs::MetadataExt;
+    Some(match (std::fs::metadata(path), file.metadata()) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    })
+}
+
+#[cfg(not(unix))]
+fn names_file(_: &Path, _: &File) -> Option<bool> {
+    None
 }
 
 impl FileLock {
@@ -334,32 +361,48 @@ impl FileLock {
             lock: path.display().to_string(),
             source,
         };
-        let mut file = OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(&path)
-            .map_err(io_err)?;
-        match file.try_lock() {
-            Ok(()) => {
-                file.set_len(0).map_err(io_err)?;
-                file.rewind().map_err(io_err)?;
-                write!(file, "{}", std::process::id()).map_err(io_err)?;
-                Ok(FileLock { _file: file, path })
+        // A holder removes the file as it lets go: a file locked just after that is no longer
+        // the lock file, so try again on the path (a few times: each retry means a holder
+        // finished in between).
+        for _ in 0..100 {
+            let file = OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&path)
+                .map_err(io_err)?;
+            match file.try_lock() {
+                Ok(()) => {
+                    if names_file(&path, &file) == Some(false) {
+                        continue; // dropping `file` lets go of the stale lock
+                    }
+                    let mut lock = FileLock {
+                        file,
+                        path: path.clone(),
+                    };
+                    lock.file.set_len(0).map_err(io_err)?;
+                    lock.file.rewind().map_err(io_err)?;
+                    write!(lock.file, "{}", std::process::id()).map_err(io_err)?;
+                    return Ok(lock);
+                }
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    let mut file = file;
+                    let mut pid = String::new();
+                    let _ = file.read_to_string(&mut pid);
+                    let pid = pid.trim();
+                    return Err(LockError::Busy {
+                        target: target.display().to_string(),
+                        lock: path.display().to_string(),
+                        pid: (!pid.is_empty()).then(|| pid.to_string()),
+                    });
+                }
+                Err(std::fs::TryLockError::Error(e)) => return Err(io_err(e)),
             }
-            Err(std::fs::TryLockError::WouldBlock) => {
-                let mut pid = String::new();
-                let _ = file.read_to_string(&mut pid);
-                let pid = pid.trim();
-                Err(LockError::Busy {
-                    target: target.display().to_string(),
-                    lock: path.display().to_string(),
-                    pid: (!pid.is_empty()).then(|| pid.to_string()),
-                })
-            }
-            Err(std::fs::TryLockError::Error(e)) => Err(io_err(e)),
         }
+        Err(io_err(std::io::Error::other(
+            "the lock file kept being replaced while it was taken",
+        )))
     }
 
     pub fn path(&self) -> &Path {

@@ -29,7 +29,7 @@ use flexsa::shard::run_shard;
 use flexsa::store::merge::merge;
 use flexsa::store::status::status;
 use flexsa::store::{ExportError, Store};
-use flexsa::study::Study;
+use flexsa::study::{ModelSpec, Study};
 
 #[derive(Parser)]
 #[command(
@@ -136,6 +136,10 @@ enum Command {
     /// Simulate one arm design with the defaults, changed by --set NAME=VALUE; prints JSON.
     #[command(after_help = flexsa::model::params::parameter_help())]
     Simulate {
+        /// The study whose model settings (`model.fixed`) the design starts from
+        /// [default: the embedded korayem2013 study, as `run` takes it].
+        #[arg(long, value_name = "STUDY")]
+        study: Option<PathBuf>,
         /// NAME=VALUE: SI, or with a unit (80cm, 2.5mm, 70GPa, 45deg); theta_end in degrees ("90,90").
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
@@ -296,10 +300,11 @@ fn main() -> ExitCode {
             plan(study.as_deref(), files, true, None).and_then(|p| cmd_validate(&p))
         }
         Command::Simulate {
+            study,
             set,
             history,
             history_dt,
-        } => cmd_simulate(&set, history.as_deref(), history_dt),
+        } => cmd_simulate(study.as_deref(), &set, history.as_deref(), history_dt),
         Command::Compare { reports } => cmd_compare(&reports),
         Command::Export { store, output } => cmd_export(&store, output),
         Command::Merge { output, shards } => cmd_merge(&output, &shards),
@@ -420,6 +425,12 @@ fn cmd_run(plan: &RunPlan, html_path: Option<&Path>) -> Result<(), Failure> {
     };
     if let Some(shard) = plan.shard {
         let o = run_shard(study, shard, &opts).map_err(interrupted)?;
+        if o.damaged_recomputed > 0 {
+            note(&format!(
+                "warning: {} stored evaluations were damaged (checksum mismatch) and were computed again",
+                o.damaged_recomputed
+            ));
+        }
         note(&format!(
             "shard {} (base rows {} to {}): {} evaluations ({} computed, {} reused from the store, {} failed) in {:.1} s on {} threads; store: {}; when every shard is done, merge them with: flexsa merge -o MERGED.sqlite SHARD.sqlite...",
             o.shard,
@@ -451,6 +462,14 @@ fn cmd_run(plan: &RunPlan, html_path: Option<&Path>) -> Result<(), Failure> {
             }
         ))
     })?;
+    if !report.run.damaged_recomputed.is_empty() {
+        note(&format!(
+            "warning: {} stored evaluations were damaged (checksum mismatch: {}{}) and were computed again",
+            report.run.damaged_recomputed.len(),
+            report.run.damaged_recomputed[..report.run.damaged_recomputed.len().min(5)].join("; "),
+            if report.run.damaged_recomputed.len() > 5 { "; ..." } else { "" }
+        ));
+    }
     note(&format!(
         "{} evaluations ({} computed, {} reused from the store, {} failed) in {:.1} s on {} threads; report written to {}",
         report.sampling.evaluations,
@@ -482,7 +501,12 @@ fn write_html(
 ) -> Result<(), Failure> {
     let start = std::time::Instant::now();
     let page = html::render_with_store(report, store);
-    write_string_atomic(path, &page).map_err(|e| {
+    write_page(path, &page, start)
+}
+
+/// Writes an HTML page made since `start`, and says so.
+fn write_page(path: &Path, page: &str, start: std::time::Instant) -> Result<(), Failure> {
+    write_string_atomic(path, page).map_err(|e| {
         runtime(format!(
             "cannot write the HTML report {}: {e}; rerun flexsa html REPORT.json to make it",
             path.display()
@@ -526,6 +550,15 @@ fn cmd_html(report: &Path, output: Option<PathBuf>, store: Option<PathBuf>) -> R
                 s.display()
             )));
         }
+        // A store given by hand must be this report's: its study, complete and undamaged.
+        let designs = html::Designs::load(&json, s).map_err(|why| {
+            invalid(format!(
+                "--store {}: {why}; or leave --store out for a page without the per-design figures",
+                s.display()
+            ))
+        })?;
+        let start = std::time::Instant::now();
+        return write_page(&path, &html::render(&json, Ok(&designs)), start);
     }
     // Without --store: the store the run recorded, relative to the report or the working directory.
     let store = store.or_else(|| {
@@ -668,17 +701,31 @@ fn cmd_validate(plan: &RunPlan) -> Result<(), Failure> {
         memory.per_evaluation
     ));
     line(format!("report: {}", plan.report.display()));
+    let mut reused = 0;
     match &plan.store {
         None => line("store: none (--no-store)".into()),
         Some(path) => {
             let state = pipeline::inspect_store(study, &design, path, plan.fresh)?;
+            if let StoreState::Matching {
+                usable, damaged, ..
+            } = &state
+            {
+                reused = *usable;
+                if !damaged.is_empty() {
+                    line(format!(
+                        "warning: {} of the store's evaluations are damaged (checksum mismatch: {}); a run computes them again",
+                        damaged.len(),
+                        flexsa::store::DamagedRow::list(damaged)
+                    ));
+                }
+            }
             line(match state {
                 StoreState::New if path.exists() => format!(
                     "store: {} (--fresh: its evaluations will be discarded)",
                     path.display()
                 ),
                 StoreState::New => format!("store: {} (new)", path.display()),
-                StoreState::Matching { stored, usable } => format!(
+                StoreState::Matching { stored, usable, .. } => format!(
                     "store: {} ({stored} evaluations stored; a run reuses {usable} and computes {})",
                     path.display(),
                     layout.evaluations() - usable
@@ -698,19 +745,42 @@ fn cmd_validate(plan: &RunPlan) -> Result<(), Failure> {
             line(l);
         }
     }
-    let t = pipeline::estimate_time(study, &design, plan.threads)?;
+    let t = pipeline::estimate_time(study, &design, reused, plan.threads)?;
     line(format!(
-        "estimated time: {:.1} s on {} threads ({:.3} ms per evaluation over {} trials)",
+        "estimated time: {:.1} s on {} threads for the {} evaluations to compute ({:.3} ms per evaluation over {} trials)",
         t.total_s,
         t.workers,
+        t.to_compute,
         t.per_evaluation_s * 1e3,
         t.trials
     ));
     print(&s)
 }
 
-fn cmd_simulate(sets: &[String], history: Option<&Path>, history_dt: f64) -> Result<(), Failure> {
-    let mut params = ArmParams::default();
+fn cmd_simulate(
+    study: Option<&Path>,
+    sets: &[String],
+    history: Option<&Path>,
+    history_dt: f64,
+) -> Result<(), Failure> {
+    // The study's model settings, so that a design from its report, simulated again with its
+    // factor values set, gives the report's numbers.
+    let (study, name) = match study {
+        Some(p) => (load_study(p)?, p.display().to_string()),
+        None => (
+            Study::parse(flexsa::study::DEFAULT_STUDY)
+                .map_err(|e| runtime(format!("embedded study: {e}")))?,
+            "the embedded korayem2013 study".into(),
+        ),
+    };
+    let mut params = match study.model {
+        ModelSpec::FlexibleArm { fixed } => fixed,
+        _ => {
+            return Err(invalid(format!(
+            "--study {name}: its model is not the arm (flexible_arm); simulate runs one arm design"
+        )))
+        }
+    };
     for s in sets {
         let (name, value) = s.split_once('=').ok_or_else(|| {
             invalid(format!(

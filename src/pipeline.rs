@@ -32,7 +32,7 @@ use crate::report::{
     RatioSection, Report, RunSection, SamplingSection, StudySection,
 };
 use crate::sampling::{Layout, SaltelliDesign, SamplingError};
-use crate::store::{Fingerprint, Store, StoreError};
+use crate::store::{DamagedRow, Fingerprint, Store, StoreError};
 use crate::study::{ModelCheckSpec, ModelSpec, Scale, Study, StudyError, RATIO_FIELDS};
 
 /// Why a study could not produce a report.
@@ -302,15 +302,20 @@ fn check_memory(
 pub struct TimeEstimate {
     pub trials: usize,
     pub per_evaluation_s: f64,
-    /// The whole batch on `workers` threads, assuming perfect scaling.
+    /// The evaluations still to compute (the design's, less those the store holds) on
+    /// `workers` threads, assuming perfect scaling.
     pub total_s: f64,
     pub workers: usize,
+    /// Evaluations the run will compute.
+    pub to_compute: usize,
 }
 
-/// Times up to 8 evaluations of `design` and scales to the whole batch on `threads` workers.
+/// Times up to 8 evaluations of `design` and scales to the `design`'s evaluations less the
+/// `reused` ones a store already holds, on `threads` workers.
 pub fn estimate_time(
     study: &Study,
     design: &SaltelliDesign,
+    reused: usize,
     threads: Option<usize>,
 ) -> Result<TimeEstimate, RunError> {
     let evaluator = StudyEvaluator::new(study);
@@ -323,11 +328,13 @@ pub fn estimate_time(
     }
     let per = start.elapsed().as_secs_f64() / trials as f64;
     let (_, workers) = with_threads(threads, || ())?;
+    let to_compute = n.saturating_sub(reused);
     Ok(TimeEstimate {
         trials,
         per_evaluation_s: per,
-        total_s: per * n as f64 / workers as f64,
+        total_s: per * to_compute as f64 / workers as f64,
         workers,
+        to_compute,
     })
 }
 
@@ -373,12 +380,17 @@ pub fn run(
 }
 
 /// What the store says about a study before a run: how many of its evaluations it holds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub enum StoreState {
     /// No store file yet.
     New,
-    /// A store of this study: `stored` evaluations in all, `usable` of them in this design.
-    Matching { stored: usize, usable: usize },
+    /// A store of this study: `stored` evaluations in all, `usable` of them in this design,
+    /// and the design's `damaged` ones, which a run computes again.
+    Matching {
+        stored: usize,
+        usable: usize,
+        damaged: Vec<DamagedRow>,
+    },
 }
 
 /// Inspects the store at `path` for `study` without changing it (`validate`): a store of
@@ -402,10 +414,11 @@ pub fn inspect_store(
         design.layout().evaluations(),
         study.model.output_names().len(),
     );
-    let usable = store.load(design, &mut checkpoint)?;
+    let loaded = store.load(design, &mut checkpoint)?;
     Ok(StoreState::Matching {
         stored: store.len()?,
-        usable,
+        usable: loaded.rows,
+        damaged: loaded.damaged,
     })
 }
 
@@ -430,7 +443,8 @@ pub fn open_store(
 /// Evaluates the designs of base rows `base_rows` of `design` (all of them for a run, one
 /// shard's for `--shard`). With a store (opened and bound to the study), its evaluations of
 /// those designs are reused and every new one is committed as the batch runs. The outcome
-/// holds those designs alone, in canonical order from base row `base_rows.start`'s A.
+/// holds those designs alone, in canonical order from base row `base_rows.start`'s A, with the
+/// stored rows that were damaged and so computed again.
 pub fn evaluate_rows(
     evaluator: &StudyEvaluator,
     design: &SaltelliDesign,
@@ -438,14 +452,18 @@ pub fn evaluate_rows(
     store: Option<Store>,
     observer: &dyn Observer,
     stop: &AtomicBool,
-) -> Result<BatchOutcome, RunError> {
+) -> Result<(BatchOutcome, Vec<DamagedRow>), RunError> {
     let layout = design.layout();
     let per = layout.rows_per_base();
     let (first, end) = (base_rows.start * per, base_rows.end * per);
     let mut checkpoint = Checkpoint::new(end - first, evaluator.output_names().len());
-    if let Some(s) = &store {
-        s.load_base_rows(design, base_rows, &mut checkpoint)?;
-    }
+    let damaged = match &store {
+        Some(s) => {
+            s.load_base_rows(design, base_rows, &mut checkpoint)?
+                .damaged
+        }
+        None => Vec::new(),
+    };
     let write_failed = AtomicBool::new(false);
     let (batch, written) = std::thread::scope(|scope| {
         let recorder = store.map(|s| s.start_writer_from(scope, layout, first, &write_failed));
@@ -473,7 +491,7 @@ pub fn evaluate_rows(
             end - first
         )));
     }
-    Ok(batch)
+    Ok((batch, damaged))
 }
 
 /// Samples, evaluates and analyses a study. With a store, its finished evaluations of this
@@ -493,7 +511,7 @@ pub fn run_with(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
             .map(|target| open_store(study, &evaluator, target, opts.study_text))
             .transpose()?;
         let stored_in = store.as_ref().map(|s| s.path().to_string());
-        let batch = evaluate_rows(
+        let (batch, damaged) = evaluate_rows(
             &evaluator,
             &design,
             0..layout.base_samples,
@@ -525,6 +543,7 @@ pub fn run_with(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
         drop(_at_once);
         report.run.evaluations_computed = batch.computed();
         report.run.evaluations_reused = batch.reused;
+        report.run.damaged_recomputed = damaged.iter().map(|d| d.to_string()).collect();
         report.run.simulation_s = batch.wall_s;
         report.run.store = stored_in.clone();
         Ok(report)

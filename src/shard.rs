@@ -29,6 +29,8 @@ pub struct ShardOutcome {
     pub computed: usize,
     pub reused: usize,
     pub failed: usize,
+    /// Stored evaluations found damaged and computed again.
+    pub damaged_recomputed: usize,
     pub threads: usize,
     pub wall_s: f64,
     pub store: String,
@@ -54,7 +56,7 @@ pub fn run_shard(study: &Study, shard: Shard, opts: &RunOptions) -> Result<Shard
         let store = open_store(study, &evaluator, target, opts.study_text)?;
         store.bind_shard(shard, rows.clone(), target.fresh)?;
         let path = store.path().to_string();
-        let batch = evaluate_rows(
+        let (batch, damaged) = evaluate_rows(
             &evaluator,
             &design,
             rows.clone(),
@@ -78,6 +80,7 @@ pub fn run_shard(study: &Study, shard: Shard, opts: &RunOptions) -> Result<Shard
             computed: batch.computed(),
             reused: batch.reused,
             failed: batch.failures.len(),
+            damaged_recomputed: damaged.len(),
             threads: 0,
             wall_s: 0.0,
             store: path,

@@ -1,7 +1,8 @@
 //! The command line as a user meets it: exit codes (0 ok, 1 runtime, 2 invalid input), messages
 //! on stderr, and the sample -> external model -> analyze path agreeing with `run` (issue 4).
 
-use std::path::PathBuf;
+mod common;
+
 use std::process::{Command, Output};
 
 fn flexsa(args: &[&str]) -> Output {
@@ -11,10 +12,8 @@ fn flexsa(args: &[&str]) -> Output {
         .expect("the binary runs")
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("flexsa-cli-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn scratch(name: &str) -> common::Scratch {
+    common::scratch("cli", name)
 }
 
 fn study_path(name: &str) -> String {
@@ -209,6 +208,71 @@ fn simulate_prints_the_outputs_as_json() {
     assert_eq!(v["peak_torque"].as_array().unwrap().len(), 2);
 }
 
+/// Issue 32: a design from a report, simulated again with `flexsa simulate` and its factor
+/// values, gives the report's numbers: simulate starts from the study's model settings
+/// (`--study`), and without one from the embedded korayem2013 study's, which `run` takes.
+/// Truth: the store's outputs of the run, bit for bit (both printed as shortest round-trip
+/// decimals).
+#[test]
+fn simulate_gives_a_reports_design_the_reports_numbers() {
+    let dir = scratch("resimulate");
+    let mut study: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(study_path("korayem2013")).unwrap()).unwrap();
+    study["sampling"]["base_samples"] = 2.into();
+    study["report"] = serde_json::json!({ "model_check": { "designs": 0 }, "ratio": false });
+    let s = dir.join("k.json");
+    std::fs::write(&s, study.to_string()).unwrap();
+    let store = dir.join("k.sqlite");
+    let o = flexsa(&[
+        "run",
+        s.to_str().unwrap(),
+        "-q",
+        "--no-html",
+        "--store",
+        store.to_str().unwrap(),
+        "-o",
+        dir.join("k.report.json").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = flexsa(&["export", store.to_str().unwrap(), "-o", "-"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = String::from_utf8(o.stdout).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let column = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for line in lines.step_by(5) {
+        let row: Vec<&str> = line.split(',').collect();
+        let sets: Vec<String> = ["L1", "T1", "W1", "L2", "T2", "W2"]
+            .iter()
+            .map(|f| format!("{f}={}", row[column(f)]))
+            .collect();
+        for with_study in [true, false] {
+            let mut args = vec!["simulate"];
+            if with_study {
+                args.extend(["--study", s.to_str().unwrap()]);
+            }
+            for set in &sets {
+                args.extend(["--set", set.as_str()]);
+            }
+            let o = flexsa(&args);
+            assert!(o.status.success(), "{}", stderr(&o));
+            let v = json(&o);
+            for output in ["ve", "md"] {
+                let stored: f64 = row[column(output)].parse().unwrap();
+                assert_eq!(
+                    v[output].as_f64().unwrap().to_bits(),
+                    stored.to_bits(),
+                    "{output} of {sets:?} (--study given: {with_study})"
+                );
+            }
+        }
+    }
+    // A study of another model is refused, naming the option.
+    let o = flexsa(&["simulate", "--study", &study_path("ishigami")]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--study"), "{}", stderr(&o));
+}
+
 // `flexsa simulate` (issue 8): root stresses in the JSON, the `--history` CSV, and bad input that
 // must exit 2 (before any work) or 1 (a failed design), never panic.
 
@@ -266,24 +330,34 @@ fn history_csv_samples_the_run_the_outputs_come_from() {
 }
 
 /// A diverging design (two full turns of each joint in 10 ms, the largest angle accepted) is a
-/// failed simulation: exit 1 with the reason and the design, no panic, nothing on stdout.
+/// failed simulation on either formulation: exit 1 with the reason and the design, no panic,
+/// nothing on stdout. The geometrically exact one (the default) sees the links curl past what
+/// its nodes can follow; assumed modes with Dormand-Prince sees its step underflow.
 #[test]
 fn a_diverging_design_fails_cleanly() {
-    let o = flexsa(&[
-        "simulate",
+    let fast = ["--set", "theta_end=720,720", "--set", "duration=0.01"];
+    let assumed = [
         "--set",
-        "theta_end=720,720",
+        "formulation=assumed_modes",
         "--set",
-        "duration=0.01",
-    ]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    let e = stderr(&o);
-    assert!(
-        e.contains("integration failed") && e.contains("theta_end1="),
-        "{e}"
-    );
-    assert!(!e.contains("panicked"), "{e}");
-    assert!(o.stdout.is_empty());
+        "integrator=dopri5",
+        "--set",
+        "rtol=1e-6",
+    ];
+    for (extra, reason) in [
+        (&[][..], "cannot resolve the links' shape"),
+        (&assumed[..], "integration failed"),
+    ] {
+        let mut args = vec!["simulate"];
+        args.extend(fast);
+        args.extend(extra);
+        let o = flexsa(&args);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains(reason) && e.contains("theta_end1="), "{e}");
+        assert!(!e.contains("panicked"), "{e}");
+        assert!(o.stdout.is_empty());
+    }
 }
 
 /// Bad input names the field, the value and what is allowed, with exit 2 before any work.

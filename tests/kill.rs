@@ -3,7 +3,9 @@
 //! resumes, and the final report equals an uninterrupted run's bit for bit (apart from `run`
 //! and `provenance`).
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -13,11 +15,8 @@ fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_flexsa")
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("flexsa-kill-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn scratch(name: &str) -> common::Scratch {
+    common::scratch("kill", name)
 }
 
 /// A small arm study: N = 32, second order, 448 simulations (about a second on one thread);

@@ -93,7 +93,11 @@ fn a_stopped_batch_says_how_far_it_got() {
 }
 
 fn small_arm_study(extra_factor: &str, base_samples: usize) -> Study {
-    let text = format!(
+    Study::parse(&small_arm_text(extra_factor, base_samples)).unwrap()
+}
+
+fn small_arm_text(extra_factor: &str, base_samples: usize) -> String {
+    format!(
         r#"{{ "name": "small", "model": {{ "type": "flexible_arm", "fixed": {{ "settle": "0.5 s" }} }},
         "factors": [
           {{ "name": "L1", "min": 20, "max": 140, "unit": "cm" }},
@@ -106,8 +110,7 @@ fn small_arm_study(extra_factor: &str, base_samples: usize) -> Study {
         "sampling": {{ "base_samples": {base_samples}, "seed": 7 }},
         "analysis": {{ "bootstrap": 200 }},
         "report": {{ "ratio_bins": 5 }} }}"#
-    );
-    Study::parse(&text).unwrap()
+    )
 }
 
 const T2_UNIFORM: &str = r#"{ "name": "T2", "min": 0.1, "max": 0.4, "unit": "cm" }"#;
@@ -144,26 +147,40 @@ fn arm_report_is_identical_on_one_two_and_three_threads() {
     );
 }
 
-/// A normal thickness can be sampled negative: such designs fail (invalid design), are listed
-/// with their values and counted, and the indices stay finite.
+/// Designs whose simulation fails (here two turns of each joint in 50 ms: the integration of
+/// some designs underflows its step) are recorded as failed, listed with their values and
+/// counted, and the indices stay finite. Truth: each design's own simulation, run here design
+/// by design, fails exactly where the report says.
 #[test]
-fn invalid_sampled_designs_are_counted_not_fatal() {
-    let t2 = r#"{ "name": "T2", "distribution": "normal", "mean": 0.2, "sd": 0.1, "unit": "cm" }"#;
-    let study = small_arm_study(t2, 64);
+fn failed_designs_are_counted_not_fatal() {
+    let study = Study::parse(&small_arm_text(T2_UNIFORM, 64).replace(
+        r#""settle": "0.5 s""#,
+        r#""settle": "0.5 s", "theta_end": "720,720", "duration": "50 ms""#,
+    ))
+    .unwrap();
     let design = study.design().unwrap();
-    let negative = (0..design.layout().evaluations())
-        .filter(|k| design.point(*k)[4] <= 0.0)
-        .count();
+    let evaluator = flexsa::batch::StudyEvaluator::new(&study);
+    let failing: Vec<usize> = (0..design.layout().evaluations())
+        .filter(|k| {
+            let params = evaluator.arm_params(design.point(*k)).unwrap().unwrap();
+            flexsa::model::simulate(&params).is_err()
+        })
+        .collect();
     assert!(
-        negative > 0,
-        "the seed must produce some negative thicknesses"
+        !failing.is_empty(),
+        "the manoeuvre must make some designs fail"
     );
     let r = report_json(&study, 2);
-    assert_eq!(r["sampling"]["failed"], negative);
-    assert_eq!(r["failures"]["count"], negative);
+    assert_eq!(r["sampling"]["failed"], failing.len());
+    assert_eq!(r["failures"]["count"], failing.len());
     let first = &r["failures"]["listed"][0];
-    assert!(first["design"]["T2"].as_f64().unwrap() <= 0.0);
-    assert!(first["error"].as_str().unwrap().contains("T2"), "{first}");
+    assert!(
+        first["error"]
+            .as_str()
+            .unwrap()
+            .contains("integration failed"),
+        "{first}"
+    );
     for (name, out) in r["outputs"].as_object().unwrap() {
         assert!(out["failed_base_rows"].as_u64().unwrap() > 0, "{name}");
         for (f, e) in out["first_order"].as_object().unwrap() {

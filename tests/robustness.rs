@@ -4,6 +4,8 @@
 //! Plus the file-safety promises: safe names from study names, atomic writes, locks, quiet
 //! broken pipes, honest accounting in `analyze` and `compare`.
 
+mod common;
+
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -14,11 +16,8 @@ fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_flexsa")
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("flexsa-robust-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn scratch(name: &str) -> common::Scratch {
+    common::scratch("robustness", name)
 }
 
 fn flexsa_in(dir: &Path, args: &[&str]) -> Output {
@@ -88,50 +87,50 @@ fn with(base: Value, changes: &[(&str, Option<Value>)]) -> Value {
 
 /// One malformed input: what to write, what to run, the exit code and a needle of the message.
 struct Case {
-    label: &'static str,
+    label: String,
     /// Files to create in the case's directory: (name, contents).
     files: Vec<(&'static str, String)>,
     args: Vec<String>,
     code: i32,
-    needle: &'static str,
+    needle: String,
 }
 
-fn study_case(label: &'static str, study: Value, code: i32, needle: &'static str) -> Case {
+fn study_case(label: &str, study: Value, code: i32, needle: &str) -> Case {
     Case {
-        label,
+        label: label.to_string(),
         files: vec![("s.json", study.to_string())],
         args: vec!["validate".into(), "s.json".into()],
         code,
-        needle,
+        needle: needle.to_string(),
     }
 }
 
-fn text_case(label: &'static str, text: &str, needle: &'static str) -> Case {
+fn text_case(label: &str, text: &str, needle: &str) -> Case {
     Case {
-        label,
+        label: label.to_string(),
         files: vec![("s.json", text.to_string())],
         args: vec!["validate".into(), "s.json".into()],
         code: 2,
-        needle,
+        needle: needle.to_string(),
     }
 }
 
-fn cli_case(label: &'static str, args: &[&str], code: i32, needle: &'static str) -> Case {
+fn cli_case(label: &str, args: &[&str], code: i32, needle: &str) -> Case {
     Case {
-        label,
+        label: label.to_string(),
         files: vec![
             ("s.json", ishigami(8).to_string()),
             ("arm.json", arm(4).to_string()),
         ],
         args: args.iter().map(|s| s.to_string()).collect(),
         code,
-        needle,
+        needle: needle.to_string(),
     }
 }
 
-fn csv_case(label: &'static str, csv: &str, needle: &'static str) -> Case {
+fn csv_case(label: &str, csv: &str, needle: &str) -> Case {
     Case {
-        label,
+        label: label.to_string(),
         files: vec![
             ("s.json", ishigami(4).to_string()),
             ("y.csv", csv.to_string()),
@@ -140,7 +139,7 @@ fn csv_case(label: &'static str, csv: &str, needle: &'static str) -> Case {
             .map(String::from)
             .to_vec(),
         code: 2,
-        needle,
+        needle: needle.to_string(),
     }
 }
 
@@ -833,7 +832,7 @@ fn cases() -> Vec<Case> {
             "a diverging design is a failure, not a panic",
             &["simulate", "--set", "theta_end=720,720", "--set", "duration=0.01"],
             1,
-            "integration failed",
+            "cannot resolve the links' shape",
         ),
         cli_case("compare nothing", &["compare"], 2, "REPORTS"),
         cli_case(
@@ -916,40 +915,163 @@ fn cases() -> Vec<Case> {
     ]
 }
 
-/// Every case exits with its code and names its field; none panics or writes a report.
+/// Out-of-range, non-numeric and textual values for every numeric field of the arm, generated
+/// from the fields' own ranges ([`ArmParams::range`]): through `simulate --set` and through a
+/// study's `model.fixed` (`validate`). Each is refused with exit 2 naming the field.
+fn field_cases() -> Vec<Case> {
+    use flexsa::model::ArmParams;
+    let mut cases = Vec::new();
+    for field in ArmParams::field_names() {
+        let Some((lo, hi)) = ArmParams::range(field) else {
+            continue;
+        };
+        let named = format!("`{field}`");
+        let mut values = vec![("not a number".to_string(), "nan".to_string())];
+        if lo.is_finite() {
+            values.push((
+                "below its range".into(),
+                format!("{:e}", lo - lo.abs().max(1.0)),
+            ));
+        }
+        if hi.is_finite() {
+            values.push((
+                "above its range".into(),
+                format!("{:e}", hi + hi.abs().max(1.0)),
+            ));
+        }
+        values.push(("a word".into(), "many".into()));
+        for (what, value) in &values {
+            cases.push(cli_case(
+                &format!("simulate --set {field} {what}"),
+                &["simulate", "--set", &format!("{field}={value}")],
+                2,
+                &named,
+            ));
+        }
+        let mut study = arm(4);
+        study["model"]["fixed"][field] = json!(values.last().unwrap().1);
+        cases.push(study_case(
+            &format!("model.fixed.{field} a word"),
+            study,
+            2,
+            field,
+        ));
+    }
+    cases
+}
+
+/// Longest a refused input may take, s: every check is made before any work starts.
+const CASE_TIME_LIMIT_S: u64 = 20;
+
+/// Runs flexsa in `dir` with `TMPDIR` at `tmp`, killed after [`CASE_TIME_LIMIT_S`]: the exit
+/// code (`None` when it had to be killed) and stderr.
+fn run_limited(dir: &Path, tmp: &Path, args: &[&str]) -> (Option<i32>, String) {
+    let mut child = Command::new(bin())
+        .args(args)
+        .current_dir(dir)
+        .env("TMPDIR", tmp)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary runs");
+    let mut pipe = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        let _ = std::io::Read::read_to_string(&mut pipe, &mut text);
+        text
+    });
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(CASE_TIME_LIMIT_S);
+    let code = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status.code();
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    };
+    (code, reader.join().unwrap())
+}
+
+/// Every file under `dir` with its contents, sorted by path.
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let path = e.unwrap().path();
+            if path.is_dir() {
+                stack.push(path.clone());
+                out.push((path, Vec::new()));
+            } else {
+                let bytes = std::fs::read(&path).unwrap_or_default();
+                out.push((path, bytes));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Issue 32's table: at least 200 malformed or hostile inputs across every command. Each
+/// exits with its code, names its field or file, never panics, finishes within
+/// [`CASE_TIME_LIMIT_S`], and changes nothing: its directory holds exactly the files it held
+/// before (no report, store, lock or temporary file), and nothing appears beside it or in its
+/// temporary directory.
 #[test]
 fn malformed_input_is_refused_with_its_exit_code_and_the_field_named() {
-    let cases = cases();
-    assert!(cases.len() >= 60, "{} cases", cases.len());
+    let mut cases = cases();
+    cases.extend(field_cases());
+    assert!(cases.len() >= 200, "{} cases", cases.len());
     let root = scratch("cases");
     let mut failures = Vec::new();
     for (k, case) in cases.iter().enumerate() {
         let dir = root.join(format!("{k:03}"));
+        let tmp = root.join(format!("{k:03}-tmp"));
         std::fs::create_dir_all(&dir).unwrap();
+        std::fs::create_dir_all(&tmp).unwrap();
         for (name, text) in &case.files {
             std::fs::write(dir.join(name), text).unwrap();
         }
+        let before = snapshot(&dir);
         let args: Vec<&str> = case.args.iter().map(String::as_str).collect();
-        let o = flexsa_in(&dir, &args);
-        let err = stderr(&o);
-        let reports: Vec<String> = std::fs::read_dir(&dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .filter(|n| n.ends_with("report.json") || n == "r.json")
-            .collect();
-        if o.status.code() != Some(case.code)
-            || !err.contains(case.needle)
+        let (code, err) = run_limited(&dir, &tmp, &args);
+        let changed: Vec<String> = {
+            let after = snapshot(&dir);
+            after
+                .iter()
+                .filter(|f| !before.contains(f))
+                .chain(before.iter().filter(|f| !after.contains(f)))
+                .map(|(p, _)| p.display().to_string())
+                .collect()
+        };
+        let left_in_tmp = std::fs::read_dir(&tmp).unwrap().count();
+        if code != Some(case.code)
+            || !err.contains(case.needle.as_str())
             || err.contains("panicked")
-            || !reports.is_empty()
+            || !changed.is_empty()
+            || left_in_tmp > 0
         {
             failures.push(format!(
-                "{} ({:?}): exit {:?}, reports {reports:?}, stderr: {err}",
+                "{} ({:?}): exit {code:?} (None: killed after {CASE_TIME_LIMIT_S} s), files changed {changed:?}, {left_in_tmp} left in TMPDIR, stderr: {err}",
                 case.label,
                 case.args,
-                o.status.code()
             ));
         }
     }
+    let expected: Vec<String> = (0..cases.len())
+        .flat_map(|k| [format!("{k:03}"), format!("{k:03}-tmp")])
+        .collect();
+    let mut beside: Vec<String> = std::fs::read_dir(&*root)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| !expected.contains(n))
+        .collect();
+    beside.sort();
+    assert!(beside.is_empty(), "created beside the cases: {beside:?}");
     assert!(
         failures.is_empty(),
         "{} of {} cases failed:\n{}",
@@ -1068,6 +1190,161 @@ fn a_second_run_on_a_locked_store_or_report_exits_1() {
     drop(held);
     let o = flexsa_in(&dir, &["run", "s.json", "-q"]);
     assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// Issue 32: a finished run leaves the report, its HTML page and the store, nothing else (no
+/// lock files, no SQLite `-wal`/`-shm`), and so do the readers after it (`status`, `export`,
+/// `html --store`) and a second run that reuses the store.
+#[test]
+fn a_finished_run_leaves_its_report_page_and_store_and_nothing_else() {
+    let dir = scratch("clutter");
+    std::fs::write(dir.join("s.json"), ishigami(8).to_string()).unwrap();
+    let listing = || {
+        let mut names: Vec<String> = std::fs::read_dir(&*dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    };
+    let o = flexsa_in(&dir, &["run", "s.json", "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let after_run = [
+        "ishi.flexsa.sqlite",
+        "ishi.report.html",
+        "ishi.report.json",
+        "s.json",
+    ];
+    assert_eq!(listing(), after_run);
+    for args in [
+        vec!["status", "ishi.flexsa.sqlite"],
+        vec!["export", "ishi.flexsa.sqlite", "-o", "-"],
+        vec!["html", "ishi.report.json", "--store", "ishi.flexsa.sqlite"],
+        vec!["validate", "s.json"],
+        vec!["run", "s.json", "-q"],
+    ] {
+        let o = flexsa_in(&dir, &args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        assert_eq!(listing(), after_run, "after {args:?}");
+    }
+}
+
+/// Issue 32: `flexsa html REPORT --store STORE` draws the per-design figures only from the
+/// report's own store: another study's store, and one that lacks designs of the report (a
+/// smaller N of the same study), exit 2 naming what is wrong and write no page.
+#[test]
+fn html_refuses_a_store_that_is_not_the_reports() {
+    let dir = scratch("htmlstore");
+    let mut other = ishigami(8);
+    other["sampling"]["seed"] = json!(2);
+    other["model"]["fixed"]["a"] = json!(5);
+    std::fs::write(dir.join("s.json"), ishigami(8).to_string()).unwrap();
+    std::fs::write(dir.join("other.json"), other.to_string()).unwrap();
+    std::fs::write(dir.join("big.json"), ishigami(16).to_string()).unwrap();
+    for args in [
+        vec!["run", "s.json", "-q", "--no-html"],
+        vec![
+            "run",
+            "other.json",
+            "-q",
+            "--no-html",
+            "--store",
+            "other.sqlite",
+            "-o",
+            "other.json.report",
+        ],
+        vec![
+            "run",
+            "big.json",
+            "-q",
+            "--no-html",
+            "--no-store",
+            "-o",
+            "big.report.json",
+        ],
+    ] {
+        let o = flexsa_in(&dir, &args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    }
+    let o = flexsa_in(
+        &dir,
+        &[
+            "html",
+            "ishi.report.json",
+            "--store",
+            "other.sqlite",
+            "-o",
+            "x.html",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--store other.sqlite") && stderr(&o).contains("different study"),
+        "{}",
+        stderr(&o)
+    );
+    let o = flexsa_in(
+        &dir,
+        &[
+            "html",
+            "big.report.json",
+            "--store",
+            "ishi.flexsa.sqlite",
+            "-o",
+            "x.html",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("holds 64 of the report's 128 evaluations"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!dir.join("x.html").exists());
+    let o = flexsa_in(
+        &dir,
+        &[
+            "html",
+            "ishi.report.json",
+            "--store",
+            "ishi.flexsa.sqlite",
+            "-o",
+            "x.html",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    // validate's time estimate counts what the store holds: nothing is left to compute.
+    let o = flexsa_in(&dir, &["validate", "s.json"]);
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(out.contains("for the 0 evaluations to compute"), "{out}");
+    let o = flexsa_in(
+        &dir,
+        &["validate", "big.json", "--store", "ishi.flexsa.sqlite"],
+    );
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(out.contains("for the 64 evaluations to compute"), "{out}");
+}
+
+/// The lock file goes with its lock, and a lock file left by a process that was killed (still
+/// there, locked by no one) is taken over.
+#[test]
+fn a_lock_file_is_removed_with_its_lock_and_a_stale_one_is_taken() {
+    let dir = scratch("lockfile");
+    let target = dir.join("t.sqlite");
+    let lock_file = flexsa::files::FileLock::lock_path(&target);
+    let held = flexsa::files::FileLock::acquire(&target).unwrap();
+    assert!(lock_file.exists());
+    assert!(flexsa::files::FileLock::acquire(&target).is_err());
+    drop(held);
+    assert!(!lock_file.exists());
+    std::fs::write(&lock_file, "999999").unwrap();
+    let held = flexsa::files::FileLock::acquire(&target).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(&lock_file).unwrap(),
+        std::process::id().to_string()
+    );
+    drop(held);
+    assert!(!lock_file.exists());
 }
 
 /// `validate S | head -1` and `simulate | head -1`: the reader goes away, flexsa ends quietly.

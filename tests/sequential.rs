@@ -4,6 +4,8 @@
 //! must be the same numbers), and the Ishigami function's analytic zeros (S1 of x3, S2 of
 //! x1 and x2, S2 of x2 and x3) for the dummy's noise floor.
 
+mod common;
+
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
@@ -31,11 +33,11 @@ fn ishigami(sampling: Value, analysis: Value) -> Study {
     Study::parse(&text.to_string()).unwrap()
 }
 
-fn store_path(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("flexsa-sequential-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join("s.flexsa.sqlite")
+/// A store in a scratch directory (removed when the directory is dropped).
+fn store_path(name: &str) -> (common::Scratch, PathBuf) {
+    let dir = common::scratch("sequential", name);
+    let path = dir.join("s.flexsa.sqlite");
+    (dir, path)
 }
 
 fn run(study: &Study, store: Option<&PathBuf>) -> Report {
@@ -78,7 +80,7 @@ fn rounds_double_n_reuse_every_evaluation_and_stop_at_the_target() {
         json!({ "base_samples": 64, "seed": 1, "target_half_width": 0.05, "max_base_samples": 8192 }),
         json!({ "bootstrap": 200 }),
     );
-    let path = store_path("target");
+    let (_dir, path) = store_path("target");
     let report = run(&study, Some(&path));
     let rounds = report.sampling.rounds.as_ref().unwrap();
     let stop = report.sampling.stop.as_ref().unwrap();

@@ -5,7 +5,9 @@
 //! studies or versions, damaged files) is refused with exit 2 (1 for a run-time condition)
 //! and a message naming the file or option, and leaves no merged store behind.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
 use serde_json::{json, Value};
@@ -18,11 +20,8 @@ const SLURM_VARS: [&str; 5] = [
     "SLURM_ARRAY_TASK_STEP",
 ];
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("flexsa-shard-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn scratch(name: &str) -> common::Scratch {
+    common::scratch("shard", name)
 }
 
 /// Runs flexsa in `dir` with `env` set and no Slurm variables otherwise.
@@ -85,15 +84,15 @@ fn ishigami(n: usize, seed: u64) -> Value {
     })
 }
 
-/// A small arm study whose T2 is normal (mean 0.2 cm, sd 0.11 cm): some sampled thicknesses
-/// are negative, so those designs fail (invalid_design) and must be counted the same way.
+/// A small arm study on a violent manoeuvre (two turns of each joint in 50 ms): the integration
+/// of some designs fails (about 4 % of base rows), and they must be counted the same way.
 fn small_arm() -> Value {
     let f = |name: &str, min: f64, max: f64| json!({ "name": name, "min": min, "max": max, "unit": "cm" });
     json!({
         "name": "arm",
-        "model": { "type": "flexible_arm", "fixed": { "settle": "0.5 s" } },
+        "model": { "type": "flexible_arm", "fixed": { "settle": "0.5 s", "theta_end": "720,720", "duration": "50 ms" } },
         "factors": [f("L1", 20.0, 140.0), f("T1", 0.1, 0.4), f("W1", 4.0, 7.0), f("L2", 20.0, 140.0),
-                    { "name": "T2", "distribution": "normal", "mean": 0.2, "sd": 0.11, "unit": "cm" },
+                    f("T2", 0.1, 0.4),
                     f("W2", 4.0, 7.0)],
         "outputs": [{ "name": "ve", "scale": "log10" }, "md"],
         "sampling": { "base_samples": 32, "seed": 7 },
@@ -237,8 +236,9 @@ fn merged_shards_analyse_to_the_single_machine_report() {
     }
 }
 
-/// Truth: a copy of a shard is the same evaluations (kept once); one changed output is a
-/// disagreement, named by design and files (exit 1), and no merged store is left.
+/// Truth: a copy of a shard is the same evaluations (kept once); one output changed by hand
+/// is damage (its checksum), refused with exit 2; one changed with a matching checksum is a
+/// disagreement, named by design and files (exit 1); no merged store is left.
 #[test]
 fn duplicates_must_agree_bit_for_bit() {
     let dir = scratch("duplicates");
@@ -261,11 +261,64 @@ fn duplicates_must_agree_bit_for_bit() {
         "{}",
         stderr(&m)
     );
-    // One bit of one output of base row 5, block AB_2 (code 3) changed in the copy.
+    // One output of base row 5, block AB_2 (code 3) changed in the copy: its checksum no
+    // longer matches, and the copy is refused as damaged (exit 2) before anything is merged.
     sql(
         &dir.join("copy.sqlite"),
         "UPDATE evaluations SET y = zeroblob(8) WHERE base_row = 5 AND block = 3;",
     );
+    let merge_copy = [
+        "merge",
+        "-o",
+        "m2.sqlite",
+        &stores[0],
+        "copy.sqlite",
+        &stores[1],
+    ];
+    refused(
+        &dir,
+        &merge_copy,
+        &[],
+        2,
+        "store copy.sqlite: 1 stored evaluation is damaged (its checksum does not match its values: base row 5, block AB_2)",
+    );
+    // The same change with a checksum that matches it (a row that is intact but other than
+    // the first input's): a disagreement.
+    let conn = rusqlite::Connection::open(dir.join("copy.sqlite")).unwrap();
+    let row = conn
+        .query_row(
+            "SELECT x, y, status, outside_small_deflection, above_yield FROM evaluations
+             WHERE base_row = 5 AND block = 3",
+            [],
+            |r| {
+                Ok((
+                    r.get::<_, Vec<u8>>(0)?,
+                    r.get::<_, Vec<u8>>(1)?,
+                    r.get::<_, String>(2)?,
+                    r.get::<_, i64>(3)?,
+                    r.get::<_, i64>(4)?,
+                ))
+            },
+        )
+        .unwrap();
+    let forged = flexsa::store::checksum::Columns {
+        base_row: 5,
+        block: 3,
+        x: &row.0,
+        y: &row.1,
+        status: &row.2,
+        failure_kind: None,
+        error: None,
+        outside_small_deflection: row.3,
+        above_yield: row.4,
+    }
+    .checksum();
+    conn.execute(
+        "UPDATE evaluations SET checksum = ?1 WHERE base_row = 5 AND block = 3",
+        [forged],
+    )
+    .unwrap();
+    drop(conn);
     let e = refused(
         &dir,
         &[
@@ -595,7 +648,8 @@ fn status_reports_throughput_from_stored_times() {
     // Back to schema version 1: no finished_at column.
     sql(
         &store,
-        "ALTER TABLE evaluations DROP COLUMN finished_at; PRAGMA user_version = 1;",
+        "ALTER TABLE evaluations DROP COLUMN checksum;
+         ALTER TABLE evaluations DROP COLUMN finished_at; PRAGMA user_version = 1;",
     );
     let st = stdout(&ok(&dir, &["status", store.to_str().unwrap()]));
     assert!(st.contains("throughput unknown"), "{st}");
@@ -615,5 +669,5 @@ fn status_reports_throughput_from_stored_times() {
         })
         .unwrap(),
     );
-    assert_eq!((version, timed), (2, 40));
+    assert_eq!((version, timed), (3, 40));
 }

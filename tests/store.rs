@@ -3,7 +3,9 @@
 //! N reuses a smaller N's evaluations to the same report, bit for bit (apart from `run` and
 //! `provenance`), on any thread count.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use flexsa::batch::{Checkpoint, DesignFlags, DesignStatus, FailureKind, Observer, Silent};
@@ -28,13 +30,13 @@ fn ishigami(base_samples: usize, extra: &str) -> (Study, String) {
 
 fn small_arm(base_samples: usize) -> (Study, String) {
     let text = format!(
-        r#"{{ "name": "small", "model": {{ "type": "flexible_arm", "fixed": {{ "settle": "0.5 s" }} }},
+        r#"{{ "name": "small", "model": {{ "type": "flexible_arm", "fixed": {{ "settle": "0.5 s", "theta_end": "720,720", "duration": "50 ms" }} }},
         "factors": [
           {{ "name": "L1", "min": 20, "max": 140, "unit": "cm" }},
           {{ "name": "T1", "min": 0.1, "max": 0.4, "unit": "cm" }},
           {{ "name": "W1", "min": 4, "max": 7, "unit": "cm" }},
           {{ "name": "L2", "min": 20, "max": 140, "unit": "cm" }},
-          {{ "name": "T2", "distribution": "normal", "mean": 0.2, "sd": 0.1, "unit": "cm" }},
+          {{ "name": "T2", "distribution": "triangular", "min": 0.1, "mode": 0.2, "max": 0.4, "unit": "cm" }},
           {{ "name": "W2", "min": 4, "max": 7, "unit": "cm" }} ],
         "outputs": [ {{ "name": "ve", "scale": "log10" }}, "md" ],
         "sampling": {{ "base_samples": {base_samples}, "seed": 7 }},
@@ -44,11 +46,8 @@ fn small_arm(base_samples: usize) -> (Study, String) {
     (Study::parse(&text).unwrap(), text)
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("flexsa-store-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+fn scratch(name: &str) -> common::Scratch {
+    common::scratch("store", name)
 }
 
 /// Stops the batch (through `stop`) once `after` designs have been evaluated.
@@ -107,7 +106,7 @@ fn uninterrupted(study: &Study) -> Value {
 #[test]
 fn a_new_store_is_at_the_current_schema_version_in_wal_mode() {
     let mem = Store::open_in_memory().unwrap();
-    assert_eq!(mem.schema_version().unwrap(), 2);
+    assert_eq!(mem.schema_version().unwrap(), 3);
     assert!(mem.is_empty().unwrap());
     let dir = scratch("schema");
     let path = dir.join("s.sqlite");
@@ -115,7 +114,7 @@ fn a_new_store_is_at_the_current_schema_version_in_wal_mode() {
     drop(store);
     // Reopening an existing store migrates nothing and keeps it a store.
     let again = Store::open(&path).unwrap();
-    assert_eq!(again.schema_version().unwrap(), 2);
+    assert_eq!(again.schema_version().unwrap(), 3);
     let conn = rusqlite::Connection::open(&path).unwrap();
     let mode: String = conn
         .query_row("PRAGMA journal_mode", [], |r| r.get(0))
@@ -302,7 +301,8 @@ fn stored_rows_round_trip_bit_for_bit_with_failures_and_flags() {
     let store = Store::open_read_only(&path).unwrap();
     assert_eq!(store.len().unwrap(), 4);
     let mut cp = Checkpoint::new(layout.evaluations(), 1);
-    assert_eq!(store.load(&design, &mut cp).unwrap(), 4);
+    let loaded = store.load(&design, &mut cp).unwrap();
+    assert_eq!((loaded.rows, loaded.damaged.len()), (4, 0));
     assert_eq!(cp.finished(), 4);
     assert!(cp.is_finished(3) && !cp.is_finished(4));
     // Through a batch: the stored ones are kept, the rest computed.
@@ -469,8 +469,9 @@ fn interrupted_runs_resume_to_the_uninterrupted_report() {
     assert_eq!(comparable(&last), uninterrupted(&study));
 }
 
-/// The same on the arm, with failed designs (negative sampled thicknesses) among the stored
-/// rows: they are stored as failures and not retried.
+/// The same on the arm, with failed designs among the stored rows (two turns of each joint in
+/// 50 ms: the integration of some designs fails, about 4 % of base rows): they are stored as
+/// failures and not retried.
 #[test]
 fn a_small_arm_study_extends_and_resumes_to_the_same_report() {
     let dir = scratch("arm");
@@ -493,8 +494,11 @@ fn a_small_arm_study_extends_and_resumes_to_the_same_report() {
     assert!(fresh["sampling"]["failed"].as_u64().unwrap() > 0);
 }
 
+/// Truth: the uninterrupted run. A stored row changed behind flexsa's back (here its factor
+/// values, through SQL, which keeps the file a valid database) no longer matches its checksum:
+/// the next run names it, computes it again and gives the report of a run that never had it.
 #[test]
-fn a_stored_row_that_disagrees_with_the_design_is_refused() {
+fn a_stored_row_changed_by_hand_is_named_and_recomputed() {
     let dir = scratch("tampered");
     let path = dir.join("s.sqlite");
     let stop = AtomicBool::new(false);
@@ -507,11 +511,153 @@ fn a_stored_row_that_disagrees_with_the_design_is_refused() {
             [],
         )
         .unwrap();
-    let err = run(&study, &text, Some(&path), 2, &Silent, &stop)
-        .err()
+    let r = run(&study, &text, Some(&path), 2, &Silent, &stop).unwrap();
+    assert_eq!(r.run.damaged_recomputed, ["base row 3, block AB_1"]);
+    assert_eq!(r.run.evaluations_computed, 1);
+    assert_eq!(comparable(&r), uninterrupted(&study));
+    let store = Store::open_read_only(&path).unwrap();
+    assert!(store.damaged().unwrap().is_empty());
+}
+
+/// The offsets of every occurrence of `needle` in `haystack`.
+fn occurrences(haystack: &[u8], needle: &[u8]) -> Vec<usize> {
+    haystack
+        .windows(needle.len())
+        .enumerate()
+        .filter(|(_, w)| *w == needle)
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// Issue 32: bytes overwritten inside a stored output, in the file itself (SQLite's own
+/// checks do not look inside a value, so the file stays a valid database). Truth: the row's
+/// checksum. `status` names the row, `export` and `html` refuse the store naming it and the
+/// command that recovers, and the next run computes it again to the uninterrupted report.
+#[test]
+fn bytes_corrupted_inside_a_stored_evaluation_are_never_reused() {
+    let dir = scratch("corrupt");
+    let path = dir.join("s.sqlite");
+    let stop = AtomicBool::new(false);
+    let (study, text) = ishigami(8, "");
+    let first = run(&study, &text, Some(&path), 2, &Silent, &stop).unwrap();
+    std::fs::write(dir.join("r.json"), first.to_json()).unwrap();
+    // A record stores its columns one after the other: the factor values, then the outputs.
+    let (x, y): (Vec<u8>, Vec<u8>) = {
+        let conn = rusqlite::Connection::open(&path).unwrap();
+        // Out of WAL mode, so that the file alone holds every page (this needs the only
+        // connection: the run has closed its store).
+        let mode: String = conn
+            .query_row("PRAGMA journal_mode = DELETE", [], |r| r.get(0))
+            .unwrap();
+        assert_eq!(mode, "delete");
+        conn.query_row(
+            "SELECT x, y FROM evaluations WHERE base_row = 5 AND block = 0",
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .unwrap()
+    };
+    // Early Sobol points repeat coordinates, so other blocks of the row can hold the same
+    // record: each of them is damaged by the same bytes.
+    let same: Vec<String> = {
+        let conn = rusqlite::Connection::open(&path).unwrap();
+        let mut stmt = conn
+            .prepare("SELECT base_row, block FROM evaluations WHERE x = ?1 AND y = ?2 ORDER BY base_row, block")
+            .unwrap();
+        let rows = stmt
+            .query_map([&x, &y], |r| Ok((r.get::<_, i64>(0)?, r.get::<_, i64>(1)?)))
+            .unwrap();
+        rows.map(|r| {
+            let (row, code) = r.unwrap();
+            let block = block_from_code(code, 3).unwrap();
+            format!("base row {row}, block {}", flexsa::store::block_name(block))
+        })
+        .collect()
+    };
+    assert_eq!(same[0], "base row 5, block A");
+    let mut bytes = std::fs::read(&path).unwrap();
+    // Every copy of the record in the file (free pages may hold stale ones): one bit of the
+    // output's mantissa flipped.
+    let at = occurrences(&bytes, &[x.as_slice(), y.as_slice()].concat());
+    assert!(!at.is_empty(), "the record is in the file");
+    for a in at {
+        bytes[a + x.len() + 3] ^= 0x10;
+    }
+    std::fs::write(&path, &bytes).unwrap();
+    let check: String = rusqlite::Connection::open(&path)
+        .unwrap()
+        .query_row("PRAGMA quick_check", [], |r| r.get(0))
         .unwrap();
-    assert!(err.to_string().contains("base row 3, block AB_1"), "{err}");
-    assert_eq!(err.exit_code(), 2);
+    assert_eq!(check, "ok", "SQLite does not see damage inside a value");
+
+    let status = flexsa::store::status::status(&path).unwrap().to_string();
+    assert!(
+        status.contains(&format!("damaged: {} stored evaluations", same.len()))
+            && status.contains(&same.join("; ")),
+        "{status}"
+    );
+    let store = Store::open_read_only(&path).unwrap();
+    let mut csv = Vec::new();
+    let err = store.export_csv(&mut csv).unwrap_err().to_string();
+    assert!(
+        err.contains(&format!("{} stored evaluation", same.len()))
+            && err.contains("base row 5, block A")
+            && err.contains("flexsa run STUDY --store"),
+        "{err}"
+    );
+    assert!(csv.is_empty(), "nothing is exported from a damaged store");
+    let report: Value = serde_json::from_str(&first.to_json()).unwrap();
+    let err = flexsa::report::html::Designs::load(&report, &path)
+        .err()
+        .expect("html refuses a damaged store");
+    assert!(err.contains("base row 5, block A"), "{err}");
+    drop(store);
+
+    let r = run(&study, &text, Some(&path), 1, &Silent, &stop).unwrap();
+    assert_eq!(r.run.damaged_recomputed, same);
+    assert_eq!(r.run.evaluations_computed, same.len());
+    assert_eq!(comparable(&r), comparable(&first));
+    assert!(Store::open_read_only(&path)
+        .unwrap()
+        .damaged()
+        .unwrap()
+        .is_empty());
+}
+
+/// A store written before checksums (schema version 2: the column dropped again here) is
+/// migrated on the next run: every row gets its checksum in the migration, is reused, and
+/// verifies from then on.
+#[test]
+fn a_store_from_before_checksums_is_migrated_and_reused() {
+    let dir = scratch("v2");
+    let path = dir.join("s.sqlite");
+    let stop = AtomicBool::new(false);
+    let (study, text) = ishigami(8, "");
+    let first = run(&study, &text, Some(&path), 2, &Silent, &stop).unwrap();
+    rusqlite::Connection::open(&path)
+        .unwrap()
+        .execute_batch("ALTER TABLE evaluations DROP COLUMN checksum; PRAGMA user_version = 2;")
+        .unwrap();
+    let old = Store::open_read_only(&path).unwrap();
+    assert_eq!(old.schema_version().unwrap(), 2);
+    assert!(old.damaged().unwrap().is_empty(), "nothing to check yet");
+    drop(old);
+    let r = run(&study, &text, Some(&path), 2, &Silent, &stop).unwrap();
+    assert_eq!(r.run.evaluations_computed, 0);
+    assert!(r.run.damaged_recomputed.is_empty());
+    assert_eq!(comparable(&r), comparable(&first));
+    let store = Store::open_read_only(&path).unwrap();
+    assert_eq!(store.schema_version().unwrap(), 3);
+    assert!(store.damaged().unwrap().is_empty());
+    let unsummed: i64 = rusqlite::Connection::open(&path)
+        .unwrap()
+        .query_row(
+            "SELECT count(*) FROM evaluations WHERE checksum IS NULL",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(unsummed, 0);
 }
 
 #[test]

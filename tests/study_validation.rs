@@ -110,6 +110,46 @@ fn bad_units_say_which_are_allowed() {
     assert!(e.contains("rad, deg"), "{e}");
 }
 
+/// A distribution whose support leaves its field's range is refused before any run (issue
+/// 32), naming the factor, the distribution and what the field allows; one whose support the
+/// field takes (a log-normal joint stiffness, any positive value) is accepted.
+#[test]
+fn distributions_reaching_outside_their_field_are_refused() {
+    let e = err(&arm_study(
+        r#"{ "name": "T2", "distribution": "normal", "mean": 0.2, "sd": 0.01, "unit": "cm" }"#,
+        "",
+    ));
+    assert!(
+        e.contains("factors[0] (T2)")
+            && e.contains("normal distribution reaches every value")
+            && e.contains("thickness from 1e-12 m to 1 m")
+            && e.contains("truncated_normal"),
+        "{e}"
+    );
+    let e = err(&arm_study(
+        r#"{ "name": "E", "field": "youngs_modulus", "distribution": "lognormal", "mu": 24.97, "sigma": 0.1 }"#,
+        "",
+    ));
+    assert!(
+        e.contains("lognormal distribution reaches every positive value") && e.contains("1e18 Pa"),
+        "{e}"
+    );
+    let jointed = arm_study(
+        r#"{ "name": "k1", "field": "joint1_stiffness", "distribution": "lognormal", "mu": 5, "sigma": 0.5 }"#,
+        "",
+    )
+    .replace(
+        r#""type": "flexible_arm""#,
+        r#""type": "flexible_arm", "fixed": { "joint1_stiffness": 100, "motor1_inertia": 0.01 }"#,
+    );
+    Study::parse(&jointed).expect("a log-normal stiffness stays in its range");
+    let truncated = arm_study(
+        r#"{ "name": "T2", "distribution": "truncated_normal", "mean": 0.2, "sd": 0.05, "min": 0.1, "max": 0.4, "unit": "cm" }"#,
+        "",
+    );
+    Study::parse(&truncated).expect("a truncated normal inside the range");
+}
+
 #[test]
 fn bad_distributions_are_named() {
     let e = err(&arm_study(

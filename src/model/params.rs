@@ -834,6 +834,18 @@ fn range_of(
     RANGES.iter().find(|r| r.0.contains(&name))
 }
 
+impl ArmParams {
+    /// The allowed range of numeric field `name` (SI; ends included or not as its words say):
+    /// the lowest and highest value, infinite where the field has no bound; `None` for a name
+    /// that is not a numeric field.
+    pub fn range(name: &str) -> Option<(f64, f64)> {
+        if JointParams::FIELDS.contains(&name) {
+            return Some((0.0, f64::INFINITY));
+        }
+        range_of(name).map(|r| (r.1, r.3))
+    }
+}
+
 fn allowed_for(name: &str) -> &'static str {
     if JointParams::FIELDS.contains(&name) {
         return JointParams::allowed(name);

@@ -148,6 +148,10 @@ pub struct RunSection {
     pub evaluations_computed: usize,
     /// Evaluations taken from the store (computed by earlier runs).
     pub evaluations_reused: usize,
+    /// Stored evaluations found damaged (checksum mismatch) and computed again: their base
+    /// row and block. Absent when there were none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub damaged_recomputed: Vec<String>,
     /// The store used, if any.
     pub store: Option<String>,
 }
@@ -162,6 +166,7 @@ impl Default for RunSection {
             evaluations_per_s: None,
             evaluations_computed: 0,
             evaluations_reused: 0,
+            damaged_recomputed: Vec::new(),
             store: None,
         }
     }

@@ -2,7 +2,7 @@
 //! which `flexsa run STUDY --store STORE` analyses without computing anything.
 //!
 //! Every input is checked before anything is written: it is a flexsa store, undamaged
-//! (`PRAGMA quick_check`), not being written (its lock is free), of the same study as the
+//! (`PRAGMA quick_check`, and every row's checksum), not being written (its lock is free), of the same study as the
 //! first (fingerprint, `base_samples`, `second_order`, made by the same flexsa version), and
 //! each stored design's factor values are the study's. A design stored in two inputs must
 //! agree bit for bit (outputs, status, failure, flags; not the time it finished), else the
@@ -16,7 +16,10 @@ use std::path::{Path, PathBuf};
 use rusqlite::params;
 
 use super::status::{design_index, Coverage, MissingRange};
-use super::{block_from_code, block_name, to_bytes, Fingerprint, MergedFrom, Store, StoreError};
+use super::{
+    block_from_code, block_name, to_bytes, Fingerprint, MergedFrom, Store, StoreError, StoredRow,
+    ROW_COLUMNS,
+};
 use crate::files::{check_writable, parent_dir, FileLock, LockError};
 use crate::sampling::{saltelli, Layout};
 use crate::study::Study;
@@ -87,23 +90,9 @@ impl MergeError {
     }
 }
 
-/// One evaluation as stored (the bytes compared for duplicates), and when it finished.
-struct Row {
-    base_row: i64,
-    block: i64,
-    x: Vec<u8>,
-    y: Vec<u8>,
-    status: String,
-    failure_kind: Option<String>,
-    error: Option<String>,
-    outside_small_deflection: i64,
-    above_yield: i64,
-    finished_at: Option<f64>,
-}
-
-impl Row {
-    /// The columns in which two evaluations of one design differ.
-    fn differences(&self, other: &Row) -> Vec<&'static str> {
+impl StoredRow {
+    /// The columns in which two evaluations of one design differ (not the time it finished).
+    fn differences(&self, other: &StoredRow) -> Vec<&'static str> {
         let mut d = Vec::new();
         if self.x != other.x {
             d.push("factor values");
@@ -123,24 +112,6 @@ impl Row {
         }
         d
     }
-}
-
-const COLUMNS: &str = "base_row, block, x, y, status, failure_kind, error,
-                       outside_small_deflection, above_yield";
-
-fn read_row(r: &rusqlite::Row) -> rusqlite::Result<Row> {
-    Ok(Row {
-        base_row: r.get(0)?,
-        block: r.get(1)?,
-        x: r.get(2)?,
-        y: r.get(3)?,
-        status: r.get(4)?,
-        failure_kind: r.get(5)?,
-        error: r.get(6)?,
-        outside_small_deflection: r.get(7)?,
-        above_yield: r.get(8)?,
-        finished_at: r.get(9)?,
-    })
 }
 
 /// An input, opened and checked on its own.
@@ -190,6 +161,7 @@ impl Input {
             }
             .into());
         }
+        store.refuse_damaged()?;
         let fingerprint = store.fingerprint()?.ok_or_else(|| {
             bad("holds no study yet (no run has used it): nothing to merge".into())
         })?;
@@ -362,12 +334,14 @@ pub fn merge(inputs: &[PathBuf], output: &Path) -> Result<MergeSummary, MergeErr
             let mut stmt = input
                 .store
                 .conn
-                .prepare(&format!("SELECT {COLUMNS}, {time} FROM evaluations"))
+                .prepare(&format!(
+                    "SELECT {ROW_COLUMNS}, NULL, {time} FROM evaluations"
+                ))
                 .map_err(|e| input.store.err(e))?;
             let mut rows = stmt.query([]).map_err(|e| input.store.err(e))?;
             let mut count = 0;
             while let Some(r) = rows.next().map_err(|e| input.store.err(e))? {
-                let row = read_row(r).map_err(|e| input.store.err(e))?;
+                let row = StoredRow::read(r).map_err(|e| input.store.err(e))?;
                 count += 1;
                 if let Some(k) = design_index(&layout, row.base_row, row.block) {
                     if row.x != to_bytes(design.point(k)) {
@@ -384,8 +358,8 @@ pub fn merge(inputs: &[PathBuf], output: &Path) -> Result<MergeSummary, MergeErr
                 let inserted = tx
                     .execute(
                         &format!(
-                            "INSERT INTO evaluations ({COLUMNS}, finished_at)
-                             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)
+                            "INSERT INTO evaluations ({ROW_COLUMNS}, finished_at, checksum)
+                             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)
                              ON CONFLICT (base_row, block) DO NOTHING"
                         ),
                         params![
@@ -398,7 +372,8 @@ pub fn merge(inputs: &[PathBuf], output: &Path) -> Result<MergeSummary, MergeErr
                             row.error,
                             row.outside_small_deflection,
                             row.above_yield,
-                            row.finished_at
+                            row.finished_at,
+                            row.columns().checksum()
                         ],
                     )
                     .map_err(|e| merged_err(tmp.path(), e))?;
@@ -406,11 +381,11 @@ pub fn merge(inputs: &[PathBuf], output: &Path) -> Result<MergeSummary, MergeErr
                     let stored = tx
                         .query_row(
                             &format!(
-                                "SELECT {COLUMNS}, finished_at FROM evaluations
+                                "SELECT {ROW_COLUMNS}, checksum, finished_at FROM evaluations
                                  WHERE base_row = ?1 AND block = ?2"
                             ),
                             [row.base_row, row.block],
-                            read_row,
+                            StoredRow::read,
                         )
                         .map_err(|e| merged_err(tmp.path(), e))?;
                     let what = stored.differences(&row);
@@ -463,7 +438,7 @@ pub fn merge(inputs: &[PathBuf], output: &Path) -> Result<MergeSummary, MergeErr
 }
 
 /// The first input (in order) that holds `row`'s design, for a disagreement's message.
-fn from_with(inputs: &[Input], row: &Row) -> Option<String> {
+fn from_with(inputs: &[Input], row: &StoredRow) -> Option<String> {
     inputs.iter().find_map(|i| {
         i.store
             .conn

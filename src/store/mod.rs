@@ -19,8 +19,11 @@
 //!   values and every output of the model (not only the study's), little-endian `f64` bytes,
 //!   bit-exact (a REAL column would turn NaN into NULL); `status` is `ok` or `failed`, with
 //!   `failure_kind` and `error` for a failure; `outside_small_deflection` and `above_yield`
-//!   are the validity flags (0/1). Failed designs are stored and never retried: every failure
-//!   kind of the built-in models is deterministic, so a rerun would fail the same way.
+//!   are the validity flags (0/1); `finished_at` the Unix time it finished; `checksum` the
+//!   first 8 bytes of the SHA-256 of the other columns ([`checksum`]), verified on every read:
+//!   a damaged row is never used (a run computes it again; readers refuse the store). Failed
+//!   designs are stored and never retried: every failure kind of the built-in models is
+//!   deterministic, so a rerun would fail the same way.
 //!
 //! # Locking
 //! One writer per store: `flexsa run` takes an exclusive lock on a lock file beside it
@@ -51,12 +54,14 @@
 //! the store's cost is within run-to-run noise (README, Performance; `benches/store.rs`).
 //!
 //! # Filesystems
-//! The store uses WAL (write-ahead logging), which needs the `-wal` and `-shm` files beside it
-//! and shared memory between processes on the same machine: fine on a local disk, unsafe on a
+//! While a run writes it, the store uses WAL (write-ahead logging), which needs the `-wal` and
+//! `-shm` files beside it (the writer leaves WAL mode as it closes, and they go with it) and
+//! shared memory between processes on the same machine: fine on a local disk, unsafe on a
 //! network file system (NFS, SMB), where SQLite's locks and shared memory are unreliable. Put
 //! the store on a local disk (`--store PATH`), or run with `--no-store`. If the file system
 //! cannot do WAL, SQLite keeps its rollback journal and the store still works, only slower.
 
+pub mod checksum;
 pub mod fingerprint;
 pub mod merge;
 mod schema;
@@ -75,6 +80,7 @@ use rusqlite::{params, Connection, OpenFlags, OptionalExtension};
 use crate::batch::{Checkpoint, DesignFlags, DesignStatus, FailureKind, Observer};
 use crate::sampling::Shard;
 use crate::sampling::{Block, Layout, SaltelliDesign};
+use checksum::Columns;
 pub use fingerprint::Fingerprint;
 
 /// Rows the writer commits at once at most.
@@ -122,6 +128,12 @@ pub enum StoreError {
     },
     #[error("store {path} holds evaluations of a whole run, not of a shard; give the shard its own store (leave out --store for the default name), or run with --fresh to discard them")]
     NotAShard { path: String },
+    #[error("store {path}: {count} stored evaluation{} damaged (its checksum does not match its values: {rows}); run its study on this store (flexsa run STUDY --store {path}) to recompute {}, then retry", if *count == 1 { " is" } else { "s are" }, if *count == 1 { "it" } else { "them" })]
+    DamagedRows {
+        path: String,
+        rows: String,
+        count: usize,
+    },
     #[error("store {path}: the stored evaluation of base row {base_row}, block {block} has factor values other than the study's design ({detail}); run with --fresh to discard the store's evaluations")]
     DesignMismatch {
         path: String,
@@ -185,6 +197,105 @@ fn from_bytes(bytes: &[u8]) -> Vec<f64> {
         .collect()
 }
 
+/// The columns of an evaluation that a reader uses, in this order; a checksum may follow.
+const ROW_COLUMNS: &str = "base_row, block, x, y, status, failure_kind, error,
+                           outside_small_deflection, above_yield";
+
+/// One evaluation as read from the store, with the checksum stored beside it and the time it
+/// finished (where the query selects them).
+struct StoredRow {
+    base_row: i64,
+    block: i64,
+    x: Vec<u8>,
+    y: Vec<u8>,
+    status: String,
+    failure_kind: Option<String>,
+    error: Option<String>,
+    outside_small_deflection: i64,
+    above_yield: i64,
+    checksum: Option<i64>,
+    finished_at: Option<f64>,
+}
+
+impl StoredRow {
+    /// Reads [`ROW_COLUMNS`] and, where the query selects a tenth and an eleventh column, the
+    /// checksum and the finish time.
+    fn read(row: &rusqlite::Row) -> rusqlite::Result<StoredRow> {
+        let count = row.as_ref().column_count();
+        Ok(StoredRow {
+            base_row: row.get(0)?,
+            block: row.get(1)?,
+            x: row.get(2)?,
+            y: row.get(3)?,
+            status: row.get(4)?,
+            failure_kind: row.get(5)?,
+            error: row.get(6)?,
+            outside_small_deflection: row.get(7)?,
+            above_yield: row.get(8)?,
+            checksum: if count > 9 { row.get(9)? } else { None },
+            finished_at: if count > 10 { row.get(10)? } else { None },
+        })
+    }
+
+    fn columns(&self) -> Columns<'_> {
+        Columns {
+            base_row: self.base_row,
+            block: self.block,
+            x: &self.x,
+            y: &self.y,
+            status: &self.status,
+            failure_kind: self.failure_kind.as_deref(),
+            error: self.error.as_deref(),
+            outside_small_deflection: self.outside_small_deflection,
+            above_yield: self.above_yield,
+        }
+    }
+}
+
+/// A stored evaluation whose checksum does not match its values.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct DamagedRow {
+    pub base_row: i64,
+    /// The block's name (`AB_3`), or its code where the code itself is not a block.
+    pub block: String,
+}
+
+impl DamagedRow {
+    fn new(base_row: i64, code: i64, dim: usize) -> DamagedRow {
+        DamagedRow {
+            base_row,
+            block: block_from_code(code, dim)
+                .map(block_name)
+                .unwrap_or_else(|| format!("code {code}")),
+        }
+    }
+
+    /// The first few rows, for a message.
+    pub fn list(rows: &[DamagedRow]) -> String {
+        const SHOWN: usize = 5;
+        let mut text: Vec<String> = rows.iter().take(SHOWN).map(|r| r.to_string()).collect();
+        if rows.len() > SHOWN {
+            text.push(format!("and {} more", rows.len() - SHOWN));
+        }
+        text.join("; ")
+    }
+}
+
+impl std::fmt::Display for DamagedRow {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "base row {}, block {}", self.base_row, self.block)
+    }
+}
+
+/// What [`Store::load`] found for a design.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Loaded {
+    /// Evaluations loaded into the checkpoint.
+    pub rows: usize,
+    /// Rows of the design left out because they are damaged: the batch computes them again.
+    pub damaged: Vec<DamagedRow>,
+}
+
 /// One input of a merged store, as its `meta.merged_from` lists it.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MergedFrom {
@@ -230,6 +341,28 @@ pub struct ExportSummary {
 pub struct Store {
     conn: Connection,
     path: String,
+    /// Every row carries a checksum (schema version 3 on): a row without one is damaged. A
+    /// store of an older flexsa opened read-only has none to check.
+    checksummed: bool,
+    /// Opened for writing (in WAL mode while open).
+    write: bool,
+}
+
+impl Drop for Store {
+    /// Leaves WAL mode as the writer closes, so that the file alone is the store: no `-wal`
+    /// and `-shm` files stay beside it, and readers opened later (`status`, `export`, `html`)
+    /// make none. Where another process has the store open it stays in WAL mode (the pragma
+    /// needs the only connection and is not waited for).
+    fn drop(&mut self) {
+        if self.write && self.path != ":memory:" {
+            let _ = self.conn.busy_timeout(Duration::ZERO);
+            let _ = self
+                .conn
+                .query_row("PRAGMA journal_mode = DELETE", [], |r| {
+                    r.get::<_, String>(0)
+                });
+        }
+    }
 }
 
 impl Store {
@@ -297,7 +430,12 @@ impl Store {
                 known,
             });
         }
-        let store = Store { conn, path };
+        let store = Store {
+            conn,
+            path,
+            checksummed: write || version >= schema::CHECKSUM_VERSION,
+            write,
+        };
         if write {
             // WAL where the file system can do it (see Filesystems); the journal otherwise.
             let _mode: String = store
@@ -311,7 +449,7 @@ impl Store {
             store.migrate(version)?;
         } else if version == 0 {
             return Err(StoreError::NotAStore {
-                path: store.path,
+                path: store.path.clone(),
                 detail: "the file is empty".into(),
             });
         }
@@ -325,16 +463,96 @@ impl Store {
     /// Applies the migrations after `from`, each in its own exclusive transaction.
     fn migrate(&self, from: i64) -> Result<(), StoreError> {
         for (i, step) in schema::MIGRATIONS.iter().enumerate().skip(from as usize) {
+            let version = i as i64 + 1;
             let text = format!(
-                "BEGIN EXCLUSIVE;\n{step}\nPRAGMA application_id = {APPLICATION_ID};\nPRAGMA user_version = {};\nCOMMIT;",
-                i + 1
+                "PRAGMA application_id = {APPLICATION_ID};\nPRAGMA user_version = {version};"
             );
-            if let Err(e) = self.conn.execute_batch(&text) {
+            let applied = self
+                .conn
+                .execute_batch(&format!("BEGIN EXCLUSIVE;\n{step}"))
+                .and_then(|_| {
+                    if version == schema::CHECKSUM_VERSION {
+                        self.add_checksums()
+                    } else {
+                        Ok(())
+                    }
+                })
+                .and_then(|_| self.conn.execute_batch(&text))
+                .and_then(|_| self.conn.execute_batch("COMMIT"));
+            if let Err(e) = applied {
                 let _ = self.conn.execute_batch("ROLLBACK");
                 return Err(self.err(e));
             }
         }
         Ok(())
+    }
+
+    /// Gives every row of a store from before checksums its checksum (inside migration 3).
+    fn add_checksums(&self) -> rusqlite::Result<()> {
+        let mut select = self
+            .conn
+            .prepare(&format!("SELECT {ROW_COLUMNS} FROM evaluations"))?;
+        let mut update = self
+            .conn
+            .prepare("UPDATE evaluations SET checksum = ?1 WHERE base_row = ?2 AND block = ?3")?;
+        let mut rows = select.query([])?;
+        while let Some(row) = rows.next()? {
+            let r = StoredRow::read(row)?;
+            update.execute(params![r.columns().checksum(), r.base_row, r.block])?;
+        }
+        Ok(())
+    }
+
+    /// The SQL that selects the checksum column: NULL in a store from before checksums.
+    fn checksum_column(&self) -> &'static str {
+        if self.checksummed {
+            "checksum"
+        } else {
+            "NULL"
+        }
+    }
+
+    /// Whether a row read with its checksum (`stored`) is intact.
+    fn intact(&self, row: &StoredRow) -> bool {
+        match row.checksum {
+            Some(sum) => sum == row.columns().checksum(),
+            None => !self.checksummed,
+        }
+    }
+
+    /// The stored rows whose checksum does not match their columns (or is missing), in key
+    /// order: what [`Store::load`] leaves out, `flexsa status` lists and `export` refuses.
+    pub fn damaged(&self) -> Result<Vec<DamagedRow>, StoreError> {
+        let dim = self.names("factor_names").map_or(0, |n| n.len());
+        let mut stmt = self
+            .conn
+            .prepare(&format!(
+                "SELECT {ROW_COLUMNS}, {} FROM evaluations ORDER BY base_row, block",
+                self.checksum_column()
+            ))
+            .map_err(|e| self.err(e))?;
+        let mut rows = stmt.query([]).map_err(|e| self.err(e))?;
+        let mut damaged = Vec::new();
+        while let Some(row) = rows.next().map_err(|e| self.err(e))? {
+            let r = StoredRow::read(row).map_err(|e| self.err(e))?;
+            if !self.intact(&r) {
+                damaged.push(DamagedRow::new(r.base_row, r.block, dim));
+            }
+        }
+        Ok(damaged)
+    }
+
+    /// [`StoreError::DamagedRows`] when any row is damaged (readers that cannot recompute).
+    pub fn refuse_damaged(&self) -> Result<(), StoreError> {
+        let rows = self.damaged()?;
+        if rows.is_empty() {
+            return Ok(());
+        }
+        Err(StoreError::DamagedRows {
+            path: self.path.clone(),
+            rows: DamagedRow::list(&rows),
+            count: rows.len(),
+        })
     }
 
     /// The path the store was opened at.
@@ -516,15 +734,16 @@ impl Store {
         })
     }
 
-    /// Fills `checkpoint` with the stored evaluations of `design` (canonical order) and returns
-    /// how many there were. Rows the design does not have (base rows beyond its N, BA rows of a
-    /// first-order design) are left in the store. Each stored row's factor values must equal
-    /// the design's bit for bit.
+    /// Fills `checkpoint` with the stored evaluations of `design` (canonical order). Rows the
+    /// design does not have (base rows beyond its N, BA rows of a first-order design) are left
+    /// in the store. A damaged row (its checksum does not match) is left out and named, so
+    /// the batch computes it again; each intact row's factor values must equal the design's
+    /// bit for bit.
     pub fn load(
         &self,
         design: &SaltelliDesign,
         checkpoint: &mut Checkpoint,
-    ) -> Result<usize, StoreError> {
+    ) -> Result<Loaded, StoreError> {
         self.load_base_rows(design, 0..design.layout().base_samples, checkpoint)
     }
 
@@ -535,72 +754,72 @@ impl Store {
         design: &SaltelliDesign,
         base_rows: Range<usize>,
         checkpoint: &mut Checkpoint,
-    ) -> Result<usize, StoreError> {
+    ) -> Result<Loaded, StoreError> {
         let layout = design.layout();
         let first = base_rows.start * layout.rows_per_base();
         let width = self.names("output_names").map(|n| n.len()).unwrap_or(0);
         let mut stmt = self
             .conn
-            .prepare(
-                "SELECT base_row, block, x, y, status, failure_kind, error,
-                        outside_small_deflection, above_yield
-                 FROM evaluations WHERE base_row >= ?1 AND base_row < ?2",
-            )
+            .prepare(&format!(
+                "SELECT {ROW_COLUMNS}, {} FROM evaluations
+                 WHERE base_row >= ?1 AND base_row < ?2 ORDER BY base_row, block",
+                self.checksum_column()
+            ))
             .map_err(|e| self.err(e))?;
         let mut rows = stmt
             .query([base_rows.start as i64, base_rows.end as i64])
             .map_err(|e| self.err(e))?;
-        let mut loaded = 0;
+        let mut loaded = Loaded::default();
         while let Some(row) = rows.next().map_err(|e| sql(&self.path, e))? {
-            let get = |e: rusqlite::Error| sql(&self.path, e);
-            let base_row: i64 = row.get(0).map_err(get)?;
-            let code: i64 = row.get(1).map_err(get)?;
-            let Some(block) = block_from_code(code, layout.dim) else {
+            let r = StoredRow::read(row).map_err(|e| sql(&self.path, e))?;
+            if !self.intact(&r) {
+                loaded
+                    .damaged
+                    .push(DamagedRow::new(r.base_row, r.block, layout.dim));
+                continue;
+            }
+            let Some(block) = block_from_code(r.block, layout.dim) else {
                 continue;
             };
             if matches!(block, Block::BA(_)) && !layout.second_order {
                 continue;
             }
-            let k = base_row as usize * layout.rows_per_base() + layout.offset(block);
-            let x: Vec<u8> = row.get(2).map_err(get)?;
-            let expected = to_bytes(design.point(k));
-            if x != expected {
+            let k = r.base_row as usize * layout.rows_per_base() + layout.offset(block);
+            if r.x != to_bytes(design.point(k)) {
                 return Err(StoreError::DesignMismatch {
                     path: self.path.clone(),
-                    base_row,
+                    base_row: r.base_row,
                     block: block_name(block),
-                    detail: format!("store {:?}, design {:?}", from_bytes(&x), design.point(k)),
+                    detail: format!("store {:?}, design {:?}", from_bytes(&r.x), design.point(k)),
                 });
             }
-            let y = from_bytes(&row.get::<_, Vec<u8>>(3).map_err(get)?);
+            let y = from_bytes(&r.y);
             if y.len() != width {
                 return Err(StoreError::NotAStore {
                     path: self.path.clone(),
                     detail: format!(
-                        "base row {base_row}, block {} holds {} outputs; its output_names list {width}",
+                        "base row {}, block {} holds {} outputs; its output_names list {width}",
+                        r.base_row,
                         block_name(block),
                         y.len()
                     ),
                 });
             }
-            let status: String = row.get(4).map_err(get)?;
-            let status = if status == "ok" {
+            let status = if r.status == "ok" {
                 DesignStatus::Ok {
                     flags: DesignFlags {
-                        outside_small_deflection: row.get::<_, i64>(7).map_err(get)? != 0,
-                        above_yield: row.get::<_, i64>(8).map_err(get)? != 0,
+                        outside_small_deflection: r.outside_small_deflection != 0,
+                        above_yield: r.above_yield != 0,
                     },
                 }
             } else {
-                let kind: Option<String> = row.get(5).map_err(get)?;
-                let error: Option<String> = row.get(6).map_err(get)?;
                 DesignStatus::Failed {
-                    kind: FailureKind::parse(kind.as_deref().unwrap_or("")),
-                    error: error.unwrap_or_default(),
+                    kind: FailureKind::parse(r.failure_kind.as_deref().unwrap_or("")),
+                    error: r.error.unwrap_or_default(),
                 }
             };
             checkpoint.record(k - first, &y, status);
-            loaded += 1;
+            loaded.rows += 1;
         }
         Ok(loaded)
     }
@@ -697,31 +916,44 @@ impl Store {
             .prepare_cached(
                 "INSERT OR REPLACE INTO evaluations
                  (base_row, block, x, y, status, failure_kind, error,
-                  outside_small_deflection, above_yield, finished_at)
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
+                  outside_small_deflection, above_yield, finished_at, checksum)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
             )
             .map_err(|e| self.err(e))?;
+        let columns = Columns {
+            base_row: r.base_row,
+            block: r.block,
+            x: &r.x,
+            y: &r.y,
+            status: if r.kind.is_none() { "ok" } else { "failed" },
+            failure_kind: r.kind,
+            error: r.error.as_deref(),
+            outside_small_deflection: r.flags.outside_small_deflection as i64,
+            above_yield: r.flags.above_yield as i64,
+        };
         stmt.execute(params![
-            r.base_row,
-            r.block,
-            r.x,
-            r.y,
-            if r.kind.is_none() { "ok" } else { "failed" },
-            r.kind,
-            r.error,
-            r.flags.outside_small_deflection as i64,
-            r.flags.above_yield as i64,
+            columns.base_row,
+            columns.block,
+            columns.x,
+            columns.y,
+            columns.status,
+            columns.failure_kind,
+            columns.error,
+            columns.outside_small_deflection,
+            columns.above_yield,
             r.finished_at,
+            columns.checksum(),
         ])
         .map(|_| ())
         .map_err(|e| self.err(e))
     }
 
-    /// Writes every stored evaluation as CSV, in canonical order (by base row, then A,
+    /// Writes every stored evaluation as CSV (none if any row is damaged), in canonical order (by base row, then A,
     /// AB_1..AB_D, BA_1..BA_D, B): `base_row`, `block`, the factors, every output, `status`,
     /// `failure_kind`, the two flags (0/1), `error`. Values are shortest round-trip decimals;
     /// a failed design's outputs are empty cells (NaN to pandas).
     pub fn export_csv<W: Write>(&self, w: W) -> Result<ExportSummary, ExportError> {
+        self.refuse_damaged()?;
         let factors = self.names("factor_names")?;
         let outputs = self.names("output_names")?;
         let dim = factors.len();

@@ -24,7 +24,13 @@ pub(crate) const MIGRATIONS: &[&str] = &[
     // 2: when each evaluation finished (Unix time, s; NULL in rows written before), for the
     // throughput `flexsa status` reports.
     "ALTER TABLE evaluations ADD COLUMN finished_at REAL;",
+    // 3: the checksum of each evaluation (`checksum.rs`); the rows of an older store get
+    // theirs in the same transaction (`Store::migrate`), so from here on every row has one.
+    "ALTER TABLE evaluations ADD COLUMN checksum INTEGER;",
 ];
+
+/// The first version whose rows all carry a checksum.
+pub(crate) const CHECKSUM_VERSION: i64 = 3;
 
 /// The schema version this build writes.
 pub(crate) fn current_version() -> i64 {

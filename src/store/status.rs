@@ -1,5 +1,6 @@
 //! `flexsa status STORE`: how far a store's study is. Designs done, failed and missing (per
-//! shard for a shard store or a store merged from shards), the throughput from the stored
+//! shard for a shard store or a store merged from shards), the rows whose checksum does not
+//! match (damaged), the throughput from the stored
 //! `finished_at` times, and the time left at that throughput.
 //!
 //! Throughput counts only the time the store was being written: a gap of more than
@@ -239,6 +240,9 @@ pub struct StoreStatus {
     pub missing: Vec<MissingRange>,
     /// Stored rows that are not designs of the study.
     pub outside: usize,
+    /// Stored rows whose checksum does not match: counted above as stored, never used; the
+    /// next run of the study on this store computes them again.
+    pub damaged: Vec<super::DamagedRow>,
     /// The pid of a run writing the store now.
     pub writer: Option<String>,
 }
@@ -306,6 +310,7 @@ pub fn status(path: &Path) -> Result<StoreStatus, StoreError> {
         parts,
         missing: coverage.missing(&rows),
         outside: coverage.outside,
+        damaged: store.damaged()?,
         writer: crate::files::FileLock::holder(path),
     })
 }
@@ -420,6 +425,14 @@ impl fmt::Display for StoreStatus {
                 f,
                 "also {} stored evaluations of other designs (a larger base_samples or second order), kept",
                 self.outside
+            )?;
+        }
+        if !self.damaged.is_empty() {
+            writeln!(
+                f,
+                "damaged: {} stored evaluations whose checksum does not match their values ({}); never used: the next `flexsa run` of this study on this store computes them again",
+                self.damaged.len(),
+                super::DamagedRow::list(&self.damaged)
             )?;
         }
         match &self.writer {

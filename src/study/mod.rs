@@ -788,14 +788,40 @@ fn parse_distribution(obj: &Obj, path: &str, scale: f64) -> Result<Distribution,
     })
 }
 
-/// Checks the model accepts the ends of a factor's range (or its centre, for unbounded
-/// distributions), so that e.g. a zero minimum thickness is caught before any simulation.
+/// Checks the model accepts every value a factor's distribution can take: the ends of its
+/// range, so that e.g. a zero minimum thickness is caught before any simulation, and for an
+/// unbounded distribution the ends of its support (issue 32: a normal length is refused, not
+/// sampled negative and failed at the end of the run).
 fn check_factor_support(
     fixed: &ArmParams,
     field: &str,
     distribution: &Distribution,
     path: &str,
 ) -> Result<(), StudyError> {
+    // An unbounded distribution is probed at the ends of its support: a normal reaches every
+    // value and a log-normal every positive one, so they fit only a field without those
+    // bounds (a joint's stiffness takes any positive value; a thickness does not).
+    let support = match *distribution {
+        Distribution::Normal { .. } => Some(("normal", "every value", [-f64::MAX, f64::MAX])),
+        Distribution::LogNormal { .. } => Some((
+            "lognormal",
+            "every positive value",
+            [f64::MIN_POSITIVE, f64::MAX],
+        )),
+        _ => None,
+    };
+    if let Some((kind, reach, ends)) = support {
+        for x in ends {
+            let mut p = fixed.clone();
+            if let Err(e) = p.set_value(field, x).and_then(|_| p.validate()) {
+                return Err(StudyError::new(format!(
+                    "{path}: a {kind} distribution reaches {reach}, beyond what {field} allows \
+                     ({e}); use truncated_normal with min and max inside that range, or \
+                     uniform or triangular"
+                )));
+            }
+        }
+    }
     let probes: Vec<f64> = match *distribution {
         Distribution::Uniform { min, max } => vec![min, max],
         Distribution::Triangular { min, max, .. } => vec![min, max],

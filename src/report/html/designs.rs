@@ -41,12 +41,23 @@ impl Designs {
             .map_err(|e| e.to_string())?;
         let output_names = study.model.output_names();
         let mut checkpoint = Checkpoint::new(design.layout().evaluations(), output_names.len());
-        let stored = store
+        let loaded = store
             .load(&design, &mut checkpoint)
             .map_err(|e| e.to_string())?;
-        if stored == 0 {
+        if !loaded.damaged.is_empty() {
+            return Err(crate::store::StoreError::DamagedRows {
+                path: store.path().to_string(),
+                rows: crate::store::DamagedRow::list(&loaded.damaged),
+                count: loaded.damaged.len(),
+            }
+            .to_string());
+        }
+        let stored = loaded.rows;
+        let designs = design.layout().evaluations();
+        if stored < designs {
             return Err(format!(
-                "the store {} holds no evaluation of this design",
+                "the store {} holds {stored} of the report's {designs} evaluations, so it is not the store of this report's finished run (flexsa status {} says what it lacks); give the store the report was made with",
+                store.path(),
                 store.path()
             ));
         }
