@@ -8,8 +8,9 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use flexsa::model::drive::{ForcedArm, PrescribedArm, TorqueLaw};
 use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm, ExactForced, ExactPrescribed};
-use flexsa::model::integrals::Design;
-use flexsa::model::integrate::{integrate, OdeSystem, Tolerances};
+use flexsa::model::integrals::ModalArm;
+use flexsa::model::integrators::dopri5::integrate;
+use flexsa::model::integrators::{OdeSystem, Tolerances};
 use flexsa::model::profile::Profile;
 use flexsa::model::{simulate, simulate_with_stats, ArmParams, Basis};
 use nalgebra::SVector;
@@ -74,7 +75,7 @@ fn rhs(c: &mut Criterion) {
             0.0,
         ]);
         let mut dy = SVector::<f64, 9>::zeros();
-        let design: &'static Design<2> = Box::leak(Box::new(Design::<2>::new(&p)));
+        let design: &'static ModalArm<2> = Box::leak(Box::new(ModalArm::<2>::new(&p)));
         let profile = Profile::new(&p);
         let (segments, _) = profile.segments();
         let mut modal: Mid = PrescribedArm::new(design, profile);
@@ -117,7 +118,7 @@ fn rhs(c: &mut Criterion) {
             0.0,
         ]);
         let mut dy = SVector::<f64, 14>::zeros();
-        let design: &'static Design<2> = Box::leak(Box::new(Design::<2>::new(&p)));
+        let design: &'static ModalArm<2> = Box::leak(Box::new(ModalArm::<2>::new(&p)));
         let profile = Profile::new(&p);
         let (segments, _) = profile.segments();
         let law = TorqueLaw::new(&p);
@@ -146,7 +147,7 @@ fn rhs(c: &mut Criterion) {
 /// Cholesky.
 fn cholesky(c: &mut Criterion) {
     let p = mid(1e-6);
-    let design = Design::<2>::new(&p);
+    let design = ModalArm::<2>::new(&p);
     let q = SVector::<f64, 6>::from_column_slice(&[0.3, 0.9, 0.02, -0.001, 0.01, 0.0002]);
     let m = design.mass_matrix(&q);
     let m_ff: nalgebra::SMatrix<f64, 4, 4> = m.fixed_view::<4, 4>(2, 2).into_owned();
@@ -221,7 +222,7 @@ fn design_setup(c: &mut Criterion) {
         ("clamped_free", with_basis(mid(1e-6), Basis::ClampedFree)),
         ("joint_loads", with_basis(mid(1e-6), Basis::JointLoads)),
     ] {
-        group.bench_function(name, |b| b.iter(|| Design::<2>::new(black_box(&p))));
+        group.bench_function(name, |b| b.iter(|| ModalArm::<2>::new(black_box(&p))));
     }
     group.finish();
 }
@@ -239,7 +240,7 @@ impl ode_solvers::System<f64, SVector<f64, 9>> for Wrapped<'_> {
 /// rtol 1e-6 and a uniform atol 1e-12 (ode_solvers takes one scalar atol), no output search.
 fn steppers(c: &mut Criterion) {
     let p = mid(1e-6);
-    let design: &'static Design<2> = Box::leak(Box::new(Design::<2>::new(&p)));
+    let design: &'static ModalArm<2> = Box::leak(Box::new(ModalArm::<2>::new(&p)));
     let profile = Profile::new(&p);
     let (segments, count) = profile.segments();
     let segments = segments[..count].to_vec();

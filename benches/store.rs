@@ -3,8 +3,9 @@
 //! is written), in one process, so both see the same machine state; the figure is the median of
 //! the per-pair ratios (with / without), with the medians of each.
 //!
-//! `cargo bench --bench store` runs the quick study (896 simulations, 10 pairs) and the
-//! writer alone on a cheap model (Ishigami, 131,072 rows: the cost per stored row).
+//! `cargo bench --bench store` times the checksum of one row, then runs the quick study (896
+//! simulations, 10 pairs) and the writer alone on a cheap model (Ishigami, 131,072 rows: the
+//! cost per stored row).
 //! `FLEXSA_BENCH_FULL=1 cargo bench --bench store` adds korayem2013 (14,336 simulations,
 //! 3 pairs; `FLEXSA_BENCH_FULL_PAIRS=N` changes that). `FLEXSA_BENCH_PAIRS=N` changes the
 //! number of pairs of the others. Besides wall time it reports the ratio of CPU time (user +
@@ -112,6 +113,36 @@ fn paired(label: &str, study: &Study, text: &str, pairs: usize) {
     );
 }
 
+/// The checksum alone (issue 32: at most 2 % of a run), on a row the size of the arm's: 6
+/// factor values and every output of the jointed arm (the most), as the writer hashes each row.
+fn checksum_cost() {
+    let outputs = flexsa::study::ARM_JOINT_OUTPUTS.len();
+    let x: Vec<u8> = (0..6 * 8).map(|i| i as u8).collect();
+    let y: Vec<u8> = (0..outputs * 8).map(|i| (i * 7) as u8).collect();
+    let rows = 200_000;
+    let start = Instant::now();
+    let mut sink = 0i64;
+    for base_row in 0..rows {
+        sink ^= flexsa::store::checksum::Columns {
+            base_row,
+            block: 3,
+            x: &x,
+            y: &y,
+            status: "ok",
+            failure_kind: None,
+            error: None,
+            outside_small_deflection: 0,
+            above_yield: 0,
+        }
+        .checksum();
+    }
+    let per_row = start.elapsed().as_secs_f64() / rows as f64;
+    println!(
+        "store/checksum (an arm row: 6 factors, {outputs} outputs): {:.2} us per row ({sink:x})",
+        per_row * 1e6
+    );
+}
+
 fn main() {
     // `cargo bench` passes --bench; `cargo test --benches` passes nothing useful: run only
     // under `cargo bench`.
@@ -124,6 +155,7 @@ fn main() {
             .and_then(|v| v.parse().ok())
             .unwrap_or(default)
     };
+    checksum_cost();
     let (ishigami, text) = load("ishigami");
     let mut cheap = ishigami.clone();
     cheap.sampling.base_samples = 16384;

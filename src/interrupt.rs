@@ -61,7 +61,7 @@ pub fn signal() -> Option<i32> {
 /// The exit code of a run stopped by a signal: 128 + its number (130 when none was received,
 /// as for SIGINT).
 pub fn exit_code() -> i32 {
-    128 + signal().unwrap_or(2)
+    crate::exit::SIGNAL_BASE + signal().unwrap_or(2)
 }
 
 /// A signal's conventional name.

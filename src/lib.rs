@@ -4,7 +4,8 @@
 //! ([`batch`]) -> [`analysis`] -> [`report`]; [`pipeline`] runs them in order, [`store`] keeps
 //! every finished evaluation so that runs resume and extend, [`shard`] splits a study's
 //! evaluations across machines, [`files`] writes outputs safely, [`interrupt`] turns signals
-//! into a clean stop, and [`units`] converts what users write to SI.
+//! into a clean stop, [`units`] converts what users write to SI, and [`exit`] is the table of
+//! exit codes every error maps to.
 //!
 //! # Layers
 //! Each layer imports only from the layers below it (and a module from the modules of its own
@@ -16,7 +17,7 @@
 //! 4. [`batch`] (a study's designs evaluated in parallel, the discretisation check);
 //! 5. [`study`] (the definition and its design);
 //! 6. [`model`], [`sampling`] and [`analysis`] (which reads the sampling's layout);
-//! 7. [`units`], [`files`], [`interrupt`], [`timestamp`].
+//! 7. [`units`], [`files`], [`interrupt`], [`timestamp`], [`exit`].
 //!
 //! A value type lives in the lowest layer that uses it: the sequential settings in
 //! [`study::Sequential`], a sequential run's rounds in [`report::Round`], a shard in
@@ -24,6 +25,7 @@
 
 pub mod analysis;
 pub mod batch;
+pub mod exit;
 pub mod files;
 pub mod interrupt;
 pub mod model;

@@ -24,8 +24,9 @@ use crate::analysis::tradeoffs::{best_under_budgets, mass_budgets, pareto_front,
 use crate::analysis::{analyze_each, AnalysisError, SobolIndices};
 use crate::batch::{
     evaluate_from, model_check, BatchOutcome, Checkpoint, DesignFlags, DesignStatus, Evaluator,
-    Failure, FailureKind, Observer, Observers, StudyEvaluator,
+    FailedDesign, FailureKind, Observer, Observers, StudyEvaluator,
 };
+use crate::exit;
 use crate::files::{check_writable, PathError};
 use crate::report::{
     self, CountSection, FailuresSection, FlagsSection, OutputSection, ProvenanceSection,
@@ -72,11 +73,11 @@ impl RunError {
     pub fn exit_code(&self) -> i32 {
         match self {
             RunError::Study(_) | RunError::Sampling(_) | RunError::Input(_) | RunError::Path(_) => {
-                2
+                exit::BAD_INPUT
             }
             RunError::Store(e) => e.exit_code(),
             RunError::Interrupted { .. } => crate::interrupt::exit_code(),
-            _ => 1,
+            _ => exit::RUN_FAILED,
         }
     }
 }
@@ -538,7 +539,8 @@ pub fn run_with(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
             Some(p) => format!("stopped during the analysis; all {} evaluations are kept in the store {p}: rerun the same command to analyse them without recomputing", batch.completed),
             None => "stopped during the analysis (no store: nothing is kept)".into(),
         });
-        let mut report = analyse(study, &design, &evaluator, &batch, opts.stop, &interrupted)?;
+        let mut report =
+            analyze_batch(study, &design, &evaluator, &batch, opts.stop, &interrupted)?;
         report.model_check = model_check_of_batch(study, &design, &evaluator, &batch);
         drop(_at_once);
         report.run.evaluations_computed = batch.computed();
@@ -689,7 +691,7 @@ pub fn analyze_external(
             });
         }
         // A design with a missing (NaN or infinite) study output failed somewhere else.
-        let failures: Vec<Failure> = (0..n)
+        let failures: Vec<FailedDesign> = (0..n)
             .filter_map(|k| {
                 let missing: Vec<&str> = study
                     .outputs
@@ -698,7 +700,7 @@ pub fn analyze_external(
                     .filter(|(_, c)| !c[k].is_finite())
                     .map(|(s, _)| s.name.as_str())
                     .collect();
-                (!missing.is_empty()).then(|| Failure {
+                (!missing.is_empty()).then(|| FailedDesign {
                     index: k,
                     design: design.point(k).to_vec(),
                     kind: FailureKind::Other,
@@ -729,7 +731,7 @@ pub fn analyze_external(
             stored_in: None,
         };
         let at_once = crate::interrupt::exit_at_once("stopped during the analysis".into());
-        let mut report = analyse(study, &design, &evaluator, &batch, stop, &interrupted)?;
+        let mut report = analyze_batch(study, &design, &evaluator, &batch, stop, &interrupted)?;
         drop(at_once);
         if !small_deflection_assessed {
             report.flags.outside_small_deflection = None;
@@ -759,7 +761,7 @@ fn on_scale(raw: &[f64], scale: Scale) -> Vec<f64> {
     }
 }
 
-fn analyse(
+fn analyze_batch(
     study: &Study,
     design: &SaltelliDesign,
     evaluator: &StudyEvaluator,
@@ -960,7 +962,7 @@ fn analyse(
     })
 }
 
-fn failure_value(f: &Failure, names: &[&str]) -> Value {
+fn failure_value(f: &FailedDesign, names: &[&str]) -> Value {
     let design: Map<String, Value> = names
         .iter()
         .zip(&f.design)

@@ -21,11 +21,11 @@ use crate::pipeline::{run_with, RunError, RunOptions, StoreTarget};
 use crate::report::{Report, Round, Stop};
 use crate::study::{Study, DUMMY_FACTOR};
 
-/// The noise floor of one output and order: the target half-width, raised to the dummy
+/// The resolution floor of one output and order: the target half-width, raised to the dummy
 /// factor's upper bound for that order when `analysis.dummy` is set. An index whose whole
 /// interval lies below it is known, at the report's confidence, to be smaller than what the
 /// study asks to resolve, so its width does not matter.
-pub fn noise_floor(target: f64, dummy_upper: Option<f64>) -> f64 {
+pub fn resolution_floor(target: f64, dummy_upper: Option<f64>) -> f64 {
     dummy_upper.map_or(target, |d| d.max(target))
 }
 
@@ -178,7 +178,7 @@ fn assess(report: &Report, target: f64, dummy: bool) -> Status {
                     .map(|(_, e)| number(e, "ci_high"))
                     .fold(0.0f64, f64::max)
             });
-            let floor = noise_floor(target, dummy_upper);
+            let floor = resolution_floor(target, dummy_upper);
             for (factor, e) in indices.iter().filter(|(k, _)| !involves_dummy(k)) {
                 let name = format!("{output}: {label} of {}", factor.replace(':', " and "));
                 let h = number(e, "half_width");

@@ -112,3 +112,41 @@ fn html_refuses_what_is_not_a_report() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read the report"));
 }
+
+/// The exit codes are one table (`flexsa::exit::TABLE`): `flexsa --help` prints it, and the
+/// README's table says the same, row for row.
+#[test]
+fn the_exit_code_table_is_the_one_the_readme_shows() {
+    let help = String::from_utf8(flexsa(&["--help"]).stdout).unwrap();
+    let section = help
+        .split("Exit codes:\n")
+        .nth(1)
+        .expect("--help lists the exit codes");
+    let printed: Vec<(String, String)> = section
+        .lines()
+        .take_while(|l| l.starts_with("  "))
+        .map(|l| {
+            let (code, meaning) = l.trim().split_at(13.min(l.trim().len()));
+            (code.trim().to_string(), meaning.trim().to_string())
+        })
+        .collect();
+    let table: Vec<(String, String)> = flexsa::exit::TABLE
+        .iter()
+        .map(|(c, m)| (c.to_string(), m.to_string()))
+        .collect();
+    assert_eq!(printed, table);
+    let readme =
+        std::fs::read_to_string(format!("{}/README.md", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let rows: Vec<(String, String)> = readme
+        .split("| exit code | meaning |\n|---|---|\n")
+        .nth(1)
+        .expect("README has the exit code table")
+        .lines()
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| {
+            let cells: Vec<&str> = l.trim_matches('|').split(" | ").collect();
+            (cells[0].trim().to_string(), cells[1].trim().to_string())
+        })
+        .collect();
+    assert_eq!(rows, table);
+}

@@ -8,8 +8,8 @@ use std::cell::Cell;
 
 use flexsa::model::drive::PrescribedArm;
 use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm, ExactPrescribed};
-use flexsa::model::integrals::Design;
-use flexsa::model::integrate::OdeSystem;
+use flexsa::model::integrals::ModalArm;
+use flexsa::model::integrators::OdeSystem;
 use flexsa::model::profile::Profile;
 use flexsa::model::{simulate, ArmParams};
 use nalgebra::SVector;
@@ -43,7 +43,7 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn simulation_and_rhs_do_not_allocate() {
     let params = ArmParams::default();
-    let design = Design::<2>::new(&params);
+    let design = ModalArm::<2>::new(&params);
     let system: PrescribedArm<2, 6, 4, 9> = PrescribedArm::new(&design, Profile::new(&params));
     let y = SVector::<f64, 9>::from_element(1e-3);
     let mut dy = SVector::<f64, 9>::zeros();

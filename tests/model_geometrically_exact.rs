@@ -9,8 +9,9 @@ use flexsa::model::drive::{ArmSystem, TorqueLaw};
 use flexsa::model::geometrically_exact::{
     nodes_per_link, ExactArm, ExactForced, ExactPrescribed, LinkRule,
 };
-use flexsa::model::integrals::Design;
-use flexsa::model::integrate::{integrate, Step, Tolerances};
+use flexsa::model::integrals::ModalArm;
+use flexsa::model::integrators::dopri5::integrate;
+use flexsa::model::integrators::{Step, Tolerances};
 use flexsa::model::outputs::step_maximum;
 use flexsa::model::profile::{Piece, Profile, Segment};
 use flexsa::model::{integrate_forced, simulate, simulate_trajectory, ArmParams, SimError};
@@ -169,7 +170,7 @@ fn uniform_curvature_is_a_circular_arc() {
     // The whole arm: phi = s^2 on both links (1 function each).
     let mut p = loaded_params(1);
     p.set_value("L2", 0.6).unwrap();
-    let arm = ExactArm::<1, 4, K2>::with_slopes(&p, Design::<1>::new(&p), |_, _, s| 2.0 * s);
+    let arm = ExactArm::<1, 4, K2>::with_slopes(&p, ModalArm::<1>::new(&p), |_, _, s| 2.0 * s);
     let total = p.length1 + p.length2;
     for turn in [0.3, 2.0, std::f64::consts::PI, 5.0, std::f64::consts::TAU] {
         let kappa = turn / total;
@@ -451,7 +452,7 @@ fn mass_matrix_and_velocity_forces_are_rotation_invariant() {
 fn undeformed_arm_matches_the_assumed_modes_formulation() {
     let p = loaded_params(2);
     let arm = ExactArm::<2, 6, K2>::new(&p);
-    let peer = Design::<2>::new(&p);
+    let peer = ModalArm::<2>::new(&p);
     let mut next = uniform(41);
     for _ in 0..5 {
         let mut q = SVector::<f64, 6>::zeros();
@@ -708,7 +709,7 @@ fn outputs_converge_in_the_nodes() {
             let mut g_old = system.deflection_squared(segment.start, &y);
             // Continuous-time maxima as `simulate` searches them: step-end samples alone move
             // by ~(w h)^2 ~ 1e-6 when round-off shifts the step sequence.
-            let observer = |step: &flexsa::model::integrate::Step<S>| {
+            let observer = |step: &flexsa::model::integrators::Step<S>| {
                 let g = |theta: f64| {
                     system.deflection_squared(step.time(theta), &step.interpolate(theta))
                 };

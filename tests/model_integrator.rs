@@ -1,6 +1,7 @@
 //! The Dormand-Prince integrator and the full-dynamics drives against exact solutions.
 
-use flexsa::model::integrate::{integrate, Failure, OdeSystem, Tolerances};
+use flexsa::model::integrators::dopri5::integrate;
+use flexsa::model::integrators::{IntegrationFailure, OdeSystem, Tolerances};
 use flexsa::model::{integrate_forced, simulate_trajectory, ArmDynamics, ArmParams};
 use nalgebra::SVector;
 
@@ -71,7 +72,7 @@ fn failures_are_typed() {
         |_| (),
     );
     assert!(
-        matches!(limit, Err(Failure::StepLimit { steps: 50, .. })),
+        matches!(limit, Err(IntegrationFailure::StepLimit { steps: 50, .. })),
         "{limit:?}"
     );
     let nan = integrate(
@@ -83,7 +84,7 @@ fn failures_are_typed() {
         |_| (),
     );
     match nan {
-        Err(Failure::NonFinite { t }) => assert!(t <= 0.5, "t = {t}"),
+        Err(IntegrationFailure::NonFinite { t }) => assert!(t <= 0.5, "t = {t}"),
         other => panic!("expected NonFinite, got {other:?}"),
     }
 }
@@ -189,7 +190,9 @@ fn singularity_gives_step_size_underflow() {
         |_| (),
     );
     match result {
-        Err(Failure::StepSizeUnderflow { t, .. }) => assert!((t - 1.0).abs() < 1e-6, "t = {t}"),
+        Err(IntegrationFailure::StepSizeUnderflow { t, .. }) => {
+            assert!((t - 1.0).abs() < 1e-6, "t = {t}")
+        }
         other => panic!("expected step-size underflow at t = 1, got {other:?}"),
     }
 }

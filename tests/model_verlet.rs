@@ -1,8 +1,8 @@
-//! The velocity Verlet integrator (`model::verlet`) against exact solutions, and its error control
+//! The velocity Verlet integrator (`model::integrators::verlet`) against exact solutions, and its error control
 //! against a provoked instability.
 
-use flexsa::model::integrate::{self, OdeSystem, Tolerances};
-use flexsa::model::{simulate_with_stats, verlet, ArmParams};
+use flexsa::model::integrators::{dopri5, verlet, OdeSystem, StateLayout, Step, Tolerances};
+use flexsa::model::{simulate_with_stats, ArmParams};
 use nalgebra::SVector;
 
 /// y = [q, v, e]: q'' = -w^2 q - 2 zeta w q' with w = `frequency(t)`, and e' = q^2.
@@ -20,7 +20,7 @@ impl<F: Fn(f64) -> f64> OdeSystem<3> for Oscillator<F> {
     }
 }
 
-const LAYOUT: &verlet::Layout = &[(0, 1, 1)];
+const LAYOUT: &StateLayout = &[(0, 1, 1)];
 
 fn tolerances(rtol: f64) -> Tolerances<3> {
     Tolerances {
@@ -106,7 +106,7 @@ fn a_provoked_instability_is_rejected_not_integrated() {
     for method in ["velocity_verlet", "dopri5"] {
         let mut largest_after: f64 = 0.0;
         let mut step_before = 0.0;
-        let observer = |step: &integrate::Step<3>| {
+        let observer = |step: &Step<3>| {
             if step.t_old >= jump {
                 largest_after = largest_after.max(step.y[0].abs());
             } else if step.t_old > 0.3 {
@@ -119,7 +119,7 @@ fn a_provoked_instability_is_rejected_not_integrated() {
         let (y, stats) = if method == "velocity_verlet" {
             verlet::integrate(&system, 0.0, t_end, y0, &tol, LAYOUT, observer)
         } else {
-            integrate::integrate(&system, 0.0, t_end, y0, &tol, observer)
+            dopri5::integrate(&system, 0.0, t_end, y0, &tol, observer)
         }
         .unwrap();
         println!(

@@ -281,7 +281,7 @@ pub fn ratio_analysis(
     y: &[f64],
     opts: &RatioOptions,
 ) -> Result<RatioAnalysis, RatioError> {
-    analyse(output, r_per_m2, y, None, opts, &resample::Workers::new())
+    analyze_one(output, r_per_m2, y, None, opts, &resample::Workers::new())
 }
 
 /// Heap bytes per design of one output's ratio analysis apart from its bootstrap's workers:
@@ -353,7 +353,7 @@ fn analyses_on(
                     clusters_len: clusters.len(),
                 });
             }
-            analyse(output, r_per_m2, y, Some(clusters), opts, workers)
+            analyze_one(output, r_per_m2, y, Some(clusters), opts, workers)
         })
         .collect()
 }
@@ -411,7 +411,7 @@ impl Prepared {
     }
 }
 
-fn analyse(
+fn analyze_one(
     output: &str,
     r_per_m2: &[f64],
     y: &[f64],

@@ -20,7 +20,7 @@ pub use progress::{LogLines, Observer, Observers, ProgressBarObserver, Silent, L
 
 /// One design that could not be evaluated.
 #[derive(Clone, Debug, Serialize)]
-pub struct Failure {
+pub struct FailedDesign {
     /// Row of the design in canonical (SALib) order.
     pub index: usize,
     /// Factor values, SI, factor order.
@@ -38,7 +38,7 @@ pub struct BatchOutcome {
     pub columns: Vec<Vec<f64>>,
     /// Per design: where it stands against the model's stated validity.
     pub flags: Vec<DesignFlags>,
-    pub failures: Vec<Failure>,
+    pub failures: Vec<FailedDesign>,
     /// Designs finished (successfully or not) when the batch ended, reused ones included.
     pub completed: usize,
     /// Designs taken from the checkpoint, not evaluated by this batch.
@@ -203,7 +203,7 @@ pub fn evaluate_from(
             }
             DesignStatus::Failed { kind, error } => {
                 completed += 1;
-                failures.push(Failure {
+                failures.push(FailedDesign {
                     index: k,
                     design: points[k * dim..(k + 1) * dim].to_vec(),
                     kind,

@@ -25,7 +25,7 @@
 //! [`ModeShape`], scaled so that int phi^2 dx = L like the clamped-free modes. They carry shear
 //! and moment at the tip, so each link can take its joint loads; they are not orthogonal in the
 //! bare link's mass (the model does not need that: damping is built from the link's own
-//! eigenproblem, see `Design`), and the mass matrix stays well conditioned.
+//! eigenproblem, see `ModalArm`), and the mass matrix stays well conditioned.
 //!
 //! ## Why this basis: measured
 //! Joint-locked straight arm (both joint angles held, Q = 0): the first two natural frequencies

@@ -6,19 +6,19 @@ use std::cell::Cell;
 
 use nalgebra::{SMatrix, SVector};
 
-use super::integrals::Design;
-use super::integrate::OdeSystem;
+use super::integrals::ModalArm;
+use super::integrators::OdeSystem;
+use super::integrators::StateLayout;
 use super::params::{ArmParams, DriveKind};
 use super::profile::{JointMotion, Piece, Profile, Segment};
-use super::verlet::Layout;
 
 /// What the simulation loop needs from a drive's system besides its right-hand side.
 pub trait ArmSystem<const S: usize>: OdeSystem<S> {
     /// Index of the accumulated vibration energy ve in the state.
     const VE: usize;
-    /// Where the positions and their velocities are in the state ([`super::verlet::Layout`]);
+    /// Where the positions and their velocities are in the state ([`super::integrators::StateLayout`]);
     /// the other entries (ve, the dissipated energy) are integrals of the state.
-    const LAYOUT: &'static Layout;
+    const LAYOUT: &'static StateLayout;
     /// Selects the formulas valid on a segment (the one-sided side at breakpoints).
     fn set_segment(&mut self, segment: &Segment);
     /// End-effector deviation d = p_ee - p_rigid(theta) at (t, y), m.
@@ -48,7 +48,7 @@ pub struct Observation {
     /// Joint torques, N m (the motor's at an elastic joint).
     pub torque: [f64; 2],
     /// Bending stress at each link's root, Pa, from the links' equilibrium
-    /// ([`Design::root_stress`]).
+    /// ([`ModalArm::root_stress`]).
     pub root_stress: [f64; 2],
     /// |d|^2, m^2.
     pub deflection_squared: f64,
@@ -135,7 +135,7 @@ pub fn solve_spd_nalgebra<const D: usize>(
 
 /// Prescribed drive, state y = [q_f (NF), q_f' (NF), ve].
 pub struct PrescribedArm<'a, const N: usize, const NQ: usize, const NF: usize, const S: usize> {
-    design: &'a Design<N>,
+    design: &'a ModalArm<N>,
     profile: Profile,
     piece: Piece,
     /// What the latest step-end stage (`rhs_at_step_end`) observed: an accepted step's outputs
@@ -146,7 +146,7 @@ pub struct PrescribedArm<'a, const N: usize, const NQ: usize, const NF: usize, c
 impl<'a, const N: usize, const NQ: usize, const NF: usize, const S: usize>
     PrescribedArm<'a, N, NQ, NF, S>
 {
-    pub fn new(design: &'a Design<N>, profile: Profile) -> Self {
+    pub fn new(design: &'a ModalArm<N>, profile: Profile) -> Self {
         const { assert!(NQ == 2 + 2 * N && NF == 2 * N && S == 2 * NF + 1) };
         PrescribedArm {
             design,
@@ -261,7 +261,7 @@ impl<const N: usize, const NQ: usize, const NF: usize, const S: usize> ArmSystem
     for PrescribedArm<'_, N, NQ, NF, S>
 {
     const VE: usize = 2 * NF;
-    const LAYOUT: &'static Layout = &[(0, NF, NF)];
+    const LAYOUT: &'static StateLayout = &[(0, NF, NF)];
 
     fn set_segment(&mut self, segment: &Segment) {
         self.piece = segment.piece;
@@ -371,7 +371,7 @@ impl TorqueLaw {
 
 /// Full forward dynamics, state y = [Q (NQ), Q' (NQ), ve, dissipated energy].
 pub struct ForcedArm<'a, const N: usize, const NQ: usize, const S: usize> {
-    design: &'a Design<N>,
+    design: &'a ModalArm<N>,
     profile: Profile,
     law: TorqueLaw,
     piece: Piece,
@@ -390,7 +390,7 @@ struct ForcedEvaluation<const NQ: usize> {
 }
 
 impl<'a, const N: usize, const NQ: usize, const S: usize> ForcedArm<'a, N, NQ, S> {
-    pub fn new(design: &'a Design<N>, profile: Profile, law: TorqueLaw) -> Self {
+    pub fn new(design: &'a ModalArm<N>, profile: Profile, law: TorqueLaw) -> Self {
         const { assert!(NQ == 2 + 2 * N && S == 2 * NQ + 2) };
         ForcedArm {
             design,
@@ -482,7 +482,7 @@ impl<const N: usize, const NQ: usize, const S: usize> OdeSystem<S> for ForcedArm
 
 impl<const N: usize, const NQ: usize, const S: usize> ArmSystem<S> for ForcedArm<'_, N, NQ, S> {
     const VE: usize = 2 * NQ;
-    const LAYOUT: &'static Layout = &[(0, NQ, NQ)];
+    const LAYOUT: &'static StateLayout = &[(0, NQ, NQ)];
 
     fn set_segment(&mut self, segment: &Segment) {
         self.piece = segment.piece;

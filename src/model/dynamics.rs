@@ -7,7 +7,7 @@
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
 use super::basis::ShapeFunction;
-use super::integrals::{Design, MAX_COORDS};
+use super::integrals::{ModalArm, MAX_COORDS};
 use super::params::{ArmParams, ParamError};
 use super::profile::JointMotion;
 
@@ -41,7 +41,7 @@ pub struct Configuration<const N: usize> {
     sin_beta: f64,
 }
 
-impl<const N: usize> Design<N> {
+impl<const N: usize> ModalArm<N> {
     /// The configuration-dependent quantities of Q.
     #[inline]
     pub fn configuration<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> Configuration<N> {
@@ -326,47 +326,47 @@ macro_rules! with_modes {
 pub(crate) use with_modes;
 
 #[derive(Clone, Debug)]
-enum AnyDesign {
-    M1(Box<Design<1>>),
-    M2(Box<Design<2>>),
-    M3(Box<Design<3>>),
-    M4(Box<Design<4>>),
-    M5(Box<Design<5>>),
-    M6(Box<Design<6>>),
+enum AnyModalArm {
+    M1(Box<ModalArm<1>>),
+    M2(Box<ModalArm<2>>),
+    M3(Box<ModalArm<3>>),
+    M4(Box<ModalArm<4>>),
+    M5(Box<ModalArm<5>>),
+    M6(Box<ModalArm<6>>),
 }
 
 /// Runtime-sized view of the equations of motion, for tests against independent references.
-/// Allocates (DMatrix/DVector); the simulation's hot path uses the fixed-size `Design<N>`.
+/// Allocates (DMatrix/DVector); the simulation's hot path uses the fixed-size `ModalArm<N>`.
 #[derive(Clone, Debug)]
 pub struct ArmDynamics {
-    design: AnyDesign,
+    design: AnyModalArm,
     modes: usize,
 }
 
 macro_rules! dispatch {
     ($self:expr, |$d:ident, $nq:ident| $body:expr) => {
         match &$self.design {
-            AnyDesign::M1($d) => {
+            AnyModalArm::M1($d) => {
                 const $nq: usize = 4;
                 $body
             }
-            AnyDesign::M2($d) => {
+            AnyModalArm::M2($d) => {
                 const $nq: usize = 6;
                 $body
             }
-            AnyDesign::M3($d) => {
+            AnyModalArm::M3($d) => {
                 const $nq: usize = 8;
                 $body
             }
-            AnyDesign::M4($d) => {
+            AnyModalArm::M4($d) => {
                 const $nq: usize = 10;
                 $body
             }
-            AnyDesign::M5($d) => {
+            AnyModalArm::M5($d) => {
                 const $nq: usize = 12;
                 $body
             }
-            AnyDesign::M6($d) => {
+            AnyModalArm::M6($d) => {
                 const $nq: usize = 14;
                 $body
             }
@@ -383,12 +383,12 @@ impl ArmDynamics {
     pub fn new(params: &ArmParams) -> Result<ArmDynamics, ParamError> {
         params.validate()?;
         let design = match params.modes {
-            1 => AnyDesign::M1(Box::new(Design::new(params))),
-            2 => AnyDesign::M2(Box::new(Design::new(params))),
-            3 => AnyDesign::M3(Box::new(Design::new(params))),
-            4 => AnyDesign::M4(Box::new(Design::new(params))),
-            5 => AnyDesign::M5(Box::new(Design::new(params))),
-            _ => AnyDesign::M6(Box::new(Design::new(params))),
+            1 => AnyModalArm::M1(Box::new(ModalArm::new(params))),
+            2 => AnyModalArm::M2(Box::new(ModalArm::new(params))),
+            3 => AnyModalArm::M3(Box::new(ModalArm::new(params))),
+            4 => AnyModalArm::M4(Box::new(ModalArm::new(params))),
+            5 => AnyModalArm::M5(Box::new(ModalArm::new(params))),
+            _ => AnyModalArm::M6(Box::new(ModalArm::new(params))),
         };
         Ok(ArmDynamics {
             design,
@@ -482,7 +482,7 @@ impl ArmDynamics {
     }
 
     /// The clamped natural frequencies of link `link` (0 or 1) in its basis, rad/s (clamped-free
-    /// modes: the exact w_ij = (b_j/L_i)^2 sqrt(EI_i/m_i); see `Design::frequency`).
+    /// modes: the exact w_ij = (b_j/L_i)^2 sqrt(EI_i/m_i); see `ModalArm::frequency`).
     pub fn cantilever_frequencies(&self, link: usize) -> Vec<f64> {
         dispatch!(self, |d, NQ| {
             let _ = NQ;

@@ -27,9 +27,10 @@ pub struct LinkInertia<const N: usize> {
     pub phi_phi_mass: SMatrix<f64, N, N>,
 }
 
-/// Everything per design that the equations of motion need, for N shape functions per link.
+/// A modal arm: everything per design that the equations of motion need, for N shape
+/// functions per link (the links' lengths, rigidities, shapes and their mass integrals).
 #[derive(Clone, Debug)]
-pub struct Design<const N: usize> {
+pub struct ModalArm<const N: usize> {
     pub length: [f64; 2],
     /// Each link's shape functions phi_ij (see [`super::basis`]).
     pub shapes: [[ShapeFunction; N]; 2],
@@ -171,9 +172,9 @@ pub fn symmetric_eigen<const N: usize>(
 /// Most generalised coordinates: 2 + 2 * MAX_MODES.
 pub const MAX_COORDS: usize = 2 + 2 * MAX_MODES;
 
-impl<const N: usize> Design<N> {
+impl<const N: usize> ModalArm<N> {
     /// Precomputes the modal integrals of a design (params assumed validated, params.modes == N).
-    pub fn new(params: &ArmParams) -> Design<N> {
+    pub fn new(params: &ArmParams) -> ModalArm<N> {
         debug_assert_eq!(params.modes, N);
         let geometry = [
             (params.length1, params.thickness1, params.width1),
@@ -240,7 +241,7 @@ impl<const N: usize> Design<N> {
                 flexural_rigidity / mass_per_length,
             );
         }
-        let mut design = Design {
+        let mut design = ModalArm {
             length: [params.length1, params.length2],
             shapes: all_shapes,
             link,

@@ -26,7 +26,7 @@
 //! twist as well as the links' bending; with rigid joints theta_m = theta, the definition as
 //! before.
 //!
-//! Both formulations take the joints through [`ArmMechanics`], the one interface the joint system
+//! Both formulations take the joints through [`ArmFormulation`], the one interface the joint system
 //! [`JointedArm`] needs from an arm (mass matrix, velocity forces, link forces, deflection).
 //! State y = [Q (NQ), Q' (NQ), theta_m (2), theta_m' (2), ve, dissipated energy]; entries a drive
 //! does not integrate (a prescribed link angle, a prescribed or absent motor) stay constant (zero
@@ -39,14 +39,14 @@ use nalgebra::{SMatrix, SVector};
 use super::drive::{solve_spd, ArmSystem, Observation, TorqueLaw};
 use super::dynamics::Configuration as ModalConfiguration;
 use super::geometrically_exact::assembly::{Configuration as ExactConfiguration, ExactArm};
-use super::integrals::Design;
-use super::integrate::OdeSystem;
+use super::integrals::ModalArm;
+use super::integrators::OdeSystem;
+use super::integrators::StateLayout;
 use super::params::{ArmParams, DriveKind};
 use super::profile::{JointMotion, Piece, Profile, Segment};
-use super::verlet::Layout;
 
 /// What the joint system needs from an arm formulation: the link side of the equations.
-pub trait ArmMechanics<const NQ: usize> {
+pub trait ArmFormulation<const NQ: usize> {
     type Configuration;
     fn configuration(&self, q: &SVector<f64, NQ>) -> Self::Configuration;
     /// M(Q) and h(Q, Q').
@@ -62,7 +62,7 @@ pub trait ArmMechanics<const NQ: usize> {
     /// p_ee - p_rigid(theta) in link 1's root frame, m.
     fn link1_frame_deflection(&self, cfg: &Self::Configuration) -> [f64; 2];
     /// Root stresses from the torques on the links' side of the joints and Q'', Pa
-    /// ([`Design::root_stress`]).
+    /// ([`ModalArm::root_stress`]).
     fn root_stress(&self, link_torque: [f64; 2], accel: &SVector<f64, NQ>) -> [f64; 2];
     /// Rigid-arm inverse dynamics along a joint motion, N m (the PD feed-forward).
     fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2];
@@ -72,11 +72,11 @@ pub trait ArmMechanics<const NQ: usize> {
     }
 }
 
-impl<const N: usize, const NQ: usize> ArmMechanics<NQ> for Design<N> {
+impl<const N: usize, const NQ: usize> ArmFormulation<NQ> for ModalArm<N> {
     type Configuration = ModalConfiguration<N>;
     #[inline]
     fn configuration(&self, q: &SVector<f64, NQ>) -> ModalConfiguration<N> {
-        Design::configuration(self, q)
+        ModalArm::configuration(self, q)
     }
     #[inline]
     fn mass_and_velocity_forces(
@@ -100,15 +100,15 @@ impl<const N: usize, const NQ: usize> ArmMechanics<NQ> for Design<N> {
     }
     #[inline]
     fn root_stress(&self, link_torque: [f64; 2], accel: &SVector<f64, NQ>) -> [f64; 2] {
-        Design::root_stress(self, link_torque, accel)
+        ModalArm::root_stress(self, link_torque, accel)
     }
     #[inline]
     fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2] {
-        Design::rigid_torque::<NQ>(self, reference)
+        ModalArm::rigid_torque::<NQ>(self, reference)
     }
 }
 
-impl<const N: usize, const NQ: usize, const K: usize> ArmMechanics<NQ> for ExactArm<N, NQ, K> {
+impl<const N: usize, const NQ: usize, const K: usize> ArmFormulation<NQ> for ExactArm<N, NQ, K> {
     type Configuration = ExactConfiguration<K>;
     #[inline]
     fn configuration(&self, q: &SVector<f64, NQ>) -> ExactConfiguration<K> {
@@ -197,7 +197,7 @@ struct Drive<const NQ: usize> {
 }
 
 /// The arm with elastic joints under any drive, for either formulation (`A`).
-pub struct JointedArm<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> {
+pub struct JointedArm<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> {
     arm: &'a A,
     profile: Profile,
     law: TorqueLaw,
@@ -210,7 +210,7 @@ pub struct JointedArm<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> 
     worst_tail: Cell<f64>,
 }
 
-impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A, NQ, S> {
+impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A, NQ, S> {
     pub fn new(arm: &'a A, profile: Profile, params: &ArmParams) -> Self {
         const { assert!(S == state_len(NQ)) };
         let j = &params.joints;
@@ -478,7 +478,7 @@ impl<'a, A: ArmMechanics<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A,
     }
 }
 
-impl<A: ArmMechanics<NQ>, const NQ: usize, const S: usize> OdeSystem<S>
+impl<A: ArmFormulation<NQ>, const NQ: usize, const S: usize> OdeSystem<S>
     for JointedArm<'_, A, NQ, S>
 {
     #[inline]
@@ -495,11 +495,12 @@ impl<A: ArmMechanics<NQ>, const NQ: usize, const S: usize> OdeSystem<S>
     }
 }
 
-impl<A: ArmMechanics<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
+impl<A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
     for JointedArm<'_, A, NQ, S>
 {
     const VE: usize = motor_offset(NQ) + 4;
-    const LAYOUT: &'static Layout = &[(0, NQ, NQ), (motor_offset(NQ), motor_offset(NQ) + 2, 2)];
+    const LAYOUT: &'static StateLayout =
+        &[(0, NQ, NQ), (motor_offset(NQ), motor_offset(NQ) + 2, 2)];
     const ELASTIC_JOINTS: bool = true;
 
     fn set_segment(&mut self, segment: &Segment) {

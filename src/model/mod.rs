@@ -61,8 +61,8 @@
 //! fraction a, cycloidal or quintic), then a settle time Ts ([`profile`]). Drives ([`drive`]):
 //! prescribed (ideal servo; only the elastic rows are integrated, torques from the joint rows),
 //! pd (full dynamics, rigid inverse-dynamics feed-forward + PD), torque (open-loop bang-bang).
-//! Integration (`integrator=`): Dormand-Prince 5(4) with dense output ([`integrate`], the
-//! default) or velocity Verlet with a local position-error estimate ([`verlet`]: one evaluation
+//! Integration (`integrator=`): Dormand-Prince 5(4) with dense output ([`integrators::dopri5`], the
+//! default) or velocity Verlet with a local position-error estimate ([`integrators::verlet`]: one evaluation
 //! per step and twice the stability interval per evaluation, second order), restarted at every
 //! breakpoint where the acceleration may jump; which tolerance a study needs is the rule of
 //! `study::tolerance`. Error control per component: elastic coordinates
@@ -73,7 +73,7 @@
 //! with 2 joint-loads functions per link against 5400 rad/s with 2 clamped-free modes, and
 //! 7440-7840 accepted steps for any rtol from 1e-3 to 1e-8 (clamped-free 6550-7110), about 1.3x
 //! the stability minimum 3 s x w_max / 3.3 = 5750 (Dormand-Prince: h w_max <= 3.3). Velocity
-//! Verlet ([`verlet`]) is stable to h w_max < 2 with one evaluation per step: 13,912 evaluations
+//! Verlet ([`integrators::verlet`]) is stable to h w_max < 2 with one evaluation per step: 13,912 evaluations
 //! on the stiff corner at rtol 1e-3 against Dormand-Prince's 52,232 (its floor 3 s x w_max / 2 =
 //! 9,495). An integrator whose stability does not depend on w_max (implicit, Rosenbrock, or
 //! exponential for the linear elastic part) would remove that cost; the stiffness ratio within a
@@ -137,7 +137,7 @@ pub mod drive;
 pub mod dynamics;
 pub mod geometrically_exact;
 pub mod integrals;
-pub mod integrate;
+pub mod integrators;
 pub mod joint;
 pub mod modes;
 pub mod outputs;
@@ -145,7 +145,6 @@ pub mod params;
 pub mod profile;
 pub mod quadrature;
 pub mod simulation;
-pub mod verlet;
 
 pub use dynamics::ArmDynamics;
 pub use outputs::ArmOutputs;

@@ -15,7 +15,7 @@ pub struct ArmOutputs {
     /// acceleration jumps.
     pub peak_torque: [f64; 2],
     /// [max sigma_1, max sigma_2], Pa: peak bending stress at each link's root over the run,
-    /// |root moment| / (W_i T_i^2 / 6) from the link's equilibrium (`Design::root_stress`;
+    /// |root moment| / (W_i T_i^2 / 6) from the link's equilibrium (`ModalArm::root_stress`;
     /// continuous-time maxima).
     pub peak_stress: [f64; 2],
     /// Arm mass (links + lumped masses), kg.

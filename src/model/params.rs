@@ -46,13 +46,13 @@ pub enum Formulation {
     GeometricallyExact,
 }
 
-/// The time integrator of the equations of motion (`model::integrate`, `model::verlet`).
+/// The time integrator of the equations of motion (`model::integrators`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
-    /// Dormand-Prince 5(4), error control on every state component (`model::integrate`).
+    /// Dormand-Prince 5(4), error control on every state component (`model::integrators::dopri5`).
     Dopri5,
-    /// Velocity Verlet with the Zienkiewicz-Xie position error estimate (`model::verlet`): one
+    /// Velocity Verlet with the Zienkiewicz-Xie position error estimate (`model::integrators::verlet`): one
     /// right-hand side per step and twice Dormand-Prince's stability interval per evaluation.
     VelocityVerlet,
 }

@@ -9,13 +9,13 @@ use serde::Serialize;
 use super::drive::{ArmSystem, ForcedArm, Observation, PrescribedArm, TorqueLaw};
 use super::dynamics::with_modes;
 use super::geometrically_exact::{self, ExactArm, ExactForced, ExactPrescribed};
-use super::integrals::Design;
-use super::integrate::{integrate, Failure, Stats, Step, Tolerances};
+use super::integrals::ModalArm;
+use super::integrators::dopri5::integrate;
+use super::integrators::{verlet, IntegrationFailure, Stats, Step, Tolerances};
 use super::joint::{self, JointedArm};
 use super::outputs::{step_maximum, ArmOutputs};
 use super::params::{ArmParams, DriveKind, Formulation, Integrator, ParamError};
 use super::profile::{Piece, Profile, Segment};
-use super::verlet;
 
 /// Accepted + rejected steps allowed per segment before `SimError::StepLimit`.
 pub const MAX_STEPS_PER_SEGMENT: usize = 2_000_000;
@@ -50,12 +50,14 @@ pub enum SimError {
 }
 
 impl SimError {
-    fn from_failure(failure: Failure, params: &ArmParams) -> SimError {
+    fn from_failure(failure: IntegrationFailure, params: &ArmParams) -> SimError {
         let design = params.summary();
         match failure {
-            Failure::StepSizeUnderflow { t, h } => SimError::StepSizeUnderflow { t, h, design },
-            Failure::StepLimit { t, steps } => SimError::StepLimit { t, steps, design },
-            Failure::NonFinite { t } => SimError::NonFinite { t, design },
+            IntegrationFailure::StepSizeUnderflow { t, h } => {
+                SimError::StepSizeUnderflow { t, h, design }
+            }
+            IntegrationFailure::StepLimit { t, steps } => SimError::StepLimit { t, steps, design },
+            IntegrationFailure::NonFinite { t } => SimError::NonFinite { t, design },
         }
     }
 }
@@ -286,10 +288,10 @@ fn dispatch_run(
     // tolerances, the segments and the segment loop.
     with_modes!(params.modes, |N, NQ, NF, SP, SF| match params.formulation {
         Formulation::AssumedModes => {
-            let design = Design::<N>::new(params);
+            let design = ModalArm::<N>::new(params);
             if params.joints.is_elastic() {
                 const SE: usize = joint::state_len(NQ);
-                let mut system = JointedArm::<Design<N>, NQ, SE>::new(&design, profile, params);
+                let mut system = JointedArm::<ModalArm<N>, NQ, SE>::new(&design, profile, params);
                 run_jointed(
                     &mut system,
                     &design.frequency,
@@ -826,7 +828,7 @@ mod tests {
     #[test]
     fn failure_messages_include_the_design() {
         let p = ArmParams::default();
-        let e = SimError::from_failure(Failure::StepLimit { t: 1.25, steps: 7 }, &p);
+        let e = SimError::from_failure(IntegrationFailure::StepLimit { t: 1.25, steps: 7 }, &p);
         let text = e.to_string();
         assert!(
             text.contains("t = 1.25 s") && text.contains("step limit of 7 steps"),
@@ -836,9 +838,12 @@ mod tests {
             text.contains("L1=0.8") && text.contains("youngs_modulus=70000000000"),
             "{text}"
         );
-        let e = SimError::from_failure(Failure::NonFinite { t: 0.5 }, &p);
+        let e = SimError::from_failure(IntegrationFailure::NonFinite { t: 0.5 }, &p);
         assert!(e.to_string().contains("non-finite") && e.to_string().contains("T2=0.0025"));
-        let e = SimError::from_failure(Failure::StepSizeUnderflow { t: 0.5, h: 1e-17 }, &p);
+        let e = SimError::from_failure(
+            IntegrationFailure::StepSizeUnderflow { t: 0.5, h: 1e-17 },
+            &p,
+        );
         assert!(e.to_string().contains("underflow") && e.to_string().contains("drive=prescribed"));
     }
 }

@@ -84,8 +84,8 @@ impl MergeError {
     pub fn exit_code(&self) -> i32 {
         match self {
             MergeError::Store(e) => e.exit_code(),
-            MergeError::Input { .. } | MergeError::Output { .. } => 2,
-            _ => 1,
+            MergeError::Input { .. } | MergeError::Output { .. } => crate::exit::BAD_INPUT,
+            _ => crate::exit::RUN_FAILED,
         }
     }
 }

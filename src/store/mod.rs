@@ -148,8 +148,8 @@ impl StoreError {
     /// 1 for a failure while using it (disk full, I/O error, lock).
     pub fn exit_code(&self) -> i32 {
         match self {
-            StoreError::Sqlite { .. } => 1,
-            _ => 2,
+            StoreError::Sqlite { .. } => crate::exit::RUN_FAILED,
+            _ => crate::exit::BAD_INPUT,
         }
     }
 }

@@ -44,7 +44,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use super::super::integrals::Design;
+use super::super::integrals::ModalArm;
 use super::super::params::ArmParams;
 use super::kinematics::{unit_tangents, LinkRule};
 
@@ -70,7 +70,7 @@ pub struct ExactArm<const N: usize, const NQ: usize, const K: usize> {
     /// The assumed-modes per-design precomputation: stiffness K_i (exact here: the strain energy
     /// 1/2 EI int psi'^2 is 1/2 q^T K q), damping D_i, frequencies (error control) and root
     /// stress per coordinate; one definition for both formulations.
-    pub design: Design<N>,
+    pub design: ModalArm<N>,
     /// Each link's quadrature rule and cumulative matrix.
     pub rule: [LinkRule<K>; 2],
     /// f[i][a][k]: the node-angle gradient of link i's node k in its reduced coordinate a
@@ -142,10 +142,10 @@ fn transpose<const K: usize>(a: &[[f64; K]; K]) -> [[f64; K]; K] {
 
 impl<const N: usize, const NQ: usize, const K: usize> ExactArm<N, NQ, K> {
     /// The tables of a design (params validated, params.modes == N), with the assumed-modes
-    /// design's shape functions (`Design<N>.shapes`, the study's `basis`): both formulations
+    /// design's shape functions (`ModalArm<N>.shapes`, the study's `basis`): both formulations
     /// share one basis, one stiffness and one damping.
     pub fn new(params: &ArmParams) -> ExactArm<N, NQ, K> {
-        let design = Design::new(params);
+        let design = ModalArm::new(params);
         let shapes = design.shapes;
         Self::with_slopes(params, design, |link, j, s| shapes[link][j].slope(s))
     }
@@ -155,7 +155,7 @@ impl<const N: usize, const NQ: usize, const K: usize> ExactArm<N, NQ, K> {
     /// kinematics with other shapes.
     pub fn with_slopes(
         params: &ArmParams,
-        design: Design<N>,
+        design: ModalArm<N>,
         slope: impl Fn(usize, usize, f64) -> f64,
     ) -> ExactArm<N, NQ, K> {
         const { assert!(NQ == 2 + 2 * N && K >= 2) };

@@ -17,7 +17,7 @@
 //! strain energy 1/2 sum_i EI_i int psi_i'^2 ds is therefore exactly 1/2 q^T K q with the
 //! assumed-modes stiffness K_i = EI_i int phi_j'' phi_k'' (constant); K, the damping D, the
 //! frequencies (error control) and the root stress per coordinate come from
-//! [`Design::new`](super::integrals::Design::new), one definition for both formulations.
+//! [`ModalArm::new`](super::integrals::ModalArm::new), one definition for both formulations.
 //! Kinetic energy: 1/2 sum_i int m_i |r_i'|^2 ds (m_i = rho W_i T_i) + 1/2 J_h1 theta1'^2 + the
 //! motor-2 mass at r1(L1) and its inertia J_h2 turning with psi2(0) + the payload mass at
 //! r2(L2) and J_p turning with psi2(L2). Rotary inertia of the cross-sections is neglected, as in
@@ -53,7 +53,7 @@
 //!
 //! # Settings
 //! - `modes` (1..=6, the shared field): shape functions per link; the functions themselves are
-//!   the study's `basis` (`Design<N>.shapes`: `joint_loads`, the default, or `clamped_free`),
+//!   the study's `basis` (`ModalArm<N>.shapes`: `joint_loads`, the default, or `clamped_free`),
 //!   the assumed-modes formulation's own, so both formulations share one basis.
 //! - Nodes per link: [`nodes_per_link`] by modes, 8 (1-2), 12 (3-4), 14 (5), 16 (6), the fewest
 //!   for which ve and md agree with twice the nodes to 1e-8 relative (100x below the default

@@ -10,9 +10,9 @@ use std::cell::Cell;
 use nalgebra::{SMatrix, SVector};
 
 use super::super::drive::{prescribed_accel, solve_spd, ArmSystem, Observation, TorqueLaw};
-use super::super::integrate::OdeSystem;
+use super::super::integrators::OdeSystem;
+use super::super::integrators::StateLayout;
 use super::super::profile::{JointMotion, Piece, Profile, Segment};
-use super::super::verlet::Layout;
 use super::assembly::ExactArm;
 
 /// Prescribed drive, state y = [q_f (NF), q_f' (NF), ve].
@@ -182,7 +182,7 @@ impl<const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: 
     for ExactPrescribed<'_, N, NQ, NF, K, S>
 {
     const VE: usize = 2 * NF;
-    const LAYOUT: &'static Layout = &[(0, NF, NF)];
+    const LAYOUT: &'static StateLayout = &[(0, NF, NF)];
 
     fn set_segment(&mut self, segment: &Segment) {
         self.piece = segment.piece;
@@ -358,7 +358,7 @@ impl<const N: usize, const NQ: usize, const K: usize, const S: usize> ArmSystem<
     for ExactForced<'_, N, NQ, K, S>
 {
     const VE: usize = 2 * NQ;
-    const LAYOUT: &'static Layout = &[(0, NQ, NQ)];
+    const LAYOUT: &'static StateLayout = &[(0, NQ, NQ)];
 
     fn set_segment(&mut self, segment: &Segment) {
         self.piece = segment.piece;

@@ -1,6 +1,6 @@
 //! Velocity Verlet (Stormer) for the arm's second-order systems (`integrator=velocity_verlet`),
 //! with Zienkiewicz and Xie's local error estimate of the positions, step-size control and cubic
-//! Hermite dense output; the same interface and observer as Dormand-Prince ([`super::integrate`]).
+//! Hermite dense output; the same interface and observer as Dormand-Prince ([`super::dopri5`]).
 //!
 //! # Why
 //! On the arm the explicit stepper's cost is set by stability at the highest elastic frequency,
@@ -46,14 +46,15 @@
 
 use nalgebra::SVector;
 
-use super::integrate::{
-    error_norm, retry_non_finite, start, step_guard, Failure, OdeSystem, Stats, Step, Tolerances,
+use super::{
+    error_norm, retry_non_finite, start, step_guard, IntegrationFailure, OdeSystem, Stats, Step,
+    Tolerances,
 };
 
 /// Which state components are positions and where their velocities are: blocks of (position
 /// start, velocity start, length). All other components are quadratures (integrals of the state,
 /// trapezoidal rule, outside the error control).
-pub type Layout = [(usize, usize, usize)];
+pub type StateLayout = [(usize, usize, usize)];
 
 const SAFETY: f64 = 0.9;
 /// PI exponents of the error of this step and of the last accepted one (0.7/k and 0.4/k for a
@@ -74,9 +75,9 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
     t_end: f64,
     y0: SVector<f64, S>,
     tol: &Tolerances<S>,
-    layout: &Layout,
+    layout: &StateLayout,
     mut observer: O,
-) -> Result<(SVector<f64, S>, Stats), Failure> {
+) -> Result<(SVector<f64, S>, Stats), IntegrationFailure> {
     let span = t_end - t0;
     let mut stats = Stats::default();
     // The error norm sees the positions only.

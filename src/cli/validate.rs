@@ -1,0 +1,103 @@
+//! `flexsa validate`: every up-front check of `run`, and the plan it would follow.
+
+use super::plan::RunPlan;
+use flexsa::pipeline::{self, RunError, StoreState};
+
+use super::exit::Failure;
+use super::print;
+use super::run::targets;
+
+pub fn cmd_validate(plan: &RunPlan) -> Result<(), Failure> {
+    let study = &plan.study;
+    pipeline::preflight(study, plan.threads, &targets(plan), None, true)?;
+    let design = study.design().map_err(RunError::from)?;
+    let mut s = String::new();
+    let mut line = |text: String| {
+        s.push_str(&text);
+        s.push('\n');
+    };
+    line(format!("study \"{}\" is valid", study.name));
+    line(format!("factors ({}):", study.factors.len()));
+    for f in &study.factors {
+        line(format!(
+            "  {:<14} -> {:<14} {} ({})",
+            f.name, f.field, f.distribution, f.unit
+        ));
+    }
+    let outputs: Vec<String> = study
+        .outputs
+        .iter()
+        .map(|o| format!("{} ({:?})", o.name, o.scale).to_lowercase())
+        .collect();
+    line(format!("outputs: {}", outputs.join(", ")));
+    let layout = design.layout();
+    line(format!(
+        "sampling: {} base samples, second order {}, {} evaluations",
+        layout.base_samples,
+        if layout.second_order { "on" } else { "off" },
+        layout.evaluations()
+    ));
+    let workers = pipeline::workers(plan.threads);
+    let memory = pipeline::memory_estimate(study, Some(workers));
+    line(format!(
+        "memory: about {:.1} MB on {workers} thread{} ({} bytes per evaluation)",
+        memory.bytes / 1e6,
+        if workers == 1 { "" } else { "s" },
+        memory.per_evaluation
+    ));
+    line(format!("report: {}", plan.report.display()));
+    let mut reused = 0;
+    match &plan.store {
+        None => line("store: none (--no-store)".into()),
+        Some(path) => {
+            let state = pipeline::inspect_store(study, &design, path, plan.fresh)?;
+            if let StoreState::Matching {
+                usable, damaged, ..
+            } = &state
+            {
+                reused = *usable;
+                if !damaged.is_empty() {
+                    line(format!(
+                        "warning: {} of the store's evaluations are damaged (checksum mismatch: {}); a run computes them again",
+                        damaged.len(),
+                        flexsa::store::DamagedRow::list(damaged)
+                    ));
+                }
+            }
+            line(match state {
+                StoreState::New if path.exists() => format!(
+                    "store: {} (--fresh: its evaluations will be discarded)",
+                    path.display()
+                ),
+                StoreState::New => format!("store: {} (new)", path.display()),
+                StoreState::Matching { stored, usable, .. } => format!(
+                    "store: {} ({stored} evaluations stored; a run reuses {usable} and computes {})",
+                    path.display(),
+                    layout.evaluations() - usable
+                ),
+            });
+        }
+    }
+    for w in design.warnings() {
+        line(format!("warning: {w}"));
+    }
+    if let Some(check) = flexsa::study::tolerance::check(study) {
+        let warning = if check.holds() { "" } else { "warning: " };
+        line(format!("{warning}{}", check.describe()));
+    }
+    if let Some(check) = pipeline::model_check_before_run(study, plan.threads)? {
+        for l in check.describe() {
+            line(l);
+        }
+    }
+    let t = pipeline::estimate_time(study, &design, reused, plan.threads)?;
+    line(format!(
+        "estimated time: {:.1} s on {} threads for the {} evaluations to compute ({:.3} ms per evaluation over {} trials)",
+        t.total_s,
+        t.workers,
+        t.to_compute,
+        t.per_evaluation_s * 1e3,
+        t.trials
+    ));
+    print(&s)
+}
