@@ -48,5 +48,5 @@ pub mod units;
 /// rounding-level changes; the `integrator` setting).
 /// 3: issue 14 (velocity Verlet's PI step-size controller: new steps, so new outputs, for every
 /// `integrator=velocity_verlet` run).
-/// 4: issue 25 (root stresses from the links' equilibrium, `Design::root_stress`).
+/// 4: issue 25 (root stresses from the links' equilibrium, `ModalArm::root_stress`).
 pub const MODEL_VERSION: u32 = 4;

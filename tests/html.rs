@@ -132,6 +132,53 @@ fn arm_page_has_every_figure_offline_and_deterministic() {
     for label in ["best (design", "median (design", "worst (design"] {
         assert!(f8.contains(label), "figure 8 lacks {label}");
     }
+    // Figure 8's legend sits beside the traces, not over them (issue 31): each label's x lies
+    // right of every point of every trace.
+    let number_after = |text: &str, key: &str| -> Vec<f64> {
+        text.match_indices(key)
+            .filter_map(|(i, _)| {
+                let rest = &text[i + key.len()..];
+                rest[..rest.find('"')?].parse().ok()
+            })
+            .collect()
+    };
+    let trace_right = f8
+        .match_indices("points=\"")
+        .flat_map(|(i, _)| {
+            let rest = &f8[i + 8..];
+            rest[..rest.find('"').unwrap()]
+                .split_whitespace()
+                .filter_map(|p| p.split(',').next()?.parse::<f64>().ok())
+                .collect::<Vec<_>>()
+        })
+        .fold(0.0, f64::max);
+    assert!(trace_right > 0.0, "figure 8 has traces");
+    let mut tick_font = 0.0;
+    for label in ["best", "median", "worst"] {
+        let at = f8
+            .find(&format!(">\n{label}\n</text>"))
+            .expect("a legend label");
+        let tag = &f8[f8[..at].rfind("<text").unwrap()..at];
+        let x = number_after(tag, " x=\"")[0];
+        tick_font = number_after(tag, "font-size=\"")[0];
+        assert!(
+            x > trace_right,
+            "{label} at x {x}, a trace reaches {trace_right}"
+        );
+    }
+    // At a phone's width (the page's narrow-screen rule) the figures keep their drawn size and
+    // scroll sideways, so the tick text (the legend's size) is drawn at its own size, at least
+    // 10 px high, not scaled down to a 390 px screen's 43 % (about 4.5 px).
+    let narrow = page
+        .split("@media (max-width:600px){")
+        .nth(1)
+        .and_then(|r| r.split("}}").next())
+        .expect("a narrow-screen rule");
+    assert!(
+        narrow.contains("figure svg{max-width:none") && narrow.contains(".panel{overflow-x:auto"),
+        "{narrow}"
+    );
+    assert!(tick_font >= 10.0, "tick text {tick_font} px");
     // Deterministic: same report, same bytes; also from the report re-read from its text.
     assert_eq!(page, html::render_with_store(&report, Some(&store)));
     let reread: Value =

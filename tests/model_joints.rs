@@ -339,7 +339,7 @@ fn stiff_gears_recover_the_rigid_joint_arm() {
 /// residual and the peak torques: 2.6e-5 at k = 1e6, 5.4e-7 at 1e8 (peak_torque2; 285k steps:
 /// the motor mode sqrt(k/J_m) = 7e4 rad/s bounds the explicit step); bound 2e-6 at 1e8, and
 /// 1e6 over 20x farther. The root stresses come from the gear's torque k (theta_m - theta)
-/// (`Design::root_stress`), a twist of ~1e-8 rad read from two angles each integrated to rtol
+/// (`ModalArm::root_stress`), a twist of ~1e-8 rad read from two angles each integrated to rtol
 /// 1e-6 of ~1.6 rad, so they stop converging with k: measured 2.6e-5 at 1e6 and 1.7e-4 at 1e8
 /// (peak_stress1); bound 1e-3 at both.
 #[test]

@@ -137,7 +137,7 @@ fn assumed_modes_agrees_with_exudyn_at_small_amplitude() {
 /// Issue 25's target for root stresses: within 5 % of the peer where the peak is above 1 MPa, on
 /// every design with md/(L1+L2) >= 0.01. Peer truth: the root curvature of the converged beams
 /// (whose constraint torque agrees with EI kappa(0) to 5e-4, `checks` in the fixture). flexsa's
-/// stresses come from the links' equilibrium (`Design::root_stress`); measured with the shipped
+/// stresses come from the links' equilibrium (`ModalArm::root_stress`); measured with the shipped
 /// 2 functions per link, geometrically exact, default manoeuvre: within 1.2 % on every design up
 /// to md/(L1+L2) = 0.85 (curvature gave up to +12.5 %). Not met on the curled 1.4 m x 1 mm
 /// design (md/(L1+L2) = 1.31): link 2 -14.7 % undamped, -12.4 % damped (3 functions: +0.3 %), so

@@ -46,7 +46,7 @@ fn quasi_static_case(formulation: &str, basis: &str, modes: usize) -> [f64; 2] {
 }
 
 /// Root stresses come from each link's equilibrium (the joint torque less the hub rotor's
-/// inertia, `Design::root_stress`), which converges with the dynamics, not with the curvature of
+/// inertia, `ModalArm::root_stress`), which converges with the dynamics, not with the curvature of
 /// a truncated series: with 2 functions per link they are as right as with 6, and even the
 /// clamped-free shapes, whose curvature cannot carry link 2's moment at link 1's tip, give the
 /// static moment. Measured +7.4e-4 / +8.2e-4 (links 1 / 2) with 2 and 6 joint-load functions,

@@ -6,8 +6,9 @@
 //!
 //! The hash covers every column a reader uses, in a fixed encoding (integers little-endian,
 //! byte strings and texts length-prefixed, an absent text coded apart from an empty one), so
-//! no two different rows share an encoding. Cost, measured with `cargo bench --bench store`:
-//! about 1 us per row on the writer thread, against about 2.6 ms per arm simulation.
+//! no two different rows share an encoding. Cost, measured with `cargo bench --bench store`
+//! (`store/checksum`): 0.24 us per arm row on the writer thread, against 1.65 ms for the
+//! cheapest shipped simulation.
 
 use sha2::{Digest, Sha256};
 

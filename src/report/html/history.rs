@@ -11,6 +11,8 @@ use crate::report::history::History;
 
 /// Samples per history.
 const SAMPLES: f64 = 600.0;
+/// Width of the legend beside the plot, px.
+const LEGEND_WIDTH: u32 = 90;
 
 /// The designs drawn: (label, design index, output value), best, median and worst of the
 /// finished designs by `output`.
@@ -99,8 +101,11 @@ pub fn figure(report: &Value, designs: Result<&Designs, String>) -> Figure {
         .flat_map(|s| s.1.last().map(|p| p.0))
         .fold(0.0, f64::max);
     let svg = plot::svg(WIDTH, 380, |root| {
+        // The legend goes in a right margin of its own: inside the plot it would cover a
+        // trace wherever it sat (three traces over eight decades fill the area).
         let mut chart = ChartBuilder::on(root)
             .margin(12)
+            .margin_right(LEGEND_WIDTH + 12)
             .x_label_area_size(42)
             .y_label_area_size(70)
             .build_cartesian_2d(0.0..end, (floor..top * 2.0).log_scale())?;
@@ -113,19 +118,29 @@ pub fn figure(report: &Value, designs: Result<&Designs, String>) -> Figure {
             .label_style((FONT, 13))
             .axis_desc_style((FONT, 14))
             .draw()?;
-        for (i, (label, pts)) in series.iter().enumerate() {
+        for (i, (_, pts)) in series.iter().enumerate() {
             let color = palette([2, 0, 3][i % 3]);
-            chart
-                .draw_series(LineSeries::new(
-                    pts.iter().map(|p| (p.0, p.1.max(floor))),
-                    color.stroke_width(2),
-                ))?
-                .label(label.to_string())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 14, y)], color.stroke_width(2))
-                });
+            chart.draw_series(LineSeries::new(
+                pts.iter().map(|p| (p.0, p.1.max(floor))),
+                color.stroke_width(2),
+            ))?;
         }
-        plot::legend(&mut chart, SeriesLabelPosition::LowerRight, 13)?;
+        // The legend, drawn on the figure itself in the right margin (a chart's own legend is
+        // clipped to its plotting area).
+        let x0 = (WIDTH - LEGEND_WIDTH) as i32;
+        for (i, (label, _)) in series.iter().enumerate() {
+            let color = palette([2, 0, 3][i % 3]);
+            let y = 24 + 20 * i as i32;
+            root.draw(&PathElement::new(
+                vec![(x0, y), (x0 + 16, y)],
+                color.stroke_width(2),
+            ))?;
+            root.draw(&Text::new(
+                label.to_string(),
+                (x0 + 22, y - 7),
+                (FONT, 13).into_font().color(&BLACK),
+            ))?;
+        }
         Ok(())
     });
     Figure {

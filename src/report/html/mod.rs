@@ -172,7 +172,7 @@ table{border-collapse:collapse;font-size:0.9em}
 td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}
 th:first-child,td:first-child{text-align:left}
 footer{font-size:0.85em;color:#555;border-top:1px solid #ddd;margin-top:2em;padding-top:0.5em}
-@media (max-width:600px){main{padding:8px}h1{font-size:1.3em}dl.facts{grid-template-columns:1fr}.panel{overflow-x:auto}figure svg{min-width:560px}}
+@media (max-width:600px){main{padding:8px}h1{font-size:1.3em}dl.facts{grid-template-columns:1fr}.panel{overflow-x:auto}figure svg{max-width:none}}
 @media print{main{max-width:none}a{color:inherit;text-decoration:none}}
 ";
 

@@ -115,11 +115,20 @@ pub fn figure(report: &Value, designs: Option<&Designs>) -> Figure {
                                 6,
                                 BLACK.stroke_width(2),
                             )))?;
-                            chart.draw_series(std::iter::once(Text::new(
-                                format!("<= {} kg: {}", plot::num(*budget, 2), dimensions(pick)),
-                                p,
-                                label_style.clone(),
-                            )))?;
+                            // Right of the marker and above it, clear of the front's step
+                            // that comes down to it from the left.
+                            chart.draw_series(std::iter::once(
+                                EmptyElement::at(p)
+                                    + Text::new(
+                                        format!(
+                                            "<= {} kg: {}",
+                                            plot::num(*budget, 2),
+                                            dimensions(pick)
+                                        ),
+                                        (10, -6),
+                                        label_style.clone(),
+                                    ),
+                            ))?;
                         }
                     }
                     plot::legend(&mut chart, SeriesLabelPosition::UpperRight, 13)?;
