@@ -8,7 +8,14 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RENDER_LIMIT_S=${RENDER_LIMIT_S:-60}
-OUT=${BROWSER_OUT:-$(mktemp -d)}
+# The screenshots and page go to BROWSER_OUT when it is set (kept); otherwise to a temporary
+# directory that is removed at the end.
+if [ -n "${BROWSER_OUT:-}" ]; then
+    OUT=$BROWSER_OUT
+else
+    OUT=$(mktemp -d)
+    trap 'rm -rf "$OUT"' EXIT
+fi
 mkdir -p "$OUT"
 
 if ! command -v chromium >/dev/null 2>&1; then
@@ -69,4 +76,4 @@ render desktop 1366 3000 --screenshot="$OUT/desktop.png"
 render phone 390 3000 --screenshot="$OUT/phone.png" --force-device-scale-factor=1
 python3 tests/browser/check_png.py "$OUT/desktop.png" 50 0.05
 python3 tests/browser/check_png.py "$OUT/phone.png" 50 0.05
-echo "browser.sh: OK (screenshots in $OUT)"
+echo "browser.sh: OK (screenshots in $OUT${BROWSER_OUT:+, kept}; set BROWSER_OUT=DIR to keep them)"
