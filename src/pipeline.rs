@@ -55,6 +55,15 @@ pub enum RunError {
         output: String,
         error: AnalysisError,
     },
+    /// A log10 output with values that have no logarithm: the study's scale, not the run, is
+    /// wrong for it.
+    #[error("output \"{output}\" is on the log10 scale, but {count} of its evaluations are zero or negative (the first: design {first}, {value}), which have no logarithm; give it \"scale\": \"linear\" in the study's outputs")]
+    NotPositive {
+        output: String,
+        count: usize,
+        first: usize,
+        value: f64,
+    },
     #[error("ratio analysis of output \"{output}\": {error}")]
     Ratio { output: String, error: String },
     #[error("interrupted{}: {completed} of {total} evaluations finished{}", if *.during_analysis { " during the analysis" } else { "" }, match stored_in { Some(p) => format!(", all of them kept in the store {p}"), None => ", nothing kept (no store)".into() })]
@@ -72,9 +81,11 @@ impl RunError {
     /// 2 for invalid input, 1 for a failure at run time, 128 + the signal for a stopped run.
     pub fn exit_code(&self) -> i32 {
         match self {
-            RunError::Study(_) | RunError::Sampling(_) | RunError::Input(_) | RunError::Path(_) => {
-                exit::BAD_INPUT
-            }
+            RunError::Study(_)
+            | RunError::Sampling(_)
+            | RunError::Input(_)
+            | RunError::Path(_)
+            | RunError::NotPositive { .. } => exit::BAD_INPUT,
             RunError::Store(e) => e.exit_code(),
             RunError::Interrupted { .. } => crate::interrupt::exit_code(),
             _ => exit::RUN_FAILED,
@@ -805,9 +816,23 @@ fn analyze_batch(
         .iter()
         .zip(analyze(&layout, &columns))
         .map(|(spec, indices)| {
-            indices.map_err(|error| RunError::Analysis {
-                output: spec.name.clone(),
-                error,
+            indices.map_err(|error| {
+                let raw = batch.column(&spec.name).expect("every model output");
+                let not_positive: Vec<usize> = (0..raw.len())
+                    .filter(|k| raw[*k].is_finite() && raw[*k] <= 0.0)
+                    .collect();
+                match (spec.scale, not_positive.first()) {
+                    (Scale::Log10, Some(&first)) => RunError::NotPositive {
+                        output: spec.name.clone(),
+                        count: not_positive.len(),
+                        first,
+                        value: raw[first],
+                    },
+                    _ => RunError::Analysis {
+                        output: spec.name.clone(),
+                        error,
+                    },
+                }
             })
         })
         .collect::<Result<_, _>>()?;

@@ -912,6 +912,21 @@ fn cases() -> Vec<Case> {
             &format!("y\n1,2\n{}", "1\n".repeat(31)),
             "2 fields, but the header names 1",
         ),
+        Case {
+            label: "negative values of a log10 output".into(),
+            files: vec![
+                (
+                    "s.json",
+                    with(i(), &[("/outputs/0", Some(json!({"name": "y", "scale": "log10"}))), ("/sampling/base_samples", u(4))]).to_string(),
+                ),
+                ("y.csv", format!("y\n-1\n-2\n{}", "1.0\n".repeat(30))),
+            ],
+            args: ["analyze", "s.json", "--outputs", "y.csv", "-o", "r.json"]
+                .map(String::from)
+                .to_vec(),
+            code: 2,
+            needle: "2 of its evaluations are zero or negative (the first: design 0, -1)".into(),
+        },
     ]
 }
 
