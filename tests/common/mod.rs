@@ -2,6 +2,9 @@
 //! needs.
 #![allow(dead_code)]
 
+pub mod cli;
+pub mod studies;
+
 use std::ops::Deref;
 use std::path::Path;
 
