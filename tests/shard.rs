@@ -69,19 +69,11 @@ fn refused(dir: &Path, args: &[&str], env: &[(&str, &str)], code: i32, needle: &
     e
 }
 
+/// The shared small Ishigami study with seed `seed`.
 fn ishigami(n: usize, seed: u64) -> Value {
-    json!({
-        "name": "ishi",
-        "model": { "type": "ishigami", "fixed": { "a": 7, "b": 0.1 } },
-        "factors": [
-            { "name": "x1", "min": -3.14159, "max": 3.14159 },
-            { "name": "x2", "min": -3.14159, "max": 3.14159 },
-            { "name": "x3", "min": -3.14159, "max": 3.14159 }
-        ],
-        "outputs": ["y"],
-        "sampling": { "base_samples": n, "seed": seed },
-        "analysis": { "bootstrap": 200 }
-    })
+    let mut v = common::studies::ishigami(n);
+    v["sampling"]["seed"] = json!(seed);
+    v
 }
 
 /// A small arm study on a violent manoeuvre (two turns of each joint in 50 ms): the integration
