@@ -1,7 +1,9 @@
 //! The hot path does not touch the heap: a counting global allocator around full default
 //! simulations (prescribed and bang-bang drives), a PD-driven design with lumped masses
 //! (clamped-mass shapes on both links, roots found inside `simulate`), the geometrically exact
-//! formulation with all three drives, and right-hand-side evaluations of both formulations.
+//! formulation with all three drives, the shipped integrator (velocity Verlet) on every drive,
+//! elastic joints on both formulations and both integrators, and right-hand-side evaluations of
+//! both formulations.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -78,7 +80,36 @@ fn simulation_and_rhs_do_not_allocate() {
         exact_params.set("drive", drive).unwrap();
         *md = simulate(&exact_params).unwrap().md;
     }
+    // The shipped settings (velocity Verlet at rtol 2e-3, as korayem2013 runs) on every drive,
+    // and elastic joints on both formulations and both integrators.
+    // (A fixed array: a Vec's own growth would be counted.)
+    let mut shipped_md = [0.0; 7];
+    let mut slots = shipped_md.iter_mut();
+    let mut shipped = exact_params.clone();
+    shipped.set("integrator", "velocity_verlet").unwrap();
+    shipped.set_value("rtol", 2e-3).unwrap();
+    for drive in ["prescribed", "pd", "torque"] {
+        shipped.set("drive", drive).unwrap();
+        *slots.next().unwrap() = simulate(&shipped).unwrap().md;
+    }
+    for formulation in ["assumed_modes", "geometrically_exact"] {
+        for integrator in ["dopri5", "velocity_verlet"] {
+            let mut jointed = params.clone();
+            jointed.set("formulation", formulation).unwrap();
+            jointed.set("integrator", integrator).unwrap();
+            for (field, value) in [
+                ("joint1_stiffness", 300.0),
+                ("joint2_stiffness", 100.0),
+                ("motor1_inertia", 0.01),
+                ("motor2_inertia", 0.005),
+            ] {
+                jointed.set_value(field, value).unwrap();
+            }
+            *slots.next().unwrap() = simulate(&jointed).unwrap().md;
+        }
+    }
     let after = allocations();
+    assert!(shipped_md.iter().all(|md| *md > 0.0), "{shipped_md:?}");
     assert!(exact_md.iter().all(|md| *md > 0.0));
     assert!(forced.md > 0.0 && pd.md > 0.0);
     assert!(outputs.md > 0.0 && dy.iter().all(|v| v.is_finite()));
