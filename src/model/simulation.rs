@@ -416,18 +416,9 @@ fn run_prescribed<const N: usize, const SP: usize, A: ArmSystem<SP>>(
     let scale = ToleranceScale::new(params);
     let (segments, count) = profile.segments();
     let mut atol = SVector::<f64, SP>::zeros();
-    for i in 0..2 {
-        for j in 0..N {
-            atol[i * N + j] = scale.elastic;
-            atol[nf + i * N + j] = scale.elastic * frequency[i][j];
-        }
-    }
+    scale.elastic_coordinates(&mut atol, 0, nf, frequency);
     atol[2 * nf] = scale.ve;
-    let tol = Tolerances {
-        rtol: params.rtol,
-        atol,
-        max_steps: MAX_STEPS_PER_SEGMENT,
-    };
+    let tol = scale.tolerances(atol);
     run_segments(
         system,
         &segments[..count],
@@ -454,24 +445,11 @@ fn run_forced<const N: usize, const SF: usize, A: ArmSystem<SF>>(
     let scale = ToleranceScale::new(params);
     let (segments, count) = forced_segments(params, profile, start.map(|s| s.1));
     let mut atol = SVector::<f64, SF>::zeros();
-    let angle_tol = scale.elastic / (params.length1 + params.length2);
-    for r in 0..2 {
-        atol[r] = angle_tol;
-        atol[nq + r] = angle_tol * frequency[0][0];
-    }
-    for i in 0..2 {
-        for j in 0..N {
-            atol[2 + i * N + j] = scale.elastic;
-            atol[nq + 2 + i * N + j] = scale.elastic * frequency[i][j];
-        }
-    }
+    scale.joint_angles(&mut atol, nq, frequency[0][0]);
+    scale.elastic_coordinates(&mut atol, 2, nq + 2, frequency);
     atol[2 * nq] = scale.ve;
     atol[2 * nq + 1] = f64::INFINITY;
-    let tol = Tolerances {
-        rtol: params.rtol,
-        atol,
-        max_steps: MAX_STEPS_PER_SEGMENT,
-    };
+    let tol = scale.tolerances(atol);
     let y0 = match start {
         Some((initial, _)) => SVector::<f64, SF>::from_column_slice(initial),
         None => {
@@ -501,11 +479,11 @@ fn run_jointed<const N: usize, const SE: usize, A: ArmSystem<SE>>(
     let scale = ToleranceScale::new(params);
     let (segments, count) = forced_segments(params, profile, start.map(|s| s.1));
     let mut atol = SVector::<f64, SE>::zeros();
-    let angle_tol = scale.elastic / (params.length1 + params.length2);
+    scale.joint_angles(&mut atol, nq, frequency[0][0]);
+    scale.elastic_coordinates(&mut atol, 2, nq + 2, frequency);
+    let angle_tol = scale.angle;
     let m0 = joint::motor_offset(nq);
     for r in 0..2 {
-        atol[r] = angle_tol;
-        atol[nq + r] = angle_tol * frequency[0][0];
         let motor_frequency = match (
             params.joints.stiffness[r],
             params.joints.motor_inertia[r].filter(|j| *j > 0.0),
@@ -516,19 +494,9 @@ fn run_jointed<const N: usize, const SE: usize, A: ArmSystem<SE>>(
         atol[m0 + r] = angle_tol;
         atol[m0 + 2 + r] = angle_tol * frequency[0][0].max(motor_frequency);
     }
-    for i in 0..2 {
-        for j in 0..N {
-            atol[2 + i * N + j] = scale.elastic;
-            atol[nq + 2 + i * N + j] = scale.elastic * frequency[i][j];
-        }
-    }
     atol[m0 + 4] = scale.ve;
     atol[m0 + 5] = f64::INFINITY;
-    let tol = Tolerances {
-        rtol: params.rtol,
-        atol,
-        max_steps: MAX_STEPS_PER_SEGMENT,
-    };
+    let tol = scale.tolerances(atol);
     let y0 = match start {
         Some((initial, _)) => SVector::<f64, SE>::from_column_slice(initial),
         None => {
@@ -543,18 +511,57 @@ fn run_jointed<const N: usize, const SE: usize, A: ArmSystem<SE>>(
     run_segments(system, &segments[..count], y0, &tol, params, times)
 }
 
-/// Absolute-tolerance scales: elastic coordinates in m (atol); their rates atol * w_ij; ve
-/// atol * (L1 + L2) * (T + Ts) (a deflection error atol on a deflection of order the arm length).
+/// Absolute-tolerance scales, the one statement of every drive's tolerances: elastic
+/// coordinates in m (atol); their rates atol * w_ij; joint angles atol / (L1 + L2) (rad), their
+/// rates that times w_11; ve atol * (L1 + L2) * (T + Ts) (a deflection error atol on a
+/// deflection of order the arm length).
 struct ToleranceScale {
+    rtol: f64,
     elastic: f64,
+    angle: f64,
     ve: f64,
 }
 
 impl ToleranceScale {
     fn new(params: &ArmParams) -> ToleranceScale {
+        let reach = params.length1 + params.length2;
         ToleranceScale {
+            rtol: params.rtol,
             elastic: params.atol,
-            ve: params.atol * (params.length1 + params.length2) * (params.duration + params.settle),
+            angle: params.atol / reach,
+            ve: params.atol * reach * (params.duration + params.settle),
+        }
+    }
+
+    /// The links' elastic coordinates from state index `at`, their rates from `rates_at`.
+    fn elastic_coordinates<const N: usize, const S: usize>(
+        &self,
+        atol: &mut SVector<f64, S>,
+        at: usize,
+        rates_at: usize,
+        frequency: &[SVector<f64, N>; 2],
+    ) {
+        for i in 0..2 {
+            for j in 0..N {
+                atol[at + i * N + j] = self.elastic;
+                atol[rates_at + i * N + j] = self.elastic * frequency[i][j];
+            }
+        }
+    }
+
+    /// The two joint angles at state indices 0 and 1, their rates from `rates_at`.
+    fn joint_angles<const S: usize>(&self, atol: &mut SVector<f64, S>, rates_at: usize, w11: f64) {
+        for r in 0..2 {
+            atol[r] = self.angle;
+            atol[rates_at + r] = self.angle * w11;
+        }
+    }
+
+    fn tolerances<const S: usize>(&self, atol: SVector<f64, S>) -> Tolerances<S> {
+        Tolerances {
+            rtol: self.rtol,
+            atol,
+            max_steps: MAX_STEPS_PER_SEGMENT,
         }
     }
 }
