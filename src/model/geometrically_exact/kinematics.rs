@@ -30,8 +30,10 @@
 /// The kernel's 64-bit integer selects have no SSE2 vector form, so on x86-64 CPUs with AVX2
 /// the same kernel runs compiled for AVX2 (std's runtime detection; the operations and their
 /// order are the same, and Rust never contracts a * b + c into an FMA, so the results are
-/// identical bit for bit, `avx2_kernel_is_the_portable_kernel_bit_for_bit`). Measured (README,
-/// Performance): a geometrically exact right-hand side 13 % faster (mid design, 509 -> 437 ns).
+/// identical bit for bit, `avx2_kernel_is_the_portable_kernel_bit_for_bit`). Measured: a
+/// geometrically exact right-hand side 13 % faster (mid design, 509 -> 437 ns), and the whole
+/// shipped korayem2013 study 7-9 % faster with the same report (docs/performance.md), which is
+/// why this one architecture-specific path is kept.
 #[inline]
 pub fn unit_tangents<const K: usize>(angle: &[f64; K]) -> ([f64; K], [f64; K], [f64; K]) {
     #[cfg(target_arch = "x86_64")]
