@@ -43,6 +43,7 @@ pub fn note(message: &str) {
     let _ = writeln!(std::io::stderr(), "flexsa: {message}");
 }
 
+/// `run`'s and `validate`'s arguments resolved into a [`RunPlan`] (paths, store, threads).
 pub fn plan(
     study: Option<&Path>,
     files: RunFiles,
@@ -61,6 +62,7 @@ pub fn plan(
     })?)
 }
 
+/// A study file, loaded and validated; a refusal is bad input (exit 2).
 pub fn load_study(path: &Path) -> Result<Study, Failure> {
     Study::load(path).map_err(|e| invalid(e.to_string()))
 }

@@ -57,8 +57,7 @@ impl RunPlan {
                 (study, text)
             }
             None => (
-                Study::parse(DEFAULT_STUDY)
-                    .map_err(|e| PlanError(format!("embedded study: {e}")))?,
+                Study::embedded().map_err(|e| PlanError(e.to_string()))?,
                 DEFAULT_STUDY.to_string(),
             ),
         };

@@ -30,8 +30,7 @@ pub fn cmd_simulate(
     let (study, name) = match study {
         Some(p) => (load_study(p)?, p.display().to_string()),
         None => (
-            Study::parse(flexsa::study::DEFAULT_STUDY)
-                .map_err(|e| runtime(format!("embedded study: {e}")))?,
+            Study::embedded().map_err(|e| runtime(e.to_string()))?,
             "the embedded korayem2013 study".into(),
         ),
     };

@@ -55,8 +55,17 @@ impl StudyError {
     }
 }
 
-/// The study shipped as the default (`flexsa run` with no file).
+/// The study shipped as the default (`flexsa run`, `validate` and `simulate` with no file).
 pub const DEFAULT_STUDY: &str = include_str!("../../studies/korayem2013.json");
+
+impl Study {
+    /// [`DEFAULT_STUDY`], parsed (an error only if the shipped file were broken, which
+    /// `tests/study_validation.rs` rules out).
+    pub fn embedded() -> Result<Study, StudyError> {
+        Study::parse(DEFAULT_STUDY)
+            .map_err(|e| StudyError::new(format!("the embedded korayem2013 study: {e}")))
+    }
+}
 
 /// A validated study, all values in SI.
 #[derive(Clone, Debug, Serialize)]
