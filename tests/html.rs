@@ -220,9 +220,10 @@ fn convergence_entries_are_the_analysis_of_the_prefixes() {
         .collect();
     assert_eq!(sizes, [32, 64, 128, 256]);
     let at_half = &levels[2];
+    // (The last level is the full design's own indices, copied in by the pipeline: it is
+    // checked below against an independent analysis, not against itself.)
     for key in ["first_order", "total_order", "second_order"] {
         assert_eq!(at_half[key], half["outputs"]["y"][key], "{key} at N/2");
-        assert_eq!(levels[3][key], full["outputs"]["y"][key], "{key} at N");
     }
     assert_eq!(at_half["evaluations"], half["sampling"]["evaluations"]);
 
