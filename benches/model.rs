@@ -6,7 +6,8 @@
 //! per link against 2: `-- drives/`)
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use flexsa::model::drive::{ForcedArm, PrescribedArm, TorqueLaw};
+use flexsa::model::assumed_modes::system::{ForcedArm, PrescribedArm};
+use flexsa::model::drive::TorqueLaw;
 use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm, ExactForced, ExactPrescribed};
 use flexsa::model::integrals::ModalArm;
 use flexsa::model::integrators::dopri5::integrate;

@@ -8,7 +8,7 @@
 //!
 //! It stops when every requested index (S1, ST and, with a second-order design, S2 of every
 //! output; the dummy factor's own indices excepted) has a half-width at most the target or is
-//! resolved as negligible (its whole interval below the noise floor, see [`noise_floor`]), when
+//! resolved as negligible (its whole interval below the noise floor, see [`resolution_floor`]), when
 //! doubling would pass `max_base_samples`, or when the next round would pass `max_wall_s`
 //! (estimated from this round's time per evaluation). The report's `sampling.rounds` lists each
 //! round; `sampling.stop` says why it stopped and which indices are still too wide.

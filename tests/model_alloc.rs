@@ -8,7 +8,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use flexsa::model::drive::PrescribedArm;
+use flexsa::model::assumed_modes::system::PrescribedArm;
 use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm, ExactPrescribed};
 use flexsa::model::integrals::ModalArm;
 use flexsa::model::integrators::OdeSystem;

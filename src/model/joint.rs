@@ -36,8 +36,8 @@ use std::cell::Cell;
 
 use nalgebra::{SMatrix, SVector};
 
+use super::assumed_modes::dynamics::Configuration as ModalConfiguration;
 use super::drive::{solve_spd, ArmSystem, Observation, TorqueLaw};
-use super::dynamics::Configuration as ModalConfiguration;
 use super::geometrically_exact::assembly::{Configuration as ExactConfiguration, ExactArm};
 use super::integrals::ModalArm;
 use super::integrators::OdeSystem;

@@ -54,7 +54,7 @@
 //! (1.8751040687119611/L_i)^2 sqrt(EI_i/m_i), the bare link's first cantilever frequency (Exudyn's
 //! definition: mode j of the link gets zeta w_j/w_i1). Lagrange gives
 //! M(Q) Q'' + h(Q, Q') + K Q + D Q' = [tau1, tau2, 0, ..., 0], h the full Coriolis and centrifugal
-//! terms ([`dynamics`]); the modal integrals are computed once per design ([`integrals`]).
+//! terms ([`assumed_modes::dynamics`]); the modal integrals are computed once per design ([`integrals`]).
 //!
 //! # Manoeuvre, drives and integration
 //! Rest-to-rest from theta_start to theta_end over T (trapezoidal velocity with acceleration
@@ -132,9 +132,9 @@
 //! torque_switch = 1 s (+ on [0, 1 s), - on [1 s, 2 s), zero after).
 
 pub mod analytic;
+pub mod assumed_modes;
 pub mod basis;
 pub mod drive;
-pub mod dynamics;
 pub mod geometrically_exact;
 pub mod integrals;
 pub mod integrators;
@@ -146,7 +146,7 @@ pub mod profile;
 pub mod quadrature;
 pub mod simulation;
 
-pub use dynamics::ArmDynamics;
+pub use assumed_modes::ArmDynamics;
 pub use outputs::ArmOutputs;
 pub use params::JointParams;
 pub use params::{

@@ -6,8 +6,9 @@ use std::cell::Cell;
 use nalgebra::SVector;
 use serde::Serialize;
 
-use super::drive::{ArmSystem, ForcedArm, Observation, PrescribedArm, TorqueLaw};
-use super::dynamics::with_modes;
+use super::assumed_modes::dynamics::with_modes;
+use super::assumed_modes::system::{ForcedArm, PrescribedArm};
+use super::drive::{ArmSystem, Observation, TorqueLaw};
 use super::geometrically_exact::{self, ExactArm, ExactForced, ExactPrescribed};
 use super::integrals::ModalArm;
 use super::integrators::dopri5::integrate;

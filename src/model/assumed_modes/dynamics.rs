@@ -6,10 +6,10 @@
 
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
 
-use super::basis::ShapeFunction;
-use super::integrals::{ModalArm, MAX_COORDS};
-use super::params::{ArmParams, ParamError};
-use super::profile::JointMotion;
+use super::super::basis::ShapeFunction;
+use super::super::integrals::{ModalArm, MAX_COORDS};
+use super::super::params::{ArmParams, ParamError};
+use super::super::profile::JointMotion;
 
 /// Rotates a planar vector by the angle with cosine `c` and sine `s`.
 #[inline]
