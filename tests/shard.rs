@@ -311,20 +311,7 @@ fn duplicates_must_agree_bit_for_bit() {
     )
     .unwrap();
     drop(conn);
-    let e = refused(
-        &dir,
-        &[
-            "merge",
-            "-o",
-            "m2.sqlite",
-            &stores[0],
-            "copy.sqlite",
-            &stores[1],
-        ],
-        &[],
-        1,
-        "base row 5, block AB_2:",
-    );
+    let e = refused(&dir, &merge_copy, &[], 1, "base row 5, block AB_2:");
     assert!(
         e.contains(&stores[0]) && e.contains("copy.sqlite") && e.contains("outputs differ"),
         "{e}"

@@ -9,7 +9,7 @@ use proptest::prelude::*;
 use serde_json::{Map, Value};
 
 /// Keys a study file uses, so that arbitrary objects reach deep into the parser.
-const KEYS: &[&str] = &[
+const STUDY_KEYS: &[&str] = &[
     "name",
     "model",
     "type",
@@ -49,21 +49,16 @@ const KEYS: &[&str] = &[
     "threshold",
     "modes",
     "rtol",
-    "L1",
-    "T1",
-    "W1",
-    "L2",
-    "T2",
-    "W2",
-    "drive",
-    "theta_end",
-    "duration",
-    "settle",
-    "formulation",
-    "integrator",
-    "joint1_stiffness",
-    "motor1_inertia",
 ];
+
+/// The study keys and every field of the arm (from its own list), as object keys.
+fn keys() -> Vec<&'static str> {
+    STUDY_KEYS
+        .iter()
+        .copied()
+        .chain(ArmParams::field_names())
+        .collect()
+}
 
 /// Words a study file uses as values.
 const WORDS: &[&str] = &[
@@ -139,7 +134,7 @@ fn value() -> impl Strategy<Value = Value> {
     leaf().prop_recursive(4, 48, 6, |inner| {
         prop_oneof![
             prop::collection::vec(inner.clone(), 0..6).prop_map(Value::Array),
-            prop::collection::vec((prop::sample::select(KEYS), inner), 0..6).prop_map(|kv| {
+            prop::collection::vec((prop::sample::select(keys()), inner), 0..6).prop_map(|kv| {
                 Value::Object(kv.into_iter().map(|(k, v)| (k.to_string(), v)).collect())
             }),
         ]
@@ -237,7 +232,7 @@ proptest! {
     fn a_shipped_study_with_one_value_replaced_never_panics(
         base in 0..6usize,
         pick in any::<prop::sample::Index>(),
-        key in prop::sample::select(KEYS),
+        key in prop::sample::select(keys()),
         replacement in value(),
         add in any::<bool>(),
     ) {
