@@ -278,20 +278,36 @@ fn bad_joint_settings_in_a_study_exit_2_naming_the_field() {
     let o = flexsa_in(&dir, &["run", "s.json", "-q"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("motor1_inertia"), "{}", stderr(&o));
-    // A factor on a gear the fixed settings declare rigid.
+    // A factor on the damping of a gear that nothing gives a stiffness: refused.
+    let factor = |study: &mut serde_json::Value, name: &str| {
+        study["factors"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!({ "name": name, "min": 1.0, "max": 5.0 }));
+    };
     let mut study = arm(8);
-    study["factors"]
-        .as_array_mut()
-        .unwrap()
-        .push(json!({ "name": "joint2_stiffness", "min": 1.0, "max": 5.0 }));
+    factor(&mut study, "joint2_damping");
     let dir = root.join("factor");
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("s.json"), study.to_string()).unwrap();
     let o = flexsa_in(&dir, &["validate", "s.json"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains("model.fixed.joint2_stiffness"),
+        stderr(&o).contains("model.fixed.joint2_stiffness, or a factor on it"),
         "{}",
         stderr(&o)
     );
+    // With a factor on that gear's stiffness too, the joint is elastic (its damping may then be
+    // fixed or varied) and the study has the joint outputs.
+    factor(&mut study, "joint2_stiffness");
+    std::fs::write(dir.join("s.json"), study.to_string()).unwrap();
+    let o = flexsa_in(&dir, &["validate", "s.json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let mut study = arm(8);
+    study["model"]["fixed"]["joint2_damping"] = json!(0.01);
+    factor(&mut study, "joint2_stiffness");
+    study["outputs"] = json!(["ve", "joint_deflection2"]);
+    std::fs::write(dir.join("s.json"), study.to_string()).unwrap();
+    let o = flexsa_in(&dir, &["validate", "s.json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }

@@ -18,20 +18,33 @@ fn err(text: &str) -> String {
         .to_string()
 }
 
+/// Every study file shipped in studies/ loads, under its own file name (the list is the
+/// directory, so a study added later is checked too).
 #[test]
 fn shipped_studies_are_valid() {
-    for name in [
-        "korayem2013",
-        "quick",
-        "ishigami",
-        "korayem2013-torque",
-        "korayem2013-pd",
-    ] {
-        let path = format!("{}/studies/{name}.json", env!("CARGO_MANIFEST_DIR"));
-        let study =
-            Study::load(std::path::Path::new(&path)).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert_eq!(study.name, name);
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies");
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "json") {
+            let name = path.file_stem().unwrap().to_str().unwrap().to_string();
+            let study = Study::load(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(study.name, name);
+            names.push(name);
+        }
     }
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "elastic-joints",
+            "ishigami",
+            "korayem2013",
+            "korayem2013-pd",
+            "korayem2013-torque",
+            "quick"
+        ]
+    );
 }
 
 #[test]
@@ -318,4 +331,25 @@ fn a_factor_that_model_fixed_also_sets_is_refused() {
     );
     let study = load(with(r#""density": "2700 kg/m^3""#, l1)).expect("no collision");
     Study::parse(&study.definition().to_string()).expect("the resolved definition parses");
+}
+
+/// Truth: the study as written. A factor on a joint's stiffness makes that joint elastic
+/// without a fixed stiffness (the fixed set may then give its damping), and the study's fixed
+/// set holds the factor's median, the value the resolved definition lists: 26.5 N m/rad for
+/// elastic-joints' uniform 3-50 N m/rad on joint 1, 3.4 for 0.4-6.4 on joint 2.
+#[test]
+fn a_factor_on_a_stiffness_makes_the_joint_elastic() {
+    let path = format!("{}/studies/elastic-joints.json", env!("CARGO_MANIFEST_DIR"));
+    let study = Study::load(std::path::Path::new(&path)).unwrap();
+    let ModelSpec::FlexibleArm { fixed } = &study.model else {
+        panic!("flexible arm expected")
+    };
+    let stiffness = fixed.joints.stiffness.map(Option::unwrap);
+    assert!((stiffness[0] - 26.5).abs() < 1e-12, "{stiffness:?}");
+    assert!((stiffness[1] - 3.4).abs() < 1e-12, "{stiffness:?}");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        !text.contains("\"joint1_stiffness\": "),
+        "the study fixes no stiffness"
+    );
 }

@@ -341,8 +341,17 @@ impl Study {
             return Err(StudyError::new("name: must not be empty"));
         }
         let description = top.str("description")?.map(str::to_string);
-        let model = parse_model(top.require("model")?)?;
-        let factors = parse_factors(top.require("factors")?, &model)?;
+        let factors_value = top.require("factors")?;
+        let varied = stiffness_factors(factors_value);
+        let placeholder: [bool; 2] = std::array::from_fn(|i| {
+            varied[i]
+                && value
+                    .pointer(&format!("/model/fixed/{}", JointParams::FIELDS[i]))
+                    .is_none()
+        });
+        let mut model = parse_model(top.require("model")?, &placeholder)?;
+        let factors = parse_factors(factors_value, &model)?;
+        settle_varied_stiffness(&mut model, &factors, &placeholder)?;
         let outputs = parse_outputs(top.require("outputs")?, &model)?;
         let (sampling, sequential) = parse_sampling(top.require("sampling")?)?;
         let (analysis, dummy) = parse_analysis(top.get("analysis"), &sampling)?;
@@ -534,7 +543,49 @@ impl FactorSpec {
     }
 }
 
-fn parse_model(value: &Value) -> Result<ModelSpec, StudyError> {
+/// The joints whose stiffness a factor of the study file varies (read before the factors are
+/// parsed: a varied stiffness makes the joint elastic when the fixed set is validated).
+fn stiffness_factors(factors: &Value) -> [bool; 2] {
+    let fields: Vec<&str> = factors
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|f| f.get("field").or_else(|| f.get("name"))?.as_str())
+        .collect();
+    std::array::from_fn(|i| fields.contains(&JointParams::FIELDS[i]))
+}
+
+/// A joint whose stiffness only a factor gives (`placeholder`) is elastic in the study's fixed
+/// set at the factor's median: the value the resolved definition lists (every design takes its
+/// own).
+fn settle_varied_stiffness(
+    model: &mut ModelSpec,
+    factors: &[FactorSpec],
+    placeholder: &[bool; 2],
+) -> Result<(), StudyError> {
+    let ModelSpec::FlexibleArm { fixed } = model else {
+        return Ok(());
+    };
+    for f in factors {
+        let joint = JointParams::FIELDS[..2].iter().position(|n| *n == f.field);
+        if let Some(joint) = joint.filter(|&j| placeholder[j]) {
+            let median = crate::sampling::FactorSpace::new(vec![crate::sampling::Factor {
+                name: f.name.clone(),
+                distribution: f.distribution.clone(),
+            }])
+            .map_err(|e| StudyError::new(e.to_string()))?
+            .value(0, 0.5);
+            fixed.joints.stiffness[joint] = Some(median);
+        }
+    }
+    Ok(())
+}
+
+/// Placeholder stiffness (N m/rad) of a joint that a factor makes elastic, while the fixed set
+/// is validated; replaced by the factor's median once the factors are parsed.
+const VARIED_STIFFNESS_PLACEHOLDER: f64 = 1.0;
+
+fn parse_model(value: &Value, placeholder: &[bool; 2]) -> Result<ModelSpec, StudyError> {
     let obj = Obj::new(value, "model", &["type", "fixed"])?;
     let kind = obj.req_str("type")?;
     let fixed_path = obj.child_path("fixed");
@@ -547,6 +598,11 @@ fn parse_model(value: &Value) -> Result<ModelSpec, StudyError> {
                 let fixed = Obj::new(fixed, &fixed_path, &allowed)?;
                 for (field, v) in fixed.entries() {
                     apply_fixed(&mut params, field, v, &fixed.child_path(field))?;
+                }
+            }
+            for (joint, &varied) in placeholder.iter().enumerate() {
+                if varied {
+                    params.joints.stiffness[joint] = Some(VARIED_STIFFNESS_PLACEHOLDER);
                 }
             }
             params
@@ -695,9 +751,10 @@ fn parse_factors(value: &Value, model: &ModelSpec) -> Result<Vec<FactorSpec>, St
             if let Some(joint) = JointParams::joint_of(&field) {
                 if fixed.joints.stiffness[joint].is_none() {
                     return Err(StudyError::new(format!(
-                        "{path}.field: \"{field}\" varies joint {} which model.fixed declares \
-                         rigid; give model.fixed.joint{}_stiffness (any allowed value: the factor \
-                         overrides it per design) so the study has the joint outputs",
+                        "{path}.field: \"{field}\" varies joint {} which the study declares \
+                         rigid; give joint {} a stiffness (model.fixed.joint{}_stiffness, or a \
+                         factor on it) so the study has the joint outputs",
+                        joint + 1,
                         joint + 1,
                         joint + 1
                     )));
