@@ -228,6 +228,66 @@ fn md_and_residual_are_continuous_time_maxima() {
     }
 }
 
+/// Truth: peak_torque and peak_stress are the maxima of the continuous |tau_r(t)| and
+/// sigma_r(t) of the dense output (the search evaluates a step's midpoint dynamics only where
+/// the step could hold a new peak). Checked against a brute-force search of the same trajectory,
+/// as md above: a 20 us grid over the whole run, then a 2 ns grid around the grid's best point.
+/// The stiff corner (stability-bound steps) and the mid design, with the shipped korayem2013
+/// integrator (velocity Verlet, rtol 2e-3, geometrically exact) and the default Dormand-Prince.
+#[test]
+fn peak_torques_and_stresses_are_continuous_time_maxima() {
+    for (length, thickness, width) in [(0.2, 0.004, 0.07), (0.8, 0.0025, 0.055)] {
+        for shipped in [true, false] {
+            let mut p = ArmParams::default();
+            for link in ["1", "2"] {
+                p.set_value(&format!("L{link}"), length).unwrap();
+                p.set_value(&format!("T{link}"), thickness).unwrap();
+                p.set_value(&format!("W{link}"), width).unwrap();
+            }
+            if shipped {
+                for (name, value) in [
+                    ("formulation", "geometrically_exact"),
+                    ("integrator", "velocity_verlet"),
+                    ("rtol", "2e-3"),
+                ] {
+                    p.set(name, value).unwrap();
+                }
+            }
+            let out = simulate(&p).unwrap();
+            let end = p.duration + p.settle;
+            let signals: [(&str, f64, fn(&flexsa::model::TrajectorySample) -> f64); 4] = [
+                ("peak_torque1", out.peak_torque[0], |s| s.torque[0].abs()),
+                ("peak_torque2", out.peak_torque[1], |s| s.torque[1].abs()),
+                ("peak_stress1", out.peak_stress[0], |s| s.root_stress[0]),
+                ("peak_stress2", out.peak_stress[1], |s| s.root_stress[1]),
+            ];
+            let n = (end / 2e-5) as usize;
+            let grid: Vec<f64> = (0..=n).map(|i| end * i as f64 / n as f64).collect();
+            let coarse = simulate_trajectory(&p, &grid).unwrap();
+            for (name, peak, signal) in signals {
+                let best = coarse
+                    .iter()
+                    .max_by(|a, b| signal(a).total_cmp(&signal(b)))
+                    .unwrap();
+                let fine: Vec<f64> = (0..=20000)
+                    .map(|i| (best.t - 2e-5 + 2e-9 * i as f64).clamp(0.0, end))
+                    .collect();
+                let brute = simulate_trajectory(&p, &fine)
+                    .unwrap()
+                    .iter()
+                    .map(signal)
+                    .fold(0.0, f64::max);
+                println!(
+                    "L {length} shipped {shipped}: {name} {peak} vs brute force {brute} at {} s (rel {:e})",
+                    best.t,
+                    (peak - brute) / brute
+                );
+                assert!((peak - brute).abs() < 1e-9 * brute, "{name}");
+            }
+        }
+    }
+}
+
 /// Truth: with no settle time the residual interval [T, T] is the single instant T, so residual
 /// = |d(T)|; trajectory times outside the run are rejected by name.
 #[test]

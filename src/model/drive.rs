@@ -25,6 +25,11 @@ pub trait ArmSystem<const S: usize>: OdeSystem<S> {
     fn deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64;
     /// Joint torques, root stresses and |d|^2 at (t, y): what the outputs take their maxima of.
     fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation;
+    /// `observe(t, y).deflection_squared` without the dynamics (no mass matrix, no solve), for a
+    /// state the outputs come from: what the quadrature tracks at `observe` it tracks here too.
+    fn observe_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64 {
+        self.observe(t, y).deflection_squared
+    }
     /// Joint angles and elastic coordinates Q at (t, y).
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64>;
     /// Whether the system has elastic joints ([`super::joint`]): the segment loop then tracks

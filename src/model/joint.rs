@@ -524,6 +524,15 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
         self.commanded_deviation_squared(&self.arm.configuration(&q), &q, motor)
     }
 
+    fn observe_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64 {
+        let reference = self.profile.eval(t, self.piece);
+        let (q, _, motor, _) = self.states(&reference, y);
+        let cfg = self.arm.configuration(&q);
+        self.worst_tail
+            .set(self.worst_tail.get().max(self.arm.tail(&cfg)));
+        self.commanded_deviation_squared(&cfg, &q, motor)
+    }
+
     fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation {
         let (latest_t, latest_y, observation, tail) = self.latest.get();
         if latest_t == t && latest_y == *y {

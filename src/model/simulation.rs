@@ -694,8 +694,26 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         let observer = |step: &Step<S>| {
             // The end stage's by-products (no second evaluation); |d|^2 is the same at `y`.
             let end = system.observe(step.time(1.0), &step.end_stage);
-            let mid = system.observe(step.time(0.5), &step.interpolate(0.5));
-            let (g_new, g_mid) = (end.deflection_squared, mid.deflection_squared);
+            // The midpoint's dynamics (torques, stresses) only where a step could hold a new
+            // peak of one of them; its |d|^2 always.
+            let hold = |r: usize| {
+                (
+                    could_hold_peak(tau_old[r], end.torque[r], peak_torque[r]),
+                    could_hold_peak(stress_old[r], end.root_stress[r], peak_stress[r]),
+                )
+            };
+            let holds = [hold(0), hold(1)];
+            let mid_state = step.interpolate(0.5);
+            let mid = if holds.iter().any(|&(torque, stress)| torque || stress) {
+                Some(system.observe(step.time(0.5), &mid_state))
+            } else {
+                None
+            };
+            let g_mid = match mid {
+                Some(mid) => mid.deflection_squared,
+                None => system.observe_deflection_squared(step.time(0.5), &mid_state),
+            };
+            let g_new = end.deflection_squared;
             let g =
                 |theta: f64| system.deflection_squared(step.time(theta), &step.interpolate(theta));
             let running = if in_residual {
@@ -721,23 +739,30 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
                 shared.set((theta, observation));
                 observation
             };
-            for r in 0..2 {
-                let peak = step_maximum(
-                    tau_old[r] * tau_old[r],
-                    mid.torque[r] * mid.torque[r],
-                    end.torque[r] * end.torque[r],
-                    peak_torque[r] * peak_torque[r],
-                    |theta| observe_at(theta).torque[r].powi(2),
-                );
-                peak_torque[r] = peak_torque[r].max(peak.sqrt());
-                let peak = step_maximum(
-                    stress_old[r] * stress_old[r],
-                    mid.root_stress[r] * mid.root_stress[r],
-                    end.root_stress[r] * end.root_stress[r],
-                    peak_stress[r] * peak_stress[r],
-                    |theta| observe_at(theta).root_stress[r].powi(2),
-                );
-                peak_stress[r] = peak_stress[r].max(peak.sqrt());
+            for (r, &(torque, stress)) in holds.iter().enumerate() {
+                let Some(mid) = mid else { break };
+                if torque {
+                    let tau_mid = mid.torque[r];
+                    let peak = step_maximum(
+                        tau_old[r] * tau_old[r],
+                        tau_mid * tau_mid,
+                        end.torque[r] * end.torque[r],
+                        peak_torque[r] * peak_torque[r],
+                        |theta| observe_at(theta).torque[r].powi(2),
+                    );
+                    peak_torque[r] = peak_torque[r].max(peak.sqrt());
+                }
+                if stress {
+                    let stress_mid = mid.root_stress[r];
+                    let peak = step_maximum(
+                        stress_old[r] * stress_old[r],
+                        stress_mid * stress_mid,
+                        end.root_stress[r] * end.root_stress[r],
+                        peak_stress[r] * peak_stress[r],
+                        |theta| observe_at(theta).root_stress[r].powi(2),
+                    );
+                    peak_stress[r] = peak_stress[r].max(peak.sqrt());
+                }
             }
             tau_old = end.torque;
             stress_old = end.root_stress;
@@ -810,6 +835,20 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
             state
         },
     })
+}
+
+/// Whether a step whose end values are `a` and `b` can raise the running `peak` of |value|, so
+/// that its midpoint's dynamics (torques and root stresses: a mass matrix and a solve) are
+/// needed. The search's own premise (`outputs::REFINE_THRESHOLD`: the error control keeps
+/// w h below 1 for the oscillations that carry an output) bounds an interior maximum by
+/// 1 / cos(1/2) = 1.14 times the larger end value, so a step whose ends are both below 0.83 of
+/// the running peak cannot reach the 0.9 of it (squared) at which `step_maximum` refines.
+/// Measured: on every design of korayem2013 every output is the same to the last bit as with
+/// the midpoint evaluated on every step, and the study's instructions fall by 18 %
+/// (docs/performance.md).
+#[inline]
+fn could_hold_peak(a: f64, b: f64, peak: f64) -> bool {
+    a.abs().max(b.abs()) >= 0.83 * peak
 }
 
 fn sample_at<const S: usize, A: ArmSystem<S>>(

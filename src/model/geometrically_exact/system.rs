@@ -201,6 +201,14 @@ impl<const N: usize, const NQ: usize, const NF: usize, const K: usize, const S: 
         self.arm.deflection_squared(&self.arm.configuration(&q))
     }
 
+    fn observe_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64 {
+        let motion = self.profile.eval(t, self.piece);
+        let cfg = self.arm.configuration(&Self::generalised(&motion, y).0);
+        self.worst_tail
+            .set(self.worst_tail.get().max(self.arm.resolution(&cfg)));
+        self.arm.deflection_squared(&cfg)
+    }
+
     fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation {
         // Called for the states the outputs come from (accepted steps, their interior samples,
         // segment starts): the quadrature tail is tracked here.
@@ -374,6 +382,13 @@ impl<const N: usize, const NQ: usize, const K: usize, const S: usize> ArmSystem<
     fn deflection_squared(&self, _t: f64, y: &SVector<f64, S>) -> f64 {
         let q: SVector<f64, NQ> = y.fixed_rows::<NQ>(0).into_owned();
         self.arm.deflection_squared(&self.arm.configuration(&q))
+    }
+
+    fn observe_deflection_squared(&self, _t: f64, y: &SVector<f64, S>) -> f64 {
+        let cfg = self.arm.configuration(&Self::split(y).0);
+        self.worst_tail
+            .set(self.worst_tail.get().max(self.arm.resolution(&cfg)));
+        self.arm.deflection_squared(&cfg)
     }
 
     fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation {
