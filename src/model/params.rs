@@ -80,8 +80,6 @@ pub enum DampingModel {
     StiffnessProportional,
 }
 
-/// One design of the two-link flexible arm plus its manoeuvre and integration settings. SI units
-/// throughout (m, kg, s, rad, N m). Serialised with the command-line names.
 /// Shape functions per link a drive gets unless `modes` is set, by measurement against the
 /// Exudyn peer (tests/fixtures/exudyn_drives_reference.json, damped cases, geometrically exact,
 /// joint-load basis; tests/model_peer.rs asserts it):
@@ -100,77 +98,55 @@ pub fn default_modes(drive: DriveKind) -> usize {
     }
 }
 
+/// One design of the two-link flexible arm plus its manoeuvre and integration settings. SI units
+/// throughout (m, kg, s, rad, N m). Serialised with the command-line names.
+///
+/// What each numeric field is, its unit (SI) and its range: its row of [`NUMERIC`] (the
+/// `kp`, `kd`, `torque`, `theta_*` pairs are the rows `kp1`, `kp2`, ...); the defaults:
+/// [`ArmParams::default`].
 #[derive(Clone, Debug, Serialize)]
 pub struct ArmParams {
-    /// Link 1 length, m.
     #[serde(rename = "L1")]
     pub length1: f64,
-    /// Link 1 thickness (bending direction), m.
     #[serde(rename = "T1")]
     pub thickness1: f64,
-    /// Link 1 width, m.
     #[serde(rename = "W1")]
     pub width1: f64,
-    /// Link 2 length, m.
     #[serde(rename = "L2")]
     pub length2: f64,
-    /// Link 2 thickness (bending direction), m.
     #[serde(rename = "T2")]
     pub thickness2: f64,
-    /// Link 2 width, m.
     #[serde(rename = "W2")]
     pub width2: f64,
-    /// Material density, kg/m^3.
     pub density: f64,
-    /// Young's modulus, Pa.
     pub youngs_modulus: f64,
-    /// Shape functions per link: 2..=6 with `basis=joint_loads`, 1..=6 with `clamped_free`;
-    /// unless set, [`default_modes`] of the drive.
     pub modes: usize,
     /// Whether `modes` was set (then a later `drive` leaves it as it is).
     #[serde(skip)]
     pub modes_given: bool,
-    /// Damping ratio zeta (of every mode, or of the first under stiffness-proportional damping).
     pub zeta: f64,
     pub damping_model: DampingModel,
-    /// Yield strength of the link material, Pa (flags designs whose root stress exceeds it).
     pub yield_strength: f64,
     pub formulation: Formulation,
     pub basis: Basis,
     pub integrator: Integrator,
-    /// Hub-1 rotor inertia, kg m^2.
     pub hub1_inertia: f64,
-    /// Motor-2 mass at joint 2, kg.
     pub joint2_mass: f64,
-    /// Motor-2 inertia at joint 2, kg m^2.
     pub joint2_inertia: f64,
-    /// Payload mass at the tip, kg.
     pub payload_mass: f64,
-    /// Payload inertia at the tip, kg m^2.
     pub payload_inertia: f64,
-    /// Motion time T, s.
     pub duration: f64,
-    /// Trapezoidal acceleration fraction a, 0 < a <= 0.5.
     pub accel_fraction: f64,
-    /// Settle time Ts after the motion, s.
     pub settle: f64,
     pub profile: ProfileKind,
     pub drive: DriveKind,
-    /// Joint angles at t = 0, rad.
     pub theta_start: [f64; 2],
-    /// Joint angles at t = T, rad.
     pub theta_end: [f64; 2],
-    /// Relative tolerance of the adaptive integrator.
     pub rtol: f64,
-    /// Absolute tolerance for the elastic coordinates, m (scaled per state component, see the model docs).
     pub atol: f64,
-    /// PD proportional gains, N m/rad.
     pub kp: [f64; 2],
-    /// PD derivative gains, N m s/rad.
     pub kd: [f64; 2],
-    /// Bang-bang torque amplitudes, N m.
     pub torque: [f64; 2],
-    /// Bang-bang switching time, s.
     pub torque_switch: f64,
     /// Elastic-joint settings ([`super::joint`]); all absent: rigid joints. Serialised only
     /// when given (joint1_stiffness, ...), so rigid-joint definitions are unchanged.
@@ -277,41 +253,17 @@ impl ArmParams {
             .collect()
     }
 
-    /// Names that `set_value` accepts (all numeric fields, SI; "modes" as a number; joint angles in rad).
-    pub const NUMERIC_FIELDS: &'static [&'static str] = &[
-        "L1",
-        "T1",
-        "W1",
-        "L2",
-        "T2",
-        "W2",
-        "density",
-        "youngs_modulus",
-        "modes",
-        "zeta",
-        "yield_strength",
-        "hub1_inertia",
-        "joint2_mass",
-        "joint2_inertia",
-        "payload_mass",
-        "payload_inertia",
-        "duration",
-        "accel_fraction",
-        "settle",
-        "rtol",
-        "atol",
-        "kp1",
-        "kp2",
-        "kd1",
-        "kd2",
-        "torque1",
-        "torque2",
-        "torque_switch",
-        "theta_end1",
-        "theta_end2",
-        "theta_start1",
-        "theta_start2",
-    ];
+    /// Names that `set_value` accepts (all numeric fields, SI; "modes" as a number; joint angles
+    /// in rad), in [`NUMERIC`] order.
+    pub const NUMERIC_FIELDS: [&'static str; NUMERIC.len()] = {
+        let mut names = [""; NUMERIC.len()];
+        let mut i = 0;
+        while i < NUMERIC.len() {
+            names[i] = NUMERIC[i].name;
+            i += 1;
+        }
+        names
+    };
 
     /// Sets a field from command-line text: a number in SI, or with a unit of its quantity
     /// (`80cm`, `2.5 mm`, `70 GPa`, `45 deg`; see [`crate::units`]); `theta_end`/`theta_start` are
@@ -430,22 +382,10 @@ impl ArmParams {
 
     /// The physical kind of a numeric field, which fixes the units `set` and studies accept.
     pub fn quantity(name: &str) -> Quantity {
-        match name {
-            "L1" | "T1" | "W1" | "L2" | "T2" | "W2" => Quantity::Length,
-            "theta_end1" | "theta_end2" | "theta_start1" | "theta_start2" => Quantity::Angle,
-            "density" => Quantity::Density,
-            "youngs_modulus" | "yield_strength" => Quantity::Pressure,
-            "joint2_mass" | "payload_mass" => Quantity::Mass,
-            "hub1_inertia" | "joint2_inertia" | "payload_inertia" => Quantity::Inertia,
-            "duration" | "settle" | "torque_switch" => Quantity::Time,
-            "torque1" | "torque2" => Quantity::Torque,
-            "kp1" | "kp2" => Quantity::Stiffness,
-            "kd1" | "kd2" => Quantity::AngularDamping,
-            "joint1_stiffness" | "joint2_stiffness" => Quantity::Stiffness,
-            "joint1_damping" | "joint2_damping" => Quantity::AngularDamping,
-            "motor1_inertia" | "motor2_inertia" => Quantity::Inertia,
-            _ => Quantity::Dimensionless,
-        }
+        numeric(name)
+            .map(|f| f.quantity)
+            .or_else(|| JointParams::quantity(name))
+            .unwrap_or(Quantity::Dimensionless)
     }
 
     /// Sets a numeric field from an SI value, checking its own range (cross-field checks: `validate`).
@@ -456,51 +396,11 @@ impl ArmParams {
         if let Some(absent) = JointParams::absent_joint(name) {
             return Err(absent);
         }
-        check_field(name, value)?;
-        let slot: &mut f64 = match name {
-            "L1" => &mut self.length1,
-            "T1" => &mut self.thickness1,
-            "W1" => &mut self.width1,
-            "L2" => &mut self.length2,
-            "T2" => &mut self.thickness2,
-            "W2" => &mut self.width2,
-            "density" => &mut self.density,
-            "youngs_modulus" => &mut self.youngs_modulus,
-            "modes" => {
-                self.modes = value as usize;
-                self.modes_given = true;
-                return Ok(());
-            }
-            "zeta" => &mut self.zeta,
-            "yield_strength" => &mut self.yield_strength,
-            "hub1_inertia" => &mut self.hub1_inertia,
-            "joint2_mass" => &mut self.joint2_mass,
-            "joint2_inertia" => &mut self.joint2_inertia,
-            "payload_mass" => &mut self.payload_mass,
-            "payload_inertia" => &mut self.payload_inertia,
-            "duration" => &mut self.duration,
-            "accel_fraction" => &mut self.accel_fraction,
-            "settle" => &mut self.settle,
-            "rtol" => &mut self.rtol,
-            "atol" => &mut self.atol,
-            "kp1" => &mut self.kp[0],
-            "kp2" => &mut self.kp[1],
-            "kd1" => &mut self.kd[0],
-            "kd2" => &mut self.kd[1],
-            "torque1" => &mut self.torque[0],
-            "torque2" => &mut self.torque[1],
-            "torque_switch" => &mut self.torque_switch,
-            "theta_end1" => &mut self.theta_end[0],
-            "theta_end2" => &mut self.theta_end[1],
-            "theta_start1" => &mut self.theta_start[0],
-            "theta_start2" => &mut self.theta_start[1],
-            _ => {
-                return Err(ParamError::UnknownField {
-                    name: name.to_string(),
-                })
-            }
-        };
-        *slot = value;
+        let field = numeric(name).ok_or_else(|| ParamError::UnknownField {
+            name: name.to_string(),
+        })?;
+        field.range.check(name, value)?;
+        (field.set)(self, value);
         Ok(())
     }
 
@@ -510,51 +410,14 @@ impl ArmParams {
         if let Some(joint) = self.joints.get(name) {
             return joint;
         }
-        Some(match name {
-            "L1" => self.length1,
-            "T1" => self.thickness1,
-            "W1" => self.width1,
-            "L2" => self.length2,
-            "T2" => self.thickness2,
-            "W2" => self.width2,
-            "density" => self.density,
-            "youngs_modulus" => self.youngs_modulus,
-            "modes" => self.modes as f64,
-            "zeta" => self.zeta,
-            "yield_strength" => self.yield_strength,
-            "hub1_inertia" => self.hub1_inertia,
-            "joint2_mass" => self.joint2_mass,
-            "joint2_inertia" => self.joint2_inertia,
-            "payload_mass" => self.payload_mass,
-            "payload_inertia" => self.payload_inertia,
-            "duration" => self.duration,
-            "accel_fraction" => self.accel_fraction,
-            "settle" => self.settle,
-            "rtol" => self.rtol,
-            "atol" => self.atol,
-            "kp1" => self.kp[0],
-            "kp2" => self.kp[1],
-            "kd1" => self.kd[0],
-            "kd2" => self.kd[1],
-            "torque1" => self.torque[0],
-            "torque2" => self.torque[1],
-            "torque_switch" => self.torque_switch,
-            "theta_end1" => self.theta_end[0],
-            "theta_end2" => self.theta_end[1],
-            "theta_start1" => self.theta_start[0],
-            "theta_start2" => self.theta_start[1],
-            _ => return None,
-        })
+        numeric(name).map(|f| (f.get)(self))
     }
 
     /// Checks every field's range (fields are public, so they are re-checked here) and the
     /// cross-field conditions.
     pub fn validate(&self) -> Result<(), ParamError> {
-        for name in Self::NUMERIC_FIELDS {
-            let value = self
-                .get_value(name)
-                .expect("every numeric field has a getter");
-            check_field(name, value)?;
+        for field in &NUMERIC {
+            field.range.check(field.name, (field.get)(self))?;
         }
         self.validate_relations()
     }
@@ -626,9 +489,9 @@ impl ArmParams {
 
     /// One-line summary of the design's values, for error messages.
     pub fn summary(&self) -> String {
-        let mut parts: Vec<String> = Self::NUMERIC_FIELDS
+        let mut parts: Vec<String> = NUMERIC
             .iter()
-            .map(|name| format!("{name}={}", self.get_value(name).unwrap_or(f64::NAN)))
+            .map(|f| format!("{}={}", f.name, (f.get)(self)))
             .chain(self.joints.present().map(|(name, v)| format!("{name}={v}")))
             .collect();
         parts.push(format!(
@@ -671,167 +534,338 @@ fn parse_number(field: &str, text: &str, allowed: &str) -> Result<f64, ParamErro
     }
 }
 
-/// What each numeric field allows, in words (used in messages).
-/// The physical range of each numeric field: (names, lowest, whether the lowest is allowed,
-/// highest, whether integer, what is allowed in words). The one statement of every range:
-/// [`check_field`] tests it and its messages quote it. The bounds are wide of any arm the model
-/// is meant for (a link of 1 mm to 100 m, a manoeuvre of up to 10000 s), so that what passes
-/// can be simulated; sections go down to 1e-12 m, where a link is massless to the model (tests
-/// use such a link to isolate the other), and a link too light for its tip body is refused by
-/// its own rule ([`ArmParams::validate_relations`]).
-const RANGES: &[(&[&str], f64, bool, f64, bool, &str)] = &[
-    (
-        &["L1", "L2"],
-        1e-3,
-        true,
-        100.0,
-        false,
-        "a length from 1 mm to 100 m",
+/// What a numeric field allows: the lowest value (and whether it is allowed), the highest,
+/// whether only integers, and the words the messages quote.
+#[derive(Clone, Copy, Debug)]
+pub struct FieldRange {
+    pub lowest: f64,
+    pub lowest_allowed: bool,
+    pub highest: f64,
+    pub integer: bool,
+    pub words: &'static str,
+}
+
+impl FieldRange {
+    const fn new(lowest: f64, lowest_allowed: bool, highest: f64, words: &'static str) -> Self {
+        FieldRange {
+            lowest,
+            lowest_allowed,
+            highest,
+            integer: false,
+            words,
+        }
+    }
+
+    /// `value` for field `name`, or the error naming the field, the value and these words.
+    pub fn check(&self, name: &str, value: f64) -> Result<(), ParamError> {
+        let ok = value.is_finite()
+            && (value > self.lowest || (self.lowest_allowed && value == self.lowest))
+            && value <= self.highest
+            && (!self.integer || value.fract() == 0.0);
+        if ok {
+            Ok(())
+        } else {
+            Err(out_of_range(name, &value.to_string(), self.words))
+        }
+    }
+}
+
+/// One numeric field of the arm, stated once: its name (the `--set` and study name), its
+/// quantity (SI unit and the units it takes), its range, what it is, and where it lives in
+/// [`ArmParams`]. Parsing, validation, `simulate --help`, the study format and the resolved
+/// definitions all read it from [`NUMERIC`]; the defaults are [`ArmParams::default`]'s.
+pub struct NumericField {
+    pub name: &'static str,
+    pub quantity: Quantity,
+    pub range: FieldRange,
+    pub doc: &'static str,
+    get: fn(&ArmParams) -> f64,
+    set: fn(&mut ArmParams, f64),
+}
+
+/// The accessors of a place in [`ArmParams`] (`length1`, `kp[0]`).
+macro_rules! place {
+    ($($path:tt)+) => {
+        (|p: &ArmParams| p.$($path)+, |p: &mut ArmParams, v: f64| p.$($path)+ = v)
+    };
+}
+
+const fn field(
+    name: &'static str,
+    quantity: Quantity,
+    range: FieldRange,
+    doc: &'static str,
+    (get, set): (fn(&ArmParams) -> f64, fn(&mut ArmParams, f64)),
+) -> NumericField {
+    NumericField {
+        name,
+        quantity,
+        range,
+        doc,
+        get,
+        set,
+    }
+}
+
+// The ranges are wide of any arm the model is meant for (a link of 1 mm to 100 m, a manoeuvre
+// of up to 10000 s), so that what passes can be simulated; sections go down to 1e-12 m, where a
+// link is massless to the model (tests use such a link to isolate the other), and a link too
+// light for its tip body is refused by its own rule ([`ArmParams::validate_relations`]).
+const LENGTH: FieldRange = FieldRange::new(1e-3, true, 100.0, "a length from 1 mm to 100 m");
+const THICKNESS: FieldRange = FieldRange::new(1e-12, true, 1.0, "a thickness from 1e-12 m to 1 m");
+const WIDTH: FieldRange = FieldRange::new(1e-12, true, 10.0, "a width from 1e-12 m to 10 m");
+const INERTIA: FieldRange = FieldRange::new(0.0, true, 1e6, "an inertia from 0 to 1e6 kg m^2");
+const MASS: FieldRange = FieldRange::new(0.0, true, 1e6, "a mass from 0 to 1e6 kg");
+const POSITIVE_TIME: FieldRange = FieldRange::new(0.0, false, 1e4, "a positive time up to 10000 s");
+const P_GAIN: FieldRange = FieldRange::new(0.0, true, 1e9, "a gain from 0 to 1e9 N m/rad");
+const D_GAIN: FieldRange = FieldRange::new(0.0, true, 1e9, "a gain from 0 to 1e9 N m s/rad");
+const TORQUE: FieldRange = FieldRange::new(-1e6, true, 1e6, "a torque from -1e6 to 1e6 N m");
+const ANGLE: FieldRange = FieldRange::new(
+    -4.0 * std::f64::consts::PI,
+    true,
+    4.0 * std::f64::consts::PI,
+    "an angle from -720 to 720 deg (two turns either way)",
+);
+
+use Quantity::{
+    Angle, AngularDamping, Density, Dimensionless, Inertia, Length, Mass, Pressure, Stiffness,
+    Time, Torque,
+};
+
+/// Every numeric field of the arm, in the order `simulate --help` and the resolved
+/// definitions list them. The elastic-joint fields, absent unless given, are
+/// [`JointParams::FIELDS`].
+pub const NUMERIC: [NumericField; 32] = [
+    field("L1", Length, LENGTH, "link 1 length", place!(length1)),
+    field(
+        "T1",
+        Length,
+        THICKNESS,
+        "link 1 thickness (the bending direction)",
+        place!(thickness1),
     ),
-    (
-        &["T1", "T2"],
-        1e-12,
-        true,
-        1.0,
-        false,
-        "a thickness from 1e-12 m to 1 m",
+    field("W1", Length, WIDTH, "link 1 width", place!(width1)),
+    field("L2", Length, LENGTH, "link 2 length", place!(length2)),
+    field(
+        "T2",
+        Length,
+        THICKNESS,
+        "link 2 thickness (the bending direction)",
+        place!(thickness2),
     ),
-    (
-        &["W1", "W2"],
-        1e-12,
-        true,
-        10.0,
-        false,
-        "a width from 1e-12 m to 10 m",
+    field("W2", Length, WIDTH, "link 2 width", place!(width2)),
+    field(
+        "density",
+        Density,
+        FieldRange::new(1.0, true, 1e5, "a density from 1 to 1e5 kg/m^3"),
+        "material density",
+        place!(density),
     ),
-    (
-        &["density"],
-        1.0,
-        true,
-        1e5,
-        false,
-        "a density from 1 to 1e5 kg/m^3",
+    field(
+        "youngs_modulus",
+        Pressure,
+        FieldRange::new(
+            1e3,
+            true,
+            1e18,
+            "a modulus from 1 kPa to 1e18 Pa (far above any material: the rigid limit)",
+        ),
+        "Young's modulus",
+        place!(youngs_modulus),
     ),
-    (
-        &["youngs_modulus"],
-        1e3,
-        true,
-        1e18,
-        false,
-        "a modulus from 1 kPa to 1e18 Pa (far above any material: the rigid limit)",
+    field(
+        "modes",
+        Dimensionless,
+        FieldRange {
+            integer: true,
+            ..FieldRange::new(1.0, true, 6.0, "an integer from 1 to 6")
+        },
+        "shape functions per link (at least 2 with basis=joint_loads; unless set, 2 under the \
+         prescribed and pd drives, 3 under torque)",
+        (
+            |p| p.modes as f64,
+            |p, v| {
+                p.modes = v as usize;
+                p.modes_given = true;
+            },
+        ),
     ),
-    (
-        &["yield_strength"],
-        0.0,
-        false,
-        1e12,
-        false,
-        "a positive stress up to 1e12 Pa (e.g. 270MPa)",
+    field(
+        "zeta",
+        Dimensionless,
+        FieldRange::new(0.0, true, 10.0, "a damping ratio from 0 to 10"),
+        "damping ratio of every mode (of the first under damping_model=stiffness_proportional)",
+        place!(zeta),
     ),
-    (&["modes"], 1.0, true, 6.0, true, "an integer from 1 to 6"),
-    (
-        &["zeta"],
-        0.0,
-        true,
-        10.0,
-        false,
-        "a damping ratio from 0 to 10",
+    field(
+        "yield_strength",
+        Pressure,
+        FieldRange::new(
+            0.0,
+            false,
+            1e12,
+            "a positive stress up to 1e12 Pa (e.g. 270MPa)",
+        ),
+        "yield strength: a design whose peak root stress exceeds it is flagged above_yield",
+        place!(yield_strength),
     ),
-    (
-        &["hub1_inertia", "joint2_inertia", "payload_inertia"],
-        0.0,
-        true,
-        1e6,
-        false,
-        "an inertia from 0 to 1e6 kg m^2",
+    field(
+        "hub1_inertia",
+        Inertia,
+        INERTIA,
+        "hub-1 rotor inertia",
+        place!(hub1_inertia),
     ),
-    (
-        &["joint2_mass", "payload_mass"],
-        0.0,
-        true,
-        1e6,
-        false,
-        "a mass from 0 to 1e6 kg",
+    field(
+        "joint2_mass",
+        Mass,
+        MASS,
+        "motor-2 mass at joint 2",
+        place!(joint2_mass),
     ),
-    (
-        &["duration", "torque_switch"],
-        0.0,
-        false,
-        1e4,
-        false,
-        "a positive time up to 10000 s",
+    field(
+        "joint2_inertia",
+        Inertia,
+        INERTIA,
+        "motor-2 inertia at joint 2",
+        place!(joint2_inertia),
     ),
-    (
-        &["settle"],
-        0.0,
-        true,
-        1e4,
-        false,
-        "a time from 0 to 10000 s",
+    field(
+        "payload_mass",
+        Mass,
+        MASS,
+        "payload mass at the tip",
+        place!(payload_mass),
     ),
-    (
-        &["accel_fraction"],
-        0.0,
-        false,
-        0.5,
-        false,
-        "a fraction 0 < a <= 0.5",
+    field(
+        "payload_inertia",
+        Inertia,
+        INERTIA,
+        "payload inertia at the tip",
+        place!(payload_inertia),
     ),
-    (
-        &["rtol"],
-        1e-13,
-        true,
-        0.1,
-        false,
-        "a relative tolerance from 1e-13 to 0.1",
+    field(
+        "duration",
+        Time,
+        POSITIVE_TIME,
+        "motion time T",
+        place!(duration),
     ),
-    (
-        &["atol"],
-        0.0,
-        false,
-        1e-3,
-        false,
-        "a positive absolute tolerance in m, at most 1e-3",
+    field(
+        "accel_fraction",
+        Dimensionless,
+        FieldRange::new(0.0, false, 0.5, "a fraction 0 < a <= 0.5"),
+        "trapezoidal profile's acceleration fraction a",
+        place!(accel_fraction),
     ),
-    (
-        &["kp1", "kp2"],
-        0.0,
-        true,
-        1e9,
-        false,
-        "a gain from 0 to 1e9 N m/rad",
+    field(
+        "settle",
+        Time,
+        FieldRange::new(0.0, true, 1e4, "a time from 0 to 10000 s"),
+        "settle time after the motion, holding the end angles",
+        place!(settle),
     ),
-    (
-        &["kd1", "kd2"],
-        0.0,
-        true,
-        1e9,
-        false,
-        "a gain from 0 to 1e9 N m s/rad",
+    field(
+        "rtol",
+        Dimensionless,
+        FieldRange::new(1e-13, true, 0.1, "a relative tolerance from 1e-13 to 0.1"),
+        "relative tolerance of the adaptive integrator",
+        place!(rtol),
     ),
-    (
-        &["torque1", "torque2"],
-        -1e6,
-        true,
-        1e6,
-        false,
-        "a torque from -1e6 to 1e6 N m",
+    field(
+        "atol",
+        Dimensionless,
+        FieldRange::new(
+            0.0,
+            false,
+            1e-3,
+            "a positive absolute tolerance in m, at most 1e-3",
+        ),
+        "absolute tolerance on the elastic coordinates, m",
+        place!(atol),
     ),
-    (
-        &["theta_end1", "theta_end2", "theta_start1", "theta_start2"],
-        -4.0 * std::f64::consts::PI,
-        true,
-        4.0 * std::f64::consts::PI,
-        false,
-        "an angle from -720 to 720 deg (two turns either way)",
+    field(
+        "kp1",
+        Stiffness,
+        P_GAIN,
+        "PD proportional gain, joint 1",
+        place!(kp[0]),
+    ),
+    field(
+        "kp2",
+        Stiffness,
+        P_GAIN,
+        "PD proportional gain, joint 2",
+        place!(kp[1]),
+    ),
+    field(
+        "kd1",
+        AngularDamping,
+        D_GAIN,
+        "PD derivative gain, joint 1",
+        place!(kd[0]),
+    ),
+    field(
+        "kd2",
+        AngularDamping,
+        D_GAIN,
+        "PD derivative gain, joint 2",
+        place!(kd[1]),
+    ),
+    field(
+        "torque1",
+        Torque,
+        TORQUE,
+        "bang-bang torque amplitude, joint 1",
+        place!(torque[0]),
+    ),
+    field(
+        "torque2",
+        Torque,
+        TORQUE,
+        "bang-bang torque amplitude, joint 2",
+        place!(torque[1]),
+    ),
+    field(
+        "torque_switch",
+        Time,
+        POSITIVE_TIME,
+        "bang-bang switching time ts: +torque on [0, ts), -torque on [ts, 2 ts), then zero",
+        place!(torque_switch),
+    ),
+    field(
+        "theta_end1",
+        Angle,
+        ANGLE,
+        "joint 1 angle at t = T",
+        place!(theta_end[0]),
+    ),
+    field(
+        "theta_end2",
+        Angle,
+        ANGLE,
+        "joint 2 angle at t = T",
+        place!(theta_end[1]),
+    ),
+    field(
+        "theta_start1",
+        Angle,
+        ANGLE,
+        "joint 1 angle at t = 0",
+        place!(theta_start[0]),
+    ),
+    field(
+        "theta_start2",
+        Angle,
+        ANGLE,
+        "joint 2 angle at t = 0",
+        place!(theta_start[1]),
     ),
 ];
 
-/// The range of a numeric field ([`RANGES`]).
-fn range_of(
-    name: &str,
-) -> Option<&'static (&'static [&'static str], f64, bool, f64, bool, &'static str)> {
-    RANGES.iter().find(|r| r.0.contains(&name))
+/// The row of numeric field `name`.
+fn numeric(name: &str) -> Option<&'static NumericField> {
+    NUMERIC.iter().find(|f| f.name == name)
 }
 
 impl ArmParams {
@@ -839,71 +873,48 @@ impl ArmParams {
     /// the lowest and highest value, infinite where the field has no bound; `None` for a name
     /// that is not a numeric field.
     pub fn range(name: &str) -> Option<(f64, f64)> {
-        if JointParams::FIELDS.contains(&name) {
-            return Some((0.0, f64::INFINITY));
+        if let Some(range) = JointParams::range(name) {
+            return Some((range.lowest, range.highest));
         }
-        range_of(name).map(|r| (r.1, r.3))
+        numeric(name).map(|f| (f.range.lowest, f.range.highest))
     }
 }
 
 fn allowed_for(name: &str) -> &'static str {
-    if JointParams::FIELDS.contains(&name) {
-        return JointParams::allowed(name);
+    if let Some(range) = JointParams::range(name) {
+        return range.words;
     }
-    range_of(name).map_or("a finite number", |r| r.5)
-}
-
-fn check_field(name: &str, value: f64) -> Result<(), ParamError> {
-    let Some(&(_, lo, lo_allowed, hi, integer, words)) = range_of(name) else {
-        return Err(ParamError::UnknownField {
-            name: name.to_string(),
-        });
-    };
-    let ok = value.is_finite()
-        && (value > lo || (lo_allowed && value == lo))
-        && value <= hi
-        && (!integer || value.fract() == 0.0);
-    if ok {
-        Ok(())
-    } else {
-        Err(out_of_range(name, &value.to_string(), words))
-    }
+    numeric(name).map_or("a finite number", |f| f.range.words)
 }
 
 /// The `simulate --help` table: every parameter `--set` accepts, with its SI unit (and the
-/// other units it takes) and its default, generated from [`ArmParams::NUMERIC_FIELDS`],
-/// [`ArmParams::TEXT_FIELDS`], [`ArmParams::quantity`] and [`ArmParams::default`].
+/// other units it takes), its default and what it is, from [`NUMERIC`], [`JointParams::FIELDS`],
+/// [`ArmParams::TEXT_FIELDS`] and [`ArmParams::default`].
 pub fn parameter_help() -> String {
     let defaults = ArmParams::default();
     let serialised = serde_json::to_value(&defaults).unwrap_or_default();
     let mut s = String::from("Parameters (--set NAME=VALUE; SI unless a unit is given):\n");
-    for name in ArmParams::NUMERIC_FIELDS {
-        let q = ArmParams::quantity(name);
-        let units: Vec<&str> = q.units().iter().map(|(u, _)| *u).collect();
-        let value = defaults
-            .get_value(name)
-            .map_or("?".into(), |v| v.to_string());
-        s.push_str(&format!(
-            "  {name:<16} {:<10} default {value}{}\n",
-            q.si_unit(),
-            if units.len() > 1 {
-                format!("  (also {})", units[1..].join(", "))
-            } else {
-                String::new()
-            }
-        ));
-    }
-    // Elastic-joint fields: absent by default (a rigid joint).
-    for name in JointParams::FIELDS {
-        let default = if name.ends_with("_stiffness") {
-            "none (a rigid joint; a value makes it elastic)"
+    let mut line = |name: &str, unit: &str, default: &str, doc: &str| {
+        s.push_str(&format!("  {name:<16} {unit:<10} default {default}{doc}\n"));
+    };
+    for f in &NUMERIC {
+        let units: Vec<&str> = f.quantity.units().iter().map(|(u, _)| *u).collect();
+        let also = if units.len() > 1 {
+            format!("  (also {})", units[1..].join(", "))
         } else {
-            "0 (only with that joint's stiffness)"
+            String::new()
         };
-        s.push_str(&format!(
-            "  {name:<16} {:<10} default {default}\n",
-            ArmParams::quantity(name).si_unit()
-        ));
+        let default = (f.get)(&defaults).to_string();
+        line(
+            f.name,
+            f.quantity.si_unit(),
+            &default,
+            &format!("{also}: {}", f.doc),
+        );
+    }
+    for name in JointParams::FIELDS {
+        let (quantity, _, default, doc) = JointParams::kind(name).expect("a joint field");
+        line(name, quantity.si_unit(), default, &format!(": {doc}"));
     }
     for name in ArmParams::TEXT_FIELDS {
         let (unit, value) = match serialised.get(*name) {
@@ -919,7 +930,7 @@ pub fn parameter_help() -> String {
             ),
             _ => ("", "?".into()),
         };
-        s.push_str(&format!("  {name:<16} {unit:<10} default {value}\n"));
+        line(name, unit, &value, "");
     }
     s
 }
@@ -1066,38 +1077,56 @@ impl JointParams {
         Ok(())
     }
 
-    /// What a joint field allows, in words.
-    pub fn allowed(name: &str) -> &'static str {
-        match Self::joint_field_kind(name) {
-            0 => "a stiffness > 0 in N m/rad (absent: a rigid joint)",
-            1 => "a damping >= 0 in N m s/rad",
-            _ => "an inertia >= 0 in kg m^2",
-        }
+    /// A joint field's quantity, range, default in words and what it is, by kind (stiffness,
+    /// damping, motor inertia); None for a name that is not a joint field.
+    pub fn kind(name: &str) -> Option<(Quantity, FieldRange, &'static str, &'static str)> {
+        let index = Self::FIELDS.iter().position(|f| *f == name)?;
+        Some(
+            [
+                (
+                    Quantity::Stiffness,
+                    FieldRange::new(
+                        0.0,
+                        false,
+                        f64::INFINITY,
+                        "a stiffness > 0 in N m/rad (absent: a rigid joint)",
+                    ),
+                    "none (a rigid joint; a value makes it elastic)",
+                    "gear stiffness between motor and link (Spong's model)",
+                ),
+                (
+                    Quantity::AngularDamping,
+                    FieldRange::new(0.0, true, f64::INFINITY, "a damping >= 0 in N m s/rad"),
+                    "0 (only with that joint's stiffness)",
+                    "gear damping",
+                ),
+                (
+                    Quantity::Inertia,
+                    FieldRange::new(0.0, true, f64::INFINITY, "an inertia >= 0 in kg m^2"),
+                    "0 (only with that joint's stiffness)",
+                    "motor rotor inertia reflected to the link side (> 0 under pd and torque)",
+                ),
+            ][index / 2],
+        )
     }
 
-    fn joint_field_kind(name: &str) -> usize {
-        Self::FIELDS
-            .iter()
-            .position(|f| *f == name)
-            .map_or(2, |i| i / 2)
+    /// A joint field's quantity.
+    pub fn quantity(name: &str) -> Option<Quantity> {
+        Self::kind(name).map(|k| k.0)
+    }
+
+    /// A joint field's range.
+    pub fn range(name: &str) -> Option<FieldRange> {
+        Self::kind(name).map(|k| k.1)
     }
 }
 
 fn check(name: &str, value: f64) -> Result<(), ParamError> {
-    let ok = value.is_finite()
-        && match JointParams::joint_field_kind(name) {
-            0 => value > 0.0,
-            _ => value >= 0.0,
-        };
-    if ok {
-        Ok(())
-    } else {
-        Err(ParamError::OutOfRange {
-            field: name.to_string(),
-            value: value.to_string(),
-            allowed: JointParams::allowed(name).to_string(),
-        })
-    }
+    JointParams::range(name)
+        .ok_or_else(|| ParamError::UnknownField {
+            name: name.to_string(),
+        })?
+        .check(name, value)
 }
 
 impl Serialize for JointParams {

@@ -489,7 +489,7 @@ impl ModelSpec {
                     let v = fixed
                         .get_value(name)
                         .expect("every numeric field has a getter");
-                    let value = if *name == "modes" {
+                    let value = if name == "modes" {
                         Value::from(fixed.modes)
                     } else {
                         Value::from(v)
