@@ -150,3 +150,35 @@ fn the_exit_code_table_is_the_one_the_readme_shows() {
         .collect();
     assert_eq!(rows, table);
 }
+
+/// Truth: the output table (`flexsa::model::RIGID_OUTPUTS` then `JOINT_OUTPUTS`): the README's
+/// table of the arm's outputs is it, row by row (name, unit, meaning), so the user's
+/// documentation cannot drift from what a study writes.
+#[test]
+fn the_readme_output_table_is_the_output_table() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let start = readme
+        .find("| output | unit | meaning |")
+        .expect("the README has an output table");
+    let rows: Vec<String> = readme[start..]
+        .lines()
+        .skip(2)
+        .map(str::trim)
+        .take_while(|l| l.starts_with('|'))
+        .map(str::to_string)
+        .collect();
+    let expected: Vec<String> = flexsa::model::RIGID_OUTPUTS
+        .iter()
+        .chain(&flexsa::model::JOINT_OUTPUTS)
+        .map(|o| {
+            format!(
+                "| `{}` | {} | {} |",
+                o.name,
+                o.unit,
+                o.doc.replace('|', "\\|")
+            )
+        })
+        .collect();
+    assert_eq!(rows, expected);
+}

@@ -1,7 +1,7 @@
 //! Turning one sampled design into model outputs.
 
-use crate::model::{analytic, simulate, ArmParams, SimError};
-use crate::study::{ModelSpec, Study, ARM_OUTPUTS};
+use crate::model::{analytic, simulate, ArmParams, SimError, JOINT_OUTPUTS, RIGID_OUTPUTS};
+use crate::study::{ModelSpec, Study};
 
 /// Where an evaluated design stands against the model's stated validity (kept and counted in
 /// the report, never dropped).
@@ -180,16 +180,13 @@ impl Evaluator for StudyEvaluator {
         };
         match simulate(&params) {
             Ok(o) => {
-                let (rigid, joints) = out.split_at_mut(ARM_OUTPUTS.len());
-                // Elastic-joint studies have the joint outputs after the 8 (ARM_JOINT_OUTPUTS).
-                for (slot, value) in joints.iter_mut().zip([
-                    o.joint_deflection1,
-                    o.joint_deflection2,
-                    o.joint_residual,
-                ]) {
-                    *slot = value.unwrap_or(f64::NAN);
+                // Elastic-joint studies have the joint outputs after the rigid-joint ones.
+                for (slot, field) in out
+                    .iter_mut()
+                    .zip(RIGID_OUTPUTS.iter().chain(&JOINT_OUTPUTS))
+                {
+                    *slot = field.read(&o);
                 }
-                rigid.copy_from_slice(&o.columns());
                 DesignStatus::Ok {
                     flags: DesignFlags {
                         outside_small_deflection: o.small_deflection_exceeded,

@@ -34,20 +34,111 @@ pub struct ArmOutputs {
     pub joint_residual: Option<f64>,
 }
 
+/// One output of the arm, stated once: its name (in studies, stores and reports), its SI unit,
+/// what it is, and how it is read from a simulation's [`ArmOutputs`]. The study's output names
+/// and units, the store's columns and the README's output table come from [`RIGID_OUTPUTS`] and
+/// [`JOINT_OUTPUTS`].
+pub struct OutputField {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub doc: &'static str,
+    read: fn(&ArmOutputs) -> f64,
+}
+
+const fn output(
+    name: &'static str,
+    unit: &'static str,
+    doc: &'static str,
+    read: fn(&ArmOutputs) -> f64,
+) -> OutputField {
+    OutputField {
+        name,
+        unit,
+        doc,
+        read,
+    }
+}
+
+/// Every arm's outputs, in column order.
+pub const RIGID_OUTPUTS: [OutputField; 8] = [
+    output(
+        "ve",
+        "m^2 s",
+        "vibration energy: the integral of |d|^2 over the move and the settle time, d the end \
+         effector's deviation from the rigid arm's end at the same joint angles",
+        |o| o.ve,
+    ),
+    output(
+        "md",
+        "m",
+        "maximum deflection: max |d| over the move and the settle time",
+        |o| o.md,
+    ),
+    output(
+        "residual",
+        "m",
+        "residual vibration: max |d| over the settle time",
+        |o| o.residual,
+    ),
+    output("peak_torque1", "N m", "peak joint torque of joint 1", |o| {
+        o.peak_torque[0]
+    }),
+    output("peak_torque2", "N m", "peak joint torque of joint 2", |o| {
+        o.peak_torque[1]
+    }),
+    output(
+        "peak_stress1",
+        "Pa",
+        "peak bending stress at the root of link 1",
+        |o| o.peak_stress[0],
+    ),
+    output(
+        "peak_stress2",
+        "Pa",
+        "peak bending stress at the root of link 2",
+        |o| o.peak_stress[1],
+    ),
+    output(
+        "mass",
+        "kg",
+        "arm mass: both links plus `joint2_mass` and `payload_mass`",
+        |o| o.mass,
+    ),
+];
+
+/// The outputs an arm with elastic joints adds after [`RIGID_OUTPUTS`] (NaN without them).
+pub const JOINT_OUTPUTS: [OutputField; 3] = [
+    output(
+        "joint_deflection1",
+        "rad",
+        "elastic joints only: max |motor angle - link angle| of joint 1",
+        |o| o.joint_deflection1.unwrap_or(f64::NAN),
+    ),
+    output(
+        "joint_deflection2",
+        "rad",
+        "elastic joints only: max |motor angle - link angle| of joint 2",
+        |o| o.joint_deflection2.unwrap_or(f64::NAN),
+    ),
+    output(
+        "joint_residual",
+        "rad",
+        "elastic joints only: the larger of the two over the settle time",
+        |o| o.joint_residual.unwrap_or(f64::NAN),
+    ),
+];
+
+impl OutputField {
+    /// This output's value in `outputs`.
+    pub fn read(&self, outputs: &ArmOutputs) -> f64 {
+        (self.read)(outputs)
+    }
+}
+
 impl ArmOutputs {
-    /// The rigid-joint outputs as columns: ve, md, residual, peak_torque1, peak_torque2,
-    /// peak_stress1, peak_stress2, mass (the order of `study::ARM_OUTPUTS`).
+    /// The rigid-joint outputs as columns, in [`RIGID_OUTPUTS`] order.
     pub fn columns(&self) -> [f64; 8] {
-        [
-            self.ve,
-            self.md,
-            self.residual,
-            self.peak_torque[0],
-            self.peak_torque[1],
-            self.peak_stress[0],
-            self.peak_stress[1],
-            self.mass,
-        ]
+        std::array::from_fn(|i| RIGID_OUTPUTS[i].read(self))
     }
 }
 

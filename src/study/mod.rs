@@ -28,7 +28,7 @@ use serde::Serialize;
 use serde_json::{Map, Value};
 
 use crate::analysis::{Estimator, SobolOptions};
-use crate::model::{ArmParams, JointParams};
+use crate::model::{ArmParams, JointParams, JOINT_OUTPUTS, RIGID_OUTPUTS};
 use crate::sampling::{Distribution, Factor, FactorSpace, SaltelliOptions, SamplerKind};
 use crate::units::Quantity;
 use json::{display_path, Obj};
@@ -131,40 +131,34 @@ impl ModelSpec {
     }
 
     fn output_unit(&self, output: &str) -> &'static str {
-        match output {
-            "ve" => "m^2 s",
-            "md" | "residual" => "m",
-            "peak_torque1" | "peak_torque2" => "N m",
-            "peak_stress1" | "peak_stress2" => "Pa",
-            "mass" => "kg",
-            "joint_deflection1" | "joint_deflection2" | "joint_residual" => "rad",
-            _ => "1",
-        }
+        RIGID_OUTPUTS
+            .iter()
+            .chain(&JOINT_OUTPUTS)
+            .find(|o| o.name == output)
+            .map_or("1", |o| o.unit)
     }
 }
 
-/// The flexible arm's outputs, as columns.
-pub const ARM_OUTPUTS: [&str; 8] = [
-    "ve",
-    "md",
-    "residual",
-    "peak_torque1",
-    "peak_torque2",
-    "peak_stress1",
-    "peak_stress2",
-    "mass",
-];
-
-/// The flexible arm's outputs with elastic joints: [`ARM_OUTPUTS`] then the gear twists.
-pub const ARM_JOINT_OUTPUTS: [&str; 11] = {
-    const GEAR: [&str; 3] = ["joint_deflection1", "joint_deflection2", "joint_residual"];
-    let mut all = [""; 11];
+/// The flexible arm's outputs, as columns ([`RIGID_OUTPUTS`]' names).
+pub const ARM_OUTPUTS: [&str; RIGID_OUTPUTS.len()] = {
+    let mut all = [""; RIGID_OUTPUTS.len()];
     let mut i = 0;
     while i < all.len() {
-        all[i] = if i < ARM_OUTPUTS.len() {
-            ARM_OUTPUTS[i]
+        all[i] = RIGID_OUTPUTS[i].name;
+        i += 1;
+    }
+    all
+};
+
+/// The flexible arm's outputs with elastic joints: [`ARM_OUTPUTS`] then [`JOINT_OUTPUTS`].
+pub const ARM_JOINT_OUTPUTS: [&str; RIGID_OUTPUTS.len() + JOINT_OUTPUTS.len()] = {
+    let mut all = [""; RIGID_OUTPUTS.len() + JOINT_OUTPUTS.len()];
+    let mut i = 0;
+    while i < all.len() {
+        all[i] = if i < RIGID_OUTPUTS.len() {
+            RIGID_OUTPUTS[i].name
         } else {
-            GEAR[i - ARM_OUTPUTS.len()]
+            JOINT_OUTPUTS[i - RIGID_OUTPUTS.len()].name
         };
         i += 1;
     }
