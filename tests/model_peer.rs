@@ -187,7 +187,7 @@ fn drives_fixture() -> Value {
 
 /// A drives-fixture run's design as flexsa parameters at the shipped settings of its drive:
 /// geometrically exact, the default basis and number of functions (`default_modes`), and the
-/// integrator settings of the shipped study of that drive (korayem2013-torque: rtol 1e-7;
+/// integrator settings of the shipped study of that drive (korayem2013-torque's rtol;
 /// korayem2013-pd: the default rtol 1e-6).
 fn drive_params(run: &Value) -> ArmParams {
     let mut p = ArmParams::default();
@@ -213,9 +213,20 @@ fn drive_params(run: &Value) -> ArmParams {
     }
     p.set("formulation", "geometrically_exact").unwrap();
     if p.drive == flexsa::model::DriveKind::Torque {
-        p.set_value("rtol", 1e-7).unwrap();
+        p.set_value("rtol", shipped_rtol("korayem2013-torque"))
+            .unwrap();
     }
     p
+}
+
+/// The rtol a shipped study fixes (studies/NAME.json).
+fn shipped_rtol(name: &str) -> f64 {
+    let path = format!("{}/studies/{name}.json", env!("CARGO_MANIFEST_DIR"));
+    let study = flexsa::study::Study::load(std::path::Path::new(&path)).unwrap();
+    let flexsa::study::ModelSpec::FlexibleArm { fixed } = &study.model else {
+        panic!("{name} is an arm study")
+    };
+    fixed.rtol
 }
 
 /// Issue 25's targets on the torque and PD drives against the converged Exudyn peer

@@ -245,7 +245,9 @@ fn model_check_reports_the_refined_change_of_a_seeded_subsample() {
         };
         let mut fine = params.clone();
         fine.modes = 4;
-        fine.rtol = params.rtol / 10.0;
+        // The refined rtol the report states (the default: a tenth of the study's).
+        fine.rtol = check["settings"]["rtol"].as_f64().unwrap();
+        assert!((fine.rtol - params.rtol / 10.0).abs() < 1e-12 * params.rtol);
         let (coarse, fine) = (value(&params), value(&fine));
         let change = ((coarse - fine) / fine).abs();
         assert_eq!(entry["max_change"].as_f64().unwrap(), change, "{name}");

@@ -270,7 +270,13 @@ fn parse_model_check(
         Some(o) => o.f64("rtol")?,
         None => None,
     }
-    .unwrap_or(fixed.rtol / 10.0);
+    // A tenth of the study's, to 12 significant digits: 1e-5 / 10 is 1.0000000000000002e-6 in
+    // binary, which the report and its warnings would otherwise print.
+    .unwrap_or_else(|| {
+        format!("{:.11e}", fixed.rtol / 10.0)
+            .parse()
+            .expect("a formatted number parses")
+    });
     if !(rtol.is_finite() && rtol > 0.0) {
         return Err(StudyError::new(format!(
             "report.model_check.rtol: {rtol} is not allowed; give a positive relative tolerance below the study's rtol {}",

@@ -69,11 +69,13 @@ impl ArmKind {
     }
 }
 
-/// One measurement: on `kind` at N = `base_samples`, `integrator` at `rtol` moved the findings
-/// by at most `shift` of their half-widths against Dormand-Prince at rtol 1e-8.
+/// One measurement: on `kind` with `modes` functions per link at N = `base_samples`,
+/// `integrator` at `rtol` moved the findings by at most `shift` of their half-widths against
+/// Dormand-Prince at rtol 1e-8.
 #[derive(Clone, Copy, Debug)]
 pub struct Measurement {
     pub kind: ArmKind,
+    pub modes: usize,
     pub integrator: Integrator,
     pub rtol: f64,
     pub base_samples: usize,
@@ -81,7 +83,7 @@ pub struct Measurement {
 }
 
 const fn m(
-    kind: ArmKind,
+    (kind, modes): (ArmKind, usize),
     integrator: Integrator,
     rtol: f64,
     base_samples: usize,
@@ -89,6 +91,7 @@ const fn m(
 ) -> Measurement {
     Measurement {
         kind,
+        modes,
         integrator,
         rtol,
         base_samples,
@@ -96,68 +99,99 @@ const fn m(
     }
 }
 
-/// Every measurement, ascending rtol per (kind, integrator). Sources: the README ("Integration
-/// tolerance"). Velocity Verlet (with its PI step-size controller, model version 3) fails the
-/// rule on the torque drive, whose links whip (0.208 at N = 128); with elastic joints it holds
-/// only to N = 679 (4.34e-3 at N = 128); on pd 19 of 128 base rows failed (step limit, measured
-/// with model version 2's controller). The torque drive is sensitive to the tolerance even with
-/// Dormand-Prince (2.9e-2 at rtol 1e-3, 8.2e-3 at 1e-6, 1.67e-3 at 1e-7, all at N = 128): its
-/// study ships rtol 1e-7, which holds to N = 4589.
+/// Every measurement, ascending rtol per (kind, functions per link, integrator). Sources:
+/// docs/model.md ("Integrators and the tolerance rule"). Every drive at its default number of
+/// functions (2; the torque drive also at 2, its default before it became 3). Velocity Verlet
+/// (with its PI step-size controller, model version 3) fails the rule on the torque drive, whose
+/// links whip (0.208 at N = 128, 2 functions); with elastic joints it holds only to N = 679
+/// (4.34e-3 at N = 128); on pd 19 of 128 base rows failed (step limit, measured with model
+/// version 2's controller). With 2 functions the torque drive is sensitive to the tolerance even
+/// with Dormand-Prince (2.9e-2 at rtol 1e-3, 8.2e-3 at 1e-6, 1.67e-3 at 1e-7); with its default
+/// 3 far less (1.30e-3 at rtol 1e-5, 7.7e-4 at 1e-6, 1.50e-3 at 1e-7, all at N = 128: at that
+/// level the shift does not fall with the tolerance), so its study ships rtol 1e-5, which holds
+/// to N = 7585.
 pub const MEASURED: &[Measurement] = &[
-    m(ArmKind::Prescribed, Integrator::Dopri5, 1e-3, 1024, 8.5e-6),
-    m(ArmKind::Prescribed, Integrator::Dopri5, 1e-2, 1024, 1.1e-4),
     m(
-        ArmKind::Prescribed,
+        (ArmKind::Prescribed, 2),
+        Integrator::Dopri5,
+        1e-3,
+        1024,
+        8.5e-6,
+    ),
+    m(
+        (ArmKind::Prescribed, 2),
+        Integrator::Dopri5,
+        1e-2,
+        1024,
+        1.1e-4,
+    ),
+    m(
+        (ArmKind::Prescribed, 2),
         Integrator::VelocityVerlet,
         1e-3,
         1024,
         2.45e-3,
     ),
     m(
-        ArmKind::Prescribed,
+        (ArmKind::Prescribed, 2),
         Integrator::VelocityVerlet,
         1.5e-3,
         1024,
         3.07e-3,
     ),
     m(
-        ArmKind::Prescribed,
+        (ArmKind::Prescribed, 2),
         Integrator::VelocityVerlet,
         2e-3,
         1024,
         3.19e-3,
     ),
     m(
-        ArmKind::Prescribed,
+        (ArmKind::Prescribed, 2),
         Integrator::VelocityVerlet,
         3e-3,
         1024,
         3.74e-3,
     ),
     m(
-        ArmKind::PrescribedElasticJoints,
+        (ArmKind::PrescribedElasticJoints, 2),
         Integrator::Dopri5,
         1e-3,
         128,
         1.6e-4,
     ),
     m(
-        ArmKind::PrescribedElasticJoints,
+        (ArmKind::PrescribedElasticJoints, 2),
         Integrator::VelocityVerlet,
         1e-3,
         128,
         4.34e-3,
     ),
-    m(ArmKind::Pd, Integrator::Dopri5, 1e-3, 128, 8.6e-8),
-    m(ArmKind::Torque, Integrator::Dopri5, 1e-7, 128, 1.67e-3),
-    m(ArmKind::Torque, Integrator::Dopri5, 1e-6, 128, 8.2e-3),
-    m(ArmKind::Torque, Integrator::Dopri5, 1e-3, 128, 2.9e-2),
+    m((ArmKind::Pd, 2), Integrator::Dopri5, 1e-3, 128, 8.6e-8),
+    m((ArmKind::Torque, 2), Integrator::Dopri5, 1e-7, 128, 1.67e-3),
+    m((ArmKind::Torque, 2), Integrator::Dopri5, 1e-6, 128, 8.2e-3),
+    m((ArmKind::Torque, 2), Integrator::Dopri5, 1e-3, 128, 2.9e-2),
     m(
-        ArmKind::Torque,
+        (ArmKind::Torque, 2),
         Integrator::VelocityVerlet,
         1e-3,
         128,
         0.208,
+    ),
+    m(
+        (ArmKind::Torque, 3),
+        Integrator::Dopri5,
+        1e-7,
+        128,
+        1.498e-3,
+    ),
+    m((ArmKind::Torque, 3), Integrator::Dopri5, 1e-6, 128, 7.68e-4),
+    m(
+        (ArmKind::Torque, 3),
+        Integrator::Dopri5,
+        1e-5,
+        128,
+        1.299e-3,
     ),
 ];
 
@@ -165,6 +199,8 @@ pub const MEASURED: &[Measurement] = &[
 #[derive(Clone, Debug, PartialEq)]
 pub struct ToleranceCheck {
     pub kind: ArmKind,
+    /// Functions per link (`modes`): the measurements are per number of functions.
+    pub modes: usize,
     pub integrator: Integrator,
     pub rtol: f64,
     /// The study's largest N.
@@ -190,9 +226,10 @@ impl ToleranceCheck {
                 self.rtol, self.base_samples
             ),
             _ => format!(
-                "integration tolerance: {name} at rtol {:e} on {} is not covered by a measurement (src/study/tolerance.rs); compare a run with one at dopri5 rtol 1e-8 (examples/report_shift.rs)",
+                "integration tolerance: {name} at rtol {:e} on {} with {} functions per link is not covered by a measurement (src/study/tolerance.rs); compare a run with one at dopri5 rtol 1e-8 (examples/report_shift.rs)",
                 self.rtol,
-                self.kind.describe()
+                self.kind.describe(),
+                self.modes
             ),
         }
     }
@@ -200,10 +237,15 @@ impl ToleranceCheck {
 
 /// The measurement-based prediction for `kind`, `integrator` and `rtol`, as (shift, N it was
 /// measured at); None if not covered.
-pub fn prediction(kind: ArmKind, integrator: Integrator, rtol: f64) -> Option<(f64, usize)> {
+pub fn prediction(
+    kind: ArmKind,
+    modes: usize,
+    integrator: Integrator,
+    rtol: f64,
+) -> Option<(f64, usize)> {
     let points: Vec<&Measurement> = MEASURED
         .iter()
-        .filter(|m| m.kind == kind && m.integrator == integrator)
+        .filter(|m| m.kind == kind && m.modes == modes && m.integrator == integrator)
         .collect();
     let first = points.first()?;
     if rtol <= first.rtol {
@@ -236,12 +278,13 @@ pub fn check(study: &Study) -> Option<ToleranceCheck> {
         .sequential
         .as_ref()
         .map_or(study.sampling.base_samples, |s| s.max_base_samples);
-    let measured = prediction(kind, params.integrator, params.rtol);
+    let measured = prediction(kind, params.modes, params.integrator, params.rtol);
     let predicted_shift = measured.map(|(s, n)| s * (base_samples as f64 / n as f64).sqrt());
     let max_base_samples =
         measured.map(|(s, n)| ((MAX_SHIFT / s).powi(2) * n as f64).floor() as usize);
     Some(ToleranceCheck {
         kind,
+        modes: params.modes,
         integrator: params.integrator,
         rtol: params.rtol,
         base_samples,
@@ -260,24 +303,24 @@ mod tests {
     fn interpolation_passes_through_the_measurements() {
         for p in MEASURED {
             assert_eq!(
-                prediction(p.kind, p.integrator, p.rtol),
+                prediction(p.kind, p.modes, p.integrator, p.rtol),
                 Some((p.shift, p.base_samples))
             );
         }
         let (vv, rtol) = (Integrator::VelocityVerlet, 2e-3f64.sqrt() * 3e-3f64.sqrt());
-        let (mid, n) = prediction(ArmKind::Prescribed, vv, rtol).unwrap();
+        let (mid, n) = prediction(ArmKind::Prescribed, 2, vv, rtol).unwrap();
         assert!((mid - (3.19e-3f64 * 3.74e-3).sqrt()).abs() < 1e-12 && n == 1024);
         assert_eq!(
-            prediction(ArmKind::Prescribed, Integrator::Dopri5, 1e-6),
+            prediction(ArmKind::Prescribed, 2, Integrator::Dopri5, 1e-6),
             Some((8.5e-6, 1024)),
             "tighter than measured: the tightest measured"
         );
         assert_eq!(
-            prediction(ArmKind::Prescribed, Integrator::Dopri5, 0.05),
+            prediction(ArmKind::Prescribed, 2, Integrator::Dopri5, 0.05),
             None
         );
         assert_eq!(
-            prediction(ArmKind::ForcedElasticJoints, Integrator::Dopri5, 1e-6),
+            prediction(ArmKind::ForcedElasticJoints, 2, Integrator::Dopri5, 1e-6),
             None
         );
     }
