@@ -255,11 +255,11 @@ impl ArmParams {
 
     /// Names that `set_value` accepts (all numeric fields, SI; "modes" as a number; joint angles
     /// in rad), in [`NUMERIC`] order.
-    pub const NUMERIC_FIELDS: [&'static str; NUMERIC.len()] = {
-        let mut names = [""; NUMERIC.len()];
+    pub const NUMERIC_FIELDS: [&'static str; NUMERIC_ROWS.len()] = {
+        let mut names = [""; NUMERIC_ROWS.len()];
         let mut i = 0;
-        while i < NUMERIC.len() {
-            names[i] = NUMERIC[i].name;
+        while i < NUMERIC_ROWS.len() {
+            names[i] = NUMERIC_ROWS[i].name;
             i += 1;
         }
         names
@@ -635,7 +635,11 @@ use Quantity::{
 /// Every numeric field of the arm, in the order `simulate --help` and the resolved
 /// definitions list them. The elastic-joint fields, absent unless given, are
 /// [`JointParams::FIELDS`].
-pub const NUMERIC: [NumericField; 32] = [
+pub static NUMERIC: [NumericField; 32] = NUMERIC_ROWS;
+
+/// [`NUMERIC`] as a constant, for the names derived at compile time ([`ArmParams::NUMERIC_FIELDS`]);
+/// every other use reads the static (a constant this size would be copied at every use).
+const NUMERIC_ROWS: [NumericField; 32] = [
     field("L1", Length, LENGTH, "link 1 length", place!(length1)),
     field(
         "T1",
@@ -1024,7 +1028,9 @@ impl JointParams {
 
     /// Sets a joint field (SI), checking its own range; None for a name that is not one.
     pub fn set_value(&mut self, name: &str, value: f64) -> Option<Result<(), ParamError>> {
-        let checked = check(name, value);
+        // Not a joint field: None before anything is built (an arm field is set on the hot
+        // path of a batch, which must not allocate).
+        let checked = Self::range(name)?.check(name, value);
         let slot = self.slot(name)?;
         Some(checked.map(|_| *slot = Some(value)))
     }
