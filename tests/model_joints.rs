@@ -333,6 +333,49 @@ fn stiff_gears_recover_the_rigid_joint_arm() {
     }
 }
 
+/// (c) with the implicit integrator, where the explicit ones cannot go: undamped gears of
+/// k = 1e7 and 1e9 N m/rad (gear modes near 4.5e3 and 4.5e4 rad/s on the mid design; Dormand-Prince
+/// needs 5.5 million right-hand sides at 1e7 and does not finish 1e9 within its step limit).
+/// Truth: the rigid-joint arm (Dormand-Prince at rtol 1e-8), which the gears' twist tau/k
+/// (< 1e-8 rad at 1e9) cannot move by more than 1e-7. `integrator=generalized_alpha` at rtol
+/// 1e-6 must give ve, md and residual within 1e-3 of it on both formulations (measured: at most
+/// 4.0e-5 geometrically exact, 2.0e-4 assumed modes, both at 1e9) in at most 2e5 right-hand
+/// sides (measured 1.8e4 to 1.4e5).
+#[test]
+fn stiff_gears_with_the_implicit_integrator_recover_the_rigid_joint_arm() {
+    for formulation in ["assumed_modes", "geometrically_exact"] {
+        let rigid = simulate(&params(&[
+            ("formulation", formulation),
+            ("integrator", "dopri5"),
+            ("rtol", "1e-8"),
+        ]))
+        .unwrap();
+        for k in ["1e7", "1e9"] {
+            let (gear, stats) = simulate_with_stats(&params(&[
+                ("formulation", formulation),
+                ("integrator", "generalized_alpha"),
+                ("rtol", "1e-6"),
+                ("joint1_stiffness", k),
+                ("joint2_stiffness", k),
+            ]))
+            .unwrap();
+            let differences = relative_differences(&gear, &rigid);
+            println!(
+                "{formulation} k = {k}: {:?}, {} right-hand sides",
+                &differences[..3],
+                stats.rhs_evaluations
+            );
+            for (name, difference) in &differences[..3] {
+                assert!(
+                    *difference < 1e-3,
+                    "{formulation} k = {k}: {name} {difference:e}"
+                );
+            }
+            assert!(stats.rhs_evaluations < 200_000, "{}", stats.rhs_evaluations);
+        }
+    }
+}
+
 /// (c) under the pd drive: the motor's rotor with a rigid gear is a hub inertia (joint 1's
 /// rotor turns with theta1), so joint 1 elastic with J_m1 = 0.02 kg m^2 must tend to the
 /// rigid-joint arm with hub1_inertia = 0.02. Measured largest relative difference over ve, md,

@@ -1,7 +1,11 @@
-//! The velocity Verlet integrator (`model::integrators::verlet`) against exact solutions, and its error control
-//! against a provoked instability.
+//! The second-order integrators (`model::integrators::verlet`, `model::integrators::generalized_alpha`)
+//! against exact solutions, and their error control against a provoked instability (with
+//! Dormand-Prince).
 
-use flexsa::model::integrators::{dopri5, verlet, OdeSystem, StateLayout, Step, Tolerances};
+use flexsa::model::integrators::{
+    dopri5, generalized_alpha, verlet, IntegrationFailure, OdeSystem, StateLayout, Stats, Step,
+    Tolerances,
+};
 use flexsa::model::{simulate_with_stats, ArmParams};
 use nalgebra::SVector;
 
@@ -30,16 +34,35 @@ fn tolerances(rtol: f64) -> Tolerances<3> {
     }
 }
 
+/// One of the integrators by its `integrator=` name.
+fn integrate<O: FnMut(&Step<3>)>(
+    method: &str,
+    system: &impl OdeSystem<3>,
+    t_end: f64,
+    y0: SVector<f64, 3>,
+    tol: &Tolerances<3>,
+    observer: O,
+) -> Result<(SVector<f64, 3>, Stats), IntegrationFailure> {
+    match method {
+        "velocity_verlet" => verlet::integrate(system, 0.0, t_end, y0, tol, LAYOUT, observer),
+        "generalized_alpha" => {
+            generalized_alpha::integrate(system, 0.0, t_end, y0, tol, LAYOUT, observer)
+        }
+        "dopri5" => dopri5::integrate(system, 0.0, t_end, y0, tol, observer),
+        _ => unreachable!("{method}"),
+    }
+}
+
 /// The damped oscillator's exact solution from q(0) = 1, q'(0) = 0.
 fn damped(w: f64, zeta: f64, t: f64) -> f64 {
     let wd = w * (1.0 - zeta * zeta).sqrt();
     (-zeta * w * t).exp() * ((wd * t).cos() + zeta * w / wd * (wd * t).sin())
 }
 
-/// Truth: the damped oscillator's closed form. The end point and the dense output (cubic
-/// Hermite) converge at second order: 100x tighter rtol cuts the error by 100^(2/3) = 21.5 (more
-/// than 10 asserted), and the error is below 50 rtol^(2/3) (the 2/3 power: local error
-/// h^3 ~ rtol, global h^2).
+/// Truth: the damped oscillator's closed form, for both second-order methods. The end point and
+/// the dense output (cubic Hermite) converge at second order: 100x tighter rtol cuts the error by
+/// 100^(2/3) = 21.5 (more than 10 asserted), and the error is below 50 rtol^(2/3) (the 2/3 power:
+/// local error h^3 ~ rtol, global h^2). Velocity Verlet takes one right-hand side per step.
 #[test]
 fn damped_oscillator_converges_at_second_order() {
     let (w, zeta, t_end) = (7.0, 0.02, 10.0);
@@ -47,39 +70,42 @@ fn damped_oscillator_converges_at_second_order() {
         frequency: |_| w,
         zeta,
     };
-    let mut errors = Vec::new();
-    for rtol in [1e-4, 1e-6] {
-        let mut worst_dense: f64 = 0.0;
-        let (y, stats) = verlet::integrate(
-            &system,
-            0.0,
-            t_end,
-            SVector::from([1.0, 0.0, 0.0]),
-            &tolerances(rtol),
-            LAYOUT,
-            |step| {
-                for theta in [0.25, 0.5, 0.75] {
-                    let exact = damped(w, zeta, step.time(theta));
-                    let error = (step.interpolate_component(0, theta) - exact).abs();
-                    worst_dense = worst_dense.max(error);
-                }
-            },
-        )
-        .unwrap();
-        let end = (y[0] - damped(w, zeta, t_end)).abs();
-        println!(
-            "rtol {rtol:e}: {} steps, {} evaluations, end error {end:e}, dense {worst_dense:e}",
-            stats.accepted, stats.evaluations
-        );
-        assert_eq!(stats.evaluations, stats.accepted + stats.rejected + 2);
-        let bound = 50.0 * rtol.powf(2.0 / 3.0);
-        assert!(
-            end < bound && worst_dense < bound,
-            "{end:e} {worst_dense:e}"
-        );
-        errors.push(end.max(worst_dense));
+    for method in ["velocity_verlet", "generalized_alpha"] {
+        let mut errors = Vec::new();
+        for rtol in [1e-4, 1e-6] {
+            let mut worst_dense: f64 = 0.0;
+            let (y, stats) = integrate(
+                method,
+                &system,
+                t_end,
+                SVector::from([1.0, 0.0, 0.0]),
+                &tolerances(rtol),
+                |step| {
+                    for theta in [0.25, 0.5, 0.75] {
+                        let exact = damped(w, zeta, step.time(theta));
+                        let error = (step.interpolate_component(0, theta) - exact).abs();
+                        worst_dense = worst_dense.max(error);
+                    }
+                },
+            )
+            .unwrap();
+            let end = (y[0] - damped(w, zeta, t_end)).abs();
+            println!(
+                "{method} rtol {rtol:e}: {} steps, {} evaluations, end error {end:e}, dense {worst_dense:e}",
+                stats.accepted, stats.evaluations
+            );
+            if method == "velocity_verlet" {
+                assert_eq!(stats.evaluations, stats.accepted + stats.rejected + 2);
+            }
+            let bound = 50.0 * rtol.powf(2.0 / 3.0);
+            assert!(
+                end < bound && worst_dense < bound,
+                "{method}: {end:e} {worst_dense:e}"
+            );
+            errors.push(end.max(worst_dense));
+        }
+        assert!(errors[0] / errors[1] > 10.0, "{method}: {errors:?}");
     }
-    assert!(errors[0] / errors[1] > 10.0, "{errors:?}");
 }
 
 /// Truth: stability. The stiffness jumps a million-fold (w 10 -> 10^4 rad/s) at t = 0.5 s, when
@@ -89,7 +115,9 @@ fn damped_oscillator_converges_at_second_order() {
 /// the run ends with an amplitude between 0.8 A and 1.01 A: not blown up, and not damped away
 /// either (a method that killed the fast mode would also stay bounded). At rtol 1e-3 over the
 /// 1200 variable steps after the jump Verlet's amplitude drifts by 9 %, the tolerance's order.
-/// Dormand-Prince gets the same test.
+/// Dormand-Prince gets the same test, and so does the implicit generalized-alpha method, which is
+/// stable at any h w but would damp the fast mode away (by 0.8 per step at h w >> 1): its error
+/// estimate must see a fast mode above the tolerance and resolve it.
 #[test]
 fn a_provoked_instability_is_rejected_not_integrated() {
     let jump = 0.5;
@@ -103,7 +131,7 @@ fn a_provoked_instability_is_rejected_not_integrated() {
     let bound = (qj * qj + (vj / w2).powi(2)).sqrt();
     let exact_end = |t: f64| qj * (w2 * (t - jump)).cos() + vj / w2 * (w2 * (t - jump)).sin();
     let t_end = 0.52;
-    for method in ["velocity_verlet", "dopri5"] {
+    for method in ["velocity_verlet", "dopri5", "generalized_alpha"] {
         let mut largest_after: f64 = 0.0;
         let mut step_before = 0.0;
         let observer = |step: &Step<3>| {
@@ -116,12 +144,7 @@ fn a_provoked_instability_is_rejected_not_integrated() {
         let tol = tolerances(1e-3);
         let y0 = SVector::from([1.0, 0.0, 0.0]);
         // The jump is not a breakpoint: the integrators meet it inside a step.
-        let (y, stats) = if method == "velocity_verlet" {
-            verlet::integrate(&system, 0.0, t_end, y0, &tol, LAYOUT, observer)
-        } else {
-            dopri5::integrate(&system, 0.0, t_end, y0, &tol, observer)
-        }
-        .unwrap();
+        let (y, stats) = integrate(method, &system, t_end, y0, &tol, observer).unwrap();
         println!(
             "{method}: largest step over [0.3, 0.5) s {step_before:e} s (h w2 = {:.1}), {} accepted, {} rejected, largest |q| after {largest_after:e} (bound {bound:e}), end {:e} vs exact {:e}",
             step_before * w2,

@@ -55,6 +55,10 @@ pub enum Integrator {
     /// Velocity Verlet with the Zienkiewicz-Xie position error estimate (`model::integrators::verlet`): one
     /// right-hand side per step and twice Dormand-Prince's stability interval per evaluation.
     VelocityVerlet,
+    /// The implicit generalized-alpha method with the same error estimate
+    /// (`model::integrators::generalized_alpha`): its step is set by accuracy, not by the
+    /// stiffest mode.
+    GeneralizedAlpha,
 }
 
 /// Which shape functions span each link's deflection.
@@ -316,7 +320,14 @@ impl ArmParams {
                 self.integrator = match text {
                     "dopri5" => Integrator::Dopri5,
                     "velocity_verlet" => Integrator::VelocityVerlet,
-                    _ => return Err(out_of_range(name, text, "dopri5 or velocity_verlet")),
+                    "generalized_alpha" => Integrator::GeneralizedAlpha,
+                    _ => {
+                        return Err(out_of_range(
+                            name,
+                            text,
+                            "dopri5, velocity_verlet or generalized_alpha",
+                        ))
+                    }
                 };
                 Ok(())
             }

@@ -12,7 +12,7 @@ use super::drive::{ArmSystem, Observation, TorqueLaw};
 use super::geometrically_exact::{self, ExactArm, ExactForced, ExactPrescribed};
 use super::integrals::ModalArm;
 use super::integrators::dopri5::integrate;
-use super::integrators::{verlet, IntegrationFailure, Stats, Step, Tolerances};
+use super::integrators::{generalized_alpha, verlet, IntegrationFailure, Stats, Step, Tolerances};
 use super::joint::{self, JointedArm};
 use super::outputs::{step_maximum, ArmOutputs};
 use super::params::{ArmParams, DriveKind, Formulation, Integrator, ParamError};
@@ -806,6 +806,9 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
             Integrator::Dopri5 => integrate(&*system, t0, t1, y, tol, observer),
             Integrator::VelocityVerlet => {
                 verlet::integrate(&*system, t0, t1, y, tol, A::LAYOUT, observer)
+            }
+            Integrator::GeneralizedAlpha => {
+                generalized_alpha::integrate(&*system, t0, t1, y, tol, A::LAYOUT, observer)
             }
         }
         .map_err(|f| SimError::from_failure(f, params))?;

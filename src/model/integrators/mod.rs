@@ -2,9 +2,12 @@
 //! system ([`OdeSystem`]) on a fixed-size stack state, the tolerances, and each accepted step
 //! handed to an observer with its dense output ([`Step`]), so that continuous-time maxima are
 //! searched inside steps. [`dopri5`]: Dormand-Prince 5(4) (`integrator=dopri5`); [`verlet`]:
-//! velocity Verlet for second-order systems (`integrator=velocity_verlet`).
+//! velocity Verlet for second-order systems (`integrator=velocity_verlet`); [`generalized_alpha`]:
+//! an implicit method for the same systems whose step is not bound by the stiffest mode
+//! (`integrator=generalized_alpha`).
 
 pub mod dopri5;
+pub mod generalized_alpha;
 pub mod verlet;
 
 pub use verlet::StateLayout;
