@@ -2,8 +2,8 @@
 //! simulations (prescribed and bang-bang drives), a PD-driven design with lumped masses
 //! (clamped-mass shapes on both links, roots found inside `simulate`), the geometrically exact
 //! formulation with all three drives, the shipped integrator (velocity Verlet) on every drive,
-//! elastic joints on both formulations and both integrators, and right-hand-side evaluations of
-//! both formulations.
+//! elastic joints on both formulations and all three integrators, and right-hand-side evaluations
+//! of both formulations.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -81,9 +81,9 @@ fn simulation_and_rhs_do_not_allocate() {
         *md = simulate(&exact_params).unwrap().md;
     }
     // The shipped settings (velocity Verlet at rtol 2e-3, as korayem2013 runs) on every drive,
-    // and elastic joints on both formulations and both integrators.
+    // and elastic joints on both formulations and all three integrators.
     // (A fixed array: a Vec's own growth would be counted.)
-    let mut shipped_md = [0.0; 7];
+    let mut shipped_md = [0.0; 9];
     let mut slots = shipped_md.iter_mut();
     let mut shipped = exact_params.clone();
     shipped.set("integrator", "velocity_verlet").unwrap();
@@ -93,7 +93,7 @@ fn simulation_and_rhs_do_not_allocate() {
         *slots.next().unwrap() = simulate(&shipped).unwrap().md;
     }
     for formulation in ["assumed_modes", "geometrically_exact"] {
-        for integrator in ["dopri5", "velocity_verlet"] {
+        for integrator in ["dopri5", "velocity_verlet", "generalized_alpha"] {
             let mut jointed = params.clone();
             jointed.set("formulation", formulation).unwrap();
             jointed.set("integrator", integrator).unwrap();
