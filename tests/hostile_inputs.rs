@@ -309,6 +309,18 @@ fn cases() -> Vec<Case> {
             "sigma",
         ),
         study_case(
+            "log_uniform min 0",
+            with(
+                i(),
+                &[(
+                    "/factors/0",
+                    Some(json!({"name": "x1", "distribution": "log_uniform", "min": 0, "max": 1})),
+                )],
+            ),
+            2,
+            "min = 0 must be greater than 0",
+        ),
+        study_case(
             "triangular mode outside",
             with(
                 i(),

@@ -178,6 +178,12 @@ fn quantiles_match_closed_forms() {
         (x - (1.0 + 0.5 * 1.959963984540054f64).exp()).abs() < 1e-11,
         "{x}"
     );
+    // Log-uniform on [1e3, 1e5): ln X uniform, so the median is the geometric mean 1e4 and the
+    // quarter point 1e3 * 100^0.25 = 10^3.5.
+    let lu = Distribution::LogUniform { min: 1e3, max: 1e5 };
+    assert!((q(lu.clone(), 0.0) - 1e3).abs() < 1e-9);
+    assert!((q(lu.clone(), 0.5) - 1e4).abs() < 1e-8);
+    assert!((q(lu, 0.25) - 10f64.powf(3.5)).abs() < 1e-8);
     // Triangular: F(mode) = (mode - min) / (max - min); F(x) = (x - min)^2 / ((max - min)(mode - min)).
     let tri = Distribution::Triangular {
         min: 0.0,

@@ -157,7 +157,8 @@ fn g_function_matches_analytic() {
 /// Linear additive model Y = sum a_i X_i with independent factors of every distribution:
 /// S_i = ST_i = a_i^2 Var X_i / sum_j a_j^2 Var X_j and S_ij = 0. Variances are the textbook
 /// closed forms (uniform (b-a)^2/12; normal sd^2; triangular (a^2+b^2+c^2-ab-ac-bc)/18; lognormal
-/// (e^{s^2}-1) e^{2m+s^2}; truncated normal sd^2 [1 + (al phi(al) - be phi(be))/Z - ((phi(al)-phi(be))/Z)^2]).
+/// (e^{s^2}-1) e^{2m+s^2}; truncated normal sd^2 [1 + (al phi(al) - be phi(be))/Z - ((phi(al)-phi(be))/Z)^2];
+/// log-uniform on [e^a, e^b): E X = (e^b - e^a)/(b - a), E X^2 = (e^{2b} - e^{2a})/(2 (b - a))).
 #[test]
 fn linear_model_matches_analytic() {
     let phi = |x: f64| (-0.5 * x * x).exp() / (2.0 * PI).sqrt();
@@ -201,6 +202,14 @@ fn linear_model_matches_analytic() {
             },
             tn_var,
         ),
+        (
+            0.5,
+            Distribution::LogUniform {
+                min: 1.0,
+                max: 2f64.exp(),
+            },
+            (4f64.exp() - 1.0) / 4.0 - ((2f64.exp() - 1.0) / 2.0).powi(2),
+        ),
     ];
     let coef: Vec<f64> = factors.iter().map(|f| f.0).collect();
     let parts: Vec<f64> = factors.iter().map(|f| f.0 * f.0 * f.2).collect();
@@ -225,7 +234,12 @@ fn linear_model_matches_analytic() {
     assert_all("linear", &s, &s1, &s1, &|_, _| 0.0);
     // The raw output's mean and sd are reported: the truth is sum a_i E X_i and sqrt(total).
     let tn_mean = (phi(al) - phi(be)) / z;
-    let mean = 1.0 + 2.0 + 5.0 / 3.0 + 3.0 * 0.03125f64.exp() + 1.5 * tn_mean;
+    let mean = 1.0
+        + 2.0
+        + 5.0 / 3.0
+        + 3.0 * 0.03125f64.exp()
+        + 1.5 * tn_mean
+        + 0.5 * (2f64.exp() - 1.0) / 2.0;
     assert!(
         (s.mean - mean).abs() < 1e-3 * mean,
         "mean {} vs {mean}",

@@ -71,6 +71,7 @@ const WORDS: &[&str] = &[
     "lognormal",
     "triangular",
     "truncated_normal",
+    "log_uniform",
     "cm",
     "mm",
     "m",

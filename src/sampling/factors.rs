@@ -16,6 +16,9 @@ pub enum Distribution {
     LogNormal { mu: f64, sigma: f64 },
     /// Triangular on `[min, max]` with its peak at `mode`.
     Triangular { min: f64, mode: f64, max: f64 },
+    /// Log-uniform on `[min, max)`, 0 < min: ln X uniform, `min (max / min)^u` (a quantity known
+    /// to its order of magnitude, such as a gear's stiffness).
+    LogUniform { min: f64, max: f64 },
     /// Normal(`mean`, `sd`) restricted to `[min, max]`.
     TruncatedNormal {
         mean: f64,
@@ -56,6 +59,10 @@ pub(crate) enum Quantile {
     Normal(Normal),
     LogNormal(LogNormal),
     Triangular(Triangular),
+    LogUniform {
+        ln_min: f64,
+        ln_width: f64,
+    },
     /// Truncated standard normal on `[lo, hi]` (standardised bounds), mirrored into the lower
     /// tail when `lo > 0` so that `Phi(lo)` keeps its precision.
     TruncatedNormal {
@@ -80,6 +87,7 @@ impl Quantile {
             Quantile::Normal(d) => d.inverse_cdf(open),
             Quantile::LogNormal(d) => d.inverse_cdf(open),
             Quantile::Triangular(d) => d.inverse_cdf(u),
+            Quantile::LogUniform { ln_min, ln_width } => (ln_min + u * ln_width).exp(),
             Quantile::TruncatedNormal {
                 mean,
                 sd,
@@ -148,6 +156,7 @@ impl std::fmt::Display for Distribution {
             Distribution::Triangular { min, mode, max } => {
                 write!(f, "triangular {min} to {max}, mode {mode}")
             }
+            Distribution::LogUniform { min, max } => write!(f, "log-uniform {min} to {max}"),
             Distribution::TruncatedNormal { mean, sd, min, max } => {
                 write!(
                     f,
@@ -196,6 +205,15 @@ impl Distribution {
                 Ok(Quantile::Triangular(
                     Triangular::new(min, max, mode).map_err(|e| err(&e))?,
                 ))
+            }
+            Distribution::LogUniform { min, max } => {
+                finite(name, &[("min", min), ("max", max)])?;
+                positive(name, "min", min)?;
+                ordered(name, min, max)?;
+                Ok(Quantile::LogUniform {
+                    ln_min: min.ln(),
+                    ln_width: (max / min).ln(),
+                })
             }
             Distribution::TruncatedNormal { mean, sd, min, max } => {
                 finite(

@@ -804,9 +804,10 @@ fn parse_distribution(obj: &Obj, path: &str, scale: f64) -> Result<Distribution,
         "lognormal" => (&["mu", "sigma"], 2),
         "triangular" => (&["min", "mode", "max"], 3),
         "truncated_normal" => (&["mean", "sd", "min", "max"], 4),
+        "log_uniform" => (&["min", "max"], 5),
         other => {
             return Err(StudyError::new(format!(
-                "{path}.distribution: \"{other}\" is not a distribution; allowed: uniform, normal, lognormal, triangular, truncated_normal"
+                "{path}.distribution: \"{other}\" is not a distribution; allowed: uniform, normal, lognormal, triangular, truncated_normal, log_uniform"
             )))
         }
     };
@@ -843,6 +844,10 @@ fn parse_distribution(obj: &Obj, path: &str, scale: f64) -> Result<Distribution,
         3 => Distribution::Triangular {
             min: g("min")? * scale,
             mode: g("mode")? * scale,
+            max: g("max")? * scale,
+        },
+        5 => Distribution::LogUniform {
+            min: g("min")? * scale,
             max: g("max")? * scale,
         },
         _ => Distribution::TruncatedNormal {
@@ -891,6 +896,7 @@ fn check_factor_support(
     let probes: Vec<f64> = match *distribution {
         Distribution::Uniform { min, max } => vec![min, max],
         Distribution::Triangular { min, max, .. } => vec![min, max],
+        Distribution::LogUniform { min, max } => vec![min, max],
         Distribution::TruncatedNormal { min, max, .. } => vec![min, max],
         Distribution::Normal { mean, .. } => vec![mean],
         Distribution::LogNormal { mu, .. } => vec![mu.exp()],
