@@ -3,7 +3,7 @@
 //!
 //! Run: cargo bench --bench model (side by side: `-- rhs_`, `-- simulate/`; the shipped
 //! korayem2013 fidelity: `-- shipped`; each drive at its study's settings, default functions
-//! per link against 2: `-- drives/`)
+//! per link against 2: `-- drives/`; stiff gears under the implicit integrator: `-- stiff_gears/`)
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use flexsa::model::assumed_modes::system::{ForcedArm, PrescribedArm};
@@ -381,8 +381,41 @@ fn drives(c: &mut Criterion) {
     group.finish();
 }
 
+/// Stiff gears (issue 30): the mid design, geometrically exact, prescribed drive, rtol 1e-6,
+/// undamped gears of k = 1e3 to 1e9 N m/rad under `integrator=generalized_alpha`, against the
+/// rigid-joint arm under Dormand-Prince (the default) and under generalized_alpha. `cargo bench
+/// --bench model -- stiff_gears/`
+fn stiff_gears(c: &mut Criterion) {
+    let mut group = c.benchmark_group("stiff_gears");
+    group.sample_size(20);
+    let implicit = |mut p: ArmParams| {
+        p.set("integrator", "generalized_alpha").unwrap();
+        p
+    };
+    let mut runs = vec![
+        ("rigid_dopri5".to_string(), exact(mid(1e-6))),
+        (
+            "rigid_generalized_alpha".to_string(),
+            implicit(exact(mid(1e-6))),
+        ),
+    ];
+    for k in [1e3, 1e5, 1e7, 1e9] {
+        let mut p = implicit(exact(mid(1e-6)));
+        p.set_value("joint1_stiffness", k).unwrap();
+        p.set_value("joint2_stiffness", k).unwrap();
+        runs.push((format!("k{k:e}_generalized_alpha"), p));
+    }
+    for (name, p) in runs {
+        let (_, stats) = simulate_with_stats(&p).unwrap();
+        println!("{name}: {} right-hand sides", stats.rhs_evaluations);
+        group.bench_function(name, |b| b.iter(|| simulate(black_box(&p)).unwrap()));
+    }
+    group.finish();
+}
+
 criterion_group!(
     benches,
+    stiff_gears,
     drives,
     rhs,
     cholesky,

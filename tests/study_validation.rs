@@ -38,6 +38,7 @@ fn shipped_studies_are_valid() {
         names,
         [
             "elastic-joints",
+            "harmonic-drive",
             "ishigami",
             "korayem2013",
             "korayem2013-pd",

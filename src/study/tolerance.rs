@@ -80,6 +80,22 @@ pub struct Measurement {
     pub rtol: f64,
     pub base_samples: usize,
     pub shift: f64,
+    /// Whether the findings measured include the gears' twist (`joint_deflection1/2`,
+    /// `joint_residual`): a difference of two angles each held to rtol of itself, so more
+    /// sensitive to the tolerance than ve and md once the gears are stiff. A measurement with
+    /// it also covers a study without those outputs (it is the more sensitive); one without it
+    /// covers only such studies.
+    pub gear_twist: bool,
+}
+
+impl Measurement {
+    /// The same measurement, of findings without the gears' twist.
+    const fn without_twist(self) -> Measurement {
+        Measurement {
+            gear_twist: false,
+            ..self
+        }
+    }
 }
 
 const fn m(
@@ -96,6 +112,11 @@ const fn m(
         rtol,
         base_samples,
         shift,
+        // Every elastic-joint study measured has its gears' twist among its outputs.
+        gear_twist: matches!(
+            kind,
+            ArmKind::PrescribedElasticJoints | ArmKind::ForcedElasticJoints
+        ),
     }
 }
 
@@ -109,7 +130,10 @@ const fn m(
 /// with Dormand-Prince (2.9e-2 at rtol 1e-3, 8.2e-3 at 1e-6, 1.67e-3 at 1e-7); with its default
 /// 3 far less (1.30e-3 at rtol 1e-5, 7.7e-4 at 1e-6, 1.50e-3 at 1e-7, all at N = 128: at that
 /// level the shift does not fall with the tolerance), so its study ships rtol 1e-5, which holds
-/// to N = 7585.
+/// to N = 7585. The implicit generalized-alpha method on the harmonic-drive study (gears of 1e3 to
+/// 1e5 N m/rad, N = 64): its numerical dissipation of the stiff designs' vibration makes it need
+/// tight tolerances (ve and md: 1.0e-2 at rtol 1e-5, 2.2e-3 at 1e-6, 7.2e-4 at 1e-7), and
+/// the gears' twist tighter still (7.6e-3 at 1e-7), so that study ships ve and md at rtol 1e-6.
 pub const MEASURED: &[Measurement] = &[
     m(
         (ArmKind::Prescribed, 2),
@@ -167,6 +191,83 @@ pub const MEASURED: &[Measurement] = &[
         128,
         4.34e-3,
     ),
+    // The harmonic-drive study (gears of 1e3 to 1e5 N m/rad) at N = 64: with the gears' twist,
+    // then ve and md alone.
+    m(
+        (ArmKind::PrescribedElasticJoints, 2),
+        Integrator::GeneralizedAlpha,
+        1e-7,
+        64,
+        7.602e-3,
+    ),
+    m(
+        (ArmKind::PrescribedElasticJoints, 2),
+        Integrator::GeneralizedAlpha,
+        1e-6,
+        64,
+        3.608e-2,
+    ),
+    m(
+        (ArmKind::PrescribedElasticJoints, 2),
+        Integrator::GeneralizedAlpha,
+        1e-5,
+        64,
+        0.1291,
+    ),
+    m(
+        (ArmKind::PrescribedElasticJoints, 2),
+        Integrator::GeneralizedAlpha,
+        1e-4,
+        64,
+        0.6155,
+    ),
+    m(
+        (ArmKind::PrescribedElasticJoints, 2),
+        Integrator::GeneralizedAlpha,
+        1e-3,
+        64,
+        1.754,
+    ),
+    m(
+        (ArmKind::PrescribedElasticJoints, 2),
+        Integrator::GeneralizedAlpha,
+        1e-7,
+        64,
+        7.157e-4,
+    )
+    .without_twist(),
+    m(
+        (ArmKind::PrescribedElasticJoints, 2),
+        Integrator::GeneralizedAlpha,
+        1e-6,
+        64,
+        2.190e-3,
+    )
+    .without_twist(),
+    m(
+        (ArmKind::PrescribedElasticJoints, 2),
+        Integrator::GeneralizedAlpha,
+        1e-5,
+        64,
+        1.009e-2,
+    )
+    .without_twist(),
+    m(
+        (ArmKind::PrescribedElasticJoints, 2),
+        Integrator::GeneralizedAlpha,
+        1e-4,
+        64,
+        0.1061,
+    )
+    .without_twist(),
+    m(
+        (ArmKind::PrescribedElasticJoints, 2),
+        Integrator::GeneralizedAlpha,
+        1e-3,
+        64,
+        0.8072,
+    )
+    .without_twist(),
     m((ArmKind::Pd, 2), Integrator::Dopri5, 1e-3, 128, 8.6e-8),
     m((ArmKind::Torque, 2), Integrator::Dopri5, 1e-7, 128, 1.67e-3),
     m((ArmKind::Torque, 2), Integrator::Dopri5, 1e-6, 128, 8.2e-3),
@@ -242,11 +343,25 @@ pub fn prediction(
     modes: usize,
     integrator: Integrator,
     rtol: f64,
+    gear_twist: bool,
 ) -> Option<(f64, usize)> {
-    let points: Vec<&Measurement> = MEASURED
-        .iter()
-        .filter(|m| m.kind == kind && m.modes == modes && m.integrator == integrator)
-        .collect();
+    let series = |twist: bool| -> Vec<&Measurement> {
+        MEASURED
+            .iter()
+            .filter(|m| {
+                m.kind == kind
+                    && m.modes == modes
+                    && m.integrator == integrator
+                    && m.gear_twist == twist
+            })
+            .collect()
+    };
+    // Findings without the twist: their own series where measured, else the twist's (the more
+    // sensitive findings bound them).
+    let mut points = series(gear_twist);
+    if points.is_empty() && !gear_twist {
+        points = series(true);
+    }
     let first = points.first()?;
     if rtol <= first.rtol {
         return Some((first.shift, first.base_samples));
@@ -278,7 +393,18 @@ pub fn check(study: &Study) -> Option<ToleranceCheck> {
         .sequential
         .as_ref()
         .map_or(study.sampling.base_samples, |s| s.max_base_samples);
-    let measured = prediction(kind, params.modes, params.integrator, params.rtol);
+    let gear_twist = study.outputs.iter().any(|o| {
+        crate::model::JOINT_OUTPUTS
+            .iter()
+            .any(|joint| joint.name == o.name)
+    });
+    let measured = prediction(
+        kind,
+        params.modes,
+        params.integrator,
+        params.rtol,
+        gear_twist,
+    );
     let predicted_shift = measured.map(|(s, n)| s * (base_samples as f64 / n as f64).sqrt());
     let max_base_samples =
         measured.map(|(s, n)| ((MAX_SHIFT / s).powi(2) * n as f64).floor() as usize);
@@ -297,30 +423,53 @@ pub fn check(study: &Study) -> Option<ToleranceCheck> {
 mod tests {
     use super::*;
 
+    /// The gears' twist: a study with twist outputs is predicted from the series measured with
+    /// them, one without from its own series, or from the twist's where it has none.
+    #[test]
+    fn findings_with_the_gear_twist_use_their_own_measurements() {
+        let ga = Integrator::GeneralizedAlpha;
+        let kind = ArmKind::PrescribedElasticJoints;
+        assert_eq!(prediction(kind, 2, ga, 1e-6, true), Some((3.608e-2, 64)));
+        assert_eq!(prediction(kind, 2, ga, 1e-6, false), Some((2.190e-3, 64)));
+        let dp = Integrator::Dopri5;
+        assert_eq!(prediction(kind, 2, dp, 1e-3, false), Some((1.6e-4, 128)));
+        assert_eq!(
+            prediction(ArmKind::Prescribed, 2, dp, 1e-3, true),
+            None,
+            "a rigid-joint measurement has no twist"
+        );
+    }
+
     /// Truth: the table itself at its points, and the log-log interpolation between them (the
     /// geometric mean at the geometric-mean tolerance).
     #[test]
     fn interpolation_passes_through_the_measurements() {
         for p in MEASURED {
             assert_eq!(
-                prediction(p.kind, p.modes, p.integrator, p.rtol),
+                prediction(p.kind, p.modes, p.integrator, p.rtol, p.gear_twist),
                 Some((p.shift, p.base_samples))
             );
         }
         let (vv, rtol) = (Integrator::VelocityVerlet, 2e-3f64.sqrt() * 3e-3f64.sqrt());
-        let (mid, n) = prediction(ArmKind::Prescribed, 2, vv, rtol).unwrap();
+        let (mid, n) = prediction(ArmKind::Prescribed, 2, vv, rtol, false).unwrap();
         assert!((mid - (3.19e-3f64 * 3.74e-3).sqrt()).abs() < 1e-12 && n == 1024);
         assert_eq!(
-            prediction(ArmKind::Prescribed, 2, Integrator::Dopri5, 1e-6),
+            prediction(ArmKind::Prescribed, 2, Integrator::Dopri5, 1e-6, false),
             Some((8.5e-6, 1024)),
             "tighter than measured: the tightest measured"
         );
         assert_eq!(
-            prediction(ArmKind::Prescribed, 2, Integrator::Dopri5, 0.05),
+            prediction(ArmKind::Prescribed, 2, Integrator::Dopri5, 0.05, false),
             None
         );
         assert_eq!(
-            prediction(ArmKind::ForcedElasticJoints, 2, Integrator::Dopri5, 1e-6),
+            prediction(
+                ArmKind::ForcedElasticJoints,
+                2,
+                Integrator::Dopri5,
+                1e-6,
+                true
+            ),
             None
         );
     }

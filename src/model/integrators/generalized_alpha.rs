@@ -22,14 +22,18 @@
 //! # Newton's method
 //! The unknown is a1 (the position components' accelerations). The iteration matrix
 //! I - beta' J_q - gamma' J_v (beta' = h^2 beta (1 - alpha_f)/(1 - alpha_m), gamma' likewise with
-//! h gamma) comes from the Jacobians J_q = da/dq, J_v = da/dv, by forward differences (2 P
-//! right-hand sides for P positions), kept across steps and refreshed only when the iteration
-//! contracts too slowly: the stiff part of the arm (bending stiffness, gear springs, damping) is
-//! linear, so an old Jacobian still solves it in one or two iterations. The matrix is refactored
-//! only when h changes by more than `REFACTOR_RATIO`. The iterate is accepted when its estimated
-//! distance from the solution, in positions, is below `NEWTON_TOL` of the error tolerance; the
-//! step's end state is then the one the last right-hand side was evaluated at, so the torques and
-//! stresses it leaves for the observer belong to the accepted state.
+//! h gamma) comes from the Jacobians J_q = da/dq, J_v = da/dv, by forward differences (2 P + 1
+//! right-hand sides for P positions), kept across steps and refreshed after a step that
+//! contracted by less than `SLOW_CONTRACTION` per iteration or failed to converge: the stiff part
+//! of the arm (bending stiffness, gear springs, damping) is linear, so an old Jacobian still
+//! solves it in one or two iterations. The matrix (P x P, LU with partial pivoting) is
+//! refactored when the step shrinks or grows by more than `REFACTOR_RATIO`; a step the controller
+//! would grow by less keeps the factored size. The iteration stops when Hairer and Wanner's
+//! estimate of the corrected iterate's distance from the solution, in positions, is below
+//! `NEWTON_TOL` of the error tolerance. The step ends at that iterate, whose accelerations are the
+//! step's (not those of the last right-hand side, which differ by the residual that the stiff
+//! modes amplify); the torques and stresses the observer reads come from the last right-hand
+//! side, at a state within that distance.
 //!
 //! # Error control
 //! The local position error of the Newmark family, (beta - 1/6) h^2 (acc1 - acc0)
@@ -37,6 +41,13 @@
 //! PI step controller as velocity Verlet. A mode the step does not resolve enters acc with the
 //! amplitude it has left after the dissipation, so while a stiff mode still carries more than
 //! the tolerance the step resolves it.
+//!
+//! # Measured (docs/model.md, "Stiff gears")
+//! Mid design, prescribed drive, geometrically exact, rtol 1e-6: gears of 1e7 and 1e9 N m/rad in
+//! 18,326 and 19,218 right-hand sides, where Dormand-Prince needs 5.46 million and does not
+//! finish; the rigid arm in about as many as Dormand-Prince. The harmonic-drive study at N = 64
+//! takes 18.6 s at rtol 1e-6 against 774 s for Dormand-Prince at rtol 1e-8 (stability-bound at
+//! any rtol), but its dissipation needs rtol 1e-6 there.
 
 use nalgebra::{SMatrix, SVector};
 
@@ -46,7 +57,8 @@ use super::{
 };
 
 /// Spectral radius at infinite step of the method: a mode far above 1/h is multiplied by this
-/// per step.
+/// per step. Chosen, not tuned: enough dissipation to clear a stiff gear's ringing in a few
+/// steps, little enough that the resolved modes keep their amplitude (the oscillator test).
 pub const RHO_INFINITY: f64 = 0.8;
 
 const SAFETY: f64 = 0.9;
@@ -62,8 +74,8 @@ const NEWTON_MAX: usize = 6;
 const NEWTON_TOL: f64 = 0.01;
 /// Contraction per iteration above which the Jacobian is refreshed after the step.
 const SLOW_CONTRACTION: f64 = 0.3;
-/// Step ratio outside [1 / REFACTOR_RATIO, REFACTOR_RATIO] at which the matrix is refactored; a
-/// step within it is kept at the factored size.
+/// Growth of the step up to which the factored size is kept; a smaller step, or a larger growth,
+/// refactors the matrix.
 const REFACTOR_RATIO: f64 = 1.25;
 
 /// The method's coefficients at spectral radius `rho`.
