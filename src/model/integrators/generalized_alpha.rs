@@ -52,8 +52,8 @@
 use nalgebra::{SMatrix, SVector};
 
 use super::{
-    error_norm, retry_non_finite, start, step_guard, IntegrationFailure, OdeSystem, StateLayout,
-    Stats, Step, Tolerances,
+    error_norm, position_tolerances, retry_non_finite, start, step_guard, IntegrationFailure,
+    OdeSystem, PiController, StateLayout, Stats, Step, Tolerances,
 };
 
 /// Spectral radius at infinite step of the method: a mode far above 1/h is multiplied by this
@@ -61,12 +61,6 @@ use super::{
 /// steps, little enough that the resolved modes keep their amplitude (the oscillator test).
 pub const RHO_INFINITY: f64 = 0.8;
 
-const SAFETY: f64 = 0.9;
-const PI_THIS: f64 = 0.7 / 3.0;
-const PI_LAST: f64 = 0.4 / 3.0;
-const ERR_LAST_MIN: f64 = 1e-4;
-const FAC_MIN: f64 = 0.2;
-const FAC_MAX: f64 = 5.0;
 /// Newton iterations per attempt before the Jacobian is refreshed (or, when it is fresh, the
 /// step shrunk).
 const NEWTON_MAX: usize = 6;
@@ -115,17 +109,10 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
     let c = Coefficients::new(RHO_INFINITY);
     let span = t_end - t0;
     let mut stats = Stats::default();
-    let mut position_tol = *tol;
-    let mut is_position = [false; S];
+    let position_tol = position_tolerances(tol, layout);
     let mut is_velocity = [false; S];
-    for &(p, v, n) in layout {
-        is_position[p..p + n].iter_mut().for_each(|x| *x = true);
+    for &(_, v, n) in layout {
         is_velocity[v..v + n].iter_mut().for_each(|x| *x = true);
-    }
-    for (i, position) in is_position.iter().enumerate() {
-        if !position {
-            position_tol.atol[i] = f64::INFINITY;
-        }
     }
     let mut y = y0;
     let mut t = t0;
@@ -160,8 +147,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
     let mut probe = SVector::<f64, S>::zeros();
     let mut error = SVector::<f64, S>::zeros();
     let mut non_finite_in_a_row = 0;
-    let mut rejected_last = false;
-    let mut last_term = 1.0f64;
+    let mut controller = PiController::new();
     // eta of the last converged step (Hairer's start value for the first).
     let mut eta_last = 1.0f64;
     let mut last = false;
@@ -291,7 +277,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
             size_prev = size;
         }
         if !converged {
-            rejected_last = true;
+            controller.rejected_otherwise();
             last = false;
             eta_last = 1.0;
             if diverged && !f_new.iter().all(|v| v.is_finite()) {
@@ -342,13 +328,11 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
         if !err.is_finite() {
             h = retry_non_finite(&mut non_finite_in_a_row, t, h, &mut stats)?;
             last = false;
-            rejected_last = true;
+            controller.rejected_otherwise();
             inverse = None;
             continue;
         }
-        let fac = (SAFETY * err.max(1e-12).powf(-PI_THIS) * last_term).clamp(FAC_MIN, FAC_MAX);
         if err <= 1.0 {
-            last_term = err.max(ERR_LAST_MIN).powf(PI_LAST);
             stats.accepted += 1;
             observer(&Step::hermite(t, h, y, &f, y_new, f_new, y_new));
             f_prev = f;
@@ -358,14 +342,11 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
             acc = acc_new;
             t = t_new;
             jacobian_fresh = false;
-            let fac = if rejected_last { fac.min(1.0) } else { fac };
-            rejected_last = false;
-            h = (h * fac).min(span);
+            h = controller.accepted(h, err).min(span);
         } else {
-            rejected_last = true;
             last = false;
             stats.rejected += 1;
-            h *= fac.min(1.0);
+            h = controller.rejected(h, err);
         }
     }
     Ok((y, stats))

@@ -135,6 +135,81 @@ pub(crate) fn error_norm<const S: usize>(
     (sum / S as f64).sqrt()
 }
 
+/// Tolerances that see the positions of `layout` only (every other component's atol infinite):
+/// the second-order integrators control the positions' error; velocities and quadratures follow.
+pub(crate) fn position_tolerances<const S: usize>(
+    tol: &Tolerances<S>,
+    layout: &StateLayout,
+) -> Tolerances<S> {
+    let mut position_tol = *tol;
+    let mut is_position = [false; S];
+    for &(p, _, n) in layout {
+        is_position[p..p + n].iter_mut().for_each(|x| *x = true);
+    }
+    for (i, position) in is_position.iter().enumerate() {
+        if !position {
+            position_tol.atol[i] = f64::INFINITY;
+        }
+    }
+    position_tol
+}
+
+/// Gustafsson's PI step-size controller for a local error of order 3, shared by the second-order
+/// integrators (why: `verlet`'s docs): h 0.9 err^(-0.7/3) err_prev^(0.4/3) within [0.2, 5] h, no
+/// growth right after a rejection, err_prev the last accepted step's error (floored at 1e-4, as
+/// Hairer's DOPRI5, so that a vanishing error does not throttle the next step).
+pub(crate) struct PiController {
+    /// err_prev^(0.4/3) of the last accepted step (1 before the first).
+    last_term: f64,
+    rejected_last: bool,
+}
+
+impl PiController {
+    const SAFETY: f64 = 0.9;
+    const PI_THIS: f64 = 0.7 / 3.0;
+    const PI_LAST: f64 = 0.4 / 3.0;
+    const ERR_LAST_MIN: f64 = 1e-4;
+    const FAC_MIN: f64 = 0.2;
+    const FAC_MAX: f64 = 5.0;
+
+    pub(crate) fn new() -> PiController {
+        PiController {
+            last_term: 1.0,
+            rejected_last: false,
+        }
+    }
+
+    fn factor(&self, err: f64) -> f64 {
+        (Self::SAFETY * err.max(1e-12).powf(-Self::PI_THIS) * self.last_term)
+            .clamp(Self::FAC_MIN, Self::FAC_MAX)
+    }
+
+    /// The next step after an accepted step h of error `err` (<= 1), before the span's cap.
+    pub(crate) fn accepted(&mut self, h: f64, err: f64) -> f64 {
+        let fac = self.factor(err);
+        self.last_term = err.max(Self::ERR_LAST_MIN).powf(Self::PI_LAST);
+        let fac = if self.rejected_last {
+            fac.min(1.0)
+        } else {
+            fac
+        };
+        self.rejected_last = false;
+        h * fac
+    }
+
+    /// The step to retry after step h was rejected for its error `err` (> 1).
+    pub(crate) fn rejected(&mut self, h: f64, err: f64) -> f64 {
+        self.rejected_last = true;
+        h * self.factor(err).min(1.0)
+    }
+
+    /// A step rejected for another reason (a non-finite state, Newton's method): the next
+    /// accepted step may not grow.
+    pub(crate) fn rejected_otherwise(&mut self) {
+        self.rejected_last = true;
+    }
+}
+
 /// Non-finite steps in a row (each shrinking h tenfold) before a run is failed.
 const NON_FINITE_LIMIT: usize = 30;
 

@@ -47,25 +47,14 @@
 use nalgebra::SVector;
 
 use super::{
-    error_norm, retry_non_finite, start, step_guard, IntegrationFailure, OdeSystem, Stats, Step,
-    Tolerances,
+    error_norm, position_tolerances, retry_non_finite, start, step_guard, IntegrationFailure,
+    OdeSystem, PiController, Stats, Step, Tolerances,
 };
 
 /// Which state components are positions and where their velocities are: blocks of (position
 /// start, velocity start, length). All other components are quadratures (integrals of the state,
 /// trapezoidal rule, outside the error control).
 pub type StateLayout = [(usize, usize, usize)];
-
-const SAFETY: f64 = 0.9;
-/// PI exponents of the error of this step and of the last accepted one (0.7/k and 0.4/k for a
-/// local error of order k = 3).
-const PI_THIS: f64 = 0.7 / 3.0;
-const PI_LAST: f64 = 0.4 / 3.0;
-/// Floor of the last accepted error in the PI term (as Hairer's 1e-4 in DOPRI5), so that a step
-/// with a vanishing error does not throttle the next one.
-const ERR_LAST_MIN: f64 = 1e-4;
-const FAC_MIN: f64 = 0.2;
-const FAC_MAX: f64 = 5.0;
 
 /// Integrates from (t0, y0) to t_end, calling `observer` after every accepted step. Returns
 /// y(t_end) and the step counters.
@@ -80,17 +69,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
 ) -> Result<(SVector<f64, S>, Stats), IntegrationFailure> {
     let span = t_end - t0;
     let mut stats = Stats::default();
-    // The error norm sees the positions only.
-    let mut position_tol = *tol;
-    let mut is_position = [false; S];
-    for &(p, _, n) in layout {
-        is_position[p..p + n].iter_mut().for_each(|x| *x = true);
-    }
-    for (i, position) in is_position.iter().enumerate() {
-        if !position {
-            position_tol.atol[i] = f64::INFINITY;
-        }
-    }
+    let position_tol = position_tolerances(tol, layout);
     let mut y = y0;
     let mut t = t0;
     let (mut f, mut h) = start(system, t, &y, span, tol, &mut stats)?;
@@ -100,9 +79,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
     let mut f_new = SVector::<f64, S>::zeros();
     let mut error = SVector::<f64, S>::zeros();
     let mut non_finite_in_a_row = 0;
-    let mut rejected_last = false;
-    // err_last^PI_LAST of the last accepted step (err_last = 1 before the first).
-    let mut last_term = 1.0f64;
+    let mut controller = PiController::new();
     let mut last = false;
     while !last {
         step_guard(&stats, tol, t, h, span, non_finite_in_a_row > 0)?;
@@ -134,27 +111,22 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
         if !err.is_finite() || !y_new.iter().all(|v| v.is_finite()) {
             h = retry_non_finite(&mut non_finite_in_a_row, t, h, &mut stats)?;
             last = false;
-            rejected_last = true;
+            controller.rejected_otherwise();
             continue;
         }
         non_finite_in_a_row = 0;
-        let fac = (SAFETY * err.max(1e-12).powf(-PI_THIS) * last_term).clamp(FAC_MIN, FAC_MAX);
         if err <= 1.0 {
-            last_term = err.max(ERR_LAST_MIN).powf(PI_LAST);
             stats.accepted += 1;
             observer(&Step::hermite(t, h, y, &d, y_new, d_new, y_stage));
             y = y_new;
             f = f_new;
             d = d_new;
             t = t_new;
-            let fac = if rejected_last { fac.min(1.0) } else { fac };
-            rejected_last = false;
-            h = (h * fac).min(span);
+            h = controller.accepted(h, err).min(span);
         } else {
-            rejected_last = true;
             last = false;
             stats.rejected += 1;
-            h *= fac.min(1.0);
+            h = controller.rejected(h, err);
         }
     }
     Ok((y, stats))
