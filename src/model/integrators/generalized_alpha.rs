@@ -44,7 +44,7 @@
 //!
 //! # Measured (docs/model.md, "Stiff gears")
 //! Mid design, prescribed drive, geometrically exact, rtol 1e-6: gears of 1e7 and 1e9 N m/rad in
-//! 18,326 and 19,218 right-hand sides, where Dormand-Prince needs 5.46 million and does not
+//! 18,269 and 19,218 right-hand sides, where Dormand-Prince needs 5.46 million and does not
 //! finish; the rigid arm in about as many as Dormand-Prince. The harmonic-drive study at N = 64
 //! takes 18.6 s at rtol 1e-6 against 774 s for Dormand-Prince at rtol 1e-8 (stability-bound at
 //! any rtol), but its dissipation needs rtol 1e-6 there.
