@@ -6,9 +6,8 @@
 //! per link against 2: `-- drives/`; stiff gears under the implicit integrator: `-- stiff_gears/`)
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use flexsa::model::assumed_modes::system::{ForcedArm, PrescribedArm};
-use flexsa::model::drive::TorqueLaw;
-use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm, ExactForced, ExactPrescribed};
+use flexsa::model::drive::{ForcedArm, PrescribedArm, TorqueLaw};
+use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm};
 use flexsa::model::integrals::ModalArm;
 use flexsa::model::integrators::dopri5::integrate;
 use flexsa::model::integrators::{OdeSystem, Tolerances};
@@ -52,7 +51,7 @@ fn shipped(p: ArmParams) -> ArmParams {
     p
 }
 
-type Mid = PrescribedArm<'static, 2, 6, 4, 9>;
+type Mid = PrescribedArm<'static, ModalArm<2>, 6, 4, 9>;
 
 /// One right-hand side of each formulation (2 functions per link, 8 nodes per link in the
 /// geometrically exact one) on the mid design and the stiff corner, prescribed drive (what the
@@ -88,7 +87,8 @@ fn rhs(c: &mut Criterion) {
             })
         });
         let arm: &'static ExactArm<2, 6, K> = Box::leak(Box::new(ExactArm::new(&p)));
-        let mut exact: ExactPrescribed<'static, 2, 6, 4, K, 9> = ExactPrescribed::new(arm, profile);
+        let mut exact: PrescribedArm<'static, ExactArm<2, 6, K>, 6, 4, 9> =
+            PrescribedArm::new(arm, profile);
         flexsa::model::drive::ArmSystem::set_segment(&mut exact, &segments[0]);
         prescribed.bench_function(format!("{name}_geometrically_exact"), |b| {
             b.iter(|| {
@@ -123,7 +123,8 @@ fn rhs(c: &mut Criterion) {
         let profile = Profile::new(&p);
         let (segments, _) = profile.segments();
         let law = TorqueLaw::new(&p);
-        let mut modal: ForcedArm<'static, 2, 6, 14> = ForcedArm::new(design, profile, law);
+        let mut modal: ForcedArm<'static, ModalArm<2>, 6, 14> =
+            ForcedArm::new(design, profile, law);
         flexsa::model::drive::ArmSystem::set_segment(&mut modal, &segments[0]);
         forced.bench_function(format!("{name}_assumed_modes"), |b| {
             b.iter(|| {
@@ -132,7 +133,8 @@ fn rhs(c: &mut Criterion) {
             })
         });
         let arm: &'static ExactArm<2, 6, K> = Box::leak(Box::new(ExactArm::new(&p)));
-        let mut exact: ExactForced<'static, 2, 6, K, 14> = ExactForced::new(arm, profile, law);
+        let mut exact: ForcedArm<'static, ExactArm<2, 6, K>, 6, 14> =
+            ForcedArm::new(arm, profile, law);
         flexsa::model::drive::ArmSystem::set_segment(&mut exact, &segments[0]);
         forced.bench_function(format!("{name}_geometrically_exact"), |b| {
             b.iter(|| {

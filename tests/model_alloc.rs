@@ -8,8 +8,8 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use flexsa::model::assumed_modes::system::PrescribedArm;
-use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm, ExactPrescribed};
+use flexsa::model::drive::PrescribedArm;
+use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm};
 use flexsa::model::integrals::ModalArm;
 use flexsa::model::integrators::OdeSystem;
 use flexsa::model::profile::Profile;
@@ -46,7 +46,8 @@ static GLOBAL: Counting = Counting;
 fn simulation_and_rhs_do_not_allocate() {
     let params = ArmParams::default();
     let design = ModalArm::<2>::new(&params);
-    let system: PrescribedArm<2, 6, 4, 9> = PrescribedArm::new(&design, Profile::new(&params));
+    let system: PrescribedArm<ModalArm<2>, 6, 4, 9> =
+        PrescribedArm::new(&design, Profile::new(&params));
     let y = SVector::<f64, 9>::from_element(1e-3);
     let mut dy = SVector::<f64, 9>::zeros();
     let before = allocations();
@@ -67,7 +68,8 @@ fn simulation_and_rhs_do_not_allocate() {
     // (the per-design tables are built inside `simulate`, on the stack as well).
     const K: usize = nodes_per_link(2);
     let arm = ExactArm::<2, 6, K>::new(&params);
-    let exact: ExactPrescribed<2, 6, 4, K, 9> = ExactPrescribed::new(&arm, Profile::new(&params));
+    let exact: PrescribedArm<ExactArm<2, 6, K>, 6, 4, 9> =
+        PrescribedArm::new(&arm, Profile::new(&params));
     for i in 0..1000 {
         exact.rhs(i as f64 * 1e-3, &y, &mut dy);
     }

@@ -5,10 +5,8 @@
 //! deflection, quadrature convergence, and failure (not panic) on bad states.
 
 use flexsa::model::basis::{shape_functions, ShapeFunction};
-use flexsa::model::drive::{ArmSystem, TorqueLaw};
-use flexsa::model::geometrically_exact::{
-    nodes_per_link, ExactArm, ExactForced, ExactPrescribed, LinkRule,
-};
+use flexsa::model::drive::{ArmSystem, ForcedArm, PrescribedArm, TorqueLaw};
+use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm, LinkRule};
 use flexsa::model::integrals::ModalArm;
 use flexsa::model::integrators::dopri5::integrate;
 use flexsa::model::integrators::{Step, Tolerances};
@@ -687,7 +685,7 @@ fn outputs_converge_in_the_nodes() {
     ) -> (f64, f64) {
         let arm = ExactArm::<N, NQ, K>::new(p);
         let profile = Profile::new(p);
-        let mut system = ExactPrescribed::<N, NQ, NF, K, S>::new(&arm, profile);
+        let mut system = PrescribedArm::<ExactArm<N, NQ, K>, NQ, NF, S>::new(&arm, profile);
         let mut atol = SVector::<f64, S>::zeros();
         for i in 0..2 {
             for j in 0..N {
@@ -827,7 +825,8 @@ fn strain_energy_is_the_shared_stiffness_of_the_basis_shapes() {
 /// fixed K nodes per link: a reference outside the production node ladder.
 fn bang_bang_reference<const K: usize>(p: &ArmParams) -> (f64, f64) {
     let arm = ExactArm::<2, 6, K>::new(p);
-    let mut system = ExactForced::<2, 6, K, 14>::new(&arm, Profile::new(p), TorqueLaw::new(p));
+    let mut system =
+        ForcedArm::<ExactArm<2, 6, K>, 6, 14>::new(&arm, Profile::new(p), TorqueLaw::new(p));
     let (f, total) = (arm.design.frequency, p.length1 + p.length2);
     let mut atol = SVector::<f64, 14>::zeros();
     for r in 0..2 {

@@ -32,121 +32,14 @@
 //! does not integrate (a prescribed link angle, a prescribed or absent motor) stay constant (zero
 //! derivative) and are read from the profile instead.
 
-use std::cell::Cell;
+use nalgebra::SVector;
 
-use nalgebra::{SMatrix, SVector};
-
-use super::assumed_modes::dynamics::Configuration as ModalConfiguration;
-use super::drive::{solve_spd, ArmSystem, Observation, TorqueLaw};
-use super::geometrically_exact::assembly::{Configuration as ExactConfiguration, ExactArm};
-use super::integrals::ModalArm;
+use super::drive::{solve_spd, ArmSystem, Observation, Observed, TorqueLaw};
+use super::formulation::ArmFormulation;
 use super::integrators::OdeSystem;
 use super::integrators::StateLayout;
 use super::params::{ArmParams, DriveKind};
 use super::profile::{JointMotion, Piece, Profile, Segment};
-
-/// What the joint system needs from an arm formulation: the link side of the equations.
-pub trait ArmFormulation<const NQ: usize> {
-    type Configuration;
-    fn configuration(&self, q: &SVector<f64, NQ>) -> Self::Configuration;
-    /// M(Q) and h(Q, Q').
-    fn mass_and_velocity_forces(
-        &self,
-        cfg: &Self::Configuration,
-        qd: &SVector<f64, NQ>,
-    ) -> (SMatrix<f64, NQ, NQ>, SVector<f64, NQ>);
-    /// The links' restoring and damping forces K Q + D Q'.
-    fn link_forces(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NQ>;
-    /// Q'^T D Q', W.
-    fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64;
-    /// p_ee - p_rigid(theta) in link 1's root frame, m.
-    fn link1_frame_deflection(&self, cfg: &Self::Configuration) -> [f64; 2];
-    /// Root stresses from the torques on the links' side of the joints and Q'', Pa
-    /// ([`ModalArm::root_stress`]).
-    fn root_stress(&self, link_torque: [f64; 2], accel: &SVector<f64, NQ>) -> [f64; 2];
-    /// Rigid-arm inverse dynamics along a joint motion, N m (the PD feed-forward).
-    fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2];
-    /// The discretisation's resolution measure (the geometrically exact quadrature tail).
-    fn tail(&self, _cfg: &Self::Configuration) -> f64 {
-        0.0
-    }
-}
-
-impl<const N: usize, const NQ: usize> ArmFormulation<NQ> for ModalArm<N> {
-    type Configuration = ModalConfiguration<N>;
-    #[inline]
-    fn configuration(&self, q: &SVector<f64, NQ>) -> ModalConfiguration<N> {
-        ModalArm::configuration(self, q)
-    }
-    #[inline]
-    fn mass_and_velocity_forces(
-        &self,
-        cfg: &ModalConfiguration<N>,
-        qd: &SVector<f64, NQ>,
-    ) -> (SMatrix<f64, NQ, NQ>, SVector<f64, NQ>) {
-        (self.mass_matrix_at(cfg), self.velocity_forces_at(cfg, qd))
-    }
-    #[inline]
-    fn link_forces(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NQ> {
-        self.elastic_forces(q, qd)
-    }
-    #[inline]
-    fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64 {
-        self.damping_power(qd)
-    }
-    #[inline]
-    fn link1_frame_deflection(&self, cfg: &ModalConfiguration<N>) -> [f64; 2] {
-        self.deflection_in_link1_frame(cfg)
-    }
-    #[inline]
-    fn root_stress(&self, link_torque: [f64; 2], accel: &SVector<f64, NQ>) -> [f64; 2] {
-        ModalArm::root_stress(self, link_torque, accel)
-    }
-    #[inline]
-    fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2] {
-        ModalArm::rigid_torque::<NQ>(self, reference)
-    }
-}
-
-impl<const N: usize, const NQ: usize, const K: usize> ArmFormulation<NQ> for ExactArm<N, NQ, K> {
-    type Configuration = ExactConfiguration<K>;
-    #[inline]
-    fn configuration(&self, q: &SVector<f64, NQ>) -> ExactConfiguration<K> {
-        ExactArm::configuration(self, q)
-    }
-    #[inline]
-    fn mass_and_velocity_forces(
-        &self,
-        cfg: &ExactConfiguration<K>,
-        qd: &SVector<f64, NQ>,
-    ) -> (SMatrix<f64, NQ, NQ>, SVector<f64, NQ>) {
-        ExactArm::mass_and_velocity_forces(self, cfg, qd)
-    }
-    #[inline]
-    fn link_forces(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NQ> {
-        self.design.elastic_forces(q, qd)
-    }
-    #[inline]
-    fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64 {
-        self.design.damping_power(qd)
-    }
-    #[inline]
-    fn link1_frame_deflection(&self, cfg: &ExactConfiguration<K>) -> [f64; 2] {
-        self.deflection_in_link1_frame(cfg)
-    }
-    #[inline]
-    fn root_stress(&self, link_torque: [f64; 2], accel: &SVector<f64, NQ>) -> [f64; 2] {
-        self.design.root_stress(link_torque, accel)
-    }
-    #[inline]
-    fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2] {
-        ExactArm::rigid_torque(self, reference.angle, reference.rate, reference.accel)
-    }
-    #[inline]
-    fn tail(&self, cfg: &ExactConfiguration<K>) -> f64 {
-        self.resolution(cfg)
-    }
-}
 
 /// Index of the first motor angle in the jointed state (after Q and Q').
 pub const fn motor_offset(nq: usize) -> usize {
@@ -205,9 +98,8 @@ pub struct JointedArm<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize
     gears: Gears,
     piece: Piece,
     bang_sign: f64,
-    /// Observation and tail of the latest step-end stage (`rhs_at_step_end`).
-    latest: Cell<(f64, SVector<f64, S>, Observation, f64)>,
-    worst_tail: Cell<f64>,
+    /// The latest step end's observation and the largest tail seen.
+    observed: Observed<S>,
 }
 
 impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> JointedArm<'a, A, NQ, S> {
@@ -228,14 +120,13 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> JointedArm<'a, 
             },
             piece: Piece::Accelerate,
             bang_sign: 1.0,
-            latest: Cell::new((f64::NAN, SVector::zeros(), Observation::default(), 0.0)),
-            worst_tail: Cell::new(0.0),
+            observed: Observed::new(),
         }
     }
 
     /// Largest quadrature tail over the states the outputs were taken from.
     pub fn worst_tail(&self) -> f64 {
-        self.worst_tail.get()
+        self.observed.worst_tail()
     }
 
     /// Whether joint r's link angle is prescribed (a rigid joint under the prescribed drive).
@@ -491,7 +382,7 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const S: usize> OdeSystem<S>
     fn rhs_at_step_end(&self, t: f64, y: &SVector<f64, S>, dy: &mut SVector<f64, S>) {
         let e = self.evaluate(t, y, true);
         self.write(&e, y, dy);
-        self.latest.set((t, *y, Self::observation(&e), e.tail));
+        self.observed.remember(t, y, Self::observation(&e), e.tail);
     }
 }
 
@@ -528,20 +419,15 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
         let reference = self.profile.eval(t, self.piece);
         let (q, _, motor, _) = self.states(&reference, y);
         let cfg = self.arm.configuration(&q);
-        self.worst_tail
-            .set(self.worst_tail.get().max(self.arm.tail(&cfg)));
+        self.observed.track(self.arm.tail(&cfg));
         self.commanded_deviation_squared(&cfg, &q, motor)
     }
 
     fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation {
-        let (latest_t, latest_y, observation, tail) = self.latest.get();
-        if latest_t == t && latest_y == *y {
-            self.worst_tail.set(self.worst_tail.get().max(tail));
-            return observation;
-        }
-        let e = self.evaluate(t, y, true);
-        self.worst_tail.set(self.worst_tail.get().max(e.tail));
-        Self::observation(&e)
+        self.observed.observe(t, y, || {
+            let e = self.evaluate(t, y, true);
+            (Self::observation(&e), e.tail)
+        })
     }
 
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64> {

@@ -2,8 +2,10 @@
 //! the assumed-modes derivation below (the default) and [`geometrically_exact`] (exact kinematics).
 //!
 //! # Formulations
-//! One arm description ([`params`]), two kinematic formulations behind the same interface
-//! ([`drive::ArmSystem`], one segment loop in [`simulation`]), chosen by `formulation`:
+//! One arm description ([`params`]), two kinematic formulations behind one interface
+//! ([`formulation::ArmFormulation`]: mass matrix, velocity forces, link forces, deflection), the
+//! drives written once over it ([`drive`], [`joint`]) and run by one segment loop
+//! ([`simulation`]), chosen by `formulation`:
 //! `assumed_modes` (default for `flexsa simulate`; linear kinematics, derived below) and
 //! `geometrically_exact` ([`geometrically_exact`]; exact planar kinematics of inextensible
 //! links, the cross-section angle psi_i(s) = theta + sum_j phi_ij'(s) q_ij as the field, positions
@@ -135,6 +137,7 @@ pub mod analytic;
 pub mod assumed_modes;
 pub mod basis;
 pub mod drive;
+pub mod formulation;
 pub mod geometrically_exact;
 pub mod integrals;
 pub mod integrators;

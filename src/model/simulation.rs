@@ -7,9 +7,8 @@ use nalgebra::SVector;
 use serde::Serialize;
 
 use super::assumed_modes::dynamics::with_modes;
-use super::assumed_modes::system::{ForcedArm, PrescribedArm};
-use super::drive::{ArmSystem, Observation, TorqueLaw};
-use super::geometrically_exact::{self, ExactArm, ExactForced, ExactPrescribed};
+use super::drive::{ArmSystem, ForcedArm, Observation, PrescribedArm, TorqueLaw};
+use super::geometrically_exact::{self, ExactArm};
 use super::integrals::ModalArm;
 use super::integrators::dopri5::integrate;
 use super::integrators::{generalized_alpha, verlet, IntegrationFailure, Stats, Step, Tolerances};
@@ -302,11 +301,11 @@ fn dispatch_run(
                     forced_start,
                 )
             } else if prescribed {
-                let mut system = PrescribedArm::<N, NQ, NF, SP>::new(&design, profile);
+                let mut system = PrescribedArm::<ModalArm<N>, NQ, NF, SP>::new(&design, profile);
                 run_prescribed(&mut system, &design.frequency, &profile, params, times)
             } else {
                 let law = TorqueLaw::new(params);
-                let mut system = ForcedArm::<N, NQ, SF>::new(&design, profile, law);
+                let mut system = ForcedArm::<ModalArm<N>, NQ, SF>::new(&design, profile, law);
                 run_forced(
                     &mut system,
                     &design.frequency,
@@ -383,13 +382,13 @@ fn run_exact<
         run.stats.nodes_per_link = Some(K);
         Ok((run, system.worst_tail()))
     } else if params.drive == DriveKind::Prescribed {
-        let mut system = ExactPrescribed::<N, NQ, NF, K, SP>::new(&arm, *profile);
+        let mut system = PrescribedArm::<ExactArm<N, NQ, K>, NQ, NF, SP>::new(&arm, *profile);
         let mut run = run_prescribed(&mut system, &frequency, profile, params, times)?;
         run.stats.nodes_per_link = Some(K);
         Ok((run, system.worst_tail()))
     } else {
         let law = TorqueLaw::new(params);
-        let mut system = ExactForced::<N, NQ, K, SF>::new(&arm, *profile, law);
+        let mut system = ForcedArm::<ExactArm<N, NQ, K>, NQ, SF>::new(&arm, *profile, law);
         let mut run = run_forced(
             &mut system,
             &frequency,

@@ -1,11 +1,51 @@
 //! The assumed-modes formulation (`formulation=assumed_modes`): the source paper's linear
 //! kinematics, each link's lateral deflection a sum of shape functions in its own frame.
 //! [`dynamics`]: its equations of motion (the fixed-size hot path on [`ModalArm`] and the
-//! allocating [`ArmDynamics`] the tests read); [`system`]: its drives.
-//!
-//! [`ModalArm`]: super::integrals::ModalArm
+//! allocating [`ArmDynamics`] the tests read); here: [`ModalArm`] behind the formulation
+//! interface the drives are written over ([`ArmFormulation`]).
+
+use nalgebra::{SMatrix, SVector};
+
+use super::formulation::ArmFormulation;
+use super::integrals::ModalArm;
+use super::profile::JointMotion;
 
 pub mod dynamics;
-pub mod system;
 
-pub use dynamics::ArmDynamics;
+pub use dynamics::{ArmDynamics, Configuration};
+
+impl<const N: usize, const NQ: usize> ArmFormulation<NQ> for ModalArm<N> {
+    type Configuration = Configuration<N>;
+    #[inline]
+    fn configuration(&self, q: &SVector<f64, NQ>) -> Configuration<N> {
+        ModalArm::configuration(self, q)
+    }
+    #[inline]
+    fn mass_and_velocity_forces(
+        &self,
+        cfg: &Configuration<N>,
+        qd: &SVector<f64, NQ>,
+    ) -> (SMatrix<f64, NQ, NQ>, SVector<f64, NQ>) {
+        (self.mass_matrix_at(cfg), self.velocity_forces_at(cfg, qd))
+    }
+    #[inline]
+    fn link_forces(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NQ> {
+        self.elastic_forces(q, qd)
+    }
+    #[inline]
+    fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64 {
+        self.damping_power(qd)
+    }
+    #[inline]
+    fn link1_frame_deflection(&self, cfg: &Configuration<N>) -> [f64; 2] {
+        self.deflection_in_link1_frame(cfg)
+    }
+    #[inline]
+    fn root_stress(&self, link_torque: [f64; 2], accel: &SVector<f64, NQ>) -> [f64; 2] {
+        ModalArm::root_stress(self, link_torque, accel)
+    }
+    #[inline]
+    fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2] {
+        ModalArm::rigid_torque::<NQ>(self, reference)
+    }
+}

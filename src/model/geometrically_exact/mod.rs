@@ -37,11 +37,10 @@
 //! per link for the two diagonal link blocks (factored, W_ii = L L^T), O(K N) for the rank-one
 //! link-1/link-2 coupling.
 //!
-//! Drives ([`system`]): prescribed (only the elastic rows are integrated, torques from the joint
-//! rows), pd (rigid inverse-dynamics feed-forward of the straight arm, `ExactArm::rigid_torque`,
-//! plus PD) and torque (open-loop bang-bang), the torque laws shared with the assumed-modes drives
-//! ([`TorqueLaw`](super::drive::TorqueLaw)); states, tolerances, segments and the segment loop
-//! are the assumed-modes ones (`model::simulation`).
+//! Drives: the prescribed, pd and torque drives and the elastic joints are written once for both
+//! formulations ([`drive`](super::drive), [`joint`](super::joint)) over [`ArmFormulation`],
+//! which [`ExactArm`] implements below; the PD feed-forward is the straight arm's rigid inverse
+//! dynamics (`ExactArm::rigid_torque`).
 //!
 //! # Coordinates
 //! Q = [theta1, theta2, q_11..q_1n, q_21..q_2n] (rad, rad, m...), as in the assumed-modes model;
@@ -116,13 +115,16 @@
 //!   mid and stiff designs, both formulations) and `simulate/*` (mid, stiff, floppy designs, both
 //!   formulations).
 
+use nalgebra::{SMatrix, SVector};
+
+use super::formulation::ArmFormulation;
+use super::profile::JointMotion;
+
 pub mod assembly;
 pub mod kinematics;
-pub mod system;
 
 pub use assembly::{Configuration, ExactArm};
 pub use kinematics::LinkRule;
-pub use system::{ExactForced, ExactPrescribed};
 
 /// Gauss-Legendre nodes per link for `modes` shape functions per link (see the module docs,
 /// Settings: the convergence measurements behind these counts).
@@ -144,3 +146,43 @@ pub const fn nodes_per_link(modes: usize) -> usize {
 /// every node count: integrator error at rtol 1e-6, not quadrature); above it the errors ranged
 /// from 4e-9 to 1.8e-1.
 pub const RESOLUTION_TOLERANCE: f64 = 1e-2;
+
+impl<const N: usize, const NQ: usize, const K: usize> ArmFormulation<NQ> for ExactArm<N, NQ, K> {
+    type Configuration = Configuration<K>;
+    #[inline]
+    fn configuration(&self, q: &SVector<f64, NQ>) -> Configuration<K> {
+        ExactArm::configuration(self, q)
+    }
+    #[inline]
+    fn mass_and_velocity_forces(
+        &self,
+        cfg: &Configuration<K>,
+        qd: &SVector<f64, NQ>,
+    ) -> (SMatrix<f64, NQ, NQ>, SVector<f64, NQ>) {
+        ExactArm::mass_and_velocity_forces(self, cfg, qd)
+    }
+    #[inline]
+    fn link_forces(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NQ> {
+        self.design.elastic_forces(q, qd)
+    }
+    #[inline]
+    fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64 {
+        self.design.damping_power(qd)
+    }
+    #[inline]
+    fn link1_frame_deflection(&self, cfg: &Configuration<K>) -> [f64; 2] {
+        self.deflection_in_link1_frame(cfg)
+    }
+    #[inline]
+    fn root_stress(&self, link_torque: [f64; 2], accel: &SVector<f64, NQ>) -> [f64; 2] {
+        self.design.root_stress(link_torque, accel)
+    }
+    #[inline]
+    fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2] {
+        ExactArm::rigid_torque(self, reference.angle, reference.rate, reference.accel)
+    }
+    #[inline]
+    fn tail(&self, cfg: &Configuration<K>) -> f64 {
+        self.resolution(cfg)
+    }
+}

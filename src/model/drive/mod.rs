@@ -1,7 +1,11 @@
-//! What every drive of every formulation shares: the interface the simulation loop needs from a
-//! drive's system ([`ArmSystem`]), what it observes, the prescribed joint accelerations, the
-//! joint torque laws of the full-dynamics drives ([`TorqueLaw`]) and the SPD solve. The drives
-//! themselves are each formulation's (`assumed_modes::system`, `geometrically_exact::system`).
+//! The drives, each written once over the formulation interface
+//! ([`ArmFormulation`](super::formulation::ArmFormulation)): [`prescribed`] (the joint angles
+//! follow the profile) and [`forced`] (the full dynamics under a [`TorqueLaw`]); the arm with
+//! elastic joints under any drive is [`super::joint`]. Here is what they share: the interface the
+//! simulation loop needs from a drive's system ([`ArmSystem`]), what it observes, the prescribed
+//! joint accelerations, the torque laws and the SPD solve.
+
+use std::cell::Cell;
 
 use nalgebra::{SMatrix, SVector};
 
@@ -9,6 +13,12 @@ use super::integrators::OdeSystem;
 use super::integrators::StateLayout;
 use super::params::{ArmParams, DriveKind};
 use super::profile::{JointMotion, Piece, Profile, Segment};
+
+pub mod forced;
+pub mod prescribed;
+
+pub use forced::ForcedArm;
+pub use prescribed::PrescribedArm;
 
 /// What the simulation loop needs from a drive's system besides its right-hand side.
 pub trait ArmSystem<const S: usize>: OdeSystem<S> {
@@ -55,6 +65,60 @@ pub struct Observation {
     pub root_stress: [f64; 2],
     /// |d|^2, m^2.
     pub deflection_squared: f64,
+}
+
+/// What a drive remembers between its evaluations: the latest step end's observation (an
+/// accepted step's outputs at its end point need no second evaluation) and the largest
+/// discretisation tail ([`ArmFormulation::tail`](super::formulation::ArmFormulation::tail)) of
+/// the states the outputs came from.
+pub(crate) struct Observed<const S: usize> {
+    latest: Cell<(f64, SVector<f64, S>, Observation, f64)>,
+    worst_tail: Cell<f64>,
+}
+
+impl<const S: usize> Observed<S> {
+    pub fn new() -> Self {
+        Observed {
+            latest: Cell::new((f64::NAN, SVector::zeros(), Observation::default(), 0.0)),
+            worst_tail: Cell::new(0.0),
+        }
+    }
+
+    /// Keeps the step-end stage's observation and tail at (t, y).
+    #[inline]
+    pub fn remember(&self, t: f64, y: &SVector<f64, S>, observation: Observation, tail: f64) {
+        self.latest.set((t, *y, observation, tail));
+    }
+
+    /// The observation at (t, y), a state the outputs come from: the remembered one if (t, y) is
+    /// the latest step end, else `evaluate`'s (observation, tail); the tail is tracked either way.
+    #[inline]
+    pub fn observe(
+        &self,
+        t: f64,
+        y: &SVector<f64, S>,
+        evaluate: impl FnOnce() -> (Observation, f64),
+    ) -> Observation {
+        let (latest_t, latest_y, observation, tail) = self.latest.get();
+        let (observation, tail) = if latest_t == t && latest_y == *y {
+            (observation, tail)
+        } else {
+            evaluate()
+        };
+        self.track(tail);
+        observation
+    }
+
+    /// Folds the tail of a state the outputs come from into the largest.
+    #[inline]
+    pub fn track(&self, tail: f64) {
+        self.worst_tail.set(self.worst_tail.get().max(tail));
+    }
+
+    /// Largest tail over the states the outputs were taken from.
+    pub fn worst_tail(&self) -> f64 {
+        self.worst_tail.get()
+    }
 }
 
 /// Q'' of the prescribed drives: the profile's joint accelerations and the solved elastic ones.
