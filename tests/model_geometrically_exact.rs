@@ -1,6 +1,6 @@
 //! The geometrically exact formulation (src/model/geometrically_exact/) against independent
 //! truths: circular arcs, the kinetic energy by direct quadrature of the definition, Lagrange's
-//! velocity terms from finite differences of M, conservation of energy, rotation invariance, the
+//! velocity terms from finite differences of M, rotation invariance, the
 //! assumed-modes formulation as a peer in the small-amplitude limit, inextensibility at large
 //! deflection, quadrature convergence, and failure (not panic) on bad states.
 
@@ -480,7 +480,8 @@ fn undeformed_arm_matches_the_assumed_modes_formulation() {
     }
 }
 
-/// A free-motion design: torque drive with zero amplitudes.
+/// A free-motion design: torque drive with zero amplitudes (conservation laws:
+/// tests/model_physics.rs).
 fn free_params(zeta: f64) -> ArmParams {
     let mut p = loaded_params(2);
     p.set("drive", "torque").unwrap();
@@ -502,68 +503,6 @@ fn curled_initial_state() -> (Vec<f64>, Vec<f64>) {
     let q = vec![0.3, 0.7, 0.3, -0.02, -0.3, 0.015];
     let qd = vec![1.5, -2.0, 0.5, -0.1, 0.4, 0.05];
     (q, qd)
-}
-
-/// Kinetic + strain energy, J, of the discretisation with `nodes` per link (the one a run used:
-/// the energy is conserved for the discrete system integrated).
-fn energy(p: &ArmParams, nodes: usize, q: &[f64], qd: &[f64]) -> f64 {
-    fn of<const K: usize>(p: &ArmParams, q: &[f64], qd: &[f64]) -> f64 {
-        let arm = ExactArm::<2, 6, K>::new(p);
-        let (q, qd) = (
-            SVector::<f64, 6>::from_column_slice(q),
-            SVector::<f64, 6>::from_column_slice(qd),
-        );
-        arm.kinetic_energy(&q, &qd) + arm.strain_energy(&q)
-    }
-    match nodes {
-        K2 => of::<K2>(p, q, qd),
-        16 => of::<16>(p, q, qd),
-        32 => of::<32>(p, q, qd),
-        other => panic!("no energy for {other} nodes"),
-    }
-}
-
-/// Truth: with zero torque and zero damping the system is conservative, so kinetic + strain
-/// energy is constant; from a strongly curled initial state over 2 s at rtol 1e-11 the drift is
-/// integrator error only (measured 3.5e-10 relative; bound 1e-8, as for the assumed-modes
-/// model). The discrete model is itself an exact Lagrangian system (point masses at the nodes),
-/// so the quadrature does not break conservation; the energy is that of the discretisation the
-/// run used (this curl takes the node ladder to 16 per link).
-#[test]
-fn free_motion_from_a_curled_state_conserves_energy() {
-    let p = free_params(0.0);
-    let (q0, qd0) = curled_initial_state();
-    let turns = tip_turns(&p, &SVector::<f64, 6>::from_column_slice(&q0));
-    let end = integrate_forced(&p, &q0, &qd0, 2.0).unwrap();
-    let nodes = end.nodes_per_link.expect("a geometrically exact run");
-    let e0 = energy(&p, nodes, &q0, &qd0);
-    let e1 = energy(&p, nodes, &end.q, &end.qd);
-    let drift = (e1 - e0).abs() / e0;
-    println!(
-        "tips turned {:.2}, {:.2} rad ({nodes} nodes per link): E0 = {e0} J, E(2 s) = {e1} J, relative drift {drift:.2e}",
-        turns[0], turns[1]
-    );
-    assert!(turns[0].abs() > 1.0 && turns[1].abs() > 0.8);
-    assert!(drift < 1e-8, "energy drift {drift:e}");
-}
-
-/// Truth: with damping, d/dt (T + V) = -Q'^T D Q', so the energy lost equals the integrated
-/// damping power (the extra state), to integrator accuracy: 1e-7 relative.
-#[test]
-fn damped_energy_loss_equals_dissipation() {
-    let p = free_params(0.05);
-    let (q0, qd0) = curled_initial_state();
-    let end = integrate_forced(&p, &q0, &qd0, 2.0).unwrap();
-    let nodes = end.nodes_per_link.expect("a geometrically exact run");
-    let e0 = energy(&p, nodes, &q0, &qd0);
-    let lost = e0 - energy(&p, nodes, &end.q, &end.qd);
-    let rel = ((lost - end.dissipated) / end.dissipated).abs();
-    println!(
-        "{nodes} nodes per link: E0 {e0} J, lost {lost} J, dissipated {} J (rel {rel:.2e})",
-        end.dissipated
-    );
-    assert!(lost > 0.05 * e0, "damping must remove a visible share");
-    assert!(rel < 1e-7);
 }
 
 /// Relative differences (geometrically exact - assumed modes) / assumed modes of ve and md.

@@ -2,7 +2,7 @@
 
 use flexsa::model::integrators::dopri5::integrate;
 use flexsa::model::integrators::{IntegrationFailure, OdeSystem, Tolerances};
-use flexsa::model::{integrate_forced, simulate_trajectory, ArmDynamics, ArmParams};
+use flexsa::model::{simulate_trajectory, ArmParams};
 use nalgebra::SVector;
 
 struct Oscillator(f64);
@@ -87,42 +87,6 @@ fn failures_are_typed() {
         Err(IntegrationFailure::NonFinite { t }) => assert!(t <= 0.5, "t = {t}"),
         other => panic!("expected NonFinite, got {other:?}"),
     }
-}
-
-/// Truth: the work-energy theorem. Under a constant joint torque (bang-bang drive before its
-/// switch) the torque's work tau . (theta(t) - theta(0)) equals the change of kinetic + strain
-/// energy plus the energy the modal damping removed.
-#[test]
-fn torque_drive_work_equals_energy_change_plus_dissipation() {
-    let mut p = ArmParams::default();
-    p.set("drive", "torque").unwrap();
-    for (name, value) in [
-        ("torque1", 0.8),
-        ("torque2", -0.3),
-        ("torque_switch", 1.5),
-        ("zeta", 0.03),
-        ("rtol", 1e-11),
-        ("atol", 1e-14),
-        ("payload_mass", 0.1),
-    ] {
-        p.set_value(name, value).unwrap();
-    }
-    let arm = ArmDynamics::new(&p).unwrap();
-    let n = arm.n_coords();
-    let (q0, qd0) = (vec![0.0; n], vec![0.0; n]);
-    let end = integrate_forced(&p, &q0, &qd0, 1.5).unwrap();
-    let energy = arm.kinetic_energy(&end.q, &end.qd) + arm.strain_energy(&end.q);
-    let work = 0.8 * end.q[0] - 0.3 * end.q[1];
-    let balance = (work - energy - end.dissipated).abs() / work.abs();
-    println!(
-        "work {work} J, energy {energy} J, dissipated {} J, imbalance {balance:e}",
-        end.dissipated
-    );
-    assert!(
-        end.dissipated > 1e-3 * work,
-        "damping must take a visible share"
-    );
-    assert!(balance < 1e-8);
 }
 
 /// Truth: with the rigid inverse-dynamics feed-forward, a rigid arm follows the reference exactly

@@ -1,16 +1,11 @@
 //! Elastic joints (Spong's model, `model::joint`), each test against an independent truth:
 //! (a) the two-inertia natural frequency sqrt(k (1/J_m + 1/J_l)) of one gear with rigid links
-//! and the opposite joint locked, measured from a free oscillation; (b) energy conservation
-//! without damping, and the energy lost equal to the integrated damping power (both
-//! formulations); (c) k -> infinity recovers the rigid-joint results; (d) the static gear twist
+//! and the opposite joint locked, measured from a free oscillation; (b) the conservation laws,
+//! which tests/model_physics.rs runs on every formulation and integrator with elastic joints as
+//! with rigid ones; (c) k -> infinity recovers the rigid-joint results; (d) the static gear twist
 //! under the constant-acceleration phase equals the inertial torque over k.
 
-use flexsa::model::geometrically_exact::{nodes_per_link, ExactArm};
-use flexsa::model::{
-    integrate_forced_with_motors, simulate, simulate_trajectory, simulate_with_stats, ArmDynamics,
-    ArmOutputs, ArmParams,
-};
-use nalgebra::SVector;
+use flexsa::model::{simulate, simulate_trajectory, simulate_with_stats, ArmOutputs, ArmParams};
 
 fn params(sets: &[(&str, &str)]) -> ArmParams {
     let mut p = ArmParams::default();
@@ -156,115 +151,6 @@ fn gear_frequency_with_the_motor_held_is_sqrt_k_over_link_inertia() {
         let rel = (measured - expected) / expected;
         println!("{formulation}, joint 1: J_l = {link} kg m^2, expected {expected} rad/s, measured {measured} (rel {rel:.2e})");
         assert!(rel.abs() < 2e-4, "{formulation}: relative error {rel:e}");
-    }
-}
-
-/// The mid design (flexible links), both gears elastic, free motion under zero motor torques
-/// from a twisted, spinning state.
-fn free_jointed(formulation: &str, link_zeta: &str, joint_damping: &str) -> ArmParams {
-    params(&[
-        ("formulation", formulation),
-        ("drive", "torque"),
-        // The initial state below is for 2 functions per link (the torque drive's default is 3).
-        ("modes", "2"),
-        ("torque1", "0"),
-        ("torque2", "0"),
-        ("zeta", link_zeta),
-        ("joint1_stiffness", "30"),
-        ("joint2_stiffness", "8"),
-        ("joint1_damping", joint_damping),
-        ("joint2_damping", joint_damping),
-        ("motor1_inertia", "0.02"),
-        ("motor2_inertia", "0.005"),
-        ("rtol", "1e-11"),
-    ])
-}
-
-/// Total energy, J: the arm's kinetic and strain energy (the formulation's own M and K; for the
-/// geometrically exact arm the discretisation the run used) plus the rotors' spin and the
-/// gear springs, sum 1/2 J_m theta_m'^2 + 1/2 k (theta_m - theta)^2.
-fn total_energy(
-    p: &ArmParams,
-    nodes: Option<usize>,
-    q: &[f64],
-    qd: &[f64],
-    motor: ([f64; 2], [f64; 2]),
-) -> f64 {
-    let arm = match nodes {
-        None => {
-            let d = ArmDynamics::new(p).unwrap();
-            d.kinetic_energy(q, qd) + d.strain_energy(q)
-        }
-        Some(k) => {
-            assert_eq!(
-                k,
-                nodes_per_link(2),
-                "the free run stays at the production nodes"
-            );
-            let exact = ExactArm::<2, 6, { nodes_per_link(2) }>::new(p);
-            let (q, qd) = (
-                SVector::<f64, 6>::from_column_slice(q),
-                SVector::<f64, 6>::from_column_slice(qd),
-            );
-            exact.kinetic_energy(&q, &qd) + exact.strain_energy(&q)
-        }
-    };
-    let gears: f64 = (0..2)
-        .map(|r| {
-            let twist = motor.0[r] - q[r];
-            0.5 * p.joints.motor_inertia[r].unwrap() * motor.1[r].powi(2)
-                + 0.5 * p.joints.stiffness[r].unwrap() * twist * twist
-        })
-        .sum();
-    arm + gears
-}
-
-fn initial_state() -> (Vec<f64>, Vec<f64>, ([f64; 2], [f64; 2])) {
-    let q = vec![0.2, 0.5, 0.01, -0.002, -0.01, 0.001];
-    let qd = vec![0.5, -0.8, 0.05, -0.01, 0.04, 0.005];
-    (q, qd, ([0.35, 0.3], [-1.0, 2.0]))
-}
-
-/// (b) Truth: with zero motor torques and no damping the arm with its rotors and gear springs
-/// is a conservative Lagrangian system (Spong's rotor energy 1/2 J_m theta_m'^2), so the total
-/// energy is constant: over 2 s at rtol 1e-11 the drift is integrator error only. Measured
-/// 1.7e-9 (assumed modes) and 1.9e-9 (geometrically exact); bound 1e-8, as for rigid joints.
-#[test]
-fn free_motion_with_elastic_joints_conserves_energy() {
-    for formulation in ["assumed_modes", "geometrically_exact"] {
-        let p = free_jointed(formulation, "0", "0");
-        let (q0, qd0, motor0) = initial_state();
-        let end = integrate_forced_with_motors(&p, &q0, &qd0, motor0, 2.0).unwrap();
-        let motor1 = end.motor.expect("elastic joints report their motors");
-        let e0 = total_energy(&p, end.nodes_per_link, &q0, &qd0, motor0);
-        let e1 = total_energy(&p, end.nodes_per_link, &end.q, &end.qd, motor1);
-        let drift = (e1 - e0).abs() / e0;
-        println!("{formulation}: E0 = {e0} J, E(2 s) = {e1} J, drift {drift:.2e}");
-        // The gears did work: the twist changed, so the check is not of a frozen spring.
-        assert!((motor1.0[0] - end.q[0] - (motor0.0[0] - q0[0])).abs() > 1e-3);
-        assert!(drift < 1e-8, "{formulation}: energy drift {drift:e}");
-    }
-}
-
-/// (b) Truth: dE/dt = -Q'^T D Q' - sum c (theta_m' - theta')^2, so the energy lost equals the
-/// integrated damping power of the links and the gears (the dissipated-energy state), to
-/// integrator accuracy. Measured 9e-12 and 1.6e-11 relative; bound 1e-7.
-#[test]
-fn damped_energy_loss_with_elastic_joints_equals_dissipation() {
-    for formulation in ["assumed_modes", "geometrically_exact"] {
-        let p = free_jointed(formulation, "0.02", "0.05");
-        let (q0, qd0, motor0) = initial_state();
-        let end = integrate_forced_with_motors(&p, &q0, &qd0, motor0, 2.0).unwrap();
-        let motor1 = end.motor.unwrap();
-        let e0 = total_energy(&p, end.nodes_per_link, &q0, &qd0, motor0);
-        let lost = e0 - total_energy(&p, end.nodes_per_link, &end.q, &end.qd, motor1);
-        let rel = ((lost - end.dissipated) / end.dissipated).abs();
-        println!(
-            "{formulation}: E0 {e0} J, lost {lost} J, dissipated {} J (rel {rel:.2e})",
-            end.dissipated
-        );
-        assert!(lost > 0.05 * e0, "damping must remove a visible share");
-        assert!(rel < 1e-7, "{formulation}: {rel:e}");
     }
 }
 
