@@ -188,6 +188,31 @@ fn cases() -> Vec<Case> {
             "modes",
         ),
         study_case(
+            "arm tolerance the integrator cannot meet",
+            with(
+                a(),
+                &[
+                    ("/model/fixed/integrator", s("generalized_alpha")),
+                    ("/model/fixed/rtol", n(1e-12)),
+                ],
+            ),
+            2,
+            "rtol",
+        ),
+        study_case(
+            "model check finer than the integrator meets",
+            with(
+                a(),
+                &[
+                    ("/model/fixed/integrator", s("velocity_verlet")),
+                    ("/model/fixed/rtol", n(1e-6)),
+                    ("/report/model_check", Some(json!({"rtol": 1e-11}))),
+                ],
+            ),
+            2,
+            "report.model_check.rtol",
+        ),
+        study_case(
             "arm one end angle",
             with(a(), &[("/model/fixed/theta_end", s("90"))]),
             2,
@@ -752,6 +777,18 @@ fn cases() -> Vec<Case> {
             &["simulate", "--set", "modes=7"],
             2,
             "modes",
+        ),
+        cli_case(
+            "simulate tolerance the integrator cannot meet",
+            &[
+                "simulate",
+                "--set",
+                "integrator=velocity_verlet",
+                "--set",
+                "rtol=1e-11",
+            ],
+            2,
+            "at least 1e-10 with integrator=velocity_verlet",
         ),
         cli_case(
             "simulate bad unit",

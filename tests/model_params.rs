@@ -336,3 +336,29 @@ fn every_field_is_held_to_its_physical_range() {
         "{e}"
     );
 }
+
+/// The tolerance each integrator meets (`Integrator::lowest_rtol`, measured in its rustdoc):
+/// accepted at its floor, refused just below it with a message naming the field, the
+/// integrator and the floor; Dormand-Prince's floor is the field's own 1e-13.
+#[test]
+fn each_integrator_refuses_a_tolerance_it_cannot_meet() {
+    for (integrator, floor) in [
+        ("dopri5", 1e-13),
+        ("velocity_verlet", 1e-10),
+        ("generalized_alpha", 1e-10),
+    ] {
+        let mut p = ArmParams::default();
+        p.set("integrator", integrator).unwrap();
+        p.set_value("rtol", floor).unwrap();
+        p.validate().unwrap();
+        p.rtol = floor * 0.99;
+        let message = p.validate().unwrap_err().to_string();
+        assert!(message.contains("rtol"), "{message}");
+        if integrator != "dopri5" {
+            assert!(
+                message.contains(&format!("at least 1e-10 with integrator={integrator}")),
+                "{message}"
+            );
+        }
+    }
+}

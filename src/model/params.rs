@@ -61,6 +61,39 @@ pub enum Integrator {
     GeneralizedAlpha,
 }
 
+impl Integrator {
+    pub const ALL: [Integrator; 3] = [
+        Integrator::Dopri5,
+        Integrator::VelocityVerlet,
+        Integrator::GeneralizedAlpha,
+    ];
+
+    /// The smallest rtol the integrator meets: tightening it below this leaves its results as
+    /// they are. Dormand-Prince controls every state component, down to the field's 1e-13. The
+    /// second-order methods control the positions alone against atol + rtol |q|, so their
+    /// error stops following rtol once atol dominates: measured with `flexsa simulate` against
+    /// Dormand-Prince at rtol 1e-13 on the mid design, the stiff corner and the floppy corner
+    /// (geometrically exact, default atol 1e-12 m), ve and md moved by less than 2.5x from rtol
+    /// 1e-10 to 1e-13 (mid: ve error 8.5e-8 -> 3.8e-8 under velocity Verlet; floppy 2.4e-9 ->
+    /// 1.1e-9), and on the stiff corner not at all below 1e-8 (6.4e-5 under velocity Verlet,
+    /// 4.4e-4 under generalized-alpha).
+    pub const fn lowest_rtol(self) -> f64 {
+        match self {
+            Integrator::Dopri5 => 1e-13,
+            Integrator::VelocityVerlet | Integrator::GeneralizedAlpha => 1e-10,
+        }
+    }
+
+    /// Its name in a study or `--set integrator=`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Integrator::Dopri5 => "dopri5",
+            Integrator::VelocityVerlet => "velocity_verlet",
+            Integrator::GeneralizedAlpha => "generalized_alpha",
+        }
+    }
+}
+
 /// Which shape functions span each link's deflection.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -317,18 +350,12 @@ impl ArmParams {
                 Ok(())
             }
             "integrator" => {
-                self.integrator = match text {
-                    "dopri5" => Integrator::Dopri5,
-                    "velocity_verlet" => Integrator::VelocityVerlet,
-                    "generalized_alpha" => Integrator::GeneralizedAlpha,
-                    _ => {
-                        return Err(out_of_range(
-                            name,
-                            text,
-                            "dopri5, velocity_verlet or generalized_alpha",
-                        ))
-                    }
-                };
+                self.integrator = Integrator::ALL
+                    .into_iter()
+                    .find(|i| i.name() == text)
+                    .ok_or_else(|| {
+                        out_of_range(name, text, "dopri5, velocity_verlet or generalized_alpha")
+                    })?;
                 Ok(())
             }
             "basis" => {
@@ -450,6 +477,19 @@ impl ArmParams {
             ));
         }
         self.joints.validate(self.drive)?;
+        if self.rtol < self.integrator.lowest_rtol() {
+            return Err(out_of_range(
+                "rtol",
+                &format!("{:e}", self.rtol),
+                &format!(
+                    "at least {:e} with integrator={} (its error control holds the positions \
+                     alone, and below that its results no longer follow rtol); down to 1e-13 \
+                     with integrator=dopri5",
+                    self.integrator.lowest_rtol(),
+                    self.integrator.name()
+                ),
+            ));
+        }
         if self.basis == Basis::JointLoads {
             for link in 0..2 {
                 let (length, mass_per_length) = self.link_length_and_mass_per_length(link);

@@ -270,17 +270,26 @@ fn parse_model_check(
         Some(o) => o.f64("rtol")?,
         None => None,
     }
-    // A tenth of the study's, to 12 significant digits: 1e-5 / 10 is 1.0000000000000002e-6 in
-    // binary, which the report and its warnings would otherwise print.
+    // A tenth of the study's, to 12 significant digits (1e-5 / 10 is 1.0000000000000002e-6 in
+    // binary, which the report and its warnings would otherwise print), and no finer than the
+    // integrator meets.
     .unwrap_or_else(|| {
-        format!("{:.11e}", fixed.rtol / 10.0)
+        let tenth: f64 = format!("{:.11e}", fixed.rtol / 10.0)
             .parse()
-            .expect("a formatted number parses")
+            .expect("a formatted number parses");
+        tenth.max(fixed.integrator.lowest_rtol())
     });
     if !(rtol.is_finite() && rtol > 0.0) {
         return Err(StudyError::new(format!(
             "report.model_check.rtol: {rtol} is not allowed; give a positive relative tolerance below the study's rtol {}",
             fixed.rtol
+        )));
+    }
+    let floor = fixed.integrator.lowest_rtol();
+    if rtol < floor {
+        return Err(StudyError::new(format!(
+            "report.model_check.rtol: {rtol:e} is not allowed; integrator={} meets rtol down to {floor:e} (below that its results no longer follow rtol)",
+            fixed.integrator.name()
         )));
     }
     let coarser_modes = !varied("modes") && modes < fixed.modes;
