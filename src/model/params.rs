@@ -128,7 +128,7 @@ pub enum DampingModel {
 ///   with 3, ve within 0.1 %, md within 0.9 %, root stresses within 1.8 % and final angles within
 ///   1 % of their travel, for 1.1-1.4x the right-hand sides (the torque drive is
 ///   accuracy-bound at its rtol).
-pub fn default_modes(drive: DriveKind) -> usize {
+pub const fn default_modes(drive: DriveKind) -> usize {
     match drive {
         DriveKind::Torque => 3,
         DriveKind::Prescribed | DriveKind::Pd => 2,
@@ -192,24 +192,25 @@ pub struct ArmParams {
 }
 
 impl Default for ArmParams {
-    /// The issue's defaults; the geometry is the centre of the paper's study ranges
-    /// (L = 80 cm, T = 2.5 mm, W = 5.5 cm for both links).
+    /// The named settings' defaults, and every numeric field's from its row of [`NUMERIC`]
+    /// (the geometry is the centre of the paper's study ranges: L = 80 cm, T = 2.5 mm,
+    /// W = 5.5 cm for both links; 2 joint-loads functions per link, the fewest that meet issue
+    /// 8's targets, `model::basis`).
     fn default() -> Self {
-        ArmParams {
-            length1: 0.8,
-            thickness1: 0.0025,
-            width1: 0.055,
-            length2: 0.8,
-            thickness2: 0.0025,
-            width2: 0.055,
-            density: 2700.0,
-            youngs_modulus: 70e9,
-            // The fewest joint-loads functions that meet issue 8's targets (see `model::basis`).
-            modes: default_modes(DriveKind::Prescribed),
+        let mut p = ArmParams {
+            length1: 0.0,
+            thickness1: 0.0,
+            width1: 0.0,
+            length2: 0.0,
+            thickness2: 0.0,
+            width2: 0.0,
+            density: 0.0,
+            youngs_modulus: 0.0,
+            modes: 0,
             modes_given: false,
-            zeta: 0.01,
+            zeta: 0.0,
             damping_model: DampingModel::Modal,
-            yield_strength: DEFAULT_YIELD_STRENGTH,
+            yield_strength: 0.0,
             formulation: Formulation::AssumedModes,
             basis: Basis::JointLoads,
             integrator: Integrator::Dopri5,
@@ -218,21 +219,27 @@ impl Default for ArmParams {
             joint2_inertia: 0.0,
             payload_mass: 0.0,
             payload_inertia: 0.0,
-            duration: 2.0,
-            accel_fraction: 0.2,
-            settle: 1.0,
+            duration: 0.0,
+            accel_fraction: 0.0,
+            settle: 0.0,
             profile: ProfileKind::Trapezoidal,
             drive: DriveKind::Prescribed,
-            theta_start: [0.0, 0.0],
-            theta_end: [std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2],
-            rtol: DEFAULT_RTOL,
-            atol: DEFAULT_ATOL,
-            kp: [100.0, 100.0],
-            kd: [10.0, 10.0],
-            torque: [1.0, 0.3],
-            torque_switch: 1.0,
+            theta_start: [0.0; 2],
+            theta_end: [0.0; 2],
+            rtol: 0.0,
+            atol: 0.0,
+            kp: [0.0; 2],
+            kd: [0.0; 2],
+            torque: [0.0; 2],
+            torque_switch: 0.0,
             joints: JointParams::default(),
+        };
+        for field in &NUMERIC {
+            (field.set)(&mut p, field.default);
         }
+        // Through its row `modes` counts as given; its default is the drive's (`default_modes`).
+        p.modes_given = false;
+        p
     }
 }
 
@@ -623,13 +630,15 @@ impl FieldRange {
 
 /// One numeric field of the arm, stated once: its name (the `--set` and study name), its
 /// quantity (SI unit and the units it takes), its range, what it is, and where it lives in
-/// [`ArmParams`]. Parsing, validation, `simulate --help`, the study format and the resolved
-/// definitions all read it from [`NUMERIC`]; the defaults are [`ArmParams::default`]'s.
+/// [`ArmParams`]. Parsing, validation, `simulate --help`, the study format, the resolved
+/// definitions and [`ArmParams::default`] all read it from [`NUMERIC`].
 pub struct NumericField {
     pub name: &'static str,
     pub quantity: Quantity,
     pub range: FieldRange,
     pub doc: &'static str,
+    /// Its value in [`ArmParams::default`], SI.
+    pub default: f64,
     get: fn(&ArmParams) -> f64,
     set: fn(&mut ArmParams, f64),
 }
@@ -646,6 +655,7 @@ const fn field(
     quantity: Quantity,
     range: FieldRange,
     doc: &'static str,
+    default: f64,
     (get, set): (fn(&ArmParams) -> f64, fn(&mut ArmParams, f64)),
 ) -> NumericField {
     NumericField {
@@ -653,6 +663,7 @@ const fn field(
         quantity,
         range,
         doc,
+        default,
         get,
         set,
     }
@@ -691,29 +702,32 @@ pub static NUMERIC: [NumericField; 32] = NUMERIC_ROWS;
 /// [`NUMERIC`] as a constant, for the names derived at compile time ([`ArmParams::NUMERIC_FIELDS`]);
 /// every other use reads the static (a constant this size would be copied at every use).
 const NUMERIC_ROWS: [NumericField; 32] = [
-    field("L1", Length, LENGTH, "link 1 length", place!(length1)),
+    field("L1", Length, LENGTH, "link 1 length", 0.8, place!(length1)),
     field(
         "T1",
         Length,
         THICKNESS,
         "link 1 thickness (the bending direction)",
+        0.0025,
         place!(thickness1),
     ),
-    field("W1", Length, WIDTH, "link 1 width", place!(width1)),
-    field("L2", Length, LENGTH, "link 2 length", place!(length2)),
+    field("W1", Length, WIDTH, "link 1 width", 0.055, place!(width1)),
+    field("L2", Length, LENGTH, "link 2 length", 0.8, place!(length2)),
     field(
         "T2",
         Length,
         THICKNESS,
         "link 2 thickness (the bending direction)",
+        0.0025,
         place!(thickness2),
     ),
-    field("W2", Length, WIDTH, "link 2 width", place!(width2)),
+    field("W2", Length, WIDTH, "link 2 width", 0.055, place!(width2)),
     field(
         "density",
         Density,
         FieldRange::new(1.0, true, 1e5, "a density from 1 to 1e5 kg/m^3"),
         "material density",
+        2700.0,
         place!(density),
     ),
     field(
@@ -726,6 +740,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
             "a modulus from 1 kPa to 1e18 Pa (far above any material: the rigid limit)",
         ),
         "Young's modulus",
+        70e9,
         place!(youngs_modulus),
     ),
     field(
@@ -737,6 +752,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         },
         "shape functions per link (at least 2 with basis=joint_loads; unless set, 2 under the \
          prescribed and pd drives, 3 under torque)",
+        default_modes(DriveKind::Prescribed) as f64,
         (
             |p| p.modes as f64,
             |p, v| {
@@ -750,6 +766,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Dimensionless,
         FieldRange::new(0.0, true, 10.0, "a damping ratio from 0 to 10"),
         "damping ratio of every mode (of the first under damping_model=stiffness_proportional)",
+        0.01,
         place!(zeta),
     ),
     field(
@@ -762,6 +779,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
             "a positive stress up to 1e12 Pa (e.g. 270MPa)",
         ),
         "yield strength: a design whose peak root stress exceeds it is flagged above_yield",
+        DEFAULT_YIELD_STRENGTH,
         place!(yield_strength),
     ),
     field(
@@ -769,6 +787,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Inertia,
         INERTIA,
         "hub-1 rotor inertia",
+        0.0,
         place!(hub1_inertia),
     ),
     field(
@@ -776,6 +795,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Mass,
         MASS,
         "motor-2 mass at joint 2",
+        0.0,
         place!(joint2_mass),
     ),
     field(
@@ -783,6 +803,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Inertia,
         INERTIA,
         "motor-2 inertia at joint 2",
+        0.0,
         place!(joint2_inertia),
     ),
     field(
@@ -790,6 +811,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Mass,
         MASS,
         "payload mass at the tip",
+        0.0,
         place!(payload_mass),
     ),
     field(
@@ -797,6 +819,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Inertia,
         INERTIA,
         "payload inertia at the tip",
+        0.0,
         place!(payload_inertia),
     ),
     field(
@@ -804,6 +827,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Time,
         POSITIVE_TIME,
         "motion time T",
+        2.0,
         place!(duration),
     ),
     field(
@@ -811,6 +835,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Dimensionless,
         FieldRange::new(0.0, false, 0.5, "a fraction 0 < a <= 0.5"),
         "trapezoidal profile's acceleration fraction a",
+        0.2,
         place!(accel_fraction),
     ),
     field(
@@ -818,6 +843,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Time,
         FieldRange::new(0.0, true, 1e4, "a time from 0 to 10000 s"),
         "settle time after the motion, holding the end angles",
+        1.0,
         place!(settle),
     ),
     field(
@@ -825,6 +851,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Dimensionless,
         FieldRange::new(1e-13, true, 0.1, "a relative tolerance from 1e-13 to 0.1"),
         "relative tolerance of the adaptive integrator",
+        DEFAULT_RTOL,
         place!(rtol),
     ),
     field(
@@ -837,6 +864,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
             "a positive absolute tolerance in m, at most 1e-3",
         ),
         "absolute tolerance on the elastic coordinates, m",
+        DEFAULT_ATOL,
         place!(atol),
     ),
     field(
@@ -844,6 +872,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Stiffness,
         P_GAIN,
         "PD proportional gain, joint 1",
+        100.0,
         place!(kp[0]),
     ),
     field(
@@ -851,6 +880,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Stiffness,
         P_GAIN,
         "PD proportional gain, joint 2",
+        100.0,
         place!(kp[1]),
     ),
     field(
@@ -858,6 +888,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         AngularDamping,
         D_GAIN,
         "PD derivative gain, joint 1",
+        10.0,
         place!(kd[0]),
     ),
     field(
@@ -865,6 +896,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         AngularDamping,
         D_GAIN,
         "PD derivative gain, joint 2",
+        10.0,
         place!(kd[1]),
     ),
     field(
@@ -872,6 +904,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Torque,
         TORQUE,
         "bang-bang torque amplitude, joint 1",
+        1.0,
         place!(torque[0]),
     ),
     field(
@@ -879,6 +912,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Torque,
         TORQUE,
         "bang-bang torque amplitude, joint 2",
+        0.3,
         place!(torque[1]),
     ),
     field(
@@ -886,6 +920,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Time,
         POSITIVE_TIME,
         "bang-bang switching time ts: +torque on [0, ts), -torque on [ts, 2 ts), then zero",
+        1.0,
         place!(torque_switch),
     ),
     field(
@@ -893,6 +928,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Angle,
         ANGLE,
         "joint 1 angle at t = T",
+        std::f64::consts::FRAC_PI_2,
         place!(theta_end[0]),
     ),
     field(
@@ -900,6 +936,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Angle,
         ANGLE,
         "joint 2 angle at t = T",
+        std::f64::consts::FRAC_PI_2,
         place!(theta_end[1]),
     ),
     field(
@@ -907,6 +944,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Angle,
         ANGLE,
         "joint 1 angle at t = 0",
+        0.0,
         place!(theta_start[0]),
     ),
     field(
@@ -914,6 +952,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Angle,
         ANGLE,
         "joint 2 angle at t = 0",
+        0.0,
         place!(theta_start[1]),
     ),
 ];
