@@ -6,28 +6,14 @@ use flexsa::model::modes::cantilever_root;
 use flexsa::model::{ArmDynamics, ArmParams, Basis};
 use nalgebra::DMatrix;
 
+mod common;
+use common::arms::loaded_arm;
+
 fn loaded_params(basis: Basis, modes: usize) -> ArmParams {
-    let mut p = ArmParams {
+    ArmParams {
         basis,
-        ..ArmParams::default()
-    };
-    for (name, value) in [
-        ("modes", modes as f64),
-        ("L1", 0.7),
-        ("T1", 0.003),
-        ("W1", 0.05),
-        ("L2", 0.5),
-        ("T2", 0.002),
-        ("W2", 0.06),
-        ("hub1_inertia", 2e-3),
-        ("joint2_mass", 0.2),
-        ("joint2_inertia", 3e-4),
-        ("payload_mass", 0.1),
-        ("payload_inertia", 5e-5),
-    ] {
-        p.set_value(name, value).unwrap();
+        ..loaded_arm(modes)
     }
-    p
 }
 
 fn sample_state(modes: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {

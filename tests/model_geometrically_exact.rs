@@ -15,28 +15,15 @@ use flexsa::model::profile::{Piece, Profile, Segment};
 use flexsa::model::{integrate_forced, simulate, simulate_trajectory, ArmParams, SimError};
 use nalgebra::{SMatrix, SVector};
 
+mod common;
+use common::arms::loaded_arm;
+
 /// Nodes per link at the default 2 shape functions.
 const K2: usize = nodes_per_link(2);
 
-/// Unequal links with every lumped mass and rotor, so each term of M and h is exercised.
+/// The shared loaded arm (`common::arms::loaded_arm`), geometrically exact.
 fn loaded_params(modes: usize) -> ArmParams {
-    let mut p = ArmParams::default();
-    for (name, value) in [
-        ("modes", modes as f64),
-        ("L1", 0.7),
-        ("T1", 0.003),
-        ("W1", 0.05),
-        ("L2", 0.5),
-        ("T2", 0.002),
-        ("W2", 0.06),
-        ("hub1_inertia", 2e-3),
-        ("joint2_mass", 0.2),
-        ("joint2_inertia", 3e-4),
-        ("payload_mass", 0.1),
-        ("payload_inertia", 5e-5),
-    ] {
-        p.set_value(name, value).unwrap();
-    }
+    let mut p = loaded_arm(modes);
     p.set("formulation", "geometrically_exact").unwrap();
     p
 }

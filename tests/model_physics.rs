@@ -12,6 +12,9 @@ use flexsa::model::geometrically_exact::ExactArm;
 use flexsa::model::{integrate_forced_with_motors, ArmDynamics, ArmParams, ForcedMotion};
 use nalgebra::SVector;
 
+mod common;
+use common::arms::loaded_arm;
+
 /// One way of solving the equations.
 #[derive(Clone, Copy, Debug)]
 struct Method {
@@ -75,11 +78,11 @@ fn methods() -> Vec<Method> {
     all
 }
 
-/// Unequal links with every lumped mass and rotor (each term of M and h exercised), 2 functions
-/// per link, under a constant torque (the bang-bang drive before its switch; zero: free motion),
+/// The shared loaded arm (`common::arms::loaded_arm`: unequal links, every lumped mass and
+/// rotor), 2 functions per link, under a constant torque (the bang-bang drive before its switch; zero: free motion),
 /// at the method's tolerance.
 fn arm(method: &Method, rtol: f64, zeta: f64, joint_damping: f64, torque: [f64; 2]) -> ArmParams {
-    let mut p = ArmParams::default();
+    let mut p = loaded_arm(2);
     for (name, value) in [
         ("formulation", method.formulation),
         ("integrator", method.integrator),
@@ -90,18 +93,6 @@ fn arm(method: &Method, rtol: f64, zeta: f64, joint_damping: f64, torque: [f64; 
         p.set(name, value).unwrap();
     }
     for (name, value) in [
-        ("modes", 2.0),
-        ("L1", 0.7),
-        ("T1", 0.003),
-        ("W1", 0.05),
-        ("L2", 0.5),
-        ("T2", 0.002),
-        ("W2", 0.06),
-        ("hub1_inertia", 2e-3),
-        ("joint2_mass", 0.2),
-        ("joint2_inertia", 3e-4),
-        ("payload_mass", 0.1),
-        ("payload_inertia", 5e-5),
         ("torque1", torque[0]),
         ("torque2", torque[1]),
         ("torque_switch", 10.0),

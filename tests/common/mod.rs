@@ -2,6 +2,7 @@
 //! needs.
 #![allow(dead_code)]
 
+pub mod arms;
 pub mod cli;
 pub mod studies;
 
