@@ -197,9 +197,9 @@ fn run(p: &ArmParams) -> Motion {
 }
 
 /// Truth: without torque and damping the energy is constant. Dormand-Prince at rtol 1e-11: drift
-/// measured 2.5e-10 to 3.5e-10 relative over 2 s, bound 1e-8. The second-order methods at rtol
+/// measured 1.9e-10 to 3.5e-10 relative over 2 s, bound 1e-8. The second-order methods at rtol
 /// 1e-9: measured 1.1e-6 to 5.9e-6, bound 2e-5, and since the drift must be integrator error it
-/// must also shrink with the tolerance: at rtol 1e-7 it was 10x to 110x larger (measured), at
+/// must also shrink with the tolerance: at rtol 1e-7 it was 9.7x to 93x larger (measured), at
 /// least 5x asserted. With elastic joints the gears must have twisted further (springs at work).
 #[test]
 fn free_motion_conserves_energy() {
@@ -235,9 +235,9 @@ fn free_motion_conserves_energy() {
 }
 
 /// Truth: with damping (links zeta 0.05, gears 0.05 N m s/rad) the energy lost equals the
-/// integrated damping power (the dissipated-energy state). Measured: Dormand-Prince 2.6e-12 to
-/// 9.2e-12 relative, bound 1e-10; the second-order methods 2.2e-8 to 9.5e-7, bound 1e-5. The
-/// damping must take a visible share (measured 85 % to 96 % of the energy over 2 s).
+/// integrated damping power (the dissipated-energy state). Measured: Dormand-Prince 1.5e-12 to
+/// 9.6e-12 relative, bound 1e-10; the second-order methods 2.2e-8 to 9.5e-7, bound 1e-5. The
+/// damping must take a visible share (measured 81 % to 96 % of the energy over 2 s).
 #[test]
 fn damped_energy_loss_equals_dissipation() {
     for m in methods() {
