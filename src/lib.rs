@@ -49,4 +49,6 @@ pub mod units;
 /// 3: issue 14 (velocity Verlet's PI step-size controller: new steps, so new outputs, for every
 /// `integrator=velocity_verlet` run).
 /// 4: issue 25 (root stresses from the links' equilibrium, `ModalArm::root_stress`).
-pub const MODEL_VERSION: u32 = 4;
+/// 5: issue 25 (prescribed-drive links that curl past `CURL_REFINEMENT_REACH` run again with one
+/// more function per link, `ArmParams::curl_refinement`).
+pub const MODEL_VERSION: u32 = 5;

@@ -138,10 +138,10 @@ fn assumed_modes_agrees_with_exudyn_at_small_amplitude() {
 /// every design with md/(L1+L2) >= 0.01. Peer truth: the root curvature of the converged beams
 /// (whose constraint torque agrees with EI kappa(0) to 5e-4, `checks` in the fixture). flexsa's
 /// stresses come from the links' equilibrium (`ModalArm::root_stress`); measured with the shipped
-/// 2 functions per link, geometrically exact, default manoeuvre: within 1.2 % on every design up
-/// to md/(L1+L2) = 0.85 (curvature gave up to +12.5 %). Not met on the curled 1.4 m x 1 mm
-/// design (md/(L1+L2) = 1.31): link 2 -14.7 % undamped, -12.4 % damped (3 functions: +0.3 %), so
-/// that row is held to its measured level (16 %) and the rest to the target.
+/// settings, geometrically exact, default manoeuvre: within 1.2 % on every design up to
+/// md/(L1+L2) = 0.85 with 2 functions per link (curvature gave up to +12.5 %), and on the curled
+/// 1.4 m x 1 mm design (md/(L1+L2) = 1.31), which the curl refinement runs with 3
+/// (`CURL_REFINEMENT_REACH`), within 0.5 %; with 2 it was -14.7 % undamped, -12.4 % damped on link 2.
 #[test]
 fn root_stresses_agree_with_exudyn_at_the_default_manoeuvre() {
     let f = fixture();
@@ -162,9 +162,8 @@ fn root_stresses_agree_with_exudyn_at_the_default_manoeuvre() {
             if peak < 1e6 {
                 continue;
             }
-            let bound = if row.reach_ratio > 1.0 { 0.16 } else { 0.05 };
             assert!(
-                error.abs() <= bound,
+                error.abs() <= 0.05,
                 "{} {}: link {} stress {:+.2e}",
                 row.name,
                 row.damping,

@@ -29,7 +29,7 @@ fn quasi_static_case(formulation: &str, basis: &str, modes: usize) -> [f64; 2] {
     ] {
         p.set(name, value).unwrap();
     }
-    p.modes = modes;
+    p.set_value("modes", modes as f64).unwrap();
     let out = simulate(&p).unwrap();
     let (l1, l) = (0.4, 0.8);
     let mass_per_length = p.density * p.width1 * p.thickness1;
@@ -121,4 +121,58 @@ fn free_hub_root_stress_is_the_applied_torque_over_the_section_modulus() {
             );
         }
     }
+}
+
+/// The curl refinement (`ArmParams::curl_refinement`): a prescribed-drive design whose links
+/// curl past `CURL_REFINEMENT_REACH` of the reach is simulated with one more function per link,
+/// and its outputs are then those of that count exactly; a design below it, a drive the rule
+/// does not cover, and a `modes` the user set keep their count. Truth for the stresses: the
+/// Exudyn peer on the curled 1.4 m x 1 mm design (tests/model_peer.rs, within 0.5 % now, -14.7 %
+/// on link 2 with 2 functions); here, that the refined link-2 stress is within 2 % of 5
+/// functions at rtol 1e-8, where 2 functions are 15 % off (the series converges: 3 -> 4
+/// functions moved every root stress by at most 1.7 % on about 800 korayem2013 designs).
+#[test]
+fn links_that_curl_get_one_more_function_per_link() {
+    use flexsa::model::{simulate_with_stats, CURL_REFINEMENT_REACH};
+    let arm = |settings: &[(&str, &str)]| {
+        let mut p = ArmParams::default();
+        p.set("formulation", "geometrically_exact").unwrap();
+        for (name, value) in settings {
+            p.set(name, value).unwrap();
+        }
+        p
+    };
+    let curled = [("L1", "1.4"), ("T1", "1mm"), ("L2", "1.4"), ("T2", "1mm")];
+    let (out, stats) = simulate_with_stats(&arm(&curled)).unwrap();
+    assert!(out.md > CURL_REFINEMENT_REACH * 2.8, "md {}", out.md);
+    assert_eq!(stats.functions_per_link, 3);
+    let three = simulate(&arm(&[&curled[..], &[("modes", "3")]].concat())).unwrap();
+    assert_eq!(out.peak_stress, three.peak_stress);
+    assert_eq!((out.ve, out.md), (three.ve, three.md));
+    let (given, given_stats) =
+        simulate_with_stats(&arm(&[&curled[..], &[("modes", "2")]].concat())).unwrap();
+    assert_eq!(given_stats.functions_per_link, 2);
+    let converged = simulate(&arm(
+        &[&curled[..], &[("modes", "5"), ("rtol", "1e-8")]].concat()
+    ))
+    .unwrap()
+    .peak_stress[1];
+    let error = |stress: f64| (stress / converged - 1.0).abs();
+    assert!(
+        error(out.peak_stress[1]) < 0.02,
+        "{}",
+        error(out.peak_stress[1])
+    );
+    assert!(
+        error(given.peak_stress[1]) > 0.1,
+        "{}",
+        error(given.peak_stress[1])
+    );
+    // Below the reach fraction, and under pd (where one more function does not help): unchanged.
+    let (_, mid) = simulate_with_stats(&arm(&[])).unwrap();
+    assert_eq!(mid.functions_per_link, 2);
+    let pd = [&curled[..], &[("drive", "pd"), ("rtol", "1e-6")]].concat();
+    let (pd_out, pd_stats) = simulate_with_stats(&arm(&pd)).unwrap();
+    assert!(pd_out.md > CURL_REFINEMENT_REACH * 2.8);
+    assert_eq!(pd_stats.functions_per_link, 2);
 }

@@ -244,7 +244,7 @@ fn model_check_reports_the_refined_change_of_a_seeded_subsample() {
             o.columns()[column]
         };
         let mut fine = params.clone();
-        fine.modes = 4;
+        fine.set_value("modes", 4.0).unwrap();
         // The refined rtol the report states (the default: a tenth of the study's).
         fine.rtol = check["settings"]["rtol"].as_f64().unwrap();
         assert!((fine.rtol - params.rtol / 10.0).abs() < 1e-12 * params.rtol);

@@ -53,10 +53,12 @@ pub fn subsample(study: &Study, evaluations: usize, count: usize) -> Vec<usize> 
 }
 
 /// The refined parameters of a design: the check's modes and rtol, or the design's own where
-/// a factor made those finer.
+/// a factor made those finer. The modes are fixed, so every refined run has the count the report
+/// states (no `ArmParams::curl_refinement` on top).
 pub fn refined(params: &ArmParams, spec: &ModelCheckSpec) -> ArmParams {
     let mut p = params.clone();
     p.modes = spec.modes.max(params.modes);
+    p.modes_given = true;
     p.rtol = spec.rtol.min(params.rtol);
     p
 }

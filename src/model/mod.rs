@@ -154,7 +154,7 @@ pub use outputs::{ArmOutputs, OutputField, JOINT_OUTPUTS, RIGID_OUTPUTS};
 pub use params::JointParams;
 pub use params::{
     default_modes, ArmParams, Basis, DampingModel, DriveKind, Formulation, Integrator, ParamError,
-    ProfileKind,
+    ProfileKind, CURL_REFINEMENT_REACH,
 };
 pub use simulation::{
     integrate_forced, integrate_forced_with_motors, simulate, simulate_trajectory,

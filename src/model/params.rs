@@ -6,6 +6,7 @@ use serde::{Serialize, Serializer};
 /// Fewest functions per link `basis=joint_loads` accepts (a tip force and a tip moment).
 pub const MIN_JOINT_LOADS_FUNCTIONS: usize = 2;
 
+use super::modes::MAX_MODES;
 use crate::units::{parse_quantity, Quantity};
 
 /// Joint-motion profile of the rest-to-rest manoeuvre.
@@ -134,6 +135,21 @@ pub const fn default_modes(drive: DriveKind) -> usize {
         DriveKind::Prescribed | DriveKind::Pd => 2,
     }
 }
+
+/// The end-effector deviation md / (L1 + L2) above which a prescribed-drive design on its default
+/// basis is simulated again with one more function per link (`ArmParams::curl_refinement`).
+///
+/// Why: on links that curl, 2 functions per link follow the deflection (ve, md within 1.5 %) but
+/// not the distribution of the links' inertia, so the root moment taken from the links'
+/// equilibrium is off. Measured on about 800 korayem2013 designs under the study's settings
+/// (geometrically exact, velocity Verlet at rtol 2e-3) against 4 functions at rtol 1e-5: root
+/// stresses within 4.4 % up to md / (L1 + L2) = 0.6, then 5.2-9.4 % from 0.6 to 1.0 and up to
+/// 27.8 % beyond; 3 functions bring every one of them within 1.7 %. The same holds with elastic
+/// joints (2 functions: up to 8.8 %; 3: within 1.0 %). 0.5 keeps a margin below the first
+/// design measured above 5 %. Under pd and torque the extra function does not help (pd root
+/// stresses: 12 % with 2, 9.5 % with 3 on the curled designs), so the rule is the prescribed
+/// drive's alone; the model check reports what is left (`batch::model_check`).
+pub const CURL_REFINEMENT_REACH: f64 = 0.5;
 
 /// One design of the two-link flexible arm plus its manoeuvre and integration settings. SI units
 /// throughout (m, kg, s, rad, N m). Serialised with the command-line names.
@@ -543,6 +559,22 @@ impl ArmParams {
         let link1 = self.density * self.width1 * self.thickness1 * self.length1;
         let link2 = self.density * self.width2 * self.thickness2 * self.length2;
         link1 + link2 + self.joint2_mass + self.payload_mass
+    }
+
+    /// The settings to simulate again with when a run of these reached `md` (m): one more
+    /// function per link when the prescribed drive's geometrically exact links, on the default
+    /// basis, curled past [`CURL_REFINEMENT_REACH`]; None otherwise (a `modes` the study set is
+    /// kept as it is).
+    pub fn curl_refinement(&self, md: f64) -> Option<ArmParams> {
+        let curled = md > CURL_REFINEMENT_REACH * (self.length1 + self.length2);
+        let applies = self.drive == DriveKind::Prescribed
+            && self.formulation == Formulation::GeometricallyExact
+            && !self.modes_given
+            && self.modes < MAX_MODES;
+        (curled && applies).then(|| ArmParams {
+            modes: self.modes + 1,
+            ..self.clone()
+        })
     }
 
     /// One-line summary of the design's values, for error messages.

@@ -72,6 +72,9 @@ pub struct SimStats {
     /// production count, or 2x / 4x where the links curled beyond it); None for assumed modes.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nodes_per_link: Option<usize>,
+    /// Shape functions per link of the run the outputs come from: `modes`, or one more where
+    /// the links curled (`ArmParams::curl_refinement`).
+    pub functions_per_link: usize,
 }
 
 impl SimStats {
@@ -123,7 +126,7 @@ pub fn simulate(params: &ArmParams) -> Result<ArmOutputs, SimError> {
 /// `simulate` plus the integration counters.
 pub fn simulate_with_stats(params: &ArmParams) -> Result<(ArmOutputs, SimStats), SimError> {
     params.validate()?;
-    let run = dispatch_run(params, &[], None)?;
+    let run = run_design(params, &[])?;
     let md = run.md_squared.sqrt();
     let outputs = ArmOutputs {
         ve: run.ve,
@@ -190,7 +193,7 @@ pub fn simulate_trajectory(
             allowed: format!("ascending times within [0, {end}] s"),
         }));
     }
-    Ok(dispatch_run(params, times, None)?.samples)
+    Ok(run_design(params, times)?.samples)
 }
 
 /// Integrates the full forward dynamics (the params' `pd` or `torque` law; zero amplitudes give
@@ -275,6 +278,17 @@ struct Run {
     samples: Vec<TrajectorySample>,
     /// The state at the end, in the first S entries (fixed size: no heap on the hot path).
     final_state: [f64; MAX_STATE],
+}
+
+/// One design's run from rest, simulated again with the refined settings where the first run
+/// shows links that its basis does not follow (`ArmParams::curl_refinement`); the outputs and
+/// the counters are the last run's.
+fn run_design(params: &ArmParams, times: &[f64]) -> Result<Run, SimError> {
+    let run = dispatch_run(params, times, None)?;
+    match params.curl_refinement(run.md_squared.sqrt()) {
+        Some(refined) => dispatch_run(&refined, times, None),
+        None => Ok(run),
+    }
 }
 
 fn dispatch_run(
@@ -648,7 +662,10 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
     let mut residual_squared: f64 = 0.0;
     let mut peak_torque = [0.0f64; 2];
     let mut peak_stress = [0.0f64; 2];
-    let mut stats = SimStats::default();
+    let mut stats = SimStats {
+        functions_per_link: params.modes,
+        ..SimStats::default()
+    };
     let mut samples = Vec::with_capacity(times.len());
     let mut next_sample = 0;
     let residual_start = params.duration;

@@ -11,6 +11,7 @@ pub const MIN_INTERVAL: f64 = 1e-6;
 
 /// The sampled history of one design.
 pub struct History {
+    /// Shape functions per link of the run sampled.
     pub modes: usize,
     pub samples: Vec<TrajectorySample>,
 }
@@ -29,10 +30,11 @@ impl History {
         } else {
             times[count] = end;
         }
-        Ok(History {
-            modes: params.modes,
-            samples: simulate_trajectory(params, &times)?,
-        })
+        let samples = simulate_trajectory(params, &times)?;
+        // The functions per link of the run sampled, which can exceed `modes` on curled links
+        // (`ArmParams::curl_refinement`).
+        let modes = (samples[0].coordinates.len() - 2) / 2;
+        Ok(History { modes, samples })
     }
 
     fn has_motors(&self) -> bool {
