@@ -130,10 +130,12 @@ fn free_hub_root_stress_is_the_applied_torque_over_the_section_modulus() {
 /// Exudyn peer on the curled 1.4 m x 1 mm design (tests/model_peer.rs, within 0.5 % now, -14.7 %
 /// on link 2 with 2 functions); here, that the refined link-2 stress is within 2 % of 5
 /// functions at rtol 1e-8, where 2 functions are 15 % off (the series converges: 3 -> 4
-/// functions moved every root stress by at most 1.7 % on about 800 korayem2013 designs).
+/// functions moved every root stress by at most 1.7 % on about 1,100 korayem2013 designs).
 #[test]
 fn links_that_curl_get_one_more_function_per_link() {
-    use flexsa::model::{simulate_with_stats, CURL_REFINEMENT_REACH};
+    use flexsa::model::{
+        simulate_with_stats, CURL_REFINEMENT_REACH, CURL_REFINEMENT_REACH_ELASTIC_JOINTS,
+    };
     let arm = |settings: &[(&str, &str)]| {
         let mut p = ArmParams::default();
         p.set("formulation", "geometrically_exact").unwrap();
@@ -175,4 +177,22 @@ fn links_that_curl_get_one_more_function_per_link() {
     let (pd_out, pd_stats) = simulate_with_stats(&arm(&pd)).unwrap();
     assert!(pd_out.md > CURL_REFINEMENT_REACH * 2.8);
     assert_eq!(pd_stats.functions_per_link, 2);
+    // Elastic joints have their own threshold (md also carries the gears' twist): a 0.9 m x 2 mm
+    // arm between the two keeps 2 functions, the curled one gets 3.
+    let gears = [
+        ("joint1_stiffness", "13"),
+        ("joint2_stiffness", "1.6"),
+        ("rtol", "1e-4"),
+    ];
+    let between = [("L1", "0.9"), ("T1", "2mm"), ("L2", "0.9"), ("T2", "2mm")];
+    let (out, stats) = simulate_with_stats(&arm(&[&between[..], &gears[..]].concat())).unwrap();
+    let reach_fraction = out.md / 1.8;
+    assert!(
+        reach_fraction > CURL_REFINEMENT_REACH
+            && reach_fraction < CURL_REFINEMENT_REACH_ELASTIC_JOINTS,
+        "{reach_fraction}"
+    );
+    assert_eq!(stats.functions_per_link, 2);
+    let (_, stats) = simulate_with_stats(&arm(&[&curled[..], &gears[..]].concat())).unwrap();
+    assert_eq!(stats.functions_per_link, 3);
 }

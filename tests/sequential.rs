@@ -18,19 +18,11 @@ use flexsa::study::Study;
 use serde_json::{json, Value};
 
 fn ishigami(sampling: Value, analysis: Value) -> Study {
-    let text = json!({
-        "name": "ishi",
-        "model": { "type": "ishigami" },
-        "factors": [
-            { "name": "x1", "min": -3.141592653589793, "max": 3.141592653589793 },
-            { "name": "x2", "min": -3.141592653589793, "max": 3.141592653589793 },
-            { "name": "x3", "min": -3.141592653589793, "max": 3.141592653589793 }
-        ],
-        "outputs": ["y"],
-        "sampling": sampling,
-        "analysis": analysis
-    });
-    Study::parse(&text.to_string()).unwrap()
+    let study = common::studies::with(
+        common::studies::ishigami_analytic(0),
+        &[("/sampling", Some(sampling)), ("/analysis", Some(analysis))],
+    );
+    Study::parse(&study.to_string()).unwrap()
 }
 
 /// A store in a scratch directory (removed when the directory is dropped).

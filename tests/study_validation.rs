@@ -1,6 +1,8 @@
 //! Study validation: every invalid study is rejected before anything runs, with a message that
 //! names the field, the value and what is allowed (issue 4, "Validation before any simulation").
 
+mod common;
+
 use flexsa::study::{ModelSpec, Study};
 
 fn arm_study(factors: &str, extra: &str) -> String {
@@ -273,14 +275,14 @@ fn model_check_settings_are_validated() {
     assert!(e.contains("report.model_check.rtol"), "{e}");
     let e = err(&check(r#"{ "design": 4 }"#));
     assert!(e.contains("design"), "{e}");
-    let e = err(
-        r#"{ "name": "t", "model": { "type": "ishigami" }, "factors": [
-              { "name": "x1", "min": -3.14159, "max": 3.14159 },
-              { "name": "x2", "min": -3.14159, "max": 3.14159 },
-              { "name": "x3", "min": -3.14159, "max": 3.14159 }],
-            "outputs": ["y"], "sampling": { "base_samples": 8, "seed": 1 },
-            "report": { "model_check": { "designs": 4 } } }"#,
+    let not_an_arm = common::studies::with(
+        common::studies::ishigami(8),
+        &[(
+            "/report",
+            Some(serde_json::json!({ "model_check": { "designs": 4 } })),
+        )],
     );
+    let e = err(&not_an_arm.to_string());
     assert!(
         e.contains("report.model_check") && e.contains("flexible_arm"),
         "{e}"

@@ -154,7 +154,7 @@ pub use outputs::{ArmOutputs, OutputField, JOINT_OUTPUTS, RIGID_OUTPUTS};
 pub use params::JointParams;
 pub use params::{
     default_modes, ArmParams, Basis, DampingModel, DriveKind, Formulation, Integrator, ParamError,
-    ProfileKind, CURL_REFINEMENT_REACH,
+    ProfileKind, CURL_REFINEMENT_REACH, CURL_REFINEMENT_REACH_ELASTIC_JOINTS,
 };
 pub use simulation::{
     integrate_forced, integrate_forced_with_motors, simulate, simulate_trajectory,

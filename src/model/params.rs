@@ -137,19 +137,28 @@ pub const fn default_modes(drive: DriveKind) -> usize {
 }
 
 /// The end-effector deviation md / (L1 + L2) above which a prescribed-drive design on its default
-/// basis is simulated again with one more function per link (`ArmParams::curl_refinement`).
+/// number of functions is simulated again with one more function per link (`ArmParams::curl_refinement`): rigid
+/// joints, and elastic joints (where md also carries the gears' twist).
 ///
 /// Why: on links that curl, 2 functions per link follow the deflection (ve, md within 1.5 %) but
-/// not the distribution of the links' inertia, so the root moment taken from the links'
-/// equilibrium is off. Measured on about 800 korayem2013 designs under the study's settings
-/// (geometrically exact, velocity Verlet at rtol 2e-3) against 4 functions at rtol 1e-5: root
-/// stresses within 4.4 % up to md / (L1 + L2) = 0.6, then 5.2-9.4 % from 0.6 to 1.0 and up to
-/// 27.8 % beyond; 3 functions bring every one of them within 1.7 %. The same holds with elastic
-/// joints (2 functions: up to 8.8 %; 3: within 1.0 %). 0.5 keeps a margin below the first
-/// design measured above 5 %. Under pd and torque the extra function does not help (pd root
-/// stresses: 12 % with 2, 9.5 % with 3 on the curled designs), so the rule is the prescribed
-/// drive's alone; the model check reports what is left (`batch::model_check`).
+/// not where the links' inertia sits, so the root moment taken from their equilibrium is off.
+/// Measured under the shipped studies' settings (geometrically exact, joint-load basis) against
+/// 4 functions at rtol 1e-5, largest root-stress error with 2 functions:
+/// - rigid joints (about 1,100 korayem2013 designs, velocity Verlet at rtol 2e-3): 4.9 % up to
+///   md / (L1 + L2) = 0.5, 7.2 % from 0.5 to 0.6, 16 % from 0.6 to 1.0, 34 % beyond;
+/// - elastic joints (190 elastic-joints designs, Dormand-Prince at rtol 1e-3): 2.1 % up to 0.75,
+///   then 6.8 % at 0.78 and 12 % beyond 1.0.
+///
+/// With 3 functions every one was within 1.7 % (rigid) and 1.3 % (elastic). Each threshold sits
+/// below the first design measured above 5 %. Under pd and torque one more function does not
+/// help in the same way (pd root stresses: 12 % with 2, 9.5 % with 3 on curled designs), so the
+/// rule is the prescribed drive's; the model check reports what is left (`batch::model_check`).
+/// The cost is the refined designs' second run: 1.5x for the korayem2013 study (26 % of its
+/// designs refined), 1.75x for elastic-joints (34 %) and 1.18x for harmonic-drive, side by side
+/// with the build without the rule (docs/performance.md).
 pub const CURL_REFINEMENT_REACH: f64 = 0.5;
+/// [`CURL_REFINEMENT_REACH`] with elastic joints.
+pub const CURL_REFINEMENT_REACH_ELASTIC_JOINTS: f64 = 0.7;
 
 /// One design of the two-link flexible arm plus its manoeuvre and integration settings. SI units
 /// throughout (m, kg, s, rad, N m). Serialised with the command-line names.
@@ -562,11 +571,16 @@ impl ArmParams {
     }
 
     /// The settings to simulate again with when a run of these reached `md` (m): one more
-    /// function per link when the prescribed drive's geometrically exact links, on the default
-    /// basis, curled past [`CURL_REFINEMENT_REACH`]; None otherwise (a `modes` the study set is
-    /// kept as it is).
+    /// function per link when the prescribed drive's geometrically exact links, on the drive's
+    /// default number of functions, curled past [`CURL_REFINEMENT_REACH`] (or its elastic-joint
+    /// value); None otherwise (a `modes` the study set is kept as it is).
     pub fn curl_refinement(&self, md: f64) -> Option<ArmParams> {
-        let curled = md > CURL_REFINEMENT_REACH * (self.length1 + self.length2);
+        let reach_fraction = if self.joints.is_elastic() {
+            CURL_REFINEMENT_REACH_ELASTIC_JOINTS
+        } else {
+            CURL_REFINEMENT_REACH
+        };
+        let curled = md > reach_fraction * (self.length1 + self.length2);
         let applies = self.drive == DriveKind::Prescribed
             && self.formulation == Formulation::GeometricallyExact
             && !self.modes_given

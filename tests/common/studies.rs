@@ -17,6 +17,25 @@ pub fn ishigami(n: usize) -> Value {
     })
 }
 
+/// The Ishigami function on its analytic domain [-pi, pi]^3, where its indices are known in
+/// closed form (Saltelli et al. 2008, p. 179).
+pub fn ishigami_analytic(n: usize) -> Value {
+    let pi = std::f64::consts::PI;
+    let bounds: Vec<(String, Option<Value>)> = (0..3)
+        .flat_map(|i| {
+            [
+                (format!("/factors/{i}/min"), Some(json!(-pi))),
+                (format!("/factors/{i}/max"), Some(json!(pi))),
+            ]
+        })
+        .collect();
+    let changes: Vec<(&str, Option<Value>)> = bounds
+        .iter()
+        .map(|(p, v)| (p.as_str(), v.clone()))
+        .collect();
+    with(ishigami(n), &changes)
+}
+
 pub fn arm(n: usize) -> Value {
     let f = |name: &str, min: f64, max: f64| json!({ "name": name, "min": min, "max": max, "unit": "cm" });
     json!({
