@@ -34,9 +34,9 @@ fn validate_prints_the_plan_of_a_valid_study() {
 }
 
 /// Truth: the tolerance rule's arithmetic (src/study/tolerance.rs): korayem2013 ships velocity
-/// Verlet at rtol 2e-3, measured at 3.19e-3 of the half-widths at N = 1024, so the rule holds up
-/// to N = floor(1024 (1e-2 / 3.19e-3)^2) = 10062; the same study at N = 16384 predicts
-/// 3.19e-3 sqrt(16) = 1.3e-2 and is warned about, before any work.
+/// Verlet at rtol 2e-3, measured at 2.687e-3 of the half-widths at N = 1024, so the rule holds up
+/// to N = floor(1024 (1e-2 / 2.687e-3)^2) = 14182; the same study at N = 16384 predicts
+/// 2.687e-3 sqrt(16) = 1.07e-2 and is warned about, before any work.
 #[test]
 fn validate_applies_the_tolerance_rule() {
     let o = flexsa(&["validate", &study_path("korayem2013")]);
@@ -44,7 +44,7 @@ fn validate_applies_the_tolerance_rule() {
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
         text.contains("integration tolerance: velocity_verlet at rtol 2e-3")
-            && text.contains("holds up to N = 10062")
+            && text.contains("holds up to N = 14182")
             && !text.contains("warning: integration tolerance"),
         "{text}"
     );
@@ -58,7 +58,7 @@ fn validate_applies_the_tolerance_rule() {
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
         text.contains("warning: integration tolerance: velocity_verlet at rtol 2e-3")
-            && text.contains("1.3e-2 of their half-widths at N = 16384"),
+            && text.contains("1.1e-2 of their half-widths at N = 16384"),
         "{text}"
     );
 }

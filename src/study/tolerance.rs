@@ -12,12 +12,12 @@
 //!
 //! | integrator | rtol | largest shift / half-width |
 //! |---|---|---|
-//! | dopri5 | 1e-3 | 8.5e-6 |
-//! | dopri5 | 1e-2 | 1.1e-4 |
-//! | velocity_verlet | 1e-3 | 2.45e-3 |
-//! | velocity_verlet | 1.5e-3 | 3.07e-3 |
-//! | velocity_verlet | 2e-3 | 3.19e-3 |
-//! | velocity_verlet | 3e-3 | 3.74e-3 |
+//! | dopri5 | 1e-3 | 6.5e-6 |
+//! | dopri5 | 1e-2 | 8.0e-5 |
+//! | velocity_verlet | 1e-3 | 1.98e-3 |
+//! | velocity_verlet | 1.5e-3 | 2.43e-3 |
+//! | velocity_verlet | 2e-3 | 2.69e-3 |
+//! | velocity_verlet | 3e-3 | 3.26e-3 |
 //!
 //! # The rule
 //! The shift is a bias of each design's outputs, so it does not shrink with N while the
@@ -120,76 +120,77 @@ const fn m(
     }
 }
 
-/// Every measurement, ascending rtol per (kind, functions per link, integrator). Sources:
+/// Every measurement, ascending rtol per (kind, functions per link, integrator), with model
+/// version 5 (the curl refinement) where the drive is prescribed. Sources:
 /// docs/model.md ("Integrators and the tolerance rule"). Every drive at its default number of
 /// functions (2; the torque drive also at 2, its default before it became 3). Velocity Verlet
 /// (with its PI step-size controller, model version 3) fails the rule on the torque drive, whose
-/// links whip (0.208 at N = 128, 2 functions); with elastic joints it holds only to N = 679
-/// (4.34e-3 at N = 128); on pd 19 of 128 base rows failed (step limit, measured with model
+/// links whip (0.208 at N = 128, 2 functions); with elastic joints it holds only to N = 1889
+/// (2.603e-3 at N = 128); on pd 19 of 128 base rows failed (step limit, measured with model
 /// version 2's controller). With 2 functions the torque drive is sensitive to the tolerance even
 /// with Dormand-Prince (2.9e-2 at rtol 1e-3, 8.2e-3 at 1e-6, 1.67e-3 at 1e-7); with its default
 /// 3 far less (1.30e-3 at rtol 1e-5, 7.7e-4 at 1e-6, 1.50e-3 at 1e-7, all at N = 128: at that
 /// level the shift does not fall with the tolerance), so its study ships rtol 1e-5, which holds
 /// to N = 7585. The implicit generalized-alpha method on the harmonic-drive study (gears of 1e3 to
 /// 1e5 N m/rad, N = 64): its numerical dissipation of the stiff designs' vibration makes it need
-/// tight tolerances (ve and md: 1.0e-2 at rtol 1e-5, 2.2e-3 at 1e-6, 7.2e-4 at 1e-7), and
-/// the gears' twist tighter still (7.6e-3 at 1e-7), so that study ships ve and md at rtol 1e-6.
+/// tight tolerances (ve and md: 8.2e-3 at rtol 1e-5, 1.8e-3 at 1e-6, 5.8e-4 at 1e-7), and
+/// the gears' twist tighter still (6.9e-3 at 1e-7), so that study ships ve and md at rtol 1e-6.
 pub const MEASURED: &[Measurement] = &[
     m(
         (ArmKind::Prescribed, 2),
         Integrator::Dopri5,
         1e-3,
         1024,
-        8.5e-6,
+        6.525e-6,
     ),
     m(
         (ArmKind::Prescribed, 2),
         Integrator::Dopri5,
         1e-2,
         1024,
-        1.1e-4,
+        8.047e-5,
     ),
     m(
         (ArmKind::Prescribed, 2),
         Integrator::VelocityVerlet,
         1e-3,
         1024,
-        2.45e-3,
+        1.975e-3,
     ),
     m(
         (ArmKind::Prescribed, 2),
         Integrator::VelocityVerlet,
         1.5e-3,
         1024,
-        3.07e-3,
+        2.430e-3,
     ),
     m(
         (ArmKind::Prescribed, 2),
         Integrator::VelocityVerlet,
         2e-3,
         1024,
-        3.19e-3,
+        2.687e-3,
     ),
     m(
         (ArmKind::Prescribed, 2),
         Integrator::VelocityVerlet,
         3e-3,
         1024,
-        3.74e-3,
+        3.262e-3,
     ),
     m(
         (ArmKind::PrescribedElasticJoints, 2),
         Integrator::Dopri5,
         1e-3,
         128,
-        1.6e-4,
+        1.809e-4,
     ),
     m(
         (ArmKind::PrescribedElasticJoints, 2),
         Integrator::VelocityVerlet,
         1e-3,
         128,
-        4.34e-3,
+        2.603e-3,
     ),
     // The harmonic-drive study (gears of 1e3 to 1e5 N m/rad) at N = 64: with the gears' twist,
     // then ve and md alone.
@@ -198,42 +199,42 @@ pub const MEASURED: &[Measurement] = &[
         Integrator::GeneralizedAlpha,
         1e-7,
         64,
-        7.602e-3,
+        6.878e-3,
     ),
     m(
         (ArmKind::PrescribedElasticJoints, 2),
         Integrator::GeneralizedAlpha,
         1e-6,
         64,
-        3.608e-2,
+        3.069e-2,
     ),
     m(
         (ArmKind::PrescribedElasticJoints, 2),
         Integrator::GeneralizedAlpha,
         1e-5,
         64,
-        0.1291,
+        0.1141,
     ),
     m(
         (ArmKind::PrescribedElasticJoints, 2),
         Integrator::GeneralizedAlpha,
         1e-4,
         64,
-        0.6155,
+        0.5898,
     ),
     m(
         (ArmKind::PrescribedElasticJoints, 2),
         Integrator::GeneralizedAlpha,
         1e-3,
         64,
-        1.754,
+        18.00,
     ),
     m(
         (ArmKind::PrescribedElasticJoints, 2),
         Integrator::GeneralizedAlpha,
         1e-7,
         64,
-        7.157e-4,
+        5.793e-4,
     )
     .without_twist(),
     m(
@@ -241,7 +242,7 @@ pub const MEASURED: &[Measurement] = &[
         Integrator::GeneralizedAlpha,
         1e-6,
         64,
-        2.190e-3,
+        1.773e-3,
     )
     .without_twist(),
     m(
@@ -249,7 +250,7 @@ pub const MEASURED: &[Measurement] = &[
         Integrator::GeneralizedAlpha,
         1e-5,
         64,
-        1.009e-2,
+        8.166e-3,
     )
     .without_twist(),
     m(
@@ -257,7 +258,7 @@ pub const MEASURED: &[Measurement] = &[
         Integrator::GeneralizedAlpha,
         1e-4,
         64,
-        0.1061,
+        0.1056,
     )
     .without_twist(),
     m(
@@ -265,7 +266,7 @@ pub const MEASURED: &[Measurement] = &[
         Integrator::GeneralizedAlpha,
         1e-3,
         64,
-        0.8072,
+        0.7686,
     )
     .without_twist(),
     m((ArmKind::Pd, 2), Integrator::Dopri5, 1e-3, 128, 8.6e-8),
@@ -429,10 +430,10 @@ mod tests {
     fn findings_with_the_gear_twist_use_their_own_measurements() {
         let ga = Integrator::GeneralizedAlpha;
         let kind = ArmKind::PrescribedElasticJoints;
-        assert_eq!(prediction(kind, 2, ga, 1e-6, true), Some((3.608e-2, 64)));
-        assert_eq!(prediction(kind, 2, ga, 1e-6, false), Some((2.190e-3, 64)));
+        assert_eq!(prediction(kind, 2, ga, 1e-6, true), Some((3.069e-2, 64)));
+        assert_eq!(prediction(kind, 2, ga, 1e-6, false), Some((1.773e-3, 64)));
         let dp = Integrator::Dopri5;
-        assert_eq!(prediction(kind, 2, dp, 1e-3, false), Some((1.6e-4, 128)));
+        assert_eq!(prediction(kind, 2, dp, 1e-3, false), Some((1.809e-4, 128)));
         assert_eq!(
             prediction(ArmKind::Prescribed, 2, dp, 1e-3, true),
             None,
@@ -452,10 +453,10 @@ mod tests {
         }
         let (vv, rtol) = (Integrator::VelocityVerlet, 2e-3f64.sqrt() * 3e-3f64.sqrt());
         let (mid, n) = prediction(ArmKind::Prescribed, 2, vv, rtol, false).unwrap();
-        assert!((mid - (3.19e-3f64 * 3.74e-3).sqrt()).abs() < 1e-12 && n == 1024);
+        assert!((mid - (2.687e-3f64 * 3.262e-3).sqrt()).abs() < 1e-12 && n == 1024);
         assert_eq!(
             prediction(ArmKind::Prescribed, 2, Integrator::Dopri5, 1e-6, false),
-            Some((8.5e-6, 1024)),
+            Some((6.525e-6, 1024)),
             "tighter than measured: the tightest measured"
         );
         assert_eq!(
