@@ -3,11 +3,11 @@
 use serde::ser::SerializeMap;
 use serde::{Serialize, Serializer};
 
-/// Fewest functions per link `basis=joint_loads` accepts (a tip force and a tip moment).
-pub const MIN_JOINT_LOADS_FUNCTIONS: usize = 2;
-
 use super::modes::MAX_MODES;
 use crate::units::{parse_quantity, Quantity};
+
+/// Fewest functions per link `basis=joint_loads` accepts (a tip force and a tip moment).
+pub const MIN_JOINT_LOADS_FUNCTIONS: usize = 2;
 
 /// Joint-motion profile of the rest-to-rest manoeuvre.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -794,7 +794,7 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         Dimensionless,
         FieldRange {
             integer: true,
-            ..FieldRange::new(1.0, true, 6.0, "an integer from 1 to 6")
+            ..FieldRange::new(1.0, true, MAX_MODES as f64, "an integer from 1 to 6")
         },
         "shape functions per link (at least 2 with basis=joint_loads; unless set, 2 under the \
          prescribed and pd drives, 3 under torque)",
