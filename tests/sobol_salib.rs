@@ -1,7 +1,7 @@
 //! Agreement with SALib 1.6.0, the peer tool (fixture: tests/fixtures/salib_make_fixture.py,
 //! versions recorded in tests/fixtures/salib_sobol.json).
 
-use flexsa::analysis::sobol::analyze_with_resamples;
+use flexsa::analysis::sobol::{analyze_with_resamples, DrawnRows};
 use flexsa::analysis::{analyze, Estimate, Estimator, SobolIndices, SobolOptions};
 use flexsa::sampling::{
     read_outputs_csv, saltelli, Factor, FactorSpace, Layout, RowOrder, SaltelliOptions,
@@ -199,7 +199,15 @@ fn bootstrap_on_salib_resamples_equals_salib() {
         })
         .collect();
     assert_eq!(rows.len(), c["num_resamples"].as_u64().unwrap() as usize);
-    let s = analyze_with_resamples(&l, &outputs(&c), 0.95, &rows).unwrap();
+    // SALib's `r` matrix: row n, column b is the n-th row resample b draws.
+    let positions: Vec<i64> = (0..l.base_samples)
+        .flat_map(|n| rows.iter().map(move |r| r[n] as i64))
+        .collect();
+    let drawn = DrawnRows {
+        positions: &positions,
+        resamples: rows.len(),
+    };
+    let s = analyze_with_resamples(&l, &outputs(&c), 0.95, Estimator::Salib, drawn, &[]).unwrap();
     let half = |e: &[Estimate]| e.iter().map(|e| e.half_width).collect::<Vec<_>>();
     let lo = |e: &[Estimate]| e.iter().map(|e| e.ci_low).collect::<Vec<_>>();
     let hi = |e: &[Estimate]| e.iter().map(|e| e.ci_high).collect::<Vec<_>>();

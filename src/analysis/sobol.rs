@@ -293,24 +293,34 @@ pub fn analyze_many(
         .collect()
 }
 
-/// As [`analyze`] with SALib's estimator, but with the bootstrap resamples given:
-/// `resamples[r]` lists the `used_base_rows` positions (each in `0..used_base_rows`) drawn by
-/// resample `r`. For checking against a peer tool that reports its resampled rows (SALib); not
-/// the usual entry point.
-#[doc(hidden)]
+/// The rows each bootstrap resample draws, given instead of drawn: SALib's `r` matrix, row-major
+/// (`used_base_rows` x `resamples`), so `positions[n * resamples + b]` is the `n`-th position
+/// (in `0..used_base_rows`) that resample `b` draws. SALib's `sobol.analyze` makes it with
+/// `numpy.random.default_rng(seed).integers(N, size=(N, num_resamples))`.
+#[derive(Clone, Copy, Debug)]
+pub struct DrawnRows<'a> {
+    pub positions: &'a [i64],
+    pub resamples: usize,
+}
+
+/// As [`analyze_named`], but with the bootstrap's resampled rows given ([`DrawnRows`]): what a
+/// peer tool that reports its draws (SALib) computes from the same draws. For that peer's
+/// users (the Python package) and for checking against it; not the usual entry point.
 pub fn analyze_with_resamples(
     layout: &Layout,
     outputs: &[f64],
     confidence: f64,
-    resamples: &[Vec<usize>],
+    estimator: Estimator,
+    drawn: DrawnRows<'_>,
+    names: &[&str],
 ) -> Result<SobolIndices, AnalysisError> {
     check_options(
         layout,
         &SobolOptions {
-            bootstrap: resamples.len(),
+            bootstrap: drawn.resamples,
             confidence,
             seed: 0,
-            estimator: Estimator::Salib,
+            estimator,
         },
     )?;
     let rpb = layout.rows_per_base();
@@ -321,30 +331,40 @@ pub fn analyze_with_resamples(
                 .all(|v| v.is_finite())
         })
         .count();
-    // Each resample draws as many rows as are used, from positions 0..used.
-    if let Some(bad) = resamples
+    let (positions, count) = (drawn.positions, drawn.resamples);
+    if positions.len() != used * count {
+        return Err(AnalysisError::InvalidOption {
+            option: "resamples",
+            value: format!("{} positions", positions.len()),
+            allowed: format!(
+                "must be {used} used base rows x {count} resamples = {} positions",
+                used * count
+            ),
+        });
+    }
+    if let Some(bad) = positions
         .iter()
-        .position(|r| r.len() != used || r.iter().any(|&i| i >= used))
+        .position(|&i| !(0..used as i64).contains(&i))
     {
         return Err(AnalysisError::InvalidOption {
             option: "resamples",
-            value: format!("resample {bad}"),
-            allowed: format!("each resample must list exactly {used} positions, each below {used}"),
+            value: format!("position {} of resample {}", positions[bad], bad % count),
+            allowed: format!("each position must lie in 0..{used}"),
         });
     }
-    let counts = |r: usize, w: &mut [f64]| {
-        for &i in &resamples[r] {
-            w[i] += 1.0;
+    let counts = |b: usize, w: &mut [f64]| {
+        for n in 0..used {
+            w[positions[n * count + b] as usize] += 1.0;
         }
     };
     Ok(estimate(
         layout,
         &[outputs],
-        resamples.len(),
+        count,
         confidence,
-        Estimator::Salib,
+        estimator,
         &counts,
-        &[],
+        names,
     )
     .remove(0)?)
 }

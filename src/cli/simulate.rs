@@ -3,21 +3,12 @@
 use std::path::Path;
 
 use flexsa::files::{check_writable, write_atomic};
-use flexsa::model::{simulate_with_stats, ArmOutputs, ArmParams, SimStats};
+use flexsa::model::{simulate_with_stats, SimulationRecord};
 use flexsa::report::history::{self, History};
 use flexsa::study::{ModelSpec, Study};
 
 use super::exit::{invalid, runtime, Failure};
 use super::{load_study, print};
-
-/// What `simulate` prints: the outputs, the validity flag, the integration counters, the design.
-#[derive(serde::Serialize)]
-pub struct SimulateReport<'a> {
-    #[serde(flatten)]
-    outputs: ArmOutputs,
-    stats: SimStats,
-    params: &'a ArmParams,
-}
 
 pub fn cmd_simulate(
     study: Option<&Path>,
@@ -75,12 +66,10 @@ pub fn cmd_simulate(
         write_atomic(path, |out| sampled.write_csv(out))
             .map_err(|e| runtime(format!("cannot write {}: {e}", path.display())))?;
     }
-    let report = SimulateReport {
+    let record = SimulationRecord {
         outputs,
         stats,
         params: &params,
     };
-    let mut text = serde_json::to_string_pretty(&report).expect("outputs serialise");
-    text.push('\n');
-    print(&text)
+    print(&record.to_json())
 }

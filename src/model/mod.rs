@@ -158,5 +158,5 @@ pub use params::{
 };
 pub use simulation::{
     integrate_forced, integrate_forced_with_motors, simulate, simulate_trajectory,
-    simulate_with_stats, ForcedMotion, SimError, SimStats, TrajectorySample,
+    simulate_with_stats, ForcedMotion, SimError, SimStats, SimulationRecord, TrajectorySample,
 };

@@ -123,6 +123,25 @@ pub fn simulate(params: &ArmParams) -> Result<ArmOutputs, SimError> {
     simulate_with_stats(params).map(|(outputs, _)| outputs)
 }
 
+/// One simulation as `flexsa simulate` prints it and the Python package's `simulate` returns it:
+/// the outputs, the validity flags, the integration counters and the design.
+#[derive(Debug, serde::Serialize)]
+pub struct SimulationRecord<'a> {
+    #[serde(flatten)]
+    pub outputs: ArmOutputs,
+    pub stats: SimStats,
+    pub params: &'a ArmParams,
+}
+
+impl SimulationRecord<'_> {
+    /// Pretty JSON with a final newline.
+    pub fn to_json(&self) -> String {
+        let mut text = serde_json::to_string_pretty(self).expect("outputs serialise");
+        text.push('\n');
+        text
+    }
+}
+
 /// `simulate` plus the integration counters.
 pub fn simulate_with_stats(params: &ArmParams) -> Result<(ArmOutputs, SimStats), SimError> {
     params.validate()?;

@@ -330,13 +330,16 @@ impl Study {
             crate::files::read_limited(path, crate::files::MAX_STUDY_BYTES).map_err(|e| {
                 StudyError::new(format!("cannot read study file {}: {e}", path.display()))
             })?;
-        let study =
-            Study::parse(&text).map_err(|e| StudyError::new(format!("{}: {e}", path.display())))?;
-        // A study file as written (a report's resolved definition lists every field, factors
-        // included, and is parsed without this rule).
-        let value: Value = serde_json::from_str(&text).expect("parsed above");
-        check_fixed_collisions(&value, &study.factors)
-            .map_err(|e| StudyError::new(format!("{}: {e}", path.display())))?;
+        Study::parse_written(&text).map_err(|e| StudyError::new(format!("{}: {e}", path.display())))
+    }
+
+    /// A study as a user writes it (a file's text, or the Python package's dict as JSON):
+    /// [`Study::parse`] plus the rule that a fixed setting may not also be a factor (a report's
+    /// resolved definition lists every field, factors included, and is parsed without it).
+    pub fn parse_written(text: &str) -> Result<Study, StudyError> {
+        let study = Study::parse(text)?;
+        let value: Value = serde_json::from_str(text).expect("parsed above");
+        check_fixed_collisions(&value, &study.factors)?;
         Ok(study)
     }
 
