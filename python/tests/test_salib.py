@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from SALib.analyze import sobol as salib_analyze
+from SALib.sample import saltelli as salib_saltelli
 from SALib.sample import sobol as salib_sample
 
 import flexsa
@@ -33,6 +34,18 @@ def test_sample_equals_salib_row_for_row(name, problem, model, second_order, ski
         problem, 1024, calc_second_order=second_order, scramble=False, skip_values=skip_values
     )
     assert ours.shape == theirs.shape
+    assert np.array_equal(ours, theirs)
+
+
+@pytest.mark.parametrize("name,problem,model", CASES)
+@pytest.mark.parametrize("second_order", [True, False])
+@pytest.mark.parametrize("skip_values", [None, 1, 4096])
+def test_sample_equals_salibs_older_saltelli_sample(name, problem, model, second_order, skip_values):
+    """SALib's deprecated `saltelli.sample` (its own Sobol generator), whose default skips the
+    power of two at or above N (1024 here)."""
+    skip = {} if skip_values is None else {"skip_values": skip_values}
+    theirs = salib_saltelli.sample(problem, 1024, calc_second_order=second_order, **skip)
+    ours = flexsa.sample(problem, 1024, calc_second_order=second_order, skip_values=skip_values or 1024)
     assert np.array_equal(ours, theirs)
 
 
