@@ -79,8 +79,12 @@ def test_run_equals_the_command_line_and_the_store_round_trips(cli, tmp_path):
     assert without_run(again) == without_run(ours)
 
 
+# The child installs Python's own SIGINT handler (KeyboardInterrupt), as an interactive Python
+# or a notebook kernel has it: a process started in the background inherits SIGINT ignored, and
+# Python then keeps it ignored.
 STOPPED = """
-import sys, flexsa
+import signal, sys, flexsa
+signal.signal(signal.SIGINT, signal.default_int_handler)
 try:
     flexsa.run(sys.argv[1], store=sys.argv[2], threads=1)
 except KeyboardInterrupt:
