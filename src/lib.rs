@@ -51,4 +51,5 @@ pub mod units;
 /// 4: issue 25 (root stresses from the links' equilibrium, `ModalArm::root_stress`).
 /// 5: issue 25 (prescribed-drive links that curl past `CURL_REFINEMENT_REACH` run again with one
 /// more function per link, `ArmParams::curl_refinement`).
-pub const MODEL_VERSION: u32 = 5;
+/// 6: issue 26 (the `first_frequency` output: every arm store gains its column).
+pub const MODEL_VERSION: u32 = 6;

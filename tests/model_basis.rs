@@ -251,6 +251,60 @@ fn joint_locked_frequencies_match_the_exact_stepped_beam() {
     }
 }
 
+/// Truth: the same exact joint-locked frequency (the 8x8 determinant). The `first_frequency`
+/// output (Hz, `flexsa::model::frequency`: joint-loads basis, `FREQUENCY_FUNCTIONS` per link)
+/// within 0.001 % of it on every design (measured: 0.00026 % at most), whatever the study's own
+/// basis and number of functions,
+/// and under the pd drive with elastic gears too (joint-locked: joint angles held, gears
+/// rigid). The error with 2, 3 and 4 functions is printed.
+#[test]
+fn first_frequency_output_matches_the_exact_stepped_beam() {
+    use flexsa::model::frequency::{first_frequency, FREQUENCY_FUNCTIONS};
+    use flexsa::model::DriveKind;
+    for case in &CASES {
+        let reference = params(case, Basis::ClampedFree, 6);
+        let cantilever = [
+            (reference.length1, sections(&reference)[0]),
+            (reference.length2, sections(&reference)[1]),
+        ]
+        .map(|(l, (m, ei))| (1.875f64 / l).powi(2) * (ei / m).sqrt());
+        let exact = exact_locked_frequencies(
+            &reference,
+            1,
+            1e-4 * cantilever[0].min(cantilever[1]),
+            40.0 * cantilever[0].max(cantilever[1]),
+        )[0] / std::f64::consts::TAU;
+        let errors: Vec<String> = (2..=4)
+            .map(|n| {
+                let (m, k, _) =
+                    locked_blocks(&ArmDynamics::new(&params(case, Basis::JointLoads, n)).unwrap());
+                let w = generalised_frequencies(&m, &k)[0];
+                format!(
+                    "{n}: {:+.5} %",
+                    100.0 * (w / std::f64::consts::TAU / exact - 1.0)
+                )
+            })
+            .collect();
+        println!(
+            "{:18} exact {exact:.5} Hz; joint-loads functions {}",
+            case.name,
+            errors.join(", ")
+        );
+        let mut geared = params(case, Basis::ClampedFree, 1);
+        geared.drive = DriveKind::Pd;
+        geared.joints.stiffness = [Some(300.0), Some(80.0)];
+        geared.joints.motor_inertia = [Some(0.01), Some(0.005)];
+        for p in [params(case, Basis::ClampedFree, 2), geared] {
+            let f = first_frequency(&p).unwrap();
+            assert!(
+                (f / exact - 1.0).abs() < 1e-5,
+                "{}: {f} Hz against {exact} Hz ({FREQUENCY_FUNCTIONS} functions)",
+                case.name
+            );
+        }
+    }
+}
+
 /// Tip deflection of the end effector, linear in q: v1(L1) + L2 v1'(L1) + v2(L2), m.
 fn linear_tip_deflection(arm: &ArmDynamics, p: &ArmParams, q: &DVector<f64>) -> f64 {
     let n = p.modes;

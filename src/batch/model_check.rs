@@ -9,13 +9,20 @@ use rand::SeedableRng;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::model::{simulate, ArmOutputs, ArmParams};
+use crate::model::{simulate, ArmOutputs, ArmParams, RIGID_OUTPUTS};
 use crate::study::{ModelCheckSpec, Study, ARM_OUTPUTS};
 
 use super::evaluator::StudyEvaluator;
 
-/// How many arm outputs are compared: all but the last, mass, which no discretisation changes.
-pub const CHECKED: usize = ARM_OUTPUTS.len() - 1;
+/// How many arm outputs are compared: all but the design's properties (mass, first frequency),
+/// which no discretisation of the run changes; they come last.
+pub const CHECKED: usize = {
+    let mut n = 0;
+    while n < RIGID_OUTPUTS.len() && !RIGID_OUTPUTS[n].of_design {
+        n += 1;
+    }
+    n
+};
 
 /// The outputs compared, in [`ARM_OUTPUTS`] order.
 pub const CHECKED_OUTPUTS: &[&str] = ARM_OUTPUTS.split_at(CHECKED).0;
@@ -198,10 +205,11 @@ pub fn simulated(evaluator: &StudyEvaluator, point: &[f64]) -> Option<[f64; CHEC
 mod tests {
     use super::*;
 
-    /// The one output left out is mass.
+    /// The outputs left out are the design's properties, and they are the last ones.
     #[test]
-    fn every_arm_output_but_mass_is_checked() {
-        assert_eq!(ARM_OUTPUTS[CHECKED], "mass");
-        assert!(!CHECKED_OUTPUTS.contains(&"mass"));
+    fn every_arm_output_of_a_run_is_checked() {
+        assert_eq!(&ARM_OUTPUTS[CHECKED..], ["mass", "first_frequency"]);
+        assert!(RIGID_OUTPUTS[CHECKED..].iter().all(|o| o.of_design));
+        assert!(RIGID_OUTPUTS[..CHECKED].iter().all(|o| !o.of_design));
     }
 }

@@ -138,6 +138,7 @@ pub mod assumed_modes;
 pub mod basis;
 pub mod drive;
 pub mod formulation;
+pub mod frequency;
 pub mod geometrically_exact;
 pub mod integrals;
 pub mod integrators;

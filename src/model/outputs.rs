@@ -20,6 +20,8 @@ pub struct ArmOutputs {
     pub peak_stress: [f64; 2],
     /// Arm mass (links + lumped masses), kg.
     pub mass: f64,
+    /// First joint-locked natural frequency, Hz ([`super::frequency`]).
+    pub first_frequency: f64,
     /// md > 5% of (L1 + L2): outside small-deflection theory (information, not an error).
     pub small_deflection_exceeded: bool,
     /// A peak root stress exceeds `yield_strength`: the link would yield (information).
@@ -42,6 +44,10 @@ pub struct OutputField {
     pub name: &'static str,
     pub unit: &'static str,
     pub doc: &'static str,
+    /// A property of the design (mass, first frequency), the same whatever the run's
+    /// discretisation: the discretisation check leaves it out. The design properties come last
+    /// among [`RIGID_OUTPUTS`].
+    pub of_design: bool,
     read: fn(&ArmOutputs) -> f64,
 }
 
@@ -55,12 +61,25 @@ const fn output(
         name,
         unit,
         doc,
+        of_design: false,
         read,
     }
 }
 
+const fn of_design(
+    name: &'static str,
+    unit: &'static str,
+    doc: &'static str,
+    read: fn(&ArmOutputs) -> f64,
+) -> OutputField {
+    OutputField {
+        of_design: true,
+        ..output(name, unit, doc, read)
+    }
+}
+
 /// Every arm's outputs, in column order.
-pub const RIGID_OUTPUTS: [OutputField; 8] = [
+pub const RIGID_OUTPUTS: [OutputField; 9] = [
     output(
         "ve",
         "m^2 s",
@@ -98,11 +117,18 @@ pub const RIGID_OUTPUTS: [OutputField; 8] = [
         "peak bending stress at the root of link 2",
         |o| o.peak_stress[1],
     ),
-    output(
+    of_design(
         "mass",
         "kg",
         "arm mass: both links plus `joint2_mass` and `payload_mass`",
         |o| o.mass,
+    ),
+    of_design(
+        "first_frequency",
+        "Hz",
+        "first natural frequency of the joint-locked straight arm (both joint angles held): the \
+         links' bending with motor 2 and the payload",
+        |o| o.first_frequency,
     ),
 ];
 
@@ -137,7 +163,7 @@ impl OutputField {
 
 impl ArmOutputs {
     /// The rigid-joint outputs as columns, in [`RIGID_OUTPUTS`] order.
-    pub fn columns(&self) -> [f64; 8] {
+    pub fn columns(&self) -> [f64; RIGID_OUTPUTS.len()] {
         std::array::from_fn(|i| RIGID_OUTPUTS[i].read(self))
     }
 }
