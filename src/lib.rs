@@ -16,7 +16,8 @@
 //! 3. [`report`] (which reads a [`store`] for the HTML report's figures) and [`store`];
 //! 4. [`batch`] (a study's designs evaluated in parallel, the discretisation check);
 //! 5. [`study`] (the definition and its design);
-//! 6. [`model`], [`sampling`] and [`analysis`] (which reads the sampling's layout);
+//! 6. [`model`], [`sampling`], [`analysis`] (which reads the sampling's layout) and [`optimize`]
+//!    (constrained minimisation over a box, the problem apart from the solver);
 //! 7. [`units`], [`files`], [`interrupt`], [`timestamp`], [`exit`].
 //!
 //! A value type lives in the lowest layer that uses it: the sequential settings in
@@ -29,6 +30,7 @@ pub mod exit;
 pub mod files;
 pub mod interrupt;
 pub mod model;
+pub mod optimize;
 pub mod pipeline;
 pub mod report;
 pub mod sampling;

@@ -1,0 +1,265 @@
+//! Constrained minimisation over a box of factors: the problem ([`Problem`]: an objective and
+//! constraints g_i(x) >= 0, evaluated together, as one simulation gives every output) apart from
+//! the solver ([`minimize`]: COBYLA, Powell's derivative-free method with linear models of each
+//! constraint, from the `cobyla` crate) and what it records ([`Minimum::history`]: every
+//! evaluation, in order, for a store).
+//!
+//! The solver works in the unit cube (each factor scaled to [0, 1] by its bounds, so a step means
+//! the same share of every range) from one or more starting points, and returns the best
+//! feasible point over all starts (or, with none feasible, the least infeasible one). An
+//! evaluation that fails (a simulation that does not finish) counts as infeasible by a whole
+//! unit on every constraint with the worst objective seen, so COBYLA steps away from it.
+
+use std::cell::RefCell;
+
+/// A minimisation problem over a box.
+pub trait Problem {
+    /// The box: `(lower, upper)` per factor, lower < upper.
+    fn bounds(&self) -> &[(f64, f64)];
+    /// How many constraints [`Problem::evaluate`] returns.
+    fn constraints(&self) -> usize;
+    /// The objective and the constraints' values at `x` (factor units; each constraint met
+    /// where its value is >= 0, ideally scaled so that 1 is a large violation), or `None` where
+    /// `x` cannot be evaluated.
+    fn evaluate(&self, x: &[f64]) -> Option<Evaluation>;
+}
+
+/// What one point gives.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluation {
+    pub objective: f64,
+    /// g_i(x), met where >= 0.
+    pub constraints: Vec<f64>,
+}
+
+impl Evaluation {
+    /// The largest violation, 0 where every constraint is met.
+    pub fn violation(&self) -> f64 {
+        self.constraints.iter().fold(0.0, |v, &g| v.max(-g))
+    }
+}
+
+/// Settings of [`minimize`].
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Evaluations allowed per start.
+    pub max_evaluations: usize,
+    /// The first step, as a share of each factor's range.
+    pub initial_step: f64,
+    /// The final step (COBYLA's trust radius), as a share of each factor's range.
+    pub final_step: f64,
+    /// A point counts as feasible where its largest violation is at most this.
+    pub feasibility: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            max_evaluations: 400,
+            initial_step: 0.2,
+            final_step: 1e-4,
+            feasibility: 1e-6,
+        }
+    }
+}
+
+/// One evaluated point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Point {
+    pub x: Vec<f64>,
+    /// `None`: the point could not be evaluated.
+    pub evaluation: Option<Evaluation>,
+}
+
+/// The result of [`minimize`].
+#[derive(Clone, Debug)]
+pub struct Minimum {
+    /// The best point: the lowest objective among the feasible ones, or the least infeasible.
+    pub x: Vec<f64>,
+    pub evaluation: Evaluation,
+    pub feasible: bool,
+    /// Every point evaluated, in order, over all starts.
+    pub history: Vec<Point>,
+}
+
+/// Why [`minimize`] could not run.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum OptimizeError {
+    #[error(
+        "bounds of factor {factor}: [{lower}, {upper}] is not a finite range with lower < upper"
+    )]
+    Bounds {
+        factor: usize,
+        lower: f64,
+        upper: f64,
+    },
+    #[error("start {start}: {len} values for {dim} factors, or a value outside the bounds")]
+    Start {
+        start: usize,
+        len: usize,
+        dim: usize,
+    },
+    #[error("no start given")]
+    NoStart,
+    #[error("no point could be evaluated")]
+    NothingEvaluated,
+}
+
+struct Record<'p, P: Problem + ?Sized> {
+    problem: &'p P,
+    history: Vec<Point>,
+    /// The last point's unit coordinates and evaluation: COBYLA asks for the objective and then
+    /// each constraint at the same point, which is one evaluation of the problem.
+    last: Option<(Vec<f64>, Option<Evaluation>)>,
+    worst: f64,
+}
+
+impl<P: Problem + ?Sized> Record<'_, P> {
+    fn at(&mut self, unit: &[f64]) -> Option<Evaluation> {
+        if let Some((u, e)) = &self.last {
+            if u.as_slice() == unit {
+                return e.clone();
+            }
+        }
+        let x = to_factors(self.problem.bounds(), unit);
+        let e = self
+            .problem
+            .evaluate(&x)
+            .filter(|e| e.objective.is_finite() && e.constraints.iter().all(|g| g.is_finite()));
+        if let Some(e) = &e {
+            self.worst = self.worst.max(e.objective);
+        }
+        self.history.push(Point {
+            x,
+            evaluation: e.clone(),
+        });
+        self.last = Some((unit.to_vec(), e.clone()));
+        e
+    }
+}
+
+fn to_factors(bounds: &[(f64, f64)], unit: &[f64]) -> Vec<f64> {
+    bounds
+        .iter()
+        .zip(unit)
+        .map(|(&(lo, hi), &u)| (lo + u.clamp(0.0, 1.0) * (hi - lo)).clamp(lo, hi))
+        .collect()
+}
+
+/// Minimises `problem` from each of `starts` (factor units) in turn with COBYLA, within its
+/// bounds; the best point over all starts and every evaluation. Deterministic: the same
+/// problem and starts give the same points in the same order.
+pub fn minimize<P: Problem + ?Sized>(
+    problem: &P,
+    starts: &[Vec<f64>],
+    options: &Options,
+) -> Result<Minimum, OptimizeError> {
+    let bounds = problem.bounds();
+    for (factor, &(lower, upper)) in bounds.iter().enumerate() {
+        if !(lower.is_finite() && upper.is_finite() && lower < upper) {
+            return Err(OptimizeError::Bounds {
+                factor,
+                lower,
+                upper,
+            });
+        }
+    }
+    if starts.is_empty() {
+        return Err(OptimizeError::NoStart);
+    }
+    let dim = bounds.len();
+    let mut unit_starts = Vec::with_capacity(starts.len());
+    for (start, x) in starts.iter().enumerate() {
+        let inside = x.len() == dim
+            && x.iter()
+                .zip(bounds)
+                .all(|(&v, &(lo, hi))| (lo..=hi).contains(&v));
+        if !inside {
+            return Err(OptimizeError::Start {
+                start,
+                len: x.len(),
+                dim,
+            });
+        }
+        unit_starts.push(
+            x.iter()
+                .zip(bounds)
+                .map(|(&v, &(lo, hi))| (v - lo) / (hi - lo))
+                .collect::<Vec<_>>(),
+        );
+    }
+    let record = RefCell::new(Record {
+        problem,
+        history: Vec::new(),
+        last: None,
+        worst: f64::NEG_INFINITY,
+    });
+    let objective = |u: &[f64], _: &mut ()| {
+        let mut r = record.borrow_mut();
+        match r.at(u) {
+            Some(e) => e.objective,
+            None if r.worst.is_finite() => r.worst,
+            None => 0.0,
+        }
+    };
+    let constraints: Vec<Box<dyn Fn(&[f64], &mut ()) -> f64 + '_>> = (0..problem.constraints())
+        .map(|i| {
+            let record = &record;
+            Box::new(
+                move |u: &[f64], _: &mut ()| match record.borrow_mut().at(u) {
+                    Some(e) => e.constraints[i],
+                    None => -1.0,
+                },
+            ) as Box<dyn Fn(&[f64], &mut ()) -> f64 + '_>
+        })
+        .collect();
+    let unit_box = vec![(0.0, 1.0); dim];
+    for u in &unit_starts {
+        // The status is not needed: every point is in the record, and the best is chosen there.
+        let _ = cobyla::minimize(
+            objective,
+            u,
+            &unit_box,
+            &constraints,
+            (),
+            options.max_evaluations,
+            cobyla::RhoBeg::All(options.initial_step),
+            Some(cobyla::StopTols {
+                xtol_abs: vec![options.final_step; dim],
+                ..cobyla::StopTols::default()
+            }),
+        );
+        record.borrow_mut().last = None;
+    }
+    drop(constraints);
+    let history = record.into_inner().history;
+    let best = best_point(&history, options.feasibility).ok_or(OptimizeError::NothingEvaluated)?;
+    let (x, evaluation) = (
+        history[best].x.clone(),
+        history[best].evaluation.clone().unwrap(),
+    );
+    let feasible = evaluation.violation() <= options.feasibility;
+    Ok(Minimum {
+        x,
+        evaluation,
+        feasible,
+        history,
+    })
+}
+
+/// The index of the best evaluated point: the lowest objective among the feasible ones, or
+/// with none feasible the least violation (the first of equals).
+pub fn best_point(history: &[Point], feasibility: f64) -> Option<usize> {
+    let evaluated = || {
+        history
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| p.evaluation.as_ref().map(|e| (i, e)))
+    };
+    let feasible = evaluated()
+        .filter(|(_, e)| e.violation() <= feasibility)
+        .min_by(|a, b| a.1.objective.total_cmp(&b.1.objective));
+    feasible
+        .or_else(|| evaluated().min_by(|a, b| a.1.violation().total_cmp(&b.1.violation())))
+        .map(|(i, _)| i)
+}
