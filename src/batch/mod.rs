@@ -5,6 +5,7 @@
 //! store): those are never evaluated again, and the outcome is the same as if they had been.
 //! Observers see every evaluated design ([`Observer::evaluated`]); the store's writer is one.
 
+pub mod design_problem;
 mod evaluator;
 pub mod model_check;
 mod progress;
