@@ -219,3 +219,42 @@ fn bad_bounds_and_starts_are_refused() {
     assert!(minimize(&p, &[vec![2.0]], &Options::default()).is_err());
     assert!(minimize(&p, &[], &Options::default()).is_err());
 }
+
+/// Truth: the closed form. At the optimum (1.5, 0.5) of min (x - 2)^2 + (y - 1)^2 with
+/// x + y <= 2, f = 0.5: moving x down alone, f = (0.5 + t)^2 + 0.25 reaches 1.05 f = 0.525 at
+/// t = sqrt(0.275) - 0.5 = 0.024404; y down the same; x or y up breaks the constraint at once.
+/// Found by bisection to 2^-20 of the way to the bound (4.5 and 3.5 away).
+#[test]
+fn tolerances_of_an_optimum_are_the_closed_form_distances() {
+    use flexsa::optimize::{tolerances, Stop};
+    let p = Analytic {
+        bounds: vec![(-3.0, 3.0); 2],
+        constraints: 1,
+        f: |x| {
+            (
+                (x[0] - 2.0).powi(2) + (x[1] - 1.0).powi(2),
+                vec![2.0 - x[0] - x[1]],
+            )
+        },
+    };
+    let t = tolerances(&p, &[1.5, 0.5], 0.05, 1e-9).unwrap();
+    let exact = 0.275f64.sqrt() - 0.5;
+    println!("{t:?} (exact {exact})");
+    for (tol, to_bound) in t.iter().zip([4.5, 3.5]) {
+        assert_eq!(tol.down_stop, Stop::Objective);
+        assert!((tol.down - exact).abs() <= to_bound / 1048576.0, "{tol:?}");
+        assert_eq!(tol.up_stop, Stop::Constraint(0));
+        assert!(tol.up <= 1.5 / 1048576.0, "{tol:?}");
+    }
+    // Where nothing stops a move, the bound does.
+    let flat = Analytic {
+        bounds: vec![(0.0, 1.0)],
+        constraints: 0,
+        f: |_| (1.0, vec![]),
+    };
+    let t = tolerances(&flat, &[0.25], 0.05, 1e-9).unwrap();
+    assert_eq!(
+        (t[0].down, t[0].down_stop, t[0].up, t[0].up_stop),
+        (0.25, Stop::Bound, 0.75, Stop::Bound)
+    );
+}

@@ -2,11 +2,12 @@
 //! fixed-reach arm (L1 = L2 = 0.6 m, W 5 cm, a 0.5 kg payload; T1 and T2 free over 1-4 mm),
 //! minimise `ve` with the mass at most a budget. Truth: an exhaustive 31 x 31 grid search of the
 //! same simulator (0.1 mm spacing); the optimum must be at least as good as the grid's best
-//! feasible point, feasible, and within the grid's resolution of it.
+//! feasible point, feasible, and within the grid's resolution of it; its tolerances (how far
+//! each thickness may move before ve rises 5 %) hold when simulated.
 
 use flexsa::batch::design_problem::{DesignProblem, Limit, Requirement};
 use flexsa::model::{simulate, ArmParams, RIGID_OUTPUTS};
-use flexsa::optimize::{minimize, Options, Problem};
+use flexsa::optimize::{minimize, tolerances, Options, Problem, Stop};
 use rayon::prelude::*;
 
 fn slice(budget: f64) -> DesignProblem {
@@ -76,6 +77,23 @@ fn the_optimum_of_a_slice_matches_a_grid_search() {
     }
     // The mass budget binds: thicker links vibrate less.
     assert!(m.evaluation.constraints[0] < 1e-3);
+    // How sensitive it is: thickening either link breaks the budget at once (within 1 um);
+    // thinning one
+    // raises ve by 5 % within a distance that the simulator confirms on both sides of it.
+    let t = tolerances(&problem, &m.x, 0.05, 1e-6).unwrap();
+    println!("tolerances {t:?}");
+    for (i, tol) in t.iter().enumerate() {
+        assert_eq!(tol.up_stop, Stop::Constraint(0));
+        assert!(tol.up < 1e-6, "{tol:?}");
+        assert_eq!(tol.down_stop, Stop::Objective);
+        let ve_at = |d: f64| {
+            let mut x = m.x.clone();
+            x[i] -= d;
+            problem.evaluate(&x).unwrap().objective / m.evaluation.objective
+        };
+        let precision = (m.x[i] - 1e-3) / 1048576.0;
+        assert!(ve_at(tol.down) <= 1.05 && ve_at(tol.down + 2.0 * precision) > 1.05);
+    }
     // An independent rerun of the recommended design gives the same outputs, within the budget.
     let rerun = simulate(&problem.design(&m.x).unwrap()).unwrap();
     assert_eq!(rerun.ve, m.evaluation.objective);

@@ -263,3 +263,105 @@ pub fn best_point(history: &[Point], feasibility: f64) -> Option<usize> {
         .or_else(|| evaluated().min_by(|a, b| a.1.violation().total_cmp(&b.1.violation())))
         .map(|(i, _)| i)
 }
+
+/// What stops a factor's move in [`tolerances`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stop {
+    /// The objective rose by the share asked.
+    Objective,
+    /// The constraint with this index broke.
+    Constraint(usize),
+    /// The point could not be evaluated.
+    Failed,
+    /// The factor reached its bound first.
+    Bound,
+}
+
+/// How far one factor may move from a point, alone, in each direction (factor units).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Tolerance {
+    pub down: f64,
+    pub down_stop: Stop,
+    pub up: f64,
+    pub up_stop: Stop,
+}
+
+/// Bisection steps per direction in [`tolerances`]: the distance is found to 2^-20 (1e-6) of
+/// the way to the bound.
+const TOLERANCE_STEPS: usize = 20;
+
+/// How sensitive the point `x` (an optimum) is: for each factor, how far it may move alone,
+/// down and up, before the objective rises by `rise` (a share of |f(x)|, e.g. 0.05), a
+/// constraint breaks or the point cannot be evaluated, up to its bound. Each distance is the
+/// first crossing found by bisection between `x` and the bound (so it assumes the objective
+/// rises steadily away from `x`), 1 + 2 D (1 + TOLERANCE_STEPS) evaluations at most.
+pub fn tolerances<P: Problem + ?Sized>(
+    problem: &P,
+    x: &[f64],
+    rise: f64,
+    feasibility: f64,
+) -> Option<Vec<Tolerance>> {
+    let at_x = problem.evaluate(x)?;
+    let ceiling = at_x.objective + rise * at_x.objective.abs();
+    // Why a point is not acceptable, if it is not.
+    let verdict = |p: &[f64]| -> Option<Stop> {
+        match problem.evaluate(p) {
+            None => Some(Stop::Failed),
+            Some(e) => {
+                if let Some(i) = e
+                    .constraints
+                    .iter()
+                    .position(|&g| g < -feasibility)
+                    .filter(|&i| at_x.constraints[i] >= -feasibility)
+                {
+                    Some(Stop::Constraint(i))
+                } else if e.objective > ceiling {
+                    Some(Stop::Objective)
+                } else {
+                    None
+                }
+            }
+        }
+    };
+    let along = |i: usize, to: f64| -> (f64, Stop) {
+        let moved = |t: f64| {
+            let mut p = x.to_vec();
+            p[i] = x[i] + t * (to - x[i]);
+            p
+        };
+        if x[i] == to {
+            return (0.0, Stop::Bound);
+        }
+        let Some(stop) = verdict(&moved(1.0)) else {
+            return ((to - x[i]).abs(), Stop::Bound);
+        };
+        // Acceptable at `lo`, not at `hi` (for the reason `stop`).
+        let (mut lo, mut hi, mut stop) = (0.0, 1.0, stop);
+        for _ in 0..TOLERANCE_STEPS {
+            let mid = 0.5 * (lo + hi);
+            match verdict(&moved(mid)) {
+                None => lo = mid,
+                Some(s) => (hi, stop) = (mid, s),
+            }
+        }
+        (lo * (to - x[i]).abs(), stop)
+    };
+    Some(
+        problem
+            .bounds()
+            .iter()
+            .enumerate()
+            .map(|(i, &(lower, upper))| {
+                let (down, down_stop) = along(i, lower);
+                let (up, up_stop) = along(i, upper);
+                Tolerance {
+                    down,
+                    down_stop,
+                    up,
+                    up_stop,
+                }
+            })
+            .collect(),
+    )
+}
