@@ -78,8 +78,7 @@ fn the_optimum_of_a_slice_matches_a_grid_search() {
     // The mass budget binds: thicker links vibrate less.
     assert!(m.evaluation.constraints[0] < 1e-3);
     // How sensitive it is: thickening either link breaks the budget at once (within 1 um);
-    // thinning one
-    // raises ve by 5 % within a distance that the simulator confirms on both sides of it.
+    // thinning one raises ve by 5 % within a distance the simulator confirms on both sides.
     let t = tolerances(&problem, &m.x, 0.05, 1e-6).unwrap();
     println!("tolerances {t:?}");
     for (i, tol) in t.iter().enumerate() {
