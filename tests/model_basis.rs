@@ -165,6 +165,24 @@ fn exact_locked_frequencies(p: &ArmParams, count: usize, bottom: f64, top: f64) 
     roots
 }
 
+/// The lowest `count` exact joint-locked frequencies of a case, rad/s, scanned between bounds
+/// from the links' own cantilever frequencies: the locked arm's first lies below link 2's
+/// (Rayleigh: holding link 1 rigid raises it to link 2's), far above 1e-4 of the lower one.
+fn exact_case_frequencies(case: &Case, count: usize) -> Vec<f64> {
+    let reference = params(case, Basis::ClampedFree, 6);
+    let cantilever = [
+        (reference.length1, sections(&reference)[0]),
+        (reference.length2, sections(&reference)[1]),
+    ]
+    .map(|(l, (m, ei))| (1.875f64 / l).powi(2) * (ei / m).sqrt());
+    exact_locked_frequencies(
+        &reference,
+        count,
+        1e-4 * cantilever[0].min(cantilever[1]),
+        40.0 * cantilever[0].max(cantilever[1]),
+    )
+}
+
 /// Elastic block of M(Q = 0) and K: the joint-locked (joint angles held) straight arm.
 fn locked_blocks(arm: &ArmDynamics) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
     let n = arm.n_coords();
@@ -204,20 +222,7 @@ fn generalised_frequencies(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Vec<f64> {
 #[test]
 fn joint_locked_frequencies_match_the_exact_stepped_beam() {
     for case in &CASES {
-        let reference = params(case, Basis::ClampedFree, 6);
-        // The links' own cantilever frequencies: the locked arm's first lies below link 2's
-        // (Rayleigh: holding link 1 rigid raises it to link 2's), far above 1e-4 of the lower one.
-        let cantilever = [
-            (reference.length1, sections(&reference)[0]),
-            (reference.length2, sections(&reference)[1]),
-        ]
-        .map(|(l, (m, ei))| (1.875f64 / l).powi(2) * (ei / m).sqrt());
-        let exact = exact_locked_frequencies(
-            &reference,
-            2,
-            1e-4 * cantilever[0].min(cantilever[1]),
-            40.0 * cantilever[0].max(cantilever[1]),
-        );
+        let exact = exact_case_frequencies(case, 2);
         for (basis, modes) in [
             (Basis::JointLoads, 2),
             (Basis::JointLoads, 3),
@@ -254,26 +259,14 @@ fn joint_locked_frequencies_match_the_exact_stepped_beam() {
 /// Truth: the same exact joint-locked frequency (the 8x8 determinant). The `first_frequency`
 /// output (Hz, `flexsa::model::frequency`: joint-loads basis, `FREQUENCY_FUNCTIONS` per link)
 /// within 0.001 % of it on every design (measured: 0.00026 % at most), whatever the study's own
-/// basis and number of functions,
-/// and under the pd drive with elastic gears too (joint-locked: joint angles held, gears
-/// rigid). The error with 2, 3 and 4 functions is printed.
+/// basis and number of functions, and under the pd drive with elastic gears too (joint-locked:
+/// joint angles held, gears rigid). The error with 2, 3 and 4 functions is printed.
 #[test]
 fn first_frequency_output_matches_the_exact_stepped_beam() {
     use flexsa::model::frequency::{first_frequency, FREQUENCY_FUNCTIONS};
     use flexsa::model::DriveKind;
     for case in &CASES {
-        let reference = params(case, Basis::ClampedFree, 6);
-        let cantilever = [
-            (reference.length1, sections(&reference)[0]),
-            (reference.length2, sections(&reference)[1]),
-        ]
-        .map(|(l, (m, ei))| (1.875f64 / l).powi(2) * (ei / m).sqrt());
-        let exact = exact_locked_frequencies(
-            &reference,
-            1,
-            1e-4 * cantilever[0].min(cantilever[1]),
-            40.0 * cantilever[0].max(cantilever[1]),
-        )[0] / std::f64::consts::TAU;
+        let exact = exact_case_frequencies(case, 1)[0] / std::f64::consts::TAU;
         let errors: Vec<String> = (2..=4)
             .map(|n| {
                 let (m, k, _) =

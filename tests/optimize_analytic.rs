@@ -44,11 +44,9 @@ fn near(x: &[f64], want: &[f64], tol: f64) -> bool {
     x.iter().zip(want).all(|(a, b)| (a - b).abs() <= tol)
 }
 
-/// min (x - 2)^2 + (y - 1)^2 subject to x + y <= 2: the projection of (2, 1) onto the line,
-/// (1.5, 0.5), f = 0.5, the one constraint active (its multiplier 1 > 0).
-#[test]
-fn one_active_linear_constraint() {
-    let p = Analytic {
+/// min (x - 2)^2 + (y - 1)^2 subject to x + y <= 2 on [-3, 3]^2.
+fn projection() -> Analytic {
+    Analytic {
         bounds: vec![(-3.0, 3.0); 2],
         constraints: 1,
         f: |x| {
@@ -57,7 +55,14 @@ fn one_active_linear_constraint() {
                 vec![2.0 - x[0] - x[1]],
             )
         },
-    };
+    }
+}
+
+/// [`projection`]'s optimum: the projection of (2, 1) onto the line, (1.5, 0.5), f = 0.5, the
+/// one constraint active (its multiplier 1 > 0).
+#[test]
+fn one_active_linear_constraint() {
+    let p = projection();
     for start in [[-2.0, -2.0], [0.0, 2.5], [2.9, -2.9]] {
         let m = solve(&p, &start);
         println!(
@@ -220,23 +225,13 @@ fn bad_bounds_and_starts_are_refused() {
     assert!(minimize(&p, &[], &Options::default()).is_err());
 }
 
-/// Truth: the closed form. At the optimum (1.5, 0.5) of min (x - 2)^2 + (y - 1)^2 with
-/// x + y <= 2, f = 0.5: moving x down alone, f = (0.5 + t)^2 + 0.25 reaches 1.05 f = 0.525 at
+/// Truth: the closed form. At [`projection`]'s optimum (1.5, 0.5), f = 0.5: moving x down alone, f = (0.5 + t)^2 + 0.25 reaches 1.05 f = 0.525 at
 /// t = sqrt(0.275) - 0.5 = 0.024404; y down the same; x or y up breaks the constraint at once.
 /// Found by bisection to 2^-20 of the way to the bound (4.5 and 3.5 away).
 #[test]
 fn tolerances_of_an_optimum_are_the_closed_form_distances() {
     use flexsa::optimize::{tolerances, Stop};
-    let p = Analytic {
-        bounds: vec![(-3.0, 3.0); 2],
-        constraints: 1,
-        f: |x| {
-            (
-                (x[0] - 2.0).powi(2) + (x[1] - 1.0).powi(2),
-                vec![2.0 - x[0] - x[1]],
-            )
-        },
-    };
+    let p = projection();
     let t = tolerances(&p, &[1.5, 0.5], 0.05, 1e-9).unwrap();
     let exact = 0.275f64.sqrt() - 0.5;
     println!("{t:?} (exact {exact})");
