@@ -136,4 +136,25 @@ fn bad_questions_are_refused_before_any_simulation() {
         }],
     );
     assert!(e.err().unwrap().to_string().contains("`stiffness`"));
+    // A budget below the lightest design: known before any simulation (the mass of the box's
+    // lightest corner, 1 mm links, computed here from its definition, rho W T L per link plus
+    // the lumped masses).
+    let p = ArmParams::default();
+    let lightest = p.density * 1e-3 * (p.width1 * p.length1 + p.width2 * p.length2)
+        + p.joint2_mass
+        + p.payload_mass;
+    let question = |budget: f64| {
+        DesignProblem::new(
+            ArmParams::default(),
+            vec![("T1".into(), (1e-3, 4e-3)), ("T2".into(), (1e-3, 4e-3))],
+            "ve",
+            vec![Requirement {
+                output: "mass",
+                limit: Limit::AtMost(budget),
+            }],
+        )
+    };
+    let e = question(0.99 * lightest).err().unwrap().to_string();
+    assert!(e.contains("below the lightest design"), "{e}");
+    assert!(question(1.01 * lightest).is_ok());
 }

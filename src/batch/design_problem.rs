@@ -41,6 +41,8 @@ pub enum DesignProblemError {
     Output(String, String),
     #[error("requirement on `{output}`: the limit {limit} must be finite and positive")]
     Limit { output: &'static str, limit: f64 },
+    #[error("requirement mass <= {budget} kg: below the lightest design in the box, {lightest} kg (every field at the end of its range that makes the arm lightest); raise the budget or widen the ranges")]
+    Budget { budget: f64, lightest: f64 },
 }
 
 /// The arm's design question.
@@ -94,13 +96,41 @@ impl DesignProblem {
             })
             .collect::<Result<_, _>>()?;
         let (fields, bounds) = fields.into_iter().unzip();
-        Ok(DesignProblem {
+        let problem = DesignProblem {
             base,
             fields,
             bounds,
             objective,
             requirements,
-        })
+        };
+        // The mass is known without a simulation and is multilinear in the fields (sums of
+        // rho L W T and lumped masses), so its least value over the box is at a corner.
+        for (_, r) in &problem.requirements {
+            if let (Limit::AtMost(budget), "mass") = (r.limit, r.output) {
+                let lightest = problem.lightest();
+                if budget < lightest {
+                    return Err(DesignProblemError::Budget { budget, lightest });
+                }
+            }
+        }
+        Ok(problem)
+    }
+
+    /// The least arm mass over the corners of the box (kg); a corner that is not a valid design
+    /// is skipped.
+    fn lightest(&self) -> f64 {
+        let d = self.bounds.len();
+        (0..1usize << d)
+            .filter_map(|corner| {
+                let x: Vec<f64> = self
+                    .bounds
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &(lo, hi))| if corner >> i & 1 == 0 { lo } else { hi })
+                    .collect();
+                self.design(&x).ok().map(|p| p.arm_mass())
+            })
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// The design at `x` (the problem's fields in order), or why it is not one.
