@@ -40,6 +40,20 @@ fn solve(problem: &Analytic, start: &[f64]) -> flexsa::optimize::Minimum {
     minimize(problem, &[start.to_vec()], &precise()).unwrap()
 }
 
+/// [`solve`] from `start`, feasible and within 1e-5 of `optimum` in every factor.
+fn solve_to(problem: &Analytic, start: &[f64], optimum: &[f64]) -> flexsa::optimize::Minimum {
+    let m = solve(problem, start);
+    println!(
+        "start {start:?}: {:?} f {:.9} in {} evaluations",
+        m.x,
+        m.evaluation.objective,
+        m.history.len()
+    );
+    assert!(m.feasible);
+    assert!(near(&m.x, optimum, 1e-5), "{:?}", m.x);
+    m
+}
+
 fn near(x: &[f64], want: &[f64], tol: f64) -> bool {
     x.iter().zip(want).all(|(a, b)| (a - b).abs() <= tol)
 }
@@ -64,15 +78,7 @@ fn projection() -> Analytic {
 fn one_active_linear_constraint() {
     let p = projection();
     for start in [[-2.0, -2.0], [0.0, 2.5], [2.9, -2.9]] {
-        let m = solve(&p, &start);
-        println!(
-            "start {start:?}: {:?} f {:.3e} in {} evaluations",
-            m.x,
-            m.evaluation.objective,
-            m.history.len()
-        );
-        assert!(m.feasible);
-        assert!(near(&m.x, &[1.5, 0.5], 1e-5), "{:?}", m.x);
+        let m = solve_to(&p, &start, &[1.5, 0.5]);
         assert!((m.evaluation.objective - 0.5).abs() < 1e-6);
         assert!(m.evaluation.constraints[0].abs() < 1e-6, "active");
     }
@@ -94,15 +100,7 @@ fn two_active_nonlinear_constraints() {
         },
     };
     for start in [[0.0, 0.0], [-2.0, 2.5], [0.5, 1.0]] {
-        let m = solve(&p, &start);
-        println!(
-            "start {start:?}: {:?} f {:.6} in {} evaluations",
-            m.x,
-            m.evaluation.objective,
-            m.history.len()
-        );
-        assert!(m.feasible);
-        assert!(near(&m.x, &[1.0, 1.0], 1e-5), "{:?}", m.x);
+        let m = solve_to(&p, &start, &[1.0, 1.0]);
         assert!((m.evaluation.objective - 1.0).abs() < 1e-6);
         assert!(
             m.evaluation.constraints.iter().all(|g| g.abs() < 1e-6),
@@ -131,15 +129,7 @@ fn rosenbrock_with_a_cubic_and_a_line() {
         },
     };
     for start in [[0.5, 1.5], [1.2, 0.5], [1.4, 1.4]] {
-        let m = solve(&p, &start);
-        println!(
-            "start {start:?}: {:?} f {:.3e} in {} evaluations",
-            m.x,
-            m.evaluation.objective,
-            m.history.len()
-        );
-        assert!(m.feasible);
-        assert!(near(&m.x, &[1.0, 1.0], 1e-5), "{:?}", m.x);
+        let m = solve_to(&p, &start, &[1.0, 1.0]);
         assert!(m.evaluation.objective < 1e-9);
     }
     let on_cubic = |x: f64| (1.0 - x).powi(2) + 100.0 * (1.0 + (x - 1.0).powi(3) - x * x).powi(2);

@@ -66,15 +66,11 @@ const fn output(
     }
 }
 
-const fn of_design(
-    name: &'static str,
-    unit: &'static str,
-    doc: &'static str,
-    read: fn(&ArmOutputs) -> f64,
-) -> OutputField {
+/// `field`, marked a property of the design.
+const fn of_design(field: OutputField) -> OutputField {
     OutputField {
         of_design: true,
-        ..output(name, unit, doc, read)
+        ..field
     }
 }
 
@@ -117,19 +113,19 @@ pub const RIGID_OUTPUTS: [OutputField; 9] = [
         "peak bending stress at the root of link 2",
         |o| o.peak_stress[1],
     ),
-    of_design(
+    of_design(output(
         "mass",
         "kg",
         "arm mass: both links plus `joint2_mass` and `payload_mass`",
         |o| o.mass,
-    ),
-    of_design(
+    )),
+    of_design(output(
         "first_frequency",
         "Hz",
         "first natural frequency of the joint-locked straight arm (both joint angles held): the \
          links' bending with motor 2 and the payload",
         |o| o.first_frequency,
-    ),
+    )),
 ];
 
 /// The outputs an arm with elastic joints adds after [`RIGID_OUTPUTS`] (NaN without them).
