@@ -8,13 +8,21 @@
 //! a budget (25, 50 and 75 % of the way from the lightest to the heaviest design), each root
 //! stress at most half the yield strength and the first joint-locked frequency at least 1 Hz;
 //! from the middle of the box. The three budgets run side by side, one per thread.
+//!
+//! And the shipped study's stage (`studies/fixed-reach.json`, its `optimize` section: three
+//! budgets, 3 starts each from its best sampled designs, tolerances included), as `flexsa run`
+//! runs it after the sampling: the sample is evaluated once before timing, and every iteration
+//! starts with no stored simulation.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use flexsa::batch::design_problem::{DesignProblem, Limit, Requirement};
+use flexsa::batch::{evaluate_all, Silent, StudyEvaluator};
 use flexsa::model::ArmParams;
+use flexsa::optimization::{answer, pose, sampled_designs, Simulations};
 use flexsa::optimize::{minimize, Minimum, Options};
 use flexsa::study::{ModelSpec, Study};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 fn question(budget: f64) -> DesignProblem {
     let ModelSpec::FlexibleArm { fixed } = Study::embedded().unwrap().model else {
@@ -103,6 +111,43 @@ fn bench(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("fixed_reach_three_budgets_2_threads", |b| {
         b.iter(|| pool.install(|| optimise_all(&budgets)))
+    });
+    let study = Study::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/studies/fixed-reach.json"
+    )))
+    .unwrap();
+    let spec = study.optimize.clone().unwrap();
+    let design = study.design().unwrap();
+    let stop = AtomicBool::new(false);
+    let batch = pool.install(|| {
+        evaluate_all(
+            &StudyEvaluator::new(&study),
+            design.points(),
+            design.layout().dim,
+            &Silent,
+            &stop,
+        )
+    });
+    let sampled = sampled_designs(
+        &batch.columns,
+        design.layout().evaluations(),
+        |k| design.point(k),
+        study.factors.len(),
+    );
+    let problems = pose(&study, &spec).unwrap();
+    let stage = || {
+        let simulations = Simulations::new(None).unwrap();
+        let section = answer(&study, &spec, &problems, &sampled, &simulations, &stop).unwrap();
+        (section, simulations.computed.load(Ordering::Relaxed))
+    };
+    let (section, computed) = pool.install(stage);
+    for b in &section.budgets {
+        println!("{} ({} evaluations)", b.finding, b.evaluations);
+    }
+    println!("{computed} simulations in all");
+    group.bench_function("fixed_reach_study_stage_2_threads", |b| {
+        b.iter(|| pool.install(stage))
     });
     group.finish();
 }

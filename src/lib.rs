@@ -1,7 +1,8 @@
 //! flexsa: Sobol global sensitivity analysis of a planar two-link arm with flexible links.
 //!
 //! Data flow, one module per stage: [`study`] definition -> [`sampling`] -> [`model`] evaluation
-//! ([`batch`]) -> [`analysis`] -> [`report`]; [`pipeline`] runs them in order, [`store`] keeps
+//! ([`batch`]) -> [`analysis`] -> [`report`]; [`pipeline`] runs them in order (then
+//! [`optimization`], where the study asks for a design), [`store`] keeps
 //! every finished evaluation so that runs resume and extend, [`shard`] splits a study's
 //! evaluations across machines, [`files`] writes outputs safely, [`interrupt`] turns signals
 //! into a clean stop, [`units`] converts what users write to SI, and [`exit`] is the table of
@@ -12,7 +13,8 @@
 //! layer that it names here after itself); no two files import each other, directly or round
 //! a cycle:
 //! 1. the command line (`src/main.rs`, `src/cli/`);
-//! 2. orchestration: [`sequential`] and [`shard`] over [`pipeline`];
+//! 2. orchestration: [`sequential`] and [`shard`] over [`pipeline`], over [`optimization`] (the
+//!    study's design question answered per mass budget, after the sampling or alone);
 //! 3. [`report`] (which reads a [`store`] for the HTML report's figures) and [`store`];
 //! 4. [`batch`] (a study's designs evaluated in parallel, the discretisation check);
 //! 5. [`study`] (the definition and its design);
@@ -30,6 +32,7 @@ pub mod exit;
 pub mod files;
 pub mod interrupt;
 pub mod model;
+pub mod optimization;
 pub mod optimize;
 pub mod pipeline;
 pub mod report;

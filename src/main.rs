@@ -27,6 +27,14 @@ fn main() -> ExitCode {
                 .then(|| html.unwrap_or_else(|| html::default_path(&p.report)));
             cli::run::cmd_run(&p, html.as_deref())
         }),
+        Command::Optimize {
+            study,
+            output,
+            store,
+            no_store,
+            threads,
+        } => cli::optimize::plan(&study, output, store, no_store, threads)
+            .and_then(|p| cli::optimize::cmd_optimize(&p)),
         Command::Html {
             report,
             output,

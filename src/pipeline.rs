@@ -74,6 +74,8 @@ pub enum RunError {
         stored_in: Option<String>,
     },
     #[error("{0}")]
+    Stage(#[from] crate::optimization::StageError),
+    #[error("{0}")]
     Runtime(String),
 }
 
@@ -88,6 +90,7 @@ impl RunError {
             | RunError::NotPositive { .. } => exit::BAD_INPUT,
             RunError::Store(e) => e.exit_code(),
             RunError::Interrupted { .. } => crate::interrupt::exit_code(),
+            RunError::Stage(e) => e.exit_code(),
             _ => exit::RUN_FAILED,
         }
     }
@@ -212,6 +215,9 @@ pub fn preflight(
     check_threads(threads)?;
     for t in targets {
         check_writable(t.path, t.option, t.in_place)?;
+    }
+    if let Some(spec) = &study.optimize {
+        crate::optimization::pose(study, spec)?;
     }
     let n = study.sampling.base_samples;
     let evaluations = study.evaluations();
@@ -554,6 +560,16 @@ pub fn run_with(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
             analyze_batch(study, &design, &evaluator, &batch, opts.stop, &interrupted)?;
         report.model_check = model_check_of_batch(study, &design, &evaluator, &batch);
         drop(_at_once);
+        if let Some(spec) = &study.optimize {
+            report.optimization = Some(optimize_after_batch(
+                study,
+                spec,
+                &design,
+                &batch,
+                opts.store.as_ref(),
+                opts.stop,
+            )?);
+        }
         report.run.evaluations_computed = batch.computed();
         report.run.evaluations_reused = batch.reused;
         report.run.damaged_recomputed = damaged.iter().map(|d| d.to_string()).collect();
@@ -568,6 +584,36 @@ pub fn run_with(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
     report.run.evaluations_per_s = Some(report.run.evaluations_computed as f64 / wall_s);
     report.provenance = ProvenanceSection::new(&fingerprint, opts.command_line.clone());
     Ok(report)
+}
+
+/// The optimisation stage of a run, after its batch: started from the batch's designs, its
+/// simulations kept in the run's store (reopened: the batch's writer has closed it).
+fn optimize_after_batch(
+    study: &Study,
+    spec: &crate::study::optimize::OptimizeSpec,
+    design: &SaltelliDesign,
+    batch: &BatchOutcome,
+    store: Option<&StoreTarget>,
+    stop: &AtomicBool,
+) -> Result<crate::report::optimization::OptimizationSection, RunError> {
+    use crate::optimization::{self, Simulations};
+    let problems = optimization::pose(study, spec)?;
+    let sampled = optimization::sampled_designs(
+        &batch.columns,
+        design.layout().evaluations(),
+        |k| design.point(k),
+        study.factors.len(),
+    );
+    let store = store.map(|t| Store::open(&t.path)).transpose()?;
+    let simulations = Simulations::new(store)?;
+    Ok(optimization::answer(
+        study,
+        spec,
+        &problems,
+        &sampled,
+        &simulations,
+        stop,
+    )?)
 }
 
 /// The discretisation check of a run's report: the subsample's outputs from the batch against a
@@ -889,7 +935,7 @@ fn analyze_batch(
         .count();
     let above_yield = batch.flags.iter().filter(|f| f.above_yield).count();
     let per_design = match &study.model {
-        ModelSpec::FlexibleArm { .. } => Some(design_dimensions(design, evaluator)),
+        ModelSpec::FlexibleArm { .. } => Some(design_dimensions(design, evaluator, &study.derived)),
         _ => None,
     };
     check_stop()?;
@@ -982,6 +1028,7 @@ fn analyze_batch(
         tradeoffs,
         convergence: Some(convergence),
         model_check: None,
+        optimization: None,
         run: RunSection::default(),
         provenance: ProvenanceSection::default(),
     })
@@ -1002,9 +1049,16 @@ struct DesignDimensions {
     dims: [f64; 6],
     ratio_per_m2: f64,
     mass: f64,
+    payload_mass: f64,
+    /// The study's derived fields (SI), in evaluation order.
+    derived: Vec<(String, f64)>,
 }
 
-fn design_dimensions(design: &SaltelliDesign, evaluator: &StudyEvaluator) -> Vec<DesignDimensions> {
+fn design_dimensions(
+    design: &SaltelliDesign,
+    evaluator: &StudyEvaluator,
+    derived: &crate::study::Derivations,
+) -> Vec<DesignDimensions> {
     (0..design.layout().evaluations())
         .into_par_iter()
         .map(|k| match evaluator.arm_params(design.point(k)) {
@@ -1019,12 +1073,19 @@ fn design_dimensions(design: &SaltelliDesign, evaluator: &StudyEvaluator) -> Vec
                         dims[0], dims[1], dims[2], dims[3], dims[4], dims[5],
                     ),
                     mass: p.arm_mass(),
+                    payload_mass: p.payload_mass,
+                    derived: derived
+                        .values(&p)
+                        .map(|(f, v)| (f.to_string(), v))
+                        .collect(),
                 }
             }
             _ => DesignDimensions {
                 dims: [f64::NAN; 6],
                 ratio_per_m2: f64::NAN,
                 mass: f64::NAN,
+                payload_mass: f64::NAN,
+                derived: Vec::new(),
             },
         })
         .collect()
@@ -1046,6 +1107,16 @@ fn tradeoffs_section(
         }
         m.insert("R_per_cm2".into(), Value::from(d.ratio_per_m2 * 1e-4));
         m.insert("mass".into(), Value::from(d.mass));
+        // The payload is part of the mass: its share says how much of the budget the links get.
+        m.insert("payload_share".into(), Value::from(d.payload_mass / d.mass));
+        if !d.derived.is_empty() {
+            let derived: Map<String, Value> = d
+                .derived
+                .iter()
+                .map(|(f, v)| (f.clone(), Value::from(*v)))
+                .collect();
+            m.insert("derived".into(), Value::Object(derived));
+        }
         m.insert("value".into(), Value::from(y));
         Value::Object(m)
     };

@@ -624,10 +624,10 @@ fn status_reports_throughput_from_stored_times() {
     assert!(st.contains("throughput: 2.00 evaluations/s over 1 min 47 s of work; about 20.0 s left at that rate"), "{st}");
     assert!(st.contains("base rows 27 to 31, every design (40)"), "{st}");
     assert!(st.contains("no run is writing it now"), "{st}");
-    // Back to schema version 1: no finished_at column.
+    // Back to schema version 1: no finished_at column (nor the later tables).
     sql(
         &store,
-        "ALTER TABLE evaluations DROP COLUMN checksum;
+        "ALTER TABLE evaluations DROP COLUMN checksum; DROP TABLE designs;
          ALTER TABLE evaluations DROP COLUMN finished_at; PRAGMA user_version = 1;",
     );
     let st = stdout(&ok(&dir, &["status", store.to_str().unwrap()]));
@@ -648,5 +648,6 @@ fn status_reports_throughput_from_stored_times() {
         })
         .unwrap(),
     );
-    assert_eq!((version, timed), (3, 40));
+    // Migrated to the current schema (4: the optimisation stage's designs table).
+    assert_eq!((version, timed), (4, 40));
 }

@@ -106,7 +106,7 @@ fn uninterrupted(study: &Study) -> Value {
 #[test]
 fn a_new_store_is_at_the_current_schema_version_in_wal_mode() {
     let mem = Store::open_in_memory().unwrap();
-    assert_eq!(mem.schema_version().unwrap(), 3);
+    assert_eq!(mem.schema_version().unwrap(), 4);
     assert!(mem.is_empty().unwrap());
     let dir = scratch("schema");
     let path = dir.join("s.sqlite");
@@ -114,7 +114,7 @@ fn a_new_store_is_at_the_current_schema_version_in_wal_mode() {
     drop(store);
     // Reopening an existing store migrates nothing and keeps it a store.
     let again = Store::open(&path).unwrap();
-    assert_eq!(again.schema_version().unwrap(), 3);
+    assert_eq!(again.schema_version().unwrap(), 4);
     let conn = rusqlite::Connection::open(&path).unwrap();
     let mode: String = conn
         .query_row("PRAGMA journal_mode", [], |r| r.get(0))
@@ -249,6 +249,8 @@ fn the_fingerprint_ignores_n_second_order_outputs_and_analysis_and_names_what_ch
 fn the_embedded_definition_is_a_valid_study_of_the_same_designs() {
     for text in [
         flexsa::study::DEFAULT_STUDY.to_string(),
+        // Derived fields, a variable factor and an optimize section.
+        include_str!("../studies/fixed-reach.json").to_string(),
         small_arm(8).1,
         ishigami(64, ", \"scramble\": true, \"skip_first\": false").1,
     ] {
@@ -636,7 +638,10 @@ fn a_store_from_before_checksums_is_migrated_and_reused() {
     let first = run(&study, &text, Some(&path), 2, &Silent, &stop).unwrap();
     rusqlite::Connection::open(&path)
         .unwrap()
-        .execute_batch("ALTER TABLE evaluations DROP COLUMN checksum; PRAGMA user_version = 2;")
+        .execute_batch(
+            "ALTER TABLE evaluations DROP COLUMN checksum; DROP TABLE designs;
+             PRAGMA user_version = 2;",
+        )
         .unwrap();
     let old = Store::open_read_only(&path).unwrap();
     assert_eq!(old.schema_version().unwrap(), 2);
@@ -647,7 +652,8 @@ fn a_store_from_before_checksums_is_migrated_and_reused() {
     assert!(r.run.damaged_recomputed.is_empty());
     assert_eq!(comparable(&r), comparable(&first));
     let store = Store::open_read_only(&path).unwrap();
-    assert_eq!(store.schema_version().unwrap(), 3);
+    // The current schema (4: the optimisation stage's designs table).
+    assert_eq!(store.schema_version().unwrap(), 4);
     assert!(store.damaged().unwrap().is_empty());
     let unsummed: i64 = rusqlite::Connection::open(&path)
         .unwrap()

@@ -40,6 +40,7 @@ fn shipped_studies_are_valid() {
         names,
         [
             "elastic-joints",
+            "fixed-reach",
             "harmonic-drive",
             "ishigami",
             "korayem2013",

@@ -1,36 +1,18 @@
 //! A design question as an [`optimize::Problem`]: minimise one output of the arm over a box of
-//! its fields, subject to requirements on other outputs (mass at most a budget, each root
+//! its factors, subject to requirements on other outputs (mass at most a budget, each root
 //! stress at most the yield strength over a safety factor, md at most a limit,
 //! `first_frequency` at least a minimum). Each evaluation is one simulation of the design;
 //! one that fails is a point the solver steps away from.
+//!
+//! The factors are either fields of the arm ([`DesignProblem::new`]) or a study's factors,
+//! derived fields included ([`DesignProblem::of_study`]).
 
+use crate::batch::evaluator::StudyEvaluator;
 use crate::model::{simulate, ArmParams, ParamError, RIGID_OUTPUTS};
 use crate::optimize::{Evaluation, Problem};
+use crate::study::{ModelSpec, Study};
 
-/// Which side of its limit an output must stay.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Limit {
-    AtMost(f64),
-    AtLeast(f64),
-}
-
-/// One requirement: an output (a [`RIGID_OUTPUTS`] name) and its limit.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Requirement {
-    pub output: &'static str,
-    pub limit: Limit,
-}
-
-impl Requirement {
-    /// The constraint value for `value`: the relative margin, >= 0 where met (1 - v/limit for
-    /// an upper limit, v/limit - 1 for a lower one), so that every requirement weighs alike.
-    fn margin(&self, value: f64) -> f64 {
-        match self.limit {
-            Limit::AtMost(l) => 1.0 - value / l,
-            Limit::AtLeast(l) => value / l - 1.0,
-        }
-    }
-}
+pub use crate::study::optimize::{Limit, Requirement};
 
 /// Why a [`DesignProblem`] cannot be posed.
 #[derive(Debug, thiserror::Error)]
@@ -41,14 +23,26 @@ pub enum DesignProblemError {
     Output(String, String),
     #[error("requirement on `{output}`: the limit {limit} must be finite and positive")]
     Limit { output: &'static str, limit: f64 },
-    #[error("requirement mass <= {budget} kg: below the lightest design in the box, {lightest} kg (every field at the end of its range that makes the arm lightest); raise the budget or widen the ranges")]
+    #[error("requirement mass <= {budget} kg: below the lightest design in the box, {lightest} kg (every factor at the end of its range that makes the arm lightest); raise the budget or widen the ranges")]
     Budget { budget: f64, lightest: f64 },
+    #[error("{0}")]
+    Study(String),
+}
+
+/// How a point of the box becomes an arm.
+enum Designs {
+    /// The problem's values set on these fields of `base`.
+    Fields {
+        base: Box<ArmParams>,
+        fields: Vec<String>,
+    },
+    /// A study's design: its factors set, then its derived fields.
+    Study(Box<StudyEvaluator>),
 }
 
 /// The arm's design question.
 pub struct DesignProblem {
-    base: ArmParams,
-    fields: Vec<String>,
+    designs: Designs,
     bounds: Vec<(f64, f64)>,
     objective: usize,
     requirements: Vec<(usize, Requirement)>,
@@ -79,13 +73,61 @@ impl DesignProblem {
                 base.clone().set_value(field, v)?;
             }
         }
+        let (fields, bounds) = fields.into_iter().unzip();
+        DesignProblem::pose(
+            Designs::Fields {
+                base: Box::new(base),
+                fields,
+            },
+            bounds,
+            objective,
+            requirements,
+        )
+    }
+
+    /// Minimise `objective` over the box of `study`'s factor ranges (each bounded; the dummy
+    /// factor, which the model ignores, is not searched), subject to `requirements`.
+    pub fn of_study(
+        study: &Study,
+        objective: &str,
+        requirements: Vec<Requirement>,
+    ) -> Result<DesignProblem, DesignProblemError> {
+        if !matches!(study.model, ModelSpec::FlexibleArm { .. }) {
+            return Err(DesignProblemError::Study(
+                "the design question needs the flexible_arm model".into(),
+            ));
+        }
+        let bounds = study
+            .factors
+            .iter()
+            .map(|f| {
+                f.distribution.bounds().ok_or_else(|| {
+                    DesignProblemError::Study(format!(
+                        "factor \"{}\": the optimiser needs a bounded distribution",
+                        f.name
+                    ))
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        DesignProblem::pose(
+            Designs::Study(Box::new(StudyEvaluator::new(study))),
+            bounds,
+            objective,
+            requirements,
+        )
+    }
+
+    fn pose(
+        designs: Designs,
+        bounds: Vec<(f64, f64)>,
+        objective: &str,
+        requirements: Vec<Requirement>,
+    ) -> Result<DesignProblem, DesignProblemError> {
         let objective = output_index(objective)?;
         let requirements = requirements
             .into_iter()
             .map(|r| {
-                let l = match r.limit {
-                    Limit::AtMost(l) | Limit::AtLeast(l) => l,
-                };
+                let l = r.limit.value();
                 if !(l.is_finite() && l > 0.0) {
                     return Err(DesignProblemError::Limit {
                         output: r.output,
@@ -95,16 +137,16 @@ impl DesignProblem {
                 Ok((output_index(r.output)?, r))
             })
             .collect::<Result<_, _>>()?;
-        let (fields, bounds) = fields.into_iter().unzip();
         let problem = DesignProblem {
-            base,
-            fields,
+            designs,
             bounds,
             objective,
             requirements,
         };
         // The mass is known without a simulation and is multilinear in the fields (sums of
-        // rho L W T and lumped masses), so its least value over the box is at a corner.
+        // rho L W T and lumped masses), so its least value over the box is at a corner (for a
+        // study, exactly so where its derived lengths are linear in the factors, as a share of
+        // a fixed reach is).
         for (_, r) in &problem.requirements {
             if let (Limit::AtMost(budget), "mass") = (r.limit, r.output) {
                 let lightest = problem.lightest();
@@ -118,9 +160,9 @@ impl DesignProblem {
 
     /// The least arm mass over the corners of the box (kg); a corner that is not a valid design
     /// is skipped.
-    fn lightest(&self) -> f64 {
+    pub fn lightest(&self) -> f64 {
         let d = self.bounds.len();
-        (0..1usize << d)
+        (0..1usize << d.min(20))
             .filter_map(|corner| {
                 let x: Vec<f64> = self
                     .bounds
@@ -133,21 +175,32 @@ impl DesignProblem {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// The design at `x` (the problem's fields in order), or why it is not one.
-    pub fn design(&self, x: &[f64]) -> Result<ArmParams, ParamError> {
-        let mut p = self.base.clone();
-        for (field, &v) in self.fields.iter().zip(x) {
-            p.set_value(field, v)?;
+    /// The design at `x` (the problem's factors in order), or why it is not one.
+    pub fn design(&self, x: &[f64]) -> Result<ArmParams, String> {
+        match &self.designs {
+            Designs::Fields { base, fields } => {
+                let mut p = (**base).clone();
+                for (field, &v) in fields.iter().zip(x) {
+                    p.set_value(field, v).map_err(|e| e.to_string())?;
+                }
+                p.validate().map_err(|e| e.to_string())?;
+                Ok(p)
+            }
+            Designs::Study(evaluator) => evaluator
+                .arm_params(x)
+                .expect("an arm study (checked in of_study)"),
         }
-        p.validate()?;
-        Ok(p)
     }
 
-    /// Every output of the design at `x` (in [`RIGID_OUTPUTS`] order), `None` where it cannot
-    /// be simulated.
+    /// Every output of the design at `x` (in [`RIGID_OUTPUTS`] order), or why it has none.
+    pub fn simulate(&self, x: &[f64]) -> Result<[f64; RIGID_OUTPUTS.len()], String> {
+        let p = self.design(x)?;
+        simulate(&p).map(|o| o.columns()).map_err(|e| e.to_string())
+    }
+
+    /// Every output of the design at `x`, `None` where it cannot be simulated.
     pub fn outputs(&self, x: &[f64]) -> Option<[f64; RIGID_OUTPUTS.len()]> {
-        let p = self.design(x).ok()?;
-        simulate(&p).ok().map(|o| o.columns())
+        self.simulate(x).ok()
     }
 
     /// The objective and the requirements' margins of a design's outputs.
@@ -160,6 +213,11 @@ impl DesignProblem {
                 .map(|(i, r)| r.margin(outputs[*i]))
                 .collect(),
         }
+    }
+
+    /// The requirements, in constraint order.
+    pub fn requirements(&self) -> impl Iterator<Item = &Requirement> {
+        self.requirements.iter().map(|(_, r)| r)
     }
 }
 

@@ -1,7 +1,7 @@
 //! Turning one sampled design into model outputs.
 
 use crate::model::{analytic, simulate, ArmParams, SimError, JOINT_OUTPUTS, RIGID_OUTPUTS};
-use crate::study::{ModelSpec, Study};
+use crate::study::{Derivations, ModelSpec, Study};
 
 /// Where an evaluated design stands against the model's stated validity (kept and counted in
 /// the report, never dropped).
@@ -94,18 +94,21 @@ pub struct StudyEvaluator {
     /// design then only needs the checks between fields, as `set_value` checks each factor;
     /// fixed settings that fail, possible only in a study built in code, get the full check).
     fixed_valid: bool,
-    fields: Vec<String>,
+    /// The field each factor sets (`None`: a variable only the derivations read).
+    fields: Vec<Option<String>>,
+    derived: Derivations,
     /// For analytic models: the position of each factor's x_i.
     positions: Vec<usize>,
 }
 
 impl StudyEvaluator {
     pub fn new(study: &Study) -> StudyEvaluator {
-        let fields: Vec<String> = study.factors.iter().map(|f| f.field.clone()).collect();
+        let fields: Vec<Option<String>> = study.factors.iter().map(|f| f.field.clone()).collect();
         let positions = fields
             .iter()
             .map(|f| {
-                f.strip_prefix('x')
+                f.as_deref()
+                    .and_then(|f| f.strip_prefix('x'))
                     .and_then(|i| i.parse::<usize>().ok())
                     .map_or(0, |i| i - 1)
             })
@@ -118,20 +121,27 @@ impl StudyEvaluator {
             model: study.model.clone(),
             fixed_valid,
             fields,
+            derived: study.derived.clone(),
             positions,
         }
     }
 
-    /// The arm parameters of one design: the fixed settings with the factors applied.
+    /// The arm parameters of one design: the fixed settings with the factors applied, then the
+    /// derived fields.
     pub fn arm_params(&self, x: &[f64]) -> Option<Result<ArmParams, String>> {
         let ModelSpec::FlexibleArm { fixed } = &self.model else {
             return None;
         };
         let mut params = (**fixed).clone();
         for (field, value) in self.fields.iter().zip(x) {
-            if let Err(e) = params.set_value(field, *value) {
-                return Some(Err(e.to_string()));
+            if let Some(field) = field {
+                if let Err(e) = params.set_value(field, *value) {
+                    return Some(Err(e.to_string()));
+                }
             }
+        }
+        if let Err(e) = self.derived.apply(&mut params, x) {
+            return Some(Err(e));
         }
         let checked = if self.fixed_valid {
             params.validate_relations()
@@ -244,7 +254,8 @@ mod tests {
             };
             let mut p = (**fixed).clone();
             for (f, v) in study.factors.iter().zip(x) {
-                p.set_value(&f.field, *v).map_err(|e| e.to_string())?;
+                let field = f.field.as_deref().expect("every factor sets a field");
+                p.set_value(field, *v).map_err(|e| e.to_string())?;
             }
             p.validate().map(|_| p).map_err(|e| e.to_string())
         };

@@ -62,6 +62,24 @@ pub enum Command {
         #[arg(long)]
         no_html: bool,
     },
+    /// Answer the study's `optimize` question alone (one recommended design per mass budget),
+    /// starting from the sampled designs in its store; writes the answer as JSON.
+    Optimize {
+        /// Study definition (JSON) with an `optimize` section.
+        study: PathBuf,
+        /// Answer path [default: <study name>.optimize.json in the working directory].
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Evaluation store [default: <study name>.flexsa.sqlite beside the answer].
+        #[arg(long, conflicts_with = "no_store")]
+        store: Option<PathBuf>,
+        /// Keep no store: start from the box's centre, keep nothing.
+        #[arg(long)]
+        no_store: bool,
+        /// Worker threads (the budgets run in parallel) [default: all cores].
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Make the HTML report (figures, findings, warnings; one offline file) of a JSON report;
     /// the per-design figures read the study's store.
     Html {

@@ -9,6 +9,7 @@ pub mod exit;
 pub mod export;
 pub mod html;
 pub mod merge;
+pub mod optimize;
 pub mod plan;
 pub mod run;
 pub mod sample;

@@ -21,8 +21,17 @@ pub fn cmd_validate(plan: &RunPlan) -> Result<(), Failure> {
     for f in &study.factors {
         line(format!(
             "  {:<14} -> {:<14} {} ({})",
-            f.name, f.field, f.distribution, f.unit
+            f.name,
+            f.field.as_deref().unwrap_or("(variable)"),
+            f.distribution,
+            f.unit
         ));
+    }
+    for (name, value) in &study.derived.constants {
+        line(format!("  constant {name} = {value}"));
+    }
+    for f in &study.derived.fields {
+        line(format!("  derived {} = {}", f.field, f.expression));
     }
     let outputs: Vec<String> = study
         .outputs

@@ -12,6 +12,8 @@
 
 use std::cell::RefCell;
 
+use rayon::prelude::*;
+
 /// A minimisation problem over a box.
 pub trait Problem {
     /// The box: `(lower, upper)` per factor, lower < upper.
@@ -146,10 +148,11 @@ fn to_factors(bounds: &[(f64, f64)], unit: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// Minimises `problem` from each of `starts` (factor units) in turn with COBYLA, within its
-/// bounds; the best point over all starts and every evaluation. Deterministic: the same
-/// problem and starts give the same points in the same order.
-pub fn minimize<P: Problem + ?Sized>(
+/// Minimises `problem` from each of `starts` (factor units) with COBYLA, within its bounds, the
+/// starts in parallel on the current rayon pool; the best point over all starts and every
+/// evaluation. Deterministic: the same problem and starts give the same points in the same
+/// order (start by start) on any thread count.
+pub fn minimize<P: Problem + Sync + ?Sized>(
     problem: &P,
     starts: &[Vec<f64>],
     options: &Options,
@@ -188,6 +191,36 @@ pub fn minimize<P: Problem + ?Sized>(
                 .collect::<Vec<_>>(),
         );
     }
+    // The starts are independent searches: run in parallel, their histories joined in start
+    // order, so the result does not depend on the threads.
+    let unit_box = vec![(0.0, 1.0); dim];
+    let histories: Vec<Vec<Point>> = unit_starts
+        .par_iter()
+        .map(|u| search(problem, u, &unit_box, options))
+        .collect();
+    let history: Vec<Point> = histories.into_iter().flatten().collect();
+    let best = best_point(&history, options.feasibility).ok_or(OptimizeError::NothingEvaluated)?;
+    let (x, evaluation) = (
+        history[best].x.clone(),
+        history[best].evaluation.clone().unwrap(),
+    );
+    let feasible = evaluation.violation() <= options.feasibility;
+    Ok(Minimum {
+        x,
+        evaluation,
+        feasible,
+        history,
+    })
+}
+
+/// One COBYLA search from `start` (unit coordinates): every point it evaluated, in order.
+fn search<P: Problem + Sync + ?Sized>(
+    problem: &P,
+    start: &[f64],
+    unit_box: &[(f64, f64)],
+    options: &Options,
+) -> Vec<Point> {
+    let dim = start.len();
     let record = RefCell::new(Record {
         problem,
         history: Vec::new(),
@@ -213,38 +246,22 @@ pub fn minimize<P: Problem + ?Sized>(
             ) as Box<dyn Fn(&[f64], &mut ()) -> f64 + '_>
         })
         .collect();
-    let unit_box = vec![(0.0, 1.0); dim];
-    for u in &unit_starts {
-        // The status is not needed: every point is in the record, and the best is chosen there.
-        let _ = cobyla::minimize(
-            objective,
-            u,
-            &unit_box,
-            &constraints,
-            (),
-            options.max_evaluations,
-            cobyla::RhoBeg::All(options.initial_step),
-            Some(cobyla::StopTols {
-                xtol_abs: vec![options.final_step; dim],
-                ..cobyla::StopTols::default()
-            }),
-        );
-        record.borrow_mut().last = None;
-    }
-    drop(constraints);
-    let history = record.into_inner().history;
-    let best = best_point(&history, options.feasibility).ok_or(OptimizeError::NothingEvaluated)?;
-    let (x, evaluation) = (
-        history[best].x.clone(),
-        history[best].evaluation.clone().unwrap(),
+    // The status is not needed: every point is in the record, and the best is chosen there.
+    let _ = cobyla::minimize(
+        objective,
+        start,
+        unit_box,
+        &constraints,
+        (),
+        options.max_evaluations,
+        cobyla::RhoBeg::All(options.initial_step),
+        Some(cobyla::StopTols {
+            xtol_abs: vec![options.final_step; dim],
+            ..cobyla::StopTols::default()
+        }),
     );
-    let feasible = evaluation.violation() <= options.feasibility;
-    Ok(Minimum {
-        x,
-        evaluation,
-        feasible,
-        history,
-    })
+    drop(constraints);
+    record.into_inner().history
 }
 
 /// The index of the best evaluated point: the lowest objective among the feasible ones, or

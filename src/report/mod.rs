@@ -6,6 +6,7 @@ pub mod compare;
 pub mod convergence;
 pub mod history;
 pub mod html;
+pub mod optimization;
 mod rounds;
 
 pub use rounds::{Round, Stop};
@@ -38,6 +39,9 @@ pub struct Report {
     /// studies run by `flexsa run` only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub model_check: Option<crate::batch::model_check::ModelCheck>,
+    /// The answer to the study's `optimize` question ([`crate::optimization`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub optimization: Option<optimization::OptimizationSection>,
     pub run: RunSection,
     pub provenance: ProvenanceSection,
 }

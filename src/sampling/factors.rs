@@ -168,6 +168,18 @@ impl std::fmt::Display for Distribution {
 }
 
 impl Distribution {
+    /// `(min, max)` of a bounded distribution; `None` for the normal and log-normal, which
+    /// reach every (positive) value.
+    pub fn bounds(&self) -> Option<(f64, f64)> {
+        match *self {
+            Distribution::Uniform { min, max }
+            | Distribution::Triangular { min, max, .. }
+            | Distribution::LogUniform { min, max }
+            | Distribution::TruncatedNormal { min, max, .. } => Some((min, max)),
+            Distribution::Normal { .. } | Distribution::LogNormal { .. } => None,
+        }
+    }
+
     fn quantile(&self, name: &str) -> Result<Quantile, SamplingError> {
         let err = |e: &dyn std::fmt::Display| invalid(name, format!("rejected by statrs: {e}"));
         match *self {

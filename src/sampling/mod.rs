@@ -23,4 +23,4 @@ pub use self::saltelli::{
     saltelli, Block, Layout, RowOrder, SaltelliDesign, SaltelliOptions, SamplerKind,
 };
 pub use self::shard::{Shard, ShardError, ShardSpec};
-pub use self::sobol_seq::SobolPoints;
+pub use self::sobol_seq::{to_unit, SobolPoints};

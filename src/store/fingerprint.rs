@@ -55,6 +55,10 @@ impl Fingerprint {
         // The dummy factor changes the designs (one more column); left out when off, so the
         // fingerprints of studies without it are what they were.
         let mut parts = parts;
+        // Derivations change the designs' fields; left out when absent, as the dummy is.
+        if !study.derived.is_empty() {
+            parts["derived"] = study.derived.definition();
+        }
         if study.dummy {
             parts["dummy"] = Value::from(true);
         }

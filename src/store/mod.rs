@@ -11,6 +11,9 @@
 //! - `meta(key, value)`: `fingerprint` (hex SHA-256), `fingerprint_parts` (the JSON it hashes),
 //!   `study` (the text of the study file of the latest run), `factor_names` and
 //!   `output_names` (JSON arrays), `flexsa_version` and `created_at` of the store.
+//! - `designs`: the simulations of the optimisation stage ([`crate::optimization`]), keyed by
+//!   their factor values `x` (bit-exact bytes, as below): `y`, `status`, `error`,
+//!   `finished_at` and `checksum` as for an evaluation ([`Store::record_design`]).
 //! - `evaluations`, one row per finished design, keyed by `(base_row, block)`: the base row
 //!   `n` of the Saltelli design and the matrix the row comes from, coded `0` = A, `1` = B,
 //!   `2 + i` = AB_(i+1), `2 + D + i` = BA_(i+1) (D factors). This key does not depend on N or
@@ -1133,5 +1136,89 @@ impl Observer for Recorder<'_> {
             // A closed channel means the writer failed; `finish` reports why.
             let _ = tx.send(record);
         }
+    }
+}
+
+/// One simulation of the optimisation stage, as the `designs` table keeps it: every output,
+/// or why the design could not be simulated.
+pub type DesignOutcome = Result<Vec<f64>, String>;
+
+impl Store {
+    /// Every stored simulation of the optimisation stage (`designs`), keyed by its factor
+    /// values; a damaged row (its checksum does not match) is left out, to be simulated again.
+    /// Empty for a store from before the table (schema version 3), which gains it when opened
+    /// for writing.
+    pub fn load_designs(&self) -> Result<Vec<(Vec<f64>, DesignOutcome)>, StoreError> {
+        if self.schema_version()? < schema::DESIGNS_VERSION {
+            return Ok(Vec::new());
+        }
+        let mut stmt = self
+            .conn
+            .prepare("SELECT x, y, status, error, checksum FROM designs")
+            .map_err(|e| self.err(e))?;
+        let mut rows = stmt.query([]).map_err(|e| self.err(e))?;
+        let mut out = Vec::new();
+        while let Some(row) = rows.next().map_err(|e| self.err(e))? {
+            let read = |row: &rusqlite::Row| -> rusqlite::Result<_> {
+                Ok((
+                    row.get::<_, Vec<u8>>(0)?,
+                    row.get::<_, Vec<u8>>(1)?,
+                    row.get::<_, String>(2)?,
+                    row.get::<_, Option<String>>(3)?,
+                    row.get::<_, i64>(4)?,
+                ))
+            };
+            let (x, y, status, error, checksum) = read(row).map_err(|e| self.err(e))?;
+            if design_columns(&x, &y, &status, error.as_deref()).checksum() != checksum {
+                continue;
+            }
+            let outcome = if status == "ok" {
+                Ok(from_bytes(&y))
+            } else {
+                Err(error.unwrap_or_default())
+            };
+            out.push((from_bytes(&x), outcome));
+        }
+        Ok(out)
+    }
+
+    /// Keeps one simulation of the optimisation stage (one transaction: a kill loses at most
+    /// the simulation in progress).
+    pub fn record_design(&self, x: &[f64], outcome: &DesignOutcome) -> Result<(), StoreError> {
+        let x = to_bytes(x);
+        let (y, status, error) = match outcome {
+            Ok(y) => (to_bytes(y), "ok", None),
+            Err(e) => (Vec::new(), "failed", Some(e.as_str())),
+        };
+        let checksum = design_columns(&x, &y, status, error).checksum();
+        self.conn
+            .execute(
+                "INSERT OR REPLACE INTO designs (x, y, status, error, finished_at, checksum)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                rusqlite::params![x, y, status, error, unix_now(), checksum],
+            )
+            .map_err(|e| self.err(e))?;
+        Ok(())
+    }
+}
+
+/// A `designs` row as checksum columns: the key of an evaluation row is (-1, -1), which no
+/// evaluation has, so the two tables' rows never share an encoding.
+fn design_columns<'a>(
+    x: &'a [u8],
+    y: &'a [u8],
+    status: &'a str,
+    error: Option<&'a str>,
+) -> checksum::Columns<'a> {
+    checksum::Columns {
+        base_row: -1,
+        block: -1,
+        x,
+        y,
+        status,
+        failure_kind: None,
+        error,
+        outside_small_deflection: 0,
+        above_yield: 0,
     }
 }

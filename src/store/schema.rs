@@ -27,7 +27,20 @@ pub(crate) const MIGRATIONS: &[&str] = &[
     // 3: the checksum of each evaluation (`checksum.rs`); the rows of an older store get
     // theirs in the same transaction (`Store::migrate`), so from here on every row has one.
     "ALTER TABLE evaluations ADD COLUMN checksum INTEGER;",
+    // 4: the simulations of the optimisation stage, keyed by their factor values (a search
+    // visits points of no Saltelli design), so that a stopped optimisation resumes.
+    "CREATE TABLE designs (
+        x        BLOB PRIMARY KEY NOT NULL,
+        y        BLOB NOT NULL,
+        status   TEXT NOT NULL CHECK (status IN ('ok', 'failed')),
+        error    TEXT,
+        finished_at REAL NOT NULL,
+        checksum INTEGER NOT NULL
+    ) WITHOUT ROWID;",
 ];
+
+/// The first version with the optimisation stage's `designs` table.
+pub(crate) const DESIGNS_VERSION: i64 = 4;
 
 /// The first version whose rows all carry a checksum.
 pub(crate) const CHECKSUM_VERSION: i64 = 3;

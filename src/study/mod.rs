@@ -16,10 +16,13 @@
 //! Every number is converted to SI on reading ([`crate::units`]); the resolved study (SI) is what
 //! the report records.
 
+pub mod derived;
 mod json;
+pub mod optimize;
 mod sequential;
 pub mod tolerance;
 
+pub use derived::Derivations;
 pub use sequential::Sequential;
 
 use std::path::Path;
@@ -74,6 +77,9 @@ pub struct Study {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub description: Option<String>,
     pub model: ModelSpec,
+    /// `model.constants` and `model.derived`: arm fields computed from the factors.
+    #[serde(skip_serializing_if = "Derivations::is_empty")]
+    pub derived: Derivations,
     pub factors: Vec<FactorSpec>,
     pub outputs: Vec<OutputSpec>,
     pub sampling: SaltelliOptions,
@@ -85,6 +91,9 @@ pub struct Study {
     /// estimated like the others, whose intervals are the noise floor of the indices.
     pub dummy: bool,
     pub report: ReportSpec,
+    /// The design question (`optimize`): minimise an output under requirements, per budget.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub optimize: Option<optimize::OptimizeSpec>,
 }
 
 /// Name of the dummy factor of `analysis.dummy` (uniform on [0, 1], unit 1, last factor).
@@ -173,7 +182,8 @@ fn analytic_fields(dim: usize) -> Vec<String> {
 #[derive(Clone, Debug, Serialize)]
 pub struct FactorSpec {
     pub name: String,
-    pub field: String,
+    /// The model field it sets; `None` for a variable that only `model.derived` reads.
+    pub field: Option<String>,
     pub distribution: Distribution,
     /// SI unit of the distribution's parameters and of sampled values.
     pub unit: &'static str,
@@ -321,6 +331,7 @@ const TOP_KEYS: &[&str] = &[
     "sampling",
     "analysis",
     "report",
+    "optimize",
 ];
 
 impl Study {
@@ -340,6 +351,19 @@ impl Study {
         let study = Study::parse(text)?;
         let value: Value = serde_json::from_str(text).expect("parsed above");
         check_fixed_collisions(&value, &study.factors)?;
+        if let Some(fixed) = value.pointer("/model/fixed").and_then(Value::as_object) {
+            if let Some(f) = study
+                .derived
+                .fields
+                .iter()
+                .find(|f| fixed.contains_key(&f.field))
+            {
+                return Err(StudyError::new(format!(
+                    "model.derived.{}: model.fixed.{} also sets it; remove one of the two (a field is fixed, a factor or derived)",
+                    f.field, f.field
+                )));
+            }
+        }
         Ok(study)
     }
 
@@ -361,9 +385,15 @@ impl Study {
                     .pointer(&format!("/model/fixed/{}", JointParams::FIELDS[i]))
                     .is_none()
         });
-        let mut model = parse_model(top.require("model")?, &placeholder)?;
-        let factors = parse_factors(factors_value, &model)?;
+        let model_value = top.require("model")?;
+        let written = derived::Written::parse(&Obj::new(model_value, "model", MODEL_KEYS)?)?;
+        let mut model = parse_model(model_value, &placeholder, written.is_empty())?;
+        let factors = parse_factors(factors_value, &model, &written)?;
         settle_varied_stiffness(&mut model, &factors, &placeholder)?;
+        let derived = match &model {
+            ModelSpec::FlexibleArm { fixed } => written.resolve(&factors, fixed)?,
+            _ => Derivations::default(),
+        };
         let outputs = parse_outputs(top.require("outputs")?, &model)?;
         let (sampling, sequential) = parse_sampling(top.require("sampling")?)?;
         let (analysis, dummy) = parse_analysis(top.get("analysis"), &sampling)?;
@@ -377,13 +407,25 @@ impl Study {
         let report = parse_report(
             top.get("report"),
             &model,
-            &factors,
+            &|field| {
+                factors.iter().any(|f| f.field.as_deref() == Some(field)) || derived.derives(field)
+            },
             sampling.base_samples * per_base,
         )?;
+        let optimize = top
+            .get("optimize")
+            .map(|v| optimize::parse(v, &model, &factors))
+            .transpose()?;
+        if optimize.is_some() && sequential.is_some() {
+            return Err(StudyError::new(
+                "optimize: not available with sequential sampling (sampling.target_half_width) yet; remove one of the two",
+            ));
+        }
         let study = Study {
             name,
             description,
             model,
+            derived,
             factors,
             outputs,
             sampling,
@@ -391,6 +433,7 @@ impl Study {
             analysis,
             dummy,
             report,
+            optimize,
         };
         // The sampler's own checks (duplicate names, bad ranges) run now, not mid-study.
         study.factor_space()?;
@@ -454,7 +497,13 @@ impl Study {
         if let Some(d) = &self.description {
             top.insert("description".into(), Value::from(d.clone()));
         }
-        top.insert("model".into(), self.model.definition());
+        let mut model = self.model.definition();
+        if !self.derived.is_empty() {
+            for (k, v) in self.derived.definition().as_object().expect("an object") {
+                model[k] = v.clone();
+            }
+        }
+        top.insert("model".into(), model);
         let factors: Vec<Value> = self.factors.iter().map(FactorSpec::definition).collect();
         top.insert("factors".into(), Value::from(factors));
         let outputs: Vec<Value> = self
@@ -486,6 +535,9 @@ impl Study {
             "report".into(),
             serde_json::to_value(&self.report).expect("report options serialise"),
         );
+        if let Some(o) = &self.optimize {
+            top.insert("optimize".into(), o.definition());
+        }
         Value::Object(top)
     }
 }
@@ -537,7 +589,9 @@ impl FactorSpec {
     pub fn definition(&self) -> Value {
         let mut m = Map::new();
         m.insert("name".into(), Value::from(self.name.clone()));
-        m.insert("field".into(), Value::from(self.field.clone()));
+        if let Some(field) = &self.field {
+            m.insert("field".into(), Value::from(field.clone()));
+        }
         let dist = serde_json::to_value(&self.distribution).expect("a distribution serialises");
         for (k, v) in dist
             .as_object()
@@ -579,7 +633,9 @@ fn settle_varied_stiffness(
         return Ok(());
     };
     for f in factors {
-        let joint = JointParams::FIELDS[..2].iter().position(|n| *n == f.field);
+        let joint = JointParams::FIELDS[..2]
+            .iter()
+            .position(|n| Some(*n) == f.field.as_deref());
         if let Some(joint) = joint.filter(|&j| placeholder[j]) {
             let median = crate::sampling::FactorSpace::new(vec![crate::sampling::Factor {
                 name: f.name.clone(),
@@ -597,9 +653,21 @@ fn settle_varied_stiffness(
 /// is validated; replaced by the factor's median once the factors are parsed.
 const VARIED_STIFFNESS_PLACEHOLDER: f64 = 1.0;
 
-fn parse_model(value: &Value, placeholder: &[bool; 2]) -> Result<ModelSpec, StudyError> {
-    let obj = Obj::new(value, "model", &["type", "fixed"])?;
+/// Keys of a study's `model` object (`constants` and `derived` only for the arm).
+const MODEL_KEYS: &[&str] = &["type", "fixed", "constants", "derived"];
+
+fn parse_model(
+    value: &Value,
+    placeholder: &[bool; 2],
+    no_derivations: bool,
+) -> Result<ModelSpec, StudyError> {
+    let obj = Obj::new(value, "model", MODEL_KEYS)?;
     let kind = obj.req_str("type")?;
+    if kind != "flexible_arm" && !no_derivations {
+        return Err(StudyError::new(format!(
+            "model: constants and derived fields are for the flexible_arm model, not \"{kind}\""
+        )));
+    }
     let fixed_path = obj.child_path("fixed");
     let fixed = obj.get("fixed");
     match kind {
@@ -714,25 +782,31 @@ fn check_fixed_collisions(study: &Value, factors: &[FactorSpec]) -> Result<(), S
         return Ok(());
     };
     for (i, f) in factors.iter().enumerate() {
-        let pair = f
-            .field
+        let Some(field) = f.field.as_deref() else {
+            continue;
+        };
+        let pair = field
             .strip_suffix(['1', '2'])
             .filter(|p| p.starts_with("theta_"));
-        let key = [Some(f.field.as_str()), pair]
+        let key = [Some(field), pair]
             .into_iter()
             .flatten()
             .find(|k| fixed.contains_key(*k));
         if let Some(key) = key {
             return Err(StudyError::new(format!(
-                "factors[{i}] (\"{}\") varies `{}`, which model.fixed.{key} also sets: remove one of the two (a field is either fixed or a factor)",
-                f.name, f.field
+                "factors[{i}] (\"{}\") varies `{field}`, which model.fixed.{key} also sets: remove one of the two (a field is either fixed or a factor)",
+                f.name
             )));
         }
     }
     Ok(())
 }
 
-fn parse_factors(value: &Value, model: &ModelSpec) -> Result<Vec<FactorSpec>, StudyError> {
+fn parse_factors(
+    value: &Value,
+    model: &ModelSpec,
+    written: &derived::Written,
+) -> Result<Vec<FactorSpec>, StudyError> {
     let items = value
         .as_array()
         .ok_or_else(|| StudyError::at("factors", value, "expected an array of factors"))?;
@@ -746,14 +820,31 @@ fn parse_factors(value: &Value, model: &ModelSpec) -> Result<Vec<FactorSpec>, St
         let obj = Obj::new(item, &path, FACTOR_KEYS)?;
         let name = obj.req_str("name")?.to_string();
         let path = format!("factors[{i}] ({name})");
-        let field = obj.str("field")?.unwrap_or(&name).to_string();
+        let given = obj.str("field")?;
+        let field = given.unwrap_or(&name).to_string();
         if !fields.contains(&field) {
+            // A factor named only by model.derived is a variable: it sets no field itself.
+            if given.is_none() && written.reads(&name) {
+                let distribution = parse_distribution(&obj, &path, 1.0)?;
+                if obj.str("unit")?.is_some_and(|u| u.trim() != "1") {
+                    return Err(StudyError::new(format!(
+                        "{path}.unit: a variable of model.derived is a plain number (SI); remove the unit, or write the range in SI"
+                    )));
+                }
+                out.push(FactorSpec {
+                    name,
+                    field: None,
+                    distribution,
+                    unit: Quantity::Dimensionless.si_unit(),
+                });
+                continue;
+            }
             return Err(StudyError::new(format!(
-                "{path}.field: \"{field}\" is not a field of this model; allowed: {}",
+                "{path}.field: \"{field}\" is not a field of this model, and no model.derived expression names it; allowed: {}",
                 fields.join(", ")
             )));
         }
-        if let Some(prev) = out.iter().find(|f| f.field == field) {
+        if let Some(prev) = out.iter().find(|f| f.field.as_deref() == Some(&field)) {
             return Err(StudyError::new(format!(
                 "{path}.field: \"{field}\" is already varied by factor \"{}\"",
                 prev.name
@@ -789,7 +880,7 @@ fn parse_factors(value: &Value, model: &ModelSpec) -> Result<Vec<FactorSpec>, St
         }
         out.push(FactorSpec {
             name,
-            field,
+            field: Some(field),
             distribution,
             unit: quantity.si_unit(),
         });
@@ -1127,16 +1218,16 @@ fn parse_analysis(
     Ok((options, obj.bool("dummy")?.unwrap_or(false)))
 }
 
+/// `varied(field)`: whether a factor or a derivation sets the field per design.
 fn parse_report(
     value: Option<&Value>,
     model: &ModelSpec,
-    factors: &[FactorSpec],
+    varied: &dyn Fn(&str) -> bool,
     evaluations: usize,
 ) -> Result<ReportSpec, StudyError> {
     let is_arm = matches!(model, ModelSpec::FlexibleArm { .. });
-    let has_ratio_factors = RATIO_FIELDS
-        .iter()
-        .all(|f| factors.iter().any(|s| s.field == *f));
+    // R varies where any of its six dimensions does; the fixed ones are constant factors of it.
+    let has_ratio_factors = RATIO_FIELDS.iter().any(|f| varied(f));
     let obj = match value {
         Some(v) => Some(Obj::new(
             v,
@@ -1160,7 +1251,7 @@ fn parse_report(
     let ratio = get_bool("ratio")?.unwrap_or(is_arm && has_ratio_factors);
     if ratio && !(is_arm && has_ratio_factors) {
         return Err(StudyError::new(format!(
-            "report.ratio: the ratio analysis needs the flexible_arm model with all of {} as factors",
+            "report.ratio: the ratio analysis needs the flexible_arm model with at least one of {} varied (a factor or a derived field)",
             RATIO_FIELDS.join(", ")
         )));
     }
@@ -1179,12 +1270,9 @@ fn parse_report(
     };
     let check_value = obj.as_ref().and_then(|o| o.get("model_check"));
     let model_check = match model {
-        ModelSpec::FlexibleArm { fixed } => Some(parse_model_check(
-            check_value,
-            fixed,
-            evaluations,
-            &|field| factors.iter().any(|f| f.field == field),
-        )?),
+        ModelSpec::FlexibleArm { fixed } => {
+            Some(parse_model_check(check_value, fixed, evaluations, varied)?)
+        }
         _ if check_value.is_some() => {
             return Err(StudyError::new(
                 "report.model_check: the discretisation check needs the flexible_arm model",

@@ -11,6 +11,7 @@
 //! Figure ids: `fig-1` to `fig-8` (one `<figure>` each, always present, a note where the
 //! figure does not apply), with one panel per output inside (`fig-1-ve`, ...).
 
+mod answer;
 mod convergence;
 mod designs;
 mod history;
@@ -132,6 +133,7 @@ pub fn render(report: &Value, designs: Result<&Designs, String>) -> String {
     ));
     page.push_str(&header(report));
     page.push_str(&findings(report));
+    page.push_str(&answer::section(report));
     page.push_str(&warnings(report));
     page.push_str(&model_check(report));
     for (i, (id, f)) in FIGURE_IDS.iter().zip(&figures).enumerate() {
@@ -276,7 +278,15 @@ const SMALL_EFFECT: f64 = 0.01;
 /// Key findings in sentences, from the report's indices and summaries.
 fn findings(report: &Value) -> String {
     let names = factor_names(report);
-    let mut items: Vec<String> = Vec::new();
+    // The design to build first: one sentence per mass budget of the optimize section.
+    let mut items: Vec<String> = report
+        .pointer("/optimization/budgets")
+        .and_then(Value::as_array)
+        .into_iter()
+        .flatten()
+        .filter_map(|b| b["finding"].as_str())
+        .map(escape)
+        .collect();
     for o in outputs(report) {
         let st = plot::estimates(o.section.get("total_order"), &names);
         let s1 = plot::estimates(o.section.get("first_order"), &names);

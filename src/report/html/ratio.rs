@@ -13,7 +13,7 @@ pub fn figure(report: &Value) -> Figure {
     let Some(section) = report.pointer("/ratio/outputs") else {
         return Figure::note(
             title,
-            "The report has no ratio analysis: R = L1 L2 / (T1 T2 W1 W2) is defined for the flexible-arm model (and report.ratio = true) only.",
+            "The report has no ratio analysis: R = L1 L2 / (T1 T2 W1 W2) needs the flexible-arm model with at least one of the six dimensions varied (a factor or a derived field), and report.ratio not set to false.",
         );
     };
     let mut body = String::new();

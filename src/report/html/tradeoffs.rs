@@ -23,6 +23,29 @@ pub fn dimensions(d: &Value) -> String {
     )
 }
 
+/// The feasible optimised designs of the report's `optimization` section that minimise
+/// `output`, as (mass, output) by mass: the front the optimiser reached, beside the sampled one.
+fn optimised_front(report: &Value, output: &str) -> Vec<(f64, f64)> {
+    let Some(section) = report
+        .get("optimization")
+        .filter(|s| s["minimize"].as_str() == Some(output))
+    else {
+        return Vec::new();
+    };
+    let mut points: Vec<(f64, f64)> = section["budgets"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter(|b| b["feasible"] == true)
+        .filter_map(|b| {
+            let d = &b["design"];
+            Some((d["mass"].as_f64()?, d["outputs"][output].as_f64()?))
+        })
+        .collect();
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    points
+}
+
 pub fn figure(report: &Value, designs: Option<&Designs>) -> Figure {
     let title = "Pareto front of each output against the arm's mass";
     let Some(section) = report.get("tradeoffs") else {
@@ -62,8 +85,13 @@ pub fn figure(report: &Value, designs: Option<&Designs>) -> Figure {
                     .collect()
             })
             .unwrap_or_default();
-        let log = front.iter().chain(&cloud).all(|p| p.1 > 0.0);
-        let all = || front.iter().chain(&cloud);
+        let optimised = optimised_front(report, o.name);
+        let log = front
+            .iter()
+            .chain(&cloud)
+            .chain(&optimised)
+            .all(|p| p.1 > 0.0);
+        let all = || front.iter().chain(&cloud).chain(&optimised);
         let (m0, m1) = plot::padded_range(all().map(|p| p.0), 0.04);
         let unit = t["unit"].as_str().unwrap_or(o.unit);
         let y_desc = format!(
@@ -131,6 +159,19 @@ pub fn figure(report: &Value, designs: Option<&Designs>) -> Figure {
                             ))?;
                         }
                     }
+                    if !optimised.is_empty() {
+                        chart
+                            .draw_series(LineSeries::new(optimised.clone(), BLACK.stroke_width(2)))?
+                            .label("optimised: one design per budget of optimize")
+                            .legend(|(x, y)| {
+                                PathElement::new(vec![(x, y), (x + 14, y)], BLACK.stroke_width(2))
+                            });
+                        chart.draw_series(
+                            optimised
+                                .iter()
+                                .map(|p| TriangleMarker::new(*p, 7, BLACK.filled())),
+                        )?;
+                    }
                     plot::legend(&mut chart, SeriesLabelPosition::UpperRight, 13)?;
                 }};
             }
@@ -162,8 +203,9 @@ pub fn figure(report: &Value, designs: Option<&Designs>) -> Figure {
         title: title.into(),
         body,
         caption: escape(&format!(
-            "Orange: the designs no other sampled design beats in both mass and output (raw output, lower is better); {}circled: the best design under each mass budget, labelled budget: L1 x T1 x W1 / L2 x T2 x W2 (lengths and widths in cm, thicknesses in mm). Moving right along the front buys a lower output with mass.",
-            if designs.is_some() { "grey: every design; " } else { "" }
+            "Orange: the designs no other sampled design beats in both mass and output (raw output, lower is better); {}circled: the best design under each mass budget, labelled budget: L1 x T1 x W1 / L2 x T2 x W2 (lengths and widths in cm, thicknesses in mm). Moving right along the front buys a lower output with mass.{}",
+            if designs.is_some() { "grey: every design; " } else { "" },
+            if report.get("optimization").is_some() { " Black triangles, joined: the optimised design of each mass budget of the study's optimize section (the feasible ones)." } else { "" }
         )),
     }
 }
