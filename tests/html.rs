@@ -273,3 +273,40 @@ fn convergence_entries_are_the_analysis_of_the_prefixes() {
         w(&levels[0])
     );
 }
+
+/// A study with an `optimize` section: the page leads its key findings with one sentence per
+/// budget (the report's own `finding`), tabulates the answer, and draws the optimised designs on
+/// the objective's trade-off panel (and only there). Truth: the report's `optimization` section.
+#[test]
+fn the_design_answer_is_in_the_findings_the_table_and_the_tradeoff_figure() {
+    let path = format!("{}/studies/fixed-reach.json", env!("CARGO_MANIFEST_DIR"));
+    let mut v: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    v["sampling"]["base_samples"] = Value::from(16);
+    v["report"]["ratio_bins"] = Value::from(4);
+    v["optimize"]["mass_budgets"] = serde_json::json!(["0.6 kg", "0.75 kg"]);
+    v["optimize"]["starts"] = Value::from(1);
+    v["optimize"]["max_evaluations"] = Value::from(60);
+    v["model"]["fixed"]["duration"] = Value::from("1 s");
+    v["model"]["fixed"]["settle"] = Value::from("0.3 s");
+    let report = run(&Study::parse(&v.to_string()).unwrap(), None);
+    let page = html::render(&report, Err("no store".into()));
+    let budgets = report["optimization"]["budgets"].as_array().unwrap();
+    let findings =
+        &page[page.find("id=\"findings\"").unwrap()..page.find("id=\"answer\"").unwrap()];
+    let first_items: Vec<&str> = findings.split("<li>").skip(1).take(budgets.len()).collect();
+    for (item, b) in first_items.iter().zip(budgets) {
+        let finding = html::escape(b["finding"].as_str().unwrap());
+        assert!(item.starts_with(&finding), "{item}");
+    }
+    let answer = &page[page.find("id=\"answer\"").unwrap()..];
+    let answer = &answer[..answer.find("</section>").unwrap()];
+    assert_eq!(answer.matches("<tr><td>&le; ").count(), budgets.len());
+    let feasible = budgets.iter().filter(|b| b["feasible"] == true).count();
+    let tradeoffs = figure(&page, "fig-6");
+    let ve_panel = &tradeoffs[tradeoffs.find("id=\"fig-6-ve\"").unwrap()..];
+    let ve_panel = &ve_panel[..ve_panel.find("</div>").unwrap()];
+    let md_panel = &tradeoffs[tradeoffs.find("id=\"fig-6-md\"").unwrap()..];
+    let legend = "optimised: one design per budget of optimize";
+    assert_eq!(ve_panel.contains(legend), feasible > 0);
+    assert!(!md_panel.contains(legend), "md is not the objective");
+}
