@@ -261,6 +261,15 @@ fn impossible_and_ill_posed_questions() {
             );
         }
     }
+    // validate states the question and the box's lightest design. Truth: the definition of
+    // the mass at the thinnest, narrowest corner, rho reach T W + the payload (the share does
+    // not change it), 2700 x 1.0 x 0.001 x 0.04 + 0.1 = 0.208 kg.
+    let o = flexsa(dir.path(), &["validate", study_path().to_str().unwrap()]);
+    let printed = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        printed.contains("optimize: minimise ve within each mass budget (0.45 kg, 0.6 kg, 0.75 kg; the lightest design of the box is 0.2080 kg)"),
+        "{printed}"
+    );
     // A study without the question.
     let o = flexsa(
         dir.path(),

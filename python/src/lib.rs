@@ -235,13 +235,14 @@ fn simulate_json(
     study: Option<&str>,
     sets: Vec<(String, String)>,
 ) -> PyResult<String> {
-    let mut params = arm_settings(study)?;
-    for (name, value) in &sets {
-        params
-            .set(name, value)
-            .map_err(|e| bad_input(format!("{name}={value}: {e}")))?;
-    }
-    params.validate().map_err(|e| bad_input(e.to_string()))?;
+    let study = match study {
+        Some(text) => Study::parse_written(text).map_err(|e| bad_input(e.to_string()))?,
+        None => Study::embedded().map_err(|e| failure(RUN_FAILED, e.to_string()))?,
+    };
+    let typed: Vec<(&str, &str)> = sets.iter().map(|(n, v)| (n.as_str(), v.as_str())).collect();
+    let params = study
+        .typed_design(&typed)
+        .map_err(|e| bad_input(e.to_string()))?;
     let (outputs, stats) = py
         .allow_threads(|| simulate_with_stats(&params))
         .map_err(|e| failure(RUN_FAILED, e.to_string()))?;

@@ -31,6 +31,16 @@ def test_simulate_with_a_study_equals_the_command_line(cli):
     assert flexsa.simulate(study=study("korayem2013-pd"), W1=0.06) == theirs
 
 
+def test_simulate_applies_a_study_s_derived_fields_as_the_command_line_does(cli):
+    # fixed-reach derives L1 = L1_share * 1.0 m and L2 = 1.0 m - L1.
+    path = ROOT / "studies" / "fixed-reach.json"
+    ours = flexsa.simulate(study=path, L1_share=0.6, T1="3mm", duration="0.5s", settle="0.1s")
+    theirs = json.loads(cli("simulate", "--study", path, "--set", "L1_share=0.6", "--set", "T1=3mm",
+                            "--set", "duration=0.5s", "--set", "settle=0.1s"))
+    assert ours == theirs
+    assert (ours["params"]["L1"], ours["params"]["L2"]) == (0.6 * 1.0, 1.0 - 0.6 * 1.0)
+
+
 def columns(single, names):
     """The named outputs of a `simulate` dict (`peak_torque1` is `peak_torque[0]`)."""
     at = lambda name: single[name[:-1]][int(name[-1]) - 1] if name[:-1] in single else single[name]  # noqa: E731

@@ -5,7 +5,7 @@ use std::path::Path;
 use flexsa::files::{check_writable, write_atomic};
 use flexsa::model::{simulate_with_stats, SimulationRecord};
 use flexsa::report::history::{self, History};
-use flexsa::study::{derived, ModelSpec, Study};
+use flexsa::study::{ModelSpec, Study};
 
 use super::exit::{invalid, runtime, Failure};
 use super::{load_study, print};
@@ -25,55 +25,31 @@ pub fn cmd_simulate(
             "the embedded korayem2013 study".into(),
         ),
     };
-    let mut params = match &study.model {
-        ModelSpec::FlexibleArm { fixed } => fixed.clone(),
-        _ => {
-            return Err(invalid(format!(
+    if !matches!(study.model, ModelSpec::FlexibleArm { .. }) {
+        return Err(invalid(format!(
             "--study {name}: its model is not the arm (flexible_arm); simulate runs one arm design"
-        )))
-        }
-    };
-    // A study's variables (factors only its derived fields read) take their median unless
-    // --set gives them; its derived fields follow, except those --set gives directly.
-    let mut variables: Vec<f64> = study.factors.iter().map(derived::median).collect();
-    let mut given: Vec<String> = Vec::new();
+        )));
+    }
+    let mut typed = Vec::with_capacity(sets.len());
     for s in sets {
         let (name, value) = s.split_once('=').ok_or_else(|| {
             invalid(format!(
                 "--set {s}: expected NAME=VALUE, e.g. --set L1=80cm"
             ))
         })?;
-        let name = name.trim();
-        if let Some(i) = study
-            .factors
+        typed.push((name.trim(), value.trim()));
+    }
+    let params = study.typed_design(&typed).map_err(|e| {
+        let e = e.to_string();
+        // A setting's error names it; the others are the study's.
+        match typed
             .iter()
-            .position(|f| f.field.is_none() && f.name == name)
+            .any(|(n, v)| e.starts_with(&format!("{n}={v}:")))
         {
-            variables[i] = value.trim().parse::<f64>().map_err(|_| {
-                invalid(format!(
-                    "--set {s}: {name} is a variable of the study's derived fields, a plain number"
-                ))
-            })?;
-            continue;
+            true => invalid(format!("--set {e}")),
+            false => invalid(e),
         }
-        params
-            .set(name, value.trim())
-            .map_err(|e| invalid(format!("--set {s}: {e}")))?;
-        given.push(name.to_string());
-    }
-    if !study.derived.is_empty() {
-        // A factor that drives a field reads the design's value of it.
-        for (v, f) in variables.iter_mut().zip(&study.factors) {
-            if let Some(field) = &f.field {
-                *v = params.get_value(field).unwrap_or(*v);
-            }
-        }
-        study
-            .derived
-            .apply_except(&mut params, &variables, &|f| given.iter().any(|g| g == f))
-            .map_err(|e| invalid(format!("--study {name}: {e}")))?;
-    }
-    params.validate().map_err(|e| invalid(e.to_string()))?;
+    })?;
     // Everything that can fail is checked before the simulation: the interval and the file.
     let history_file = match history {
         Some(path) => {

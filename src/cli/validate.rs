@@ -39,6 +39,35 @@ pub fn cmd_validate(plan: &RunPlan) -> Result<(), Failure> {
         .map(|o| format!("{} ({:?})", o.name, o.scale).to_lowercase())
         .collect();
     line(format!("outputs: {}", outputs.join(", ")));
+    if let Some(spec) = &study.optimize {
+        let problems = flexsa::optimization::pose(study, spec).map_err(RunError::from)?;
+        let budgets: Vec<String> = spec
+            .mass_budgets
+            .iter()
+            .map(|b| format!("{b} kg"))
+            .collect();
+        let requirements: Vec<String> = problems[0]
+            .requirements()
+            .filter(|r| r.output != "mass")
+            .map(|r| r.describe())
+            .collect();
+        line(format!(
+            "optimize: minimise {} {}; requirements: {}; {} starts, at most {} simulations per budget",
+            spec.minimize,
+            if budgets.is_empty() {
+                "with the mass free".to_string()
+            } else {
+                format!(
+                    "within each mass budget ({}; the lightest design of the box is {:.4} kg)",
+                    budgets.join(", "),
+                    problems[0].lightest()
+                )
+            },
+            if requirements.is_empty() { "none".into() } else { requirements.join(", ") },
+            spec.starts,
+            spec.max_evaluations
+        ));
+    }
     let layout = design.layout();
     line(format!(
         "sampling: {} base samples, second order {}, {} evaluations",

@@ -440,6 +440,55 @@ impl Study {
         Ok(study)
     }
 
+    /// One arm design typed as `NAME=VALUE` settings (`flexsa simulate --set`, the Python
+    /// package's keywords) on the study's fixed settings: a field with its unit ("80 cm"), or a
+    /// variable of the derived fields (a plain number; one not given takes its factor's median);
+    /// then the derived fields, except those given directly (the fields that read them follow
+    /// them); validated. An error names the setting.
+    pub fn typed_design(&self, sets: &[(&str, &str)]) -> Result<ArmParams, StudyError> {
+        let ModelSpec::FlexibleArm { fixed } = &self.model else {
+            return Err(StudyError::new(
+                "its model is not the arm (flexible_arm); a design is an arm's",
+            ));
+        };
+        let mut params = (**fixed).clone();
+        let mut variables: Vec<f64> = self.factors.iter().map(derived::median).collect();
+        let mut given: Vec<&str> = Vec::new();
+        for &(name, value) in sets {
+            let variable = self
+                .factors
+                .iter()
+                .position(|f| f.field.is_none() && f.name == name);
+            if let Some(i) = variable {
+                variables[i] = value.trim().parse::<f64>().map_err(|_| {
+                    StudyError::new(format!(
+                        "{name}={value}: {name} is a variable of the study's derived fields, a plain number"
+                    ))
+                })?;
+                continue;
+            }
+            params
+                .set(name, value.trim())
+                .map_err(|e| StudyError::new(format!("{name}={value}: {e}")))?;
+            given.push(name);
+        }
+        if !self.derived.is_empty() {
+            // A factor that drives a field reads the design's value of it.
+            for (v, f) in variables.iter_mut().zip(&self.factors) {
+                if let Some(field) = &f.field {
+                    *v = params.get_value(field).unwrap_or(*v);
+                }
+            }
+            self.derived
+                .apply_except(&mut params, &variables, &|f| given.contains(&f))
+                .map_err(StudyError::new)?;
+        }
+        params
+            .validate()
+            .map_err(|e| StudyError::new(e.to_string()))?;
+        Ok(params)
+    }
+
     /// The study's Saltelli design (its sample matrix, rows in the store's order).
     pub fn design(&self) -> Result<crate::sampling::SaltelliDesign, StudyError> {
         crate::sampling::saltelli(&self.factor_space()?, &self.sampling)
