@@ -724,3 +724,54 @@ fn the_store_is_committed_while_the_batch_runs() {
     assert!(seen_midway > 0, "nothing committed after 0.7 s");
     assert_eq!(Store::open_read_only(&path).unwrap().len().unwrap(), 512);
 }
+
+/// The optimisation stage's simulations (`designs`) round-trip bit for bit, failures with their
+/// message; a damaged one is left out (simulated again); `--fresh` discards them with the
+/// evaluations, so a store rebound to another study never replays the old study's.
+#[test]
+fn stage_simulations_round_trip_and_go_with_fresh() {
+    let dir = scratch("designs");
+    let path = dir.join("s.sqlite");
+    let (study, text) = ishigami(8, "");
+    let mut store = Store::open(&path).unwrap();
+    let fp = Fingerprint::of(&study);
+    store
+        .bind(&fp, &text, &["x1", "x2", "x3"], &["y"], false)
+        .unwrap();
+    let ok = (
+        vec![0.1, f64::MIN_POSITIVE, -0.0],
+        Ok(vec![1.0 / 3.0, f64::NAN]),
+    );
+    let failed = (vec![0.2, 0.3, 0.4], Err("step size underflow".to_string()));
+    for (x, outcome) in [&ok, &failed] {
+        store.record_design(x, outcome).unwrap();
+    }
+    let loaded = store.load_designs().unwrap();
+    assert_eq!(loaded.len(), 2);
+    let (x, y) = loaded.iter().find(|(x, _)| x[0] == 0.1).unwrap();
+    assert_eq!(
+        x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        ok.0.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+    let y = y.as_ref().unwrap();
+    assert_eq!(y[0].to_bits(), (1.0f64 / 3.0).to_bits());
+    assert!(y[1].is_nan());
+    assert!(loaded
+        .iter()
+        .any(|(_, o)| o.as_ref().err().map(String::as_str) == Some("step size underflow")));
+    drop(store);
+    // A changed byte in a stored output: that row is no longer loaded.
+    rusqlite::Connection::open(&path)
+        .unwrap()
+        .execute(
+            "UPDATE designs SET y = zeroblob(16) WHERE status = 'ok'",
+            [],
+        )
+        .unwrap();
+    let mut store = Store::open(&path).unwrap();
+    assert_eq!(store.load_designs().unwrap().len(), 1);
+    store
+        .bind(&fp, &text, &["x1", "x2", "x3"], &["y"], true)
+        .unwrap();
+    assert!(store.load_designs().unwrap().is_empty());
+}

@@ -674,7 +674,8 @@ impl Store {
 
     /// Binds the store to a study: a new store records `fp`, the study text and the column
     /// names; a store of the same study is kept (its study text updated); a store of another
-    /// study is refused unless `fresh`, which discards its evaluations (also when it matches).
+    /// study is refused unless `fresh`, which discards its evaluations and the optimisation
+    /// stage's simulations (also when it matches).
     pub fn bind(
         &mut self,
         fp: &Fingerprint,
@@ -689,6 +690,9 @@ impl Store {
         }
         let tx = self.conn.transaction().map_err(|e| sql(&self.path, e))?;
         let discarded = if fresh {
+            // The optimisation stage's simulations belong to the study the store held too.
+            tx.execute("DELETE FROM designs", [])
+                .map_err(|e| sql(&self.path, e))?;
             tx.execute("DELETE FROM evaluations", [])
                 .map_err(|e| sql(&self.path, e))?
         } else {
