@@ -240,10 +240,7 @@ pub fn answer(
 }
 
 fn unit_of(output: &str) -> &'static str {
-    RIGID_OUTPUTS
-        .iter()
-        .find(|o| o.name == output)
-        .map_or("1", |o| o.unit)
+    crate::model::output_unit(output).unwrap_or("1")
 }
 
 fn answer_budget(

@@ -151,7 +151,7 @@ pub mod quadrature;
 pub mod simulation;
 
 pub use assumed_modes::ArmDynamics;
-pub use outputs::{ArmOutputs, OutputField, JOINT_OUTPUTS, RIGID_OUTPUTS};
+pub use outputs::{output_unit, ArmOutputs, OutputField, JOINT_OUTPUTS, RIGID_OUTPUTS};
 pub use params::JointParams;
 pub use params::{
     default_modes, ArmParams, Basis, DampingModel, DriveKind, Formulation, Integrator, ParamError,

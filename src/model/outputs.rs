@@ -150,6 +150,16 @@ pub const JOINT_OUTPUTS: [OutputField; 3] = [
     ),
 ];
 
+/// The SI unit of the arm output `name` ([`RIGID_OUTPUTS`] or [`JOINT_OUTPUTS`]), `None` for
+/// another name.
+pub fn output_unit(name: &str) -> Option<&'static str> {
+    RIGID_OUTPUTS
+        .iter()
+        .chain(&JOINT_OUTPUTS)
+        .find(|o| o.name == name)
+        .map(|o| o.unit)
+}
+
 impl OutputField {
     /// This output's value in `outputs`.
     pub fn read(&self, outputs: &ArmOutputs) -> f64 {

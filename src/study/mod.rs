@@ -140,11 +140,7 @@ impl ModelSpec {
     }
 
     fn output_unit(&self, output: &str) -> &'static str {
-        RIGID_OUTPUTS
-            .iter()
-            .chain(&JOINT_OUTPUTS)
-            .find(|o| o.name == output)
-            .map_or("1", |o| o.unit)
+        crate::model::output_unit(output).unwrap_or("1")
     }
 }
 

@@ -171,10 +171,7 @@ fn output_name(name: &str, at: &str) -> Result<&'static str, StudyError> {
 }
 
 fn output_unit(output: &str) -> &'static str {
-    RIGID_OUTPUTS
-        .iter()
-        .find(|o| o.name == output)
-        .map_or("1", |o| o.unit)
+    crate::model::output_unit(output).unwrap_or("1")
 }
 
 /// A limit on `output`: a positive number in its SI unit, or a string with a unit of its
