@@ -411,7 +411,10 @@ impl Derivations {
             })?;
             bounds.push(b);
         }
-        let medians: Vec<f64> = factors.iter().map(median).collect();
+        let medians = factors
+            .iter()
+            .map(FactorSpec::median)
+            .collect::<Result<Vec<f64>, _>>()?;
         let probe = |unit: &[f64]| -> Result<(), StudyError> {
             let mut x = medians.clone();
             for (k, &i) in read.iter().enumerate() {
@@ -461,14 +464,4 @@ impl Derivations {
         }
         Ok(())
     }
-}
-
-/// A factor's median (its value at probability 1/2).
-pub fn median(f: &FactorSpec) -> f64 {
-    crate::sampling::FactorSpace::new(vec![crate::sampling::Factor {
-        name: f.name.clone(),
-        distribution: f.distribution.clone(),
-    }])
-    .map(|s| s.value(0, 0.5))
-    .unwrap_or(f64::NAN)
 }

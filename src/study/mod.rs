@@ -448,7 +448,11 @@ impl Study {
             ));
         };
         let mut params = (**fixed).clone();
-        let mut variables: Vec<f64> = self.factors.iter().map(derived::median).collect();
+        let mut variables = self
+            .factors
+            .iter()
+            .map(FactorSpec::median)
+            .collect::<Result<Vec<f64>, _>>()?;
         let mut given: Vec<&str> = Vec::new();
         for &(name, value) in sets {
             let variable = self
@@ -630,6 +634,16 @@ impl ModelSpec {
 }
 
 impl FactorSpec {
+    /// The factor's median (its value at probability 1/2), or why its distribution has none.
+    pub fn median(&self) -> Result<f64, StudyError> {
+        crate::sampling::FactorSpace::new(vec![crate::sampling::Factor {
+            name: self.name.clone(),
+            distribution: self.distribution.clone(),
+        }])
+        .map(|s| s.value(0, 0.5))
+        .map_err(|e| StudyError::new(e.to_string()))
+    }
+
     /// The factor as a study file's entry: distribution parameters in SI, with the SI unit.
     pub fn definition(&self) -> Value {
         let mut m = Map::new();
@@ -682,13 +696,7 @@ fn settle_varied_stiffness(
             .iter()
             .position(|n| Some(*n) == f.field.as_deref());
         if let Some(joint) = joint.filter(|&j| placeholder[j]) {
-            let median = crate::sampling::FactorSpace::new(vec![crate::sampling::Factor {
-                name: f.name.clone(),
-                distribution: f.distribution.clone(),
-            }])
-            .map_err(|e| StudyError::new(e.to_string()))?
-            .value(0, 0.5);
-            fixed.joints.stiffness[joint] = Some(median);
+            fixed.joints.stiffness[joint] = Some(f.median()?);
         }
     }
     Ok(())
@@ -1041,13 +1049,11 @@ fn check_factor_support(
             }
         }
     }
-    let probes: Vec<f64> = match *distribution {
-        Distribution::Uniform { min, max } => vec![min, max],
-        Distribution::Triangular { min, max, .. } => vec![min, max],
-        Distribution::LogUniform { min, max } => vec![min, max],
-        Distribution::TruncatedNormal { min, max, .. } => vec![min, max],
-        Distribution::Normal { mean, .. } => vec![mean],
-        Distribution::LogNormal { mu, .. } => vec![mu.exp()],
+    let probes: Vec<f64> = match (distribution.bounds(), distribution) {
+        (Some((min, max)), _) => vec![min, max],
+        (None, Distribution::LogNormal { mu, .. }) => vec![mu.exp()],
+        (None, Distribution::Normal { mean, .. }) => vec![*mean],
+        (None, other) => unreachable!("{other:?} is bounded"),
     };
     for x in probes {
         let mut p = fixed.clone();
