@@ -4,6 +4,7 @@
 pub mod convergence;
 pub mod correlation;
 pub mod noise_floor;
+pub mod pce;
 pub mod ratio;
 pub mod sobol;
 pub mod tradeoffs;

@@ -105,6 +105,37 @@ impl Quantile {
     }
 }
 
+impl Quantile {
+    /// Probability of a value at most `x` (the CDF; the inverse of [`Quantile::value`]).
+    pub(crate) fn probability(&self, x: f64) -> f64 {
+        match self {
+            Quantile::Uniform { min, width } => ((x - min) / width).clamp(0.0, 1.0),
+            Quantile::Normal(d) => d.cdf(x),
+            Quantile::LogNormal(d) => d.cdf(x),
+            Quantile::Triangular(d) => d.cdf(x),
+            Quantile::LogUniform { ln_min, ln_width } => {
+                ((x.ln() - ln_min) / ln_width).clamp(0.0, 1.0)
+            }
+            Quantile::TruncatedNormal {
+                mean,
+                sd,
+                mirrored,
+                cdf_lo,
+                cdf_span,
+            } => {
+                let z = (x - mean) / sd;
+                let z = if *mirrored { -z } else { z };
+                let p = ((std_normal().cdf(z) - cdf_lo) / cdf_span).clamp(0.0, 1.0);
+                if *mirrored {
+                    1.0 - p
+                } else {
+                    p
+                }
+            }
+        }
+    }
+}
+
 fn invalid(name: &str, message: String) -> SamplingError {
     SamplingError::InvalidFactor {
         factor: name.to_string(),
@@ -305,5 +336,10 @@ impl FactorSpace {
     /// `i >= dim()`, like slice indexing.
     pub fn value(&self, i: usize, u: f64) -> f64 {
         self.quantiles[i].value(u)
+    }
+
+    /// Probability that factor `i` is at most `x` (its CDF, the inverse of [`Self::value`]).
+    pub fn probability(&self, i: usize, x: f64) -> f64 {
+        self.quantiles[i].probability(x)
     }
 }
