@@ -15,6 +15,8 @@
 //! 1. the command line (`src/main.rs`, `src/cli/`);
 //! 2. orchestration: [`sequential`] and [`shard`] over [`pipeline`], over [`optimization`] (the
 //!    study's design question answered per mass budget, after the sampling or alone);
+//!    [`sequential`] also over [`chaos`] (a study whose indices come from a polynomial chaos
+//!    expansion), itself over [`pipeline`];
 //! 3. [`report`] (which reads a [`store`] for the HTML report's figures) and [`store`];
 //! 4. [`batch`] (a study's designs evaluated in parallel, the discretisation check);
 //! 5. [`study`] (the definition and its design);
@@ -28,6 +30,7 @@
 
 pub mod analysis;
 pub mod batch;
+pub mod chaos;
 pub mod exit;
 pub mod files;
 pub mod interrupt;

@@ -48,10 +48,16 @@ fn main() -> ExitCode {
         Command::Analyze {
             study,
             outputs,
+            given,
             output,
             order,
             threads,
-        } => cli::analyze::cmd_analyze(&study, &outputs, output, order.into(), threads),
+        } => match given {
+            Some(given) => {
+                cli::analyze::cmd_analyze_given(&study, &given, &outputs, output, threads)
+            }
+            None => cli::analyze::cmd_analyze(&study, &outputs, output, order.into(), threads),
+        },
         Command::Validate { study, files } => cli::plan(study.as_deref(), files, true, None)
             .and_then(|p| cli::validate::cmd_validate(&p)),
         Command::Simulate {

@@ -28,6 +28,7 @@ use crate::batch::{
 };
 use crate::exit;
 use crate::files::{check_writable, PathError};
+use crate::model::simulation::{above_yield, outside_small_deflection};
 use crate::report::{
     self, CountSection, FailuresSection, FlagsSection, OutputSection, ProvenanceSection,
     RatioSection, Report, RunSection, SamplingSection, StudySection,
@@ -558,7 +559,7 @@ pub fn run_with(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
         });
         let mut report =
             analyze_batch(study, &design, &evaluator, &batch, opts.stop, &interrupted)?;
-        report.model_check = model_check_of_batch(study, &design, &evaluator, &batch);
+        report.model_check = model_check_of_batch(study, design.points(), &evaluator, &batch);
         drop(_at_once);
         if let Some(spec) = &study.optimize {
             report.optimization = Some(optimize_after_batch(
@@ -620,7 +621,7 @@ fn optimize_after_batch(
 /// refined rerun; None where the study has none (a model other than the arm, `designs` 0).
 pub fn model_check_of_batch(
     study: &Study,
-    design: &SaltelliDesign,
+    points: &[f64],
     evaluator: &StudyEvaluator,
     batch: &BatchOutcome,
 ) -> Option<model_check::ModelCheck> {
@@ -629,7 +630,7 @@ pub fn model_check_of_batch(
         .iter()
         .map(|name| batch.column(name).expect("arm outputs are columns"))
         .collect();
-    let designs = model_check_designs(study, design, &spec);
+    let designs = model_check_designs(study, points, &spec);
     let study_values = |k: usize, _: &[f64]| {
         let v: [f64; model_check::CHECKED] = std::array::from_fn(|j| columns[j][k]);
         v.iter().all(|x| x.is_finite()).then_some(v)
@@ -643,16 +644,17 @@ pub fn model_check_of_batch(
     ))
 }
 
-/// The check's designs: canonical indices with their points.
+/// The check's designs among `points` (row-major): their indices with their points.
 fn model_check_designs(
     study: &Study,
-    design: &SaltelliDesign,
+    points: &[f64],
     spec: &ModelCheckSpec,
 ) -> Vec<(usize, Vec<f64>)> {
-    let n = design.layout().evaluations();
+    let dim = study.dim();
+    let n = points.len() / dim;
     model_check::subsample(study, n, spec.designs)
         .into_iter()
-        .map(|k| (k, design.point(k).to_vec()))
+        .map(|k| (k, points[k * dim..(k + 1) * dim].to_vec()))
         .collect()
 }
 
@@ -668,7 +670,7 @@ pub fn model_check_before_run(
     let (check, _) = with_threads(threads, || -> Result<_, RunError> {
         let design = study.design()?;
         let evaluator = StudyEvaluator::new(study);
-        let designs = model_check_designs(study, &design, &spec);
+        let designs = model_check_designs(study, design.points(), &spec);
         let study_values = |_: usize, point: &[f64]| model_check::simulated(&evaluator, point);
         Ok(model_check::check(
             study,
@@ -700,87 +702,8 @@ pub fn analyze_external(
         let design = study.design()?;
         let evaluator = StudyEvaluator::new(study);
         let n = design.layout().evaluations();
-        let column = |name: &str| names.iter().position(|n| n == name).map(|j| &columns[j]);
-        let mut output_names: Vec<&'static str> = Vec::new();
-        let mut kept = Vec::new();
-        for spec in &study.outputs {
-            let values = column(&spec.name).ok_or_else(|| {
-                RunError::Input(format!(
-                    "the outputs file has no column \"{}\" (its columns: {}); the study's outputs are {}",
-                    spec.name,
-                    names.join(", "),
-                    study
-                        .outputs
-                        .iter()
-                        .map(|o| o.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ))
-            })?;
-            let name = study
-                .model
-                .output_names()
-                .iter()
-                .find(|n| **n == spec.name)
-                .expect("study outputs are model outputs");
-            output_names.push(name);
-            kept.push(values.clone());
-        }
-        // Flags from the outputs given, where the model defines them.
-        let mut flags = vec![DesignFlags::default(); n];
-        let mut small_deflection_assessed = false;
-        let mut yield_assessed = false;
-        if let ModelSpec::FlexibleArm { .. } = &study.model {
-            let md = column("md");
-            let stress = (column("peak_stress1"), column("peak_stress2"));
-            small_deflection_assessed = md.is_some();
-            yield_assessed = stress.0.is_some() && stress.1.is_some();
-            flags.par_iter_mut().enumerate().for_each(|(k, f)| {
-                let Some(Ok(p)) = evaluator.arm_params(design.point(k)) else {
-                    return;
-                };
-                if let Some(md) = md {
-                    f.outside_small_deflection = md[k] > 0.05 * (p.length1 + p.length2);
-                }
-                if let (Some(s1), Some(s2)) = stress {
-                    f.above_yield = s1[k] > p.yield_strength || s2[k] > p.yield_strength;
-                }
-            });
-        }
-        // A design with a missing (NaN or infinite) study output failed somewhere else.
-        let failures: Vec<FailedDesign> = (0..n)
-            .filter_map(|k| {
-                let missing: Vec<&str> = study
-                    .outputs
-                    .iter()
-                    .zip(&kept)
-                    .filter(|(_, c)| !c[k].is_finite())
-                    .map(|(s, _)| s.name.as_str())
-                    .collect();
-                (!missing.is_empty()).then(|| FailedDesign {
-                    index: k,
-                    design: design.point(k).to_vec(),
-                    kind: FailureKind::Other,
-                    error: format!(
-                        "the outputs file gives no finite value for {}",
-                        missing.join(", ")
-                    ),
-                })
-            })
-            .collect();
-        for f in &failures {
-            flags[f.index] = DesignFlags::default();
-        }
-        let batch = BatchOutcome {
-            output_names,
-            columns: kept,
-            flags,
-            failures,
-            completed: n,
-            reused: 0,
-            interrupted: false,
-            wall_s: 0.0,
-        };
+        let (batch, (small_deflection_assessed, yield_assessed)) =
+            batch_from_columns(study, &evaluator, design.points(), names, columns)?;
         let interrupted = || RunError::Interrupted {
             completed: n,
             total: n,
@@ -806,9 +729,106 @@ pub fn analyze_external(
     Ok(report)
 }
 
+/// Outputs computed elsewhere as a batch of the designs `points` (row-major): `columns[j]`
+/// holds output `names[j]` per design. Flags come from the outputs given (and whether each
+/// could be assessed: md for the small-deflection flag, both peak stresses for yield); a
+/// design missing one of the study's outputs is a failure.
+pub(crate) fn batch_from_columns(
+    study: &Study,
+    evaluator: &StudyEvaluator,
+    points: &[f64],
+    names: &[String],
+    columns: Vec<Vec<f64>>,
+) -> Result<(BatchOutcome, (bool, bool)), RunError> {
+    let dim = study.dim();
+    let n = points.len() / dim;
+    let column = |name: &str| names.iter().position(|n| n == name).map(|j| &columns[j]);
+    let mut output_names: Vec<&'static str> = Vec::new();
+    let mut kept = Vec::new();
+    for spec in &study.outputs {
+        let values = column(&spec.name).ok_or_else(|| {
+            RunError::Input(format!(
+                "the outputs file has no column \"{}\" (its columns: {}); the study's outputs are {}",
+                spec.name,
+                names.join(", "),
+                study
+                    .outputs
+                    .iter()
+                    .map(|o| o.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))
+        })?;
+        let name = study
+            .model
+            .output_names()
+            .iter()
+            .find(|n| **n == spec.name)
+            .expect("study outputs are model outputs");
+        output_names.push(name);
+        kept.push(values.clone());
+    }
+    // Flags from the outputs given, where the model defines them.
+    let mut flags = vec![DesignFlags::default(); n];
+    let mut small_deflection_assessed = false;
+    let mut yield_assessed = false;
+    if let ModelSpec::FlexibleArm { .. } = &study.model {
+        let md = column("md");
+        let stress = (column("peak_stress1"), column("peak_stress2"));
+        small_deflection_assessed = md.is_some();
+        yield_assessed = stress.0.is_some() && stress.1.is_some();
+        flags.par_iter_mut().enumerate().for_each(|(k, f)| {
+            let Some(Ok(p)) = evaluator.arm_params(&points[k * dim..(k + 1) * dim]) else {
+                return;
+            };
+            if let Some(md) = md {
+                f.outside_small_deflection = outside_small_deflection(&p, md[k]);
+            }
+            if let (Some(s1), Some(s2)) = stress {
+                f.above_yield = above_yield(&p, &[s1[k], s2[k]]);
+            }
+        });
+    }
+    // A design with a missing (NaN or infinite) study output failed somewhere else.
+    let failures: Vec<FailedDesign> = (0..n)
+        .filter_map(|k| {
+            let missing: Vec<&str> = study
+                .outputs
+                .iter()
+                .zip(&kept)
+                .filter(|(_, c)| !c[k].is_finite())
+                .map(|(s, _)| s.name.as_str())
+                .collect();
+            (!missing.is_empty()).then(|| FailedDesign {
+                index: k,
+                design: points[k * dim..(k + 1) * dim].to_vec(),
+                kind: FailureKind::Other,
+                error: format!(
+                    "the outputs file gives no finite value for {}",
+                    missing.join(", ")
+                ),
+            })
+        })
+        .collect();
+    for f in &failures {
+        flags[f.index] = DesignFlags::default();
+    }
+    let batch = BatchOutcome {
+        output_names,
+        columns: kept,
+        flags,
+        failures,
+        completed: n,
+        reused: 0,
+        interrupted: false,
+        wall_s: 0.0,
+    };
+    Ok((batch, (small_deflection_assessed, yield_assessed)))
+}
+
 /// An output column on the scale its indices are computed on; a non-positive value has no
 /// log10 and counts as failed.
-fn on_scale(raw: &[f64], scale: Scale) -> Vec<f64> {
+pub(crate) fn on_scale(raw: &[f64], scale: Scale) -> Vec<f64> {
     match scale {
         Scale::Linear => raw.to_vec(),
         Scale::Log10 => raw
@@ -913,18 +933,84 @@ fn analyze_batch(
                 .collect();
             let section = serde_json::to_value(OutputSection::new(study, k, &indices[k], &rank))
                 .expect("output section serialises");
-            let flagged = (0..n)
-                .filter(|r| batch.flags[*r].outside_small_deflection && y[*r].is_finite())
-                .count();
-            (spec, section, levels, flagged)
+            (spec, section, levels)
         })
         .collect();
     let mut outputs = Map::new();
-    let mut flags_by_output = Map::new();
     let mut convergence = Map::new();
-    for (spec, section, levels, flagged) in analysed {
+    for (spec, section, levels) in analysed {
         outputs.insert(spec.name.clone(), section);
         convergence.insert(spec.name.clone(), levels);
+    }
+    let sections = design_sections(
+        study,
+        design.points(),
+        evaluator,
+        batch,
+        &scaled_columns,
+        layout.rows_per_base(),
+        &check_stop,
+    )?;
+
+    Ok(Report {
+        study: StudySection {
+            name: study.name.clone(),
+            definition: study.definition(),
+        },
+        factors: names.iter().map(|s| s.to_string()).collect(),
+        sampling: SamplingSection {
+            base_samples: layout.base_samples,
+            second_order: layout.second_order,
+            evaluations: n,
+            failed: batch.failures.len(),
+            seed: study.sampling.seed,
+            sampler: study.sampling.sampler,
+            scramble: study.sampling.scramble,
+            warnings: design.warnings().to_vec(),
+            rounds: None,
+            stop: None,
+        },
+        outputs,
+        flags: sections.flags,
+        failures: sections.failures,
+        ratio: sections.ratio,
+        tradeoffs: sections.tradeoffs,
+        convergence: Some(convergence),
+        model_check: None,
+        optimization: None,
+        run: RunSection::default(),
+        provenance: ProvenanceSection::default(),
+    })
+}
+
+/// The sections of a report about the designs themselves, whatever estimated the indices.
+pub(crate) struct DesignSections {
+    pub flags: FlagsSection,
+    pub failures: FailuresSection,
+    pub ratio: Option<RatioSection>,
+    pub tradeoffs: Option<Map<String, Value>>,
+}
+
+/// The validity flags, the failures, the ratio analysis and the trade-offs of the evaluated
+/// designs `points` (row-major, in the batch's order), `scaled_columns` each output on the
+/// scale of its indices; designs in consecutive groups of `per_cluster` share columns (a
+/// Saltelli base row's) and are resampled together.
+pub(crate) fn design_sections(
+    study: &Study,
+    points: &[f64],
+    evaluator: &StudyEvaluator,
+    batch: &BatchOutcome,
+    scaled_columns: &[Vec<f64>],
+    per_cluster: usize,
+    check_stop: &dyn Fn() -> Result<(), RunError>,
+) -> Result<DesignSections, RunError> {
+    let names = study.factor_names();
+    let n = batch.flags.len();
+    let mut flags_by_output = Map::new();
+    for (spec, y) in study.outputs.iter().zip(scaled_columns) {
+        let flagged = (0..n)
+            .filter(|r| batch.flags[*r].outside_small_deflection && y[*r].is_finite())
+            .count();
         flags_by_output.insert(spec.name.clone(), Value::from(flagged));
     }
 
@@ -935,7 +1021,7 @@ fn analyze_batch(
         .count();
     let above_yield = batch.flags.iter().filter(|f| f.above_yield).count();
     let per_design = match &study.model {
-        ModelSpec::FlexibleArm { .. } => Some(design_dimensions(design, evaluator, &study.derived)),
+        ModelSpec::FlexibleArm { .. } => Some(design_dimensions(study, points, evaluator)),
         _ => None,
     };
     check_stop()?;
@@ -947,8 +1033,7 @@ fn analyze_batch(
             .collect();
         let r: Vec<f64> = valid.iter().map(|k| dims[*k].ratio_per_m2).collect();
         // Designs of one base row share columns: resample them together.
-        let per = layout.rows_per_base();
-        let clusters: Vec<usize> = valid.iter().map(|k| k / per).collect();
+        let clusters: Vec<usize> = valid.iter().map(|k| k / per_cluster).collect();
         let opts = RatioOptions {
             bins: study.report.ratio_bins,
             bootstrap: study.analysis.bootstrap,
@@ -987,25 +1072,7 @@ fn analyze_batch(
         None
     };
 
-    Ok(Report {
-        study: StudySection {
-            name: study.name.clone(),
-            definition: study.definition(),
-        },
-        factors: names.iter().map(|s| s.to_string()).collect(),
-        sampling: SamplingSection {
-            base_samples: layout.base_samples,
-            second_order: layout.second_order,
-            evaluations: n,
-            failed: batch.failures.len(),
-            seed: study.sampling.seed,
-            sampler: study.sampling.sampler,
-            scramble: study.sampling.scramble,
-            warnings: design.warnings().to_vec(),
-            rounds: None,
-            stop: None,
-        },
-        outputs,
+    Ok(DesignSections {
         flags: FlagsSection {
             outside_small_deflection: Some(flagged_total),
             fraction: Some(flagged_total as f64 / n as f64),
@@ -1026,11 +1093,6 @@ fn analyze_batch(
         },
         ratio,
         tradeoffs,
-        convergence: Some(convergence),
-        model_check: None,
-        optimization: None,
-        run: RunSection::default(),
-        provenance: ProvenanceSection::default(),
     })
 }
 
@@ -1055,13 +1117,14 @@ struct DesignDimensions {
 }
 
 fn design_dimensions(
-    design: &SaltelliDesign,
+    study: &Study,
+    points: &[f64],
     evaluator: &StudyEvaluator,
-    derived: &crate::study::Derivations,
 ) -> Vec<DesignDimensions> {
-    (0..design.layout().evaluations())
-        .into_par_iter()
-        .map(|k| match evaluator.arm_params(design.point(k)) {
+    let (dim, derived) = (study.dim(), &study.derived);
+    points
+        .par_chunks_exact(dim)
+        .map(|x| match evaluator.arm_params(x) {
             Some(Ok(p)) => {
                 let mut dims = [f64::NAN; 6];
                 for (d, f) in dims.iter_mut().zip(RATIO_FIELDS) {

@@ -31,6 +31,9 @@ pub fn resolution_floor(target: f64, dummy_upper: Option<f64>) -> f64 {
 
 /// Runs `study` round by round (or once, without `sampling.target_half_width`).
 pub fn run(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
+    if study.chaos.is_some() {
+        return crate::chaos::run(study, opts);
+    }
     let Some(seq) = &study.sequential else {
         return run_with(study, opts);
     };

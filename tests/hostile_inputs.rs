@@ -608,9 +608,15 @@ fn cases() -> Vec<Case> {
         ),
         study_case(
             "unknown analysis key",
+            with(i(), &[("/analysis/estimators", s("jansen"))]),
+            2,
+            "unknown key \"estimators\"",
+        ),
+        study_case(
+            "unknown analysis method",
             with(i(), &[("/analysis/method", s("jansen"))]),
             2,
-            "unknown key \"method\"",
+            "analysis.method: \"jansen\" is not a method; allowed: saltelli, pce",
         ),
         study_case(
             "ratio on an analytic model",

@@ -191,8 +191,10 @@ fn least_squares_equals_openturns() {
 
 /// Truth: OpenTURNS' `LARS` + `CorrectedLeaveOneOut`, the fixture's "lars" fits: the same
 /// entry order, the same corrected error at every step (to 1e-9 relative), the same terms kept,
-/// their coefficients and the indices to 1e-9. hermite_mix is exact at 9 terms (its error falls
-/// to 1e-30 there), so only those 9 steps are compared: what follows is rounding.
+/// their coefficients and the indices to 1e-9. flexsa's path ends sooner (its patience stop,
+/// `lars::PATIENCE`), so the steps it takes are compared, and they must reach past OpenTURNS'
+/// choice. hermite_mix is exact at 9 terms (its error falls to 1e-30 there), so only those 9
+/// steps are compared: what follows is rounding.
 #[test]
 fn lars_selection_equals_openturns() {
     for (name, fit_name) in [
@@ -220,8 +222,17 @@ fn lars_selection_equals_openturns() {
         let compared = if name == "hermite_mix" {
             9
         } else {
-            order.len()
+            path.entered.len()
         };
+        if name != "hermite_mix" {
+            let chosen = fit["chosen_step"].as_u64().unwrap() as usize;
+            assert!(
+                chosen < path.entered.len() && path.entered.len() <= order.len(),
+                "{name} {fit_name}: {} steps, OpenTURNS {} with its choice at step {chosen}",
+                path.entered.len(),
+                order.len()
+            );
+        }
         assert_eq!(
             &path.entered[..compared],
             &order[..compared],
@@ -235,11 +246,6 @@ fn lars_selection_equals_openturns() {
         }
         if name != "hermite_mix" {
             assert_eq!(
-                path.entered.len(),
-                order.len(),
-                "{name} {fit_name}: steps taken"
-            );
-            assert_eq!(
                 e.terms.len(),
                 fit["n_terms"].as_u64().unwrap() as usize,
                 "{name} {fit_name}: terms kept"
@@ -248,8 +254,9 @@ fn lars_selection_equals_openturns() {
         assert_same_terms(name, &e, fit, 1e-9);
         assert_same_indices(&format!("{name} {fit_name}"), &e, fit, c.dim, 1e-9);
         eprintln!(
-            "{name} {fit_name}: {} steps, {} terms kept, loo {:.4e}",
+            "{name} {fit_name}: {} steps (OpenTURNS {}), {} terms kept, loo {:.4e}",
             path.entered.len(),
+            order.len(),
             e.terms.len(),
             e.loo_error
         );

@@ -109,14 +109,8 @@ pub enum AnalysisError {
         failed: usize,
         base_samples: usize,
     },
-    #[error(
-        "output {output}: {failed} of {runs} runs failed (NaN or infinite); at most 10% may fail"
-    )]
-    TooManyFailedRuns {
-        output: usize,
-        failed: usize,
-        runs: usize,
-    },
+    #[error("{failed} of {runs} runs failed (NaN or infinite); at most 10% may fail")]
+    TooManyFailedRuns { failed: usize, runs: usize },
     #[error("{runs} runs with a finite output; the expansion needs at least {needed}")]
     TooFewRuns { runs: usize, needed: usize },
     #[error("output {output}: every used evaluation equals {value}; Sobol indices of a constant output are undefined")]

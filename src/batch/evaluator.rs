@@ -151,6 +151,26 @@ impl StudyEvaluator {
         Some(checked.map(|_| params).map_err(|e| e.to_string()))
     }
 
+    /// The validity flags of design `x` from its outputs `out` (in [`Evaluator::output_names`]
+    /// order), as [`Evaluator::evaluate`] sets them: for a replayed simulation, which keeps
+    /// its outputs but not its flags.
+    pub fn flags_from_outputs(&self, x: &[f64], out: &[f64]) -> DesignFlags {
+        let Some(Ok(p)) = self.arm_params(x) else {
+            return DesignFlags::default();
+        };
+        let names = self.model.output_names();
+        let value = |name: &str| names.iter().position(|n| *n == name).map(|j| out[j]);
+        let (Some(md), Some(s1), Some(s2)) =
+            (value("md"), value("peak_stress1"), value("peak_stress2"))
+        else {
+            return DesignFlags::default();
+        };
+        DesignFlags {
+            outside_small_deflection: crate::model::simulation::outside_small_deflection(&p, md),
+            above_yield: crate::model::simulation::above_yield(&p, &[s1, s2]),
+        }
+    }
+
     fn analytic(&self, x: &[f64]) -> f64 {
         let mut ordered = vec![0.0; x.len()];
         for (p, v) in self.positions.iter().zip(x) {

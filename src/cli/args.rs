@@ -107,9 +107,13 @@ pub enum Command {
     Analyze {
         /// Study definition (JSON) whose design the outputs belong to.
         study: PathBuf,
-        /// Outputs CSV, rows in the design's order.
+        /// Outputs CSV, rows in the design's order (with --given: in the order of its rows).
         #[arg(long)]
         outputs: PathBuf,
+        /// Factor values CSV (a header of the study's factor names, SI values, one row per run):
+        /// fit the polynomial chaos expansion to this sample instead of the study's design.
+        #[arg(long, value_name = "X.csv")]
+        given: Option<PathBuf>,
         /// Report path [default: <study name>.analyze.report.json in the working directory].
         #[arg(short, long)]
         output: Option<PathBuf>,

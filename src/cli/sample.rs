@@ -4,7 +4,7 @@ use std::path::Path;
 
 use flexsa::files::{is_stdout, write_output};
 use flexsa::pipeline::{self, RunError, Target};
-use flexsa::sampling::RowOrder;
+use flexsa::sampling::{write_points_csv, RowOrder};
 
 use super::exit::{runtime, Failure};
 use super::{load_study, note};
@@ -22,6 +22,23 @@ pub fn cmd_sample(study: &Path, output: &Path, order: RowOrder) -> Result<(), Fa
         &[target][..]
     };
     pipeline::preflight_files(&study, targets)?;
+    if study.chaos.is_some() {
+        // The expansion's runs: analyse their outputs with `flexsa analyze --given`.
+        let points = study
+            .chaos_sample(study.sampling.base_samples)
+            .map_err(RunError::from)?;
+        write_output(output, |w| {
+            write_points_csv(w, &study.factor_names(), &points)
+        })
+        .map_err(|e| runtime(format!("cannot write {}: {e}", output.display())))?;
+        note(&format!(
+            "{} runs of the expansion written to {}; analyse their outputs with: flexsa analyze --given {} --outputs OUTPUTS.csv STUDY",
+            study.sampling.base_samples,
+            output.display(),
+            output.display()
+        ));
+        return Ok(());
+    }
     let design = study.design().map_err(RunError::from)?;
     for w in design.warnings() {
         note(&format!("warning: {w}"));

@@ -142,6 +142,18 @@ impl SimulationRecord<'_> {
     }
 }
 
+/// Whether maximum deflection `md` (m) exceeds 5 % of the reach L1 + L2: outside
+/// small-deflection theory (the `outside_small_deflection` flag).
+pub fn outside_small_deflection(params: &ArmParams, md: f64) -> bool {
+    md > 0.05 * (params.length1 + params.length2)
+}
+
+/// Whether either link's peak root stress (Pa) exceeds the yield strength (the `above_yield`
+/// flag).
+pub fn above_yield(params: &ArmParams, peak_stress: &[f64]) -> bool {
+    peak_stress.iter().any(|s| *s > params.yield_strength)
+}
+
 /// `simulate` plus the integration counters.
 pub fn simulate_with_stats(params: &ArmParams) -> Result<(ArmOutputs, SimStats), SimError> {
     params.validate()?;
@@ -155,8 +167,8 @@ pub fn simulate_with_stats(params: &ArmParams) -> Result<(ArmOutputs, SimStats),
         peak_stress: run.peak_stress,
         mass: params.arm_mass(),
         first_frequency: super::frequency::first_frequency(params)?,
-        small_deflection_exceeded: md > 0.05 * (params.length1 + params.length2),
-        above_yield: run.peak_stress.iter().any(|s| *s > params.yield_strength),
+        small_deflection_exceeded: outside_small_deflection(params, md),
+        above_yield: above_yield(params, &run.peak_stress),
         joint_deflection1: None,
         joint_deflection2: None,
         joint_residual: None,

@@ -2,6 +2,7 @@
 //! from `run` and `provenance`, which say how and when it was made). The README documents
 //! every key.
 
+pub mod chaos;
 pub mod compare;
 pub mod convergence;
 pub mod history;
@@ -80,11 +81,21 @@ pub struct OutputSection {
     pub unit: String,
     /// Scale the indices, mean and std refer to: "linear" or "log10".
     pub scale: Scale,
-    /// The estimator of the indices (`analysis.estimator`).
-    pub estimator: Estimator,
+    /// What gave the indices: "saltelli" (`analysis.estimator`) or "pce" (`expansion`).
+    pub method: &'static str,
+    /// The Saltelli estimator of the indices (`analysis.estimator`); absent for "pce".
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<Estimator>,
+    /// With "pce": the expansion behind the indices.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub expansion: Option<chaos::ExpansionSection>,
+    /// With "pce": the independent Saltelli check (`analysis.pce.check_base_samples`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub check: Option<chaos::CheckSection>,
     pub mean: f64,
     pub std: f64,
-    /// Base rows dropped because one of their evaluations failed (or was non-positive on a log scale).
+    /// Base rows dropped because one of their evaluations failed (or was non-positive on a log
+    /// scale); with "pce", runs.
     pub failed_base_rows: usize,
     pub used_base_rows: usize,
     pub first_order: Map<String, Value>,
@@ -259,7 +270,10 @@ impl OutputSection {
         OutputSection {
             unit: spec.unit.to_string(),
             scale: spec.scale,
-            estimator: study.analysis.estimator,
+            method: "saltelli",
+            estimator: Some(study.analysis.estimator),
+            expansion: None,
+            check: None,
             mean: indices.mean,
             std: indices.std,
             failed_base_rows: indices.failed,

@@ -11,6 +11,29 @@ pub(crate) fn quote(name: &str) -> String {
     }
 }
 
+/// Writes designs as CSV: a header of `names`, then one row per design of `points` (row-major,
+/// `names.len()` values each) in Rust's shortest round-trip form.
+pub fn write_points_csv<W: std::io::Write>(
+    w: W,
+    names: &[&str],
+    points: &[f64],
+) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut w = std::io::BufWriter::new(w);
+    let header: Vec<String> = names.iter().map(|n| quote(n)).collect();
+    writeln!(w, "{}", header.join(","))?;
+    for row in points.chunks_exact(names.len().max(1)) {
+        for (j, v) in row.iter().enumerate() {
+            if j > 0 {
+                w.write_all(b",")?;
+            }
+            write!(w, "{v:?}")?;
+        }
+        w.write_all(b"\n")?;
+    }
+    w.flush()
+}
+
 /// Splits a header row on commas outside double quotes; `""` inside quotes is a literal quote.
 fn header_fields(line: &str) -> Vec<String> {
     let (mut fields, mut field, mut quoted) = (Vec::new(), String::new(), false);
@@ -30,21 +53,17 @@ fn header_fields(line: &str) -> Vec<String> {
     fields
 }
 
-/// Reads model outputs for a design: a header row of output names, then one row per evaluation
-/// in `order`, one column per output. An empty field or `NaN` marks a failed evaluation (NaN).
-/// Returns the names and, per output, its values in canonical (SALib) order.
-pub fn read_outputs_csv<R: std::io::Read>(
+/// Reads a numeric table: a header row of column names (`column` says what a column is in
+/// errors: "output", "factor"), then at most `max_rows` data rows (`rows_are` names them in the
+/// error past that: "the 64 evaluations of the design"). An empty field or `NaN` is NaN (a
+/// failed evaluation). Returns the names and each column's values in file order.
+pub fn read_columns_csv<R: std::io::Read>(
     r: R,
-    layout: &Layout,
-    order: RowOrder,
+    column: &str,
+    max_rows: usize,
+    rows_are: &str,
 ) -> Result<(Vec<String>, Vec<Vec<f64>>), SamplingError> {
     use std::io::BufRead;
-    let csv_err = |line: usize, column: Option<&str>, message: String| SamplingError::Csv {
-        line,
-        column: column.map(str::to_string),
-        message,
-    };
-    let expected = layout.evaluations();
     let mut lines = std::io::BufReader::new(r).lines();
     let header = match lines.next() {
         Some(h) => h?,
@@ -52,7 +71,7 @@ pub fn read_outputs_csv<R: std::io::Read>(
             return Err(csv_err(
                 1,
                 None,
-                "the file is empty; expected a header row of output names".into(),
+                format!("the file is empty; expected a header row of {column} names"),
             ))
         }
     };
@@ -62,12 +81,12 @@ pub fn read_outputs_csv<R: std::io::Read>(
             1,
             None,
             format!(
-                "header field {} is empty; every output column needs a name",
+                "header field {} is empty; every {column} column needs a name",
                 pos + 1
             ),
         ));
     }
-    let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(expected); names.len()];
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
     let mut rows = 0usize;
     for (i, line) in lines.enumerate() {
         let line_no = i + 2;
@@ -76,11 +95,11 @@ pub fn read_outputs_csv<R: std::io::Read>(
             continue;
         }
         rows += 1;
-        if rows > expected {
+        if rows > max_rows {
             return Err(csv_err(
                 line_no,
                 None,
-                format!("more data rows than the {expected} evaluations of the design"),
+                format!("more data rows than {rows_are}"),
             ));
         }
         let mut count = 0;
@@ -102,12 +121,39 @@ pub fn read_outputs_csv<R: std::io::Read>(
                 line_no,
                 None,
                 format!(
-                    "{count} fields, but the header names {} outputs",
+                    "{count} fields, but the header names {} {column}s",
                     names.len()
                 ),
             ));
         }
     }
+    Ok((names, columns))
+}
+
+fn csv_err(line: usize, column: Option<&str>, message: String) -> SamplingError {
+    SamplingError::Csv {
+        line,
+        column: column.map(str::to_string),
+        message,
+    }
+}
+
+/// Reads model outputs for a design: a header row of output names, then one row per evaluation
+/// in `order`, one column per output. An empty field or `NaN` marks a failed evaluation (NaN).
+/// Returns the names and, per output, its values in canonical (SALib) order.
+pub fn read_outputs_csv<R: std::io::Read>(
+    r: R,
+    layout: &Layout,
+    order: RowOrder,
+) -> Result<(Vec<String>, Vec<Vec<f64>>), SamplingError> {
+    let expected = layout.evaluations();
+    let (names, mut columns) = read_columns_csv(
+        r,
+        "output",
+        expected,
+        &format!("the {expected} evaluations of the design"),
+    )?;
+    let rows = columns.first().map_or(0, Vec::len);
     if rows != expected {
         return Err(csv_err(
             rows + 1,

@@ -13,14 +13,16 @@ mod error;
 mod factors;
 mod monte_carlo;
 mod saltelli;
+mod sequence;
 mod shard;
 mod sobol_seq;
 
-pub use self::csv::read_outputs_csv;
+pub use self::csv::{read_columns_csv, read_outputs_csv, write_points_csv};
 pub use self::error::SamplingError;
 pub use self::factors::{Distribution, Factor, FactorSpace};
 pub use self::saltelli::{
     saltelli, Block, Layout, RowOrder, SaltelliDesign, SaltelliOptions, SamplerKind,
 };
+pub use self::sequence::sobol_sample;
 pub use self::shard::{Shard, ShardError, ShardSpec};
 pub use self::sobol_seq::{to_unit, SobolPoints};

@@ -16,6 +16,7 @@
 //! Every number is converted to SI on reading ([`crate::units`]); the resolved study (SI) is what
 //! the report records.
 
+pub mod chaos;
 pub mod derived;
 mod json;
 pub mod optimize;
@@ -86,7 +87,11 @@ pub struct Study {
     /// Sampling until the intervals are tight enough (`sampling.target_half_width`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sequential: Option<Sequential>,
+    /// The Saltelli estimators' options; with [`Study::chaos`], those of its check.
     pub analysis: SobolOptions,
+    /// `analysis.method: "pce"`: indices from a sparse polynomial chaos expansion.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chaos: Option<chaos::ChaosSpec>,
     /// `analysis.dummy`: a factor [`DUMMY_FACTOR`] that the model ignores, sampled and
     /// estimated like the others, whose intervals are the noise floor of the indices.
     pub dummy: bool,
@@ -391,8 +396,8 @@ impl Study {
             _ => Derivations::default(),
         };
         let outputs = parse_outputs(top.require("outputs")?, &model)?;
-        let (sampling, sequential) = parse_sampling(top.require("sampling")?)?;
-        let (analysis, dummy) = parse_analysis(top.get("analysis"), &sampling)?;
+        let (sampling, sequential, target_loo) = parse_sampling(top.require("sampling")?)?;
+        let (analysis, dummy, chaos) = parse_analysis(top.get("analysis"), &sampling, target_loo)?;
         if dummy && factors.iter().any(|f| f.name == DUMMY_FACTOR) {
             return Err(StudyError::new(format!(
                 "analysis.dummy: a factor is already called \"{DUMMY_FACTOR}\"; rename it or remove analysis.dummy"
@@ -400,13 +405,18 @@ impl Study {
         }
         let per_base =
             if sampling.second_order { 2 } else { 1 } * (factors.len() + usize::from(dummy)) + 2;
+
         let report = parse_report(
             top.get("report"),
             &model,
             &|field| {
                 factors.iter().any(|f| f.field.as_deref() == Some(field)) || derived.derives(field)
             },
-            sampling.base_samples * per_base,
+            // The ratio analysis reads the Saltelli design's evaluations, or the expansion's runs.
+            match &chaos {
+                Some(_) => sampling.base_samples,
+                None => sampling.base_samples * per_base,
+            },
         )?;
         let optimize = top
             .get("optimize")
@@ -415,6 +425,11 @@ impl Study {
         if optimize.is_some() && sequential.is_some() {
             return Err(StudyError::new(
                 "optimize: not available with sequential sampling (sampling.target_half_width) yet; remove one of the two",
+            ));
+        }
+        if optimize.is_some() && chaos.is_some() {
+            return Err(StudyError::new(
+                "optimize: not available with analysis.method \"pce\" yet; remove one of the two",
             ));
         }
         let study = Study {
@@ -427,6 +442,7 @@ impl Study {
             sampling,
             sequential,
             analysis,
+            chaos,
             dummy,
             report,
             optimize,
@@ -495,6 +511,32 @@ impl Study {
             .map_err(|e| StudyError::new(format!("sampling: {e}")))
     }
 
+    /// The first `runs` designs of the expansion (`analysis.method: "pce"`): the study's Sobol
+    /// sequence (scrambled with `sampling.seed` when `sampling.scramble`), row-major.
+    pub fn chaos_sample(&self, runs: usize) -> Result<Vec<f64>, StudyError> {
+        let s = &self.sampling;
+        crate::sampling::sobol_sample(
+            &self.factor_space()?,
+            runs,
+            s.scramble.then_some(s.seed),
+            s.skip_first,
+        )
+        .map_err(|e| StudyError::new(format!("sampling: {e}")))
+    }
+
+    /// The expansion's independent Saltelli check (`analysis.pce.check_base_samples`); `None`
+    /// without the expansion or with a check of 0 base rows.
+    pub fn chaos_check_design(
+        &self,
+    ) -> Result<Option<crate::sampling::SaltelliDesign>, StudyError> {
+        let Some(c) = self.chaos.as_ref().filter(|c| c.check_base_samples > 0) else {
+            return Ok(None);
+        };
+        crate::sampling::saltelli(&self.factor_space()?, &c.check_sampling(&self.sampling))
+            .map(Some)
+            .map_err(|e| StudyError::new(format!("analysis.pce.check_base_samples: {e}")))
+    }
+
     /// The factor space the sampler draws from: the study's factors, then the dummy factor
     /// when `analysis.dummy` is set.
     pub fn factor_space(&self) -> Result<FactorSpace, StudyError> {
@@ -525,7 +567,11 @@ impl Study {
         } else {
             d + 2
         };
-        self.sampling.base_samples * per_base
+        match &self.chaos {
+            // The expansion's first runs and its check.
+            Some(c) => self.sampling.base_samples + c.check_base_samples * per_base,
+            None => self.sampling.base_samples * per_base,
+        }
     }
 
     /// Names of the sampled factors, in design order (the dummy last, when set).
@@ -573,12 +619,18 @@ impl Study {
         if let Some(q) = &self.sequential {
             q.write_definition(sampling.as_object_mut().expect("an object"));
         }
-        top.insert("sampling".into(), sampling);
         let mut analysis =
             serde_json::to_value(&self.analysis).expect("analysis options serialise");
         if self.dummy {
             analysis["dummy"] = Value::from(true);
         }
+        if let Some(c) = &self.chaos {
+            c.write_definition(
+                sampling.as_object_mut().expect("an object"),
+                analysis.as_object_mut().expect("an object"),
+            );
+        }
+        top.insert("sampling".into(), sampling);
         top.insert("analysis".into(), analysis);
         top.insert(
             "report".into(),
@@ -1113,7 +1165,10 @@ fn parse_outputs(value: &Value, model: &ModelSpec) -> Result<Vec<OutputSpec>, St
     Ok(out)
 }
 
-fn parse_sampling(value: &Value) -> Result<(SaltelliOptions, Option<Sequential>), StudyError> {
+/// `sampling`: the design's options, its sequential settings and `target_loo` with its cap.
+type SamplingParts = (SaltelliOptions, Option<Sequential>, Option<(f64, usize)>);
+
+fn parse_sampling(value: &Value) -> Result<SamplingParts, StudyError> {
     let obj = Obj::new(
         value,
         "sampling",
@@ -1127,6 +1182,7 @@ fn parse_sampling(value: &Value) -> Result<(SaltelliOptions, Option<Sequential>)
             "target_half_width",
             "max_base_samples",
             "max_wall_s",
+            "target_loo",
         ],
     )?;
     obj.require("base_samples")?;
@@ -1148,7 +1204,28 @@ fn parse_sampling(value: &Value) -> Result<(SaltelliOptions, Option<Sequential>)
             "sampling.scramble: only the sobol sampler can be scrambled; remove it or use \"sampler\": \"sobol\"",
         ));
     }
-    let sequential = parse_sequential(&obj, base_samples)?;
+    let target_loo = match obj.f64("target_loo")? {
+        None => None,
+        Some(t) => {
+            if !(t > 0.0 && t < 1.0) {
+                return Err(StudyError::new(format!(
+                    "sampling.target_loo: {t} is not allowed: use a leave-one-out error in (0, 1), e.g. 0.01"
+                )));
+            }
+            for key in ["target_half_width", "max_wall_s"] {
+                if obj.get(key).is_some() {
+                    return Err(StudyError::new(format!(
+                        "sampling.{key}: not used with sampling.target_loo (the expansion's runs double until its leave-one-out error meets the target); remove it"
+                    )));
+                }
+            }
+            Some((t, parse_max_base_samples(&obj, base_samples, "target_loo")?))
+        }
+    };
+    let sequential = match target_loo {
+        Some(_) => None,
+        None => parse_sequential(&obj, base_samples)?,
+    };
     let sampling = SaltelliOptions {
         base_samples,
         second_order: obj.bool("second_order")?.unwrap_or(true),
@@ -1157,7 +1234,7 @@ fn parse_sampling(value: &Value) -> Result<(SaltelliOptions, Option<Sequential>)
         skip_first: obj.bool("skip_first")?.unwrap_or(true),
         seed: obj.u64("seed")?.unwrap_or(0),
     };
-    Ok((sampling, sequential))
+    Ok((sampling, sequential, target_loo))
 }
 
 /// `sampling.target_half_width`, `max_base_samples` and `max_wall_s`: all three absent, or
@@ -1184,27 +1261,7 @@ fn parse_sequential(obj: &Obj, base_samples: usize) -> Result<Option<Sequential>
             "sampling.target_half_width: {target} is not allowed: use a half-width in (0, 0.5], e.g. 0.02"
         )));
     }
-    let Some(cap) = cap else {
-        return Err(StudyError::new(
-            "sampling.max_base_samples: missing; sampling.target_half_width needs a cap on N, a power-of-two multiple of base_samples (e.g. 16 times base_samples)",
-        ));
-    };
-    let doubled = |k: u32| base_samples.checked_shl(k).filter(|n| *n <= 1 << 24);
-    let allowed: Vec<String> = (0..)
-        .map_while(doubled)
-        .take(6)
-        .map(|n| n.to_string())
-        .collect();
-    let max_base_samples = cap
-        .as_u64()
-        .map(|v| v as usize)
-        .filter(|v| *v >= base_samples && (*v / base_samples).is_power_of_two() && v % base_samples == 0 && *v <= 1 << 24)
-        .ok_or_else(|| {
-            StudyError::new(format!(
-                "sampling.max_base_samples: {cap} is not allowed: N doubles from base_samples = {base_samples}, so use base_samples times a power of two, at most 2^24 ({}, ...)",
-                allowed.join(", ")
-            ))
-        })?;
+    let max_base_samples = parse_max_base_samples(obj, base_samples, "target_half_width")?;
     if let Some(w) = wall {
         if !(w > 0.0 && w.is_finite()) {
             return Err(StudyError::new(format!(
@@ -1219,10 +1276,47 @@ fn parse_sequential(obj: &Obj, base_samples: usize) -> Result<Option<Sequential>
     }))
 }
 
+/// `sampling.max_base_samples`, the cap that `sampling.{target}` needs: `base_samples` times a
+/// power of two (N doubles from `base_samples`), at most 2^24.
+fn parse_max_base_samples(
+    obj: &Obj,
+    base_samples: usize,
+    target: &str,
+) -> Result<usize, StudyError> {
+    let Some(cap) = obj.get("max_base_samples") else {
+        return Err(StudyError::new(format!(
+            "sampling.max_base_samples: missing; sampling.{target} needs a cap on N, a power-of-two multiple of base_samples (e.g. 16 times base_samples)"
+        )));
+    };
+    let doubled = |k: u32| base_samples.checked_shl(k).filter(|n| *n <= 1 << 24);
+    let allowed: Vec<String> = (0..)
+        .map_while(doubled)
+        .take(6)
+        .map(|n| n.to_string())
+        .collect();
+    cap.as_u64()
+        .map(|v| v as usize)
+        .filter(|v| {
+            *v >= base_samples
+                && (*v / base_samples).is_power_of_two()
+                && v % base_samples == 0
+                && *v <= 1 << 24
+        })
+        .ok_or_else(|| {
+            StudyError::new(format!(
+                "sampling.max_base_samples: {cap} is not allowed: N doubles from base_samples = {base_samples}, so use base_samples times a power of two, at most 2^24 ({}, ...)",
+                allowed.join(", ")
+            ))
+        })
+}
+
+/// `analysis`: the Saltelli options, `dummy`, and the expansion's settings when
+/// `analysis.method` is "pce".
 fn parse_analysis(
     value: Option<&Value>,
     sampling: &SaltelliOptions,
-) -> Result<(SobolOptions, bool), StudyError> {
+    target_loo: Option<(f64, usize)>,
+) -> Result<(SobolOptions, bool, Option<chaos::ChaosSpec>), StudyError> {
     let default = SobolOptions {
         bootstrap: 1000,
         confidence: 0.95,
@@ -1230,12 +1324,21 @@ fn parse_analysis(
         estimator: Estimator::default_for(sampling.second_order),
     };
     let Some(value) = value else {
-        return Ok((default, false));
+        let chaos = chaos::parse(None, target_loo, sampling, &default)?;
+        return Ok((default, false, chaos));
     };
     let obj = Obj::new(
         value,
         "analysis",
-        &["bootstrap", "confidence", "seed", "estimator", "dummy"],
+        &[
+            "bootstrap",
+            "confidence",
+            "seed",
+            "estimator",
+            "dummy",
+            "method",
+            "pce",
+        ],
     )?;
     let estimator = match obj.str("estimator")? {
         None => default.estimator,
@@ -1266,7 +1369,8 @@ fn parse_analysis(
         seed: obj.u64("seed")?.unwrap_or(default.seed),
         estimator,
     };
-    Ok((options, obj.bool("dummy")?.unwrap_or(false)))
+    let chaos = chaos::parse(Some(&obj), target_loo, sampling, &options)?;
+    Ok((options, obj.bool("dummy")?.unwrap_or(false), chaos))
 }
 
 /// `varied(field)`: whether a factor or a derivation sets the field per design.

@@ -16,6 +16,8 @@
 //! hat-matrix diagonal and the trace the correction needs, where OpenTURNS decomposes the
 //! active matrix anew (SVD) at every step.
 
+use rayon::prelude::*;
+
 /// Relative size below which a candidate's column counts as already in the span of the active
 /// ones (it is then never added).
 const DEPENDENT: f64 = 1e-9;
@@ -26,6 +28,16 @@ const MAXIMUM_ERROR_FACTOR: f64 = 2.0;
 const MAXIMUM_ERROR: f64 = 0.5;
 /// Active terms before either stop applies: `LeastSquaresMetaModelSelection-SmallBasisSize`.
 const SMALL_BASIS: usize = 10;
+
+/// Steps without a smaller error after which the path also ends, at least (half the best
+/// model's size when that is more). OpenTURNS has no such stop and walks on until the error
+/// doubles; on its fixture cases the best model comes well before this stop, so the choice is
+/// the same; a degree-10 fit in 6 factors at 1,024 runs takes 240 steps instead of 420 for
+/// the same model (examples/pce_timing.rs).
+const PATIENCE: usize = 20;
+
+/// Candidate columns per parallel job of a step's correlation pass.
+const COLUMNS_PER_JOB: usize = 64;
 
 /// The least-squares model on the best prefix of the LARS order.
 #[derive(Clone, Debug)]
@@ -191,7 +203,9 @@ pub fn select(psi: &[f64], y: &[f64]) -> Option<Selection> {
             if error < best.1 {
                 best = (active.len(), error);
             } else if active.len() > SMALL_BASIS
-                && (!(error <= MAXIMUM_ERROR_FACTOR * best.1) || error > MAXIMUM_ERROR)
+                && (!(error <= MAXIMUM_ERROR_FACTOR * best.1)
+                    || error > MAXIMUM_ERROR
+                    || active.len() >= best.0 + (best.0 / 2).max(PATIENCE))
             {
                 break;
             }
@@ -218,11 +232,22 @@ pub fn select(psi: &[f64], y: &[f64]) -> Option<Selection> {
             axpy(ti * a_norm, qi, &mut u);
         }
         let mut gamma = c_max / a_norm;
+        // The candidates' correlations with the direction: the step's one pass over them, in
+        // parallel blocks (each value computed alone, so the same on any thread count).
+        a.par_chunks_mut(COLUMNS_PER_JOB)
+            .enumerate()
+            .for_each(|(block, out)| {
+                for (i, ak) in out.iter_mut().enumerate() {
+                    let k = block * COLUMNS_PER_JOB + i;
+                    if !in_model[k] {
+                        *ak = dot(column(k), &u);
+                    }
+                }
+            });
         for k in 0..p {
             if in_model[k] {
                 continue;
             }
-            a[k] = dot(column(k), &u);
             for g in [
                 (c_max - corr[k]) / (a_norm - a[k]),
                 (c_max + corr[k]) / (a_norm + a[k]),
@@ -265,8 +290,27 @@ fn first_largest(corr: &[f64], in_model: &[bool]) -> Option<usize> {
     best.map(|(_, j)| j)
 }
 
+/// Lanes of [`dot`]'s independent partial sums, so the compiler vectorises it without a
+/// fast-math reordering of one serial sum: 1.7x the serial loop on a degree-10 fit in 6
+/// factors at 1,024 runs, where the pass over the candidates is bound by memory
+/// (examples/pce_timing.rs).
+const LANES: usize = 8;
+
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let (a_body, a_tail) = a.split_at(a.len() - a.len() % LANES);
+    let b_body = &b[..a_body.len()];
+    let mut acc = [0.0; LANES];
+    for (x, y) in a_body.chunks_exact(LANES).zip(b_body.chunks_exact(LANES)) {
+        for l in 0..LANES {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let tail: f64 = a_tail
+        .iter()
+        .zip(&b[a_body.len()..])
+        .map(|(x, y)| x * y)
+        .sum();
+    acc.iter().sum::<f64>() + tail
 }
 
 fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {

@@ -12,10 +12,16 @@
 //! each Sobol index is the share of the terms it names (Sudret 2008): S_i the terms in factor
 //! `i` alone, S_ij those in exactly `i` and `j`, ST_i every term in which `i` appears.
 //!
-//! The intervals come from a bootstrap over the fitting sample that refits the selection at the
-//! chosen degree (so they carry the selection's variability, not only the coefficients'), and
-//! [`Expansion::loo_error`] states how much of the output's variance the expansion fails to
-//! predict out of sample: the accuracy gate of the orchestration reads it.
+//! The intervals carry two errors. The coefficients': a bootstrap over the runs that refits the
+//! chosen terms by least squares. The truncation's: the variance the expansion misses, whose
+//! share of the output's variance [`Expansion::loo_error`] estimates, could belong to any index
+//! and moves an index by at most that share (S_i = (V_i + m_i) / (V + M) with 0 <= m_i <= M
+//! lies within M / (V + M) of V_i / V), so each interval is widened by it on both sides, within
+//! [0, 1]. That is why a poorly fitting expansion gives wide intervals instead of confident
+//! wrong ones (OpenTURNS' bootstrap misses it: openturns issue 2380). Refitting the selection
+//! in every resample as well costs a full LARS path each, 100 times the fit (51 s against
+//! 2.3 s for 6 factors at 1,024 runs, examples/pce_timing.rs), for the selection's share of
+//! the error that the widening already bounds.
 
 mod basis;
 mod lars;
@@ -38,7 +44,7 @@ pub struct PceOptions {
     /// Quasi-norm of the hyperbolic truncation, in (0, 1] (default 0.75; 1 keeps every term of
     /// total degree at most `p`).
     pub q_norm: f64,
-    /// Bootstrap refits of the intervals (default 100, at least 2).
+    /// Bootstrap resamples of the runs behind the intervals (default 100, at least 2).
     pub bootstrap: usize,
     /// Confidence level of the intervals, in (0, 1).
     pub confidence: f64,
@@ -377,11 +383,7 @@ pub fn analyze(
     let used: Vec<usize> = (0..runs).filter(|&r| outputs[r].is_finite()).collect();
     let failed = runs - used.len();
     if failed * 10 > runs {
-        return Err(AnalysisError::TooManyFailedRuns {
-            output: 0,
-            failed,
-            runs,
-        });
+        return Err(AnalysisError::TooManyFailedRuns { failed, runs });
     }
     let y: Vec<f64> = used.iter().map(|&r| outputs[r]).collect();
     let mut z = Vec::with_capacity(used.len() * d);
@@ -417,20 +419,28 @@ pub fn analyze(
         needed: 3,
     })?;
 
-    // Bootstrap refits of the selection at the chosen degree, each resample keyed by
-    // (seed, index) so the intervals do not depend on the thread count.
+    // Bootstrap refits of the chosen terms' coefficients by least squares on resampled runs,
+    // each resample keyed by (seed, index) so the intervals do not depend on the thread count.
     let n = y.len();
+    let k = expansion.terms.len();
+    let psi = design_matrix(&germs, &z, &expansion.terms);
     let replicates: Vec<Option<Vec<f64>>> = (0..opts.bootstrap)
         .into_par_iter()
         .map(|b| {
             let mut rng = resample_rng(opts.seed, b);
-            let (mut zb, mut yb) = (Vec::with_capacity(n * d), Vec::with_capacity(n));
-            for _ in 0..n {
-                let r = rng.random_range(0..n);
-                zb.extend_from_slice(&z[r * d..(r + 1) * d]);
-                yb.push(y[r]);
+            let rows: Vec<usize> = (0..n).map(|_| rng.random_range(0..n)).collect();
+            let mut psi_b = vec![0.0; n * k];
+            for (col_b, col) in psi_b.chunks_exact_mut(n).zip(psi.chunks_exact(n)) {
+                for (v, &r) in col_b.iter_mut().zip(&rows) {
+                    *v = col[r];
+                }
             }
-            let e = fit_degree(&germs, &zb, &yb, expansion.degree, opts.q_norm)?;
+            let y_b: Vec<f64> = rows.iter().map(|&r| y[r]).collect();
+            let (coefficients, _) = lars::least_squares(&psi_b, &y_b)?;
+            let e = Expansion {
+                coefficients,
+                ..expansion.clone()
+            };
             if !(e.variance() > 0.0) {
                 return None;
             }
@@ -441,6 +451,9 @@ pub fn analyze(
         })
         .collect();
     let replicates: Vec<Vec<f64>> = replicates.into_iter().flatten().collect();
+    // The variance the expansion misses can belong to any index: it moves an index by at most
+    // its share of the output's variance, which the leave-one-out error estimates.
+    let truncation = expansion.loo_error.min(1.0);
     let z_level = Normal::new(0.0, 1.0)
         .expect("unit normal")
         .inverse_cdf(0.5 + opts.confidence / 2.0);
@@ -453,9 +466,9 @@ pub fn analyze(
         let sd = (reps.iter().map(|r| (r - rep_mean).powi(2)).sum::<f64>() / (m - 1.0)).sqrt();
         Estimate {
             value,
-            ci_low: percentile(&reps, alpha),
-            ci_high: percentile(&reps, 1.0 - alpha),
-            half_width: z_level * sd,
+            ci_low: (percentile(&reps, alpha) - truncation).max(0.0),
+            ci_high: (percentile(&reps, 1.0 - alpha) + truncation).min(1.0),
+            half_width: z_level * sd + truncation,
         }
     };
     let s1 = expansion.first_order();
@@ -479,7 +492,7 @@ pub fn analyze(
     let mut warnings = Vec::new();
     if replicates.len() < opts.bootstrap {
         warnings.push(format!(
-            "{} of {} bootstrap refits found no model; the intervals use the others",
+            "{} of {} bootstrap refits had dependent terms; the intervals use the others",
             opts.bootstrap - replicates.len(),
             opts.bootstrap
         ));
