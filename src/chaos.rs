@@ -14,6 +14,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
+use rayon::prelude::*;
 use serde_json::Map;
 
 use crate::analysis::correlation::spearman;
@@ -236,9 +237,10 @@ fn fit_outputs(
     batch: &BatchOutcome,
     options: &pce::PceOptions,
 ) -> Result<Vec<PceIndices>, RunError> {
-    study
+    // In parallel (a fit alone is partly serial), collected in output order.
+    let fits: Vec<Result<PceIndices, RunError>> = study
         .outputs
-        .iter()
+        .par_iter()
         .enumerate()
         .map(|(k, spec)| {
             let raw = batch
@@ -255,7 +257,8 @@ fn fit_outputs(
                 },
             })
         })
-        .collect()
+        .collect();
+    fits.into_iter().collect()
 }
 
 /// Whether two intervals meet.

@@ -518,6 +518,11 @@ pub fn evaluate_rows(
 /// report is the same, bit for bit apart from `run` and `provenance`, however the work was
 /// split between runs and threads.
 pub fn run_with(study: &Study, opts: &RunOptions) -> Result<Report, RunError> {
+    if study.chaos.is_some() {
+        return Err(RunError::Input(
+            "analysis.method \"pce\": this runs the Saltelli design; run the study with flexsa::sequential::run (flexsa run), which fits the expansion".into(),
+        ));
+    }
     let start = Instant::now();
     let fingerprint = Fingerprint::of(study);
     let (result, threads) = with_threads(opts.threads, || -> Result<Report, RunError> {

@@ -40,6 +40,11 @@ pub struct ShardOutcome {
 /// evaluations of the shard are reused, every new one is committed as the batch runs. No
 /// analysis: the shard's designs alone are no Saltelli design.
 pub fn run_shard(study: &Study, shard: Shard, opts: &RunOptions) -> Result<ShardOutcome, RunError> {
+    if study.chaos.is_some() {
+        return Err(RunError::Input(
+            "--shard: not available with analysis.method \"pce\" (its runs are few: base_samples); run the study whole".into(),
+        ));
+    }
     let target = opts
         .store
         .as_ref()

@@ -73,6 +73,16 @@ fn ishigami_study_fits_replays_and_extends() {
     assert_eq!(first["sampling"]["evaluations"], 128 + 64 * 8);
     assert_eq!(first["run"]["evaluations_computed"], 128 + 64 * 8);
 
+    // The HTML report and compare say which method gave the indices.
+    let o = flexsa_in(&dir, &["html", "r.json", "-o", "r.html"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let html = std::fs::read_to_string(dir.join("r.html")).unwrap();
+    assert!(
+        html.contains("polynomial chaos expansion") && html.contains("its Saltelli check agrees")
+    );
+    let o = flexsa_in(&dir, &["compare", "r.json"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("| y method | pce (degree "));
+
     let again = run(&["run", "s.json", "-o", "r.json", "--no-html", "-q"]);
     assert_eq!(again["run"]["evaluations_computed"], 0);
     assert_eq!(again["outputs"], first["outputs"]);

@@ -64,6 +64,11 @@ impl RunPlan {
         let shard = args
             .shard
             .map(|spec| -> Result<Shard, PlanError> {
+                if study.chaos.is_some() {
+                    return Err(PlanError(format!(
+                        "--shard {spec}: not available with analysis.method \"pce\" (its runs are few: base_samples); run the study whole"
+                    )));
+                }
                 let shard = ShardSpec::parse(spec)
                     .and_then(|s| s.resolve(|name| std::env::var(name).ok()))
                     .map_err(|e| PlanError(e.to_string()))?;

@@ -256,6 +256,23 @@ pub fn markdown(reports: &[Labelled]) -> String {
                 .unwrap_or("-")
                 .to_string()
         });
+        // Which method gave the indices below (reports before it was stated: Saltelli).
+        row(&mut s, &format!("{out} method"), &|r| {
+            let o = &r["outputs"][&out];
+            match (o["method"].as_str(), o["estimator"].as_str()) {
+                (Some("pce"), _) => format!(
+                    "pce (degree {}, {} terms, leave-one-out {})",
+                    o["expansion"]["degree"],
+                    o["expansion"]["terms"],
+                    o["expansion"]["loo_error"]
+                        .as_f64()
+                        .map_or("-".into(), |x| format!("{x:.2e}"))
+                ),
+                (_, Some(e)) => format!("saltelli ({e})"),
+                _ if o.is_null() => "-".into(),
+                _ => "saltelli".into(),
+            }
+        });
         for kind in ["first_order", "total_order"] {
             let tag = if kind == "first_order" { "S1" } else { "ST" };
             for f in &factors {

@@ -33,7 +33,7 @@ const SMALL_BASIS: usize = 10;
 /// model's size when that is more). OpenTURNS has no such stop and walks on until the error
 /// doubles; on its fixture cases the best model comes well before this stop, so the choice is
 /// the same; a degree-10 fit in 6 factors at 1,024 runs takes 240 steps instead of 420 for
-/// the same model (examples/pce_timing.rs).
+/// the same model.
 const PATIENCE: usize = 20;
 
 /// Candidate columns per parallel job of a step's correlation pass.
@@ -293,7 +293,7 @@ fn first_largest(corr: &[f64], in_model: &[bool]) -> Option<usize> {
 /// Lanes of [`dot`]'s independent partial sums, so the compiler vectorises it without a
 /// fast-math reordering of one serial sum: 1.7x the serial loop on a degree-10 fit in 6
 /// factors at 1,024 runs, where the pass over the candidates is bound by memory
-/// (examples/pce_timing.rs).
+/// (both measured while building it).
 const LANES: usize = 8;
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {

@@ -19,9 +19,9 @@
 //! lies within M / (V + M) of V_i / V), so each interval is widened by it on both sides, within
 //! [0, 1]. That is why a poorly fitting expansion gives wide intervals instead of confident
 //! wrong ones (OpenTURNS' bootstrap misses it: openturns issue 2380). Refitting the selection
-//! in every resample as well costs a full LARS path each, 100 times the fit (51 s against
-//! 2.3 s for 6 factors at 1,024 runs, examples/pce_timing.rs), for the selection's share of
-//! the error that the widening already bounds.
+//! in every resample as well costs a full LARS path each, about a hundred fits (51 s against
+//! 2.3 s for a smooth function of 6 factors at 1,024 runs, measured while building it), for
+//! the selection's share of the error that the widening already bounds.
 
 mod basis;
 mod lars;
@@ -427,18 +427,23 @@ pub fn analyze(
     let replicates: Vec<Option<Vec<f64>>> = (0..opts.bootstrap)
         .into_par_iter()
         .map(|b| {
+            // A resample as multiplicities: least squares weighted by them is least squares on
+            // the resampled rows, solved by the normal equations (the basis is orthonormal, so
+            // their matrix is near N times the identity and well conditioned) in one product.
             let mut rng = resample_rng(opts.seed, b);
-            let rows: Vec<usize> = (0..n).map(|_| rng.random_range(0..n)).collect();
-            let mut psi_b = vec![0.0; n * k];
-            for (col_b, col) in psi_b.chunks_exact_mut(n).zip(psi.chunks_exact(n)) {
-                for (v, &r) in col_b.iter_mut().zip(&rows) {
-                    *v = col[r];
-                }
+            let mut counts = vec![0.0f64; n];
+            for _ in 0..n {
+                counts[rng.random_range(0..n)] += 1.0;
             }
-            let y_b: Vec<f64> = rows.iter().map(|&r| y[r]).collect();
-            let (coefficients, _) = lars::least_squares(&psi_b, &y_b)?;
+            let root: Vec<f64> = counts.iter().map(|c| c.sqrt()).collect();
+            let mut x = nalgebra::DMatrix::from_column_slice(n, k, &psi);
+            for mut col in x.column_iter_mut() {
+                col.iter_mut().zip(&root).for_each(|(v, r)| *v *= r);
+            }
+            let yw = nalgebra::DVector::from_iterator(n, y.iter().zip(&root).map(|(v, r)| v * r));
+            let coefficients = x.tr_mul(&x).cholesky()?.solve(&x.tr_mul(&yw));
             let e = Expansion {
-                coefficients,
+                coefficients: coefficients.iter().copied().collect(),
                 ..expansion.clone()
             };
             if !(e.variance() > 0.0) {
@@ -492,7 +497,7 @@ pub fn analyze(
     let mut warnings = Vec::new();
     if replicates.len() < opts.bootstrap {
         warnings.push(format!(
-            "{} of {} bootstrap refits had dependent terms; the intervals use the others",
+            "{} of {} bootstrap refits had dependent terms (a resample without enough distinct runs); the intervals use the others",
             opts.bootstrap - replicates.len(),
             opts.bootstrap
         ));

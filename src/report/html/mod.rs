@@ -235,22 +235,70 @@ fn header(report: &Value) -> String {
                 .join(", ")
         })
         .unwrap_or_default();
-    let rows = [
-        ("Factors", factors.join("; ")),
-        ("Outputs", outputs.join("; ")),
+    let scrambled = if s("/sampling/scramble") == Value::Bool(true) {
+        " (scrambled)"
+    } else {
+        ""
+    };
+    // The method that gave the indices, as each output section states it.
+    let expansions: Vec<String> = self::outputs(report)
+        .iter()
+        .filter_map(|o| {
+            let e = report["outputs"][o.name].get("expansion")?;
+            let check = match report["outputs"][o.name].pointer("/check/agrees") {
+                Some(Value::Bool(true)) => "; its Saltelli check agrees",
+                Some(_) => "; its Saltelli check DISAGREES (see the warnings)",
+                None => "",
+            };
+            Some(format!(
+                "{}: degree {}, {} of {} terms, leave-one-out error {}{check}",
+                o.name,
+                text(e["degree"].clone()),
+                text(e["terms"].clone()),
+                text(e["candidates"].clone()),
+                plot::num(e["loo_error"].as_f64().unwrap_or(f64::NAN), 2)
+            ))
+        })
+        .collect();
+    let (design, analysis) = if expansions.is_empty() {
         (
-            "Design",
             format!(
-                "Saltelli, N = {} base samples, {} evaluations ({} failed), {} sampler{}, seed {}, second order {}",
+                "Saltelli, N = {} base samples, {} evaluations ({} failed), {} sampler{scrambled}, seed {}, second order {}",
                 text(s("/sampling/base_samples")),
                 text(s("/sampling/evaluations")),
                 text(s("/sampling/failed")),
                 text(s("/sampling/sampler")),
-                if s("/sampling/scramble") == Value::Bool(true) { " (scrambled)" } else { "" },
                 text(s("/sampling/seed")),
                 if s("/sampling/second_order") == Value::Bool(true) { "on" } else { "off" },
             ),
-        ),
+            analysis,
+        )
+    } else {
+        (
+            format!(
+                "{} runs of the Sobol sequence{scrambled}, seed {}, {} evaluations in all with the check ({} failed)",
+                text(s("/sampling/base_samples")),
+                text(s("/sampling/seed")),
+                text(s("/sampling/evaluations")),
+                text(s("/sampling/failed")),
+            ),
+            format!(
+                "polynomial chaos expansion (LARS, corrected leave-one-out; max degree {}, q-norm {}, {} bootstrap resamples, confidence {}; the check: {} base rows, estimator {}, {} resamples): {}",
+                text(s("/study/definition/analysis/pce/max_degree")),
+                text(s("/study/definition/analysis/pce/q_norm")),
+                text(s("/study/definition/analysis/pce/bootstrap")),
+                text(s("/study/definition/analysis/confidence")),
+                text(s("/study/definition/analysis/pce/check_base_samples")),
+                text(s("/study/definition/analysis/estimator")),
+                text(s("/study/definition/analysis/bootstrap")),
+                expansions.join("; ")
+            ),
+        )
+    };
+    let rows = [
+        ("Factors", factors.join("; ")),
+        ("Outputs", outputs.join("; ")),
+        ("Design", design),
         ("Analysis", analysis),
         (
             "Made",
@@ -259,7 +307,10 @@ fn header(report: &Value) -> String {
                 text(s("/provenance/timestamp")),
                 text(s("/provenance/engine_version")),
                 text(s("/provenance/model_version")),
-                text(s("/provenance/fingerprint")).chars().take(12).collect::<String>()
+                text(s("/provenance/fingerprint"))
+                    .chars()
+                    .take(12)
+                    .collect::<String>()
             ),
         ),
     ];
