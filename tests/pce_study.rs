@@ -296,8 +296,8 @@ fn bad_settings_and_given_files_are_refused() {
 
 /// Truth: Saltelli at N = 8192 (114,688 simulations; the fixture). The shipped
 /// studies/korayem2013-pce.json, 1,024 expansion runs and a 32-row check (1,472 simulations),
-/// gives every S1 and ST of log10 ve and log10 md within 0.02 of it (issue 27's target), each
-/// interval containing it, and its check agrees.
+/// gives every S1 and ST of log10 ve and log10 md within 0.013 of it (issue 27's target: 0.02),
+/// each interval containing it, and its check agrees.
 #[test]
 fn korayem2013_pce_matches_the_saltelli_reference() {
     let dir = scratch("pce_study", "korayem");
@@ -320,7 +320,8 @@ fn korayem2013_pce_matches_the_saltelli_reference() {
         env!("CARGO_MANIFEST_DIR"),
         "/tests/fixtures/korayem2013_saltelli_8192.json"
     )));
-    assert!(r["sampling"]["evaluations"].as_u64().unwrap() <= 1500);
+    // README: 1,472 simulations (issue 27: at most 1,500).
+    assert_eq!(r["sampling"]["evaluations"], 1472);
     for output in ["ve", "md"] {
         let ours = &r["outputs"][output];
         assert_eq!(ours["check"]["agrees"], true, "{output}: {}", ours["check"]);
@@ -341,6 +342,8 @@ fn korayem2013_pce_matches_the_saltelli_reference() {
                 );
             }
         }
+        // README and docs/findings.md: "within 0.013".
+        assert!(worst < 0.013, "{output}: {worst}");
         eprintln!(
             "korayem2013-pce {output}: largest |index - reference| {worst:.4}, loo {}",
             ours["expansion"]["loo_error"]

@@ -44,6 +44,7 @@ fn shipped_studies_are_valid() {
             "harmonic-drive",
             "ishigami",
             "korayem2013",
+            "korayem2013-pce",
             "korayem2013-pd",
             "korayem2013-torque",
             "quick"
