@@ -195,3 +195,35 @@ fn borehole_at_75_runs() {
     eprintln!("borehole 75 runs: median worst {m:.4}");
     assert!(m <= 0.01, "{m}");
 }
+
+/// Truth: a linear model's indices, S_i = ST_i = c_i^2 Var(x_i) / sum_j c_j^2 Var(x_j), with
+/// one factor per kind of transform: uniform (affine onto Legendre), normal (onto Hermite) and
+/// triangular (through its CDF onto Legendre, where x is not a polynomial in the germ).
+/// Var U(0, 1) = 1/12, Var N(0, 2^2) = 4, Var Tri(0, 1, 3) = (0 + 9 + 1 - 0 - 0 - 3) / 18.
+#[test]
+fn linear_model_with_three_transforms_at_100_runs() {
+    let c = [1.0, 0.5, 2.0];
+    let v = [1.0 / 12.0, 4.0, 7.0 / 18.0];
+    let total: f64 = c.iter().zip(&v).map(|(c, v)| c * c * v).sum();
+    let s: Vec<f64> = c.iter().zip(&v).map(|(c, v)| c * c * v / total).collect();
+    let space = FactorSpace::new(vec![
+        Factor::uniform("x1", 0.0, 1.0),
+        Factor {
+            name: "x2".into(),
+            distribution: Distribution::Normal { mean: 0.0, sd: 2.0 },
+        },
+        Factor {
+            name: "x3".into(),
+            distribution: Distribution::Triangular {
+                min: 0.0,
+                mode: 1.0,
+                max: 3.0,
+            },
+        },
+    ])
+    .unwrap();
+    let model = move |x: &[f64]| c.iter().zip(x).map(|(c, x)| c * x).sum::<f64>();
+    let m = median_worst(&space, &model, 100, &s, &s, 10);
+    eprintln!("linear 100 runs: median worst {m:.4}");
+    assert!(m <= 0.01, "{m}");
+}
