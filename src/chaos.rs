@@ -141,18 +141,12 @@ pub fn analyze_given(
     let (result, threads) = with_threads(threads, || -> Result<Report, RunError> {
         let evaluator = StudyEvaluator::new(study);
         let space = study.factor_space()?;
-        let (batch, (small_deflection_assessed, yield_assessed)) =
+        let (batch, assessed) =
             crate::pipeline::batch_from_columns(study, &evaluator, &points, names, columns)?;
         let fits = fit_outputs(study, &space, &points, &batch, &spec.options)?;
         let mut report =
             chaos_report(study, &spec, &evaluator, &points, &batch, &fits, None, stop)?;
-        if !small_deflection_assessed {
-            report.flags.outside_small_deflection = None;
-            report.flags.fraction = None;
-        }
-        if !yield_assessed {
-            report.flags.above_yield = None;
-        }
+        assessed.clear_unassessed(&mut report.flags);
         Ok(report)
     })?;
     let mut report = result?;

@@ -707,7 +707,7 @@ pub fn analyze_external(
         let design = study.design()?;
         let evaluator = StudyEvaluator::new(study);
         let n = design.layout().evaluations();
-        let (batch, (small_deflection_assessed, yield_assessed)) =
+        let (batch, assessed) =
             batch_from_columns(study, &evaluator, design.points(), names, columns)?;
         let interrupted = || RunError::Interrupted {
             completed: n,
@@ -718,13 +718,7 @@ pub fn analyze_external(
         let at_once = crate::interrupt::exit_at_once("stopped during the analysis".into());
         let mut report = analyze_batch(study, &design, &evaluator, &batch, stop, &interrupted)?;
         drop(at_once);
-        if !small_deflection_assessed {
-            report.flags.outside_small_deflection = None;
-            report.flags.fraction = None;
-        }
-        if !yield_assessed {
-            report.flags.above_yield = None;
-        }
+        assessed.clear_unassessed(&mut report.flags);
         Ok(report)
     })?;
     let mut report = result?;
@@ -744,7 +738,7 @@ pub(crate) fn batch_from_columns(
     points: &[f64],
     names: &[String],
     columns: Vec<Vec<f64>>,
-) -> Result<(BatchOutcome, (bool, bool)), RunError> {
+) -> Result<(BatchOutcome, Assessed), RunError> {
     let dim = study.dim();
     let n = points.len() / dim;
     let column = |name: &str| names.iter().position(|n| n == name).map(|j| &columns[j]);
@@ -828,7 +822,34 @@ pub(crate) fn batch_from_columns(
         interrupted: false,
         wall_s: 0.0,
     };
-    Ok((batch, (small_deflection_assessed, yield_assessed)))
+    Ok((
+        batch,
+        Assessed {
+            small_deflection: small_deflection_assessed,
+            yield_strength: yield_assessed,
+        },
+    ))
+}
+
+/// Which validity flags outputs computed elsewhere could assess ([`batch_from_columns`]).
+pub(crate) struct Assessed {
+    /// md was given.
+    pub small_deflection: bool,
+    /// Both peak stresses were given.
+    pub yield_strength: bool,
+}
+
+impl Assessed {
+    /// A flag that could not be assessed is `null` in the report, not a count of 0.
+    pub fn clear_unassessed(&self, flags: &mut FlagsSection) {
+        if !self.small_deflection {
+            flags.outside_small_deflection = None;
+            flags.fraction = None;
+        }
+        if !self.yield_strength {
+            flags.above_yield = None;
+        }
+    }
 }
 
 /// An output column on the scale its indices are computed on; a non-positive value has no

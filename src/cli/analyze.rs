@@ -10,6 +10,29 @@ use flexsa::sampling::{read_columns_csv, read_outputs_csv, RowOrder};
 use super::exit::{invalid, runtime, Failure};
 use super::{load_study, note};
 
+/// The report's path: `-o`, else `<name>.analyze.report.json` in the working directory (so it
+/// never replaces a `run` report).
+fn report_path(study: &flexsa::study::Study, output: Option<&Path>) -> PathBuf {
+    output.map(Path::to_path_buf).unwrap_or_else(|| {
+        PathBuf::from(format!(
+            "{}.analyze.report.json",
+            safe_file_stem(&study.name)
+        ))
+    })
+}
+
+fn report_target(path: &Path, given: bool) -> Target<'_> {
+    Target {
+        path,
+        option: if given {
+            "-o"
+        } else {
+            "report (default from the study name)"
+        },
+        in_place: false,
+    }
+}
+
 /// Rows `flexsa analyze --given` reads at most.
 const MAX_GIVEN_ROWS: usize = 1 << 20;
 
@@ -23,21 +46,8 @@ pub fn cmd_analyze_given(
     threads: Option<usize>,
 ) -> Result<(), Failure> {
     let study = load_study(study)?;
-    let path = output.clone().unwrap_or_else(|| {
-        PathBuf::from(format!(
-            "{}.analyze.report.json",
-            safe_file_stem(&study.name)
-        ))
-    });
-    let target = Target {
-        path: &path,
-        option: if output.is_some() {
-            "-o"
-        } else {
-            "report (default from the study name)"
-        },
-        in_place: false,
-    };
+    let path = report_path(&study, output.as_deref());
+    let target = report_target(&path, output.is_some());
     pipeline::preflight(&study, threads, &[target], None, false)?;
     let read = |file: &Path, option: &str, column: &str| {
         let limit = (MAX_GIVEN_ROWS as u64 + 1) * MAX_OUTPUTS_CSV_ROW_BYTES;
@@ -97,21 +107,8 @@ pub fn cmd_analyze(
     threads: Option<usize>,
 ) -> Result<(), Failure> {
     let study = load_study(study)?;
-    let path = output.clone().unwrap_or_else(|| {
-        PathBuf::from(format!(
-            "{}.analyze.report.json",
-            safe_file_stem(&study.name)
-        ))
-    });
-    let target = Target {
-        path: &path,
-        option: if output.is_some() {
-            "-o"
-        } else {
-            "report (default from the study name)"
-        },
-        in_place: false,
-    };
+    let path = report_path(&study, output.as_deref());
+    let target = report_target(&path, output.is_some());
     pipeline::preflight(&study, threads, &[target], None, true)?;
     let layout = study.design().map_err(RunError::from)?.layout();
     let rows = layout.evaluations() as u64 + 1;

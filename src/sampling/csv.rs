@@ -18,11 +18,20 @@ pub fn write_points_csv<W: std::io::Write>(
     names: &[&str],
     points: &[f64],
 ) -> std::io::Result<()> {
+    write_rows_csv(w, names, points.chunks_exact(names.len().max(1)))
+}
+
+/// A header of `names`, then each row, values in Rust's shortest round-trip form.
+pub(crate) fn write_rows_csv<'a, W: std::io::Write>(
+    w: W,
+    names: &[&str],
+    rows: impl Iterator<Item = &'a [f64]>,
+) -> std::io::Result<()> {
     use std::io::Write;
     let mut w = std::io::BufWriter::new(w);
     let header: Vec<String> = names.iter().map(|n| quote(n)).collect();
     writeln!(w, "{}", header.join(","))?;
-    for row in points.chunks_exact(names.len().max(1)) {
+    for row in rows {
         for (j, v) in row.iter().enumerate() {
             if j > 0 {
                 w.write_all(b",")?;

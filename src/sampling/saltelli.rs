@@ -207,21 +207,8 @@ impl SaltelliDesign {
                 ),
             ));
         }
-        use std::io::Write;
-        let mut w = std::io::BufWriter::new(w);
-        let header: Vec<String> = names.iter().map(|n| super::csv::quote(n)).collect();
-        writeln!(w, "{}", header.join(","))?;
-        for k in self.layout.canonical_indices(order) {
-            let row = self.point(k);
-            for (j, v) in row.iter().enumerate() {
-                if j > 0 {
-                    w.write_all(b",")?;
-                }
-                write!(w, "{v:?}")?;
-            }
-            w.write_all(b"\n")?;
-        }
-        w.flush()
+        let order = self.layout.canonical_indices(order);
+        super::csv::write_rows_csv(w, names, order.into_iter().map(|k| self.point(k)))
     }
 }
 
