@@ -21,6 +21,16 @@ fn report_path(study: &flexsa::study::Study, output: Option<&Path>) -> PathBuf {
     })
 }
 
+/// Writes the report atomically: on failure any previous file there is unchanged.
+fn write_report(path: &Path, report: &flexsa::report::Report) -> Result<(), Failure> {
+    write_string_atomic(path, &report.to_json()).map_err(|e| {
+        runtime(format!(
+            "cannot write the report {}: {e}; any previous file there is unchanged",
+            path.display()
+        ))
+    })
+}
+
 fn report_target(path: &Path, given: bool) -> Target<'_> {
     Target {
         path,
@@ -84,12 +94,7 @@ pub fn cmd_analyze_given(
         &interrupt::STOP,
         std::env::args().collect(),
     )?;
-    write_string_atomic(&path, &report.to_json()).map_err(|e| {
-        runtime(format!(
-            "cannot write the report {}: {e}; any previous file there is unchanged",
-            path.display()
-        ))
-    })?;
+    write_report(&path, &report)?;
     note(&format!(
         "{} runs ({} failed or missing), indices from a polynomial chaos expansion; report written to {}",
         report.sampling.evaluations,
@@ -129,12 +134,7 @@ pub fn cmd_analyze(
         &interrupt::STOP,
         std::env::args().collect(),
     )?;
-    write_string_atomic(&path, &report.to_json()).map_err(|e| {
-        runtime(format!(
-            "cannot write the report {}: {e}; any previous file there is unchanged",
-            path.display()
-        ))
-    })?;
+    write_report(&path, &report)?;
     note(&format!(
         "{} evaluations ({} failed or missing); report written to {}",
         report.sampling.evaluations,
