@@ -3,7 +3,8 @@
 //! log10 scale): Sobol indices with their bootstrap and their convergence, the ratio analysis
 //! with its clustered bootstrap, the trade-offs against mass and the report sections, through
 //! `pipeline::analyze_external` (the `flexsa analyze` path) on 2 threads.
-//! Targets: N = 8192 (114 688 designs) under 1 s, N = 65536 (917 504 designs) under 10 s.
+//! Targets (issue 31): N = 8192 (114 688 designs) at most 2 s, N = 65536 (917 504 designs) at
+//! most 20 s.
 //!
 //! The outputs come from a cheap stand-in for the arm (`common/stand_in.rs`).
 //!
