@@ -415,8 +415,49 @@ fn stiff_gears(c: &mut Criterion) {
     group.finish();
 }
 
+/// Gravity's cost (issue 29's target: at most 1.1x a horizontal run): the korayem2013 settings
+/// (geometrically exact, velocity Verlet at rtol 2e-3, 0 -> 90 deg on both joints) on the mid
+/// design and the stiff corner, horizontal against a vertical plane (gravity 9.81 m/s^2: the rest
+/// at the start and end poses, the weight in every right-hand side, `ve_dynamic` on every step).
+/// `cargo bench --bench model -- gravity/`
+fn gravity(c: &mut Criterion) {
+    let path = format!("{}/studies/korayem2013.json", env!("CARGO_MANIFEST_DIR"));
+    let loaded = flexsa::study::Study::load(std::path::Path::new(&path)).expect("shipped study");
+    let flexsa::study::ModelSpec::FlexibleArm { fixed } = &loaded.model else {
+        unreachable!("korayem2013 is an arm study")
+    };
+    let mut group = c.benchmark_group("gravity");
+    group.sample_size(30);
+    for (name, length, thickness, width) in
+        [("mid", 0.8, 0.0025, 0.055), ("stiff", 0.2, 0.004, 0.07)]
+    {
+        let mut horizontal = (**fixed).clone();
+        for link in ["1", "2"] {
+            horizontal.set_value(&format!("L{link}"), length).unwrap();
+            horizontal
+                .set_value(&format!("T{link}"), thickness)
+                .unwrap();
+            horizontal.set_value(&format!("W{link}"), width).unwrap();
+        }
+        let mut vertical = horizontal.clone();
+        vertical.set_value("gravity", 9.81).unwrap();
+        for (plane, p) in [("horizontal", horizontal), ("vertical", vertical)] {
+            let (_, stats) = simulate_with_stats(&p).unwrap();
+            println!(
+                "{name}_{plane}: {} right-hand sides, {} functions per link",
+                stats.rhs_evaluations, stats.functions_per_link
+            );
+            group.bench_function(format!("{name}_{plane}"), |b| {
+                b.iter(|| simulate(black_box(&p)).unwrap())
+            });
+        }
+    }
+    group.finish();
+}
+
 criterion_group!(
     benches,
+    gravity,
     stiff_gears,
     drives,
     rhs,

@@ -16,10 +16,28 @@ pub enum Quantity {
     Stiffness,
     /// Derivative gain, N m s/rad.
     AngularDamping,
+    /// Gravitational acceleration, m/s^2.
+    Acceleration,
     Dimensionless,
 }
 
 impl Quantity {
+    /// Every quantity, in declaration order.
+    pub const ALL: [Quantity; 12] = [
+        Quantity::Length,
+        Quantity::Angle,
+        Quantity::Density,
+        Quantity::Pressure,
+        Quantity::Mass,
+        Quantity::Inertia,
+        Quantity::Time,
+        Quantity::Torque,
+        Quantity::Stiffness,
+        Quantity::AngularDamping,
+        Quantity::Acceleration,
+        Quantity::Dimensionless,
+    ];
+
     /// The SI unit, as written in reports.
     pub fn si_unit(self) -> &'static str {
         match self {
@@ -33,6 +51,7 @@ impl Quantity {
             Quantity::Torque => "N m",
             Quantity::Stiffness => "N m/rad",
             Quantity::AngularDamping => "N m s/rad",
+            Quantity::Acceleration => "m/s^2",
             Quantity::Dimensionless => "1",
         }
     }
@@ -50,6 +69,7 @@ impl Quantity {
             Quantity::Torque => &[("N m", 1.0)],
             Quantity::Stiffness => &[("N m/rad", 1.0)],
             Quantity::AngularDamping => &[("N m s/rad", 1.0)],
+            Quantity::Acceleration => &[("m/s^2", 1.0)],
             Quantity::Dimensionless => &[("1", 1.0)],
         }
     }

@@ -190,6 +190,9 @@ fn simulate_rejects_bad_input_with_exit_2() {
         (vec!["simulate", "--set", "modes=7"], "modes"),
         (vec!["simulate", "--set", "W2=wide"], "W2"),
         (vec!["simulate", "--set", "L1"], "NAME=VALUE"),
+        (vec!["simulate", "--set", "gravity=inf"], "gravity"),
+        (vec!["simulate", "--set", "gravity=NaN"], "gravity"),
+        (vec!["simulate", "--set", "gravity=2000"], "gravity"),
     ] {
         let o = flexsa(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));

@@ -110,7 +110,26 @@ fn simulation_and_rhs_do_not_allocate() {
             *slots.next().unwrap() = simulate(&jointed).unwrap().md;
         }
     }
+    // In a vertical plane (the rests at the start and end poses, the weight, `ve_dynamic`):
+    // both formulations, every drive, and elastic joints.
+    let mut vertical_md = [0.0; 8];
+    let mut vertical_slots = vertical_md.iter_mut();
+    for formulation in ["assumed_modes", "geometrically_exact"] {
+        let mut vertical = params.clone();
+        vertical.set("formulation", formulation).unwrap();
+        vertical.set_value("gravity", 9.81).unwrap();
+        vertical.set_value("youngs_modulus", 70e10).unwrap();
+        for drive in ["prescribed", "pd", "torque"] {
+            vertical.set("drive", drive).unwrap();
+            *vertical_slots.next().unwrap() = simulate(&vertical).unwrap().md;
+        }
+        vertical.set("drive", "prescribed").unwrap();
+        vertical.set_value("joint1_stiffness", 300.0).unwrap();
+        vertical.set_value("joint2_stiffness", 100.0).unwrap();
+        *vertical_slots.next().unwrap() = simulate(&vertical).unwrap().md;
+    }
     let after = allocations();
+    assert!(vertical_md.iter().all(|md| *md > 0.0), "{vertical_md:?}");
     assert!(shipped_md.iter().all(|md| *md > 0.0), "{shipped_md:?}");
     assert!(exact_md.iter().all(|md| *md > 0.0));
     assert!(forced.md > 0.0 && pd.md > 0.0);

@@ -142,12 +142,12 @@ fn energy(
             SVector::<f64, 6>::from_column_slice(q),
             SVector::<f64, 6>::from_column_slice(qd),
         );
-        arm.kinetic_energy(&q, &qd) + arm.strain_energy(&q)
+        arm.kinetic_energy(&q, &qd) + arm.strain_energy(&q) + arm.gravity_energy(&q)
     }
     let links = match run_nodes {
         None => {
             let d = ArmDynamics::new(p).unwrap();
-            d.kinetic_energy(q, qd) + d.strain_energy(q)
+            d.kinetic_energy(q, qd) + d.strain_energy(q) + d.gravity_energy(q)
         }
         Some(8) => exact::<8>(p, q, qd),
         Some(16) => exact::<16>(p, q, qd),
@@ -276,5 +276,30 @@ fn torque_work_equals_energy_gained_plus_dissipated() {
         assert!(work > 0.1 * e0, "{m:?}: the torque must do visible work");
         let bound = if m.second_order() { 2e-5 } else { 5e-10 };
         assert!(balance < bound, "{m:?}: {balance:e}");
+    }
+}
+
+/// Truth: the weight is conservative, so without torque and damping the energy with the weight's
+/// potential V = g sum m y (each formulation's own: the linear kinematics' and the geometrically
+/// exact nodes') is constant, on every method. Bounds as for free motion without gravity,
+/// relative to the kinetic and strain energy at the start (V's zero is arbitrary; measured
+/// drifts as without gravity). The weight must have acted: link 1 ends more than 0.05 rad away
+/// from where the same motion without it ends.
+#[test]
+fn free_motion_under_gravity_conserves_energy() {
+    for m in methods() {
+        let horizontal = arm(&m, m.rtol(), 0.0, 0.0, [0.0; 2]);
+        let mut p = horizontal.clone();
+        p.set_value("gravity", 9.81).unwrap();
+        let motion = run(&p);
+        let (q0, qd0, motor0) = initial_state();
+        let moving = energy(&horizontal, motion.end.nodes_per_link, &q0, &qd0, motor0);
+        let [e0, e1] = motion.energy;
+        let drift = (e1 - e0).abs() / moving;
+        let fell = (motion.end.q[0] - run(&horizontal).end.q[0]).abs();
+        println!("{m:?}: drift {drift:.2e} of {moving:.4e} J; link 1 {fell:.3} rad off");
+        assert!(fell > 0.05, "{m:?}: the weight did not act ({fell:e} rad)");
+        let bound = if m.second_order() { 2e-5 } else { 1e-8 };
+        assert!(drift < bound, "{m:?}: energy drift {drift:e}");
     }
 }

@@ -358,3 +358,42 @@ fn a_factor_on_a_stiffness_makes_the_joint_elastic() {
         "the study fixes no stiffness"
     );
 }
+
+/// Truth: the study as written. `gravity` fixed puts the arm in a vertical plane and adds the
+/// gravity outputs after the rigid-joint ones; a factor on it does the same with the fixed set at
+/// its median (5.0 m/s^2 for uniform 0.2-9.8); a factor centred on 0 is refused naming the
+/// field, and a gravity that is not a number, or outside -1000..1000 m/s^2, is refused before
+/// anything runs. A horizontal study's definition does not list `gravity` (its fingerprint and
+/// report are what they were).
+#[test]
+fn gravity_puts_the_arm_in_a_vertical_plane() {
+    let outputs = |study: &Study| study.model.output_names().to_vec();
+    let horizontal = Study::parse(&arm_study(L1, "")).unwrap();
+    assert!(!outputs(&horizontal).contains(&"static_sag"));
+    assert!(!horizontal.definition().to_string().contains("gravity"));
+    let fixed = Study::parse(&arm_study(L1, "").replace(
+        r#""type": "flexible_arm""#,
+        r#""type": "flexible_arm", "fixed": { "gravity": "9.81 m/s^2" }"#,
+    ))
+    .unwrap();
+    let names = outputs(&fixed);
+    assert_eq!(&names[names.len() - 2..], ["static_sag", "ve_dynamic"]);
+    assert!(fixed.definition().to_string().contains(r#""gravity":9.81"#));
+    let g = r#"{ "name": "gravity", "min": 0.2, "max": 9.8 }"#;
+    let varied = Study::parse(&arm_study(&format!("{L1}, {g}"), "")).unwrap();
+    let ModelSpec::FlexibleArm { fixed: params } = &varied.model else {
+        panic!("flexible arm expected")
+    };
+    assert!((params.gravity - 5.0).abs() < 1e-12, "{}", params.gravity);
+    assert!(outputs(&varied).contains(&"ve_dynamic"));
+    let centred = r#"{ "name": "gravity", "min": -1, "max": 1 }"#;
+    let e = err(&arm_study(&format!("{L1}, {centred}"), ""));
+    assert!(e.contains("`gravity`") && e.contains("median"), "{e}");
+    for bad in [r#""inf""#, r#""2000 m/s^2""#, r#""heavy""#] {
+        let e = err(&arm_study(L1, "").replace(
+            r#""type": "flexible_arm""#,
+            &format!(r#""type": "flexible_arm", "fixed": {{ "gravity": {bad} }}"#),
+        ));
+        assert!(e.contains("gravity"), "{bad}: {e}");
+    }
+}

@@ -1,6 +1,7 @@
 //! Turning one sampled design into model outputs.
 
-use crate::model::{analytic, simulate, ArmParams, SimError, JOINT_OUTPUTS, RIGID_OUTPUTS};
+use crate::model::outputs::output_fields;
+use crate::model::{analytic, simulate, ArmParams, SimError};
 use crate::study::{Derivations, ModelSpec, Study};
 
 /// Where an evaluated design stands against the model's stated validity (kept and counted in
@@ -29,6 +30,8 @@ pub enum FailureKind {
     /// The geometrically exact formulation could not resolve the links' curl with its most
     /// quadrature nodes.
     Unresolved,
+    /// With gravity: the arm has no stable rest under its weight at the start or end pose.
+    NoRest,
     /// Any other failure (evaluators outside the built-in models, outputs files).
     Other,
 }
@@ -42,6 +45,7 @@ impl FailureKind {
             FailureKind::StepLimit => "step_limit",
             FailureKind::NonFinite => "non_finite",
             FailureKind::Unresolved => "unresolved",
+            FailureKind::NoRest => "no_rest",
             FailureKind::Other => "other",
         }
     }
@@ -54,6 +58,7 @@ impl FailureKind {
             "step_limit" => FailureKind::StepLimit,
             "non_finite" => FailureKind::NonFinite,
             "unresolved" => FailureKind::Unresolved,
+            "no_rest" => FailureKind::NoRest,
             _ => FailureKind::Other,
         }
     }
@@ -210,11 +215,9 @@ impl Evaluator for StudyEvaluator {
         };
         match simulate(&params) {
             Ok(o) => {
-                // Elastic-joint studies have the joint outputs after the rigid-joint ones.
-                for (slot, field) in out
-                    .iter_mut()
-                    .zip(RIGID_OUTPUTS.iter().chain(&JOINT_OUTPUTS))
-                {
+                // The joints' and gravity's outputs after the rigid-joint ones, where present.
+                let fields = output_fields(params.joints.is_elastic(), params.gravity != 0.0);
+                for (slot, field) in out.iter_mut().zip(fields) {
                     *slot = field.read(&o);
                 }
                 DesignStatus::Ok {
@@ -231,6 +234,7 @@ impl Evaluator for StudyEvaluator {
                     SimError::StepLimit { .. } => FailureKind::StepLimit,
                     SimError::NonFinite { .. } => FailureKind::NonFinite,
                     SimError::Unresolved { .. } => FailureKind::Unresolved,
+                    SimError::NoRest { .. } => FailureKind::NoRest,
                 };
                 DesignStatus::failed(kind, e.to_string())
             }

@@ -18,8 +18,16 @@ pub trait ArmFormulation<const NQ: usize> {
         cfg: &Self::Configuration,
         qd: &SVector<f64, NQ>,
     ) -> (SMatrix<f64, NQ, NQ>, SVector<f64, NQ>);
-    /// The links' restoring and damping forces K Q + D Q'.
-    fn link_forces(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NQ>;
+    /// The links' restoring, damping and weight forces K Q + D Q' + dV/dQ at Q (`cfg` its
+    /// configuration); the weight only where `gravity` is not 0 ([`super::gravity`]).
+    fn link_forces(
+        &self,
+        cfg: &Self::Configuration,
+        q: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
+    ) -> SVector<f64, NQ>;
+    /// The weight's part of [`Self::link_forces`], dV/dQ (zero where `gravity` is 0).
+    fn weight_forces(&self, cfg: &Self::Configuration, q: &SVector<f64, NQ>) -> SVector<f64, NQ>;
     /// Q'^T D Q', W.
     fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64;
     /// p_ee - p_rigid(theta) in link 1's root frame, m.
@@ -27,7 +35,8 @@ pub trait ArmFormulation<const NQ: usize> {
     /// Root stresses from the torques on the links' side of the joints and Q'', Pa
     /// ([`ModalArm::root_stress`](super::integrals::ModalArm::root_stress)).
     fn root_stress(&self, link_torque: [f64; 2], accel: &SVector<f64, NQ>) -> [f64; 2];
-    /// Rigid-arm inverse dynamics along a joint motion, N m (the PD feed-forward).
+    /// Rigid-arm inverse dynamics along a joint motion, its weight included, N m (the PD
+    /// feed-forward).
     fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2];
     /// The discretisation's resolution measure (the geometrically exact quadrature tail).
     fn tail(&self, _cfg: &Self::Configuration) -> f64 {

@@ -43,6 +43,9 @@ pub struct ModalArm<const N: usize> {
     pub hub1_inertia: f64,
     pub joint2_inertia: f64,
     pub payload_inertia: f64,
+    /// Gravitational acceleration along -y of the base frame, m/s^2 (0: a horizontal plane;
+    /// [`super::gravity`]).
+    pub gravity: f64,
     /// Section modulus of each link, Z_i = W_i T_i^2 / 6, m^3 (root stress = root moment / Z).
     pub section_modulus: [f64; 2],
     /// EI_i int phi_j'' phi_k'' dx, N/m.
@@ -250,6 +253,7 @@ impl<const N: usize> ModalArm<N> {
             hub1_inertia: params.hub1_inertia,
             joint2_inertia: params.joint2_inertia,
             payload_inertia: params.payload_inertia,
+            gravity: params.gravity,
             section_modulus: geometry
                 .map(|(_, thickness, width)| width * thickness * thickness / 6.0),
             stiffness,

@@ -34,8 +34,9 @@
 
 use nalgebra::SVector;
 
-use super::drive::{solve_spd, ArmSystem, Observation, Observed, TorqueLaw};
+use super::drive::{solve_spd, ArmSystem, Deviation, Observation, Observed, TorqueLaw};
 use super::formulation::ArmFormulation;
+use super::gravity::{rest, straight};
 use super::integrators::OdeSystem;
 use super::integrators::StateLayout;
 use super::params::{ArmParams, DriveKind};
@@ -71,6 +72,7 @@ struct Evaluation<const NQ: usize> {
     torque: [f64; 2],
     /// Bending stress at each link's root, Pa (from the torques on the links' side).
     root_stress: [f64; 2],
+    deviation: Deviation,
     deflection_squared: f64,
     dissipation: f64,
     tail: f64,
@@ -210,6 +212,21 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> JointedArm<'a, 
         d[0] * d[0] + d[1] * d[1]
     }
 
+    /// d from the commanded rigid arm, with its frame and pose.
+    #[inline]
+    fn deviation(
+        &self,
+        cfg: &A::Configuration,
+        q: &SVector<f64, NQ>,
+        motor: [f64; 2],
+    ) -> Deviation {
+        Deviation {
+            link1_frame: self.commanded_deviation(cfg, q, motor),
+            link1_angle: q[0],
+            pose: motor,
+        }
+    }
+
     /// Motor angle - link angle per joint, rad (0 for a rigid joint).
     #[inline]
     fn twist(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2] {
@@ -276,7 +293,7 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> JointedArm<'a, 
         let g = &self.gears;
         let cfg = self.arm.configuration(q);
         let (mass, velocity_forces) = self.arm.mass_and_velocity_forces(&cfg, qd);
-        let passive = velocity_forces + self.arm.link_forces(q, qd);
+        let passive = velocity_forces + self.arm.link_forces(&cfg, q, qd);
         let mut force = -passive;
         for r in 0..2 {
             if g.elastic[r] {
@@ -329,12 +346,14 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> JointedArm<'a, 
         // a rigid one.
         let link_torque =
             std::array::from_fn(|r| if g.elastic[r] { d.spring[r] } else { torque[r] });
+        let deviation = self.deviation(&cfg, q, d.motor);
         Evaluation {
             root_stress: self.arm.root_stress(link_torque, &accel),
             accel,
             motor_accel,
             torque,
-            deflection_squared: self.commanded_deviation_squared(&cfg, q, d.motor),
+            deflection_squared: deviation.squared(),
+            deviation,
             dissipation,
             tail: if with_tail { self.arm.tail(&cfg) } else { 0.0 },
         }
@@ -345,6 +364,7 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> JointedArm<'a, 
             torque: e.torque,
             root_stress: e.root_stress,
             deflection_squared: e.deflection_squared,
+            deviation: e.deviation,
         }
     }
 
@@ -415,12 +435,12 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
         self.commanded_deviation_squared(&self.arm.configuration(&q), &q, motor)
     }
 
-    fn observe_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64 {
+    fn observe_deviation(&self, t: f64, y: &SVector<f64, S>) -> Deviation {
         let reference = self.profile.eval(t, self.piece);
         let (q, _, motor, _) = self.states(&reference, y);
         let cfg = self.arm.configuration(&q);
         self.observed.track(self.arm.tail(&cfg));
-        self.commanded_deviation_squared(&cfg, &q, motor)
+        self.deviation(&cfg, &q, motor)
     }
 
     fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation {
@@ -443,5 +463,29 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
     fn motor_angles(&self, t: f64, y: &SVector<f64, S>) -> Option<[f64; 2]> {
         let reference = self.profile.eval(t, self.piece);
         Some(self.states(&reference, y).2)
+    }
+
+    fn at_rest(&self, y: &SVector<f64, S>) -> Option<SVector<f64, S>> {
+        let reference = self.profile.eval(0.0, self.piece);
+        let (q, _, motor, _) = self.states(&reference, y);
+        let q = rest(self.arm, &q, self.gears.holding(motor))?;
+        let mut y = *y;
+        y.fixed_rows_mut::<NQ>(0).copy_from(&q);
+        Some(y)
+    }
+
+    fn rest_deflection(&self, pose: [f64; 2]) -> Option<[f64; 2]> {
+        let q = rest(self.arm, &straight(pose), self.gears.holding(pose))?;
+        let d = self.commanded_deviation(&self.arm.configuration(&q), &q, pose);
+        let (s1, c1) = q[0].sin_cos();
+        Some([c1 * d[0] - s1 * d[1], s1 * d[0] + c1 * d[1]])
+    }
+}
+
+impl Gears {
+    /// What holds each link at rest ([`rest`]): an elastic joint's spring (stiffness, motor
+    /// angle `motor`), or None where the joint is rigid (the link angle is held).
+    fn holding(&self, motor: [f64; 2]) -> [Option<(f64, f64)>; 2] {
+        std::array::from_fn(|r| self.elastic[r].then_some((self.stiffness[r], motor[r])))
     }
 }

@@ -140,6 +140,7 @@ pub mod drive;
 pub mod formulation;
 pub mod frequency;
 pub mod geometrically_exact;
+pub mod gravity;
 pub mod integrals;
 pub mod integrators;
 pub mod joint;
@@ -151,7 +152,9 @@ pub mod quadrature;
 pub mod simulation;
 
 pub use assumed_modes::ArmDynamics;
-pub use outputs::{output_unit, ArmOutputs, OutputField, JOINT_OUTPUTS, RIGID_OUTPUTS};
+pub use outputs::{
+    output_unit, ArmOutputs, OutputField, GRAVITY_OUTPUTS, JOINT_OUTPUTS, RIGID_OUTPUTS,
+};
 pub use params::JointParams;
 pub use params::{
     default_modes, ArmParams, Basis, DampingModel, DriveKind, Formulation, Integrator, ParamError,

@@ -34,6 +34,13 @@ pub struct ArmOutputs {
     pub joint_deflection2: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub joint_residual: Option<f64>,
+    /// With gravity only ([`super::gravity`]): |d| of the arm at rest at the end pose, m, and
+    /// the integral of |d - d_static(theta(t))|^2, the vibration about the quasi-static shape,
+    /// m^2 s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub static_sag: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ve_dynamic: Option<f64>,
 }
 
 /// One output of the arm, stated once: its name (in studies, stores and reports), its SI unit,
@@ -150,14 +157,62 @@ pub const JOINT_OUTPUTS: [OutputField; 3] = [
     ),
 ];
 
-/// The SI unit of the arm output `name` ([`RIGID_OUTPUTS`] or [`JOINT_OUTPUTS`]), `None` for
-/// another name.
+/// The outputs an arm in a vertical plane (`gravity` not 0) adds after the others (NaN without
+/// gravity).
+pub const GRAVITY_OUTPUTS: [OutputField; 2] = [
+    output(
+        "static_sag",
+        "m",
+        "with gravity only: |d| of the arm at rest under its weight at the end pose",
+        |o| o.static_sag.unwrap_or(f64::NAN),
+    ),
+    output(
+        "ve_dynamic",
+        "m^2 s",
+        "with gravity only: the integral of |d - d_static|^2, the vibration about the \
+         quasi-static shape along the path",
+        |o| o.ve_dynamic.unwrap_or(f64::NAN),
+    ),
+];
+
+/// The SI unit of the arm output `name` ([`RIGID_OUTPUTS`], [`JOINT_OUTPUTS`] or
+/// [`GRAVITY_OUTPUTS`]), `None` for another name.
 pub fn output_unit(name: &str) -> Option<&'static str> {
     RIGID_OUTPUTS
         .iter()
         .chain(&JOINT_OUTPUTS)
+        .chain(&GRAVITY_OUTPUTS)
         .find(|o| o.name == name)
         .map(|o| o.unit)
+}
+
+/// An arm's output fields, in column order: [`RIGID_OUTPUTS`], then [`JOINT_OUTPUTS`] with
+/// elastic joints, then [`GRAVITY_OUTPUTS`] with gravity.
+pub fn output_fields(
+    elastic_joints: bool,
+    gravity: bool,
+) -> impl Iterator<Item = &'static OutputField> {
+    RIGID_OUTPUTS
+        .iter()
+        .chain(JOINT_OUTPUTS.iter().filter(move |_| elastic_joints))
+        .chain(GRAVITY_OUTPUTS.iter().filter(move |_| gravity))
+}
+
+/// The names of the output groups `groups`, in order, as one array of length L (their total).
+pub const fn output_names<const L: usize>(groups: &[&[OutputField]]) -> [&'static str; L] {
+    let mut names = [""; L];
+    let (mut group, mut at) = (0, 0);
+    while group < groups.len() {
+        let mut i = 0;
+        while i < groups[group].len() {
+            names[at] = groups[group][i].name;
+            at += 1;
+            i += 1;
+        }
+        group += 1;
+    }
+    assert!(at == L, "L is the groups' total length");
+    names
 }
 
 impl OutputField {

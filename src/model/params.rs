@@ -210,6 +210,10 @@ pub struct ArmParams {
     pub kd: [f64; 2],
     pub torque: [f64; 2],
     pub torque_switch: f64,
+    /// Gravitational acceleration along -y of the base frame, m/s^2 (0: the horizontal plane;
+    /// [`super::gravity`]). Serialised only when not 0, so horizontal definitions are unchanged.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub gravity: f64,
     /// Elastic-joint settings ([`super::joint`]); all absent: rigid joints. Serialised only
     /// when given (joint1_stiffness, ...), so rigid-joint definitions are unchanged.
     #[serde(flatten)]
@@ -257,6 +261,7 @@ impl Default for ArmParams {
             kd: [0.0; 2],
             torque: [0.0; 2],
             torque_switch: 0.0,
+            gravity: 0.0,
             joints: JointParams::default(),
         };
         for field in &NUMERIC {
@@ -266,6 +271,10 @@ impl Default for ArmParams {
         p.modes_given = false;
         p
     }
+}
+
+fn is_zero(value: &f64) -> bool {
+    *value == 0.0
 }
 
 /// Default yield strength, Pa: aluminium 6061-T6.
@@ -595,6 +604,7 @@ impl ArmParams {
     pub fn summary(&self) -> String {
         let mut parts: Vec<String> = NUMERIC
             .iter()
+            .filter(|f| f.is_given(self))
             .map(|f| format!("{}={}", f.name, (f.get)(self)))
             .chain(self.joints.present().map(|(name, v)| format!("{name}={v}")))
             .collect();
@@ -685,8 +695,25 @@ pub struct NumericField {
     pub doc: &'static str,
     /// Its value in [`ArmParams::default`], SI.
     pub default: f64,
+    /// A setting of the arm's surroundings (`gravity`): written into definitions and summaries
+    /// only when not at its default, so that the definitions of arms without it (their
+    /// fingerprints, their reports) stay as they were.
+    pub omitted_at_default: bool,
     get: fn(&ArmParams) -> f64,
     set: fn(&mut ArmParams, f64),
+}
+
+impl NumericField {
+    /// Whether `params` states this field in its definition: always, or where it is not at its
+    /// default when [`Self::omitted_at_default`].
+    pub fn is_given(&self, params: &ArmParams) -> bool {
+        !self.omitted_at_default || (self.get)(params) != self.default
+    }
+
+    /// The field's SI value in `params`.
+    pub fn value(&self, params: &ArmParams) -> f64 {
+        (self.get)(params)
+    }
 }
 
 /// The accessors of a place in [`ArmParams`] (`length1`, `kp[0]`).
@@ -710,8 +737,17 @@ const fn field(
         range,
         doc,
         default,
+        omitted_at_default: false,
         get,
         set,
+    }
+}
+
+/// `row`, a setting of the surroundings ([`NumericField::omitted_at_default`]).
+const fn surroundings(row: NumericField) -> NumericField {
+    NumericField {
+        omitted_at_default: true,
+        ..row
     }
 }
 
@@ -736,18 +772,18 @@ const ANGLE: FieldRange = FieldRange::new(
 );
 
 use Quantity::{
-    Angle, AngularDamping, Density, Dimensionless, Inertia, Length, Mass, Pressure, Stiffness,
-    Time, Torque,
+    Acceleration, Angle, AngularDamping, Density, Dimensionless, Inertia, Length, Mass, Pressure,
+    Stiffness, Time, Torque,
 };
 
 /// Every numeric field of the arm, in the order `simulate --help` and the resolved
 /// definitions list them. The elastic-joint fields, absent unless given, are
 /// [`JointParams::FIELDS`].
-pub static NUMERIC: [NumericField; 32] = NUMERIC_ROWS;
+pub static NUMERIC: [NumericField; 33] = NUMERIC_ROWS;
 
 /// [`NUMERIC`] as a constant, for the names derived at compile time ([`ArmParams::NUMERIC_FIELDS`]);
 /// every other use reads the static (a constant this size would be copied at every use).
-const NUMERIC_ROWS: [NumericField; 32] = [
+const NUMERIC_ROWS: [NumericField; 33] = [
     field("L1", Length, LENGTH, "link 1 length", 0.8, place!(length1)),
     field(
         "T1",
@@ -1001,6 +1037,21 @@ const NUMERIC_ROWS: [NumericField; 32] = [
         0.0,
         place!(theta_start[1]),
     ),
+    surroundings(field(
+        "gravity",
+        Acceleration,
+        FieldRange::new(
+            -1e3,
+            true,
+            1e3,
+            "a finite acceleration from -1000 to 1000 m/s^2 (9.81: a vertical plane on Earth, \
+             gravity along -y; 0: a horizontal plane; negative: along +y)",
+        ),
+        "gravitational acceleration along -y of the base frame (0: the arm moves in a \
+         horizontal plane)",
+        0.0,
+        place!(gravity),
+    )),
 ];
 
 /// The row of numeric field `name`.

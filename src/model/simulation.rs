@@ -7,8 +7,9 @@ use nalgebra::SVector;
 use serde::Serialize;
 
 use super::assumed_modes::dynamics::with_modes;
-use super::drive::{ArmSystem, ForcedArm, Observation, PrescribedArm, TorqueLaw};
+use super::drive::{ArmSystem, Deviation, ForcedArm, Observation, PrescribedArm, TorqueLaw};
 use super::geometrically_exact::{self, ExactArm};
+use super::gravity::StaticResponse;
 use super::integrals::ModalArm;
 use super::integrators::dopri5::integrate;
 use super::integrators::{generalized_alpha, verlet, IntegrationFailure, Stats, Step, Tolerances};
@@ -40,6 +41,12 @@ pub enum SimError {
     },
     #[error("integration failed at t = {t} s: non-finite state (mass matrix singular or overflow); design: {design}")]
     NonFinite { t: f64, design: String },
+    #[error("no stable rest under the arm's weight at joint angles {pose:?} rad (gravity = {gravity} m/s^2): a link that buckles under its own weight or a gear too soft to hold it; design: {design}")]
+    NoRest {
+        pose: [f64; 2],
+        gravity: f64,
+        design: String,
+    },
     #[error("geometrically exact formulation: {nodes} quadrature nodes per link cannot resolve the links' shape (tangent-field tail {tail:e} > {tolerance:e}: the links curl more than the nodes can follow, far past what small strains allow); design: {design}")]
     Unresolved {
         nodes: usize,
@@ -172,6 +179,8 @@ pub fn simulate_with_stats(params: &ArmParams) -> Result<(ArmOutputs, SimStats),
         joint_deflection1: None,
         joint_deflection2: None,
         joint_residual: None,
+        static_sag: None,
+        ve_dynamic: None,
     };
     let elastic = params.joints.is_elastic();
     let outputs = if elastic {
@@ -184,7 +193,18 @@ pub fn simulate_with_stats(params: &ArmParams) -> Result<(ArmOutputs, SimStats),
     } else {
         outputs
     };
+    let outputs = if params.gravity != 0.0 {
+        ArmOutputs {
+            static_sag: Some(run.static_sag),
+            ve_dynamic: Some(run.ve_dynamic),
+            ..outputs
+        }
+    } else {
+        outputs
+    };
     let values = [
+        run.static_sag,
+        run.ve_dynamic,
         outputs.ve,
         outputs.md,
         outputs.residual,
@@ -306,6 +326,10 @@ struct Run {
     /// [T, T + Ts], rad^2 (zero for rigid joints).
     joint_deflection_squared: [f64; 2],
     joint_residual_squared: f64,
+    /// With gravity: |d| at rest at the end pose (m) and the integral of |d - d_static|^2
+    /// (m^2 s); zero without.
+    static_sag: f64,
+    ve_dynamic: f64,
     stats: SimStats,
     samples: Vec<TrajectorySample>,
     /// The state at the end, in the first S entries (fixed size: no heap on the hot path).
@@ -345,10 +369,19 @@ fn dispatch_run(
                     params,
                     times,
                     forced_start,
+                    weight(&design, params),
                 )
             } else if prescribed {
                 let mut system = PrescribedArm::<ModalArm<N>, NQ, NF, SP>::new(&design, profile);
-                run_prescribed(&mut system, &design.frequency, &profile, params, times)
+                let gravity = weight(&design, params);
+                run_prescribed(
+                    &mut system,
+                    &design.frequency,
+                    &profile,
+                    params,
+                    times,
+                    gravity,
+                )
             } else {
                 let law = TorqueLaw::new(params);
                 let mut system = ForcedArm::<ModalArm<N>, NQ, SF>::new(&design, profile, law);
@@ -359,6 +392,7 @@ fn dispatch_run(
                     params,
                     times,
                     forced_start,
+                    weight(&design, params),
                 )
             }
         }
@@ -424,12 +458,14 @@ fn run_exact<
             params,
             times,
             forced_start,
+            weight(&arm.design, params),
         )?;
         run.stats.nodes_per_link = Some(K);
         Ok((run, system.worst_tail()))
     } else if params.drive == DriveKind::Prescribed {
         let mut system = PrescribedArm::<ExactArm<N, NQ, K>, NQ, NF, SP>::new(&arm, *profile);
-        let mut run = run_prescribed(&mut system, &frequency, profile, params, times)?;
+        let gravity = weight(&arm.design, params);
+        let mut run = run_prescribed(&mut system, &frequency, profile, params, times, gravity)?;
         run.stats.nodes_per_link = Some(K);
         Ok((run, system.worst_tail()))
     } else {
@@ -442,6 +478,7 @@ fn run_exact<
             params,
             times,
             forced_start,
+            weight(&arm.design, params),
         )?;
         run.stats.nodes_per_link = Some(K);
         Ok((run, system.worst_tail()))
@@ -456,6 +493,7 @@ fn run_prescribed<const N: usize, const SP: usize, A: ArmSystem<SP>>(
     profile: &Profile,
     params: &ArmParams,
     times: &[f64],
+    gravity: Option<StaticResponse>,
 ) -> Result<Run, SimError> {
     let nf = 2 * N;
     debug_assert_eq!(SP, 2 * nf + 1);
@@ -465,13 +503,15 @@ fn run_prescribed<const N: usize, const SP: usize, A: ArmSystem<SP>>(
     scale.elastic_coordinates(&mut atol, 0, nf, frequency);
     atol[2 * nf] = scale.ve;
     let tol = scale.tolerances(atol);
+    let start = Start::of(None, SVector::zeros);
     run_segments(
         system,
         &segments[..count],
-        SVector::zeros(),
+        start,
         &tol,
         params,
         times,
+        gravity,
     )
 }
 
@@ -485,6 +525,7 @@ fn run_forced<const N: usize, const SF: usize, A: ArmSystem<SF>>(
     params: &ArmParams,
     times: &[f64],
     start: Option<(&[f64], f64)>,
+    gravity: Option<StaticResponse>,
 ) -> Result<Run, SimError> {
     let nq = 2 + 2 * N;
     debug_assert_eq!(SF, 2 * nq + 2);
@@ -496,16 +537,21 @@ fn run_forced<const N: usize, const SF: usize, A: ArmSystem<SF>>(
     atol[2 * nq] = scale.ve;
     atol[2 * nq + 1] = f64::INFINITY;
     let tol = scale.tolerances(atol);
-    let y0 = match start {
-        Some((initial, _)) => SVector::<f64, SF>::from_column_slice(initial),
-        None => {
-            let mut y0 = SVector::<f64, SF>::zeros();
-            y0[0] = params.theta_start[0];
-            y0[1] = params.theta_start[1];
-            y0
-        }
-    };
-    run_segments(system, &segments[..count], y0, &tol, params, times)
+    let start = Start::of(start, || {
+        let mut y0 = SVector::<f64, SF>::zeros();
+        y0[0] = params.theta_start[0];
+        y0[1] = params.theta_start[1];
+        y0
+    });
+    run_segments(
+        system,
+        &segments[..count],
+        start,
+        &tol,
+        params,
+        times,
+        gravity,
+    )
 }
 
 /// Either formulation with elastic joints ([`joint`]), state [Q, Q', theta_m, theta_m', ve,
@@ -519,6 +565,7 @@ fn run_jointed<const N: usize, const SE: usize, A: ArmSystem<SE>>(
     params: &ArmParams,
     times: &[f64],
     start: Option<(&[f64], f64)>,
+    gravity: Option<StaticResponse>,
 ) -> Result<Run, SimError> {
     let nq = 2 + 2 * N;
     debug_assert_eq!(SE, joint::state_len(nq));
@@ -543,18 +590,23 @@ fn run_jointed<const N: usize, const SE: usize, A: ArmSystem<SE>>(
     atol[m0 + 4] = scale.ve;
     atol[m0 + 5] = f64::INFINITY;
     let tol = scale.tolerances(atol);
-    let y0 = match start {
-        Some((initial, _)) => SVector::<f64, SE>::from_column_slice(initial),
-        None => {
-            let mut y0 = SVector::<f64, SE>::zeros();
-            for r in 0..2 {
-                y0[r] = params.theta_start[r];
-                y0[m0 + r] = params.theta_start[r];
-            }
-            y0
+    let start = Start::of(start, || {
+        let mut y0 = SVector::<f64, SE>::zeros();
+        for r in 0..2 {
+            y0[r] = params.theta_start[r];
+            y0[m0 + r] = params.theta_start[r];
         }
-    };
-    run_segments(system, &segments[..count], y0, &tol, params, times)
+        y0
+    });
+    run_segments(
+        system,
+        &segments[..count],
+        start,
+        &tol,
+        params,
+        times,
+        gravity,
+    )
 }
 
 /// Absolute-tolerance scales, the one statement of every drive's tolerances: elastic
@@ -682,14 +734,77 @@ fn forced_segments(
     (out, n)
 }
 
+/// Where a run starts: the state, and whether the arm is first brought to rest under its weight
+/// there (a run from `theta_start`; not a free run from a given state).
+struct Start<const S: usize> {
+    y: SVector<f64, S>,
+    at_rest: bool,
+}
+
+impl<const S: usize> Start<S> {
+    /// A free run's given state (`given`: the state and the end time), else the run's own start
+    /// at `theta_start`, brought to rest.
+    fn of(given: Option<(&[f64], f64)>, at_theta_start: impl FnOnce() -> SVector<f64, S>) -> Self {
+        match given {
+            Some((initial, _)) => Start {
+                y: SVector::from_column_slice(initial),
+                at_rest: false,
+            },
+            None => Start {
+                y: at_theta_start(),
+                at_rest: true,
+            },
+        }
+    }
+}
+
+/// The gravity model of a design: its first-order static response where `gravity` is not 0.
+fn weight<const N: usize>(design: &ModalArm<N>, params: &ArmParams) -> Option<StaticResponse> {
+    (params.gravity != 0.0).then(|| StaticResponse::new(design, params))
+}
+
+/// |d - d_static(pose)|^2 of a deviation, m^2: the integrand of `ve_dynamic`, in link 1's frame
+/// (the quasi-static shape is in the pose's, which an elastic joint's twist turns against it).
+#[inline]
+fn from_static(response: &StaticResponse, deviation: &Deviation) -> f64 {
+    let d = deviation.link1_frame;
+    let mut quasi_static = response.deflection(deviation.pose);
+    let twist = deviation.pose[0] - deviation.link1_angle;
+    if twist != 0.0 {
+        let (s, c) = twist.sin_cos();
+        let [x, y] = quasi_static;
+        quasi_static = [c * x - s * y, s * x + c * y];
+    }
+    (d[0] - quasi_static[0]).powi(2) + (d[1] - quasi_static[1]).powi(2)
+}
+
 fn run_segments<const S: usize, A: ArmSystem<S>>(
     system: &mut A,
     segments: &[Segment],
-    mut y: SVector<f64, S>,
+    from: Start<S>,
     tol: &Tolerances<S>,
     params: &ArmParams,
     times: &[f64],
+    gravity: Option<StaticResponse>,
 ) -> Result<Run, SimError> {
+    let mut y = from.y;
+    // With gravity: the run starts at rest, and the rest at the end pose gives the static sag.
+    let mut static_sag = 0.0;
+    if gravity.is_some() && from.at_rest {
+        let no_rest = |pose: [f64; 2]| SimError::NoRest {
+            pose,
+            gravity: params.gravity,
+            design: params.summary(),
+        };
+        y = system
+            .at_rest(&y)
+            .ok_or_else(|| no_rest(params.theta_start))?;
+        let d = system
+            .rest_deflection(params.theta_end)
+            .ok_or_else(|| no_rest(params.theta_end))?;
+        static_sag = d[0].hypot(d[1]);
+    }
+    let mut ve_dynamic = 0.0;
     let mut md_squared: f64 = 0.0;
     let mut residual_squared: f64 = 0.0;
     let mut peak_torque = [0.0f64; 2];
@@ -714,6 +829,9 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         // Right-sided values at the segment start.
         let start = system.observe(segment.start, &y);
         let mut g_old = start.deflection_squared;
+        let mut dynamic_old = gravity
+            .as_ref()
+            .map_or(0.0, |r| from_static(r, &start.deviation));
         let mut tau_old = start.torque;
         let mut stress_old = start.root_stress;
         for r in 0..2 {
@@ -757,9 +875,12 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
             } else {
                 None
             };
-            let g_mid = match mid {
-                Some(mid) => mid.deflection_squared,
-                None => system.observe_deflection_squared(step.time(0.5), &mid_state),
+            let (g_mid, mid_deviation) = match mid {
+                Some(mid) => (mid.deflection_squared, mid.deviation),
+                None => {
+                    let deviation = system.observe_deviation(step.time(0.5), &mid_state);
+                    (deviation.squared(), deviation)
+                }
             };
             let g_new = end.deflection_squared;
             let g =
@@ -775,6 +896,13 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
                 residual_squared = residual_squared.max(step_max);
             }
             g_old = g_new;
+            // ve_dynamic: Simpson's rule on the step's ends and midpoint.
+            if let Some(response) = &gravity {
+                let mid = from_static(response, &mid_deviation);
+                let new = from_static(response, &end.deviation);
+                ve_dynamic += step.h / 6.0 * (dynamic_old + 4.0 * mid + new);
+                dynamic_old = new;
+            }
             // Torques and root stresses: the same continuous search, one joint at a time; each
             // refinement sample serves every search.
             let shared = Cell::new((f64::NAN, Observation::default()));
@@ -878,6 +1006,8 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         peak_stress,
         joint_deflection_squared: joint_squared,
         joint_residual_squared,
+        static_sag,
+        ve_dynamic,
         stats,
         samples,
         final_state: {

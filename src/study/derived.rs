@@ -230,20 +230,7 @@ fn constant_value(v: &Value, at: &str) -> Result<f64, StudyError> {
             "expected a number (SI) or a string such as \"1.2 m\"",
         )
     })?;
-    let quantities = [
-        Quantity::Length,
-        Quantity::Angle,
-        Quantity::Density,
-        Quantity::Pressure,
-        Quantity::Mass,
-        Quantity::Inertia,
-        Quantity::Time,
-        Quantity::Torque,
-        Quantity::Stiffness,
-        Quantity::AngularDamping,
-        Quantity::Dimensionless,
-    ];
-    quantities
+    Quantity::ALL
         .iter()
         .find_map(|q| crate::units::parse_quantity(text, *q).ok())
         .ok_or_else(|| {

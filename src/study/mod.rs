@@ -32,7 +32,9 @@ use serde::Serialize;
 use serde_json::{Map, Value};
 
 use crate::analysis::{Estimator, SobolOptions};
-use crate::model::{ArmParams, JointParams, JOINT_OUTPUTS, RIGID_OUTPUTS};
+use crate::model::outputs::output_names;
+use crate::model::params::NUMERIC;
+use crate::model::{ArmParams, JointParams, GRAVITY_OUTPUTS, JOINT_OUTPUTS, RIGID_OUTPUTS};
 use crate::sampling::{Distribution, Factor, FactorSpace, SaltelliOptions, SamplerKind};
 use crate::units::Quantity;
 use json::{display_path, Obj};
@@ -122,10 +124,16 @@ impl ModelSpec {
     /// Output names the model produces, in the order evaluators write them.
     pub fn output_names(&self) -> &'static [&'static str] {
         match self {
-            // Elastic joints add their outputs; rigid-joint studies keep the 8 (stores hold one
-            // value per output).
-            ModelSpec::FlexibleArm { fixed } if fixed.joints.is_elastic() => &ARM_JOINT_OUTPUTS,
-            ModelSpec::FlexibleArm { .. } => &ARM_OUTPUTS,
+            // Elastic joints and gravity add their outputs; other studies keep the rigid-joint
+            // ones (stores hold one value per output).
+            ModelSpec::FlexibleArm { fixed } => {
+                match (fixed.joints.is_elastic(), fixed.gravity != 0.0) {
+                    (false, false) => &ARM_OUTPUTS,
+                    (true, false) => &ARM_JOINT_OUTPUTS,
+                    (false, true) => &ARM_GRAVITY_OUTPUTS,
+                    (true, true) => &ARM_JOINT_GRAVITY_OUTPUTS,
+                }
+            }
             _ => &["y"],
         }
     }
@@ -150,30 +158,20 @@ impl ModelSpec {
 }
 
 /// The flexible arm's outputs, as columns ([`RIGID_OUTPUTS`]' names).
-pub const ARM_OUTPUTS: [&str; RIGID_OUTPUTS.len()] = {
-    let mut all = [""; RIGID_OUTPUTS.len()];
-    let mut i = 0;
-    while i < all.len() {
-        all[i] = RIGID_OUTPUTS[i].name;
-        i += 1;
-    }
-    all
-};
+pub const ARM_OUTPUTS: [&str; RIGID_OUTPUTS.len()] = output_names(&[&RIGID_OUTPUTS]);
 
 /// The flexible arm's outputs with elastic joints: [`ARM_OUTPUTS`] then [`JOINT_OUTPUTS`].
-pub const ARM_JOINT_OUTPUTS: [&str; RIGID_OUTPUTS.len() + JOINT_OUTPUTS.len()] = {
-    let mut all = [""; RIGID_OUTPUTS.len() + JOINT_OUTPUTS.len()];
-    let mut i = 0;
-    while i < all.len() {
-        all[i] = if i < RIGID_OUTPUTS.len() {
-            RIGID_OUTPUTS[i].name
-        } else {
-            JOINT_OUTPUTS[i - RIGID_OUTPUTS.len()].name
-        };
-        i += 1;
-    }
-    all
-};
+pub const ARM_JOINT_OUTPUTS: [&str; RIGID_OUTPUTS.len() + JOINT_OUTPUTS.len()] =
+    output_names(&[&RIGID_OUTPUTS, &JOINT_OUTPUTS]);
+
+/// The flexible arm's outputs with gravity: [`ARM_OUTPUTS`] then [`GRAVITY_OUTPUTS`].
+pub const ARM_GRAVITY_OUTPUTS: [&str; RIGID_OUTPUTS.len() + GRAVITY_OUTPUTS.len()] =
+    output_names(&[&RIGID_OUTPUTS, &GRAVITY_OUTPUTS]);
+
+/// With elastic joints and gravity: [`ARM_JOINT_OUTPUTS`] then [`GRAVITY_OUTPUTS`].
+pub const ARM_JOINT_GRAVITY_OUTPUTS: [&str;
+    RIGID_OUTPUTS.len() + JOINT_OUTPUTS.len() + GRAVITY_OUTPUTS.len()] =
+    output_names(&[&RIGID_OUTPUTS, &JOINT_OUTPUTS, &GRAVITY_OUTPUTS]);
 
 fn analytic_fields(dim: usize) -> Vec<String> {
     (1..=dim).map(|i| format!("x{i}")).collect()
@@ -650,16 +648,13 @@ impl ModelSpec {
             ModelSpec::FlexibleArm { fixed } => {
                 let serialised = serde_json::to_value(fixed).expect("parameters serialise");
                 let mut m = Map::new();
-                for name in ArmParams::NUMERIC_FIELDS {
-                    let v = fixed
-                        .get_value(name)
-                        .expect("every numeric field has a getter");
-                    let value = if name == "modes" {
+                for field in NUMERIC.iter().filter(|f| f.is_given(fixed)) {
+                    let value = if field.name == "modes" {
                         Value::from(fixed.modes)
                     } else {
-                        Value::from(v)
+                        Value::from(field.value(fixed))
                     };
-                    m.insert(name.to_string(), value);
+                    m.insert(field.name.to_string(), value);
                 }
                 // Joint settings only where given: rigid-joint definitions stay as they were.
                 for (name, value) in fixed.joints.present() {
@@ -734,7 +729,7 @@ fn stiffness_factors(factors: &Value) -> [bool; 2] {
 
 /// A joint whose stiffness only a factor gives (`placeholder`) is elastic in the study's fixed
 /// set at the factor's median: the value the resolved definition lists (every design takes its
-/// own).
+/// own); likewise a factor on `gravity`.
 fn settle_varied_stiffness(
     model: &mut ModelSpec,
     factors: &[FactorSpec],
@@ -749,6 +744,20 @@ fn settle_varied_stiffness(
             .position(|n| Some(*n) == f.field.as_deref());
         if let Some(joint) = joint.filter(|&j| placeholder[j]) {
             fixed.joints.stiffness[joint] = Some(f.median()?);
+        }
+        // A factor on the weight puts the arm in a vertical plane: the fixed set holds its median
+        // (what the resolved definition lists), so the study has the gravity outputs.
+        if f.field.as_deref() == Some("gravity") {
+            let median = f.median()?;
+            if median == 0.0 {
+                return Err(StudyError::new(format!(
+                    "factors: \"{}\" varies `gravity` about a median of 0 m/s^2; allowed: a range \
+                     whose median is not 0 (the study's outputs with gravity, `static_sag` and \
+                     `ve_dynamic`, are chosen from it), or `gravity` fixed",
+                    f.name
+                )));
+            }
+            fixed.gravity = median;
         }
     }
     Ok(())

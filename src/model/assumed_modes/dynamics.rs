@@ -462,6 +462,11 @@ impl ArmDynamics {
         dispatch!(self, |d, NQ| d.strain_energy(&fixed::<NQ>(q)))
     }
 
+    /// Potential energy of the weight, J ([`super::gravity`]; zero at gravity 0).
+    pub fn gravity_energy(&self, q: &[f64]) -> f64 {
+        dispatch!(self, |d, NQ| d.gravity_energy(&fixed::<NQ>(q)))
+    }
+
     /// End-effector position p2(L2), m.
     pub fn end_effector(&self, q: &[f64]) -> [f64; 2] {
         dispatch!(self, |d, NQ| d.end_effector(&fixed::<NQ>(q)))

@@ -7,10 +7,12 @@
 use nalgebra::{SMatrix, SVector};
 
 use super::formulation::ArmFormulation;
+use super::gravity::rigid_weight_torque;
 use super::integrals::ModalArm;
 use super::profile::JointMotion;
 
 pub mod dynamics;
+pub mod gravity;
 
 pub use dynamics::{ArmDynamics, Configuration};
 
@@ -29,8 +31,26 @@ impl<const N: usize, const NQ: usize> ArmFormulation<NQ> for ModalArm<N> {
         (self.mass_matrix_at(cfg), self.velocity_forces_at(cfg, qd))
     }
     #[inline]
-    fn link_forces(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NQ> {
-        self.elastic_forces(q, qd)
+    fn link_forces(
+        &self,
+        _cfg: &Configuration<N>,
+        q: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
+    ) -> SVector<f64, NQ> {
+        let forces = self.elastic_forces(q, qd);
+        if self.gravity == 0.0 {
+            forces
+        } else {
+            forces + self.gravity_forces(q)
+        }
+    }
+    #[inline]
+    fn weight_forces(&self, _cfg: &Configuration<N>, q: &SVector<f64, NQ>) -> SVector<f64, NQ> {
+        if self.gravity == 0.0 {
+            SVector::zeros()
+        } else {
+            self.gravity_forces(q)
+        }
     }
     #[inline]
     fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64 {
@@ -46,6 +66,11 @@ impl<const N: usize, const NQ: usize> ArmFormulation<NQ> for ModalArm<N> {
     }
     #[inline]
     fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2] {
-        ModalArm::rigid_torque::<NQ>(self, reference)
+        let inertial = ModalArm::rigid_torque::<NQ>(self, reference);
+        if self.gravity == 0.0 {
+            return inertial;
+        }
+        let weight = rigid_weight_torque(self, reference.angle);
+        [inertial[0] + weight[0], inertial[1] + weight[1]]
     }
 }

@@ -5,9 +5,10 @@
 use nalgebra::SVector;
 
 use super::super::formulation::ArmFormulation;
+use super::super::gravity::{rest, straight};
 use super::super::integrators::{OdeSystem, StateLayout};
 use super::super::profile::{Piece, Profile, Segment};
-use super::{solve_spd, ArmSystem, Observation, Observed, TorqueLaw};
+use super::{solve_spd, ArmSystem, Deviation, Observation, Observed, TorqueLaw};
 
 /// Full forward dynamics of the formulation `A`, state y = [Q (NQ), Q' (NQ), ve, dissipated
 /// energy].
@@ -26,6 +27,7 @@ pub struct ForcedArm<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize>
 struct Evaluation<const NQ: usize> {
     accel: SVector<f64, NQ>,
     torque: [f64; 2],
+    deviation: Deviation,
     deflection_squared: f64,
     damping_power: f64,
     /// Discretisation tail; only `with_tail`, 0 otherwise.
@@ -78,16 +80,28 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ForcedArm<'a, A
         let (q, qd) = Self::split(y);
         let cfg = self.arm.configuration(&q);
         let (m, h) = self.arm.mass_and_velocity_forces(&cfg, &qd);
-        let mut force = -(h + self.arm.link_forces(&q, &qd));
+        let mut force = -(h + self.arm.link_forces(&cfg, &q, &qd));
         let torque = self.applied_torque(t, &q, &qd);
         force[0] += torque[0];
         force[1] += torque[1];
+        let deviation = Self::deviation(self.arm, &cfg, &q);
         Evaluation {
             accel: solve_spd(&m, &force),
             torque,
-            deflection_squared: self.arm.deflection_squared(&cfg),
+            deflection_squared: deviation.squared(),
+            deviation,
             damping_power: self.arm.link_damping_power(&qd),
             tail: if with_tail { self.arm.tail(&cfg) } else { 0.0 },
+        }
+    }
+
+    /// d at a configuration of Q.
+    #[inline]
+    fn deviation(arm: &A, cfg: &A::Configuration, q: &SVector<f64, NQ>) -> Deviation {
+        Deviation {
+            link1_frame: arm.link1_frame_deflection(cfg),
+            link1_angle: q[0],
+            pose: [q[0], q[1]],
         }
     }
 
@@ -107,6 +121,7 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ForcedArm<'a, A
             torque: e.torque,
             root_stress: self.arm.root_stress(e.torque, &e.accel),
             deflection_squared: e.deflection_squared,
+            deviation: e.deviation,
         }
     }
 }
@@ -149,10 +164,11 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
         self.arm.deflection_squared(&cfg)
     }
 
-    fn observe_deflection_squared(&self, _t: f64, y: &SVector<f64, S>) -> f64 {
-        let cfg = self.arm.configuration(&Self::split(y).0);
+    fn observe_deviation(&self, _t: f64, y: &SVector<f64, S>) -> Deviation {
+        let q = Self::split(y).0;
+        let cfg = self.arm.configuration(&q);
         self.observed.track(self.arm.tail(&cfg));
-        self.arm.deflection_squared(&cfg)
+        Self::deviation(self.arm, &cfg, &q)
     }
 
     fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation {
@@ -165,5 +181,19 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
 
     fn coordinates(&self, _t: f64, y: &SVector<f64, S>) -> Vec<f64> {
         Self::split(y).0.as_slice().to_vec()
+    }
+
+    fn at_rest(&self, y: &SVector<f64, S>) -> Option<SVector<f64, S>> {
+        let q = rest(self.arm, &Self::split(y).0, [None; 2])?;
+        let mut y = *y;
+        y.fixed_rows_mut::<NQ>(0).copy_from(&q);
+        Some(y)
+    }
+
+    fn rest_deflection(&self, pose: [f64; 2]) -> Option<[f64; 2]> {
+        Some(
+            self.arm
+                .deflection(&rest(self.arm, &straight(pose), [None; 2])?),
+        )
     }
 }

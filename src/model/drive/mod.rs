@@ -35,13 +35,20 @@ pub trait ArmSystem<const S: usize>: OdeSystem<S> {
     fn deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64;
     /// Joint torques, root stresses and |d|^2 at (t, y): what the outputs take their maxima of.
     fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation;
-    /// `observe(t, y).deflection_squared` without the dynamics (no mass matrix, no solve), for a
-    /// state the outputs come from: what the quadrature tracks at `observe` it tracks here too.
-    fn observe_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64 {
-        self.observe(t, y).deflection_squared
+    /// `observe(t, y).deviation` without the dynamics (no mass matrix, no solve), for a state
+    /// the outputs come from: what the quadrature tracks at `observe` it tracks here too.
+    fn observe_deviation(&self, t: f64, y: &SVector<f64, S>) -> Deviation {
+        self.observe(t, y).deviation
     }
     /// Joint angles and elastic coordinates Q at (t, y).
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64>;
+    /// The state `y` at t = 0 with the arm at rest under its weight ([`super::gravity::rest`]):
+    /// the elastic coordinates, and the link angles behind elastic gears, in static
+    /// equilibrium; None where there is none.
+    fn at_rest(&self, y: &SVector<f64, S>) -> Option<SVector<f64, S>>;
+    /// d (base frame, m) of the arm at rest at joint angles `pose` (rad; the motor angles at
+    /// elastic joints); None where there is no equilibrium.
+    fn rest_deflection(&self, pose: [f64; 2]) -> Option<[f64; 2]>;
     /// Whether the system has elastic joints ([`super::joint`]): the segment loop then tracks
     /// `joint_deflection` (a constant, so rigid-joint systems compile without it).
     const ELASTIC_JOINTS: bool = false;
@@ -65,6 +72,29 @@ pub struct Observation {
     pub root_stress: [f64; 2],
     /// |d|^2, m^2.
     pub deflection_squared: f64,
+    /// d itself and the angles it is measured from.
+    pub deviation: Deviation,
+}
+
+/// The end effector's deviation d from the rigid arm at one state, with what it is measured from.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Deviation {
+    /// d in link 1's root frame, m.
+    pub link1_frame: [f64; 2],
+    /// Link 1's angle, rad (the frame's turn against the base frame).
+    pub link1_angle: f64,
+    /// The joint angles of the rigid arm d is measured from, rad: the link angles, the motor
+    /// angles at elastic joints.
+    pub pose: [f64; 2],
+}
+
+impl Deviation {
+    /// |d|^2, m^2.
+    #[inline]
+    pub fn squared(&self) -> f64 {
+        let d = self.link1_frame;
+        d[0] * d[0] + d[1] * d[1]
+    }
 }
 
 /// What a drive remembers between its evaluations: the latest step end's observation (an

@@ -5,9 +5,10 @@
 use nalgebra::{SMatrix, SVector};
 
 use super::super::formulation::ArmFormulation;
+use super::super::gravity::{rest, straight};
 use super::super::integrators::{OdeSystem, StateLayout};
 use super::super::profile::{JointMotion, Piece, Profile, Segment};
-use super::{prescribed_accel, solve_spd, ArmSystem, Observation, Observed};
+use super::{prescribed_accel, solve_spd, ArmSystem, Deviation, Observation, Observed};
 
 /// Prescribed drive of the formulation `A`, state y = [q_f (NF), q_f' (NF), ve].
 pub struct PrescribedArm<
@@ -29,9 +30,12 @@ struct Evaluation<const NQ: usize, const NF: usize> {
     motion: JointMotion,
     mass: SMatrix<f64, NQ, NQ>,
     velocity_forces: SVector<f64, NQ>,
+    /// The joint rows of the link forces: the weight's torques (zero in a horizontal plane).
+    joint_weight: [f64; 2],
     /// q_f'' from the elastic rows.
     elastic_accel: SVector<f64, NF>,
-    /// |d|^2, m^2.
+    /// d and |d|^2 (m, m^2).
+    deviation: Deviation,
     deflection_squared: f64,
     /// Discretisation tail; only for the states the outputs come from (`with_tail`), 0 otherwise.
     tail: f64,
@@ -88,7 +92,7 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const NF: usize, const S: usize
         let (q, qd) = Self::generalised(&motion, y);
         let cfg = self.arm.configuration(&q);
         let (mass, velocity_forces) = self.arm.mass_and_velocity_forces(&cfg, &qd);
-        let elastic = self.arm.link_forces(&q, &qd);
+        let elastic = self.arm.link_forces(&cfg, &q, &qd);
         let mut rhs = SVector::<f64, NF>::zeros();
         for j in 0..NF {
             rhs[j] = -(mass[(2 + j, 0)] * motion.accel[0]
@@ -97,28 +101,44 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const NF: usize, const S: usize
                 + elastic[2 + j]);
         }
         let m_ff: SMatrix<f64, NF, NF> = mass.fixed_view::<NF, NF>(2, 2).into_owned();
+        let deviation = Self::deviation(self.arm, &cfg, &motion);
         Evaluation {
             elastic_accel: solve_spd(&m_ff, &rhs),
-            deflection_squared: self.arm.deflection_squared(&cfg),
+            deflection_squared: deviation.squared(),
+            deviation,
             tail: if with_tail { self.arm.tail(&cfg) } else { 0.0 },
+            joint_weight: [elastic[0], elastic[1]],
             motion,
             mass,
             velocity_forces,
         }
     }
 
-    /// Joint torques from the joint rows, tau = M_rr theta'' + M_rf q_f'' + h_r, the root
-    /// stresses they imply and |d|^2.
+    /// d at a configuration of the profile's `motion`.
+    #[inline]
+    fn deviation(arm: &A, cfg: &A::Configuration, motion: &JointMotion) -> Deviation {
+        Deviation {
+            link1_frame: arm.link1_frame_deflection(cfg),
+            link1_angle: motion.angle[0],
+            pose: motion.angle,
+        }
+    }
+
+    /// Joint torques from the joint rows, tau = M_rr theta'' + M_rf q_f'' + h_r + dV/dtheta, the
+    /// root stresses they imply and |d|^2.
     #[inline]
     fn observation(&self, e: &Evaluation<NQ, NF>) -> Observation {
         let accel: SVector<f64, NQ> = prescribed_accel(e.motion.accel, &e.elastic_accel);
         let torque = std::array::from_fn(|r| {
-            e.velocity_forces[r] + (0..NQ).map(|k| e.mass[(r, k)] * accel[k]).sum::<f64>()
+            e.velocity_forces[r]
+                + e.joint_weight[r]
+                + (0..NQ).map(|k| e.mass[(r, k)] * accel[k]).sum::<f64>()
         });
         Observation {
             torque,
             root_stress: self.arm.root_stress(torque, &accel),
             deflection_squared: e.deflection_squared,
+            deviation: e.deviation,
         }
     }
 
@@ -169,10 +189,11 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const NF: usize, const S: usize> Ar
         self.arm.deflection_squared(&cfg)
     }
 
-    fn observe_deflection_squared(&self, t: f64, y: &SVector<f64, S>) -> f64 {
-        let cfg = self.arm.configuration(&self.coordinates_at(t, y));
+    fn observe_deviation(&self, t: f64, y: &SVector<f64, S>) -> Deviation {
+        let motion = self.profile.eval(t, self.piece);
+        let cfg = self.arm.configuration(&Self::generalised(&motion, y).0);
         self.observed.track(self.arm.tail(&cfg));
-        self.arm.deflection_squared(&cfg)
+        Self::deviation(self.arm, &cfg, &motion)
     }
 
     fn observe(&self, t: f64, y: &SVector<f64, S>) -> Observation {
@@ -186,5 +207,19 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const NF: usize, const S: usize> Ar
 
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64> {
         self.coordinates_at(t, y).as_slice().to_vec()
+    }
+
+    fn at_rest(&self, y: &SVector<f64, S>) -> Option<SVector<f64, S>> {
+        let q = rest(self.arm, &self.coordinates_at(0.0, y), [None; 2])?;
+        let mut y = *y;
+        y.fixed_rows_mut::<NF>(0).copy_from(&q.fixed_rows::<NF>(2));
+        Some(y)
+    }
+
+    fn rest_deflection(&self, pose: [f64; 2]) -> Option<[f64; 2]> {
+        Some(
+            self.arm
+                .deflection(&rest(self.arm, &straight(pose), [None; 2])?),
+        )
     }
 }

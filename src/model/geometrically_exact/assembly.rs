@@ -86,6 +86,10 @@ pub struct ExactArm<const N: usize, const NQ: usize, const K: usize> {
     /// the payload sees joint 2 at sum_k w1_k e_k): link 1's weights (m) and the column (kg m).
     joint_weight: [f64; K],
     joint_column: [f64; K],
+    /// gamma[i][l] = sum_k mu_k C_kl over the point masses k (lumped ones included): the first
+    /// moment about node l of the masses beyond it, kg m; the weight's potential is
+    /// g sum_l gamma_l sin psi_l (link 2's gamma is `joint_column`).
+    weight_moment: [[f64; K]; 2],
     /// Rotor terms of M (constant: each rotor angle is linear in Q).
     rotor: SMatrix<f64, NQ, NQ>,
     rigid: RigidInertia,
@@ -196,6 +200,13 @@ impl<const N: usize, const NQ: usize, const K: usize> ExactArm<N, NQ, K> {
             }
             column
         });
+        let link1_moment: [f64; K] = std::array::from_fn(|l| {
+            let mut moment = beyond * w1[l];
+            for i in 0..K {
+                moment += mass_per_length[0] * w1[i] * c1[i][l];
+            }
+            moment
+        });
         // Rotor angles: hub theta1; motor 2 psi2(0); payload psi2(L2).
         let mut root2 = SVector::<f64, NQ>::zeros();
         let mut tip2 = SVector::<f64, NQ>::zeros();
@@ -229,6 +240,7 @@ impl<const N: usize, const NQ: usize, const K: usize> ExactArm<N, NQ, K> {
             factor_t: [transpose(&cholesky(&w11)), transpose(&cholesky(&w22))],
             joint_weight: *w1,
             joint_column,
+            weight_moment: [link1_moment, joint_column],
             rotor,
             rigid,
         }
@@ -490,6 +502,45 @@ impl<const N: usize, const NQ: usize, const K: usize> ExactArm<N, NQ, K> {
             h[r] = y[r] + c[r] * y[1];
         }
         (m, h)
+    }
+
+    /// The generalised weight dV/dQ at a configuration whose link-1 angle is `theta1` (rad),
+    /// N m and N: with V = g sum_l gamma_l sin psi_l, dV/du_a = g sum_l gamma_l cos psi_l f_a(l)
+    /// in the reduced coordinates, mapped back by E (as h). psi_l is the node's angle in the base
+    /// frame; the configuration's tangents are in link 1's root frame, turned here by theta1.
+    #[inline]
+    pub fn gravity_forces(&self, cfg: &Configuration<K>, theta1: f64) -> SVector<f64, NQ> {
+        let g = self.design.gravity;
+        let (s1, c1) = theta1.sin_cos();
+        let mut y = [0.0; NQ];
+        for i in 0..2 {
+            let (c, s) = (&cfg.cos[i], &cfg.sin[i]);
+            let load: [f64; K] =
+                std::array::from_fn(|k| g * self.weight_moment[i][k] * (c1 * c[k] - s1 * s[k]));
+            for alpha in 0..N + 1 {
+                let f = &self.f[i][alpha];
+                y[Self::slot(i, alpha)] += (0..K).map(|k| load[k] * f[k]).sum::<f64>();
+            }
+        }
+        let mut forces = SVector::<f64, NQ>::from(y);
+        forces[0] += y[1];
+        for j in 0..N {
+            forces[2 + j] += self.joint_slope[j] * y[1];
+        }
+        forces
+    }
+
+    /// Potential energy of the weight, g sum_l gamma_l sin psi_l, J (zero at the hub's height).
+    pub fn gravity_energy(&self, q: &SVector<f64, NQ>) -> f64 {
+        let cfg = self.configuration(q);
+        let (s1, c1) = q[0].sin_cos();
+        let mut energy = 0.0;
+        for i in 0..2 {
+            for k in 0..K {
+                energy += self.weight_moment[i][k] * (s1 * cfg.cos[i][k] + c1 * cfg.sin[i][k]);
+            }
+        }
+        self.design.gravity * energy
     }
 
     /// Mass matrix M(Q).

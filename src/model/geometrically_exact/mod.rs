@@ -118,6 +118,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use super::formulation::ArmFormulation;
+use super::gravity::rigid_weight_torque;
 use super::profile::JointMotion;
 
 pub mod assembly;
@@ -162,8 +163,26 @@ impl<const N: usize, const NQ: usize, const K: usize> ArmFormulation<NQ> for Exa
         ExactArm::mass_and_velocity_forces(self, cfg, qd)
     }
     #[inline]
-    fn link_forces(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NQ> {
-        self.design.elastic_forces(q, qd)
+    fn link_forces(
+        &self,
+        cfg: &Configuration<K>,
+        q: &SVector<f64, NQ>,
+        qd: &SVector<f64, NQ>,
+    ) -> SVector<f64, NQ> {
+        let forces = self.design.elastic_forces(q, qd);
+        if self.design.gravity == 0.0 {
+            forces
+        } else {
+            forces + self.gravity_forces(cfg, q[0])
+        }
+    }
+    #[inline]
+    fn weight_forces(&self, cfg: &Configuration<K>, q: &SVector<f64, NQ>) -> SVector<f64, NQ> {
+        if self.design.gravity == 0.0 {
+            SVector::zeros()
+        } else {
+            self.gravity_forces(cfg, q[0])
+        }
     }
     #[inline]
     fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64 {
@@ -179,7 +198,13 @@ impl<const N: usize, const NQ: usize, const K: usize> ArmFormulation<NQ> for Exa
     }
     #[inline]
     fn rigid_torque(&self, reference: &JointMotion) -> [f64; 2] {
-        ExactArm::rigid_torque(self, reference.angle, reference.rate, reference.accel)
+        let inertial =
+            ExactArm::rigid_torque(self, reference.angle, reference.rate, reference.accel);
+        if self.design.gravity == 0.0 {
+            return inertial;
+        }
+        let weight = rigid_weight_torque(&self.design, reference.angle);
+        [inertial[0] + weight[0], inertial[1] + weight[1]]
     }
     #[inline]
     fn tail(&self, cfg: &Configuration<K>) -> f64 {

@@ -1,0 +1,215 @@
+//! The arm in a vertical plane (`gravity`, `model::gravity`) against independent truths: the
+//! uniform cantilever's sag under its own weight, Greenhill's self-weight buckling of a column,
+//! rest (an arm held still under its weight stays still), the PD loop's static error, and the
+//! vibration measure at a vanishing weight. Energy conservation with the weight's potential, on
+//! every formulation, integrator and joint model, is in tests/model_physics.rs.
+
+use flexsa::model::{simulate, simulate_trajectory, ArmParams, SimError};
+
+const FORMULATIONS: [&str; 2] = ["assumed_modes", "geometrically_exact"];
+
+fn arm(formulation: &str, settings: &[(&str, f64)]) -> ArmParams {
+    let mut p = ArmParams::default();
+    p.set("formulation", formulation).unwrap();
+    for (name, value) in settings {
+        p.set_value(name, *value).unwrap();
+    }
+    p
+}
+
+/// The links' mass per length (kg/m) and flexural rigidity (N m^2) of a design whose two links
+/// have the same section.
+fn section(p: &ArmParams) -> (f64, f64) {
+    let m = p.density * p.width1 * p.thickness1;
+    let ei = p.youngs_modulus * p.width1 * p.thickness1.powi(3) / 12.0;
+    (m, ei)
+}
+
+/// Truth: Euler-Bernoulli's uniform cantilever under its own weight q = m g sags at its tip by
+/// q L^4 / (8 E I). The straight arm held at theta = (0, 0) by the prescribed drive is such a
+/// cantilever of length L1 + L2 when both links have the same section and there are no lumped
+/// masses. At small deflection (sag 0.37 % of the reach, E x 100; and at 2 and 0.5 m/s^2) the
+/// default basis, 2 functions per link, gives it within 0.02 % in both formulations (measured
+/// -0.018 % to -0.019 %); the target is 0.5 %, asserted 0.1 %.
+#[test]
+fn sag_of_the_straight_arm_is_the_uniform_cantilevers() {
+    for formulation in FORMULATIONS {
+        for gravity in [9.81, 2.0, 0.5] {
+            let p = arm(
+                formulation,
+                &[
+                    ("youngs_modulus", 70e11),
+                    ("gravity", gravity),
+                    ("theta_end1", 0.0),
+                    ("theta_end2", 0.0),
+                ],
+            );
+            let (m, ei) = section(&p);
+            let reach = p.length1 + p.length2;
+            let analytic = m * gravity * reach.powi(4) / (8.0 * ei);
+            let sag = simulate(&p).unwrap().static_sag.unwrap();
+            let error = sag / analytic - 1.0;
+            println!("{formulation} g {gravity}: sag {sag:.6e} m, analytic {analytic:.6e} m ({error:+.2e})");
+            assert!(
+                error.abs() < 1e-3,
+                "{formulation} at g {gravity}: {error:e}"
+            );
+        }
+    }
+}
+
+/// Truth: Greenhill (1881): a uniform column clamped at its foot and free at its top buckles
+/// under its own weight when q L^3 / (E I) exceeds 7.8373. The arm standing up straight,
+/// theta = (90 deg, 0), both links of one section, is such a column of length L1 + L2: below the
+/// critical weight it has a stable rest (straight, no sag), above it none, and the run is a
+/// failed design (`NoRest`), never a number. The geometrically exact formulation's critical
+/// weight, found by bisection: 1.00076 x Greenhill's with the default 2 functions per link,
+/// 1.00005 with 3 and 4 (Ritz: from above); asserted at 0.5 % either side. The assumed-modes
+/// formulation has no foreshortening, so its links' weight along them does not soften them as
+/// it should: it buckles at 0.73 x the weight (`model::gravity`, Validity), and is not held to
+/// this truth.
+#[test]
+fn an_arm_standing_up_buckles_under_its_weight_at_greenhills_load() {
+    for (ratio, stands) in [(0.995, true), (1.005, false)] {
+        let mut p = arm(
+            "geometrically_exact",
+            &[
+                ("theta_start1", std::f64::consts::FRAC_PI_2),
+                ("theta_end1", std::f64::consts::FRAC_PI_2),
+                ("theta_end2", 0.0),
+                ("duration", 0.2),
+                ("settle", 0.1),
+            ],
+        );
+        let (m, ei) = section(&p);
+        let reach = p.length1 + p.length2;
+        let critical = 7.8373 * ei / (m * reach.powi(3));
+        p.set_value("gravity", ratio * critical).unwrap();
+        match (stands, simulate(&p)) {
+            (true, Ok(o)) => assert!(o.static_sag.unwrap() < 1e-9 * reach, "{o:?}"),
+            (false, Err(SimError::NoRest { .. })) => {}
+            (_, other) => panic!("at {ratio} x the critical weight: {other:?}"),
+        }
+    }
+}
+
+/// Truth: rest. A run starts at the static equilibrium of its start pose, so an arm that is
+/// told to hold its pose (theta_end = theta_start) under its weight does not move: its deviation
+/// stays the static sag, md and residual equal `static_sag` (prescribed drive: measured 1e-13 to
+/// 4e-11 relative, asserted 1e-9). The pd drive settles by the difference between the rigid
+/// arm's weight in its feed-forward and the bent arm's (measured 1.1e-4 to 7.4e-4, asserted
+/// 2e-3). What `ve_dynamic` keeps of such a run is the first-order shape's own error, of the
+/// order of sag/reach relative, so of (sag/reach)^2 of `ve` (measured 0.41 to 0.86 of it, asserted
+/// 2). Every formulation, rigid and elastic joints, a pose of links at 40 and -30 deg.
+#[test]
+fn an_arm_held_still_stays_at_rest() {
+    let pose = [40f64.to_radians(), -70f64.to_radians()];
+    for formulation in FORMULATIONS {
+        for drive in ["prescribed", "pd"] {
+            for elastic in [false, true] {
+                let mut p = arm(
+                    formulation,
+                    &[
+                        ("L1", 0.5),
+                        ("L2", 0.4),
+                        ("T1", 0.004),
+                        ("T2", 0.003),
+                        ("payload_mass", 0.1),
+                        ("gravity", 9.81),
+                        ("theta_start1", pose[0]),
+                        ("theta_start2", pose[1]),
+                        ("theta_end1", pose[0]),
+                        ("theta_end2", pose[1]),
+                    ],
+                );
+                p.set("drive", drive).unwrap();
+                if elastic {
+                    for (name, value) in [
+                        ("joint1_stiffness", 200.0),
+                        ("joint2_stiffness", 80.0),
+                        ("motor1_inertia", 0.02),
+                        ("motor2_inertia", 0.005),
+                    ] {
+                        p.set_value(name, value).unwrap();
+                    }
+                }
+                let o = simulate(&p).unwrap();
+                let sag = o.static_sag.unwrap();
+                let moved = (o.md / sag - 1.0).abs().max((o.residual / sag - 1.0).abs());
+                let dynamic = o.ve_dynamic.unwrap() / o.ve;
+                println!(
+                    "{formulation} {drive} elastic {elastic}: sag {sag:.4e} m, md/sag - 1 {:.2e}, residual/sag - 1 {:.2e}, ve_dynamic/ve {dynamic:.2e}",
+                    o.md / sag - 1.0,
+                    o.residual / sag - 1.0
+                );
+                let bound = if drive == "prescribed" { 1e-9 } else { 2e-3 };
+                assert!(
+                    moved < bound,
+                    "{formulation} {drive} {elastic}: moved {moved:e}"
+                );
+                let sag_share = sag / (p.length1 + p.length2);
+                println!(
+                    "    ve_dynamic/ve over (sag/reach)^2: {:.2}",
+                    dynamic / sag_share.powi(2)
+                );
+                assert!(
+                    dynamic < 2.0 * sag_share.powi(2),
+                    "{formulation} {drive} {elastic}: ve_dynamic/ve {dynamic:e}"
+                );
+            }
+        }
+    }
+}
+
+/// Truth: a PD loop with feed-forward tau_ff holds its set point with the error e = (tau_needed -
+/// tau_ff) / kp. With the rigid arm's weight in the feed-forward only the bent arm's difference
+/// is left; without it the whole weight torque G1 would be (e = G1 / kp). The end angle of a
+/// stiff arm (E x 100) after the move and a settle of 3 s: measured 6.6e-5 rad in both
+/// formulations against G1 / kp = 3.6e-2 rad; asserted below 1 % of G1 / kp.
+#[test]
+fn the_pd_feed_forward_carries_the_weight() {
+    for formulation in FORMULATIONS {
+        let p = arm(
+            formulation,
+            &[
+                ("youngs_modulus", 70e11),
+                ("gravity", 9.81),
+                ("theta_end1", 30f64.to_radians()),
+                ("theta_end2", 30f64.to_radians()),
+                ("settle", 3.0),
+            ],
+        );
+        let mut p = p;
+        p.set("drive", "pd").unwrap();
+        let end = p.duration + p.settle;
+        let sample = simulate_trajectory(&p, &[end]).unwrap();
+        let error = (sample[0].coordinates[0] - p.theta_end[0]).abs();
+        // The weight torque at joint 1 in the end pose, N m.
+        let m = p.density * p.width1 * p.thickness1;
+        let (l1, l2) = (p.length1, p.length2);
+        let (c1, c12) = (
+            p.theta_end[0].cos(),
+            (p.theta_end[0] + p.theta_end[1]).cos(),
+        );
+        let g1 = 9.81 * (m * l1 * l1 / 2.0 * c1 + m * l2 * (l1 * c1 + l2 / 2.0 * c12));
+        let without = g1 / p.kp[0];
+        println!("{formulation}: end error {error:.3e} rad, without the weight's feed-forward {without:.3e} rad");
+        assert!(error < 0.01 * without, "{formulation}: {error:e}");
+    }
+}
+
+/// Truth: at a vanishing weight the quasi-static shape vanishes, so `ve_dynamic` is the
+/// integral of |d|^2, which `ve` integrates independently (as a state of the integrator, where
+/// `ve_dynamic` is Simpson's rule over the accepted steps). Default design and manoeuvre, both
+/// formulations, g = 1e-9 m/s^2 against the horizontal run's ve: measured -8.8e-11 and
+/// -9.6e-12 relative, asserted 1e-8.
+#[test]
+fn ve_dynamic_is_ve_at_a_vanishing_weight() {
+    for formulation in FORMULATIONS {
+        let horizontal = simulate(&arm(formulation, &[])).unwrap();
+        let faint = simulate(&arm(formulation, &[("gravity", 1e-9)])).unwrap();
+        let rel = faint.ve_dynamic.unwrap() / horizontal.ve - 1.0;
+        println!("{formulation}: ve_dynamic/ve - 1 = {rel:.2e}");
+        assert!(rel.abs() < 1e-8, "{formulation}: {rel:e}");
+    }
+}
