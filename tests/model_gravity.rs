@@ -213,3 +213,47 @@ fn ve_dynamic_is_ve_at_a_vanishing_weight() {
         assert!(rel.abs() < 1e-8, "{formulation}: {rel:e}");
     }
 }
+
+/// Truth: statics. The straight arm held level at theta = (0, 0) under its weight is a cantilever
+/// whose root carries the moment of everything beyond it: link 1's root q (L1 + L2)^2 / 2 with
+/// q = m g, link 2's root q L2^2 / 2, so the joint torques are those moments and the root
+/// stresses are them over W T^2 / 6. A still run's peaks are its static values. At a sag of 0.37 %
+/// of the reach (E x 100) the lever arms shorten by the sag's second order: measured 2.7e-6 to
+/// 1.1e-5 in both formulations, asserted 1e-4.
+#[test]
+fn the_level_arm_holds_its_weight_with_the_cantilevers_root_moments() {
+    for formulation in FORMULATIONS {
+        let p = arm(
+            formulation,
+            &[
+                ("youngs_modulus", 70e11),
+                ("gravity", 9.81),
+                ("theta_end1", 0.0),
+                ("theta_end2", 0.0),
+            ],
+        );
+        let (m, _) = section(&p);
+        let q = m * 9.81;
+        let moment = [
+            q * (p.length1 + p.length2).powi(2) / 2.0,
+            q * p.length2.powi(2) / 2.0,
+        ];
+        let modulus = [
+            p.width1 * p.thickness1.powi(2) / 6.0,
+            p.width2 * p.thickness2.powi(2) / 6.0,
+        ];
+        let o = simulate(&p).unwrap();
+        for i in 0..2 {
+            let torque = o.peak_torque[i] / moment[i] - 1.0;
+            let stress = o.peak_stress[i] / (moment[i] / modulus[i]) - 1.0;
+            println!(
+                "{formulation} joint {}: torque {torque:+.2e}, root stress {stress:+.2e}",
+                i + 1
+            );
+            assert!(
+                torque.abs() < 1e-4 && stress.abs() < 1e-4,
+                "{formulation} {i}"
+            );
+        }
+    }
+}

@@ -52,7 +52,8 @@
 //!
 //! # Checked by
 //! `tests/model_gravity.rs`: the sag of the straight arm with locked joints against the uniform
-//! cantilever q L^4 / (8 E I); Greenhill's self-weight buckling of the standing arm; an arm held
+//! cantilever q L^4 / (8 E I), and its joint torques and root stresses against the cantilever's
+//! root moments; Greenhill's self-weight buckling of the standing arm; an arm held
 //! still stays at rest (both formulations, prescribed and pd drives, rigid and elastic joints);
 //! the PD's end-pose error against the weight torque it would leave without the feed-forward;
 //! `ve_dynamic` against `ve` at a vanishing weight;
