@@ -73,7 +73,6 @@ struct Evaluation<const NQ: usize> {
     /// Bending stress at each link's root, Pa (from the torques on the links' side).
     root_stress: [f64; 2],
     deviation: Deviation,
-    deflection_squared: f64,
     dissipation: f64,
     tail: f64,
 }
@@ -352,7 +351,6 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> JointedArm<'a, 
             accel,
             motor_accel,
             torque,
-            deflection_squared: deviation.squared(),
             deviation,
             dissipation,
             tail: if with_tail { self.arm.tail(&cfg) } else { 0.0 },
@@ -363,7 +361,6 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> JointedArm<'a, 
         Observation {
             torque: e.torque,
             root_stress: e.root_stress,
-            deflection_squared: e.deflection_squared,
             deviation: e.deviation,
         }
     }
@@ -384,7 +381,7 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> JointedArm<'a, 
             dy[m0 + r] = if integrated { y[m0 + 2 + r] } else { 0.0 };
             dy[m0 + 2 + r] = if integrated { e.motor_accel[r] } else { 0.0 };
         }
-        dy[m0 + 4] = e.deflection_squared;
+        dy[m0 + 4] = e.deviation.squared();
         dy[m0 + 5] = e.dissipation;
     }
 }

@@ -828,7 +828,7 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
         let in_residual = segment.start >= residual_start * (1.0 - 1e-12);
         // Right-sided values at the segment start.
         let start = system.observe(segment.start, &y);
-        let mut g_old = start.deflection_squared;
+        let mut g_old = start.deviation.squared();
         let mut dynamic_old = gravity
             .as_ref()
             .map_or(0.0, |r| from_static(r, &start.deviation));
@@ -876,13 +876,13 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
                 None
             };
             let (g_mid, mid_deviation) = match mid {
-                Some(mid) => (mid.deflection_squared, mid.deviation),
+                Some(mid) => (mid.deviation.squared(), mid.deviation),
                 None => {
                     let deviation = system.observe_deviation(step.time(0.5), &mid_state);
                     (deviation.squared(), deviation)
                 }
             };
-            let g_new = end.deflection_squared;
+            let g_new = end.deviation.squared();
             let g =
                 |theta: f64| system.deflection_squared(step.time(theta), &step.interpolate(theta));
             let running = if in_residual {

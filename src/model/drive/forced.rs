@@ -28,7 +28,6 @@ struct Evaluation<const NQ: usize> {
     accel: SVector<f64, NQ>,
     torque: [f64; 2],
     deviation: Deviation,
-    deflection_squared: f64,
     damping_power: f64,
     /// Discretisation tail; only `with_tail`, 0 otherwise.
     tail: f64,
@@ -88,7 +87,6 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ForcedArm<'a, A
         Evaluation {
             accel: solve_spd(&m, &force),
             torque,
-            deflection_squared: deviation.squared(),
             deviation,
             damping_power: self.arm.link_damping_power(&qd),
             tail: if with_tail { self.arm.tail(&cfg) } else { 0.0 },
@@ -111,7 +109,7 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ForcedArm<'a, A
             dy[j] = y[NQ + j];
             dy[NQ + j] = e.accel[j];
         }
-        dy[2 * NQ] = e.deflection_squared;
+        dy[2 * NQ] = e.deviation.squared();
         dy[2 * NQ + 1] = e.damping_power;
     }
 
@@ -120,7 +118,6 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ForcedArm<'a, A
         Observation {
             torque: e.torque,
             root_stress: self.arm.root_stress(e.torque, &e.accel),
-            deflection_squared: e.deflection_squared,
             deviation: e.deviation,
         }
     }

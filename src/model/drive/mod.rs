@@ -70,9 +70,7 @@ pub struct Observation {
     /// Bending stress at each link's root, Pa, from the links' equilibrium
     /// ([`ModalArm::root_stress`](super::integrals::ModalArm::root_stress)).
     pub root_stress: [f64; 2],
-    /// |d|^2, m^2.
-    pub deflection_squared: f64,
-    /// d itself and the angles it is measured from.
+    /// d and the angles it is measured from (|d|^2: [`Deviation::squared`]).
     pub deviation: Deviation,
 }
 

@@ -34,9 +34,8 @@ struct Evaluation<const NQ: usize, const NF: usize> {
     joint_weight: [f64; 2],
     /// q_f'' from the elastic rows.
     elastic_accel: SVector<f64, NF>,
-    /// d and |d|^2 (m, m^2).
+    /// d, m.
     deviation: Deviation,
-    deflection_squared: f64,
     /// Discretisation tail; only for the states the outputs come from (`with_tail`), 0 otherwise.
     tail: f64,
 }
@@ -104,7 +103,6 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const NF: usize, const S: usize
         let deviation = Self::deviation(self.arm, &cfg, &motion);
         Evaluation {
             elastic_accel: solve_spd(&m_ff, &rhs),
-            deflection_squared: deviation.squared(),
             deviation,
             tail: if with_tail { self.arm.tail(&cfg) } else { 0.0 },
             joint_weight: [elastic[0], elastic[1]],
@@ -137,7 +135,6 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const NF: usize, const S: usize
         Observation {
             torque,
             root_stress: self.arm.root_stress(torque, &accel),
-            deflection_squared: e.deflection_squared,
             deviation: e.deviation,
         }
     }
@@ -148,7 +145,7 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const NF: usize, const S: usize
             dy[j] = y[NF + j];
             dy[NF + j] = e.elastic_accel[j];
         }
-        dy[2 * NF] = e.deflection_squared;
+        dy[2 * NF] = e.deviation.squared();
     }
 }
 
