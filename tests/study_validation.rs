@@ -47,6 +47,7 @@ fn shipped_studies_are_valid() {
             "korayem2013-pce",
             "korayem2013-pd",
             "korayem2013-torque",
+            "korayem2013-vertical",
             "quick"
         ]
     );
