@@ -257,3 +257,54 @@ fn the_level_arm_holds_its_weight_with_the_cantilevers_root_moments() {
         }
     }
 }
+
+/// Truth: an independent geometrically exact code. Exudyn 1.13's static solution of the arm
+/// under its weight (64 Simo-Reissner elements per link, within 1.2e-4 of 32; the weight lumped
+/// on the nodes; `tests/fixtures/make_exudyn_gravity_reference.py` writes
+/// `exudyn_gravity_reference.json`), both joints locked at theta = (theta1, 0) with theta1 = 0,
+/// +60 and -60 deg, on four designs from the stiff corner (sag 0.9 mm) to the floppy corner
+/// (sags of 1.3 to 4.8 m on a 2.8 m arm, hanging curled). flexsa's `static_sag`, geometrically
+/// exact: with the default 2 functions per link within 0.05 % on every design but the floppy one
+/// (-1.1 % to -1.2 %), asserted 1.5 %; with 3 functions within 0.13 % everywhere, asserted 0.2 %.
+/// (The target against the peer: 3 % on md.)
+#[test]
+fn static_sag_matches_the_exudyn_peer() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/exudyn_gravity_reference.json"
+    );
+    let fixture: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let cases = fixture["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 12);
+    for case in cases {
+        let theta1 = case["theta1_deg"].as_f64().unwrap().to_radians();
+        let peer = case["static_sag"].as_f64().unwrap();
+        for (modes, bound) in [(2.0, 1.5e-2), (3.0, 2e-3)] {
+            let mut settings: Vec<(&str, f64)> = ["L1", "T1", "W1", "L2", "T2", "W2"]
+                .iter()
+                .map(|k| (*k, case["design"][k].as_f64().unwrap()))
+                .collect();
+            settings.extend([
+                ("gravity", case["gravity"].as_f64().unwrap()),
+                ("modes", modes),
+                ("theta_start1", theta1),
+                ("theta_end1", theta1),
+                ("theta_end2", 0.0),
+                ("duration", 0.2),
+                ("settle", 0.1),
+            ]);
+            let sag = simulate(&arm("geometrically_exact", &settings))
+                .unwrap()
+                .static_sag
+                .unwrap();
+            let error = sag / peer - 1.0;
+            println!(
+                "{} at {:+.0} deg, {modes} functions: {sag:.6e} m against {peer:.6e} m ({error:+.2e})",
+                case["name"].as_str().unwrap(),
+                theta1.to_degrees()
+            );
+            assert!(error.abs() < bound, "{case}: {error:e}");
+        }
+    }
+}

@@ -56,7 +56,9 @@
 //! root moments; Greenhill's self-weight buckling of the standing arm; an arm held
 //! still stays at rest (both formulations, prescribed and pd drives, rigid and elastic joints);
 //! the PD's end-pose error against the weight torque it would leave without the feed-forward;
-//! `ve_dynamic` against `ve` at a vanishing weight;
+//! `ve_dynamic` against `ve` at a vanishing weight; `static_sag` against Exudyn's static solution
+//! (within 0.05 % with 2 functions per link on stiff to mid designs, 1.2 % on the floppy
+//! corner's hanging curls, 0.13 % with 3);
 //! `tests/model_physics.rs`: energy conservation with the weight's potential, every formulation,
 //! integrator and joint model.
 
