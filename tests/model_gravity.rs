@@ -308,3 +308,49 @@ fn static_sag_matches_the_exudyn_peer() {
         }
     }
 }
+
+/// Truth: the same peer in motion. Exudyn's prescribed manoeuvre (0 -> 90 deg on both joints,
+/// `make_exudyn_reference.py`'s profile and generalized-alpha settings, 32 elements per link,
+/// within 2.5e-4 of 16), undamped, from its static rest under the weight, on the stiff corner,
+/// the stepped design and the mid design (md 0.93 m: past small deflection). flexsa
+/// geometrically exact at the default settings (the mid design's curl refinement takes it to 3
+/// functions per link): ve -8.2e-4 to +1.4e-5, md -2.6e-4 to +6.7e-6, asserted 0.2 % (the
+/// issue's targets: 5 % and 3 %); with 3 functions on every design, both within 5.3e-5, asserted
+/// 5e-4 (the peer's own discretisation error is about 1e-4).
+#[test]
+fn a_manoeuvre_under_gravity_matches_the_exudyn_peer() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/exudyn_gravity_reference.json"
+    );
+    let fixture: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let cases = fixture["dynamic"].as_array().unwrap();
+    assert_eq!(cases.len(), 3);
+    for case in cases {
+        for (modes, bound) in [(None, 2e-3), (Some(3.0), 5e-4)] {
+            let mut settings: Vec<(&str, f64)> = ["L1", "T1", "W1", "L2", "T2", "W2"]
+                .iter()
+                .map(|k| (*k, case["design"][k].as_f64().unwrap()))
+                .collect();
+            settings.extend([
+                ("gravity", case["gravity"].as_f64().unwrap()),
+                ("zeta", 0.0),
+            ]);
+            if let Some(modes) = modes {
+                settings.push(("modes", modes));
+            }
+            let o = simulate(&arm("geometrically_exact", &settings)).unwrap();
+            let ve = o.ve / case["ve"].as_f64().unwrap() - 1.0;
+            let md = o.md / case["md"].as_f64().unwrap() - 1.0;
+            println!(
+                "{} with {modes:?} functions: ve {ve:+.2e}, md {md:+.2e}",
+                case["name"].as_str().unwrap()
+            );
+            assert!(
+                ve.abs() < bound && md.abs() < bound,
+                "{case}: {ve:e} {md:e}"
+            );
+        }
+    }
+}

@@ -58,7 +58,8 @@
 //! the PD's end-pose error against the weight torque it would leave without the feed-forward;
 //! `ve_dynamic` against `ve` at a vanishing weight; `static_sag` against Exudyn's static solution
 //! (within 0.05 % with 2 functions per link on stiff to mid designs, 1.2 % on the floppy
-//! corner's hanging curls, 0.13 % with 3);
+//! corner's hanging curls, 0.13 % with 3), and ve and md of the default manoeuvre against
+//! Exudyn's (within 0.082 % and 0.026 %);
 //! `tests/model_physics.rs`: energy conservation with the weight's potential, every formulation,
 //! integrator and joint model.
 
