@@ -258,6 +258,27 @@ fn the_level_arm_holds_its_weight_with_the_cantilevers_root_moments() {
     }
 }
 
+/// The peer's cases under `key` of `tests/fixtures/exudyn_gravity_reference.json`.
+fn peer_cases(key: &str) -> Vec<serde_json::Value> {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/exudyn_gravity_reference.json"
+    );
+    let fixture: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    fixture[key].as_array().unwrap().clone()
+}
+
+/// A peer case's design and gravity as settings.
+fn peer_design(case: &serde_json::Value) -> Vec<(&'static str, f64)> {
+    let mut settings: Vec<(&str, f64)> = ["L1", "T1", "W1", "L2", "T2", "W2"]
+        .iter()
+        .map(|k| (*k, case["design"][k].as_f64().unwrap()))
+        .collect();
+    settings.push(("gravity", case["gravity"].as_f64().unwrap()));
+    settings
+}
+
 /// Truth: an independent geometrically exact code. Exudyn 1.13's static solution of the arm
 /// under its weight (64 Simo-Reissner elements per link, within 1.2e-4 of 32; the weight lumped
 /// on the nodes; `tests/fixtures/make_exudyn_gravity_reference.py` writes
@@ -269,24 +290,14 @@ fn the_level_arm_holds_its_weight_with_the_cantilevers_root_moments() {
 /// (The target against the peer: 3 % on md.)
 #[test]
 fn static_sag_matches_the_exudyn_peer() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/exudyn_gravity_reference.json"
-    );
-    let fixture: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    let cases = fixture["cases"].as_array().unwrap();
+    let cases = peer_cases("cases");
     assert_eq!(cases.len(), 12);
-    for case in cases {
+    for case in &cases {
         let theta1 = case["theta1_deg"].as_f64().unwrap().to_radians();
         let peer = case["static_sag"].as_f64().unwrap();
         for (modes, bound) in [(2.0, 1.5e-2), (3.0, 2e-3)] {
-            let mut settings: Vec<(&str, f64)> = ["L1", "T1", "W1", "L2", "T2", "W2"]
-                .iter()
-                .map(|k| (*k, case["design"][k].as_f64().unwrap()))
-                .collect();
+            let mut settings = peer_design(case);
             settings.extend([
-                ("gravity", case["gravity"].as_f64().unwrap()),
                 ("modes", modes),
                 ("theta_start1", theta1),
                 ("theta_end1", theta1),
@@ -319,20 +330,11 @@ fn static_sag_matches_the_exudyn_peer() {
 /// 5e-4 (the peer's own discretisation error is about 1e-4).
 #[test]
 fn a_manoeuvre_under_gravity_matches_the_exudyn_peer() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/exudyn_gravity_reference.json"
-    );
-    let fixture: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    let cases = fixture["dynamic"].as_array().unwrap();
+    let cases = peer_cases("dynamic");
     assert_eq!(cases.len(), 3);
-    for case in cases {
+    for case in &cases {
         for (modes, bound) in [(None, 2e-3), (Some(3.0), 5e-4)] {
-            let mut settings: Vec<(&str, f64)> = ["L1", "T1", "W1", "L2", "T2", "W2"]
-                .iter()
-                .map(|k| (*k, case["design"][k].as_f64().unwrap()))
-                .collect();
+            let mut settings = peer_design(case);
             settings.extend([
                 ("gravity", case["gravity"].as_f64().unwrap()),
                 ("zeta", 0.0),
