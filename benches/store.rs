@@ -114,9 +114,9 @@ fn paired(label: &str, study: &Study, text: &str, pairs: usize) {
 }
 
 /// The checksum alone (issue 32: at most 2 % of a run), on a row the size of the arm's: 6
-/// factor values and every output of the jointed arm (the most), as the writer hashes each row.
+/// factor values and every output group's outputs (the most), as the writer hashes each row.
 fn checksum_cost() {
-    let outputs = flexsa::study::ARM_JOINT_OUTPUTS.len();
+    let outputs = flexsa::model::OutputGroups::ALL.names().len();
     let x: Vec<u8> = (0..6 * 8).map(|i| i as u8).collect();
     let y: Vec<u8> = (0..outputs * 8).map(|i| (i * 7) as u8).collect();
     let rows = 200_000;

@@ -18,12 +18,16 @@ pub enum Quantity {
     AngularDamping,
     /// Gravitational acceleration, m/s^2.
     Acceleration,
+    /// A wall's stiffness, N/m.
+    LinearStiffness,
+    /// A wall's damping, N s/m.
+    LinearDamping,
     Dimensionless,
 }
 
 impl Quantity {
     /// Every quantity, in declaration order.
-    pub const ALL: [Quantity; 12] = [
+    pub const ALL: [Quantity; 14] = [
         Quantity::Length,
         Quantity::Angle,
         Quantity::Density,
@@ -35,6 +39,8 @@ impl Quantity {
         Quantity::Stiffness,
         Quantity::AngularDamping,
         Quantity::Acceleration,
+        Quantity::LinearStiffness,
+        Quantity::LinearDamping,
         Quantity::Dimensionless,
     ];
 
@@ -52,6 +58,8 @@ impl Quantity {
             Quantity::Stiffness => "N m/rad",
             Quantity::AngularDamping => "N m s/rad",
             Quantity::Acceleration => "m/s^2",
+            Quantity::LinearStiffness => "N/m",
+            Quantity::LinearDamping => "N s/m",
             Quantity::Dimensionless => "1",
         }
     }
@@ -70,6 +78,8 @@ impl Quantity {
             Quantity::Stiffness => &[("N m/rad", 1.0)],
             Quantity::AngularDamping => &[("N m s/rad", 1.0)],
             Quantity::Acceleration => &[("m/s^2", 1.0)],
+            Quantity::LinearStiffness => &[("N/m", 1.0), ("kN/m", 1e3), ("N/mm", 1e3)],
+            Quantity::LinearDamping => &[("N s/m", 1.0)],
             Quantity::Dimensionless => &[("1", 1.0)],
         }
     }

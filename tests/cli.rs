@@ -193,6 +193,44 @@ fn simulate_rejects_bad_input_with_exit_2() {
         (vec!["simulate", "--set", "gravity=inf"], "gravity"),
         (vec!["simulate", "--set", "gravity=NaN"], "gravity"),
         (vec!["simulate", "--set", "gravity=2000"], "gravity"),
+        // The wall (issue 29): negative stiffness, damping or friction; a wall the start pose
+        // already penetrates (the arm starts straight along +x with its end at x = 1.6 m); the
+        // wall's settings without a wall.
+        (
+            vec!["simulate", "--set", "contact_stiffness=-1"],
+            "contact_stiffness",
+        ),
+        (
+            vec![
+                "simulate",
+                "--set",
+                "contact_stiffness=1e4",
+                "--set",
+                "contact_damping=-2",
+            ],
+            "contact_damping",
+        ),
+        (
+            vec![
+                "simulate",
+                "--set",
+                "contact_stiffness=1e4",
+                "--set",
+                "contact_friction=-0.1",
+            ],
+            "contact_friction",
+        ),
+        (
+            vec![
+                "simulate",
+                "--set",
+                "contact_stiffness=1e4",
+                "--set",
+                "wall_x=2.0",
+            ],
+            "inside the wall",
+        ),
+        (vec!["simulate", "--set", "wall_x=-0.05"], "wall_x"),
     ] {
         let o = flexsa(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));

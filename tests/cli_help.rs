@@ -151,7 +151,8 @@ fn the_exit_code_table_is_the_one_the_readme_shows() {
     assert_eq!(rows, table);
 }
 
-/// Truth: the output table (`flexsa::model::RIGID_OUTPUTS`, `JOINT_OUTPUTS`, `GRAVITY_OUTPUTS`): the README's
+/// Truth: the output table (`flexsa::model::RIGID_OUTPUTS`, `JOINT_OUTPUTS`, `GRAVITY_OUTPUTS`,
+/// `CONTACT_OUTPUTS`): the README's
 /// table of the arm's outputs is it, row by row (name, unit, meaning), so the user's
 /// documentation cannot drift from what a study writes.
 #[test]
@@ -172,6 +173,7 @@ fn the_readme_output_table_is_the_output_table() {
         .iter()
         .chain(&flexsa::model::JOINT_OUTPUTS)
         .chain(&flexsa::model::GRAVITY_OUTPUTS)
+        .chain(&flexsa::model::CONTACT_OUTPUTS)
         .map(|o| {
             format!(
                 "| `{}` | {} | {} |",

@@ -128,7 +128,33 @@ fn simulation_and_rhs_do_not_allocate() {
         vertical.set_value("joint2_stiffness", 100.0).unwrap();
         *vertical_slots.next().unwrap() = simulate(&vertical).unwrap().md;
     }
+    // Against a wall (the located switches, the contact force and its peak search): both
+    // formulations under the prescribed and pd drives, the tip swinging into a wall at x = -5 cm.
+    let mut contact_impacts = [0usize; 4];
+    let mut contact_slots = contact_impacts.iter_mut();
+    for formulation in ["assumed_modes", "geometrically_exact"] {
+        let mut walled = params.clone();
+        walled.set("formulation", formulation).unwrap();
+        for (field, value) in [
+            ("theta_end1", std::f64::consts::FRAC_PI_2),
+            ("theta_end2", 0.0),
+            ("contact_stiffness", 1e4),
+            ("contact_damping", 20.0),
+            ("contact_friction", 0.3),
+            ("wall_x", -0.05),
+        ] {
+            walled.set_value(field, value).unwrap();
+        }
+        for drive in ["prescribed", "pd"] {
+            walled.set("drive", drive).unwrap();
+            *contact_slots.next().unwrap() = simulate(&walled).unwrap().impacts.unwrap();
+        }
+    }
     let after = allocations();
+    assert!(
+        contact_impacts.iter().all(|n| *n > 0),
+        "{contact_impacts:?}"
+    );
     assert!(vertical_md.iter().all(|md| *md > 0.0), "{vertical_md:?}");
     assert!(shipped_md.iter().all(|md| *md > 0.0), "{shipped_md:?}");
     assert!(exact_md.iter().all(|md| *md > 0.0));

@@ -303,3 +303,72 @@ fn free_motion_under_gravity_conserves_energy() {
         assert!(drift < bound, "{m:?}: energy drift {drift:e}");
     }
 }
+
+/// Truth: the energy balance with the wall (issue 29). From the curled, spinning start under
+/// gravity, with link and gear damping, the end effector strikes a wall at x = -0.5 m (k = 2e3
+/// N/m, c = 5 N s/m, Coulomb 0.3): the energy at the end, with the wall's spring energy 1/2 k
+/// delta^2 while in contact, plus everything dissipated (the links', gears', the wall's damping
+/// and friction, and the spring energy its releases keep: `ForcedMotion::dissipated`) equals
+/// the energy at the start. So the contact force does the work J^T F . Q' of each formulation's
+/// own kinematics, and the switches are located without losing or making energy. Bounds as for
+/// damping alone.
+#[test]
+fn contact_energy_balance() {
+    for m in methods() {
+        let mut p = arm(&m, m.rtol(), 0.02, 0.05, [0.0; 2]);
+        for (name, value) in [
+            ("gravity", 9.81),
+            ("contact_stiffness", 2e3),
+            ("contact_damping", 5.0),
+            ("contact_friction", 0.3),
+            ("wall_x", -0.5),
+        ] {
+            p.set_value(name, value).unwrap();
+        }
+        let motion = run(&p);
+        let end = &motion.end;
+        // The wall's spring energy at the end, where the end effector is in contact (inside,
+        // and pressed: k delta + c delta' > 0); delta' by central differences along Q'.
+        let tip = |q: &[f64]| -> [f64; 2] {
+            match end.nodes_per_link {
+                None => ArmDynamics::new(&p).unwrap().end_effector(q),
+                Some(8) => ExactArm::<2, 6, 8>::new(&p)
+                    .end_effector(&SVector::<f64, 6>::from_column_slice(q)),
+                Some(16) => ExactArm::<2, 6, 16>::new(&p)
+                    .end_effector(&SVector::<f64, 6>::from_column_slice(q)),
+                Some(other) => panic!("no end effector for {other} nodes per link"),
+            }
+        };
+        let step = 1e-7;
+        let shifted = |sign: f64| -> Vec<f64> {
+            end.q
+                .iter()
+                .zip(&end.qd)
+                .map(|(q, qd)| q + sign * step * qd)
+                .collect()
+        };
+        let penetration = |q: &[f64]| -0.5 - tip(q)[0];
+        let delta = penetration(&end.q);
+        let rate = (penetration(&shifted(1.0)) - penetration(&shifted(-1.0))) / (2.0 * step);
+        let pressed = delta > 0.0 && 2e3 * delta + 5.0 * rate > 0.0;
+        let wall = if pressed {
+            0.5 * 2e3 * delta * delta
+        } else {
+            0.0
+        };
+        let [e0, e1] = motion.energy;
+        let balance = (e0 - e1 - wall - end.dissipated).abs() / end.dissipated;
+        println!(
+            "{m:?}: {} impacts, {:.4} s in contact, peak {:.3} N; lost {:.4e} J, dissipated \
+             {:.4e} J, wall {wall:.2e} J ({balance:.2e})",
+            end.impacts,
+            end.contact_time,
+            end.peak_contact_force,
+            e0 - e1,
+            end.dissipated
+        );
+        assert!(end.impacts >= 1, "{m:?}: the wall must be struck");
+        let bound = if m.second_order() { 1e-5 } else { 1e-10 };
+        assert!(balance < bound, "{m:?}: {balance:e}");
+    }
+}

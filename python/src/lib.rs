@@ -24,7 +24,7 @@ use flexsa::batch::Silent;
 use flexsa::exit::{BAD_INPUT, RUN_FAILED};
 use flexsa::files::FileLock;
 use flexsa::model::{simulate, simulate_with_stats, ArmParams, SimulationRecord};
-use flexsa::model::{JOINT_OUTPUTS, RIGID_OUTPUTS};
+use flexsa::model::{OutputGroups, JOINT_OUTPUTS, RIGID_OUTPUTS};
 use flexsa::pipeline::{self, RunError, RunOptions, StoreTarget, Target};
 use flexsa::sampling::{saltelli, Factor, FactorSpace, Layout, SaltelliOptions, SamplerKind};
 use flexsa::store::{ExportError, Store};
@@ -293,15 +293,9 @@ fn simulate_rows(
             Ok(params)
         })
         .collect::<PyResult<_>>()?;
-    let columns: Vec<&'static str> = if base.joints.is_elastic() {
-        RIGID_OUTPUTS
-            .iter()
-            .chain(&JOINT_OUTPUTS)
-            .map(|f| f.name)
-            .collect()
-    } else {
-        RIGID_OUTPUTS.iter().map(|f| f.name).collect()
-    };
+    // The base's output groups (elastic joints, gravity, a wall add theirs).
+    let groups = OutputGroups::of(&base);
+    let columns: Vec<&'static str> = groups.names().to_vec();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
         .build()
@@ -313,14 +307,7 @@ fn simulate_rows(
                 .par_iter()
                 .map(|p| {
                     simulate(p)
-                        .map(|o| {
-                            RIGID_OUTPUTS
-                                .iter()
-                                .chain(&JOINT_OUTPUTS)
-                                .take(k)
-                                .map(|f| f.read(&o))
-                                .collect()
-                        })
+                        .map(|o| groups.fields().map(|f| f.read(&o)).collect())
                         .map_err(|e| e.to_string())
                 })
                 .collect()

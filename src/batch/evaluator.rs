@@ -1,6 +1,6 @@
 //! Turning one sampled design into model outputs.
 
-use crate::model::outputs::output_fields;
+use crate::model::OutputGroups;
 use crate::model::{analytic, simulate, ArmParams, SimError};
 use crate::study::{Derivations, ModelSpec, Study};
 
@@ -215,8 +215,13 @@ impl Evaluator for StudyEvaluator {
         };
         match simulate(&params) {
             Ok(o) => {
-                // The joints' and gravity's outputs after the rigid-joint ones, where present.
-                let fields = output_fields(params.joints.is_elastic(), params.gravity != 0.0);
+                // The joints', gravity's and the wall's outputs after the rigid-joint ones, where
+                // present (the study's groups: every design has the same columns).
+                let groups = self
+                    .model
+                    .output_groups()
+                    .unwrap_or(OutputGroups::of(&params));
+                let fields = groups.fields();
                 for (slot, field) in out.iter_mut().zip(fields) {
                     *slot = field.read(&o);
                 }

@@ -46,6 +46,8 @@ pub struct ModalArm<const N: usize> {
     /// Gravitational acceleration along -y of the base frame, m/s^2 (0: a horizontal plane;
     /// [`super::gravity`]).
     pub gravity: f64,
+    /// The wall the end effector can touch ([`super::contact`]), None without one.
+    pub wall: Option<super::contact::Wall>,
     /// Section modulus of each link, Z_i = W_i T_i^2 / 6, m^3 (root stress = root moment / Z).
     pub section_modulus: [f64; 2],
     /// EI_i int phi_j'' phi_k'' dx, N/m.
@@ -254,6 +256,7 @@ impl<const N: usize> ModalArm<N> {
             joint2_inertia: params.joint2_inertia,
             payload_inertia: params.payload_inertia,
             gravity: params.gravity,
+            wall: params.wall(),
             section_modulus: geometry
                 .map(|(_, thickness, width)| width * thickness * thickness / 6.0),
             stiffness,

@@ -34,6 +34,7 @@
 
 use nalgebra::SVector;
 
+use super::contact::{Gap, Wall};
 use super::drive::{solve_spd, ArmSystem, Deviation, Observation, Observed, TorqueLaw};
 use super::formulation::ArmFormulation;
 use super::gravity::{rest, straight};
@@ -75,6 +76,8 @@ struct Evaluation<const NQ: usize> {
     deviation: Deviation,
     dissipation: f64,
     tail: f64,
+    /// The wall's normal force, N; only `with_tail`.
+    contact_force: f64,
 }
 
 /// The drive side of one evaluation: what the solve needs besides the arm's matrices.
@@ -325,7 +328,7 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> JointedArm<'a, 
         let accel = solve_spd(&matrix, &force);
         let mut motor_accel = [0.0; 2];
         let mut torque = [0.0; 2];
-        let mut dissipation = self.arm.link_damping_power(qd);
+        let mut dissipation = self.arm.dissipated_power(&cfg, q, qd);
         for r in 0..2 {
             if self.link_prescribed(r) {
                 let row: f64 = (0..NQ).map(|k| mass[(r, k)] * accel[k]).sum();
@@ -354,6 +357,11 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> JointedArm<'a, 
             deviation,
             dissipation,
             tail: if with_tail { self.arm.tail(&cfg) } else { 0.0 },
+            contact_force: if with_tail {
+                self.arm.contact(&cfg, q, qd).map_or(0.0, |c| c.normal)
+            } else {
+                0.0
+            },
         }
     }
 
@@ -362,6 +370,7 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> JointedArm<'a, 
             torque: e.torque,
             root_stress: e.root_stress,
             deviation: e.deviation,
+            contact_force: e.contact_force,
         }
     }
 
@@ -455,6 +464,17 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
     #[inline]
     fn joint_deflection(&self, t: f64, y: &SVector<f64, S>) -> [f64; 2] {
         self.twist(t, y)
+    }
+
+    fn wall(&self) -> Option<&Wall> {
+        self.arm.wall()
+    }
+
+    #[inline]
+    fn wall_gap(&self, t: f64, y: &SVector<f64, S>) -> Gap {
+        let reference = self.profile.eval(t, self.piece);
+        let (q, qd, _, _) = self.states(&reference, y);
+        self.arm.wall_gap(&self.arm.configuration(&q), &q, &qd)
     }
 
     fn motor_angles(&self, t: f64, y: &SVector<f64, S>) -> Option<[f64; 2]> {

@@ -136,6 +136,7 @@
 pub mod analytic;
 pub mod assumed_modes;
 pub mod basis;
+pub mod contact;
 pub mod drive;
 pub mod formulation;
 pub mod frequency;
@@ -153,7 +154,8 @@ pub mod simulation;
 
 pub use assumed_modes::ArmDynamics;
 pub use outputs::{
-    output_unit, ArmOutputs, OutputField, GRAVITY_OUTPUTS, JOINT_OUTPUTS, RIGID_OUTPUTS,
+    output_unit, ArmOutputs, OutputField, OutputGroups, CONTACT_OUTPUTS, GRAVITY_OUTPUTS,
+    JOINT_OUTPUTS, RIGID_OUTPUTS,
 };
 pub use params::JointParams;
 pub use params::{

@@ -1,6 +1,10 @@
 //! The simulation's outputs and the continuous-time maximum search over the dense output.
 
+use std::sync::OnceLock;
+
 use serde::Serialize;
+
+use super::params::ArmParams;
 
 /// Outputs of one simulation, SI units.
 #[derive(Clone, Copy, Debug, Serialize)]
@@ -41,6 +45,14 @@ pub struct ArmOutputs {
     pub static_sag: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ve_dynamic: Option<f64>,
+    /// With a wall only ([`super::contact`]): the largest normal force of the wall on the end
+    /// effector (N, a continuous-time maximum), the time in contact (s) and the number of onsets.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_contact_force: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact_time: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub impacts: Option<usize>,
 }
 
 /// One output of the arm, stated once: its name (in studies, stores and reports), its SI unit,
@@ -175,27 +187,102 @@ pub const GRAVITY_OUTPUTS: [OutputField; 2] = [
     ),
 ];
 
-/// The SI unit of the arm output `name` ([`RIGID_OUTPUTS`], [`JOINT_OUTPUTS`] or
-/// [`GRAVITY_OUTPUTS`]), `None` for another name.
+/// The outputs an arm with a wall (`contact_stiffness` > 0) adds after the others (NaN
+/// without one).
+pub const CONTACT_OUTPUTS: [OutputField; 3] = [
+    output(
+        "peak_contact_force",
+        "N",
+        "with a wall only: the largest normal force of the wall on the end effector",
+        |o| o.peak_contact_force.unwrap_or(f64::NAN),
+    ),
+    output(
+        "contact_time",
+        "s",
+        "with a wall only: the time the end effector is in contact with the wall",
+        |o| o.contact_time.unwrap_or(f64::NAN),
+    ),
+    output(
+        "impacts",
+        "1",
+        "with a wall only: the number of times the end effector comes into contact",
+        |o| o.impacts.map_or(f64::NAN, |n| n as f64),
+    ),
+];
+
+/// The SI unit of the arm output `name` (of any group), `None` for another name.
 pub fn output_unit(name: &str) -> Option<&'static str> {
-    RIGID_OUTPUTS
-        .iter()
-        .chain(&JOINT_OUTPUTS)
-        .chain(&GRAVITY_OUTPUTS)
+    OutputGroups::ALL
+        .fields()
         .find(|o| o.name == name)
         .map(|o| o.unit)
 }
 
-/// An arm's output fields, in column order: [`RIGID_OUTPUTS`], then [`JOINT_OUTPUTS`] with
-/// elastic joints, then [`GRAVITY_OUTPUTS`] with gravity.
-pub fn output_fields(
-    elastic_joints: bool,
-    gravity: bool,
-) -> impl Iterator<Item = &'static OutputField> {
-    RIGID_OUTPUTS
-        .iter()
-        .chain(JOINT_OUTPUTS.iter().filter(move |_| elastic_joints))
-        .chain(GRAVITY_OUTPUTS.iter().filter(move |_| gravity))
+/// Which output groups an arm has besides [`RIGID_OUTPUTS`]: [`JOINT_OUTPUTS`] with elastic
+/// joints, [`GRAVITY_OUTPUTS`] with gravity, [`CONTACT_OUTPUTS`] with a wall.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OutputGroups {
+    pub elastic_joints: bool,
+    pub gravity: bool,
+    pub contact: bool,
+}
+
+impl OutputGroups {
+    /// Every group.
+    pub const ALL: OutputGroups = OutputGroups {
+        elastic_joints: true,
+        gravity: true,
+        contact: true,
+    };
+
+    /// The groups of an arm's settings.
+    pub fn of(params: &ArmParams) -> OutputGroups {
+        OutputGroups {
+            elastic_joints: params.joints.is_elastic(),
+            gravity: params.gravity != 0.0,
+            contact: params.contact_stiffness > 0.0,
+        }
+    }
+
+    /// The output fields, in column order: [`RIGID_OUTPUTS`], then the groups', in the order
+    /// above.
+    pub fn fields(self) -> impl Iterator<Item = &'static OutputField> {
+        RIGID_OUTPUTS
+            .iter()
+            .chain(JOINT_OUTPUTS.iter().filter(move |_| self.elastic_joints))
+            .chain(GRAVITY_OUTPUTS.iter().filter(move |_| self.gravity))
+            .chain(CONTACT_OUTPUTS.iter().filter(move |_| self.contact))
+    }
+
+    /// Their names, in column order (one list per combination, made once).
+    pub fn names(self) -> &'static [&'static str] {
+        static NAMES: OnceLock<Vec<Vec<&'static str>>> = OnceLock::new();
+        let lists = NAMES.get_or_init(|| {
+            (0..8)
+                .map(|bits| {
+                    Self::from_bits(bits)
+                        .fields()
+                        .map(|field| field.name)
+                        .collect()
+                })
+                .collect()
+        });
+        &lists[self.bits()]
+    }
+
+    fn bits(self) -> usize {
+        usize::from(self.elastic_joints)
+            | usize::from(self.gravity) << 1
+            | usize::from(self.contact) << 2
+    }
+
+    fn from_bits(bits: usize) -> OutputGroups {
+        OutputGroups {
+            elastic_joints: bits & 1 != 0,
+            gravity: bits & 2 != 0,
+            contact: bits & 4 != 0,
+        }
+    }
 }
 
 /// The names of the output groups `groups`, in order, as one array of length L (their total).

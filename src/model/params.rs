@@ -3,6 +3,7 @@
 use serde::ser::SerializeMap;
 use serde::{Serialize, Serializer};
 
+use super::contact::Wall;
 use super::modes::MAX_MODES;
 use crate::units::{parse_quantity, Quantity};
 
@@ -214,6 +215,21 @@ pub struct ArmParams {
     /// [`super::gravity`]). Serialised only when not 0, so horizontal definitions are unchanged.
     #[serde(skip_serializing_if = "is_zero")]
     pub gravity: f64,
+    /// The wall ([`super::contact`]): its stiffness (N/m; 0, the default, no wall), damping
+    /// (N s/m) and Coulomb coefficient, a point of it (m) and the angle of its normal into the
+    /// free side (rad). Serialised only when not 0, so definitions without a wall are unchanged.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub contact_stiffness: f64,
+    #[serde(skip_serializing_if = "is_zero")]
+    pub contact_damping: f64,
+    #[serde(skip_serializing_if = "is_zero")]
+    pub contact_friction: f64,
+    #[serde(skip_serializing_if = "is_zero")]
+    pub wall_x: f64,
+    #[serde(skip_serializing_if = "is_zero")]
+    pub wall_y: f64,
+    #[serde(skip_serializing_if = "is_zero")]
+    pub wall_normal: f64,
     /// Elastic-joint settings ([`super::joint`]); all absent: rigid joints. Serialised only
     /// when given (joint1_stiffness, ...), so rigid-joint definitions are unchanged.
     #[serde(flatten)]
@@ -262,6 +278,12 @@ impl Default for ArmParams {
             torque: [0.0; 2],
             torque_switch: 0.0,
             gravity: 0.0,
+            contact_stiffness: 0.0,
+            contact_damping: 0.0,
+            contact_friction: 0.0,
+            wall_x: 0.0,
+            wall_y: 0.0,
+            wall_normal: 0.0,
             joints: JointParams::default(),
         };
         for field in &NUMERIC {
@@ -552,12 +574,70 @@ impl ArmParams {
                 }
             }
         }
+        self.validate_wall()?;
         // The manoeuvre must fit in the simulated span (all breakpoints positive and ordered).
         if !(self.duration + self.settle).is_finite() {
             return Err(out_of_range(
                 "settle",
                 &self.settle.to_string(),
                 "duration + settle finite",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The wall the end effector can touch ([`super::contact`]), None without one
+    /// (`contact_stiffness` = 0).
+    pub fn wall(&self) -> Option<Wall> {
+        (self.contact_stiffness > 0.0).then(|| {
+            Wall::new(
+                [self.wall_x, self.wall_y],
+                self.wall_normal,
+                self.contact_stiffness,
+                self.contact_damping,
+                self.contact_friction,
+            )
+        })
+    }
+
+    /// The wall's rules ([`super::contact`]): its other settings only with a stiffness (a wall
+    /// without one would be ignored), and a start pose clear of it (the rigid arm's end
+    /// effector at `theta_start` outside the wall).
+    fn validate_wall(&self) -> Result<(), ParamError> {
+        let Some(wall) = self.wall() else {
+            let given = [
+                ("contact_damping", self.contact_damping),
+                ("contact_friction", self.contact_friction),
+                ("wall_x", self.wall_x),
+                ("wall_y", self.wall_y),
+                ("wall_normal", self.wall_normal),
+            ];
+            return match given.iter().find(|(_, v)| *v != 0.0) {
+                Some((name, value)) => Err(out_of_range(
+                    name,
+                    &value.to_string(),
+                    "0 without a wall: set contact_stiffness > 0 (N/m) for a wall, or leave the \
+                     wall's settings out",
+                )),
+                None => Ok(()),
+            };
+        };
+        let [t1, t2] = self.theta_start;
+        let tip = [
+            self.length1 * t1.cos() + self.length2 * (t1 + t2).cos(),
+            self.length1 * t1.sin() + self.length2 * (t1 + t2).sin(),
+        ];
+        let penetration = wall.penetration(tip);
+        if penetration >= 0.0 {
+            return Err(out_of_range(
+                "wall_x, wall_y, wall_normal",
+                &format!(
+                    "{}, {}, {} (the end effector at theta_start, ({:.4}, {:.4}) m, is {:.4e} m \
+                     inside the wall)",
+                    self.wall_x, self.wall_y, self.wall_normal, tip[0], tip[1], penetration
+                ),
+                "a wall the start pose does not touch: the end effector at theta_start on the side \
+                 the wall's normal points to",
             ));
         }
         Ok(())
@@ -772,18 +852,18 @@ const ANGLE: FieldRange = FieldRange::new(
 );
 
 use Quantity::{
-    Acceleration, Angle, AngularDamping, Density, Dimensionless, Inertia, Length, Mass, Pressure,
-    Stiffness, Time, Torque,
+    Acceleration, Angle, AngularDamping, Density, Dimensionless, Inertia, Length, LinearDamping,
+    LinearStiffness, Mass, Pressure, Stiffness, Time, Torque,
 };
 
 /// Every numeric field of the arm, in the order `simulate --help` and the resolved
 /// definitions list them. The elastic-joint fields, absent unless given, are
 /// [`JointParams::FIELDS`].
-pub static NUMERIC: [NumericField; 33] = NUMERIC_ROWS;
+pub static NUMERIC: [NumericField; 39] = NUMERIC_ROWS;
 
 /// [`NUMERIC`] as a constant, for the names derived at compile time ([`ArmParams::NUMERIC_FIELDS`]);
 /// every other use reads the static (a constant this size would be copied at every use).
-const NUMERIC_ROWS: [NumericField; 33] = [
+const NUMERIC_ROWS: [NumericField; 39] = [
     field("L1", Length, LENGTH, "link 1 length", 0.8, place!(length1)),
     field(
         "T1",
@@ -1052,7 +1132,58 @@ const NUMERIC_ROWS: [NumericField; 33] = [
         0.0,
         place!(gravity),
     )),
+    surroundings(field(
+        "contact_stiffness",
+        LinearStiffness,
+        FieldRange::new(0.0, true, 1e9, "a stiffness from 0 to 1e9 N/m (0: no wall)"),
+        "stiffness of the wall the end effector can touch (0: no wall)",
+        0.0,
+        place!(contact_stiffness),
+    )),
+    surroundings(field(
+        "contact_damping",
+        LinearDamping,
+        FieldRange::new(0.0, true, 1e7, "a damping from 0 to 1e7 N s/m"),
+        "damping of the wall, in parallel with its stiffness (the wall never pulls)",
+        0.0,
+        place!(contact_damping),
+    )),
+    surroundings(field(
+        "contact_friction",
+        Dimensionless,
+        FieldRange::new(0.0, true, 10.0, "a Coulomb coefficient from 0 to 10"),
+        "Coulomb friction coefficient between the end effector and the wall",
+        0.0,
+        place!(contact_friction),
+    )),
+    surroundings(field(
+        "wall_x",
+        Length,
+        WALL_POSITION,
+        "x of a point of the wall, base frame",
+        0.0,
+        place!(wall_x),
+    )),
+    surroundings(field(
+        "wall_y",
+        Length,
+        WALL_POSITION,
+        "y of a point of the wall, base frame",
+        0.0,
+        place!(wall_y),
+    )),
+    surroundings(field(
+        "wall_normal",
+        Angle,
+        ANGLE,
+        "direction of the wall's normal, pointing out of the wall towards the arm (0: along +x)",
+        0.0,
+        place!(wall_normal),
+    )),
 ];
+
+const WALL_POSITION: FieldRange =
+    FieldRange::new(-1e3, true, 1e3, "a coordinate from -1000 to 1000 m");
 
 /// The row of numeric field `name`.
 fn numeric(name: &str) -> Option<&'static NumericField> {

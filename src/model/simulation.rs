@@ -7,11 +7,12 @@ use nalgebra::SVector;
 use serde::Serialize;
 
 use super::assumed_modes::dynamics::with_modes;
+use super::contact::locate_switch;
 use super::drive::{ArmSystem, Deviation, ForcedArm, Observation, PrescribedArm, TorqueLaw};
 use super::geometrically_exact::{self, ExactArm};
 use super::gravity::StaticResponse;
 use super::integrals::ModalArm;
-use super::integrators::dopri5::integrate;
+use super::integrators::dopri5::integrate_until;
 use super::integrators::{generalized_alpha, verlet, IntegrationFailure, Stats, Step, Tolerances};
 use super::joint::{self, JointedArm};
 use super::outputs::{step_maximum, ArmOutputs};
@@ -117,12 +118,18 @@ pub struct ForcedMotion {
     pub qd: Vec<f64>,
     /// Integral of |d|^2 dt, m^2 s.
     pub ve: f64,
-    /// Integral of the damping power Q'^T D Q' dt, J.
+    /// Energy dissipated, J: the integral of the damping power (the links', the gears', the
+    /// wall's damping and friction), and the spring energy the wall's releases kept
+    /// ([`super::contact::Wall::spring_energy`]).
     pub dissipated: f64,
     /// The geometrically exact discretisation the state belongs to (see `SimStats`).
     pub nodes_per_link: Option<usize>,
     /// Motor angles and rates (rad, rad/s) with elastic joints, else None.
     pub motor: Option<([f64; 2], [f64; 2])>,
+    /// With a wall: the largest normal force (N), the time in contact (s) and the onsets.
+    pub peak_contact_force: f64,
+    pub contact_time: f64,
+    pub impacts: usize,
 }
 
 /// Simulates one design under its manoeuvre and drive. Thread-safe (no shared state).
@@ -181,6 +188,9 @@ pub fn simulate_with_stats(params: &ArmParams) -> Result<(ArmOutputs, SimStats),
         joint_residual: None,
         static_sag: None,
         ve_dynamic: None,
+        peak_contact_force: None,
+        contact_time: None,
+        impacts: None,
     };
     let elastic = params.joints.is_elastic();
     let outputs = if elastic {
@@ -202,7 +212,18 @@ pub fn simulate_with_stats(params: &ArmParams) -> Result<(ArmOutputs, SimStats),
     } else {
         outputs
     };
+    let outputs = if params.contact_stiffness > 0.0 {
+        ArmOutputs {
+            peak_contact_force: Some(run.contact.peak_force),
+            contact_time: Some(run.contact.time),
+            impacts: Some(run.contact.impacts),
+            ..outputs
+        }
+    } else {
+        outputs
+    };
     let values = [
+        run.contact.peak_force,
         run.static_sag,
         run.ve_dynamic,
         outputs.ve,
@@ -308,9 +329,12 @@ pub fn integrate_forced_with_motors(
         q: y[..n].to_vec(),
         qd: y[n..2 * n].to_vec(),
         ve: y[2 * n + extra],
-        dissipated: y[2 * n + 1 + extra],
+        dissipated: y[2 * n + 1 + extra] + run.contact.released,
         nodes_per_link: run.stats.nodes_per_link,
         motor: elastic.then(|| ([y[2 * n], y[2 * n + 1]], [y[2 * n + 2], y[2 * n + 3]])),
+        peak_contact_force: run.contact.peak_force,
+        contact_time: run.contact.time,
+        impacts: run.contact.impacts,
     })
 }
 
@@ -330,6 +354,7 @@ struct Run {
     /// (m^2 s); zero without.
     static_sag: f64,
     ve_dynamic: f64,
+    contact: ContactRecord,
     stats: SimStats,
     samples: Vec<TrajectorySample>,
     /// The state at the end, in the first S entries (fixed size: no heap on the hot path).
@@ -804,11 +829,19 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
             .ok_or_else(|| no_rest(params.theta_end))?;
         static_sag = d[0].hypot(d[1]);
     }
+    // With a wall: the mode of the start state ([`super::contact`]).
+    let mut contact = ContactRecord::default();
+    let start_time = segments.first().map_or(0.0, |s| s.start);
+    if let Some(wall) = system.wall() {
+        let in_contact = system.wall_gap(start_time, &y).switch > 0.0;
+        wall.set_in_contact(in_contact);
+        contact.impacts += usize::from(in_contact);
+    }
     let mut ve_dynamic = 0.0;
     let mut md_squared: f64 = 0.0;
     let mut residual_squared: f64 = 0.0;
-    let mut peak_torque = [0.0f64; 2];
-    let mut peak_stress = [0.0f64; 2];
+    // Running maxima of |torque1|, |torque2|, sigma_1, sigma_2 and the contact force.
+    let mut peak = [0.0f64; PEAKED];
     let mut stats = SimStats {
         functions_per_link: params.modes,
         ..SimStats::default()
@@ -826,188 +859,226 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
     for segment in segments {
         system.set_segment(segment);
         let in_residual = segment.start >= residual_start * (1.0 - 1e-12);
-        // Right-sided values at the segment start.
-        let start = system.observe(segment.start, &y);
-        let mut g_old = start.deviation.squared();
-        let mut dynamic_old = gravity
-            .as_ref()
-            .map_or(0.0, |r| from_static(r, &start.deviation));
-        let mut tau_old = start.torque;
-        let mut stress_old = start.root_stress;
-        for r in 0..2 {
-            peak_torque[r] = peak_torque[r].max(tau_old[r].abs());
-            peak_stress[r] = peak_stress[r].max(stress_old[r]);
-        }
-        md_squared = md_squared.max(g_old);
-        if in_residual {
-            residual_squared = residual_squared.max(g_old);
-        }
-        let mut joint_old = [0.0f64; 2];
-        if A::ELASTIC_JOINTS {
-            joint_old = system.joint_deflection(segment.start, &y);
-            for r in 0..2 {
-                let squared = joint_old[r] * joint_old[r];
-                joint_squared[r] = joint_squared[r].max(squared);
-                if in_residual {
-                    joint_residual_squared = joint_residual_squared.max(squared);
-                }
+        // Spans between the wall's switches (one span without a wall).
+        let mut span_start = segment.start;
+        let mut segment_steps = 0;
+        loop {
+            // Right-sided values at the span start.
+            let start = system.observe(span_start, &y);
+            let mut g_old = start.deviation.squared();
+            let mut dynamic_old = gravity
+                .as_ref()
+                .map_or(0.0, |r| from_static(r, &start.deviation));
+            let mut peaked_old = peaked(&start);
+            for k in 0..PEAKED {
+                peak[k] = peak[k].max(peaked_old[k]);
             }
-        }
-        while next_sample < times.len() && times[next_sample] <= segment.start {
-            samples.push(sample_at(system, segment.start, &y));
-            next_sample += 1;
-        }
-        let observer = |step: &Step<S>| {
-            // The end stage's by-products (no second evaluation); |d|^2 is the same at `y`.
-            let end = system.observe(step.time(1.0), &step.end_stage);
-            // The midpoint's dynamics (torques, stresses) only where a step could hold a new
-            // peak of one of them; its |d|^2 always.
-            let hold = |r: usize| {
-                (
-                    could_hold_peak(tau_old[r], end.torque[r], peak_torque[r]),
-                    could_hold_peak(stress_old[r], end.root_stress[r], peak_stress[r]),
-                )
-            };
-            let holds = [hold(0), hold(1)];
-            let mid_state = step.interpolate(0.5);
-            let mid = if holds.iter().any(|&(torque, stress)| torque || stress) {
-                Some(system.observe(step.time(0.5), &mid_state))
-            } else {
-                None
-            };
-            let (g_mid, mid_deviation) = match mid {
-                Some(mid) => (mid.deviation.squared(), mid.deviation),
-                None => {
-                    let deviation = system.observe_deviation(step.time(0.5), &mid_state);
-                    (deviation.squared(), deviation)
-                }
-            };
-            let g_new = end.deviation.squared();
-            let g =
-                |theta: f64| system.deflection_squared(step.time(theta), &step.interpolate(theta));
-            let running = if in_residual {
-                residual_squared
-            } else {
-                md_squared
-            };
-            let step_max = step_maximum(g_old, g_mid, g_new, running, g);
-            md_squared = md_squared.max(step_max);
+            md_squared = md_squared.max(g_old);
             if in_residual {
-                residual_squared = residual_squared.max(step_max);
+                residual_squared = residual_squared.max(g_old);
             }
-            g_old = g_new;
-            // ve_dynamic: Simpson's rule on the step's ends and midpoint.
-            if let Some(response) = &gravity {
-                let mid = from_static(response, &mid_deviation);
-                let new = from_static(response, &end.deviation);
-                ve_dynamic += step.h / 6.0 * (dynamic_old + 4.0 * mid + new);
-                dynamic_old = new;
-            }
-            // Torques and root stresses: the same continuous search, one joint at a time; each
-            // refinement sample serves every search.
-            let shared = Cell::new((f64::NAN, Observation::default()));
-            let observe_at = |theta: f64| -> Observation {
-                let (cached_theta, cached) = shared.get();
-                if cached_theta == theta {
-                    return cached;
-                }
-                let observation = system.observe(step.time(theta), &step.interpolate(theta));
-                shared.set((theta, observation));
-                observation
-            };
-            for (r, &(torque, stress)) in holds.iter().enumerate() {
-                let Some(mid) = mid else { break };
-                if torque {
-                    let tau_mid = mid.torque[r];
-                    let peak = step_maximum(
-                        tau_old[r] * tau_old[r],
-                        tau_mid * tau_mid,
-                        end.torque[r] * end.torque[r],
-                        peak_torque[r] * peak_torque[r],
-                        |theta| observe_at(theta).torque[r].powi(2),
-                    );
-                    peak_torque[r] = peak_torque[r].max(peak.sqrt());
-                }
-                if stress {
-                    let stress_mid = mid.root_stress[r];
-                    let peak = step_maximum(
-                        stress_old[r] * stress_old[r],
-                        stress_mid * stress_mid,
-                        end.root_stress[r] * end.root_stress[r],
-                        peak_stress[r] * peak_stress[r],
-                        |theta| observe_at(theta).root_stress[r].powi(2),
-                    );
-                    peak_stress[r] = peak_stress[r].max(peak.sqrt());
-                }
-            }
-            tau_old = end.torque;
-            stress_old = end.root_stress;
-            // Gear twists: the same search.
+            let mut joint_old = [0.0f64; 2];
             if A::ELASTIC_JOINTS {
-                let joint_new = system.joint_deflection(step.time(1.0), &step.y);
-                let joint_mid = system.joint_deflection(step.time(0.5), &step.interpolate(0.5));
+                joint_old = system.joint_deflection(span_start, &y);
                 for r in 0..2 {
-                    let running = if in_residual {
-                        joint_residual_squared
-                    } else {
-                        joint_squared[r]
-                    };
-                    let peak = step_maximum(
-                        joint_old[r] * joint_old[r],
-                        joint_mid[r] * joint_mid[r],
-                        joint_new[r] * joint_new[r],
-                        running,
-                        |theta| {
-                            system.joint_deflection(step.time(theta), &step.interpolate(theta))[r]
-                                .powi(2)
-                        },
-                    );
-                    joint_squared[r] = joint_squared[r].max(peak);
+                    let squared = joint_old[r] * joint_old[r];
+                    joint_squared[r] = joint_squared[r].max(squared);
                     if in_residual {
-                        joint_residual_squared = joint_residual_squared.max(peak);
+                        joint_residual_squared = joint_residual_squared.max(squared);
                     }
                 }
-                joint_old = joint_new;
             }
-            let t_new = step.time(1.0);
-            while next_sample < times.len() && times[next_sample] <= t_new {
-                let theta = ((times[next_sample] - step.t_old) / step.h).clamp(0.0, 1.0);
-                let t = step.time(theta);
-                samples.push(sample_at(system, t, &step.interpolate(theta)));
+            while next_sample < times.len() && times[next_sample] <= span_start {
+                samples.push(sample_at(system, span_start, &y));
                 next_sample += 1;
             }
-        };
-        let (t0, t1) = (segment.start, segment.end);
-        let (y_end, segment_stats) = match params.integrator {
-            Integrator::Dopri5 => integrate(&*system, t0, t1, y, tol, observer),
-            Integrator::VelocityVerlet => {
-                verlet::integrate(&*system, t0, t1, y, tol, A::LAYOUT, observer)
+            let observer = |step: &Step<S>| {
+                // The end stage's by-products (no second evaluation); |d|^2 is the same at `y`.
+                let end = system.observe(step.time(1.0), &step.end_stage);
+                let peaked_end = peaked(&end);
+                // The midpoint's dynamics (torques, stresses, contact force) only where a step
+                // could hold a new peak of one of them; its |d|^2 always.
+                let holds: [bool; PEAKED] = std::array::from_fn(|k| {
+                    // The contact force's only where there is one (no wall, out of contact: 0).
+                    let force = k == CONTACT_FORCE;
+                    could_hold_peak(peaked_old[k], peaked_end[k], peak[k])
+                        && !(force && peaked_old[k].max(peaked_end[k]) == 0.0)
+                });
+                let mid_state = step.interpolate(0.5);
+                let mid = if holds.iter().any(|&h| h) {
+                    Some(system.observe(step.time(0.5), &mid_state))
+                } else {
+                    None
+                };
+                let (g_mid, mid_deviation) = match mid {
+                    Some(mid) => (mid.deviation.squared(), mid.deviation),
+                    None => {
+                        let deviation = system.observe_deviation(step.time(0.5), &mid_state);
+                        (deviation.squared(), deviation)
+                    }
+                };
+                let g_new = end.deviation.squared();
+                let g = |theta: f64| {
+                    system.deflection_squared(step.time(theta), &step.interpolate(theta))
+                };
+                let running = if in_residual {
+                    residual_squared
+                } else {
+                    md_squared
+                };
+                let step_max = step_maximum(g_old, g_mid, g_new, running, g);
+                md_squared = md_squared.max(step_max);
+                if in_residual {
+                    residual_squared = residual_squared.max(step_max);
+                }
+                g_old = g_new;
+                // ve_dynamic: Simpson's rule on the step's ends and midpoint.
+                if let Some(response) = &gravity {
+                    let mid = from_static(response, &mid_deviation);
+                    let new = from_static(response, &end.deviation);
+                    ve_dynamic += step.h / 6.0 * (dynamic_old + 4.0 * mid + new);
+                    dynamic_old = new;
+                }
+                // Torques, root stresses and the contact force: the same continuous search, one
+                // at a time; each refinement sample serves every search.
+                let shared = Cell::new((f64::NAN, Observation::default()));
+                let observe_at = |theta: f64| -> Observation {
+                    let (cached_theta, cached) = shared.get();
+                    if cached_theta == theta {
+                        return cached;
+                    }
+                    let observation = system.observe(step.time(theta), &step.interpolate(theta));
+                    shared.set((theta, observation));
+                    observation
+                };
+                if let Some(mid) = mid {
+                    let peaked_mid = peaked(&mid);
+                    for k in (0..PEAKED).filter(|&k| holds[k]) {
+                        let step_peak = step_maximum(
+                            peaked_old[k] * peaked_old[k],
+                            peaked_mid[k] * peaked_mid[k],
+                            peaked_end[k] * peaked_end[k],
+                            peak[k] * peak[k],
+                            |theta| peaked(&observe_at(theta))[k].powi(2),
+                        );
+                        peak[k] = peak[k].max(step_peak.sqrt());
+                    }
+                }
+                peaked_old = peaked_end;
+                // Gear twists: the same search.
+                if A::ELASTIC_JOINTS {
+                    let joint_new = system.joint_deflection(step.time(1.0), &step.y);
+                    let joint_mid = system.joint_deflection(step.time(0.5), &step.interpolate(0.5));
+                    for r in 0..2 {
+                        let running = if in_residual {
+                            joint_residual_squared
+                        } else {
+                            joint_squared[r]
+                        };
+                        let joint_peak = step_maximum(
+                            joint_old[r] * joint_old[r],
+                            joint_mid[r] * joint_mid[r],
+                            joint_new[r] * joint_new[r],
+                            running,
+                            |theta| {
+                                system.joint_deflection(step.time(theta), &step.interpolate(theta))
+                                    [r]
+                                    .powi(2)
+                            },
+                        );
+                        joint_squared[r] = joint_squared[r].max(joint_peak);
+                        if in_residual {
+                            joint_residual_squared = joint_residual_squared.max(joint_peak);
+                        }
+                    }
+                    joint_old = joint_new;
+                }
+                let t_new = step.time(1.0);
+                while next_sample < times.len() && times[next_sample] <= t_new {
+                    let theta = ((times[next_sample] - step.t_old) / step.h).clamp(0.0, 1.0);
+                    let t = step.time(theta);
+                    samples.push(sample_at(system, t, &step.interpolate(theta)));
+                    next_sample += 1;
+                }
+            };
+            // The wall's switches inside an accepted step end the span there.
+            let events = |step: &Step<S>| {
+                let wall = system.wall()?;
+                locate_switch(wall.in_contact(), |theta| {
+                    system
+                        .wall_gap(step.time(theta), &step.interpolate(theta))
+                        .switch
+                })
+            };
+            let (t0, t1) = (span_start, segment.end);
+            let end = match params.integrator {
+                Integrator::Dopri5 => integrate_until(&*system, t0, t1, y, tol, observer, events),
+                Integrator::VelocityVerlet => {
+                    verlet::integrate_until(&*system, t0, t1, y, tol, A::LAYOUT, observer, events)
+                }
+                Integrator::GeneralizedAlpha => generalized_alpha::integrate_until(
+                    &*system,
+                    t0,
+                    t1,
+                    y,
+                    tol,
+                    A::LAYOUT,
+                    observer,
+                    events,
+                ),
             }
-            Integrator::GeneralizedAlpha => {
-                generalized_alpha::integrate(&*system, t0, t1, y, tol, A::LAYOUT, observer)
+            .map_err(|f| SimError::from_failure(f, params))?;
+            stats.add(&end.stats);
+            y = end.y;
+            g_end = g_old;
+            joint_end = joint_old;
+            if let Some(wall) = system.wall() {
+                if wall.in_contact() {
+                    contact.time += end.t - span_start;
+                }
+                if end.at_event {
+                    // The wall's spring energy at the switch: kept by the wall at a release,
+                    // given back at an onset inside it.
+                    let spring = wall.spring_energy(&system.wall_gap(end.t, &y));
+                    let releasing = wall.in_contact();
+                    contact.released += if releasing { spring } else { -spring };
+                    wall.set_in_contact(!releasing);
+                    contact.impacts += usize::from(!releasing);
+                }
             }
+            segment_steps += end.stats.accepted + end.stats.rejected;
+            if !end.at_event {
+                break;
+            }
+            if segment_steps >= MAX_STEPS_PER_SEGMENT {
+                return Err(SimError::from_failure(
+                    IntegrationFailure::StepLimit {
+                        t: end.t,
+                        steps: segment_steps,
+                    },
+                    params,
+                ));
+            }
+            span_start = end.t;
         }
-        .map_err(|f| SimError::from_failure(f, params))?;
-        stats.add(&segment_stats);
-        y = y_end;
-        g_end = g_old;
-        joint_end = joint_old;
         any_residual |= in_residual;
     }
     if !any_residual {
         residual_squared = g_end;
         joint_residual_squared = joint_end[0].powi(2).max(joint_end[1].powi(2));
     }
+    contact.peak_force = peak[CONTACT_FORCE];
     Ok(Run {
         ve: y[A::VE],
         md_squared,
         residual_squared,
-        peak_torque,
-        peak_stress,
+        peak_torque: [peak[0], peak[1]],
+        peak_stress: [peak[2], peak[3]],
         joint_deflection_squared: joint_squared,
         joint_residual_squared,
         static_sag,
         ve_dynamic,
+        contact,
         stats,
         samples,
         final_state: {
@@ -1016,6 +1087,37 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
             state
         },
     })
+}
+
+/// The outputs searched for their continuous-time maxima: |torque1|, |torque2|, sigma_1,
+/// sigma_2 and the contact force.
+const PEAKED: usize = 5;
+/// The contact force's place among them.
+const CONTACT_FORCE: usize = 4;
+
+#[inline]
+fn peaked(o: &Observation) -> [f64; PEAKED] {
+    [
+        o.torque[0].abs(),
+        o.torque[1].abs(),
+        o.root_stress[0],
+        o.root_stress[1],
+        o.contact_force.max(0.0),
+    ]
+}
+
+/// What a run records of the wall ([`super::contact`]; zeros without one).
+#[derive(Clone, Copy, Debug, Default)]
+struct ContactRecord {
+    /// Largest normal force, N.
+    peak_force: f64,
+    /// Time in contact, s.
+    time: f64,
+    /// Onsets (the start counts as one when the run starts in contact).
+    impacts: usize,
+    /// The spring energy the releases left in the wall less what onsets inside it gave back, J
+    /// ([`super::contact::Wall::spring_energy`]).
+    released: f64,
 }
 
 /// Whether a step whose end values are `a` and `b` can raise the running `peak` of |value|, so

@@ -34,7 +34,7 @@ use serde_json::{Map, Value};
 use crate::analysis::{Estimator, SobolOptions};
 use crate::model::outputs::output_names;
 use crate::model::params::NUMERIC;
-use crate::model::{ArmParams, JointParams, GRAVITY_OUTPUTS, JOINT_OUTPUTS, RIGID_OUTPUTS};
+use crate::model::{ArmParams, JointParams, OutputGroups, RIGID_OUTPUTS};
 use crate::sampling::{Distribution, Factor, FactorSpace, SaltelliOptions, SamplerKind};
 use crate::units::Quantity;
 use json::{display_path, Obj};
@@ -123,18 +123,18 @@ pub enum ModelSpec {
 impl ModelSpec {
     /// Output names the model produces, in the order evaluators write them.
     pub fn output_names(&self) -> &'static [&'static str] {
+        match self.output_groups() {
+            Some(groups) => groups.names(),
+            None => &["y"],
+        }
+    }
+
+    /// The arm's output groups: elastic joints, gravity and a wall add theirs; other studies
+    /// keep the rigid-joint ones (stores hold one value per output). None for analytic models.
+    pub fn output_groups(&self) -> Option<OutputGroups> {
         match self {
-            // Elastic joints and gravity add their outputs; other studies keep the rigid-joint
-            // ones (stores hold one value per output).
-            ModelSpec::FlexibleArm { fixed } => {
-                match (fixed.joints.is_elastic(), fixed.gravity != 0.0) {
-                    (false, false) => &ARM_OUTPUTS,
-                    (true, false) => &ARM_JOINT_OUTPUTS,
-                    (false, true) => &ARM_GRAVITY_OUTPUTS,
-                    (true, true) => &ARM_JOINT_GRAVITY_OUTPUTS,
-                }
-            }
-            _ => &["y"],
+            ModelSpec::FlexibleArm { fixed } => Some(OutputGroups::of(fixed)),
+            _ => None,
         }
     }
 
@@ -159,19 +159,6 @@ impl ModelSpec {
 
 /// The flexible arm's outputs, as columns ([`RIGID_OUTPUTS`]' names).
 pub const ARM_OUTPUTS: [&str; RIGID_OUTPUTS.len()] = output_names(&[&RIGID_OUTPUTS]);
-
-/// The flexible arm's outputs with elastic joints: [`ARM_OUTPUTS`] then [`JOINT_OUTPUTS`].
-pub const ARM_JOINT_OUTPUTS: [&str; RIGID_OUTPUTS.len() + JOINT_OUTPUTS.len()] =
-    output_names(&[&RIGID_OUTPUTS, &JOINT_OUTPUTS]);
-
-/// The flexible arm's outputs with gravity: [`ARM_OUTPUTS`] then [`GRAVITY_OUTPUTS`].
-pub const ARM_GRAVITY_OUTPUTS: [&str; RIGID_OUTPUTS.len() + GRAVITY_OUTPUTS.len()] =
-    output_names(&[&RIGID_OUTPUTS, &GRAVITY_OUTPUTS]);
-
-/// With elastic joints and gravity: [`ARM_JOINT_OUTPUTS`] then [`GRAVITY_OUTPUTS`].
-pub const ARM_JOINT_GRAVITY_OUTPUTS: [&str;
-    RIGID_OUTPUTS.len() + JOINT_OUTPUTS.len() + GRAVITY_OUTPUTS.len()] =
-    output_names(&[&RIGID_OUTPUTS, &JOINT_OUTPUTS, &GRAVITY_OUTPUTS]);
 
 fn analytic_fields(dim: usize) -> Vec<String> {
     (1..=dim).map(|i| format!("x{i}")).collect()
@@ -378,11 +365,12 @@ impl Study {
         let description = top.str("description")?.map(str::to_string);
         let factors_value = top.require("factors")?;
         let varied = stiffness_factors(factors_value);
-        let placeholder: [bool; 2] = std::array::from_fn(|i| {
-            varied[i]
-                && value
-                    .pointer(&format!("/model/fixed/{}", JointParams::FIELDS[i]))
-                    .is_none()
+        let placeholder: [bool; 3] = std::array::from_fn(|i| {
+            let field = JointParams::FIELDS[..2]
+                .get(i)
+                .copied()
+                .unwrap_or("contact_stiffness");
+            varied[i] && value.pointer(&format!("/model/fixed/{field}")).is_none()
         });
         let model_value = top.require("model")?;
         let written = derived::Written::parse(&Obj::new(model_value, "model", MODEL_KEYS)?)?;
@@ -715,16 +703,22 @@ impl FactorSpec {
     }
 }
 
-/// The joints whose stiffness a factor of the study file varies (read before the factors are
-/// parsed: a varied stiffness makes the joint elastic when the fixed set is validated).
-fn stiffness_factors(factors: &Value) -> [bool; 2] {
+/// The joints whose stiffness a factor of the study file varies, then whether one varies the
+/// wall's stiffness (read before the factors are parsed: a varied stiffness makes the joint
+/// elastic, and puts the wall there, when the fixed set is validated).
+fn stiffness_factors(factors: &Value) -> [bool; 3] {
     let fields: Vec<&str> = factors
         .as_array()
         .into_iter()
         .flatten()
         .filter_map(|f| f.get("field").or_else(|| f.get("name"))?.as_str())
         .collect();
-    std::array::from_fn(|i| fields.contains(&JointParams::FIELDS[i]))
+    let varied = |name: &str| fields.contains(&name);
+    [
+        varied(JointParams::FIELDS[0]),
+        varied(JointParams::FIELDS[1]),
+        varied("contact_stiffness"),
+    ]
 }
 
 /// A joint whose stiffness only a factor gives (`placeholder`) is elastic in the study's fixed
@@ -733,7 +727,7 @@ fn stiffness_factors(factors: &Value) -> [bool; 2] {
 fn settle_varied_stiffness(
     model: &mut ModelSpec,
     factors: &[FactorSpec],
-    placeholder: &[bool; 2],
+    placeholder: &[bool; 3],
 ) -> Result<(), StudyError> {
     let ModelSpec::FlexibleArm { fixed } = model else {
         return Ok(());
@@ -742,7 +736,7 @@ fn settle_varied_stiffness(
         let joint = JointParams::FIELDS[..2]
             .iter()
             .position(|n| Some(*n) == f.field.as_deref());
-        if let Some(joint) = joint.filter(|&j| placeholder[j]) {
+        if let Some(joint) = joint.filter(|&j| j < 2 && placeholder[j]) {
             fixed.joints.stiffness[joint] = Some(f.median()?);
         }
         // A factor on the weight puts the arm in a vertical plane: the fixed set holds its median
@@ -759,12 +753,26 @@ fn settle_varied_stiffness(
             }
             fixed.gravity = median;
         }
+        // Likewise a factor on the wall's stiffness: the study has the contact outputs.
+        if f.field.as_deref() == Some("contact_stiffness") {
+            let median = f.median()?;
+            if median <= 0.0 {
+                return Err(StudyError::new(format!(
+                    "factors: \"{}\" varies `contact_stiffness` about a median of {median} N/m; \
+                     allowed: a range of positive stiffnesses (the study's contact outputs are \
+                     chosen from it), or `contact_stiffness` fixed",
+                    f.name
+                )));
+            }
+            fixed.contact_stiffness = median;
+        }
     }
     Ok(())
 }
 
-/// Placeholder stiffness (N m/rad) of a joint that a factor makes elastic, while the fixed set
-/// is validated; replaced by the factor's median once the factors are parsed.
+/// Placeholder stiffness (N m/rad; N/m for the wall) of a joint that a factor makes elastic, or
+/// of a wall a factor gives, while the fixed set is validated; replaced by the factor's median
+/// once the factors are parsed.
 const VARIED_STIFFNESS_PLACEHOLDER: f64 = 1.0;
 
 /// Keys of a study's `model` object (`constants` and `derived` only for the arm).
@@ -772,7 +780,7 @@ const MODEL_KEYS: &[&str] = &["type", "fixed", "constants", "derived"];
 
 fn parse_model(
     value: &Value,
-    placeholder: &[bool; 2],
+    placeholder: &[bool; 3],
     no_derivations: bool,
 ) -> Result<ModelSpec, StudyError> {
     let obj = Obj::new(value, "model", MODEL_KEYS)?;
@@ -794,10 +802,13 @@ fn parse_model(
                     apply_fixed(&mut params, field, v, &fixed.child_path(field))?;
                 }
             }
-            for (joint, &varied) in placeholder.iter().enumerate() {
+            for (joint, &varied) in placeholder[..2].iter().enumerate() {
                 if varied {
                     params.joints.stiffness[joint] = Some(VARIED_STIFFNESS_PLACEHOLDER);
                 }
+            }
+            if placeholder[2] && params.contact_stiffness == 0.0 {
+                params.contact_stiffness = VARIED_STIFFNESS_PLACEHOLDER;
             }
             params
                 .validate()

@@ -81,6 +81,60 @@ impl<const N: usize> ModalArm<N> {
         [rel[0], cfg.tip_deflection1 + rel[1]]
     }
 
+    /// Link 2's tip relative to joint 2 in link 1's frame, R(beta) [L2, v2(L2)], m.
+    #[inline]
+    fn outer(&self, cfg: &Configuration<N>) -> [f64; 2] {
+        rotate(
+            cfg.cos_beta,
+            cfg.sin_beta,
+            [self.length[1], cfg.tip_deflection2],
+        )
+    }
+
+    /// End-effector position p_ee = R(theta1) ([L1, v1(L1)] + R(beta) [L2, v2(L2)]) at a
+    /// configuration whose link-1 angle is `theta1` (rad), inertial frame, m.
+    #[inline]
+    pub fn end_effector_at(&self, cfg: &Configuration<N>, theta1: f64) -> [f64; 2] {
+        let outer = self.outer(cfg);
+        let (s1, c1) = theta1.sin_cos();
+        rotate(
+            c1,
+            s1,
+            [self.length[0] + outer[0], cfg.tip_deflection1 + outer[1]],
+        )
+    }
+
+    /// dp_ee/dQ of [`Self::end_effector_at`], inertial frame (x row, y row): in link 1's frame
+    /// theta1 turns the whole tip, theta2 the outer part, q_1j lifts joint 2 by phi_1j(L1) and
+    /// turns the outer part by phi_1j'(L1), q_2j lifts the tip by phi_2j(L2) across link 2.
+    #[inline]
+    pub fn tip_jacobian<const NQ: usize>(
+        &self,
+        cfg: &Configuration<N>,
+        theta1: f64,
+    ) -> [SVector<f64, NQ>; 2] {
+        const { assert!(NQ == 2 + 2 * N) };
+        let outer = self.outer(cfg);
+        let perp_outer = [-outer[1], outer[0]];
+        let mut columns = [[0.0; 2]; NQ];
+        columns[0] = [-(cfg.tip_deflection1 + outer[1]), self.length[0] + outer[0]];
+        columns[1] = perp_outer;
+        for j in 0..N {
+            let slope = self.tip_slope[0][j];
+            columns[2 + j] = [
+                slope * perp_outer[0],
+                self.tip_value[0][j] + slope * perp_outer[1],
+            ];
+            let lift = self.tip_value[1][j];
+            columns[2 + N + j] = [-lift * cfg.sin_beta, lift * cfg.cos_beta];
+        }
+        let (s1, c1) = theta1.sin_cos();
+        [
+            SVector::from_fn(|r, _| c1 * columns[r][0] - s1 * columns[r][1]),
+            SVector::from_fn(|r, _| s1 * columns[r][0] + c1 * columns[r][1]),
+        ]
+    }
+
     /// Mass matrix M(Q), kg-based (rows/columns: theta1, theta2, q_1j, q_2j).
     pub fn mass_matrix<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> SMatrix<f64, NQ, NQ> {
         self.mass_matrix_at(&self.configuration(q))
@@ -250,12 +304,7 @@ impl<const N: usize> ModalArm<N> {
 
     /// End-effector position p2(L2), m.
     pub fn end_effector<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
-        let cfg = self.configuration(q);
-        let (s1, c1) = q[0].sin_cos();
-        let joint2 = rotate(c1, s1, [self.length[0], cfg.tip_deflection1]);
-        let (s2, c2) = (q[0] + q[1] + self.tip_slope[0].dot(&cfg.q1)).sin_cos();
-        let link2 = rotate(c2, s2, [self.length[1], cfg.tip_deflection2]);
-        [joint2[0] + link2[0], joint2[1] + link2[1]]
+        self.end_effector_at(&self.configuration(q), q[0])
     }
 
     /// End-effector deviation d = p_ee - p_rigid(theta), m (inertial frame).

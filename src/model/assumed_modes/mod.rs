@@ -6,6 +6,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
+use super::contact::Wall;
 use super::formulation::ArmFormulation;
 use super::gravity::rigid_weight_torque;
 use super::integrals::ModalArm;
@@ -31,18 +32,8 @@ impl<const N: usize, const NQ: usize> ArmFormulation<NQ> for ModalArm<N> {
         (self.mass_matrix_at(cfg), self.velocity_forces_at(cfg, qd))
     }
     #[inline]
-    fn link_forces(
-        &self,
-        _cfg: &Configuration<N>,
-        q: &SVector<f64, NQ>,
-        qd: &SVector<f64, NQ>,
-    ) -> SVector<f64, NQ> {
-        let forces = self.elastic_forces(q, qd);
-        if self.gravity == 0.0 {
-            forces
-        } else {
-            forces + self.gravity_forces(q)
-        }
+    fn restoring_forces(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NQ> {
+        self.elastic_forces(q, qd)
     }
     #[inline]
     fn weight_forces(&self, _cfg: &Configuration<N>, q: &SVector<f64, NQ>) -> SVector<f64, NQ> {
@@ -51,6 +42,18 @@ impl<const N: usize, const NQ: usize> ArmFormulation<NQ> for ModalArm<N> {
         } else {
             self.gravity_forces(q)
         }
+    }
+    #[inline]
+    fn end_effector(&self, cfg: &Configuration<N>, q: &SVector<f64, NQ>) -> [f64; 2] {
+        ModalArm::end_effector_at(self, cfg, q[0])
+    }
+    #[inline]
+    fn tip_jacobian(&self, cfg: &Configuration<N>, q: &SVector<f64, NQ>) -> [SVector<f64, NQ>; 2] {
+        ModalArm::tip_jacobian(self, cfg, q[0])
+    }
+    #[inline]
+    fn wall(&self) -> Option<&Wall> {
+        self.wall.as_ref()
     }
     #[inline]
     fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64 {

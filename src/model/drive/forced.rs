@@ -4,6 +4,7 @@
 
 use nalgebra::SVector;
 
+use super::super::contact::{Gap, Wall};
 use super::super::formulation::ArmFormulation;
 use super::super::gravity::{rest, straight};
 use super::super::integrators::{OdeSystem, StateLayout};
@@ -31,6 +32,8 @@ struct Evaluation<const NQ: usize> {
     damping_power: f64,
     /// Discretisation tail; only `with_tail`, 0 otherwise.
     tail: f64,
+    /// The wall's normal force, N; only `with_tail`.
+    contact_force: f64,
 }
 
 impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ForcedArm<'a, A, NQ, S> {
@@ -88,8 +91,13 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ForcedArm<'a, A
             accel: solve_spd(&m, &force),
             torque,
             deviation,
-            damping_power: self.arm.link_damping_power(&qd),
+            damping_power: self.arm.dissipated_power(&cfg, &q, &qd),
             tail: if with_tail { self.arm.tail(&cfg) } else { 0.0 },
+            contact_force: if with_tail {
+                self.arm.contact(&cfg, &q, &qd).map_or(0.0, |c| c.normal)
+            } else {
+                0.0
+            },
         }
     }
 
@@ -119,6 +127,7 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ForcedArm<'a, A
             torque: e.torque,
             root_stress: self.arm.root_stress(e.torque, &e.accel),
             deviation: e.deviation,
+            contact_force: e.contact_force,
         }
     }
 }
@@ -178,6 +187,16 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
 
     fn coordinates(&self, _t: f64, y: &SVector<f64, S>) -> Vec<f64> {
         Self::split(y).0.as_slice().to_vec()
+    }
+
+    fn wall(&self) -> Option<&Wall> {
+        self.arm.wall()
+    }
+
+    #[inline]
+    fn wall_gap(&self, _t: f64, y: &SVector<f64, S>) -> Gap {
+        let (q, qd) = Self::split(y);
+        self.arm.wall_gap(&self.arm.configuration(&q), &q, &qd)
     }
 
     fn at_rest(&self, y: &SVector<f64, S>) -> Option<SVector<f64, S>> {

@@ -9,6 +9,7 @@ use std::cell::Cell;
 
 use nalgebra::{SMatrix, SVector};
 
+use super::contact::{Gap, Wall};
 use super::integrators::OdeSystem;
 use super::integrators::StateLayout;
 use super::params::{ArmParams, DriveKind};
@@ -56,6 +57,11 @@ pub trait ArmSystem<const S: usize>: OdeSystem<S> {
     fn joint_deflection(&self, _t: f64, _y: &SVector<f64, S>) -> [f64; 2] {
         [0.0; 2]
     }
+    /// The wall the end effector can touch, None without one ([`super::contact`]).
+    fn wall(&self) -> Option<&Wall>;
+    /// The end effector against the wall at (t, y)
+    /// ([`ArmFormulation::wall_gap`](super::formulation::ArmFormulation::wall_gap)).
+    fn wall_gap(&self, t: f64, y: &SVector<f64, S>) -> Gap;
     /// Motor angles at (t, y), rad; None for an arm with rigid joints.
     fn motor_angles(&self, _t: f64, _y: &SVector<f64, S>) -> Option<[f64; 2]> {
         None
@@ -72,6 +78,8 @@ pub struct Observation {
     pub root_stress: [f64; 2],
     /// d and the angles it is measured from (|d|^2: [`Deviation::squared`]).
     pub deviation: Deviation,
+    /// The wall's normal force on the end effector, N (0 out of contact).
+    pub contact_force: f64,
 }
 
 /// The end effector's deviation d from the rigid arm at one state, with what it is measured from.

@@ -4,6 +4,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
+use super::super::contact::{Gap, Wall};
 use super::super::formulation::ArmFormulation;
 use super::super::gravity::{rest, straight};
 use super::super::integrators::{OdeSystem, StateLayout};
@@ -38,6 +39,8 @@ struct Evaluation<const NQ: usize, const NF: usize> {
     deviation: Deviation,
     /// Discretisation tail; only for the states the outputs come from (`with_tail`), 0 otherwise.
     tail: f64,
+    /// The wall's normal force, N; only `with_tail`.
+    contact_force: f64,
 }
 
 impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const NF: usize, const S: usize>
@@ -105,6 +108,11 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const NF: usize, const S: usize
             elastic_accel: solve_spd(&m_ff, &rhs),
             deviation,
             tail: if with_tail { self.arm.tail(&cfg) } else { 0.0 },
+            contact_force: if with_tail {
+                self.arm.contact(&cfg, &q, &qd).map_or(0.0, |c| c.normal)
+            } else {
+                0.0
+            },
             joint_weight: [elastic[0], elastic[1]],
             motion,
             mass,
@@ -122,8 +130,8 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const NF: usize, const S: usize
         }
     }
 
-    /// Joint torques from the joint rows, tau = M_rr theta'' + M_rf q_f'' + h_r + dV/dtheta, the
-    /// root stresses they imply and |d|^2.
+    /// Joint torques from the joint rows, tau = M_rr theta'' + M_rf q_f'' + h_r + dV/dtheta -
+    /// (J^T F)_r, the root stresses they imply, |d|^2 and the wall's force.
     #[inline]
     fn observation(&self, e: &Evaluation<NQ, NF>) -> Observation {
         let accel: SVector<f64, NQ> = prescribed_accel(e.motion.accel, &e.elastic_accel);
@@ -136,6 +144,7 @@ impl<'a, A: ArmFormulation<NQ>, const NQ: usize, const NF: usize, const S: usize
             torque,
             root_stress: self.arm.root_stress(torque, &accel),
             deviation: e.deviation,
+            contact_force: e.contact_force,
         }
     }
 
@@ -204,6 +213,16 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const NF: usize, const S: usize> Ar
 
     fn coordinates(&self, t: f64, y: &SVector<f64, S>) -> Vec<f64> {
         self.coordinates_at(t, y).as_slice().to_vec()
+    }
+
+    fn wall(&self) -> Option<&Wall> {
+        self.arm.wall()
+    }
+
+    #[inline]
+    fn wall_gap(&self, t: f64, y: &SVector<f64, S>) -> Gap {
+        let (q, qd) = Self::generalised(&self.profile.eval(t, self.piece), y);
+        self.arm.wall_gap(&self.arm.configuration(&q), &q, &qd)
     }
 
     fn at_rest(&self, y: &SVector<f64, S>) -> Option<SVector<f64, S>> {

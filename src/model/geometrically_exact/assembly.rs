@@ -337,13 +337,53 @@ impl<const N: usize, const NQ: usize, const K: usize> ExactArm<N, NQ, K> {
 
     /// End-effector position r2(L2), inertial frame, m (link 1's root at the origin).
     pub fn end_effector(&self, q: &SVector<f64, NQ>) -> [f64; 2] {
-        let cfg = self.configuration(q);
-        let (s1, c1) = q[0].sin_cos();
+        self.end_effector_at(&self.configuration(q), q[0])
+    }
+
+    /// r2(L2) at a configuration whose link-1 angle is `theta1` (rad), inertial frame, m.
+    #[inline]
+    pub fn end_effector_at(&self, cfg: &Configuration<K>, theta1: f64) -> [f64; 2] {
+        let (s1, c1) = theta1.sin_cos();
         rotate(
             c1,
             s1,
             [cfg.joint[0] + cfg.outer[0], cfg.joint[1] + cfg.outer[1]],
         )
+    }
+
+    /// dr2(L2)/dQ at a configuration whose link-1 angle is `theta1`, inertial frame (x row, y
+    /// row): with r2(L2) = sum_l w_l e(psi_l) over both links' nodes, dr/du_a = sum_l w_l
+    /// e_perp(psi_l) f_a(l) in the reduced coordinates, mapped back by E^T (u' = E^T Q', as h).
+    #[inline]
+    pub fn tip_jacobian(&self, cfg: &Configuration<K>, theta1: f64) -> [SVector<f64, NQ>; 2] {
+        let mut jx = [0.0; NQ];
+        let mut jy = [0.0; NQ];
+        for i in 0..2 {
+            let weights = &self.rule[i].weights;
+            for alpha in 0..N + 1 {
+                let f = &self.f[i][alpha];
+                let (mut x, mut y) = (0.0, 0.0);
+                for k in 0..K {
+                    let a = weights[k] * f[k];
+                    x -= a * cfg.sin[i][k];
+                    y += a * cfg.cos[i][k];
+                }
+                jx[Self::slot(i, alpha)] += x;
+                jy[Self::slot(i, alpha)] += y;
+            }
+        }
+        let (bx, by) = (jx[1], jy[1]);
+        jx[0] += bx;
+        jy[0] += by;
+        for j in 0..N {
+            jx[2 + j] += self.joint_slope[j] * bx;
+            jy[2 + j] += self.joint_slope[j] * by;
+        }
+        let (s1, c1) = theta1.sin_cos();
+        [
+            SVector::from_fn(|r, _| c1 * jx[r] - s1 * jy[r]),
+            SVector::from_fn(|r, _| s1 * jx[r] + c1 * jy[r]),
+        ]
     }
 
     /// Joint 2 position r1(L1), inertial frame, m.

@@ -117,6 +117,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
+use super::contact::Wall;
 use super::formulation::ArmFormulation;
 use super::gravity::rigid_weight_torque;
 use super::profile::JointMotion;
@@ -163,18 +164,8 @@ impl<const N: usize, const NQ: usize, const K: usize> ArmFormulation<NQ> for Exa
         ExactArm::mass_and_velocity_forces(self, cfg, qd)
     }
     #[inline]
-    fn link_forces(
-        &self,
-        cfg: &Configuration<K>,
-        q: &SVector<f64, NQ>,
-        qd: &SVector<f64, NQ>,
-    ) -> SVector<f64, NQ> {
-        let forces = self.design.elastic_forces(q, qd);
-        if self.design.gravity == 0.0 {
-            forces
-        } else {
-            forces + self.gravity_forces(cfg, q[0])
-        }
+    fn restoring_forces(&self, q: &SVector<f64, NQ>, qd: &SVector<f64, NQ>) -> SVector<f64, NQ> {
+        self.design.elastic_forces(q, qd)
     }
     #[inline]
     fn weight_forces(&self, cfg: &Configuration<K>, q: &SVector<f64, NQ>) -> SVector<f64, NQ> {
@@ -183,6 +174,18 @@ impl<const N: usize, const NQ: usize, const K: usize> ArmFormulation<NQ> for Exa
         } else {
             self.gravity_forces(cfg, q[0])
         }
+    }
+    #[inline]
+    fn end_effector(&self, cfg: &Configuration<K>, q: &SVector<f64, NQ>) -> [f64; 2] {
+        ExactArm::end_effector_at(self, cfg, q[0])
+    }
+    #[inline]
+    fn tip_jacobian(&self, cfg: &Configuration<K>, q: &SVector<f64, NQ>) -> [SVector<f64, NQ>; 2] {
+        ExactArm::tip_jacobian(self, cfg, q[0])
+    }
+    #[inline]
+    fn wall(&self) -> Option<&Wall> {
+        self.design.wall.as_ref()
     }
     #[inline]
     fn link_damping_power(&self, qd: &SVector<f64, NQ>) -> f64 {

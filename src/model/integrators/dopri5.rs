@@ -16,8 +16,8 @@
 use nalgebra::SVector;
 
 use super::{
-    error_norm, retry_non_finite, start, step_guard, IntegrationFailure, OdeSystem, Stats, Step,
-    Tolerances,
+    error_norm, hand_over, retry_non_finite, start, step_guard, Events, IntegrationFailure,
+    NoEvents, OdeSystem, SpanEnd, Stats, Step, Tolerances,
 };
 
 // Dormand-Prince 5(4) tableau.
@@ -72,8 +72,23 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
     t_end: f64,
     y0: SVector<f64, S>,
     tol: &Tolerances<S>,
-    mut observer: O,
+    observer: O,
 ) -> Result<(SVector<f64, S>, Stats), IntegrationFailure> {
+    let end = integrate_until(system, t0, t_end, y0, tol, observer, NoEvents)?;
+    Ok((end.y, end.stats))
+}
+
+/// `integrate` up to the first event `events` locates in an accepted step (the step cut there and
+/// observed), or to t_end.
+pub fn integrate_until<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>), E: Events<S>>(
+    system: &F,
+    t0: f64,
+    t_end: f64,
+    y0: SVector<f64, S>,
+    tol: &Tolerances<S>,
+    mut observer: O,
+    mut events: E,
+) -> Result<SpanEnd<S>, IntegrationFailure> {
     let span = t_end - t0;
     let mut stats = Stats::default();
     let mut y = y0;
@@ -134,21 +149,22 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
             rejected_last = false;
             let ydiff = y_new - y;
             let bspl = k1 * h - ydiff;
-            let step = Step {
-                t_old: t,
+            let step = Step::new(
+                t,
                 h,
-                y: y_new,
-                end_stage: y_new,
-                dy: k7,
-                coefficients: [
+                y_new,
+                y_new,
+                [
                     y,
                     ydiff,
                     bspl,
                     ydiff - k7 * h - bspl,
                     (k1 * D1 + k3 * D3 + k4 * D4 + k5 * D5 + k6 * D6 + k7 * D7) * h,
                 ],
-            };
-            observer(&step);
+            );
+            if let Some(end) = hand_over(step, &mut observer, &mut events, &stats) {
+                return Ok(end);
+            }
             y = y_new;
             k1 = k7;
             t = t_new;
@@ -161,5 +177,5 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
         }
         h = h_new.min(span);
     }
-    Ok((y, stats))
+    Ok(SpanEnd::reached(y, t_end, stats))
 }

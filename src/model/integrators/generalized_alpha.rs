@@ -52,8 +52,9 @@
 use nalgebra::{SMatrix, SVector};
 
 use super::{
-    error_norm, position_tolerances, retry_non_finite, start, step_guard, IntegrationFailure,
-    OdeSystem, PiController, StateLayout, Stats, Step, Tolerances,
+    error_norm, hand_over, position_tolerances, retry_non_finite, start, step_guard, Events,
+    IntegrationFailure, NoEvents, OdeSystem, PiController, SpanEnd, StateLayout, Stats, Step,
+    Tolerances,
 };
 
 /// Spectral radius at infinite step of the method: a mode far above 1/h is multiplied by this
@@ -104,8 +105,25 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
     y0: SVector<f64, S>,
     tol: &Tolerances<S>,
     layout: &StateLayout,
-    mut observer: O,
+    observer: O,
 ) -> Result<(SVector<f64, S>, Stats), IntegrationFailure> {
+    let end = integrate_until(system, t0, t_end, y0, tol, layout, observer, NoEvents)?;
+    Ok((end.y, end.stats))
+}
+
+/// `integrate` up to the first event `events` locates in an accepted step (the step cut there and
+/// observed), or to t_end.
+#[allow(clippy::too_many_arguments)]
+pub fn integrate_until<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>), E: Events<S>>(
+    system: &F,
+    t0: f64,
+    t_end: f64,
+    y0: SVector<f64, S>,
+    tol: &Tolerances<S>,
+    layout: &StateLayout,
+    mut observer: O,
+    mut events: E,
+) -> Result<SpanEnd<S>, IntegrationFailure> {
     let c = Coefficients::new(RHO_INFINITY);
     let span = t_end - t0;
     let mut stats = Stats::default();
@@ -334,7 +352,10 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
         }
         if err <= 1.0 {
             stats.accepted += 1;
-            observer(&Step::hermite(t, h, y, &f, y_new, f_new, y_new));
+            let step = Step::hermite(t, h, y, &f, y_new, f_new, y_new);
+            if let Some(end) = hand_over(step, &mut observer, &mut events, &stats) {
+                return Ok(end);
+            }
             f_prev = f;
             h_prev = h;
             y = y_new;
@@ -349,7 +370,7 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
             h = controller.rejected(h, err);
         }
     }
-    Ok((y, stats))
+    Ok(SpanEnd::reached(y, t_end, stats))
 }
 
 /// LU factorisation with partial pivoting of the leading n x n block of `a`, in place (Golub and

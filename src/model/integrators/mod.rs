@@ -52,15 +52,14 @@ pub struct Step<const S: usize> {
     pub h: f64,
     /// y at the step end.
     pub y: SVector<f64, S>,
-    /// The derivative at the step end: f(t_old + h, y) for Dormand-Prince; for velocity Verlet
-    /// the step's velocities and the accelerations of its one evaluation (at the predicted
-    /// velocities, `end_stage`).
-    pub dy: SVector<f64, S>,
     /// The state the method's last stage was evaluated at, whose by-products (torques) a
     /// system keeps (`OdeSystem::rhs_at_step_end`): `y` for Dormand-Prince; for velocity Verlet
     /// `y` with the predicted velocities, O(h^2) from `y` like the method's own error.
     pub end_stage: SVector<f64, S>,
     coefficients: [SVector<f64, S>; 5],
+    /// The share of the method's step this one spans: 1, or less for a step cut at an event
+    /// ([`Step::cut`]); the dense output's own theta is `share` times the step's.
+    share: f64,
 }
 
 impl<const S: usize> Step<S> {
@@ -68,6 +67,7 @@ impl<const S: usize> Step<S> {
     #[inline]
     pub fn interpolate(&self, theta: f64) -> SVector<f64, S> {
         let [r1, r2, r3, r4, r5] = &self.coefficients;
+        let theta = theta * self.share;
         let theta1 = 1.0 - theta;
         r1 + (r2 + (r3 + (r4 + r5 * theta1) * theta) * theta1) * theta
     }
@@ -76,6 +76,7 @@ impl<const S: usize> Step<S> {
     #[inline]
     pub fn interpolate_component(&self, i: usize, theta: f64) -> f64 {
         let c = &self.coefficients;
+        let theta = theta * self.share;
         let theta1 = 1.0 - theta;
         c[0][i] + (c[1][i] + (c[2][i] + (c[3][i] + c[4][i] * theta1) * theta) * theta1) * theta
     }
@@ -99,7 +100,39 @@ impl<const S: usize> Step<S> {
             y: y1,
             end_stage,
             coefficients: [y0, ydiff, bspl, ydiff - d1 * h - bspl, SVector::zeros()],
-            dy: d1,
+            share: 1.0,
+        }
+    }
+
+    /// A step of the method with its dense output (`coefficients`, Hairer's nested form).
+    pub(crate) fn new(
+        t_old: f64,
+        h: f64,
+        y: SVector<f64, S>,
+        end_stage: SVector<f64, S>,
+        coefficients: [SVector<f64, S>; 5],
+    ) -> Step<S> {
+        Step {
+            t_old,
+            h,
+            y,
+            end_stage,
+            coefficients,
+            share: 1.0,
+        }
+    }
+
+    /// The part [0, theta] of this step (an event at theta): the same dense output, its end
+    /// the interpolated state there.
+    pub fn cut(&self, theta: f64) -> Step<S> {
+        let y = self.interpolate(theta);
+        Step {
+            t_old: self.t_old,
+            h: theta * self.h,
+            y,
+            end_stage: y,
+            coefficients: self.coefficients,
+            share: theta * self.share,
         }
     }
 
@@ -108,6 +141,75 @@ impl<const S: usize> Step<S> {
     pub fn time(&self, theta: f64) -> f64 {
         self.t_old + theta * self.h
     }
+}
+
+/// Where an accepted step crosses a switch of the system's right-hand side (a contact's onset or
+/// release, [`super::contact`]), as the fraction of the step at which the state is on the new
+/// side; None where it crosses none. The integrators end their span there, the step cut to it
+/// ([`Step::cut`]), and the caller restarts in the new mode, as at a breakpoint.
+pub trait Events<const S: usize> {
+    fn locate(&mut self, step: &Step<S>) -> Option<f64>;
+}
+
+/// No switches: a span runs to its end.
+pub struct NoEvents;
+
+impl<const S: usize> Events<S> for NoEvents {
+    #[inline]
+    fn locate(&mut self, _step: &Step<S>) -> Option<f64> {
+        None
+    }
+}
+
+impl<const S: usize, F: FnMut(&Step<S>) -> Option<f64>> Events<S> for F {
+    #[inline]
+    fn locate(&mut self, step: &Step<S>) -> Option<f64> {
+        self(step)
+    }
+}
+
+/// How a span ended: at its end time, or at an event.
+#[derive(Clone, Copy, Debug)]
+pub struct SpanEnd<const S: usize> {
+    pub y: SVector<f64, S>,
+    pub t: f64,
+    pub stats: Stats,
+    /// Whether it ended at an event (before the span's end time).
+    pub at_event: bool,
+}
+
+impl<const S: usize> SpanEnd<S> {
+    /// A span that ran to its end time.
+    pub(crate) fn reached(y: SVector<f64, S>, t: f64, stats: Stats) -> SpanEnd<S> {
+        SpanEnd {
+            y,
+            t,
+            stats,
+            at_event: false,
+        }
+    }
+}
+
+/// Hands an accepted step to the observer, shared by the integrators: cut at the event `events`
+/// locates in it (the span then ends there: returned), whole otherwise (None).
+pub(crate) fn hand_over<const S: usize>(
+    step: Step<S>,
+    observer: &mut impl FnMut(&Step<S>),
+    events: &mut impl Events<S>,
+    stats: &Stats,
+) -> Option<SpanEnd<S>> {
+    let Some(theta) = events.locate(&step) else {
+        observer(&step);
+        return None;
+    };
+    let cut = step.cut(theta);
+    observer(&cut);
+    Some(SpanEnd {
+        y: cut.y,
+        t: cut.time(1.0),
+        stats: *stats,
+        at_event: true,
+    })
 }
 
 /// Counters of one integration.

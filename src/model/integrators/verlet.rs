@@ -47,8 +47,8 @@
 use nalgebra::SVector;
 
 use super::{
-    error_norm, position_tolerances, retry_non_finite, start, step_guard, IntegrationFailure,
-    OdeSystem, PiController, Stats, Step, Tolerances,
+    error_norm, hand_over, position_tolerances, retry_non_finite, start, step_guard, Events,
+    IntegrationFailure, NoEvents, OdeSystem, PiController, SpanEnd, Stats, Step, Tolerances,
 };
 
 /// Which state components are positions and where their velocities are: blocks of (position
@@ -65,8 +65,25 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
     y0: SVector<f64, S>,
     tol: &Tolerances<S>,
     layout: &StateLayout,
-    mut observer: O,
+    observer: O,
 ) -> Result<(SVector<f64, S>, Stats), IntegrationFailure> {
+    let end = integrate_until(system, t0, t_end, y0, tol, layout, observer, NoEvents)?;
+    Ok((end.y, end.stats))
+}
+
+/// `integrate` up to the first event `events` locates in an accepted step (the step cut there and
+/// observed), or to t_end.
+#[allow(clippy::too_many_arguments)]
+pub fn integrate_until<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>), E: Events<S>>(
+    system: &F,
+    t0: f64,
+    t_end: f64,
+    y0: SVector<f64, S>,
+    tol: &Tolerances<S>,
+    layout: &StateLayout,
+    mut observer: O,
+    mut events: E,
+) -> Result<SpanEnd<S>, IntegrationFailure> {
     let span = t_end - t0;
     let mut stats = Stats::default();
     let position_tol = position_tolerances(tol, layout);
@@ -117,7 +134,10 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
         non_finite_in_a_row = 0;
         if err <= 1.0 {
             stats.accepted += 1;
-            observer(&Step::hermite(t, h, y, &d, y_new, d_new, y_stage));
+            let step = Step::hermite(t, h, y, &d, y_new, d_new, y_stage);
+            if let Some(end) = hand_over(step, &mut observer, &mut events, &stats) {
+                return Ok(end);
+            }
             y = y_new;
             f = f_new;
             d = d_new;
@@ -129,5 +149,5 @@ pub fn integrate<const S: usize, F: OdeSystem<S>, O: FnMut(&Step<S>)>(
             h = controller.rejected(h, err);
         }
     }
-    Ok((y, stats))
+    Ok(SpanEnd::reached(y, t_end, stats))
 }
