@@ -249,3 +249,67 @@ fn contact_outputs_converge_with_the_tolerance() {
     assert_eq!(coarse.impacts, fine.impacts);
     assert!(time < 1e-4 && force < 1e-4, "{time:e} {force:e}");
 }
+
+/// Truth: an independent geometrically exact code with its own contact. Exudyn 1.13 (32
+/// Simo-Reissner elements per link, generalized-alpha at fixed steps; the wall a load whose user
+/// function reads the tip node's position and velocity, onsets found to within a step;
+/// `tests/fixtures/make_exudyn_contact_reference.py` writes `exudyn_contact_reference.json`) on
+/// the vertical-contact study's task: the prescribed 0 -> 90 deg manoeuvre under gravity from
+/// rest into a wall 5 mm inside the rigid end pose, k = 1e4 N/m, c = 2 N s/m, no friction,
+/// undamped links; the stiff corner (one impact, then pushing), the stepped design (13 impacts)
+/// and the mid design (15, curling to md 0.93 m). flexsa at the study's settings (geometrically
+/// exact, velocity Verlet at rtol 2e-3), measured: ve within 0.63 %, md within 0.33 %, the peak
+/// contact force within 1.5 %; the issue's targets (3 % md, 5 % ve and peak force) asserted.
+/// The assumed-modes formulation meets them on the stiff corner (ve 1.2 %, md 0.54 %, peak 0.3 %)
+/// but not beyond: on the stepped design its peak force is 11 % high (its bounces differ), and
+/// on the mid design's curls it is outside its validity (peak force 2x).
+#[test]
+fn vertical_contact_matches_the_exudyn_peer() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/exudyn_contact_reference.json"
+    );
+    let fixture: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let study = concat!(env!("CARGO_MANIFEST_DIR"), "/studies/vertical-contact.json");
+    let study = flexsa::study::Study::load(std::path::Path::new(study)).unwrap();
+    let flexsa::study::ModelSpec::FlexibleArm { fixed } = &study.model else {
+        unreachable!("vertical-contact is an arm study")
+    };
+    let cases = fixture["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 3);
+    for case in cases {
+        let name = case["name"].as_str().unwrap();
+        for formulation in ["geometrically_exact", "assumed_modes"] {
+            if formulation == "assumed_modes" && name != "stiff_corner" {
+                continue;
+            }
+            let mut p = (**fixed).clone();
+            p.set("formulation", formulation).unwrap();
+            for key in ["L1", "T1", "W1", "L2", "T2", "W2"] {
+                p.set_value(key, case["design"][key].as_f64().unwrap())
+                    .unwrap();
+            }
+            for key in ["wall_x", "contact_stiffness", "contact_damping", "gravity"] {
+                p.set_value(key, case[key].as_f64().unwrap()).unwrap();
+            }
+            p.set_value("contact_friction", 0.0).unwrap();
+            p.set_value("zeta", 0.0).unwrap();
+            let o = simulate(&p).unwrap();
+            let error = |ours: f64, key: &str| ours / case[key].as_f64().unwrap() - 1.0;
+            let (ve, md) = (error(o.ve, "ve"), error(o.md, "md"));
+            let force = error(o.peak_contact_force.unwrap(), "peak_contact_force");
+            println!(
+                "{name} {formulation}: ve {ve:+.2e}, md {md:+.2e}, peak force {force:+.2e}; \
+                 contact {:.4} s against {:.4} s, {:?} impacts against {}",
+                o.contact_time.unwrap(),
+                case["contact_time"].as_f64().unwrap(),
+                o.impacts,
+                case["impacts"]
+            );
+            assert!(ve.abs() < 0.05, "{name} {formulation}: ve {ve:e}");
+            assert!(md.abs() < 0.03, "{name} {formulation}: md {md:e}");
+            assert!(force.abs() < 0.05, "{name} {formulation}: force {force:e}");
+        }
+    }
+}

@@ -48,7 +48,8 @@ fn shipped_studies_are_valid() {
             "korayem2013-pd",
             "korayem2013-torque",
             "korayem2013-vertical",
-            "quick"
+            "quick",
+            "vertical-contact"
         ]
     );
 }
