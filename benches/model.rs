@@ -455,8 +455,65 @@ fn gravity(c: &mut Criterion) {
     group.finish();
 }
 
+/// Issue 29's contact cost target (at most 2x a run without): the vertical-contact study's
+/// settings (korayem2013's in a vertical plane, the wall 5 mm inside the rigid end pose, 1e4
+/// N/m) on the mid design and the stiff corner, with the wall against the same run without it,
+/// and a wall never reached (the switches' sampling alone).
+/// `cargo bench --bench model -- contact/`
+fn contact(c: &mut Criterion) {
+    let path = format!(
+        "{}/studies/vertical-contact.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let loaded = flexsa::study::Study::load(std::path::Path::new(&path)).expect("shipped study");
+    let flexsa::study::ModelSpec::FlexibleArm { fixed } = &loaded.model else {
+        unreachable!("vertical-contact is an arm study")
+    };
+    let mut group = c.benchmark_group("contact");
+    group.sample_size(30);
+    for (name, length, thickness, width) in
+        [("mid", 0.8, 0.0025, 0.055), ("stiff", 0.2, 0.004, 0.07)]
+    {
+        let mut walled = (**fixed).clone();
+        for link in ["1", "2"] {
+            walled.set_value(&format!("L{link}"), length).unwrap();
+            walled.set_value(&format!("T{link}"), thickness).unwrap();
+            walled.set_value(&format!("W{link}"), width).unwrap();
+        }
+        walled.set_value("contact_stiffness", 1e4).unwrap();
+        walled.set_value("wall_x", 0.005 - length).unwrap();
+        let mut unreached = walled.clone();
+        unreached.set_value("wall_x", -10.0).unwrap();
+        let mut without = walled.clone();
+        for field in [
+            "contact_stiffness",
+            "contact_damping",
+            "contact_friction",
+            "wall_x",
+        ] {
+            without.set_value(field, 0.0).unwrap();
+        }
+        for (case, p) in [
+            ("without", without),
+            ("unreached", unreached),
+            ("wall", walled),
+        ] {
+            let (outputs, stats) = simulate_with_stats(&p).unwrap();
+            println!(
+                "{name}_{case}: {} right-hand sides, {:?} impacts",
+                stats.rhs_evaluations, outputs.impacts
+            );
+            group.bench_function(format!("{name}_{case}"), |b| {
+                b.iter(|| simulate(black_box(&p)).unwrap())
+            });
+        }
+    }
+    group.finish();
+}
+
 criterion_group!(
     benches,
+    contact,
     gravity,
     stiff_gears,
     drives,

@@ -21,7 +21,7 @@
 //! The wall never pulls: the end effector is in contact while delta > 0 and k delta + c delta' >
 //! 0, i.e. while the switching function s = min(delta, delta + (c/k) delta') (m) is positive.
 //! Inside each mode the force is smooth; the switches are events: every accepted step samples s
-//! on its dense output, a sign change is located by the Illinois method to [`EVENT_TOLERANCE`]
+//! on its dense output ([`SWITCH_SAMPLES`]), a sign change is located by the Illinois method to [`EVENT_TOLERANCE`]
 //! of the step, the step is cut there and the integration restarts in the other mode, as at the
 //! profile's breakpoints ([`super::integrators::Events`]). So onsets and releases are neither
 //! found late by a step's end point nor smeared by the integrator's error control, and
@@ -185,20 +185,19 @@ impl Wall {
 }
 
 /// Where in a step the switching function `s(theta)` (theta in [0, 1] over the step) first
-/// leaves the side of the current mode (`in_contact`: s > 0): sampled at the quarter points, the
-/// first sign change located by the Illinois method to [`EVENT_TOLERANCE`]; the fraction of the
-/// step returned is the bracket's end on the new side, so the state there is in the new mode.
-/// The step starts on the mode's side (the previous step's end, or the span's start in the new
-/// mode).
+/// leaves the side of the current mode (`in_contact`: s > 0): sampled at the step's midpoint and
+/// end ([`SWITCH_SAMPLES`]), the first sign change located by the Illinois method to
+/// [`EVENT_TOLERANCE`]; the fraction of the step returned is the bracket's end on the new side, so
+/// the state there is in the new mode. The step starts on the mode's side (the previous step's
+/// end, or the span's start in the new mode).
 pub fn locate_switch(in_contact: bool, s: impl Fn(f64) -> f64) -> Option<f64> {
     let outside = |value: f64| (value > 0.0) != in_contact;
     let mut a = 0.0;
     let mut sa = f64::NAN;
-    for k in 1..=4 {
-        let b = 0.25 * k as f64;
+    for (k, b) in SWITCH_SAMPLES.into_iter().enumerate() {
         let sb = s(b);
         if outside(sb) {
-            if k == 1 {
+            if k == 0 {
                 sa = s(0.0);
             }
             return Some(illinois(a, sa, b, sb, &s, outside));
@@ -207,6 +206,12 @@ pub fn locate_switch(in_contact: bool, s: impl Fn(f64) -> f64) -> Option<f64> {
     }
     None
 }
+
+/// Where each accepted step samples the switching function, as fractions of it. A contact that
+/// begins and ends between two samples is missed (a graze shorter than half a step); the
+/// samples cost a configuration each, so their number is the price of a wall the arm never
+/// reaches (benches/model.rs, `contact/`; docs/performance.md).
+pub const SWITCH_SAMPLES: [f64; 2] = [0.5, 1.0];
 
 /// Regula falsi with the Illinois modification on a bracket [a, b], a inside the mode and b
 /// outside it; returns the end of the final bracket outside it.
