@@ -470,6 +470,13 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
         self.arm.wall()
     }
 
+    fn set_in_contact(&self, in_contact: bool) {
+        if let Some(wall) = self.arm.wall() {
+            wall.set_in_contact(in_contact);
+        }
+        self.observed.forget();
+    }
+
     #[inline]
     fn wall_gap(&self, t: f64, y: &SVector<f64, S>) -> Gap {
         let reference = self.profile.eval(t, self.piece);

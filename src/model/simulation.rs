@@ -832,9 +832,9 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
     // With a wall: the mode of the start state ([`super::contact`]).
     let mut contact = ContactRecord::default();
     let start_time = segments.first().map_or(0.0, |s| s.start);
-    if let Some(wall) = system.wall() {
+    if system.wall().is_some() {
         let in_contact = system.wall_gap(start_time, &y).switch > 0.0;
-        wall.set_in_contact(in_contact);
+        system.set_in_contact(in_contact);
         contact.impacts += usize::from(in_contact);
     }
     let mut ve_dynamic = 0.0;
@@ -1042,7 +1042,7 @@ fn run_segments<const S: usize, A: ArmSystem<S>>(
                     let spring = wall.spring_energy(&system.wall_gap(end.t, &y));
                     let releasing = wall.in_contact();
                     contact.released += if releasing { spring } else { -spring };
-                    wall.set_in_contact(!releasing);
+                    system.set_in_contact(!releasing);
                     contact.impacts += usize::from(!releasing);
                 }
             }

@@ -59,6 +59,9 @@ pub trait ArmSystem<const S: usize>: OdeSystem<S> {
     }
     /// The wall the end effector can touch, None without one ([`super::contact`]).
     fn wall(&self) -> Option<&Wall>;
+    /// Puts the integration into or out of the wall's contact mode: the wall's mode, and no
+    /// observation remembered from the other mode (the same state observes differently in it).
+    fn set_in_contact(&self, in_contact: bool);
     /// The end effector against the wall at (t, y)
     /// ([`ArmFormulation::wall_gap`](super::formulation::ArmFormulation::wall_gap)).
     fn wall_gap(&self, t: f64, y: &SVector<f64, S>) -> Gap;
@@ -143,6 +146,13 @@ impl<const S: usize> Observed<S> {
         };
         self.track(tail);
         observation
+    }
+
+    /// Drops the remembered observation (the wall's mode changed).
+    #[inline]
+    pub fn forget(&self) {
+        let (_, y, observation, tail) = self.latest.get();
+        self.latest.set((f64::NAN, y, observation, tail));
     }
 
     /// Folds the tail of a state the outputs come from into the largest.

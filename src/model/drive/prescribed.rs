@@ -219,6 +219,13 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const NF: usize, const S: usize> Ar
         self.arm.wall()
     }
 
+    fn set_in_contact(&self, in_contact: bool) {
+        if let Some(wall) = self.arm.wall() {
+            wall.set_in_contact(in_contact);
+        }
+        self.observed.forget();
+    }
+
     #[inline]
     fn wall_gap(&self, t: f64, y: &SVector<f64, S>) -> Gap {
         let (q, qd) = Self::generalised(&self.profile.eval(t, self.piece), y);
