@@ -186,8 +186,8 @@ fn drives_fixture() -> Value {
 
 /// A drives-fixture run's design as flexsa parameters at the shipped settings of its drive:
 /// geometrically exact, the default basis and number of functions (`default_modes`), and the
-/// integrator settings of the shipped study of that drive (korayem2013-torque's rtol;
-/// korayem2013-pd: the default rtol 1e-6).
+/// integrator settings of the shipped study of that drive (korayem2013-torque's and
+/// korayem2013-pd's integrator and rtol).
 fn drive_params(run: &Value) -> ArmParams {
     let mut p = ArmParams::default();
     let mut angles = [[0.0; 2]; 2];
@@ -211,21 +211,26 @@ fn drive_params(run: &Value) -> ArmParams {
             .unwrap();
     }
     p.set("formulation", "geometrically_exact").unwrap();
-    if p.drive == flexsa::model::DriveKind::Torque {
-        p.set_value("rtol", shipped_rtol("korayem2013-torque"))
-            .unwrap();
+    let shipped = match p.drive {
+        flexsa::model::DriveKind::Torque => Some(shipped_fixed("korayem2013-torque")),
+        flexsa::model::DriveKind::Pd => Some(shipped_fixed("korayem2013-pd")),
+        flexsa::model::DriveKind::Prescribed => None,
+    };
+    if let Some(fixed) = shipped {
+        p.integrator = fixed.integrator;
+        p.rtol = fixed.rtol;
     }
     p
 }
 
-/// The rtol a shipped study fixes (studies/NAME.json).
-fn shipped_rtol(name: &str) -> f64 {
+/// The fixed model settings of a shipped study (studies/NAME.json).
+fn shipped_fixed(name: &str) -> ArmParams {
     let path = format!("{}/studies/{name}.json", env!("CARGO_MANIFEST_DIR"));
     let study = flexsa::study::Study::load(std::path::Path::new(&path)).unwrap();
-    let flexsa::study::ModelSpec::FlexibleArm { fixed } = &study.model else {
+    let flexsa::study::ModelSpec::FlexibleArm { fixed } = study.model else {
         panic!("{name} is an arm study")
     };
-    fixed.rtol
+    *fixed
 }
 
 /// Issue 25's targets on the torque and PD drives against the converged Exudyn peer
@@ -239,9 +244,10 @@ fn shipped_rtol(name: &str) -> f64 {
 /// fixture) and is no truth at the percent level: those are printed only. Measured (torque: 3
 /// functions, pd: 2): ve within 0.6 %, md within 0.9 %, stresses within 1.9 %, angles within
 /// 1.0 % of travel; with 2 functions under torque md was +7 to +13 %. Not met: link 1's root
-/// stress of the PD arm with a payload, +13.0 % (the peak comes right after a jump of the
-/// feed-forward torque, where the truncated links answer with a hub acceleration that a
-/// continuum does not have: 3, 4, 6 functions give -0.02, +5.3, +2.1 %); held to 14 %.
+/// stress of the PD arm with a payload, +13.8 % (+13.0 % under Dormand-Prince at rtol 1e-6;
+/// the peak comes right after a jump of the feed-forward torque, where the truncated links
+/// answer with a hub acceleration that a continuum does not have: 3, 4, 6 functions give
+/// -0.02, +5.3, +2.1 %); held to 14 %.
 #[test]
 fn torque_and_pd_drives_agree_with_exudyn() {
     let f = drives_fixture();

@@ -135,6 +135,10 @@ const fn m(
 /// 1e5 N m/rad, N = 64): its numerical dissipation of the stiff designs' vibration makes it need
 /// tight tolerances (ve and md: 8.2e-3 at rtol 1e-5, 1.8e-3 at 1e-6, 5.8e-4 at 1e-7), and
 /// the gears' twist tighter still (6.9e-3 at 1e-7), so that study ships ve and md at rtol 1e-6.
+/// On the pd drive (korayem2013-pd, N = 128) the same method moves the findings by 1.3e-3 at
+/// rtol 1e-4, 4.9e-5 at 1e-5 and 1.1e-5 at 1e-6: the drive's stiffness is its loop's (kd over
+/// a small joint inertia), which the implicit method steps over, so that study ships it at
+/// rtol 1e-5 (holding to any N it can reach).
 pub const MEASURED: &[Measurement] = &[
     m(
         (ArmKind::Prescribed, 2),
@@ -270,6 +274,28 @@ pub const MEASURED: &[Measurement] = &[
     )
     .without_twist(),
     m((ArmKind::Pd, 2), Integrator::Dopri5, 1e-3, 128, 8.6e-8),
+    // The implicit method on the pd drive, against Dormand-Prince at rtol 1e-8 of this build.
+    m(
+        (ArmKind::Pd, 2),
+        Integrator::GeneralizedAlpha,
+        1e-6,
+        128,
+        1.071e-5,
+    ),
+    m(
+        (ArmKind::Pd, 2),
+        Integrator::GeneralizedAlpha,
+        1e-5,
+        128,
+        4.874e-5,
+    ),
+    m(
+        (ArmKind::Pd, 2),
+        Integrator::GeneralizedAlpha,
+        1e-4,
+        128,
+        1.291e-3,
+    ),
     m((ArmKind::Torque, 2), Integrator::Dopri5, 1e-7, 128, 1.67e-3),
     m((ArmKind::Torque, 2), Integrator::Dopri5, 1e-6, 128, 8.2e-3),
     m((ArmKind::Torque, 2), Integrator::Dopri5, 1e-3, 128, 2.9e-2),
