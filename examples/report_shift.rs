@@ -5,8 +5,11 @@
 //! every list of design indices (the trade-offs' Pareto fronts, the ratio's bins) must match.
 //!
 //! Run: cargo run --release --example report_shift -- REFERENCE.report.json OTHER.report.json
+//! [--without OUTPUT,...]
 //! Prints the largest shifts per section and exits 1 if an interval estimate moved by more than
-//! 1 % of its half-width or a design list differs.
+//! 1 % of its half-width or a design list differs. `--without` leaves the findings of the named
+//! outputs out (every path with the output's name as a component): the rule's measurements
+//! without the outputs most sensitive to the tolerance (`src/study/tolerance.rs`).
 
 use serde_json::Value;
 
@@ -87,8 +90,17 @@ fn main() {
             .expect("JSON report")
     };
     let (reference, other) = (load(&args[0]), load(&args[1]));
+    let without: Vec<&str> = match args.get(2).map(String::as_str) {
+        Some("--without") => args[3].split(',').collect(),
+        _ => Vec::new(),
+    };
     let mut out = Shifts::default();
     walk(&reference, &other, "", &mut out);
+    // A path's components: `.outputs.impacts.first_order.T2`, `.convergence.impacts[0]...`.
+    let kept = |path: &String| !path.split(['.', '[']).any(|part| without.contains(&part));
+    out.intervals.retain(|(_, p)| kept(p));
+    out.numbers.retain(|(_, p)| kept(p));
+    out.mismatches.retain(|p| kept(p));
     for section in [".outputs", ".ratio", ".tradeoffs", ".convergence"] {
         let mut intervals: Vec<_> = out
             .intervals

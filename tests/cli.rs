@@ -61,6 +61,17 @@ fn validate_applies_the_tolerance_rule() {
             && text.contains("1.1e-2 of their half-widths at N = 16384"),
         "{text}"
     );
+    // vertical-contact: Dormand-Prince at rtol 1e-6, measured at 3.447e-4 without its contact
+    // time and impacts (at N = 128: 9.75e-4 at its N = 1024, holding to floor(128 (1e-2 /
+    // 3.447e-4)^2) = 107727) and at 0.149 with them: warned of, naming them.
+    let o = flexsa(&["validate", &study_path("vertical-contact")]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("warning: integration tolerance: dopri5 at rtol 1e-6")
+            && text.contains("the findings of contact_time, impacts")
+            && text.contains("without them 9.7e-4 (holds up to N = 107727)"),
+        "{text}"
+    );
 }
 
 #[test]

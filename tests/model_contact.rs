@@ -258,9 +258,9 @@ fn contact_outputs_converge_with_the_tolerance() {
 /// rest into a wall 5 mm inside the rigid end pose, k = 1e4 N/m, c = 2 N s/m, no friction,
 /// undamped links; the stiff corner (one impact, then pushing), the stepped design (13 impacts)
 /// and the mid design (15, curling to md 0.93 m). flexsa at the study's settings (geometrically
-/// exact, velocity Verlet at rtol 2e-3), measured: ve within 0.63 %, md within 0.33 %, the peak
-/// contact force within 1.5 %; the targets (3 % md, 5 % ve and peak force) asserted.
-/// The assumed-modes formulation meets them on the stiff corner (ve 1.2 %, md 0.54 %, peak 0.3 %)
+/// exact, Dormand-Prince at rtol 1e-6), measured: ve within 0.63 %, md within 0.34 %, the peak
+/// contact force within 1.4 %; the targets (3 % md, 5 % ve and peak force) asserted.
+/// The assumed-modes formulation meets them on the stiff corner (ve 1.2 %, md 0.56 %, peak 0.3 %)
 /// but not beyond: on the stepped design its peak force is 11 % high (its bounces differ), and
 /// on the mid design's curls it is outside its validity (peak force 2x).
 #[test]

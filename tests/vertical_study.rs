@@ -128,11 +128,11 @@ fn vertical_contact_findings() {
         (top.as_str(), rounded(value, 2).as_str()),
         ("L1:T1", "0.10")
     );
-    // The residual vibration: L2 0.47, then T1 and L1; the wall's stiffness ST 0.011.
+    // The residual vibration: L2 0.47, then T1 and L1; the wall's stiffness ST 0.010.
     assert_eq!(rounded(index("residual", "first_order", "L2"), 2), "0.47");
     assert_eq!(
         rounded(index("residual", "total_order", "contact_stiffness"), 3),
-        "0.011"
+        "0.010"
     );
     // ve as in korayem2013-vertical: T1 0.224, L2 0.430, the wall 0.000.
     assert_eq!(
@@ -175,10 +175,10 @@ fn vertical_contact_findings() {
     assert_eq!(impacts[impacts.len() / 2], 4.0);
     let mean = report["outputs"][force]["mean"].as_f64().unwrap();
     assert_eq!(rounded(mean, 0), "84");
-    // 0 failed; 15.7 % above yield; ve still rises with R.
+    // 0 failed; 16.0 % above yield; ve still rises with R.
     assert_eq!(report["sampling"]["failed"], 0);
     let above = report["flags"]["above_yield"]["fraction"].as_f64().unwrap();
-    assert_eq!(rounded(100.0 * above, 1), "15.7");
+    assert_eq!(rounded(100.0 * above, 1), "16.0");
     assert_eq!(
         report["ratio"]["outputs"]["ve"]["optimum_median"]["interior"],
         false

@@ -36,7 +36,8 @@ use super::{ModelSpec, Study};
 /// The rule's bound: largest shift of any finding, as a fraction of its interval half-width.
 pub const MAX_SHIFT: f64 = 1e-2;
 
-/// The kinds of arm the measurements distinguish: the drive, and whether joints are elastic.
+/// The kinds of arm the measurements distinguish: the drive, whether joints are elastic, and
+/// whether there is a wall.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ArmKind {
     Prescribed,
@@ -45,11 +46,22 @@ pub enum ArmKind {
     Torque,
     /// A full-dynamics drive with elastic joints: no shipped study, never measured.
     ForcedElasticJoints,
+    /// The prescribed drive with rigid joints and a wall (studies/vertical-contact.json).
+    PrescribedWall,
+    /// A wall with another drive or elastic joints: no shipped study, never measured.
+    OtherWall,
 }
 
 impl ArmKind {
     pub fn of(params: &ArmParams) -> ArmKind {
-        match (params.drive, params.joints.is_elastic()) {
+        let elastic = params.joints.is_elastic();
+        if params.wall().is_some() {
+            return match (params.drive, elastic) {
+                (DriveKind::Prescribed, false) => ArmKind::PrescribedWall,
+                _ => ArmKind::OtherWall,
+            };
+        }
+        match (params.drive, elastic) {
             (DriveKind::Prescribed, false) => ArmKind::Prescribed,
             (DriveKind::Prescribed, true) => ArmKind::PrescribedElasticJoints,
             (DriveKind::Pd, false) => ArmKind::Pd,
@@ -65,6 +77,8 @@ impl ArmKind {
             ArmKind::Pd => "the pd drive",
             ArmKind::Torque => "the torque drive",
             ArmKind::ForcedElasticJoints => "a full-dynamics drive with elastic joints",
+            ArmKind::PrescribedWall => "the prescribed drive with a wall",
+            ArmKind::OtherWall => "a wall with the pd or torque drive or elastic joints",
         }
     }
 }
@@ -80,19 +94,30 @@ pub struct Measurement {
     pub rtol: f64,
     pub base_samples: usize,
     pub shift: f64,
-    /// Whether the findings measured include the gears' twist (`joint_deflection1/2`,
-    /// `joint_residual`): a difference of two angles each held to rtol of itself, so more
-    /// sensitive to the tolerance than ve and md once the gears are stiff. A measurement with
-    /// it also covers a study without those outputs (it is the more sensitive); one without it
-    /// covers only such studies.
-    pub gear_twist: bool,
+    /// Whether the findings measured include the outputs most sensitive to the tolerance
+    /// ([`SENSITIVE_OUTPUTS`]). A measurement with them also covers a study without those
+    /// outputs (they are the more sensitive); one without them covers only such studies.
+    pub sensitive: bool,
 }
 
+/// The outputs more sensitive to the tolerance than ve and md, measured apart: the gears'
+/// twist (a difference of two angles each held to rtol of itself, once the gears are stiff)
+/// and the wall's contact time and impact count (where the tip grazes the wall, a bounce more
+/// or less: at N = 128 they move the vertical-contact findings by 6e-2 of a half-width even
+/// between Dormand-Prince at rtol 1e-7 and 1e-8).
+pub const SENSITIVE_OUTPUTS: [&str; 5] = [
+    "joint_deflection1",
+    "joint_deflection2",
+    "joint_residual",
+    "contact_time",
+    "impacts",
+];
+
 impl Measurement {
-    /// The same measurement, of findings without the gears' twist.
-    const fn without_twist(self) -> Measurement {
+    /// The same measurement, of findings without the [`SENSITIVE_OUTPUTS`].
+    const fn without_sensitive(self) -> Measurement {
         Measurement {
-            gear_twist: false,
+            sensitive: false,
             ..self
         }
     }
@@ -112,10 +137,13 @@ const fn m(
         rtol,
         base_samples,
         shift,
-        // Every elastic-joint study measured has its gears' twist among its outputs.
-        gear_twist: matches!(
+        // Every elastic-joint and wall study measured has sensitive outputs among its own.
+        sensitive: matches!(
             kind,
-            ArmKind::PrescribedElasticJoints | ArmKind::ForcedElasticJoints
+            ArmKind::PrescribedElasticJoints
+                | ArmKind::ForcedElasticJoints
+                | ArmKind::PrescribedWall
+                | ArmKind::OtherWall
         ),
     }
 }
@@ -135,6 +163,12 @@ const fn m(
 /// 1e5 N m/rad, N = 64): its numerical dissipation of the stiff designs' vibration makes it need
 /// tight tolerances (ve and md: 8.2e-3 at rtol 1e-5, 1.8e-3 at 1e-6, 5.8e-4 at 1e-7), and
 /// the gears' twist tighter still (6.9e-3 at 1e-7), so that study ships ve and md at rtol 1e-6.
+/// With a wall (the vertical-contact study, N = 128): velocity Verlet at korayem2013's rtol 2e-3
+/// moves ve and the residual by half a half-width (0.51) and the contact time and impacts by
+/// 2.2; Dormand-Prince holds ve, the residual and the peak contact force at rtol 1e-6 (3.4e-4;
+/// 2.3e-3 at 1e-5, holding only to N = 2503), so that study ships it; its contact time and
+/// impacts stay above the rule at every rtol measured (0.15 at 1e-6, 6.2e-2 at 1e-7), so
+/// `validate` warns of them.
 /// On the pd drive (korayem2013-pd, N = 128) the same method moves the findings by 1.3e-3 at
 /// rtol 1e-4, 4.9e-5 at 1e-5 and 1.1e-5 at 1e-6: the drive's stiffness is its loop's (kd over
 /// a small joint inertia), which the implicit method steps over, so that study ships it at
@@ -240,7 +274,7 @@ pub const MEASURED: &[Measurement] = &[
         64,
         5.793e-4,
     )
-    .without_twist(),
+    .without_sensitive(),
     m(
         (ArmKind::PrescribedElasticJoints, 2),
         Integrator::GeneralizedAlpha,
@@ -248,7 +282,7 @@ pub const MEASURED: &[Measurement] = &[
         64,
         1.773e-3,
     )
-    .without_twist(),
+    .without_sensitive(),
     m(
         (ArmKind::PrescribedElasticJoints, 2),
         Integrator::GeneralizedAlpha,
@@ -256,7 +290,7 @@ pub const MEASURED: &[Measurement] = &[
         64,
         8.166e-3,
     )
-    .without_twist(),
+    .without_sensitive(),
     m(
         (ArmKind::PrescribedElasticJoints, 2),
         Integrator::GeneralizedAlpha,
@@ -264,7 +298,7 @@ pub const MEASURED: &[Measurement] = &[
         64,
         0.1056,
     )
-    .without_twist(),
+    .without_sensitive(),
     m(
         (ArmKind::PrescribedElasticJoints, 2),
         Integrator::GeneralizedAlpha,
@@ -272,7 +306,7 @@ pub const MEASURED: &[Measurement] = &[
         64,
         0.7686,
     )
-    .without_twist(),
+    .without_sensitive(),
     m((ArmKind::Pd, 2), Integrator::Dopri5, 1e-3, 128, 8.6e-8),
     // The implicit method on the pd drive, against Dormand-Prince at rtol 1e-8 of this build.
     m(
@@ -321,6 +355,82 @@ pub const MEASURED: &[Measurement] = &[
         128,
         1.299e-3,
     ),
+    // The vertical-contact study at N = 128: with its contact time and impacts, then without.
+    m(
+        (ArmKind::PrescribedWall, 2),
+        Integrator::Dopri5,
+        1e-7,
+        128,
+        6.189e-2,
+    ),
+    m(
+        (ArmKind::PrescribedWall, 2),
+        Integrator::Dopri5,
+        1e-6,
+        128,
+        0.1490,
+    ),
+    m(
+        (ArmKind::PrescribedWall, 2),
+        Integrator::Dopri5,
+        1e-5,
+        128,
+        0.3882,
+    ),
+    m(
+        (ArmKind::PrescribedWall, 2),
+        Integrator::Dopri5,
+        1e-4,
+        128,
+        0.2711,
+    ),
+    m(
+        (ArmKind::PrescribedWall, 2),
+        Integrator::Dopri5,
+        1e-7,
+        128,
+        1.753e-4,
+    )
+    .without_sensitive(),
+    m(
+        (ArmKind::PrescribedWall, 2),
+        Integrator::Dopri5,
+        1e-6,
+        128,
+        3.447e-4,
+    )
+    .without_sensitive(),
+    m(
+        (ArmKind::PrescribedWall, 2),
+        Integrator::Dopri5,
+        1e-5,
+        128,
+        2.261e-3,
+    )
+    .without_sensitive(),
+    m(
+        (ArmKind::PrescribedWall, 2),
+        Integrator::Dopri5,
+        1e-4,
+        128,
+        2.689e-2,
+    )
+    .without_sensitive(),
+    m(
+        (ArmKind::PrescribedWall, 2),
+        Integrator::VelocityVerlet,
+        2e-3,
+        128,
+        2.218,
+    ),
+    m(
+        (ArmKind::PrescribedWall, 2),
+        Integrator::VelocityVerlet,
+        2e-3,
+        128,
+        0.5110,
+    )
+    .without_sensitive(),
 ];
 
 /// What the rule says about one study.
@@ -338,6 +448,10 @@ pub struct ToleranceCheck {
     pub predicted_shift: Option<f64>,
     /// Largest N for which the prediction stays within [`MAX_SHIFT`].
     pub max_base_samples: Option<usize>,
+    /// The study's [`SENSITIVE_OUTPUTS`], and (shift, largest N) predicted for its other
+    /// findings without them, where measured.
+    pub sensitive: Vec<String>,
+    pub without_sensitive: Option<(f64, usize)>,
 }
 
 impl ToleranceCheck {
@@ -349,10 +463,19 @@ impl ToleranceCheck {
     pub fn describe(&self) -> String {
         let name = crate::model::params::text_name(&self.integrator);
         match (self.predicted_shift, self.max_base_samples) {
-            (Some(shift), Some(max_n)) => format!(
-                "integration tolerance: {name} at rtol {:e} moves the findings by an estimated {shift:.1e} of their half-widths at N = {} (rule: at most {MAX_SHIFT:e}; holds up to N = {max_n})",
-                self.rtol, self.base_samples
-            ),
+            (Some(shift), Some(max_n)) => {
+                let mut line = format!(
+                    "integration tolerance: {name} at rtol {:e} moves the findings by an estimated {shift:.1e} of their half-widths at N = {} (rule: at most {MAX_SHIFT:e}; holds up to N = {max_n})",
+                    self.rtol, self.base_samples
+                );
+                if let (false, Some((other, other_max_n))) = (self.holds(), self.without_sensitive) {
+                    line.push_str(&format!(
+                        "; the findings of {}, the outputs most sensitive to the tolerance, make that: without them {other:.1e} (holds up to N = {other_max_n})",
+                        self.sensitive.join(", ")
+                    ));
+                }
+                line
+            }
             _ => format!(
                 "integration tolerance: {name} at rtol {:e} on {} with {} functions per link is not covered by a measurement (src/study/tolerance.rs); compare a run with one at dopri5 rtol 1e-8 (examples/report_shift.rs)",
                 self.rtol,
@@ -370,23 +493,23 @@ pub fn prediction(
     modes: usize,
     integrator: Integrator,
     rtol: f64,
-    gear_twist: bool,
+    sensitive: bool,
 ) -> Option<(f64, usize)> {
-    let series = |twist: bool| -> Vec<&Measurement> {
+    let series = |with_sensitive: bool| -> Vec<&Measurement> {
         MEASURED
             .iter()
             .filter(|m| {
                 m.kind == kind
                     && m.modes == modes
                     && m.integrator == integrator
-                    && m.gear_twist == twist
+                    && m.sensitive == with_sensitive
             })
             .collect()
     };
-    // Findings without the twist: their own series where measured, else the twist's (the more
-    // sensitive findings bound them).
-    let mut points = series(gear_twist);
-    if points.is_empty() && !gear_twist {
+    // Findings without the sensitive outputs: their own series where measured, else the series
+    // with them (the more sensitive findings bound them).
+    let mut points = series(sensitive);
+    if points.is_empty() && !sensitive {
         points = series(true);
     }
     let first = points.first()?;
@@ -420,21 +543,36 @@ pub fn check(study: &Study) -> Option<ToleranceCheck> {
         .sequential
         .as_ref()
         .map_or(study.sampling.base_samples, |s| s.max_base_samples);
-    let gear_twist = study.outputs.iter().any(|o| {
-        crate::model::JOINT_OUTPUTS
-            .iter()
-            .any(|joint| joint.name == o.name)
-    });
+    let sensitive_outputs: Vec<String> = study
+        .outputs
+        .iter()
+        .filter(|o| SENSITIVE_OUTPUTS.contains(&o.name.as_str()))
+        .map(|o| o.name.clone())
+        .collect();
+    let sensitive = !sensitive_outputs.is_empty();
     let measured = prediction(
         kind,
         params.modes,
         params.integrator,
         params.rtol,
-        gear_twist,
+        sensitive,
     );
-    let predicted_shift = measured.map(|(s, n)| s * (base_samples as f64 / n as f64).sqrt());
-    let max_base_samples =
-        measured.map(|(s, n)| ((MAX_SHIFT / s).powi(2) * n as f64).floor() as usize);
+    // At the study's N, and the largest N within the rule.
+    let at_study = |(s, n): (f64, usize)| {
+        (
+            s * (base_samples as f64 / n as f64).sqrt(),
+            ((MAX_SHIFT / s).powi(2) * n as f64).floor() as usize,
+        )
+    };
+    let predicted_shift = measured.map(|m| at_study(m).0);
+    let max_base_samples = measured.map(|m| at_study(m).1);
+    let without_sensitive = if sensitive {
+        prediction(kind, params.modes, params.integrator, params.rtol, false)
+            .filter(|&m| Some(m) != measured)
+            .map(at_study)
+    } else {
+        None
+    };
     Some(ToleranceCheck {
         kind,
         modes: params.modes,
@@ -443,6 +581,8 @@ pub fn check(study: &Study) -> Option<ToleranceCheck> {
         base_samples,
         predicted_shift,
         max_base_samples,
+        sensitive: sensitive_outputs,
+        without_sensitive,
     })
 }
 
@@ -450,10 +590,11 @@ pub fn check(study: &Study) -> Option<ToleranceCheck> {
 mod tests {
     use super::*;
 
-    /// The gears' twist: a study with twist outputs is predicted from the series measured with
-    /// them, one without from its own series, or from the twist's where it has none.
+    /// The sensitive outputs (the gears' twist, the wall's contact time and impacts): a study
+    /// with them is predicted from the series measured with them, one without from its own
+    /// series, or from the sensitive one's where it has none.
     #[test]
-    fn findings_with_the_gear_twist_use_their_own_measurements() {
+    fn findings_with_sensitive_outputs_use_their_own_measurements() {
         let ga = Integrator::GeneralizedAlpha;
         let kind = ArmKind::PrescribedElasticJoints;
         assert_eq!(prediction(kind, 2, ga, 1e-6, true), Some((3.069e-2, 64)));
@@ -465,6 +606,14 @@ mod tests {
             None,
             "a rigid-joint measurement has no twist"
         );
+        let wall = ArmKind::PrescribedWall;
+        assert_eq!(prediction(wall, 2, dp, 1e-5, true), Some((0.3882, 128)));
+        assert_eq!(prediction(wall, 2, dp, 1e-5, false), Some((2.261e-3, 128)));
+        assert_eq!(
+            prediction(ArmKind::OtherWall, 2, dp, 1e-5, false),
+            None,
+            "never measured"
+        );
     }
 
     /// Truth: the table itself at its points, and the log-log interpolation between them (the
@@ -473,7 +622,7 @@ mod tests {
     fn interpolation_passes_through_the_measurements() {
         for p in MEASURED {
             assert_eq!(
-                prediction(p.kind, p.modes, p.integrator, p.rtol, p.gear_twist),
+                prediction(p.kind, p.modes, p.integrator, p.rtol, p.sensitive),
                 Some((p.shift, p.base_samples))
             );
         }
