@@ -631,13 +631,13 @@ pub fn model_check_of_batch(
     batch: &BatchOutcome,
 ) -> Option<model_check::ModelCheck> {
     let spec = study.report.model_check.filter(|s| s.designs > 0)?;
-    let columns: Vec<&[f64]> = model_check::CHECKED_OUTPUTS
+    let columns: Vec<&[f64]> = model_check::checked_outputs(study)
         .iter()
-        .map(|name| batch.column(name).expect("arm outputs are columns"))
+        .map(|field| batch.column(field.name).expect("arm outputs are columns"))
         .collect();
     let designs = model_check_designs(study, points, &spec);
     let study_values = |k: usize, _: &[f64]| {
-        let v: [f64; model_check::CHECKED] = std::array::from_fn(|j| columns[j][k]);
+        let v: Vec<f64> = columns.iter().map(|column| column[k]).collect();
         v.iter().all(|x| x.is_finite()).then_some(v)
     };
     Some(model_check::check(
@@ -676,7 +676,8 @@ pub fn model_check_before_run(
         let design = study.design()?;
         let evaluator = StudyEvaluator::new(study);
         let designs = model_check_designs(study, design.points(), &spec);
-        let study_values = |_: usize, point: &[f64]| model_check::simulated(&evaluator, point);
+        let study_values =
+            |_: usize, point: &[f64]| model_check::simulated(study, &evaluator, point);
         Ok(model_check::check(
             study,
             &spec,

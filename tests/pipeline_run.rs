@@ -229,30 +229,82 @@ fn above_yield_counts_the_designs_whose_root_stress_exceeds_the_yield_strength()
 fn model_check_reports_the_refined_change_of_a_seeded_subsample() {
     let study = small_arm_study(T2_UNIFORM, 4);
     let r = report_json(&study, 2);
-    let check = &r["model_check"];
+    assert_refined_changes(&study, &r, &["ve", "md", "peak_stress2"]);
+    // The same subsample and numbers on another run.
+    assert_eq!(r["model_check"], report_json(&study, 1)["model_check"]);
+}
+
+/// The same check of the outputs gravity and a wall add (issue 29): the static sag, the
+/// vibration about the quasi-static shape and the contact outputs are compared too.
+#[test]
+fn model_check_compares_the_gravity_and_contact_outputs() {
+    let text = small_arm_text(T2_UNIFORM, 4).replace(
+        r#""fixed": { "settle": "0.5 s" }"#,
+        r#""fixed": { "settle": "0.5 s", "gravity": "9.81 m/s^2", "contact_stiffness": "1e4 N/m", "wall_x": -0.3 }"#,
+    );
+    let study = Study::parse(&text).unwrap();
+    let r = report_json(&study, 2);
+    let names: Vec<&str> = r["model_check"]["outputs"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .collect();
+    for name in [
+        "static_sag",
+        "ve_dynamic",
+        "peak_contact_force",
+        "contact_time",
+        "impacts",
+    ] {
+        assert!(names.contains(&name), "{name} in {names:?}");
+    }
+    assert!(!names.contains(&"mass") && !names.contains(&"first_frequency"));
+    let largest = |name: &str| {
+        r["model_check"]["outputs"][name]["max_change"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(
+        largest("peak_contact_force") > 0.0 && largest("static_sag") > 0.0,
+        "the subsample strikes the wall and sags"
+    );
+    assert_refined_changes(
+        &study,
+        &r,
+        &["static_sag", "ve_dynamic", "peak_contact_force"],
+    );
+}
+
+/// Each of `outputs`' largest change in `report`'s model check is that of the design it names.
+fn assert_refined_changes(study: &Study, report: &Value, outputs: &[&str]) {
+    let check = &report["model_check"];
     assert_eq!(check["settings"]["designs"], 32);
     assert_eq!(check["settings"]["modes"], 4);
     assert_eq!(check["compared"], 32);
-    let evaluator = flexsa::batch::StudyEvaluator::new(&study);
+    let evaluator = flexsa::batch::StudyEvaluator::new(study);
     let design = study.design().unwrap();
-    for (name, column) in [("ve", 0), ("md", 1), ("peak_stress2", 6)] {
+    for &name in outputs {
         let entry = &check["outputs"][name];
         let k = entry["max_design"].as_u64().unwrap() as usize;
         let params = evaluator.arm_params(design.point(k)).unwrap().unwrap();
-        let value = |p: &flexsa::model::ArmParams| {
-            let o = flexsa::model::simulate(p).unwrap();
-            o.columns()[column]
-        };
+        let field = flexsa::model::OutputGroups::ALL
+            .fields()
+            .find(|f| f.name == name)
+            .unwrap();
+        let value = |p: &flexsa::model::ArmParams| field.read(&flexsa::model::simulate(p).unwrap());
         let mut fine = params.clone();
         fine.set_value("modes", 4.0).unwrap();
         // The refined rtol the report states (the default: a tenth of the study's).
         fine.rtol = check["settings"]["rtol"].as_f64().unwrap();
         assert!((fine.rtol - params.rtol / 10.0).abs() < 1e-12 * params.rtol);
         let (coarse, fine) = (value(&params), value(&fine));
-        let change = ((coarse - fine) / fine).abs();
+        let change = if coarse == fine {
+            0.0
+        } else {
+            ((coarse - fine) / fine).abs()
+        };
         assert_eq!(entry["max_change"].as_f64().unwrap(), change, "{name}");
         assert!(entry["median_change"].as_f64().unwrap() <= change);
     }
-    // The same subsample and numbers on another run.
-    assert_eq!(check, &report_json(&study, 1)["model_check"]);
 }

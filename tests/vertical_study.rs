@@ -175,6 +175,30 @@ fn vertical_contact_findings() {
     assert_eq!(impacts[impacts.len() / 2], 4.0);
     let mean = report["outputs"][force]["mean"].as_f64().unwrap();
     assert_eq!(rounded(mean, 0), "84");
+    // The model check (docs/findings.md): per design the peak force moves by a median 2.4 %,
+    // the contact time 6.4 %, impacts 12 %, and each is warned of.
+    let median = |output: &str, digits: usize| {
+        let change = &report["model_check"]["outputs"][output]["median_change"];
+        rounded(100.0 * change.as_f64().unwrap(), digits)
+    };
+    assert_eq!(
+        [
+            median(force, 1),
+            median("contact_time", 1),
+            median("impacts", 0)
+        ],
+        ["2.4", "6.4", "12"]
+    );
+    let warnings = report["model_check"]["warnings"].as_array().unwrap();
+    for output in [force, "contact_time", "impacts"] {
+        let named = format!("model_check: {output} changes by up to");
+        assert!(
+            warnings
+                .iter()
+                .any(|w| w.as_str().unwrap().starts_with(&named)),
+            "{output}"
+        );
+    }
     // 0 failed; 16.0 % above yield; ve still rises with R.
     assert_eq!(report["sampling"]["failed"], 0);
     let above = report["flags"]["above_yield"]["fraction"].as_f64().unwrap();

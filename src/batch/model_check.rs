@@ -9,27 +9,25 @@ use rand::SeedableRng;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::model::{simulate, ArmOutputs, ArmParams, RIGID_OUTPUTS};
-use crate::study::{ModelCheckSpec, Study, ARM_OUTPUTS};
+use crate::model::{simulate, ArmOutputs, ArmParams, OutputField};
+use crate::study::{ModelCheckSpec, Study};
 
 use super::evaluator::StudyEvaluator;
 
-/// How many arm outputs are compared: all but the design's properties (mass, first frequency),
-/// which no discretisation of the run changes; they come last.
-pub const CHECKED: usize = {
-    let mut n = 0;
-    while n < RIGID_OUTPUTS.len() && !RIGID_OUTPUTS[n].of_design {
-        n += 1;
-    }
-    n
-};
+/// The outputs compared, in column order: every output of the study's groups (the rigid
+/// arm's, and those elastic joints, gravity and a wall add) but the design's properties (mass,
+/// first frequency), which no discretisation of the run changes. Empty for analytic models.
+pub fn checked_outputs(study: &Study) -> Vec<&'static OutputField> {
+    study
+        .model
+        .output_groups()
+        .map(|groups| groups.fields().filter(|f| !f.of_design).collect())
+        .unwrap_or_default()
+}
 
-/// The outputs compared, in [`ARM_OUTPUTS`] order.
-pub const CHECKED_OUTPUTS: &[&str] = ARM_OUTPUTS.split_at(CHECKED).0;
-
-/// A simulation's [`CHECKED_OUTPUTS`].
-fn values(o: &ArmOutputs) -> [f64; CHECKED] {
-    std::array::from_fn(|j| o.columns()[j])
+/// A simulation's `fields`.
+fn values(o: &ArmOutputs, fields: &[&OutputField]) -> Vec<f64> {
+    fields.iter().map(|f| f.read(o)).collect()
 }
 
 /// The report's `model_check` section.
@@ -71,17 +69,18 @@ pub fn refined(params: &ArmParams, spec: &ModelCheckSpec) -> ArmParams {
 }
 
 /// Runs the check on `designs` (canonical indices with their points). `study_values(k, point)`
-/// gives design k's outputs at the study's own setting ([`CHECKED_OUTPUTS`] order; None where
+/// gives design k's outputs at the study's own setting ([`checked_outputs`] order; None where
 /// that run failed): the batch's columns after a run, a fresh simulation in `validate`.
 pub fn check(
     study: &Study,
     spec: &ModelCheckSpec,
     evaluator: &StudyEvaluator,
     designs: &[(usize, Vec<f64>)],
-    study_values: &(dyn Fn(usize, &[f64]) -> Option<[f64; CHECKED]> + Sync),
+    study_values: &(dyn Fn(usize, &[f64]) -> Option<Vec<f64>> + Sync),
 ) -> ModelCheck {
+    let fields = checked_outputs(study);
     // Per design: Ok(changes) or Err(message of a failed refined run); None if skipped.
-    let runs: Vec<Option<Result<[f64; CHECKED], String>>> = designs
+    let runs: Vec<Option<Result<Vec<f64>, String>>> = designs
         .par_iter()
         .with_max_len(1)
         .map(|(k, point)| {
@@ -92,14 +91,18 @@ pub fn check(
             };
             Some(match simulate(&refined(&params, spec)) {
                 Ok(o) => {
-                    let fine = values(&o);
-                    Ok(std::array::from_fn(|j| relative_change(base[j], fine[j])))
+                    let fine = values(&o, &fields);
+                    Ok(base
+                        .iter()
+                        .zip(&fine)
+                        .map(|(&coarse, &fine)| relative_change(coarse, fine))
+                        .collect())
                 }
                 Err(e) => Err(format!("design {k}: the refined run failed: {e}")),
             })
         })
         .collect();
-    let mut changes: Vec<Vec<(f64, usize)>> = vec![Vec::new(); CHECKED_OUTPUTS.len()];
+    let mut changes: Vec<Vec<(f64, usize)>> = vec![Vec::new(); fields.len()];
     let mut warnings = Vec::new();
     let mut refined_failed = 0;
     for ((k, _), run) in designs.iter().zip(&runs) {
@@ -116,9 +119,9 @@ pub fn check(
             None => {}
         }
     }
-    let compared = changes[0].len();
+    let compared = changes.first().map_or(0, Vec::len);
     let mut outputs = serde_json::Map::new();
-    for (name, mut c) in CHECKED_OUTPUTS.iter().zip(changes) {
+    for (name, mut c) in fields.iter().map(|f| f.name).zip(changes) {
         if c.is_empty() {
             continue;
         }
@@ -129,7 +132,7 @@ pub fn check(
         } else {
             0.5 * (c[c.len() / 2 - 1].0 + c[c.len() / 2].0)
         };
-        let is_study_output = study.outputs.iter().any(|o| o.name == *name);
+        let is_study_output = study.outputs.iter().any(|o| o.name == name);
         if largest > spec.threshold && (is_study_output || name.starts_with("peak_stress")) {
             warnings.push(format!(
                 "model_check: {name} changes by up to {:.2} % (median {:.2} %, design {worst}) when {compared} designs are rerun with {} functions per link at rtol {:e}: above the {} % threshold, so the study's discretisation (modes, rtol) is too coarse for {name} on these designs; raise `modes` or lower `rtol`",
@@ -173,7 +176,7 @@ impl ModelCheck {
         )];
         for (name, v) in &self.outputs {
             lines.push(format!(
-                "  {name:<13} largest change {:.3} %, median {:.3} %",
+                "  {name:<18} largest change {:.3} %, median {:.3} %",
                 100.0 * v["max_change"].as_f64().unwrap_or(f64::NAN),
                 100.0 * v["median_change"].as_f64().unwrap_or(f64::NAN)
             ));
@@ -195,21 +198,10 @@ fn relative_change(coarse: f64, fine: f64) -> f64 {
     }
 }
 
-/// A design's study-setting outputs from a fresh simulation (`validate`, before a run).
-pub fn simulated(evaluator: &StudyEvaluator, point: &[f64]) -> Option<[f64; CHECKED]> {
+/// A design's study-setting outputs from a fresh simulation (`validate`, before a run), in
+/// [`checked_outputs`] order.
+pub fn simulated(study: &Study, evaluator: &StudyEvaluator, point: &[f64]) -> Option<Vec<f64>> {
     let params = evaluator.arm_params(point)?.ok()?;
-    simulate(&params).ok().map(|o| values(&o))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The outputs left out are the design's properties, and they are the last ones.
-    #[test]
-    fn every_arm_output_of_a_run_is_checked() {
-        assert_eq!(&ARM_OUTPUTS[CHECKED..], ["mass", "first_frequency"]);
-        assert!(RIGID_OUTPUTS[CHECKED..].iter().all(|o| o.of_design));
-        assert!(RIGID_OUTPUTS[..CHECKED].iter().all(|o| !o.of_design));
-    }
+    let fields = checked_outputs(study);
+    simulate(&params).ok().map(|o| values(&o, &fields))
 }
