@@ -90,9 +90,10 @@ fn main() {
             .expect("JSON report")
     };
     let (reference, other) = (load(&args[0]), load(&args[1]));
-    let without: Vec<&str> = match args.get(2).map(String::as_str) {
-        Some("--without") => args[3].split(',').collect(),
-        _ => Vec::new(),
+    let without: Vec<&str> = match (args.get(2).map(String::as_str), args.get(3)) {
+        (Some("--without"), Some(names)) => names.split(',').collect(),
+        (None, _) => Vec::new(),
+        _ => panic!("usage: report_shift REFERENCE OTHER [--without OUTPUT,...]"),
     };
     let mut out = Shifts::default();
     walk(&reference, &other, "", &mut out);

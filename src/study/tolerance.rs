@@ -170,9 +170,9 @@ const fn m(
 /// impacts stay above the rule at every rtol measured (0.15 at 1e-6, 6.2e-2 at 1e-7), so
 /// `validate` warns of them.
 /// On the pd drive (korayem2013-pd, N = 128) the same method moves the findings by 1.3e-3 at
-/// rtol 1e-4, 4.9e-5 at 1e-5 and 1.1e-5 at 1e-6: the drive's stiffness is its loop's (kd over
-/// a small joint inertia), which the implicit method steps over, so that study ships it at
-/// rtol 1e-5 (holding to any N it can reach).
+/// rtol 1e-4, 4.9e-5 at 1e-5 and 1.1e-5 at 1e-6, where Dormand-Prince is held at its stability
+/// bound at any rtol (the stiff corner: 1.24 million right-hand sides against 16,000), so that
+/// study ships it at rtol 1e-5 (holding to any N it can reach).
 pub const MEASURED: &[Measurement] = &[
     m(
         (ArmKind::Prescribed, 2),
