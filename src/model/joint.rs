@@ -471,10 +471,7 @@ impl<A: ArmFormulation<NQ>, const NQ: usize, const S: usize> ArmSystem<S>
     }
 
     fn set_in_contact(&self, in_contact: bool) {
-        if let Some(wall) = self.arm.wall() {
-            wall.set_in_contact(in_contact);
-        }
-        self.observed.forget();
+        self.observed.set_in_contact(self.arm.wall(), in_contact);
     }
 
     #[inline]

@@ -148,9 +148,14 @@ impl<const S: usize> Observed<S> {
         observation
     }
 
-    /// Drops the remembered observation (the wall's mode changed).
+    /// Puts `wall` (where there is one) into or out of its contact mode and drops the
+    /// remembered observation, which the same state gives differently in the other mode: the
+    /// body of every [`ArmSystem::set_in_contact`].
     #[inline]
-    pub fn forget(&self) {
+    pub fn set_in_contact(&self, wall: Option<&Wall>, in_contact: bool) {
+        if let Some(wall) = wall {
+            wall.set_in_contact(in_contact);
+        }
         let (_, y, observation, tail) = self.latest.get();
         self.latest.set((f64::NAN, y, observation, tail));
     }
