@@ -176,18 +176,20 @@ fn root_stresses_agree_with_exudyn_at_the_default_manoeuvre() {
     assert!(checked >= 12, "{checked} stresses checked");
 }
 
-fn drives_fixture() -> Value {
-    let path = format!(
-        "{}/tests/fixtures/exudyn_drives_reference.json",
-        env!("CARGO_MANIFEST_DIR")
-    );
+/// tests/fixtures/NAME (make_exudyn_reference.py --drives or --elastic).
+fn peer_fixture(name: &str) -> Value {
+    let path = format!("{}/tests/fixtures/{name}", env!("CARGO_MANIFEST_DIR"));
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn drives_fixture() -> Value {
+    peer_fixture("exudyn_drives_reference.json")
 }
 
 /// A drives-fixture run's design as flexsa parameters at the shipped settings of its drive:
 /// geometrically exact, the default basis and number of functions (`default_modes`), and the
 /// integrator settings of the shipped study of that drive (korayem2013-torque's and
-/// korayem2013-pd's integrator and rtol).
+/// korayem2013-pd's integrator and rtol; elastic-joints' and harmonic-drive's for their gears).
 fn drive_params(run: &Value) -> ArmParams {
     let mut p = ArmParams::default();
     let mut angles = [[0.0; 2]; 2];
@@ -211,7 +213,10 @@ fn drive_params(run: &Value) -> ArmParams {
             .unwrap();
     }
     p.set("formulation", "geometrically_exact").unwrap();
+    let family = run["family"].as_str().unwrap();
     let shipped = match p.drive {
+        _ if family == "elastic" => Some(shipped_fixed("elastic-joints")),
+        _ if family.starts_with("harmonic") => Some(shipped_fixed("harmonic-drive")),
         flexsa::model::DriveKind::Torque => Some(shipped_fixed("korayem2013-torque")),
         flexsa::model::DriveKind::Pd => Some(shipped_fixed("korayem2013-pd")),
         flexsa::model::DriveKind::Prescribed => None,
@@ -320,4 +325,102 @@ fn torque_and_pd_drives_agree_with_exudyn() {
         checked += 1;
     }
     assert!(checked >= 13, "{checked} converged runs checked");
+}
+
+/// Elastic joints (prescribed motors behind gears, Spong's model) against the converged Exudyn
+/// peer (tests/fixtures/make_exudyn_reference.py --elastic: the gear's torque k (theta_m -
+/// theta) + c (theta_m' - theta') as coordinate spring-dampers and a time load on the free
+/// joint angles, d from the rigid arm at the motor angles), at the shipped settings of the
+/// gears' studies (`drive_params`: elastic-joints' soft gears, 20 / 2.5 N m/rad, Dormand-Prince
+/// at rtol 1e-3; harmonic-drive's 1e3 and 1e5 N m/rad, `generalized_alpha` at rtol 1e-6), stiff
+/// to floppy, damped (the peer moves by at most 1.1e-3 between its last refinements: asserted
+/// below at 5e-3, so that a fixture that is not converged is no truth). Issue 25's targets: md
+/// within 3 %, ve within 5 %, root stresses within 5 % (peak above 1 MPa), final link angles
+/// within 2 % of their travel; the gears' twist (`joint_deflection1/2`, a deflection like md)
+/// within 3 %. Measured: ve within 0.03 %, md 0.41 %, twist 0.77 %, stresses 0.78 %, angles
+/// 0.05 % of travel (the largest on mid under harmonic-drive's gears, 2 functions per link).
+#[test]
+fn elastic_joints_agree_with_exudyn() {
+    let f = peer_fixture("exudyn_elastic_reference.json");
+    let mut checked = 0;
+    for run in f["runs"].as_array().unwrap() {
+        let name = run["name"].as_str().unwrap();
+        let p = drive_params(run);
+        assert!(
+            p.joints.stiffness.iter().all(Option::is_some),
+            "{name}: both joints elastic"
+        );
+        let end = p.duration + p.settle;
+        let last = flexsa::model::simulate_trajectory(&p, &[end]).unwrap();
+        let o = simulate(&p).unwrap();
+        let peer = &run["outputs"];
+        let rel = |mine: f64, key: &str| mine / peer[key].as_f64().unwrap() - 1.0;
+        let travel = run["travel"].as_array().unwrap();
+        let angle_error: Vec<f64> = (0..2)
+            .map(|i| {
+                let exact = peer[format!("theta{}_end", i + 1)].as_f64().unwrap();
+                (last[0].coordinates[i] - exact) / travel[i].as_f64().unwrap().abs()
+            })
+            .collect();
+        let twist = [
+            rel(o.joint_deflection1.unwrap(), "joint_deflection1"),
+            rel(o.joint_deflection2.unwrap(), "joint_deflection2"),
+        ];
+        let stress: Vec<Option<f64>> = (0..2)
+            .map(|i| {
+                let key = format!("peak_stress{}", i + 1);
+                (peer[&key].as_f64().unwrap() > 1e6).then(|| rel(o.peak_stress[i], &key))
+            })
+            .collect();
+        let (ve, md) = (rel(o.ve, "ve"), rel(o.md, "md"));
+        println!(
+            "{name:30} ve {:+.3}% md {:+.3}% twist {:+.3}% {:+.3}% stress {:?} angles {:+.3}% \
+             {:+.3}% of travel",
+            100.0 * ve,
+            100.0 * md,
+            100.0 * twist[0],
+            100.0 * twist[1],
+            stress
+                .iter()
+                .map(|s| s.map(|e| (1e5 * e).round() / 1e3))
+                .collect::<Vec<_>>(),
+            100.0 * angle_error[0],
+            100.0 * angle_error[1]
+        );
+        let converged = &run["converged_change"];
+        for key in [
+            "ve",
+            "md",
+            "peak_stress1",
+            "peak_stress2",
+            "joint_deflection1",
+        ] {
+            let change = converged[key].as_f64().unwrap();
+            assert!(
+                change <= 5e-3,
+                "{name}: the peer's {key} moves by {change:.1e}"
+            );
+        }
+        assert!(
+            ve.abs() <= 0.05 && md.abs() <= 0.03,
+            "{name}: ve {ve:+.3e} md {md:+.3e}"
+        );
+        for (i, e) in twist.iter().enumerate() {
+            assert!(e.abs() <= 0.03, "{name}: twist {} {e:+.3e}", i + 1);
+        }
+        for (i, e) in stress.iter().enumerate() {
+            if let Some(e) = e {
+                assert!(e.abs() <= 0.05, "{name}: stress {} {e:+.3e}", i + 1);
+            }
+        }
+        for (i, e) in angle_error.iter().enumerate() {
+            assert!(
+                e.abs() <= 0.02,
+                "{name}: angle {} {e:+.3e} of travel",
+                i + 1
+            );
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 7, "every case of the fixture");
 }
