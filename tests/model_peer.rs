@@ -259,38 +259,7 @@ fn torque_and_pd_drives_agree_with_exudyn() {
     let mut checked = 0;
     for run in f["runs"].as_array().unwrap() {
         let name = run["name"].as_str().unwrap();
-        let p = drive_params(run);
-        let end = p.duration + p.settle;
-        let last = flexsa::model::simulate_trajectory(&p, &[end]).unwrap();
-        let o = simulate(&p).unwrap();
-        let peer = &run["outputs"];
-        let rel = |mine: f64, key: &str| mine / peer[key].as_f64().unwrap() - 1.0;
-        let travel = run["travel"].as_array().unwrap();
-        let angle_error: Vec<f64> = (0..2)
-            .map(|i| {
-                let exact = peer[format!("theta{}_end", i + 1)].as_f64().unwrap();
-                (last[0].coordinates[i] - exact) / travel[i].as_f64().unwrap().abs()
-            })
-            .collect();
-        let stress: Vec<Option<f64>> = (0..2)
-            .map(|i| {
-                let key = format!("peak_stress{}", i + 1);
-                (peer[&key].as_f64().unwrap() > 1e6).then(|| rel(o.peak_stress[i], &key))
-            })
-            .collect();
-        let (ve, md) = (rel(o.ve, "ve"), rel(o.md, "md"));
-        println!(
-            "{name:34} modes {} ve {:+.2}% md {:+.2}% stress {:?} angles {:+.2}% {:+.2}% of travel",
-            p.modes,
-            100.0 * ve,
-            100.0 * md,
-            stress
-                .iter()
-                .map(|s| s.map(|e| (1e4 * e).round() / 1e2))
-                .collect::<Vec<_>>(),
-            100.0 * angle_error[0],
-            100.0 * angle_error[1]
-        );
+        let c = PeerComparison::of(run);
         let converged =
             run["damping"] == "damped" || run["family"].as_str().unwrap().starts_with("pd");
         if !converged || run["md_over_reach"].as_f64().unwrap() < 0.01 {
@@ -301,30 +270,126 @@ fn torque_and_pd_drives_agree_with_exudyn() {
         } else {
             0.02
         };
-        assert!(
-            ve.abs() <= 0.05 && md.abs() <= 0.03,
-            "{name}: ve {ve:+.3e} md {md:+.3e}"
+        let link1_stress_bound = if name.starts_with("pd_payload") {
+            0.14
+        } else {
+            0.05
+        };
+        c.assert_within(name, [link1_stress_bound, 0.05], angle_bound);
+        checked += 1;
+    }
+    assert!(checked >= 13, "{checked} converged runs checked");
+}
+
+/// flexsa at a peer run's design and drive (`drive_params`) against the peer's outputs: relative
+/// errors, the final joint angles' as a share of their travel.
+struct PeerComparison {
+    ve: f64,
+    md: f64,
+    /// Per link; None where the peer's peak is at most 1 MPa.
+    stress: [Option<f64>; 2],
+    angle: [f64; 2],
+    /// The gears' twist (`joint_deflection1/2`); None for rigid joints.
+    twist: Option<[f64; 2]>,
+}
+
+impl PeerComparison {
+    fn of(run: &Value) -> PeerComparison {
+        let p = drive_params(run);
+        let end = p.duration + p.settle;
+        let last = flexsa::model::simulate_trajectory(&p, &[end]).unwrap();
+        let o = simulate(&p).unwrap();
+        let peer = &run["outputs"];
+        let rel = |mine: f64, key: &str| mine / peer[key].as_f64().unwrap() - 1.0;
+        let travel = run["travel"].as_array().unwrap();
+        let c = PeerComparison {
+            ve: rel(o.ve, "ve"),
+            md: rel(o.md, "md"),
+            stress: std::array::from_fn(|i| {
+                let key = format!("peak_stress{}", i + 1);
+                (peer[&key].as_f64().unwrap() > 1e6).then(|| rel(o.peak_stress[i], &key))
+            }),
+            angle: std::array::from_fn(|i| {
+                let exact = peer[format!("theta{}_end", i + 1)].as_f64().unwrap();
+                (last[0].coordinates[i] - exact) / travel[i].as_f64().unwrap().abs()
+            }),
+            twist: o.joint_deflection1.map(|_| {
+                [
+                    rel(o.joint_deflection1.unwrap(), "joint_deflection1"),
+                    rel(o.joint_deflection2.unwrap(), "joint_deflection2"),
+                ]
+            }),
+        };
+        let percent = |e: Option<f64>| e.map(|e| format!("{:+.3}%", 100.0 * e));
+        println!(
+            "{:34} modes {} ve {:+.3}% md {:+.3}% stress {:?} angles {:+.3}% {:+.3}% of travel{}",
+            run["name"].as_str().unwrap(),
+            p.modes,
+            100.0 * c.ve,
+            100.0 * c.md,
+            c.stress.map(percent),
+            100.0 * c.angle[0],
+            100.0 * c.angle[1],
+            c.twist.map_or(String::new(), |t| format!(
+                " twist {:+.3}% {:+.3}%",
+                100.0 * t[0],
+                100.0 * t[1]
+            ))
         );
-        for (i, e) in stress.iter().enumerate() {
-            let bound = if name.starts_with("pd_payload") && i == 0 {
-                0.14
-            } else {
-                0.05
-            };
+        c
+    }
+
+    /// Issue 25's targets: md within 3 %, ve within 5 %, root stresses within `stress_bound`,
+    /// final angles within `angle_bound` of their travel; the gears' twist (a deflection, like
+    /// md) within 3 %.
+    fn assert_within(&self, name: &str, stress_bound: [f64; 2], angle_bound: f64) {
+        assert!(
+            self.ve.abs() <= 0.05 && self.md.abs() <= 0.03,
+            "{name}: ve {:+.3e} md {:+.3e}",
+            self.ve,
+            self.md
+        );
+        for (i, e) in self.stress.iter().enumerate() {
             if let Some(e) = e {
-                assert!(e.abs() <= bound, "{name}: stress {} {e:+.3e}", i + 1);
+                assert!(
+                    e.abs() <= stress_bound[i],
+                    "{name}: stress {} {e:+.3e}",
+                    i + 1
+                );
             }
         }
-        for (i, e) in angle_error.iter().enumerate() {
+        for (i, e) in self.angle.iter().enumerate() {
             assert!(
                 e.abs() <= angle_bound,
                 "{name}: angle {} {e:+.3e} of travel",
                 i + 1
             );
         }
-        checked += 1;
+        for (i, e) in self.twist.iter().flatten().enumerate() {
+            assert!(e.abs() <= 0.03, "{name}: twist {} {e:+.3e}", i + 1);
+        }
     }
-    assert!(checked >= 13, "{checked} converged runs checked");
+}
+
+/// Asserts that a peer run moved by at most 5e-3 between its last refinements on ve, md, the
+/// root stresses and (elastic joints) the twist, so that it is a truth at the percent level.
+fn assert_peer_converged(run: &Value) {
+    let converged = &run["converged_change"];
+    for key in [
+        "ve",
+        "md",
+        "peak_stress1",
+        "peak_stress2",
+        "joint_deflection1",
+    ] {
+        if let Some(change) = converged[key].as_f64() {
+            assert!(
+                change <= 5e-3,
+                "{}: the peer's {key} moves by {change:.1e}",
+                run["name"]
+            );
+        }
+    }
 }
 
 /// Elastic joints (prescribed motors behind gears, Spong's model) against the converged Exudyn
@@ -345,82 +410,33 @@ fn elastic_joints_agree_with_exudyn() {
     let mut checked = 0;
     for run in f["runs"].as_array().unwrap() {
         let name = run["name"].as_str().unwrap();
-        let p = drive_params(run);
-        assert!(
-            p.joints.stiffness.iter().all(Option::is_some),
-            "{name}: both joints elastic"
-        );
-        let end = p.duration + p.settle;
-        let last = flexsa::model::simulate_trajectory(&p, &[end]).unwrap();
-        let o = simulate(&p).unwrap();
-        let peer = &run["outputs"];
-        let rel = |mine: f64, key: &str| mine / peer[key].as_f64().unwrap() - 1.0;
-        let travel = run["travel"].as_array().unwrap();
-        let angle_error: Vec<f64> = (0..2)
-            .map(|i| {
-                let exact = peer[format!("theta{}_end", i + 1)].as_f64().unwrap();
-                (last[0].coordinates[i] - exact) / travel[i].as_f64().unwrap().abs()
-            })
-            .collect();
-        let twist = [
-            rel(o.joint_deflection1.unwrap(), "joint_deflection1"),
-            rel(o.joint_deflection2.unwrap(), "joint_deflection2"),
-        ];
-        let stress: Vec<Option<f64>> = (0..2)
-            .map(|i| {
-                let key = format!("peak_stress{}", i + 1);
-                (peer[&key].as_f64().unwrap() > 1e6).then(|| rel(o.peak_stress[i], &key))
-            })
-            .collect();
-        let (ve, md) = (rel(o.ve, "ve"), rel(o.md, "md"));
-        println!(
-            "{name:30} ve {:+.3}% md {:+.3}% twist {:+.3}% {:+.3}% stress {:?} angles {:+.3}% \
-             {:+.3}% of travel",
-            100.0 * ve,
-            100.0 * md,
-            100.0 * twist[0],
-            100.0 * twist[1],
-            stress
-                .iter()
-                .map(|s| s.map(|e| (1e5 * e).round() / 1e3))
-                .collect::<Vec<_>>(),
-            100.0 * angle_error[0],
-            100.0 * angle_error[1]
-        );
-        let converged = &run["converged_change"];
-        for key in [
-            "ve",
-            "md",
-            "peak_stress1",
-            "peak_stress2",
-            "joint_deflection1",
-        ] {
-            let change = converged[key].as_f64().unwrap();
-            assert!(
-                change <= 5e-3,
-                "{name}: the peer's {key} moves by {change:.1e}"
-            );
-        }
-        assert!(
-            ve.abs() <= 0.05 && md.abs() <= 0.03,
-            "{name}: ve {ve:+.3e} md {md:+.3e}"
-        );
-        for (i, e) in twist.iter().enumerate() {
-            assert!(e.abs() <= 0.03, "{name}: twist {} {e:+.3e}", i + 1);
-        }
-        for (i, e) in stress.iter().enumerate() {
-            if let Some(e) = e {
-                assert!(e.abs() <= 0.05, "{name}: stress {} {e:+.3e}", i + 1);
-            }
-        }
-        for (i, e) in angle_error.iter().enumerate() {
-            assert!(
-                e.abs() <= 0.02,
-                "{name}: angle {} {e:+.3e} of travel",
-                i + 1
-            );
-        }
+        assert_peer_converged(run);
+        let c = PeerComparison::of(run);
+        assert!(c.twist.is_some(), "{name}: elastic joints");
+        c.assert_within(name, [0.05; 2], 0.02);
         checked += 1;
     }
     assert_eq!(checked, 7, "every case of the fixture");
+}
+
+/// The PD drive and prescribed motors behind elastic gears in a vertical plane (issue 29's peer
+/// for the other drives under the weight) against Exudyn
+/// (tests/fixtures/make_exudyn_gravity_reference.py, `driven`: the beams' weight lumped on the
+/// nodes, the PD feed-forward with the rigid arm's weight torques, each run from the rest under
+/// the weight that flexsa starts from: the joint angles held for pd, the motors held and the
+/// links on their gears for elastic joints), at the shipped settings of korayem2013-pd,
+/// elastic-joints and harmonic-drive (`drive_params`), damped. Issue 25's targets as above.
+/// Measured: ve within 0.062 %, md 0.033 %, stresses 0.27 %, twist 0.04 %, angles 0.007 % of
+/// travel (the peer within 3.3e-4 of its last refinements).
+#[test]
+fn driven_arms_under_gravity_agree_with_exudyn() {
+    let f = peer_fixture("exudyn_gravity_reference.json");
+    let runs = f["driven"].as_array().unwrap();
+    for run in runs {
+        let name = run["name"].as_str().unwrap();
+        assert!(run["design"]["gravity"].as_f64().unwrap() > 9.0, "{name}");
+        assert_peer_converged(run);
+        PeerComparison::of(run).assert_within(name, [0.05; 2], 0.02);
+    }
+    assert_eq!(runs.len(), 4, "every driven case of the fixture");
 }
