@@ -6,7 +6,7 @@
 //! computes what SALib 1.6 does (`SALib.analyze.sobol.analyze`, to 1e-12); the default,
 //! `azzini`, uses all four of A, B, AB_i and BA_i in every index and, at equal N, has 0.16 of
 //! SALib's mean squared error on average over the test functions and N, 0.56 at worst
-//! ([`Estimator`], README.md "Estimators").
+//! ([`Estimator`], docs/estimators.md).
 
 mod azzini;
 mod bootstrap;

@@ -1,6 +1,6 @@
 //! The JSON report: stable keys, SI units, deterministic for a given study and seed (apart
-//! from `run` and `provenance`, which say how and when it was made). The README documents
-//! every key.
+//! from `run` and `provenance`, which say how and when it was made). docs/report.md
+//! documents every key.
 
 pub mod chaos;
 pub mod compare;

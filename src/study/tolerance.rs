@@ -7,8 +7,8 @@
 //! 1e-8 by `examples/report_shift.rs` (the largest |shift| / half-width over every interval
 //! estimate of the outputs, ratio, trade-offs and convergence sections); geometrically exact
 //! formulation, azzini, 1000 resamples. The full table is [`MEASURED`]; its sources, commands
-//! and timings are in the README ("Integration tolerance"). On the prescribed drive with rigid
-//! joints (korayem2013, N = 1024):
+//! and timings are in docs/model.md ("Integrators and the tolerance rule"). On the prescribed
+//! drive with rigid joints (korayem2013, N = 1024):
 //!
 //! | integrator | rtol | largest shift / half-width |
 //! |---|---|---|

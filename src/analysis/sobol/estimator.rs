@@ -10,7 +10,7 @@
 //! as a ratio to SALib's; coverage: the share of 95% percentile intervals (200 resamples) that
 //! hold the analytic value. `azzini` is 0.16 of SALib's MSE on average over the rows and 0.56
 //! at worst, with coverage 0.961 overall (salib 0.962, jansen 0.956), hence the default.
-//! Command: `cargo run --release --example estimator_mse` (also in README.md, "Estimators").
+//! Command: `cargo run --release --example estimator_mse` (also in docs/estimators.md).
 //!
 //! | function | D | N | MSE, salib | azzini / salib: all (S1, ST, S2) | jansen / salib: all | 95 % coverage: salib / jansen / azzini |
 //! |---|---|---|---|---|---|---|

@@ -7,7 +7,7 @@
 //! not by the accuracy the answer needs (issue 14): Dormand-Prince is stable for h w <= 3.3 with
 //! six right-hand sides per step (0.55 per evaluation), velocity Verlet for h w < 2 with one (2
 //! per evaluation). It is second order, so where accuracy binds it needs more steps than a
-//! fifth-order method; measured figures in the README (Performance).
+//! fifth-order method; measured figures in docs/performance.md.
 //!
 //! # Step (from y = [q, v, quadratures], a = a(t, q, v))
 //! ```text
@@ -33,7 +33,7 @@
 //! [0.2, 5] h (no growth right after a rejection), err_prev the last accepted step's error. Where
 //! the step is bound by stability (the stiff corner), the plain controller h (0.9 / err)^(1/3)
 //! oscillates about the stability limit and rejects every few steps; the PI term damps that
-//! oscillation. Measured over every 32nd korayem2013 design at rtol 1e-3 (README, Integrators):
+//! oscillation. Measured over every 32nd korayem2013 design at rtol 1e-3 (docs/model.md, "Integrators and the tolerance rule"):
 //! rejections 185k -> 46k, right-hand sides per design 1723 -> 1677, and a smaller error against
 //! Dormand-Prince at rtol 1e-8 (ve mean 2.0e-4 -> 1.45e-4).
 //!
