@@ -323,15 +323,16 @@ fn static_sag_matches_the_exudyn_peer() {
 /// Truth: the same peer in motion. Exudyn's prescribed manoeuvre (0 -> 90 deg on both joints,
 /// `make_exudyn_reference.py`'s profile and generalized-alpha settings, 32 elements per link,
 /// within 2.5e-4 of 16), undamped, from its static rest under the weight, on the stiff corner,
-/// the stepped design and the mid design (md 0.93 m: past small deflection). flexsa
-/// geometrically exact at the default settings (the mid design's curl refinement takes it to 3
-/// functions per link): ve -8.2e-4 to +1.4e-5, md -2.6e-4 to +6.7e-6, asserted 0.2 % (the
-/// issue's targets: 5 % and 3 %); with 3 functions on every design, both within 5.3e-5, asserted
-/// 5e-4 (the peer's own discretisation error is about 1e-4).
+/// the stepped design, the mid design (md 0.93 m: past small deflection) and a floppy arm that
+/// still stands (`curling`: 1.0 m links of 3 and 1.5 mm, md 1.20 m, 0.6 of its reach). flexsa
+/// geometrically exact at the default settings (the curl refinement takes the mid and curling
+/// designs to 3 functions per link): ve -8.2e-4 to +2.7e-5, md -2.6e-4 to +4.0e-5, asserted
+/// 0.2 % (the targets: 5 % and 3 %); with 3 functions on every design, both within
+/// 5.3e-5, asserted 5e-4 (the peer's own discretisation error is about 1e-4).
 #[test]
 fn a_manoeuvre_under_gravity_matches_the_exudyn_peer() {
     let cases = peer_cases("dynamic");
-    assert_eq!(cases.len(), 3);
+    assert_eq!(cases.len(), 4);
     for case in &cases {
         for (modes, bound) in [(None, 2e-3), (Some(3.0), 5e-4)] {
             let mut settings = peer_design(case);
