@@ -392,18 +392,21 @@ fn assert_peer_converged(run: &Value) {
     }
 }
 
-/// Elastic joints (prescribed motors behind gears, Spong's model) against the converged Exudyn
-/// peer (tests/fixtures/make_exudyn_reference.py --elastic: the gear's torque k (theta_m -
-/// theta) + c (theta_m' - theta') as coordinate spring-dampers and a time load on the free
-/// joint angles, d from the rigid arm at the motor angles), at the shipped settings of the
-/// gears' studies (`drive_params`: elastic-joints' soft gears, 20 / 2.5 N m/rad, Dormand-Prince
-/// at rtol 1e-3; harmonic-drive's 1e3 and 1e5 N m/rad, `generalized_alpha` at rtol 1e-6), stiff
-/// to floppy, damped (the peer moves by at most 1.1e-3 between its last refinements: asserted
+/// Elastic joints (Spong's model) against the converged Exudyn peer
+/// (tests/fixtures/make_exudyn_reference.py --elastic, d from the rigid arm at the motor angles):
+/// prescribed motors (the gear's torque k (theta_m - theta) + c (theta_m' - theta') as
+/// coordinate spring-dampers and a time load on the free joint angles) at the shipped settings
+/// of the gears' studies (`drive_params`: elastic-joints' soft gears, 20 / 2.5 N m/rad,
+/// Dormand-Prince at rtol 1e-3; harmonic-drive's 1e3 and 1e5 N m/rad, `generalized_alpha` at
+/// rtol 1e-6), stiff to floppy; and motors with their own rotor inertia under the pd and torque
+/// drives (the peer's gears a constant-matrix element on the twist, the law on the motor
+/// coordinate) at korayem2013-pd's and korayem2013-torque's settings; damped (the peer moves by at most 1.1e-3 between its last refinements: asserted
 /// below at 5e-3, so that a fixture that is not converged is no truth). Issue 25's targets: md
 /// within 3 %, ve within 5 %, root stresses within 5 % (peak above 1 MPa), final link angles
 /// within 2 % of their travel; the gears' twist (`joint_deflection1/2`, a deflection like md)
-/// within 3 %. Measured: ve within 0.03 %, md 0.41 %, twist 0.77 %, stresses 0.78 %, angles
-/// 0.05 % of travel (the largest on mid under harmonic-drive's gears, 2 functions per link).
+/// within 3 %. Measured: ve within 0.06 %, md 0.41 %, twist 0.77 %, stresses 0.78 %, angles
+/// 0.05 % of travel (the largest on mid under harmonic-drive's gears, 2 functions per link); pd
+/// and torque behind gears within 0.26 % on every output.
 #[test]
 fn elastic_joints_agree_with_exudyn() {
     let f = peer_fixture("exudyn_elastic_reference.json");
@@ -416,7 +419,7 @@ fn elastic_joints_agree_with_exudyn() {
         c.assert_within(name, [0.05; 2], 0.02);
         checked += 1;
     }
-    assert_eq!(checked, 7, "every case of the fixture");
+    assert_eq!(checked, 12, "every case of the fixture");
 }
 
 /// The PD drive and prescribed motors behind elastic gears in a vertical plane (issue 29's peer
