@@ -291,6 +291,8 @@ struct PeerComparison {
     angle: [f64; 2],
     /// The gears' twist (`joint_deflection1/2`); None for rigid joints.
     twist: Option<[f64; 2]>,
+    /// The wall's peak normal force; None without a wall.
+    contact_force: Option<f64>,
 }
 
 impl PeerComparison {
@@ -319,6 +321,9 @@ impl PeerComparison {
                     rel(o.joint_deflection2.unwrap(), "joint_deflection2"),
                 ]
             }),
+            contact_force: o
+                .peak_contact_force
+                .map(|force| rel(force, "peak_contact_force")),
         };
         let percent = |e: Option<f64>| e.map(|e| format!("{:+.3}%", 100.0 * e));
         println!(
@@ -336,12 +341,23 @@ impl PeerComparison {
                 100.0 * t[1]
             ))
         );
+        if let Some(force) = c.contact_force {
+            println!(
+                "  peak contact force {:+.3}%, contact {:.4} s against {:.4} s, {:?} impacts \
+                 against {}",
+                100.0 * force,
+                o.contact_time.unwrap(),
+                peer["contact_time"].as_f64().unwrap(),
+                o.impacts.unwrap(),
+                peer["impacts"]
+            );
+        }
         c
     }
 
     /// Issue 25's targets: md within 3 %, ve within 5 %, root stresses within `stress_bound`,
     /// final angles within `angle_bound` of their travel; the gears' twist (a deflection, like
-    /// md) within 3 %.
+    /// md) within 3 %; issue 29's: the wall's peak force within 5 %.
     fn assert_within(&self, name: &str, stress_bound: [f64; 2], angle_bound: f64) {
         assert!(
             self.ve.abs() <= 0.05 && self.md.abs() <= 0.03,
@@ -367,6 +383,9 @@ impl PeerComparison {
         }
         for (i, e) in self.twist.iter().flatten().enumerate() {
             assert!(e.abs() <= 0.03, "{name}: twist {} {e:+.3e}", i + 1);
+        }
+        if let Some(e) = self.contact_force {
+            assert!(e.abs() <= 0.05, "{name}: peak contact force {e:+.3e}");
         }
     }
 }
@@ -442,4 +461,32 @@ fn driven_arms_under_gravity_agree_with_exudyn() {
         PeerComparison::of(run).assert_within(name, [0.05; 2], 0.02);
     }
     assert_eq!(runs.len(), 4, "every driven case of the fixture");
+}
+
+/// The same drives under the weight against the vertical-contact study's wall (issue 29's peer
+/// for the other drives with contact): Exudyn's driven cases with the wall as a load on the tip
+/// node that reads its position and velocity (`driven_contact`: 32 elements per link at h =
+/// 1.25e-4 s, onsets found to within a step; the pd drive on the stiffish and stiff designs,
+/// prescribed motors behind harmonic-drive gears on the stiff one), flexsa at korayem2013-pd's
+/// and harmonic-drive's settings with the wall (no friction, as in the peer). Issue 25's and
+/// 29's targets (`PeerComparison::assert_within`). Measured: ve within 0.08 %, md 0.015 %,
+/// stresses 1.25 %, the peak contact force +0.44 % and +1.5 % under pd and +4.4 % behind the
+/// gears (12 impacts against the peer's 14; with 3 functions per link +0.5 % and 14 impacts:
+/// 2 functions are marginal for the force of a bouncing tip).
+#[test]
+fn driven_arms_against_a_wall_agree_with_exudyn() {
+    let f = peer_fixture("exudyn_gravity_reference.json");
+    let runs = f["driven_contact"].as_array().unwrap();
+    for run in runs {
+        let name = run["name"].as_str().unwrap();
+        assert!(
+            run["design"]["contact_stiffness"].as_f64().unwrap() > 0.0,
+            "{name}"
+        );
+        assert_peer_converged(run);
+        let c = PeerComparison::of(run);
+        assert!(c.contact_force.is_some(), "{name}: a wall");
+        c.assert_within(name, [0.05; 2], 0.02);
+    }
+    assert_eq!(runs.len(), 3, "every driven case against the wall");
 }
