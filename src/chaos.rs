@@ -9,9 +9,7 @@
 //! as it finishes, so a rerun replays them, a larger budget only adds the new points, and a
 //! killed run resumes; [`analyze_given`] fits the same expansion to outputs computed elsewhere.
 
-use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Mutex;
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -32,6 +30,7 @@ use crate::report::{
     index_maps, OutputSection, ProvenanceSection, Report, RunSection, SamplingSection, StudySection,
 };
 use crate::sampling::{FactorSpace, SaltelliDesign};
+use crate::store::memo::DesignMemo;
 use crate::store::{DesignOutcome, Fingerprint, Store};
 use crate::study::chaos::ChaosSpec;
 use crate::study::Study;
@@ -443,16 +442,10 @@ fn chaos_report(
 struct Runs {
     /// Values per design.
     dim: usize,
-    known: Mutex<HashMap<Vec<u64>, DesignOutcome>>,
-    store: Option<Mutex<Store>>,
+    memo: DesignMemo,
     /// Simulations this run computed.
     computed: AtomicUsize,
     write_failed: AtomicBool,
-    write_error: Mutex<Option<String>>,
-}
-
-fn key(x: &[f64]) -> Vec<u64> {
-    x.iter().map(|v| v.to_bits()).collect()
 }
 
 /// A failure as the `designs` table keeps it: its kind, then its message.
@@ -471,21 +464,11 @@ fn failure_of(stored: &str) -> DesignStatus {
 
 impl Runs {
     fn new(dim: usize, store: Option<Store>) -> Result<Runs, RunError> {
-        let known = match &store {
-            Some(s) => s
-                .load_designs()?
-                .into_iter()
-                .map(|(x, o)| (key(&x), o))
-                .collect(),
-            None => HashMap::new(),
-        };
         Ok(Runs {
             dim,
-            known: Mutex::new(known),
-            store: store.map(Mutex::new),
+            memo: DesignMemo::new(store)?,
             computed: AtomicUsize::new(0),
             write_failed: AtomicBool::new(false),
-            write_error: Mutex::new(None),
         })
     }
 
@@ -501,21 +484,18 @@ impl Runs {
         let d = self.dim;
         let n = points.len() / d;
         let mut checkpoint = Checkpoint::new(n, width);
-        {
-            let known = self.known.lock().expect("not poisoned");
-            let nan = vec![f64::NAN; width];
-            for (k, x) in points.chunks_exact(d).enumerate() {
-                match known.get(&key(x)) {
-                    Some(Ok(y)) if y.len() == width => checkpoint.record(
-                        k,
-                        y,
-                        DesignStatus::Ok {
-                            flags: evaluator.flags_from_outputs(x, y),
-                        },
-                    ),
-                    Some(Err(e)) => checkpoint.record(k, &nan, failure_of(e)),
-                    _ => {}
-                }
+        let nan = vec![f64::NAN; width];
+        for (k, x) in points.chunks_exact(d).enumerate() {
+            match self.memo.get(x) {
+                Some(Ok(y)) if y.len() == width => checkpoint.record(
+                    k,
+                    &y,
+                    DesignStatus::Ok {
+                        flags: evaluator.flags_from_outputs(x, &y),
+                    },
+                ),
+                Some(Err(e)) => checkpoint.record(k, &nan, failure_of(&e)),
+                _ => {}
             }
         }
         let observers = Observers(vec![observer, self]);
@@ -527,7 +507,7 @@ impl Runs {
             &observers,
             &[stop, &self.write_failed],
         );
-        if let Some(e) = self.write_error.lock().expect("not poisoned").take() {
+        if let Some(e) = self.memo.take_write_error() {
             return Err(RunError::Runtime(format!(
                 "{e}; the run stopped with {} of {n} simulations finished; those written before the failure are kept: fix the cause (e.g. free disk space) and rerun to resume",
                 batch.completed
@@ -545,22 +525,8 @@ impl Observer for Runs {
             DesignStatus::Failed { kind, error } => Err(stored_failure(*kind, error)),
             DesignStatus::Skipped => return,
         };
-        if let Some(store) = &self.store {
-            if let Err(e) = store
-                .lock()
-                .expect("not poisoned")
-                .record_design(x, &outcome)
-            {
-                self.write_error
-                    .lock()
-                    .expect("not poisoned")
-                    .get_or_insert(e.to_string());
-                self.write_failed.store(true, Ordering::Relaxed);
-            }
+        if !self.memo.record(x, outcome) {
+            self.write_failed.store(true, Ordering::Relaxed);
         }
-        self.known
-            .lock()
-            .expect("not poisoned")
-            .insert(key(x), outcome);
     }
 }

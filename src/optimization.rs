@@ -7,9 +7,7 @@
 //! stopped and gives the same answer, on any thread count (each budget's sequence of points
 //! depends on its own evaluations only).
 
-use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 use rayon::prelude::*;
 use serde_json::{Map, Value};
@@ -20,6 +18,7 @@ use crate::optimize::{self, Evaluation, Options, Point, Problem, Stop};
 use crate::report::optimization::{
     BudgetAnswer, FactorTolerance, OptimizationSection, RequirementAt,
 };
+use crate::store::memo::DesignMemo;
 use crate::store::{DesignOutcome, Store};
 use crate::study::optimize::{OptimizeSpec, Requirement};
 use crate::study::{ModelSpec, Study, RATIO_FIELDS};
@@ -58,63 +57,31 @@ pub fn sampled_designs<'a>(
 
 /// The simulations of the stage, kept (with a store) and replayed.
 pub struct Simulations {
-    known: Mutex<HashMap<Vec<u64>, DesignOutcome>>,
-    store: Option<Mutex<Store>>,
+    memo: DesignMemo,
     /// Simulations run (not replayed) by this stage.
     pub computed: AtomicUsize,
     /// Simulations replayed from the store.
     pub replayed: AtomicUsize,
-    write_error: Mutex<Option<String>>,
-}
-
-fn key(x: &[f64]) -> Vec<u64> {
-    x.iter().map(|v| v.to_bits()).collect()
 }
 
 impl Simulations {
     /// With `store`: its stored simulations, replayed, and every new one written to it.
     pub fn new(store: Option<Store>) -> Result<Simulations, crate::store::StoreError> {
-        let known = match &store {
-            Some(s) => s
-                .load_designs()?
-                .into_iter()
-                .map(|(x, o)| (key(&x), o))
-                .collect(),
-            None => HashMap::new(),
-        };
         Ok(Simulations {
-            known: Mutex::new(known),
-            store: store.map(Mutex::new),
+            memo: DesignMemo::new(store)?,
             computed: AtomicUsize::new(0),
             replayed: AtomicUsize::new(0),
-            write_error: Mutex::new(None),
         })
     }
 
     fn outputs(&self, problem: &DesignProblem, x: &[f64]) -> DesignOutcome {
-        let k = key(x);
-        if let Some(o) = self.known.lock().expect("not poisoned").get(&k) {
+        if let Some(o) = self.memo.get(x) {
             self.replayed.fetch_add(1, Ordering::Relaxed);
-            return o.clone();
+            return o;
         }
         let outcome = problem.simulate(x).map(|o| o.to_vec());
         self.computed.fetch_add(1, Ordering::Relaxed);
-        if let Some(store) = &self.store {
-            if let Err(e) = store
-                .lock()
-                .expect("not poisoned")
-                .record_design(x, &outcome)
-            {
-                self.write_error
-                    .lock()
-                    .expect("not poisoned")
-                    .get_or_insert(e.to_string());
-            }
-        }
-        self.known
-            .lock()
-            .expect("not poisoned")
-            .insert(k, outcome.clone());
+        self.memo.record(x, outcome.clone());
         outcome
     }
 }
@@ -223,13 +190,13 @@ pub fn answer(
             answer_budget(study, spec, *budget, problem, &tracked, sampled)
         })
         .collect();
-    if let Some(e) = simulations.write_error.lock().expect("not poisoned").take() {
+    if let Some(e) = simulations.memo.take_write_error() {
         return Err(StageError::Store(e));
     }
     if stop.load(Ordering::Relaxed) {
         return Err(StageError::Interrupted {
             computed: simulations.computed.load(Ordering::Relaxed),
-            stored: simulations.store.is_some(),
+            stored: simulations.memo.stored(),
         });
     }
     Ok(OptimizationSection {

@@ -66,6 +66,7 @@
 
 pub mod checksum;
 pub mod fingerprint;
+pub mod memo;
 pub mod merge;
 mod schema;
 pub mod status;
