@@ -186,11 +186,11 @@ fn drives_fixture() -> Value {
     peer_fixture("exudyn_drives_reference.json")
 }
 
-/// A drives-fixture run's design as flexsa parameters at the shipped settings of its drive:
-/// geometrically exact, the default basis and number of functions (`default_modes`), and the
+/// A drives-fixture run's design as flexsa parameters at the shipped settings of its drive in
+/// `formulation`: the default basis and number of functions (`default_modes`), and the
 /// integrator settings of the shipped study of that drive (korayem2013-torque's and
 /// korayem2013-pd's integrator and rtol; elastic-joints' and harmonic-drive's for their gears).
-fn drive_params(run: &Value) -> ArmParams {
+fn drive_params(run: &Value, formulation: &str) -> ArmParams {
     let mut p = ArmParams::default();
     let mut angles = [[0.0; 2]; 2];
     for (name, v) in run["design"].as_object().unwrap() {
@@ -212,7 +212,7 @@ fn drive_params(run: &Value) -> ArmParams {
         p.set("theta_end", &format!("{},{}", angles[1][0], angles[1][1]))
             .unwrap();
     }
-    p.set("formulation", "geometrically_exact").unwrap();
+    p.set("formulation", formulation).unwrap();
     let family = run["family"].as_str().unwrap();
     let shipped = match p.drive {
         _ if family == "elastic" => Some(shipped_fixed("elastic-joints")),
@@ -256,10 +256,10 @@ fn shipped_fixed(name: &str) -> ArmParams {
 #[test]
 fn torque_and_pd_drives_agree_with_exudyn() {
     let f = drives_fixture();
-    let mut checked = 0;
+    let (mut checked, mut linear) = (0, 0);
     for run in f["runs"].as_array().unwrap() {
         let name = run["name"].as_str().unwrap();
-        let c = PeerComparison::of(run);
+        let c = PeerComparison::of(run, "geometrically_exact");
         let converged =
             run["damping"] == "damped" || run["family"].as_str().unwrap().starts_with("pd");
         if !converged || run["md_over_reach"].as_f64().unwrap() < 0.01 {
@@ -276,9 +276,18 @@ fn torque_and_pd_drives_agree_with_exudyn() {
             0.05
         };
         c.assert_within(name, [link1_stress_bound, 0.05], angle_bound);
+        linear += usize::from(assumed_modes_within_validity(
+            run,
+            [link1_stress_bound, 0.05],
+            angle_bound,
+        ));
         checked += 1;
     }
     assert!(checked >= 13, "{checked} converged runs checked");
+    assert_eq!(
+        linear, 1,
+        "the runs inside the linear formulation's validity"
+    );
 }
 
 /// flexsa at a peer run's design and drive (`drive_params`) against the peer's outputs: relative
@@ -296,8 +305,8 @@ struct PeerComparison {
 }
 
 impl PeerComparison {
-    fn of(run: &Value) -> PeerComparison {
-        let p = drive_params(run);
+    fn of(run: &Value, formulation: &str) -> PeerComparison {
+        let p = drive_params(run, formulation);
         let end = p.duration + p.settle;
         let last = flexsa::model::simulate_trajectory(&p, &[end]).unwrap();
         let o = simulate(&p).unwrap();
@@ -327,7 +336,8 @@ impl PeerComparison {
         };
         let percent = |e: Option<f64>| e.map(|e| format!("{:+.3}%", 100.0 * e));
         println!(
-            "{:34} modes {} ve {:+.3}% md {:+.3}% stress {:?} angles {:+.3}% {:+.3}% of travel{}",
+            "{:34} {formulation:19} modes {} ve {:+.3}% md {:+.3}% stress {:?} angles {:+.3}% \
+             {:+.3}% of travel{}",
             run["name"].as_str().unwrap(),
             p.modes,
             100.0 * c.ve,
@@ -390,6 +400,29 @@ impl PeerComparison {
     }
 }
 
+/// The linear formulation inside its stated validity (README: `assumed_modes` is within about
+/// 1 % only while md stays below 5 % of L1 + L2, and not on an arm that whirls): on a run whose
+/// peer md is at most 5 % of the reach and that does not whirl, `assumed_modes` to the same
+/// targets as the exact formulation. Whether it was checked. The whirl is outside because the
+/// linear kinematics have no foreshortening, so a fast-spinning link misses its centrifugal
+/// stiffening (Kane, Ryan and Banerjee 1987): measured on torque_free/stiffish, 1.5 turns at
+/// md 3 % of the reach, md +7.6 % and ve +4.4 % against the peer (the exact formulation +0.11 %
+/// and +0.011 %).
+fn assumed_modes_within_validity(run: &Value, stress_bound: [f64; 2], angle_bound: f64) -> bool {
+    let design = &run["design"];
+    let reach = design["L1"].as_f64().unwrap() + design["L2"].as_f64().unwrap();
+    let whirls = run["whirls"].as_bool().unwrap_or(false);
+    if whirls || run["outputs"]["md"].as_f64().unwrap() > 0.05 * reach {
+        return false;
+    }
+    PeerComparison::of(run, "assumed_modes").assert_within(
+        run["name"].as_str().unwrap(),
+        stress_bound,
+        angle_bound,
+    );
+    true
+}
+
 /// Asserts that a peer run moved by at most 5e-3 between its last refinements on ve, md, the
 /// root stresses and (elastic joints) the twist, so that it is a truth at the percent level.
 fn assert_peer_converged(run: &Value) {
@@ -429,16 +462,21 @@ fn assert_peer_converged(run: &Value) {
 #[test]
 fn elastic_joints_agree_with_exudyn() {
     let f = peer_fixture("exudyn_elastic_reference.json");
-    let mut checked = 0;
+    let (mut checked, mut linear) = (0, 0);
     for run in f["runs"].as_array().unwrap() {
         let name = run["name"].as_str().unwrap();
         assert_peer_converged(run);
-        let c = PeerComparison::of(run);
+        let c = PeerComparison::of(run, "geometrically_exact");
         assert!(c.twist.is_some(), "{name}: elastic joints");
         c.assert_within(name, [0.05; 2], 0.02);
+        linear += usize::from(assumed_modes_within_validity(run, [0.05; 2], 0.02));
         checked += 1;
     }
     assert_eq!(checked, 12, "every case of the fixture");
+    assert_eq!(
+        linear, 4,
+        "the runs inside the linear formulation's validity"
+    );
 }
 
 /// The PD drive and prescribed motors behind elastic gears in a vertical plane (issue 29's peer
@@ -454,13 +492,19 @@ fn elastic_joints_agree_with_exudyn() {
 fn driven_arms_under_gravity_agree_with_exudyn() {
     let f = peer_fixture("exudyn_gravity_reference.json");
     let runs = f["driven"].as_array().unwrap();
+    let mut linear = 0;
     for run in runs {
         let name = run["name"].as_str().unwrap();
         assert!(run["design"]["gravity"].as_f64().unwrap() > 9.0, "{name}");
         assert_peer_converged(run);
-        PeerComparison::of(run).assert_within(name, [0.05; 2], 0.02);
+        PeerComparison::of(run, "geometrically_exact").assert_within(name, [0.05; 2], 0.02);
+        linear += usize::from(assumed_modes_within_validity(run, [0.05; 2], 0.02));
     }
     assert_eq!(runs.len(), 4, "every driven case of the fixture");
+    assert_eq!(
+        linear, 1,
+        "the runs inside the linear formulation's validity"
+    );
 }
 
 /// The same drives under the weight against the vertical-contact study's wall (issue 29's peer
@@ -477,6 +521,7 @@ fn driven_arms_under_gravity_agree_with_exudyn() {
 fn driven_arms_against_a_wall_agree_with_exudyn() {
     let f = peer_fixture("exudyn_gravity_reference.json");
     let runs = f["driven_contact"].as_array().unwrap();
+    let mut linear = 0;
     for run in runs {
         let name = run["name"].as_str().unwrap();
         assert!(
@@ -484,9 +529,14 @@ fn driven_arms_against_a_wall_agree_with_exudyn() {
             "{name}"
         );
         assert_peer_converged(run);
-        let c = PeerComparison::of(run);
+        let c = PeerComparison::of(run, "geometrically_exact");
         assert!(c.contact_force.is_some(), "{name}: a wall");
         c.assert_within(name, [0.05; 2], 0.02);
+        linear += usize::from(assumed_modes_within_validity(run, [0.05; 2], 0.02));
     }
     assert_eq!(runs.len(), 3, "every driven case against the wall");
+    assert_eq!(
+        linear, 1,
+        "the runs inside the linear formulation's validity"
+    );
 }
