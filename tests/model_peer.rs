@@ -252,7 +252,8 @@ fn shipped_fixed(name: &str) -> ArmParams {
 /// stress of the PD arm with a payload, +13.8 % (+13.0 % under Dormand-Prince at rtol 1e-6;
 /// the peak comes right after a jump of the feed-forward torque, where the truncated links
 /// answer with a hub acceleration that a continuum does not have: 3, 4, 6 functions give
-/// -0.02, +5.3, +2.1 %); held to 14 %.
+/// -0.02, +5.3, +2.1 %); held to 14 %. `assumed_modes` on the runs inside its validity
+/// ([`assumed_modes_within_validity`]: torque_free/stiff, ve +0.52 %, md -0.35 %).
 #[test]
 fn torque_and_pd_drives_agree_with_exudyn() {
     let f = drives_fixture();

@@ -53,8 +53,9 @@
 //! at most about half a second of work, the commit's fsync (`synchronous = FULL`) happens at
 //! most 20 times a second (twice a second for the arm), and a cheap model's thousands of rows
 //! a second go in large transactions. Measured (`cargo bench --bench store`, 2 shared cores):
-//! about 2 us of writer time per row, against about 2.6 ms per arm simulation. Measured on the quick and korayem2013 studies,
-//! the store's cost is within run-to-run noise (docs/performance.md, "The store"; `benches/store.rs`).
+//! about 2 us of writer time per row, against about 2.6 ms per arm simulation. Measured on the
+//! quick and korayem2013 studies, the store's cost is within run-to-run noise
+//! (docs/performance.md, "The store"; `benches/store.rs`).
 //!
 //! # Filesystems
 //! While a run writes it, the store uses WAL (write-ahead logging), which needs the `-wal` and

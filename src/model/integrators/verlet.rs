@@ -33,9 +33,10 @@
 //! [0.2, 5] h (no growth right after a rejection), err_prev the last accepted step's error. Where
 //! the step is bound by stability (the stiff corner), the plain controller h (0.9 / err)^(1/3)
 //! oscillates about the stability limit and rejects every few steps; the PI term damps that
-//! oscillation. Measured over every 32nd korayem2013 design at rtol 1e-3 (docs/model.md, "Integrators and the tolerance rule"):
-//! rejections 185k -> 46k, right-hand sides per design 1723 -> 1677, and a smaller error against
-//! Dormand-Prince at rtol 1e-8 (ve mean 2.0e-4 -> 1.45e-4).
+//! oscillation. Measured over every 32nd korayem2013 design at rtol 1e-3 (docs/model.md,
+//! "Integrators and the tolerance rule"): rejections 185k -> 46k, right-hand sides per design
+//! 1723 -> 1677, and a smaller error against Dormand-Prince at rtol 1e-8 (ve mean 2.0e-4 ->
+//! 1.45e-4).
 //!
 //! An unstable step cannot pass silently: a mode with h w > 2 grows by a factor > 1 per step, and
 //! its a1 - a is then of the order of w^2 |q|, so the estimate is (h w)^2/6 |q| > 0.67 |q|: above
