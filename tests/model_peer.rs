@@ -314,6 +314,12 @@ impl PeerComparison {
         let peer = &run["outputs"];
         let rel = |mine: f64, key: &str| mine / peer[key].as_f64().unwrap() - 1.0;
         let travel = run["travel"].as_array().unwrap();
+        for (key, ours) in [
+            ("joint_deflection1", o.joint_deflection1.is_some()),
+            ("peak_contact_force", o.peak_contact_force.is_some()),
+        ] {
+            assert_eq!(ours, peer.get(key).is_some(), "{}: {key}", run["name"]);
+        }
         let c = PeerComparison {
             ve: rel(o.ve, "ve"),
             md: rel(o.md, "md"),
@@ -491,19 +497,26 @@ fn elastic_joints_agree_with_exudyn() {
 /// travel (the peer within 3.3e-4 of its last refinements).
 #[test]
 fn driven_arms_under_gravity_agree_with_exudyn() {
+    check_driven_cases("driven", 4, 1);
+}
+
+/// Each of the gravity fixture's `key` cases (`count` of them; `linear` inside the linear
+/// formulation's validity) against flexsa: the peer converged, issue 25's and 29's targets on
+/// both formulations where they apply.
+fn check_driven_cases(key: &str, count: usize, linear: usize) {
     let f = peer_fixture("exudyn_gravity_reference.json");
-    let runs = f["driven"].as_array().unwrap();
-    let mut linear = 0;
+    let runs = f[key].as_array().unwrap();
+    let mut within_validity = 0;
     for run in runs {
         let name = run["name"].as_str().unwrap();
         assert!(run["design"]["gravity"].as_f64().unwrap() > 9.0, "{name}");
         assert_peer_converged(run);
         PeerComparison::of(run, "geometrically_exact").assert_within(name, [0.05; 2], 0.02);
-        linear += usize::from(assumed_modes_within_validity(run, [0.05; 2], 0.02));
+        within_validity += usize::from(assumed_modes_within_validity(run, [0.05; 2], 0.02));
     }
-    assert_eq!(runs.len(), 4, "every driven case of the fixture");
+    assert_eq!(runs.len(), count, "every {key} case of the fixture");
     assert_eq!(
-        linear, 1,
+        within_validity, linear,
         "the runs inside the linear formulation's validity"
     );
 }
@@ -521,23 +534,12 @@ fn driven_arms_under_gravity_agree_with_exudyn() {
 #[test]
 fn driven_arms_against_a_wall_agree_with_exudyn() {
     let f = peer_fixture("exudyn_gravity_reference.json");
-    let runs = f["driven_contact"].as_array().unwrap();
-    let mut linear = 0;
-    for run in runs {
-        let name = run["name"].as_str().unwrap();
+    for run in f["driven_contact"].as_array().unwrap() {
         assert!(
             run["design"]["contact_stiffness"].as_f64().unwrap() > 0.0,
-            "{name}"
+            "{}: a wall",
+            run["name"]
         );
-        assert_peer_converged(run);
-        let c = PeerComparison::of(run, "geometrically_exact");
-        assert!(c.contact_force.is_some(), "{name}: a wall");
-        c.assert_within(name, [0.05; 2], 0.02);
-        linear += usize::from(assumed_modes_within_validity(run, [0.05; 2], 0.02));
     }
-    assert_eq!(runs.len(), 3, "every driven case against the wall");
-    assert_eq!(
-        linear, 1,
-        "the runs inside the linear formulation's validity"
-    );
+    check_driven_cases("driven_contact", 3, 1);
 }
