@@ -60,4 +60,6 @@ pub mod units;
 /// 5: issue 25 (prescribed-drive links that curl past `CURL_REFINEMENT_REACH` run again with one
 /// more function per link, `ArmParams::curl_refinement`).
 /// 6: issue 26 (the `first_frequency` output: every arm store gains its column).
-pub const MODEL_VERSION: u32 = 6;
+/// 7: issue 29 (the assumed-modes weight with the links' foreshortening; a rest whose Newton
+/// correction is below rounding is at rest: new outputs for assumed-modes runs under gravity).
+pub const MODEL_VERSION: u32 = 7;

@@ -62,33 +62,42 @@ fn sag_of_the_straight_arm_is_the_uniform_cantilevers() {
 /// under its own weight when q L^3 / (E I) exceeds 7.8373. The arm standing up straight,
 /// theta = (90 deg, 0), both links of one section, is such a column of length L1 + L2: below the
 /// critical weight it has a stable rest (straight, no sag), above it none, and the run is a
-/// failed design (`NoRest`), never a number. The geometrically exact formulation's critical
-/// weight, found by bisection: 1.00076 x Greenhill's with the default 2 functions per link,
-/// 1.00005 with 3 and 4 (Ritz: from above); asserted at 0.5 % either side. The assumed-modes
-/// formulation has no foreshortening, so its links' weight along them does not soften them as
-/// it should: it buckles at 0.73 x the weight (`model::gravity`, Validity), and is not held to
-/// this truth.
+/// failed design (`NoRest`), never a number. Both formulations, the assumed-modes one through
+/// its weight's foreshortening terms (`model::assumed_modes::gravity`); their critical weights,
+/// found by bisection with `flexsa simulate`, are the same: 1.00080 x Greenhill's with the
+/// default 2 functions per link, 1.00006 x with 3, 1.00002 x with 4 (Ritz: from above). Asserted
+/// at 0.5 % above, and at a spread of loads below, where the straight column must stand at every
+/// one (a start at rest whose force is rounding noise once failed at some of them).
 #[test]
 fn an_arm_standing_up_buckles_under_its_weight_at_greenhills_load() {
-    for (ratio, stands) in [(0.995, true), (1.005, false)] {
-        let mut p = arm(
-            "geometrically_exact",
-            &[
-                ("theta_start1", std::f64::consts::FRAC_PI_2),
-                ("theta_end1", std::f64::consts::FRAC_PI_2),
-                ("theta_end2", 0.0),
-                ("duration", 0.2),
-                ("settle", 0.1),
-            ],
-        );
-        let (m, ei) = section(&p);
-        let reach = p.length1 + p.length2;
-        let critical = 7.8373 * ei / (m * reach.powi(3));
-        p.set_value("gravity", ratio * critical).unwrap();
-        match (stands, simulate(&p)) {
-            (true, Ok(o)) => assert!(o.static_sag.unwrap() < 1e-9 * reach, "{o:?}"),
-            (false, Err(SimError::NoRest { .. })) => {}
-            (_, other) => panic!("at {ratio} x the critical weight: {other:?}"),
+    for formulation in FORMULATIONS {
+        for (ratio, stands) in [
+            (0.5, true),
+            (0.9, true),
+            (0.921, true),
+            (0.96, true),
+            (0.995, true),
+            (1.005, false),
+        ] {
+            let mut p = arm(
+                formulation,
+                &[
+                    ("theta_start1", std::f64::consts::FRAC_PI_2),
+                    ("theta_end1", std::f64::consts::FRAC_PI_2),
+                    ("theta_end2", 0.0),
+                    ("duration", 0.2),
+                    ("settle", 0.1),
+                ],
+            );
+            let (m, ei) = section(&p);
+            let reach = p.length1 + p.length2;
+            let critical = 7.8373 * ei / (m * reach.powi(3));
+            p.set_value("gravity", ratio * critical).unwrap();
+            match (stands, simulate(&p)) {
+                (true, Ok(o)) => assert!(o.static_sag.unwrap() < 1e-9 * reach, "{o:?}"),
+                (false, Err(SimError::NoRest { .. })) => {}
+                (_, other) => panic!("{formulation} at {ratio} x the critical weight: {other:?}"),
+            }
         }
     }
 }
@@ -287,37 +296,54 @@ fn peer_design(case: &serde_json::Value) -> Vec<(&'static str, f64)> {
 /// (sags of 1.3 to 4.8 m on a 2.8 m arm, hanging curled). flexsa's `static_sag`, geometrically
 /// exact: with the default 2 functions per link within 0.05 % on every design but the floppy one
 /// (-1.1 % to -1.2 %), asserted 1.5 %; with 3 functions within 0.13 % everywhere, asserted 0.2 %.
-/// (The target against the peer: 3 % on md.)
+/// Assumed modes, on the designs inside its validity (sag at most 5 % of the reach: the stiff
+/// corner and the stepped design): within 2.7e-4 with 2 functions and 1.8e-4 with 3, asserted
+/// 1e-3 (without the foreshortening in its weight, -1.2 % at +60 deg and +1.1 % at -60 deg on
+/// the stepped design). (The target against the peer: 3 % on md.)
 #[test]
 fn static_sag_matches_the_exudyn_peer() {
     let cases = peer_cases("cases");
     assert_eq!(cases.len(), 12);
+    let mut within_validity = 0;
     for case in &cases {
         let theta1 = case["theta1_deg"].as_f64().unwrap().to_radians();
         let peer = case["static_sag"].as_f64().unwrap();
-        for (modes, bound) in [(2.0, 1.5e-2), (3.0, 2e-3)] {
-            let mut settings = peer_design(case);
-            settings.extend([
-                ("modes", modes),
-                ("theta_start1", theta1),
-                ("theta_end1", theta1),
-                ("theta_end2", 0.0),
-                ("duration", 0.2),
-                ("settle", 0.1),
-            ]);
-            let sag = simulate(&arm("geometrically_exact", &settings))
-                .unwrap()
-                .static_sag
-                .unwrap();
-            let error = sag / peer - 1.0;
-            println!(
-                "{} at {:+.0} deg, {modes} functions: {sag:.6e} m against {peer:.6e} m ({error:+.2e})",
-                case["name"].as_str().unwrap(),
-                theta1.to_degrees()
-            );
-            assert!(error.abs() < bound, "{case}: {error:e}");
+        let reach = case["design"]["L1"].as_f64().unwrap() + case["design"]["L2"].as_f64().unwrap();
+        for formulation in FORMULATIONS {
+            let bounds = match formulation {
+                "geometrically_exact" => [(2.0, 1.5e-2), (3.0, 2e-3)],
+                _ if peer <= 0.05 * reach => [(2.0, 1e-3), (3.0, 1e-3)],
+                _ => continue,
+            };
+            within_validity += usize::from(formulation == "assumed_modes");
+            for (modes, bound) in bounds {
+                let mut settings = peer_design(case);
+                settings.extend([
+                    ("modes", modes),
+                    ("theta_start1", theta1),
+                    ("theta_end1", theta1),
+                    ("theta_end2", 0.0),
+                    ("duration", 0.2),
+                    ("settle", 0.1),
+                ]);
+                let sag = simulate(&arm(formulation, &settings))
+                    .unwrap()
+                    .static_sag
+                    .unwrap();
+                let error = sag / peer - 1.0;
+                println!(
+                    "{formulation}, {} at {:+.0} deg, {modes} functions: {sag:.6e} m against {peer:.6e} m ({error:+.2e})",
+                    case["name"].as_str().unwrap(),
+                    theta1.to_degrees()
+                );
+                assert!(error.abs() < bound, "{formulation} {case}: {error:e}");
+            }
         }
     }
+    assert_eq!(
+        within_validity, 6,
+        "the stiff and stepped designs at three angles"
+    );
 }
 
 /// Truth: the same peer in motion. Exudyn's prescribed manoeuvre (0 -> 90 deg on both joints,

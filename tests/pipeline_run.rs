@@ -235,12 +235,15 @@ fn model_check_reports_the_refined_change_of_a_seeded_subsample() {
 }
 
 /// The same check of the outputs gravity and a wall add (issue 29): the static sag, the
-/// vibration about the quasi-static shape and the contact outputs are compared too.
+/// vibration about the quasi-static shape and the contact outputs are compared too. In the
+/// geometrically exact formulation: one design of this sample (link 1 1.1 m x 1.75 mm standing
+/// at the end pose under link 2's 5.9 N, past its Euler load of 3.0 N) has only a bent rest,
+/// which the linear model cannot represent (`no_rest` there).
 #[test]
 fn model_check_compares_the_gravity_and_contact_outputs() {
     let text = small_arm_text(T2_UNIFORM, 4).replace(
         r#""fixed": { "settle": "0.5 s" }"#,
-        r#""fixed": { "settle": "0.5 s", "gravity": "9.81 m/s^2", "contact_stiffness": "1e4 N/m", "wall_x": -0.3 }"#,
+        r#""fixed": { "settle": "0.5 s", "formulation": "geometrically_exact", "gravity": "9.81 m/s^2", "contact_stiffness": "1e4 N/m", "wall_x": -0.3 }"#,
     );
     let study = Study::parse(&text).unwrap();
     let r = report_json(&study, 2);

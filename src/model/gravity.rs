@@ -41,14 +41,14 @@
 //!
 //! # Validity
 //! - `geometrically_exact`: exact for the weight at any rotation and curl. An arm standing up
-//!   straight is Greenhill's column (1881): flexsa's critical weight is 1.00076 x q L^3 / (E I)
-//!   = 7.8373 with 2 functions per link and 1.00005 x with 3.
-//! - `assumed_modes`: its linear kinematics have no foreshortening, so a link's weight along it
-//!   does not soften it as it should: the standing arm buckles at 0.73 x Greenhill's weight with
-//!   2 to 4 functions per link. Across the links (an arm near horizontal) it is right to first
-//!   order: the straight arm's sag is the uniform cantilever's q L^4 / (8 E I) within 0.02 %,
-//!   as in the exact formulation. Use `geometrically_exact` for links that carry their weight
-//!   along them (standing, hanging).
+//!   straight is Greenhill's column (1881): flexsa's critical weight is 1.00080 x q L^3 / (E I)
+//!   = 7.8373 with 2 functions per link, 1.00006 x with 3 and 1.00002 x with 4.
+//! - `assumed_modes`: its weight carries the links' foreshortening, the second-order term its
+//!   linear kinematics drop ([`super::assumed_modes::gravity`]), so a link's weight along it
+//!   softens it (standing) or stiffens it (hanging) as it should: the standing arm buckles at
+//!   the same weight as in the exact formulation, and the static sag of the stiff and stepped
+//!   designs at +-60 deg meets Exudyn's within 2.7e-4 (1.2 % without the term). Like the rest
+//!   of the linear model it holds while the deflection is small (md up to 5 % of the reach).
 //!
 //! # Checked by
 //! `tests/model_gravity.rs`: the sag of the straight arm with locked joints against the uniform
@@ -170,7 +170,9 @@ fn rest_under_share<A: ArmFormulation<NQ>, const NQ: usize>(
             return None;
         }
         let norm = r.amax();
-        if norm <= 1e-12 * initial {
+        // A correction below the coordinates' rounding: at rest already (a start at rest whose
+        // force is rounding noise, as a straight standing arm's, need not lower it further).
+        if norm <= 1e-12 * initial || step.amax() <= f64::EPSILON * (1.0 + q.amax()) {
             return Some(q);
         }
         let mut scale = 1.0;

@@ -52,6 +52,11 @@ pub struct ModalArm<const N: usize> {
     pub section_modulus: [f64; 2],
     /// EI_i int phi_j'' phi_k'' dx, N/m.
     pub stiffness: [SMatrix<f64, N, N>; 2],
+    /// int phi_j'(s) phi_k'(s) A_i(s) ds, kg/m: A_i(s) the mass beyond s along link i (its own,
+    /// its tip body, and for link 1 all of link 2 with the payload). Times g sin(link angle) it is
+    /// the softening of the link's weight along it, the geometric stiffness of the assumed-modes
+    /// foreshortening ([`super::assumed_modes::gravity`]).
+    pub axial_weight: [SMatrix<f64, N, N>; 2],
     /// Damping matrix D_i of each link's coordinates, N s/m: `modal` (every clamped mode of the
     /// bare link in its basis gets zeta) or `stiffness_proportional` (see the model docs).
     pub damping: [SMatrix<f64, N, N>; 2],
@@ -197,6 +202,12 @@ impl<const N: usize> ModalArm<N> {
         let mut tip_value = [SVector::<f64, N>::zeros(); 2];
         let mut tip_slope = [SVector::<f64, N>::zeros(); 2];
         let mut stiffness = [SMatrix::<f64, N, N>::zeros(); 2];
+        let mut axial_weight = [SMatrix::<f64, N, N>::zeros(); 2];
+        // Mass carried at each link's tip: motor 2 and all of link 2 with the payload on link 1,
+        // the payload on link 2.
+        let link2_mass = params.density * params.width2 * params.thickness2 * params.length2
+            + params.payload_mass;
+        let carried_at_tip = [params.joint2_mass + link2_mass, params.payload_mass];
         let mut damping = [SMatrix::<f64, N, N>::zeros(); 2];
         let mut frequency = [SVector::<f64, N>::zeros(); 2];
         let all_shapes: [[ShapeFunction; N]; 2] =
@@ -215,12 +226,15 @@ impl<const N: usize> ModalArm<N> {
             for (x, w) in nodes_on(length) {
                 let value: [f64; N] = std::array::from_fn(|j| shapes[j].value(x));
                 let curvature: [f64; N] = std::array::from_fn(|j| shapes[j].curvature(x));
+                let slope: [f64; N] = std::array::from_fn(|j| shapes[j].slope(x));
+                let beyond = mass_per_length * (length - x) + carried_at_tip[i];
                 for j in 0..N {
                     l.phi_mass[j] += w * mass_per_length * value[j];
                     l.x_phi_mass[j] += w * mass_per_length * x * value[j];
                     for k in 0..N {
                         phi_phi[(j, k)] += w * value[j] * value[k];
                         stiffness[i][(j, k)] += w * flexural_rigidity * curvature[j] * curvature[k];
+                        axial_weight[i][(j, k)] += w * beyond * slope[j] * slope[k];
                     }
                 }
             }
@@ -260,6 +274,7 @@ impl<const N: usize> ModalArm<N> {
             section_modulus: geometry
                 .map(|(_, thickness, width)| width * thickness * thickness / 6.0),
             stiffness,
+            axial_weight,
             damping,
             frequency,
             base_rate: [0.0; MAX_COORDS],

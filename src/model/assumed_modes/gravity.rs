@@ -1,14 +1,20 @@
 //! The links' weight in the assumed-modes kinematics ([`super::super::gravity`] states the model).
 //!
 //! With the linear kinematics p1(x) = R(theta1) [x, v1(x)] and p2(x) = p1(L1) + R(a2) [x, v2(x)],
-//! a2 = theta1 + theta2 + v1'(L1), the height of every mass is linear in the link integrals, so
-//! the potential is exactly
+//! a2 = theta1 + theta2 + v1'(L1), and in the weight's potential also the foreshortening the
+//! linear kinematics drop (a point of link i at x sits u_i(x) = 1/2 int_0^x v_i'^2 ds nearer its
+//! root along the link, and everything beyond link 1 moves with its tip), the potential to the
+//! second order in q is
 //! ```text
 //! V / g = s1 F1 + c1 P1.q1 + M2 (L1 s1 + c1 T1.q1) + sin a2 F2 + cos a2 P2.q2
+//!         - (s1 q1.G1 q1 + sin a2 q2.G2 q2) / 2
 //! ```
 //! with F_i = int m x dx, P_ij = int m phi_ij dx (lumped masses included: motor 2 at link 1's
 //! tip, the payload at link 2's), M2 the mass of link 2 and the payload, T1 = phi_1(L1),
-//! (s1, c1) = (sin, cos) theta1. Its gradient is the generalised weight dV/dQ.
+//! (s1, c1) = (sin, cos) theta1, and G_i = int phi_i' phi_i'^T A_i ds (`axial_weight`, A_i the
+//! mass beyond s). The G terms are the geometric stiffness of a link's weight along it: a link
+//! standing up is softened (Greenhill's column buckles at its load), a hanging one stiffened,
+//! a level one untouched. Its gradient is the generalised weight dV/dQ.
 
 use nalgebra::SVector;
 
@@ -31,6 +37,8 @@ impl<const N: usize> ModalArm<N> {
             phi1: link1.phi_mass.dot(&q1),
             tip1: self.tip_value[0].dot(&q1),
             phi2: link2.phi_mass.dot(&q2),
+            axial1: q1.dot(&(self.axial_weight[0] * q1)),
+            axial2: q2.dot(&(self.axial_weight[1] * q2)),
         }
     }
 
@@ -43,7 +51,8 @@ impl<const N: usize> ModalArm<N> {
                 + w.c1 * w.phi1
                 + link2.mass * (self.length[0] * w.s1 + w.c1 * w.tip1)
                 + w.sa * link2.first_moment
-                + w.ca * w.phi2)
+                + w.ca * w.phi2
+                - 0.5 * (w.s1 * w.axial1 + w.sa * w.axial2))
     }
 
     /// The generalised weight dV/dQ, N m in the joint rows and N in the elastic rows (on the
@@ -54,18 +63,23 @@ impl<const N: usize> ModalArm<N> {
         let [link1, link2] = &self.link;
         let m2 = link2.mass;
         // d/da2 of the link-2 terms: every coordinate that turns link 2 gets it.
-        let outer = w.ca * link2.first_moment - w.sa * w.phi2;
+        let outer = w.ca * link2.first_moment - w.sa * w.phi2 - 0.5 * w.ca * w.axial2;
+        let q1 = q.fixed_rows::<N>(2);
+        let q2 = q.fixed_rows::<N>(2 + N);
+        let (g1q1, g2q2) = (self.axial_weight[0] * q1, self.axial_weight[1] * q2);
         let mut f = SVector::<f64, NQ>::zeros();
         f[0] = g
             * (w.c1 * link1.first_moment - w.s1 * w.phi1
                 + m2 * (self.length[0] * w.c1 - w.s1 * w.tip1)
+                - 0.5 * w.c1 * w.axial1
                 + outer);
         f[1] = g * outer;
         for j in 0..N {
             f[2 + j] = g
                 * (w.c1 * (link1.phi_mass[j] + m2 * self.tip_value[0][j])
-                    + self.tip_slope[0][j] * outer);
-            f[2 + N + j] = g * w.ca * link2.phi_mass[j];
+                    + self.tip_slope[0][j] * outer
+                    - w.s1 * g1q1[j]);
+            f[2 + N + j] = g * (w.ca * link2.phi_mass[j] - w.sa * g2q2[j]);
         }
         f
     }
@@ -79,4 +93,7 @@ struct WeightTerms {
     phi1: f64,
     tip1: f64,
     phi2: f64,
+    /// q_i.G_i q_i, the links' foreshortening moments (kg m).
+    axial1: f64,
+    axial2: f64,
 }
