@@ -354,32 +354,51 @@ fn static_sag_matches_the_exudyn_peer() {
 /// geometrically exact at the default settings (the curl refinement takes the mid and curling
 /// designs to 3 functions per link): ve -8.2e-4 to +2.7e-5, md -2.6e-4 to +4.0e-5, asserted
 /// 0.2 % (the targets: 5 % and 3 %); with 3 functions on every design, both within
-/// 5.3e-5, asserted 5e-4 (the peer's own discretisation error is about 1e-4).
+/// 5.3e-5, asserted 5e-4 (the peer's own discretisation error is about 1e-4). Assumed modes on
+/// the designs inside its validity (md at most 5 % of the reach: the stiff corner, 0.27 %, and
+/// the stepped design, 3.5 %): ve within 3.2e-3 and md within 3.3e-4, asserted 5e-3 (on the mid
+/// and curling designs, past it, ve +14 % and +28 %).
 #[test]
 fn a_manoeuvre_under_gravity_matches_the_exudyn_peer() {
     let cases = peer_cases("dynamic");
     assert_eq!(cases.len(), 4);
+    let mut within_validity = 0;
     for case in &cases {
-        for (modes, bound) in [(None, 2e-3), (Some(3.0), 5e-4)] {
-            let mut settings = peer_design(case);
-            settings.extend([
-                ("gravity", case["gravity"].as_f64().unwrap()),
-                ("zeta", 0.0),
-            ]);
-            if let Some(modes) = modes {
-                settings.push(("modes", modes));
+        let reach = case["design"]["L1"].as_f64().unwrap() + case["design"]["L2"].as_f64().unwrap();
+        for formulation in FORMULATIONS {
+            let bounds = match formulation {
+                "geometrically_exact" => [(None, 2e-3), (Some(3.0), 5e-4)],
+                _ if case["md"].as_f64().unwrap() <= 0.05 * reach => {
+                    [(None, 5e-3), (Some(3.0), 5e-3)]
+                }
+                _ => continue,
+            };
+            within_validity += usize::from(formulation == "assumed_modes");
+            for (modes, bound) in bounds {
+                let mut settings = peer_design(case);
+                settings.extend([
+                    ("gravity", case["gravity"].as_f64().unwrap()),
+                    ("zeta", 0.0),
+                ]);
+                if let Some(modes) = modes {
+                    settings.push(("modes", modes));
+                }
+                let o = simulate(&arm(formulation, &settings)).unwrap();
+                let ve = o.ve / case["ve"].as_f64().unwrap() - 1.0;
+                let md = o.md / case["md"].as_f64().unwrap() - 1.0;
+                println!(
+                    "{formulation}, {} with {modes:?} functions: ve {ve:+.2e}, md {md:+.2e}",
+                    case["name"].as_str().unwrap()
+                );
+                assert!(
+                    ve.abs() < bound && md.abs() < bound,
+                    "{formulation} {case}: {ve:e} {md:e}"
+                );
             }
-            let o = simulate(&arm("geometrically_exact", &settings)).unwrap();
-            let ve = o.ve / case["ve"].as_f64().unwrap() - 1.0;
-            let md = o.md / case["md"].as_f64().unwrap() - 1.0;
-            println!(
-                "{} with {modes:?} functions: ve {ve:+.2e}, md {md:+.2e}",
-                case["name"].as_str().unwrap()
-            );
-            assert!(
-                ve.abs() < bound && md.abs() < bound,
-                "{case}: {ve:e} {md:e}"
-            );
         }
     }
+    assert_eq!(
+        within_validity, 2,
+        "the stiff corner and the stepped design"
+    );
 }
