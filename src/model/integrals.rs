@@ -203,20 +203,18 @@ impl<const N: usize> ModalArm<N> {
         let mut tip_slope = [SVector::<f64, N>::zeros(); 2];
         let mut stiffness = [SMatrix::<f64, N, N>::zeros(); 2];
         let mut axial_weight = [SMatrix::<f64, N, N>::zeros(); 2];
-        // Mass carried at each link's tip: motor 2 and all of link 2 with the payload on link 1,
-        // the payload on link 2.
-        let link2_mass = params.density * params.width2 * params.thickness2 * params.length2
-            + params.payload_mass;
-        let carried_at_tip = [params.joint2_mass + link2_mass, params.payload_mass];
         let mut damping = [SMatrix::<f64, N, N>::zeros(); 2];
         let mut frequency = [SVector::<f64, N>::zeros(); 2];
         let all_shapes: [[ShapeFunction; N]; 2] =
             [shape_functions(params, 0), shape_functions(params, 1)];
-        for (i, &(length, thickness, width)) in geometry.iter().enumerate() {
+        // Link 2 first: link 1 carries its mass.
+        for (i, &(length, thickness, width)) in geometry.iter().enumerate().rev() {
             let mass_per_length = params.density * width * thickness;
             let flexural_rigidity = params.youngs_modulus * width * thickness.powi(3) / 12.0;
             let shapes = &all_shapes[i];
             let tip_mass = lumped_tip_mass[i];
+            // The mass beyond a link's tip: its tip body, and on link 1 all of link 2.
+            let carried_at_tip = tip_mass + if i == 0 { link[1].mass } else { 0.0 };
             let l = &mut link[i];
             l.mass = mass_per_length * length + tip_mass;
             l.first_moment = mass_per_length * length * length / 2.0 + tip_mass * length;
@@ -227,7 +225,7 @@ impl<const N: usize> ModalArm<N> {
                 let value: [f64; N] = std::array::from_fn(|j| shapes[j].value(x));
                 let curvature: [f64; N] = std::array::from_fn(|j| shapes[j].curvature(x));
                 let slope: [f64; N] = std::array::from_fn(|j| shapes[j].slope(x));
-                let beyond = mass_per_length * (length - x) + carried_at_tip[i];
+                let beyond = mass_per_length * (length - x) + carried_at_tip;
                 for j in 0..N {
                     l.phi_mass[j] += w * mass_per_length * value[j];
                     l.x_phi_mass[j] += w * mass_per_length * x * value[j];
