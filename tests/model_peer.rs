@@ -411,8 +411,8 @@ impl PeerComparison {
 /// 1 % only while md stays below 5 % of L1 + L2, and not on an arm that whirls): on a run whose
 /// peer md is at most 5 % of the reach and that does not whirl, `assumed_modes` to the same
 /// targets as the exact formulation. Whether it was checked. The whirl is outside because the
-/// linear kinematics have no foreshortening, so a fast-spinning link misses its centrifugal
-/// stiffening (Kane, Ryan and Banerjee 1987): measured on torque_free/stiffish, 1.5 turns at
+/// linear kinematics have no foreshortening in the kinetic energy (only the weight's potential
+/// keeps it), so a fast-spinning link misses its centrifugal stiffening (Kane, Ryan and Banerjee 1987): measured on torque_free/stiffish, 1.5 turns at
 /// md 3 % of the reach, md +7.6 % and ve +4.4 % against the peer (the exact formulation +0.11 %
 /// and +0.011 %).
 fn assumed_modes_within_validity(run: &Value, stress_bound: [f64; 2], angle_bound: f64) -> bool {

@@ -34,7 +34,7 @@
 //! # Bootstrap
 //! Designs (or clusters of designs, [`ratio_analysis_clustered`]) are resampled with replacement
 //! from one seeded RNG stream, drawn serially in resample order; the resamples are then evaluated in
-//! parallel ([`resample`]), each exactly as a serial loop would, so the result depends only on the
+//! parallel (`resample`), each exactly as a serial loop would, so the result depends only on the
 //! inputs and the seed, never on the thread count. Bin membership is fixed from the full sample (each design keeps its bin in
 //! every resample) so that the interval is a statement about the reported bins and the location is
 //! comparable across resamples; recomputing edges per resample would move the bins under the

@@ -1,8 +1,8 @@
-//! A design question as an [`optimize::Problem`]: minimise one output of the arm over a box of
-//! its factors, subject to requirements on other outputs (mass at most a budget, each root
-//! stress at most the yield strength over a safety factor, md at most a limit,
-//! `first_frequency` at least a minimum). Each evaluation is one simulation of the design;
-//! one that fails is a point the solver steps away from.
+//! A design question as an [`optimize::Problem`](crate::optimize::Problem): minimise one output of
+//! the arm over a box of its factors, subject to requirements on other outputs (mass at most a
+//! budget, each root stress at most the yield strength over a safety factor, md at most a limit,
+//! `first_frequency` at least a minimum). Each evaluation is one simulation of the design; one that
+//! fails is a point the solver steps away from.
 //!
 //! The factors are either fields of the arm ([`DesignProblem::new`]) or a study's factors,
 //! derived fields included ([`DesignProblem::of_study`]).

@@ -13,9 +13,11 @@
 //! `contact_friction`; slip speed v_s = [`FRICTION_SLIP_SPEED`], so a sticking tip creeps at
 //! speeds of order v_s instead of the force jumping at v_t = 0). The force acts on the end
 //! effector only, as the generalised force J^T F with J = dp/dQ the tip's Jacobian in each
-//! formulation's own kinematics ([`ArmFormulation::tip_jacobian`]): every drive, the elastic
-//! joints and both formulations take it in [`ArmFormulation::link_forces`], and the root stresses
-//! and joint torques carry it through the joint rows as they carry the weight.
+//! formulation's own kinematics
+//! ([`ArmFormulation::tip_jacobian`](super::formulation::ArmFormulation::tip_jacobian)): every
+//! drive, the elastic joints and both formulations take it in
+//! [`ArmFormulation::link_forces`](super::formulation::ArmFormulation::link_forces), and the root
+//! stresses and joint torques carry it through the joint rows as they carry the weight.
 //!
 //! # Unilateral, with located switches
 //! The wall never pulls: the end effector is in contact while delta > 0 and k delta + c delta' >

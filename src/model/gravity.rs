@@ -253,7 +253,7 @@ impl StaticResponse {
     }
 
     /// The quasi-static end-effector deviation at joint angles `pose` (rad; the motor angles at
-    /// elastic joints), m, in the frame of link 1 at the pose (turned by pose[0] against the base
+    /// elastic joints), m, in the frame of link 1 at the pose (turned by `pose[0]` against the base
     /// frame).
     #[inline]
     pub fn deflection(&self, pose: [f64; 2]) -> [f64; 2] {

@@ -38,9 +38,10 @@
 //!
 //! # Coordinates and kinematics
 //! Q = [theta1, theta2, q_11..q_1n, q_21..q_2n] (rad, rad, m...). De Luca-Siciliano planar model
-//! without foreshortening: p1(x) = R(theta1) [x, v1(x)]; joint 2 at p1(L1); link 2's base frame is
-//! turned by a2 = theta1 + v1'(L1) + theta2; p2(x) = p1(L1) + R(a2) [x, v2(x)]; the end effector is
-//! p2(L2). The deviation from the rigid arm is d = p2(L2) - p_rigid(theta) with
+//! without foreshortening (the weight's potential keeps its second-order term,
+//! [`assumed_modes::gravity`]): p1(x) = R(theta1) [x, v1(x)]; joint 2 at p1(L1); link 2's base
+//! frame is turned by a2 = theta1 + v1'(L1) + theta2; p2(x) = p1(L1) + R(a2) [x, v2(x)]; the end
+//! effector is p2(L2). The deviation from the rigid arm is d = p2(L2) - p_rigid(theta) with
 //! p_rigid = [L1 cos th1 + L2 cos(th1 + th2), L1 sin th1 + L2 sin(th1 + th2)].
 //!
 //! # Energies and equations of motion

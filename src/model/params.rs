@@ -41,7 +41,8 @@ pub enum DriveKind {
 #[serde(rename_all = "snake_case")]
 pub enum Formulation {
     /// Linear (small-deflection) kinematics: lateral deflection v(x) in each link's frame,
-    /// no foreshortening (the source paper's model).
+    /// no foreshortening (the source paper's model; only the weight's potential keeps its
+    /// second-order term, `assumed_modes::gravity`).
     AssumedModes,
     /// Exact planar kinematics of inextensible Euler-Bernoulli links: the cross-section angle is
     /// the field, positions are integrals of (cos, sin) of it along the link.

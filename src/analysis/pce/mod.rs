@@ -2,10 +2,10 @@
 //! factors: the `analysis.method: "pce"` of a study and `flexsa analyze --given`.
 //!
 //! The output is expanded on polynomials orthonormal under the factors' joint distribution
-//! ([`basis`]: Legendre for uniform factors, Hermite for normal ones, the others through an
+//! (`basis`: Legendre for uniform factors, Hermite for normal ones, the others through an
 //! exact isoprobabilistic transform). Candidate terms are those of total degree at most `p`
-//! under hyperbolic truncation ([`terms`]); LARS orders them and the corrected leave-one-out
-//! error chooses how many to keep ([`lars`]); the degree is the one of smallest corrected
+//! under hyperbolic truncation (`terms`); LARS orders them and the corrected leave-one-out
+//! error chooses how many to keep (`lars`); the degree is the one of smallest corrected
 //! leave-one-out error over `1..=max_degree`, the search stopping after two degrees that do not
 //! improve it (the degree-adaptive scheme of Blatman & Sudret 2011 and of UQLab). With an
 //! orthonormal basis the variance is the sum of the squared non-constant coefficients, and

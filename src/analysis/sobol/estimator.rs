@@ -46,10 +46,10 @@ pub enum Estimator {
     /// (BA_i for S2 only). Identical to SALib to 1e-12.
     Salib,
     /// Jansen 1999's difference estimators for S1, ST and closed S2, each the mean of the
-    /// A-based and the B-based estimate (A with AB_i, B with BA_i): see [`super::jansen`].
+    /// A-based and the B-based estimate (A with AB_i, B with BA_i): see `sobol::jansen`.
     Jansen,
     /// Azzini, Mara and Rosati 2021 for S1 and ST, each index with its own variance estimate
-    /// from the same four runs; S2 from the same construction (see [`super::azzini`]). The
+    /// from the same four runs; S2 from the same construction (see `sobol::azzini`). The
     /// default where the design has the BA_i rows.
     #[default]
     Azzini,
