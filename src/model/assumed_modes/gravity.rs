@@ -23,12 +23,13 @@ use super::super::integrals::ModalArm;
 impl<const N: usize> ModalArm<N> {
     /// The pieces of V/g: (c1, s1), a2's (cos, sin), F-terms and the q-dot products.
     #[inline]
-    fn weight_terms<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> WeightTerms {
+    fn weight_terms<const NQ: usize>(&self, q: &SVector<f64, NQ>) -> WeightTerms<N> {
         let q1 = q.fixed_rows::<N>(2);
         let q2 = q.fixed_rows::<N>(2 + N);
         let [link1, link2] = &self.link;
         let (s1, c1) = q[0].sin_cos();
         let (sa, ca) = (q[0] + q[1] + self.tip_slope[0].dot(&q1)).sin_cos();
+        let axial_load = [self.axial_weight[0] * q1, self.axial_weight[1] * q2];
         WeightTerms {
             s1,
             c1,
@@ -37,8 +38,9 @@ impl<const N: usize> ModalArm<N> {
             phi1: link1.phi_mass.dot(&q1),
             tip1: self.tip_value[0].dot(&q1),
             phi2: link2.phi_mass.dot(&q2),
-            axial1: q1.dot(&(self.axial_weight[0] * q1)),
-            axial2: q2.dot(&(self.axial_weight[1] * q2)),
+            axial1: q1.dot(&axial_load[0]),
+            axial2: q2.dot(&axial_load[1]),
+            axial_load,
         }
     }
 
@@ -64,9 +66,7 @@ impl<const N: usize> ModalArm<N> {
         let m2 = link2.mass;
         // d/da2 of the link-2 terms: every coordinate that turns link 2 gets it.
         let outer = w.ca * link2.first_moment - w.sa * w.phi2 - 0.5 * w.ca * w.axial2;
-        let q1 = q.fixed_rows::<N>(2);
-        let q2 = q.fixed_rows::<N>(2 + N);
-        let (g1q1, g2q2) = (self.axial_weight[0] * q1, self.axial_weight[1] * q2);
+        let [g1q1, g2q2] = &w.axial_load;
         let mut f = SVector::<f64, NQ>::zeros();
         f[0] = g
             * (w.c1 * link1.first_moment - w.s1 * w.phi1
@@ -85,7 +85,7 @@ impl<const N: usize> ModalArm<N> {
     }
 }
 
-struct WeightTerms {
+struct WeightTerms<const N: usize> {
     s1: f64,
     c1: f64,
     sa: f64,
@@ -96,4 +96,6 @@ struct WeightTerms {
     /// q_i.G_i q_i, the links' foreshortening moments (kg m).
     axial1: f64,
     axial2: f64,
+    /// G_i q_i (kg).
+    axial_load: [SVector<f64, N>; 2],
 }
